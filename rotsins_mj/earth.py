@@ -1,0 +1,115 @@
+"""WGS-84 Earth: ellipsoid, normal gravity, local-level frames and geodetic conversions.
+
+The one Earth model of the package: the truth (ideal IMU) and every navigation scheme call these
+functions, so a mismatch of constants can never appear as a tilt.
+
+Frames: e = ECEF (WGS-84), n = local-level East-North-Up at a geodetic position (lat, lon, h).
+Angles in rad, lengths in m. Functions accept scalars or arrays (broadcasting over leading axes).
+"""
+
+import numpy as np
+
+A = 6378137.0                    #: semi-major axis, m
+F = 1.0 / 298.257223563          #: flattening
+E2 = F * (2.0 - F)               #: first eccentricity squared
+B = A * (1.0 - F)                #: semi-minor axis, m
+OMEGA_IE = 7.292115e-5           #: Earth rotation rate, rad/s
+GM = 3.986004418e14              #: gravitational constant, m^3/s^2
+GAMMA_E = 9.7803253359           #: normal gravity at the equator, m/s^2
+GAMMA_P = 9.8321849378           #: normal gravity at the poles, m/s^2
+_K_SOMIGLIANA = B * GAMMA_P / (A * GAMMA_E) - 1.0
+_M = OMEGA_IE**2 * A**2 * B / GM
+
+
+def radii(lat):
+    """Meridian radius R_M and prime-vertical radius R_N (m) at geodetic latitude ``lat``."""
+    s2 = np.sin(lat) ** 2
+    w = np.sqrt(1.0 - E2 * s2)
+    r_n = A / w
+    r_m = r_n * (1.0 - E2) / (w * w)
+    return r_m, r_n
+
+
+def gravity(lat, h):
+    """WGS-84 normal gravity magnitude (m/s^2): Somigliana at the ellipsoid, second-order in height.
+
+    The vector is (0, 0, -gravity(lat, h)) in the local ENU frame (deflection of the normal off the
+    ellipsoid is neglected, identically in truth and navigation).
+    """
+    s2 = np.sin(lat) ** 2
+    g0 = GAMMA_E * (1.0 + _K_SOMIGLIANA * s2) / np.sqrt(1.0 - E2 * s2)
+    return g0 * (1.0 - 2.0 / A * (1.0 + F + _M - 2.0 * F * s2) * h + 3.0 / A**2 * h * h)
+
+
+def omega_ie_n(lat):
+    """Earth rate in ENU (rad/s), shape (..., 3)."""
+    lat = np.asarray(lat, dtype=float)
+    return np.stack([np.zeros_like(lat), OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)], axis=-1)
+
+
+def C_en(lat, lon):
+    """C_en: DCM taking ENU vectors at (lat, lon) to ECEF, shape (..., 3, 3); columns E, N, U."""
+    sl, cl = np.sin(lat), np.cos(lat)
+    so, co = np.sin(lon), np.cos(lon)
+    east = np.stack([-so, co, np.zeros_like(so)], axis=-1)
+    north = np.stack([-sl * co, -sl * so, cl], axis=-1)
+    up = np.stack([cl * co, cl * so, sl], axis=-1)
+    return np.stack([east, north, up], axis=-1)
+
+
+def lla_to_ecef(lat, lon, h):
+    """Geodetic (rad, rad, m) -> ECEF position (m), shape (..., 3)."""
+    _, r_n = radii(lat)
+    cl = np.cos(lat)
+    return np.stack([(r_n + h) * cl * np.cos(lon),
+                     (r_n + h) * cl * np.sin(lon),
+                     (r_n * (1.0 - E2) + h) * np.sin(lat)], axis=-1)
+
+
+def ecef_to_lla(r):
+    """ECEF (m), shape (..., 3) -> (lat, lon, h) in rad, rad, m.
+
+    Bowring's initial value refined by two Newton-like iterations of the latitude equation: exact
+    to well below 1e-15 rad near the ellipsoid surface.
+    """
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    lon = np.arctan2(y, x)
+    p = np.hypot(x, y)
+    ep2 = E2 / (1.0 - E2)
+    beta = np.arctan2(A * z, B * p)
+    lat = np.arctan2(z + ep2 * B * np.sin(beta) ** 3, p - E2 * A * np.cos(beta) ** 3)
+    for _ in range(2):
+        _, r_n = radii(lat)
+        h = p * np.cos(lat) + z * np.sin(lat) - A * A / r_n
+        lat = np.arctan2(z, p * (1.0 - E2 * r_n / (r_n + h)))
+    _, r_n = radii(lat)
+    h = p * np.cos(lat) + z * np.sin(lat) - A * A / r_n
+    return lat, lon, h
+
+
+class LocalTangent:
+    """The simulation world: an Earth-fixed ENU tangent frame w at a reference geodetic point.
+
+    MuJoCo's world frame is this frame. A point p_w (m) in it has ECEF position
+    ``r0 + C_ew @ p_w``; the local-level frame at that point is rotated from w by ~|p_w|/R.
+    """
+
+    def __init__(self, lat0, lon0, h0):
+        self.lat0, self.lon0, self.h0 = float(lat0), float(lon0), float(h0)
+        self.C_ew = C_en(self.lat0, self.lon0)          # w -> e
+        self.r0 = lla_to_ecef(self.lat0, self.lon0, self.h0)
+        self.omega_ie_w = omega_ie_n(self.lat0)          # Earth rate in w (constant), rad/s
+
+    def lla(self, p_w):
+        """Geodetic position of world points p_w (..., 3) -> (lat, lon, h)."""
+        return ecef_to_lla(self.r0 + p_w @ self.C_ew.T)
+
+    def C_nw(self, lat, lon):
+        """C_nw: DCM taking w vectors to the local-level ENU frame at (lat, lon), shape (..., 3, 3)."""
+        return np.swapaxes(C_en(lat, lon), -1, -2) @ self.C_ew
+
+    def gravity_w(self, p_w):
+        """Normal gravity vector (m/s^2) at world points p_w, expressed in w, shape (..., 3)."""
+        lat, lon, h = self.lla(p_w)
+        up_w = (self.C_ew.T @ C_en(lat, lon)[..., :, 2, None])[..., 0]
+        return -gravity(lat, h)[..., None] * up_w

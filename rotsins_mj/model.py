@@ -1,0 +1,91 @@
+"""The MJCF model: loading, validation, and the names the rest of the package relies on.
+
+The physical parameters live in the MJCF file (``models/swing_table.xml``); this module only knows
+the names of the joints, actuators, bodies and sites that carry a meaning for navigation.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .userror import UserError
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+DEFAULT_MODEL = MODELS_DIR / "swing_table.xml"
+
+GIMBAL_JOINTS = ("azimuth", "pitch", "roll")           # outer -> inner, about z, x, y
+MOUNT_JOINTS = ("mount_x", "mount_y", "mount_z", "mount_rx", "mount_ry", "mount_rz")
+TURNTABLE_JOINT = "turntable"
+SERVO_JOINTS = GIMBAL_JOINTS + (TURNTABLE_JOINT,)       # each has "<joint>_pos" and "<joint>_vel"
+VEHICLE_BODY = "case"
+IMU_SITE = "imu"
+ENCODER_SENSOR = "encoder"
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A loaded model with the indices the pipeline needs.
+
+    Attributes
+    ----------
+    model : the MjModel (gravity already set for the scenario's site).
+    qadr_gimbal, qadr_mount, qadr_turntable : qpos addresses of those joints.
+    act_pos, act_vel : actuator ids of the position and rate loops, in SERVO_JOINTS order.
+    body_vehicle, site_imu : ids of the vehicle body (b-frame) and the IMU site (s-frame).
+    """
+
+    path: Path
+    model: mujoco.MjModel
+    qadr_gimbal: np.ndarray
+    qadr_mount: np.ndarray
+    qadr_turntable: int
+    act_pos: np.ndarray
+    act_vel: np.ndarray
+    body_vehicle: int
+    site_imu: int
+
+
+def _id(model, objtype, name, path):
+    i = mujoco.mj_name2id(model, objtype, name)
+    if i < 0:
+        kind = mujoco.mjtObj(objtype).name.removeprefix("mjOBJ_").lower()
+        raise UserError(f"{path}: the model has no {kind} named '{name}' (rotsins needs it)")
+    return i
+
+
+def load_rig(path=DEFAULT_MODEL, gravity=None):
+    """Load and check an MJCF model; ``gravity`` (m/s^2, > 0) overrides the model's gravity.
+
+    Raises UserError naming the file for a missing file, an MJCF that does not compile, a missing
+    joint/actuator/body/site, or a joint of the wrong type.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: MJCF model file not found")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "compile error"
+        raise UserError(f"{path}: MJCF does not compile: {first}") from None
+    J, A = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
+    want_type = {n: mujoco.mjtJoint.mjJNT_HINGE for n in SERVO_JOINTS + MOUNT_JOINTS[3:]}
+    want_type.update({n: mujoco.mjtJoint.mjJNT_SLIDE for n in MOUNT_JOINTS[:3]})
+    for name, jtype in want_type.items():
+        if model.jnt_type[_id(model, J, name, path)] != jtype:
+            raise UserError(f"{path}: joint '{name}' must be of type {jtype.name.removeprefix('mjJNT_').lower()}")
+    qadr = {n: int(model.jnt_qposadr[_id(model, J, n, path)]) for n in want_type}
+    if gravity is not None:
+        model.opt.gravity[:] = (0.0, 0.0, -float(gravity))
+    return Rig(
+        path=path,
+        model=model,
+        qadr_gimbal=np.array([qadr[n] for n in GIMBAL_JOINTS]),
+        qadr_mount=np.array([qadr[n] for n in MOUNT_JOINTS]),
+        qadr_turntable=qadr[TURNTABLE_JOINT],
+        act_pos=np.array([_id(model, A, f"{n}_pos", path) for n in SERVO_JOINTS]),
+        act_vel=np.array([_id(model, A, f"{n}_vel", path) for n in SERVO_JOINTS]),
+        body_vehicle=_id(model, mujoco.mjtObj.mjOBJ_BODY, VEHICLE_BODY, path),
+        site_imu=_id(model, mujoco.mjtObj.mjOBJ_SITE, IMU_SITE, path),
+    )

@@ -1,0 +1,126 @@
+"""Motion references as functions of absolute time: swing-table profiles and turntable schedules.
+
+Every profile returns the reference angle (rad) and rate (rad/s) for an array of times (s); the
+servos of the MJCF model track them. Being functions of time only (no state), they can be
+evaluated for any chunk of the run in any order.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def smoothstep(t, duration):
+    """Quintic ramp 0 -> 1 over [0, duration] and its derivative (1/s): zero slope and curvature
+    at both ends, so a profile multiplied by it starts without kicking the servos."""
+    if duration <= 0.0:
+        one = np.ones_like(t)
+        return one, np.zeros_like(t)
+    s = np.clip(t / duration, 0.0, 1.0)
+    w = s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+    dw = 30.0 * s * s * (1.0 - s) ** 2 / duration
+    return w, dw
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """One component of a swing profile: amplitude (rad), period (s), phase (rad)."""
+
+    amplitude: float
+    period: float
+    phase: float
+
+
+@dataclass(frozen=True)
+class SwingProfile:
+    """Sum of sinusoids times a smooth start ramp, for one swing-table axis."""
+
+    components: tuple[Sinusoid, ...] = ()
+    ramp: float = 0.0
+
+    def __call__(self, t):
+        """Reference (angle, rate) at times t (s)."""
+        t = np.asarray(t, float)
+        s = np.zeros_like(t)
+        ds = np.zeros_like(t)
+        for c in self.components:
+            w = 2.0 * np.pi / c.period
+            s += c.amplitude * np.sin(w * t + c.phase)
+            ds += c.amplitude * w * np.cos(w * t + c.phase)
+        r, dr = smoothstep(t, self.ramp)
+        return r * s, dr * s + r * ds
+
+
+def _move(tau, distance, rate, accel):
+    """Rest-to-rest move of ``distance`` (rad) at most ``rate`` (rad/s), peak acceleration
+    ``accel`` (rad/s^2): raised-cosine rate ramps, so the acceleration is continuous and bounded.
+
+    Returns (duration, angle(tau), rate(tau)) for tau in [0, duration].
+    """
+    d = abs(distance)
+    sign = 1.0 if distance >= 0 else -1.0
+    peak = min(rate, np.sqrt(2.0 * accel * d / np.pi))
+    ramp = np.pi * peak / (2.0 * accel)
+    cruise = d / peak - ramp if peak > 0 else 0.0
+    duration = 2.0 * ramp + cruise
+    tau = np.clip(tau, 0.0, duration)
+
+    def ramp_up(x):  # angle and rate after x seconds of the acceleration ramp
+        return 0.5 * peak * (x - ramp / np.pi * np.sin(np.pi * x / ramp)), 0.5 * peak * (1 - np.cos(np.pi * x / ramp))
+
+    a1, r1 = ramp_up(np.minimum(tau, ramp))
+    mid = np.clip(tau - ramp, 0.0, cruise)
+    down = np.clip(tau - ramp - cruise, 0.0, ramp)
+    a3, r3 = ramp_up(ramp - down)
+    angle = a1 + peak * mid + np.where(down > 0, 0.5 * peak * ramp - a3, 0.0)
+    omega = np.where(tau < ramp, r1, np.where(down > 0, r3, peak))
+    return duration, sign * angle, sign * omega
+
+
+@dataclass(frozen=True)
+class TurntableSchedule:
+    """A periodic turntable schedule: dwell at each angle, then move to the next, and repeat.
+
+    ``angles`` (rad) are visited in order and the last returns to the first; moves go by the plain
+    difference of consecutive angles, so [0, 180, 270, 90] deg moves +180, +90, -180, -90 and a
+    cycle has no net rotation. ``parked`` is a single angle; ``reversal`` is [0, span] with no dwell.
+    """
+
+    angles: tuple[float, ...]
+    rate: float = 0.0
+    accel: float = 0.0
+    dwell: float = 0.0
+
+    def __post_init__(self):
+        segs, t = [], 0.0
+        n = len(self.angles)
+        for i in range(n if n > 1 else 0):
+            a, b = self.angles[i], self.angles[(i + 1) % n]
+            if self.dwell > 0:
+                segs.append((t, self.dwell, a, 0.0))
+                t += self.dwell
+            dur = _move(0.0, b - a, self.rate, self.accel)[0]
+            segs.append((t, dur, a, b - a))
+            t += dur
+        object.__setattr__(self, "_segments", tuple(segs))
+        object.__setattr__(self, "cycle", t)
+
+    def __call__(self, t):
+        """Reference (angle, rate) at times t (s)."""
+        t = np.asarray(t, float)
+        if not self._segments:
+            return np.full_like(t, self.angles[0]), np.zeros_like(t)
+        tc = np.mod(t, self.cycle)
+        angle = np.empty_like(t)
+        rate = np.zeros_like(t)
+        for start, dur, a, dist in self._segments:
+            m = (tc >= start) & (tc < start + dur)
+            if not np.any(m):
+                continue
+            if dist == 0.0:
+                angle[m] = a
+            else:
+                _, da, r = _move(tc[m] - start, dist, self.rate, self.accel)
+                angle[m] = a + da
+                rate[m] = r
+        return angle, rate

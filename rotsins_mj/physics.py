@@ -1,0 +1,95 @@
+"""MuJoCo stepping in chunks: the servos follow the motion references, the truth is the knots.
+
+The model is held at the references of t = 0 until it settles (``settle_s``), then stepped with
+``mujoco.rollout`` in blocks of constant size, each block starting from the full physics state
+the previous one ended in (bit-identical to one long rollout). Controls are computed from the
+integer step index, ``t = k / physics_rate``, never from accumulated time.
+"""
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from .stream import KnotBlock
+from .userror import UserError
+
+# A mount that moves by more than this, or a non-finite state, means the integration diverged.
+DIVERGED_SLIDE = 0.01     # m
+DIVERGED_HINGE = 0.1      # rad
+
+
+class DivergedError(UserError):
+    """The simulation blew up (a model or step-size problem, reported to the user in one line)."""
+
+
+def controls(scenario, rig, k):
+    """Servo commands for physics steps k (int array): ctrl (len(k), nu).
+
+    Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate.
+    """
+    t = np.asarray(k, dtype=np.int64) / scenario.physics_rate
+    ctrl = np.zeros((len(t), rig.model.nu))
+    profiles = (scenario.swing["azimuth"], scenario.swing["pitch"], scenario.swing["roll"],
+                scenario.turntable)
+    for i, profile in enumerate(profiles):
+        angle, rate = profile(t)
+        ctrl[:, rig.act_pos[i]] = angle
+        ctrl[:, rig.act_vel[i]] = rate
+    return ctrl
+
+
+def settle(rig, ctrl, seconds=3.0):
+    """Hold the model at constant ``ctrl`` from its reference pose for ``seconds``; returns MjData."""
+    m = rig.model
+    data = mujoco.MjData(m)
+    data.ctrl[:] = ctrl
+    for _ in range(int(round(seconds / m.opt.timestep))):
+        mujoco.mj_step(m, data)
+    _check(rig, data.qpos[None], 0, m.opt.timestep)
+    return data
+
+
+def _check(rig, qpos, k0, dt):
+    """Raise DivergedError at the first knot whose state is not finite or whose mount has left its
+    plausible range."""
+    slides, hinges = qpos[:, rig.qadr_mount[:3]], qpos[:, rig.qadr_mount[3:]]
+    bad = (~np.isfinite(qpos).all(1)) | (np.abs(slides) > DIVERGED_SLIDE).any(1) | \
+          (np.abs(hinges) > DIVERGED_HINGE).any(1)
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise DivergedError(
+            f"{rig.path}: the simulation diverged at t = {(k0 + j) * dt:.3f} s (mount deflection "
+            f"beyond {DIVERGED_SLIDE} m / {DIVERGED_HINGE} rad or a non-finite state): "
+            "check the model's stiffness, damping and gains against the physics rate")
+
+
+def knots(scenario, rig, margin, block):
+    """Yield KnotBlocks covering knots -margin .. n_steps + margin.
+
+    Knots before 0 are the settled rest state (the model is static there); the run proper has
+    ``n_steps = n_epochs * substeps`` steps. Blocks after the first hold ``block`` knots.
+    """
+    m = rig.model
+    dt = 1.0 / scenario.physics_rate
+    m.opt.timestep = dt
+    data = settle(rig, controls(scenario, rig, [0])[0], scenario.settle)
+    yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0))
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, data, state, spec)
+    q0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+    total = scenario.n_epochs * scenario.substeps + margin
+    k = 0
+    while k < total:
+        n = min(block, total - k)
+        ctrl = controls(scenario, rig, np.arange(k, k + n))
+        out, _ = rollout.rollout(m, data, state[None], ctrl[None])
+        qpos = out[0, :, q0:q0 + m.nq]
+        _check(rig, qpos, k + 1, dt)
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            raise DivergedError(f"{rig.path}: MuJoCo reported a bad acceleration (diverged) between "
+                                f"t = {k * dt:.3f} s and {(k + n) * dt:.3f} s")
+        yield KnotBlock(k + 1, qpos)
+        state = out[0, -1]
+        k += n

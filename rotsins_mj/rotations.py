@@ -1,0 +1,133 @@
+"""Rotations: quaternions (w-first, as MuJoCo), DCMs, rotation vectors and attitude angles.
+
+Naming: ``C_ab`` is the DCM that takes a vector from frame b to frame a (v_a = C_ab @ v_b);
+``q_ab`` the matching unit quaternion, w-first. All functions are vectorized over leading axes.
+
+Attitude angles (ENU navigation frame, body x right / y forward / z up) follow the gimbal order of
+the swing table: C_nb = Rz(yaw) @ Rx(pitch) @ Ry(roll). Pitch is about x (nose up positive), roll
+about y (right wing down positive), yaw about z (counter-clockwise from north seen from above);
+heading = -yaw, clockwise from north, in [0, 2pi).
+"""
+
+import numpy as np
+
+
+def skew(v):
+    """Skew-symmetric matrix [v x], shape (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    z = np.zeros_like(v[..., 0])
+    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
+                     np.stack([v[..., 2], z, -v[..., 0]], -1),
+                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+
+
+def vee(m):
+    """Inverse of skew for the antisymmetric part of m, shape (..., 3)."""
+    return 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2],
+                           m[..., 0, 2] - m[..., 2, 0],
+                           m[..., 1, 0] - m[..., 0, 1]], -1)
+
+
+def quat_mul(p, q):
+    """Hamilton product p * q (w-first)."""
+    pw, px, py, pz = np.moveaxis(np.asarray(p, float), -1, 0)
+    qw, qx, qy, qz = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
+                     pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx,
+                     pw * qz + px * qy - py * qx + pz * qw], -1)
+
+
+def quat_conj(q):
+    """Conjugate (inverse of a unit quaternion)."""
+    return np.asarray(q, float) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_to_dcm(q):
+    """Unit quaternion q_ab -> DCM C_ab."""
+    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def dcm_to_quat(C):
+    """DCM C_ab -> unit quaternion q_ab with w >= 0 (Shepperd's method, branch per element)."""
+    C = np.asarray(C, float)
+    tr = np.trace(C, axis1=-2, axis2=-1)
+    cand = np.stack([tr, C[..., 0, 0], C[..., 1, 1], C[..., 2, 2]], -1)
+    i = np.argmax(cand, axis=-1)
+    q = np.empty(C.shape[:-2] + (4,))
+    c00, c11, c22 = C[..., 0, 0], C[..., 1, 1], C[..., 2, 2]
+    d21, d02, d10 = C[..., 2, 1] - C[..., 1, 2], C[..., 0, 2] - C[..., 2, 0], C[..., 1, 0] - C[..., 0, 1]
+    s21, s02, s10 = C[..., 2, 1] + C[..., 1, 2], C[..., 0, 2] + C[..., 2, 0], C[..., 1, 0] + C[..., 0, 1]
+    branches = [
+        (1 + tr, d21, d02, d10),
+        (d21, 1 + c00 - c11 - c22, s10, s02),
+        (d02, s10, 1 - c00 + c11 - c22, s21),
+        (d10, s02, s21, 1 - c00 - c11 + c22),
+    ]
+    for k, comps in enumerate(branches):
+        m = i == k
+        if np.any(m):
+            v = np.stack([np.broadcast_to(c, tr.shape)[m] for c in comps], -1)
+            q[m] = v / (2.0 * np.sqrt(v[..., k : k + 1]))
+    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
+
+
+def rotvec_to_quat(phi):
+    """Rotation vector (rad) -> unit quaternion, accurate for small angles."""
+    phi = np.asarray(phi, float)
+    a = np.linalg.norm(phi, axis=-1, keepdims=True)
+    half = 0.5 * a
+    small = a < 1e-4
+    k = np.where(small, 0.5 - a * a / 48.0, np.sin(half) / np.where(small, 1.0, a))
+    return np.concatenate([np.cos(half), k * phi], -1)
+
+
+def quat_to_rotvec(q):
+    """Unit quaternion -> rotation vector (rad) of the shortest equivalent rotation."""
+    q = np.asarray(q, float)
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
+    a = 2.0 * np.arctan2(s, q[..., :1])
+    small = s < 1e-8
+    k = np.where(small, 2.0 / q[..., :1], a / np.where(small, 1.0, s))
+    return k * q[..., 1:]
+
+
+def axis_rot(axis, angle):
+    """DCM of a right-handed rotation by ``angle`` about a unit ``axis`` (Rodrigues)."""
+    axis = np.asarray(axis, float)
+    angle = np.asarray(angle, float)[..., None, None]
+    K = skew(axis)
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
+
+
+def euler_to_dcm(roll, pitch, yaw):
+    """(roll, pitch, yaw) (rad) -> C_nb = Rz(yaw) Rx(pitch) Ry(roll)."""
+    return (axis_rot([0, 0, 1], yaw) @ axis_rot([1, 0, 0], pitch)) @ axis_rot([0, 1, 0], roll)
+
+
+def dcm_to_euler(C):
+    """C_nb -> (roll, pitch, yaw) in rad, the inverse of :func:`euler_to_dcm` for |pitch| < 90 deg."""
+    C = np.asarray(C, float)
+    pitch = np.arcsin(np.clip(C[..., 2, 1], -1.0, 1.0))
+    roll = np.arctan2(-C[..., 2, 0], C[..., 2, 2])
+    yaw = np.arctan2(-C[..., 0, 1], C[..., 1, 1])
+    return roll, pitch, yaw
+
+
+def heading(yaw):
+    """Heading clockwise from north in [0, 2pi) from the yaw angle."""
+    return np.mod(-np.asarray(yaw, float), 2 * np.pi)
+
+
+def attitude_error(q_est, q_true):
+    """Small-angle attitude error phi (rad), shape (..., 3), in the reference frame a of q_ab.
+
+    Defined by C_est = (I - [phi x]) C_true (the phi-angle convention of Titterton & Weston):
+    phi = rotation vector of q_true * conj(q_est) expressed in frame a.
+    """
+    return quat_to_rotvec(quat_mul(q_true, quat_conj(q_est)))

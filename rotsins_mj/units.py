@@ -1,0 +1,19 @@
+"""Engineering units <-> SI, in one place.
+
+Everything inside the package is SI (rad, rad/s, m, m/s, m/s^2, s). Engineering units appear only
+at the edges (scenario files, reports, plots) and are converted with the constants below:
+multiply an engineering value by the constant to get SI, divide an SI value to get engineering.
+"""
+
+import math
+
+DEG = math.pi / 180.0                 #: degree -> rad
+ARCMIN = DEG / 60.0                   #: arc minute -> rad
+ARCSEC = DEG / 3600.0                 #: arc second -> rad
+HOUR = 3600.0                         #: hour -> s
+DEG_PER_H = DEG / HOUR                #: deg/h -> rad/s
+DEG_PER_SQRT_H = DEG / math.sqrt(HOUR)  #: deg/sqrt(h) -> rad/sqrt(s)
+G0 = 9.80665                          #: standard gravity, for "g" and "micro-g" specs only
+MICRO_G = 1e-6 * G0                   #: micro-g -> m/s^2
+PPM = 1e-6                            #: parts per million -> 1
+NMI = 1852.0                          #: nautical mile -> m
