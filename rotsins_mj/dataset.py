@@ -1,0 +1,103 @@
+"""HDF5 datasets: streaming writer (temporary name, renamed when complete) and reader.
+
+Layout (schema_version 1; frames and units as in :mod:`rotsins_mj.stream`):
+
+    /time                    (N+1,)    s, epoch i at i / imu_rate
+    /imu_ideal/dtheta        (N, 3)    rad, s-frame, row k over [time[k], time[k+1]]
+    /imu_ideal/dvel          (N, 3)    m/s, s-frame
+    /truth/q_ns, /truth/q_nb (N+1, 4)  w-first, s->n and b->n, n = ENU at the IMU
+    /truth/vel_enu           (N+1, 3)  m/s
+    /truth/lla               (N+1, 3)  rad, rad, m
+    /truth/turntable_angle   (N+1,)    rad
+    /truth/mount             (N+1, 6)  m (x, y, z slides), rad (x, y, z hinges)
+    attributes: schema_version, scenario_toml, scenario_name, seed, imu_rate_hz,
+    physics_rate_hz, latitude_rad, longitude_rad, height_m, rotsins_version, mujoco_version
+"""
+
+import os
+from pathlib import Path
+
+import h5py
+import mujoco
+import numpy as np
+
+from . import __version__
+from .userror import UserError
+
+SCHEMA_VERSION = 1
+_ROWS_PER_CHUNK = 8192
+_TRUTH = {"q_ns": 4, "q_nb": 4, "vel_enu": 3, "lla": 3, "turntable_angle": 0, "mount": 6}
+
+
+def _create(group, name, n, width):
+    shape = (n,) if width == 0 else (n, width)
+    chunks = (min(n, _ROWS_PER_CHUNK),) + shape[1:] if n else None
+    return group.create_dataset(name, shape=shape, dtype="f8", chunks=chunks,
+                                compression="gzip" if n else None, compression_opts=1 if n else None,
+                                shuffle=bool(n))
+
+
+class DatasetWriter:
+    """Write a run to ``path`` chunk by chunk; the file appears under its name only when complete.
+
+    Use as a context manager; ``write(chunk)`` takes IdealChunks in order. On an exception the
+    temporary file is removed.
+    """
+
+    def __init__(self, path, scenario, seed):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(self.path.name + ".part")
+        self.sc = scenario
+        n = scenario.n_epochs
+        try:
+            self.f = h5py.File(self.tmp, "w")
+        except OSError as exc:
+            reason = exc.strerror or str(exc).split(":")[-1].strip()
+            raise UserError(f"{self.path}: cannot write the output file ({reason})") from None
+        f = self.f
+        f.attrs.update(schema_version=SCHEMA_VERSION, scenario_toml=scenario.to_toml(),
+                       scenario_name=scenario.name, seed=-1 if seed is None else int(seed),
+                       imu_rate_hz=scenario.imu_rate, physics_rate_hz=scenario.physics_rate,
+                       latitude_rad=scenario.latitude, longitude_rad=scenario.longitude,
+                       height_m=scenario.height, rotsins_version=__version__,
+                       mujoco_version=mujoco.__version__)
+        t = f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
+                             chunks=(min(n + 1, _ROWS_PER_CHUNK),), compression="gzip", compression_opts=1)
+        t.attrs["units"] = "s"
+        g = f.create_group("imu_ideal")
+        self.imu = {k: _create(g, k, n, 3) for k in ("dtheta", "dvel")}
+        g = f.create_group("truth")
+        self.truth = {k: _create(g, k, n + 1, w) for k, w in _TRUTH.items()}
+
+    def write(self, chunk):
+        i, n = chunk.imu.i0, len(chunk.imu)
+        self.imu["dtheta"][i:i + n] = chunk.imu.dtheta
+        self.imu["dvel"][i:i + n] = chunk.imu.dvel
+        tr = chunk.truth
+        for k, ds in self.truth.items():
+            ds[tr.i0:tr.i0 + len(tr)] = getattr(tr, k)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        self.f.close()
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+        return False
+
+
+def check_writable(path):
+    """Fail early, before any physics, if ``path`` cannot be written; create its directory."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{path}: is a directory, not an output file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write the output file (cannot create {path.parent}: "
+                        f"{exc.strerror})") from None
+    if not os.access(path.parent, os.W_OK):
+        raise UserError(f"{path}: cannot write the output file (directory {path.parent} is not writable)")

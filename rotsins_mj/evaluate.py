@@ -1,0 +1,61 @@
+"""Navigation against truth: errors in SI (rad, m/s, m), and running maxima over a stream.
+
+Attitude error phi (rad) is the small-angle vector of C_est = (I - [phi x]) C_true in the ENU
+frame: phi_E, phi_N are the level (tilt) errors, phi_U the heading error. Position error is north
+and east metres on the local meridian and parallel.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .earth import radii
+from .rotations import attitude_error
+
+
+@dataclass
+class Errors:
+    """Errors at epochs i0 ..: att (n, 3) rad, vel (n, 3) m/s, pos_ne (n, 2) north/east m."""
+
+    i0: int
+    att: np.ndarray
+    vel: np.ndarray
+    pos_ne: np.ndarray
+
+
+def errors(nav, truth, q_true):
+    """Errors of a NavOutput against the Truth rows of the same epochs; ``q_true`` selects the
+    truth attitude the navigated frame is compared with (truth.q_ns or truth.q_nb)."""
+    j = nav.i0 - truth.i0
+    sl = slice(j, j + len(nav))
+    lat = truth.lla[sl, 0]
+    r_m, r_n = radii(lat)
+    d = nav.lla - truth.lla[sl]
+    pos = np.stack([d[:, 0] * (r_m + truth.lla[sl, 2]), d[:, 1] * (r_n + truth.lla[sl, 2]) * np.cos(lat)], -1)
+    return Errors(nav.i0, attitude_error(nav.q, q_true[sl]), nav.vel_enu - truth.vel_enu[sl], pos)
+
+
+@dataclass
+class RunningMax:
+    """Maximum absolute errors over a stream, and their history decimated to ``every`` epochs."""
+
+    every: int = 200
+    att: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    pos_ne: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    pos_h: float = 0.0
+    history: list = field(default_factory=list)
+
+    def add(self, e):
+        self.att = np.maximum(self.att, np.abs(e.att).max(0))
+        self.vel = np.maximum(self.vel, np.abs(e.vel).max(0))
+        self.pos_ne = np.maximum(self.pos_ne, np.abs(e.pos_ne).max(0))
+        self.pos_h = max(self.pos_h, float(np.hypot(*e.pos_ne.T).max()))
+        idx = np.arange(e.i0, e.i0 + len(e.att))
+        keep = idx % self.every == 0
+        if keep.any():
+            self.history.append(np.column_stack([idx[keep], e.att[keep], e.vel[keep], e.pos_ne[keep]]))
+
+    def series(self):
+        """(epoch, phi_E, phi_N, phi_U, vE, vN, vU, dN, dE) rows of the decimated history."""
+        return np.concatenate(self.history) if self.history else np.empty((0, 9))

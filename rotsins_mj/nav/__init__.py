@@ -1,0 +1,1 @@
+"""Navigation: the strapdown core and, built on it, the computation schemes."""

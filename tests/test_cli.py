@@ -1,0 +1,116 @@
+"""Acceptance 4 and 5 of the core pipeline: the dataset command, and bad input.
+
+The command runs as a user runs it: the installed ``rotsins`` entry point in a subprocess.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from rotsins_mj.model import DEFAULT_MODEL
+
+ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
+
+
+def rotsins(*args, cwd=None):
+    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_dataset_half_hour(tmp_path):
+    out = tmp_path / "run.h5"
+    r = rotsins("dataset", "swing-four-position", "--hours", 0.5, "--out", out, "--seed", 7, "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "run.h5.part").exists()
+    n = 1800 * 200
+    with h5py.File(out) as f:
+        assert f["time"].shape == (n + 1,)
+        np.testing.assert_array_equal(f["time"][[0, 1, n]], [0.0, 1 / 200, 1800.0])
+        assert f["imu_ideal/dtheta"].shape == (n, 3) and f["imu_ideal/dvel"].shape == (n, 3)
+        for k, w in (("q_ns", 4), ("q_nb", 4), ("vel_enu", 3), ("lla", 3)):
+            assert f["truth/" + k].shape == (n + 1, w)
+        assert f["truth/turntable_angle"].shape == (n + 1,)
+        q = f["truth/q_ns"][::1000]
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-14)
+        a = f.attrs
+        assert a["seed"] == 7 and a["imu_rate_hz"] == 200 and a["scenario_name"] == "swing-four-position"
+        np.testing.assert_allclose([a["latitude_rad"], a["longitude_rad"]], np.deg2rad([30.0, 110.0]))
+        assert "duration_h = 0.5" in a["scenario_toml"] and a["rotsins_version"] and a["mujoco_version"]
+        # the turntable really visits the four positions, the swing really swings
+        ang = np.rad2deg(f["truth/turntable_angle"][::200])
+        for target in (0.0, 180.0, 270.0, 90.0):
+            assert np.abs(ang - target).min() < 0.01
+        assert np.ptp(f["imu_ideal/dvel"][:, 0]) > 1e-3
+
+
+def _bad(tmp_path, text):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    return p
+
+
+BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_deg = 110.0\n'
+
+
+@pytest.mark.parametrize("case, text, needle", [
+    ("unknown key", BASE + "[rates]\nimu_hzz = 200\n", "unknown key 'rates.imu_hzz'"),
+    ("negative rate", BASE + "[rates]\nimu_hz = -200\n", "'rates.imu_hz' = -200 is out of range: allowed [1, 2000]"),
+    ("missing MJCF", BASE + '[physics]\nmodel = "no_such_model.xml"\n', "'physics.model' = 'no_such_model.xml': MJCF model file not found"),
+    ("broken MJCF", BASE + '[physics]\nmodel = "BROKEN"\n', "MJCF does not compile"),
+    ("wrong type", BASE + '[turntable]\nrate_dps = "fast"\n', "'turntable.rate_dps' must be float"),
+    ("bad choice", BASE + '[turntable]\nscheme = "spin"\n', "'turntable.scheme' = 'spin' is not allowed"),
+])
+def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
+    broken = tmp_path / "broken.xml"
+    broken.write_text(DEFAULT_MODEL.read_text().replace("</worldbody>", "<body><joint type='bogus'/></body></worldbody>"))
+    p = _bad(tmp_path, text.replace("BROKEN", str(broken)))
+    out = tmp_path / "out.h5"
+    r = rotsins("dataset", p, "--out", out, "--quiet")
+    assert r.returncode == 2, (case, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    at_fault = broken if case == "broken MJCF" else p          # the line names the file at fault
+    assert needle in lines[0] and str(at_fault) in lines[0], lines[0]
+    assert not out.exists() and not Path(str(out) + ".part").exists()
+
+
+@pytest.mark.parametrize("where", ["a_file/out.h5", "."])
+def test_unwritable_output_is_one_line_and_no_file(tmp_path, where):
+    (tmp_path / "a_file").write_text("a regular file cannot hold an output file")
+    out = tmp_path / where
+    r = rotsins("dataset", "swing-four-position", "--hours", 0.01, "--out", out, "--quiet")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and ("cannot write" in lines[0] or "is a directory" in lines[0]), r.stderr
+    assert str(out) in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_unknown_scenario_name_lists_the_builtins():
+    r = rotsins("dataset", "swing-four-positions", "--out", "x.h5")
+    assert r.returncode == 2 and "built-in: static-reversal, swing-four-position, swing-no-rotation" in r.stderr
+
+
+def test_scenarios_lists_builtins():
+    r = rotsins("scenarios")
+    assert r.returncode == 0
+    names = [line.split()[0] for line in r.stdout.splitlines()]
+    assert names == ["static-reversal", "swing-four-position", "swing-no-rotation"]
+
+
+def _peak_rss_mb(tmp_path, hours):
+    code = ("import resource, sys; from rotsins_mj.cli import main; r = main(sys.argv[1:]); "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0); sys.exit(r)")
+    r = subprocess.run([sys.executable, "-c", code, "dataset", "swing-four-position", "--hours", str(hours),
+                        "--out", str(tmp_path / f"m{hours}.h5"), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return float(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_memory_is_independent_of_run_length(tmp_path):
+    short, long = _peak_rss_mb(tmp_path, 0.5), _peak_rss_mb(tmp_path, 2.0)
+    assert long < 1.2 * short, (short, long)

@@ -1,0 +1,54 @@
+"""WGS-84 and rotation helpers against published values and exact identities."""
+
+import numpy as np
+
+from rotsins_mj import earth, rotations as rot
+
+
+def test_normal_gravity_published_values():
+    # WGS-84 (NIMA TR8350.2): 9.7803253359 at the equator, 9.8321849378 at the poles; eq. 4-1 with
+    # the report's tabulated k = 0.00193185265241 and e^2 = 0.00669437999013 at 45 deg;
+    # free-air gradient about -3.0877e-6 /s^2 at 45 deg
+    np.testing.assert_allclose(earth.gravity(0.0, 0.0), 9.7803253359, rtol=1e-12)
+    np.testing.assert_allclose(earth.gravity(np.pi / 2, 0.0), 9.8321849378, rtol=1e-12)
+    tr8350 = 9.7803253359 * (1 + 0.00193185265241 * 0.5) / np.sqrt(1 - 0.00669437999013 * 0.5)
+    np.testing.assert_allclose(earth.gravity(np.pi / 4, 0.0), tr8350, rtol=1e-11)
+    grad = (earth.gravity(np.pi / 4, 100.0) - earth.gravity(np.pi / 4, 0.0)) / 100.0
+    np.testing.assert_allclose(grad, -3.0877e-6, rtol=2e-3)
+
+
+def test_geodetic_round_trip():
+    rng = np.random.default_rng(0)
+    lat = rng.uniform(-1.4, 1.4, 100)
+    lon = rng.uniform(-3.1, 3.1, 100)
+    h = rng.uniform(-100, 9000, 100)
+    lat2, lon2, h2 = earth.ecef_to_lla(earth.lla_to_ecef(lat, lon, h))
+    assert np.abs(lat2 - lat).max() < 1e-14 and np.abs(lon2 - lon).max() < 1e-14
+    assert np.abs(h2 - h).max() < 1e-8
+
+
+def test_local_tangent_is_enu_at_origin():
+    lt = earth.LocalTangent(0.5, 1.9, 10.0)
+    np.testing.assert_allclose(lt.lla(np.zeros(3)), [0.5, 1.9, 10.0], atol=1e-9)
+    np.testing.assert_allclose(lt.C_nw(0.5, 1.9), np.eye(3), atol=1e-15)
+    # 1 km north: latitude up by 1000 / (R_M + h), the local level tilted by the same angle about east
+    lat, lon, h = lt.lla(np.array([0.0, 1000.0, 0.0]))
+    r_m, _ = earth.radii(0.5)
+    np.testing.assert_allclose(lat - 0.5, 1000.0 / (r_m + 10.0), rtol=1e-6)
+
+
+def test_quaternion_dcm_euler_identities():
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(500, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q *= np.sign(q[:, :1])
+    C = rot.quat_to_dcm(q)
+    np.testing.assert_allclose(C @ np.swapaxes(C, -1, -2), np.broadcast_to(np.eye(3), C.shape), atol=1e-15)
+    np.testing.assert_allclose(rot.dcm_to_quat(C), q, atol=1e-15)
+    np.testing.assert_allclose(rot.quat_to_dcm(rot.quat_mul(q, q[::-1])), C @ C[::-1], atol=1e-14)
+    phi = rng.normal(size=(50, 3)) * 0.7
+    np.testing.assert_allclose(rot.quat_to_rotvec(rot.rotvec_to_quat(phi)), phi, atol=1e-14)
+    r, p, y = 0.3, -0.2, 2.5
+    np.testing.assert_allclose(rot.dcm_to_euler(rot.euler_to_dcm(r, p, y)), (r, p, y), atol=1e-15)
+    # the gimbal order: a pure yaw of +10 deg (counter-clockwise) is a heading of 350 deg
+    np.testing.assert_allclose(rot.heading(np.deg2rad(10.0)), np.deg2rad(350.0))

@@ -1,0 +1,118 @@
+"""The ideal IMU against analytic cases: a static base, a constant-rate spin with lever arm, and
+independence of the result from the chunking of the stream."""
+
+import numpy as np
+import pytest
+
+from rotsins_mj import earth, scenario
+from rotsins_mj.model import DEFAULT_MODEL
+from rotsins_mj.pipeline import ideal_stream
+from rotsins_mj.rotations import quat_to_dcm
+
+SITE = {"latitude_deg": 30.0, "longitude_deg": 110.0, "height_m": 50.0}
+
+
+def _collect(sc, chunk=1000):
+    chunks = list(ideal_stream(sc, chunk=chunk))
+    cat = lambda get: np.concatenate([get(c) for c in chunks])
+    imu = {k: cat(lambda c: getattr(c.imu, k)) for k in ("dtheta", "dvel")}
+    truth = {k: cat(lambda c: getattr(c.truth, k)) for k in ("q_ns", "lla", "turntable_angle", "vel_enu")}
+    return imu, truth
+
+
+def test_static_base_reads_earth_rate_and_gravity():
+    """Acceptance 1: swing table and turntable still, mount settled: w = C_sn w_ie^n and
+    f = C_sn (0, 0, g) to 1e-8 relative. Budget: a settled mount moves by < 1e-12 m, rounding of
+    the increments is 1e-16 relative; 1e-8 leaves room only for a wrong frame, sign or constant."""
+    sc = scenario.from_dict({"name": "static", "duration_h": 0.005, "site": SITE,
+                             "turntable": {"scheme": "parked", "angle_deg": 37.0}})
+    imu, tr = _collect(sc)
+    T = 1.0 / sc.imu_rate
+    C_sn = np.swapaxes(quat_to_dcm(tr["q_ns"][1:]), -1, -2)
+    lat, h = tr["lla"][1:, 0], tr["lla"][1:, 2]
+    w_exp = (C_sn @ earth.omega_ie_n(lat)[..., None])[..., 0]
+    f_exp = (C_sn @ np.stack([0 * lat, 0 * lat, earth.gravity(lat, h)], -1)[..., None])[..., 0]
+    assert np.abs(imu["dtheta"] / T - w_exp).max() < 1e-8 * earth.OMEGA_IE
+    assert np.abs(imu["dvel"] / T - f_exp).max() < 1e-8 * earth.gravity(lat[0], h[0])
+    # the reading is the gyrocompass one: the horizontal Earth rate points north
+    C_ns = quat_to_dcm(tr["q_ns"][1:])
+    w_n = (C_ns @ (imu["dtheta"] / T)[..., None])[..., 0]
+    np.testing.assert_allclose(w_n.mean(0), [0.0, earth.OMEGA_IE * np.cos(lat[0]), earth.OMEGA_IE * np.sin(lat[0])],
+                               atol=1e-8 * earth.OMEGA_IE)
+
+
+IMU_INERTIAL = '<inertial pos="0.01 0.005 0" mass="6.0"'
+
+
+def _spin(model_path):
+    sc = scenario.from_dict({"name": "spin", "duration_h": 0.05, "site": SITE,
+                             "physics": {"model": str(model_path)},
+                             "turntable": {"scheme": "reversal", "span_deg": 3600.0, "rate_dps": 6.0,
+                                           "accel_dps2": 10.0}})
+    imu, tr = _collect(sc)
+    T = 1.0 / sc.imu_rate
+    sl = slice(60 * sc.imu_rate, 170 * sc.imu_rate)       # steady spin, start transient decayed
+    rate = np.diff(tr["turntable_angle"])[sl] / T
+
+    def mean_over_interval(vec_n):
+        """s-frame components of an n-frame vector field, averaged over each interval (the mean of
+        its two ends: the increments are interval integrals, and the s-frame turns by w T)."""
+        C_sn = np.swapaxes(quat_to_dcm(tr["q_ns"]), -1, -2)
+        v_s = (C_sn @ vec_n[..., None])[..., 0]
+        return (0.5 * (v_s[:-1] + v_s[1:]))[sl]
+
+    lat, h = tr["lla"][:, 0], tr["lla"][:, 2]
+    w_ie_s = mean_over_interval(earth.omega_ie_n(lat))
+    g_s = mean_over_interval(np.stack([0 * lat, 0 * lat, earth.gravity(lat, h)], -1))
+    v_s = mean_over_interval(tr["vel_enu"])
+    tilt = quat_to_dcm(tr["q_ns"][1:][sl])[:, :2, 2]       # horizontal part of the IMU's z axis in n
+    return (rate, imu["dtheta"][sl] / T - w_ie_s, imu["dvel"][sl] / T - g_s - 2.0 * np.cross(w_ie_s, v_s),
+            tilt)
+
+
+def test_constant_rate_spin_with_lever_arm(tmp_path):
+    """Turntable spinning at 6 deg/s on a still table, IMU balanced on the rotor axis: the s-frame
+    rate is the rotor rate about z plus the Earth rate, and the horizontal specific force is the
+    centripetal -w^2 r of the site's lever arm r = (0.05, 0.02) m (from the MJCF). Budget: the
+    mount's sag and its twist under the drive's friction are constant (no rate); the Coriolis term
+    2 w_ie x v (8e-7 m/s^2) is removed; what is left is below 1e-10 rad/s and 1e-8 m/s^2."""
+    text = DEFAULT_MODEL.read_text()
+    assert IMU_INERTIAL in text
+    balanced = tmp_path / "balanced.xml"
+    balanced.write_text(text.replace(IMU_INERTIAL, '<inertial pos="0 0 0" mass="6.0"'))
+    rate, w, f, _ = _spin(balanced)
+    np.testing.assert_allclose(rate, np.deg2rad(6.0), rtol=1e-6)
+    assert np.abs(w[:, 2] - rate).max() < 1e-10
+    assert np.abs(w[:, :2]).max() < 1e-10
+    np.testing.assert_allclose(f[:, :2], -rate[:, None] ** 2 * np.array([0.05, 0.02]), atol=1e-8)
+    assert np.abs(f[:, 2]).max() < 1e-8
+
+
+def test_rotor_imbalance_cones_the_imu():
+    """The shipped IMU block has its centre of mass 1.1 cm off the rotor axis: gravity's moment
+    tilts the compliant mount (about 14 arcsec) in a direction turning with the rotor, so the IMU
+    cones: the s-frame sees a steady horizontal rate equal to the tilt amplitude times the rotor
+    rate. Real physics that the encoder cannot see (the servo-held gimbals give way a little too).
+    Checked against the truth attitude: the precessing part of the IMU z axis's tilt over whole
+    turns, times the rotor rate, within 1 % (the rate also carries the tilt's small nutation)."""
+    rate, w, _, tilt = _spin(DEFAULT_MODEL)
+    turns = int(len(rate) * np.deg2rad(6.0) / 200.0 / (2 * np.pi))
+    n = int(round(turns * 2 * np.pi / np.deg2rad(6.0) * 200.0))
+    precessing = tilt[:n] - tilt[:n].mean(0)
+    amplitude = np.sqrt(2.0 * (precessing ** 2).sum(1).mean() / 2.0)
+    coning = np.hypot(w[:n, 0], w[:n, 1])
+    assert amplitude > 3e-5                               # about 14 arcsec: the effect is there
+    np.testing.assert_allclose(coning.mean(), amplitude * np.deg2rad(6.0), rtol=0.01)
+    assert coning.std() < 0.05 * coning.mean()
+
+
+@pytest.mark.parametrize("chunk", [333, 4000])
+def test_stream_is_independent_of_chunking(chunk):
+    """The windowed splines agree with one another to rounding: the chunk size is invisible.
+    Budget: the spline solve rounds at eps |q| ~ 2e-16 rad, seen in an increment as about
+    eps |q| T / dt ~ 1e-15 rad (1e-13 m/s for the velocity increments)."""
+    sc = scenario.load("swing-four-position", hours=0.01)
+    ref, _ = _collect(sc, chunk=1000)
+    got, _ = _collect(sc, chunk=chunk)
+    np.testing.assert_allclose(got["dtheta"], ref["dtheta"], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got["dvel"], ref["dvel"], rtol=0, atol=1e-13)
