@@ -17,14 +17,14 @@ def _cmd_scenarios(args):
 def _cmd_dataset(args):
     from . import scenario
     from .dataset import DatasetWriter, check_writable
-    from .pipeline import ideal_stream, open_rig
+    from .pipeline import error_models, measured_stream
 
     sc = scenario.load(args.scenario, hours=args.hours)
     check_writable(args.out)
-    rig = open_rig(sc)
+    models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
-    with DatasetWriter(args.out, sc, args.seed) as w:
-        for chunk in ideal_stream(sc, rig, progress=not args.quiet):
+    with DatasetWriter(args.out, sc, args.seed, models) as w:
+        for chunk in measured_stream(sc, models, progress=not args.quiet):
             w.write(chunk)
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "
@@ -41,6 +41,13 @@ def _positive_hours(text):
     return h
 
 
+def _error_term(text):
+    from .errors import TERMS
+    if text not in TERMS:
+        raise argparse.ArgumentTypeError(f"--off {text}: not an error term (allowed: {', '.join(TERMS)})")
+    return text
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="rotsins", description="Rotation-modulated RLG SINS simulated with MuJoCo.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -51,6 +58,9 @@ def build_parser():
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
     s.add_argument("--out", required=True, help="output HDF5 file (written as FILE.part, renamed when complete)")
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw (recorded in the file)")
+    s.add_argument("--ideal", action="store_true", help="switch every error term off")
+    s.add_argument("--off", action="append", default=[], type=_error_term, metavar="TERM",
+                   help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_dataset)
     return p

@@ -10,8 +10,19 @@ Layout (schema_version 1; frames and units as in :mod:`rotsins_mj.stream`):
     /truth/lla               (N+1, 3)  rad, rad, m
     /truth/turntable_angle   (N+1,)    rad
     /truth/mount             (N+1, 6)  m (x, y, z slides), rad (x, y, z hinges)
-    attributes: schema_version, scenario_toml, scenario_name, seed, imu_rate_hz,
-    physics_rate_hz, latitude_rad, longitude_rad, height_m, rotsins_version, mujoco_version
+    /truth/drive             (N+1,)    rad, turntable drive's commanded angle perturbation
+    /imu/dtheta, /imu/dvel   (N, 3)    measured increments, as /imu_ideal
+    /encoder/angle           (N+1,)    rad, measured rotor angle at each epoch
+    /errors/{gyro,accel}/bias          (N, 3)  rad/s or m/s^2, the slowly varying bias realized
+    /errors/{gyro,accel}/white         (N, 3)  rad or m/s, white increment noise realized
+    /errors/{gyro,accel}/quantization  (N, 3)  rad or m/s, quantized minus unquantized output
+    /errors/{gyro,accel}/matrix        (3, 3)  I + scale factors + misalignment, per run
+    /errors/{gyro,accel}/scale_asym    (3,)    asymmetric scale factor, per run
+    /errors/{gyro,accel}/bias_fixed    (3,)    constant + turn-on bias, per run
+    /errors/encoder/error    (N+1,)    rad, measured minus true rotor angle
+    attributes: schema_version, scenario_toml (errors switched off already zeroed in
+    errors_toml), errors_toml, scenario_name, seed, imu_rate_hz, physics_rate_hz, latitude_rad,
+    longitude_rad, height_m, rotsins_version, mujoco_version
 """
 
 import os
@@ -20,13 +31,15 @@ from pathlib import Path
 import h5py
 import mujoco
 import numpy as np
+import tomli_w
 
 from . import __version__
 from .userror import UserError
 
 SCHEMA_VERSION = 1
 _ROWS_PER_CHUNK = 8192
-_TRUTH = {"q_ns": 4, "q_nb": 4, "vel_enu": 3, "lla": 3, "turntable_angle": 0, "mount": 6}
+_TRUTH = {"q_ns": 4, "q_nb": 4, "vel_enu": 3, "lla": 3, "turntable_angle": 0, "mount": 6, "drive": 0}
+_PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
 
 
 def _create(group, name, n, width):
@@ -40,11 +53,11 @@ def _create(group, name, n, width):
 class DatasetWriter:
     """Write a run to ``path`` chunk by chunk; the file appears under its name only when complete.
 
-    Use as a context manager; ``write(chunk)`` takes IdealChunks in order. On an exception the
-    temporary file is removed.
+    Use as a context manager; ``write(chunk)`` takes MeasuredChunks in order. On an exception the
+    temporary file is removed. ``models`` are the run's pipeline.ErrorModels.
     """
 
-    def __init__(self, path, scenario, seed):
+    def __init__(self, path, scenario, seed, models):
         self.path = Path(path)
         self.tmp = self.path.with_name(self.path.name + ".part")
         self.sc = scenario
@@ -60,7 +73,7 @@ class DatasetWriter:
                        imu_rate_hz=scenario.imu_rate, physics_rate_hz=scenario.physics_rate,
                        latitude_rad=scenario.latitude, longitude_rad=scenario.longitude,
                        height_m=scenario.height, rotsins_version=__version__,
-                       mujoco_version=mujoco.__version__)
+                       mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(models.resolved))
         t = f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
                              chunks=(min(n + 1, _ROWS_PER_CHUNK),), compression="gzip", compression_opts=1)
         t.attrs["units"] = "s"
@@ -68,14 +81,27 @@ class DatasetWriter:
         self.imu = {k: _create(g, k, n, 3) for k in ("dtheta", "dvel")}
         g = f.create_group("truth")
         self.truth = {k: _create(g, k, n + 1, w) for k, w in _TRUTH.items()}
+        g = f.create_group("imu")
+        self.meas = {k: _create(g, k, n, 3) for k in ("dtheta", "dvel")}
+        self.encoder = _create(f.create_group("encoder"), "angle", n + 1, 0)
+        e = f.create_group("errors")
+        self.realized = {k: _create(e, k, n, 3) for k in _PER_INTERVAL}
+        self.realized["encoder/error"] = _create(e, "encoder/error", n + 1, 0)
+        for k, v in models.sensors.per_run().items():
+            e.create_dataset(k, data=v)
 
     def write(self, chunk):
-        i, n = chunk.imu.i0, len(chunk.imu)
-        self.imu["dtheta"][i:i + n] = chunk.imu.dtheta
-        self.imu["dvel"][i:i + n] = chunk.imu.dvel
-        tr = chunk.truth
+        ideal, tr = chunk.ideal.imu, chunk.ideal.truth
+        i, n = ideal.i0, len(ideal)
+        for k in ("dtheta", "dvel"):
+            self.imu[k][i:i + n] = getattr(ideal, k)
+            self.meas[k][i:i + n] = getattr(chunk.imu, k)
+        rows = slice(tr.i0, tr.i0 + len(tr))
         for k, ds in self.truth.items():
-            ds[tr.i0:tr.i0 + len(tr)] = getattr(tr, k)
+            ds[rows] = getattr(tr, k)
+        self.encoder[rows] = chunk.encoder
+        for k, ds in self.realized.items():
+            ds[rows if k.startswith("encoder") else slice(i, i + n)] = chunk.realized[k]
 
     def __enter__(self):
         return self

@@ -56,10 +56,11 @@ class IdealImu:
         buf, buf_k0 = None, None
         i = 0
         for blk in blocks:
+            cols = np.column_stack([blk.qpos, blk.drive])      # the drive rides along, unsplined
             if buf is None:
-                buf, buf_k0 = blk.qpos, blk.k0
+                buf, buf_k0 = cols, blk.k0
             else:
-                buf = np.concatenate([buf, blk.qpos])
+                buf = np.concatenate([buf, cols])
             while i < n_total:
                 n = min(self.chunk, n_total - i)
                 lo, hi = i * sub - M, (i + n) * sub + M
@@ -74,6 +75,7 @@ class IdealImu:
 
     def _chunk(self, i0, n, window):
         sub, dt, M = self.sub, self.dt, MARGIN
+        drive, window = window[:, -1], window[:, :-1]
         spline = CubicSpline(np.arange(len(window)) * dt, window, axis=0, bc_type="not-a-knot")
         c = spline.c[:, M:M + n * sub]                     # (4, n*sub, nq): the chunk's steps
         u = (0.5 * (1.0 + _GL_X) * dt)[None, :, None]      # node offsets within a step
@@ -93,10 +95,10 @@ class IdealImu:
         first = 0 if i0 == 0 else 1                          # epoch 0 travels with chunk 0
         knots = M + np.arange(first, n + 1) * sub
         qk = np.stack([window[knots], spline(knots * dt, 1)])
-        truth = self._truth(i0 + first, qk)
+        truth = self._truth(i0 + first, qk, drive[knots])
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
 
-    def _truth(self, i0, qk):
+    def _truth(self, i0, qk, drive):
         R, p = self.imu_chain.pose(qk, order=1)
         Rb, _ = self.vehicle_chain.pose(qk[:1], order=0)
         lat, lon, h = self.earth.lla(p[0])
@@ -109,4 +111,5 @@ class IdealImu:
             lla=np.stack([lat, lon, h], axis=-1),
             turntable_angle=qk[0][:, self.rig.qadr_turntable].copy(),
             mount=qk[0][:, self.rig.qadr_mount].copy(),
+            drive=drive,
         )

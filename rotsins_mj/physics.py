@@ -22,20 +22,27 @@ class DivergedError(UserError):
     """The simulation blew up (a model or step-size problem, reported to the user in one line)."""
 
 
-def controls(scenario, rig, k):
-    """Servo commands for physics steps k (int array): ctrl (len(k), nu).
+def controls(scenario, rig, k, drive=None):
+    """Servo commands for consecutive physics steps k (int array): ctrl (len(k), nu), and the
+    drive's angle perturbation (len(k),) that went into the turntable command.
 
-    Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate.
+    Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate;
+    ``drive`` (a TurntableDrive) adds the turntable's rate instability.
     """
-    t = np.asarray(k, dtype=np.int64) / scenario.physics_rate
+    k = np.asarray(k, dtype=np.int64)
+    t = k / scenario.physics_rate
     ctrl = np.zeros((len(t), rig.model.nu))
     profiles = (scenario.swing["azimuth"], scenario.swing["pitch"], scenario.swing["roll"],
                 scenario.turntable)
+    d_angle = np.zeros(len(t))
     for i, profile in enumerate(profiles):
         angle, rate = profile(t)
+        if profile is scenario.turntable and drive is not None:
+            d_angle, d_rate = drive.perturb(int(k[0]), rate)
+            angle, rate = angle + d_angle, rate + d_rate
         ctrl[:, rig.act_pos[i]] = angle
         ctrl[:, rig.act_vel[i]] = rate
-    return ctrl
+    return ctrl, d_angle
 
 
 def settle(rig, ctrl, seconds=3.0):
@@ -63,7 +70,7 @@ def _check(rig, qpos, k0, dt):
             "check the model's stiffness, damping and gains against the physics rate")
 
 
-def knots(scenario, rig, margin, block):
+def knots(scenario, rig, margin, block, drive=None):
     """Yield KnotBlocks covering knots -margin .. n_steps + margin.
 
     Knots before 0 are the settled rest state (the model is static there); the run proper has
@@ -72,8 +79,8 @@ def knots(scenario, rig, margin, block):
     m = rig.model
     dt = 1.0 / scenario.physics_rate
     m.opt.timestep = dt
-    data = settle(rig, controls(scenario, rig, [0])[0], scenario.settle)
-    yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0))
+    data = settle(rig, controls(scenario, rig, [0])[0][0], scenario.settle)
+    yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
@@ -83,13 +90,14 @@ def knots(scenario, rig, margin, block):
     k = 0
     while k < total:
         n = min(block, total - k)
-        ctrl = controls(scenario, rig, np.arange(k, k + n))
+        ctrl, d_angle = controls(scenario, rig, np.arange(k, k + n), drive)
         out, _ = rollout.rollout(m, data, state[None], ctrl[None])
         qpos = out[0, :, q0:q0 + m.nq]
         _check(rig, qpos, k + 1, dt)
         if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise DivergedError(f"{rig.path}: MuJoCo reported a bad acceleration (diverged) between "
                                 f"t = {k * dt:.3f} s and {(k + n) * dt:.3f} s")
-        yield KnotBlock(k + 1, qpos)
+        # the command of step k sets the reference at knot k + 1
+        yield KnotBlock(k + 1, qpos, d_angle)
         state = out[0, -1]
         k += n

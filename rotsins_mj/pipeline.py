@@ -1,29 +1,70 @@
-"""Wiring of the stages over chunks: scenario -> physics -> truth and ideal IMU.
+"""Wiring of the stages over chunks: scenario -> physics -> truth and ideal IMU -> errors.
 
-Later stages (errors, navigation, evaluation) attach to the same stream of IdealChunks.
+Later stages (navigation, evaluation) attach to the same stream of chunks.
 """
+
+from typing import NamedTuple
 
 from tqdm import tqdm
 
 from . import earth, physics
+from .disturbance import TurntableDrive, apply_wobble
+from .errors import SensorErrors, switched_off
 from .imu import MARGIN, IdealImu
 from .model import load_rig
+from .stream import Increments, MeasuredChunk
 
 CHUNK_EPOCHS = 4000          # IMU intervals per chunk: 20 s at 200 Hz, about 30 MB of work arrays
 
 
-def open_rig(scenario):
-    """The scenario's MJCF model with gravity set to WGS-84 normal gravity at its site."""
-    return load_rig(scenario.model_path, gravity=earth.gravity(scenario.latitude, scenario.height))
+def open_rig(scenario, errors=None):
+    """The scenario's MJCF model with gravity set to WGS-84 normal gravity at its site, and the
+    axis wobble of ``errors`` (a resolved [errors] table) built into it."""
+    rig = load_rig(scenario.model_path, gravity=earth.gravity(scenario.latitude, scenario.height))
+    if errors is not None:
+        apply_wobble(rig, errors["turntable"])
+    return rig
 
 
-def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False):
-    """Yield the scenario's IdealChunks in order, with a progress bar in simulated seconds if asked."""
+def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None):
+    """Yield the scenario's IdealChunks in order, with a progress bar in simulated seconds if asked.
+    ``drive`` (a TurntableDrive) puts the turntable's rate instability into the physics."""
     rig = rig or open_rig(scenario)
     ideal = IdealImu(scenario, rig, chunk)
-    blocks = physics.knots(scenario, rig, MARGIN, chunk * scenario.substeps)
+    blocks = physics.knots(scenario, rig, MARGIN, chunk * scenario.substeps, drive)
     with tqdm(total=round(scenario.duration), unit="sim s", disable=not progress, smoothing=0.1,
               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}, {rate_fmt}]") as bar:
         for c in ideal.run(blocks):
             bar.update(len(c.imu) / scenario.imu_rate)
             yield c
+
+
+class ErrorModels(NamedTuple):
+    """A run's error models: the resolved [errors] table (terms switched off zeroed), the
+    measurement errors, the turntable drive, and the rig with the axis wobble built in."""
+
+    resolved: dict
+    sensors: SensorErrors
+    drive: TurntableDrive
+    rig: object
+
+
+def error_models(scenario, seed, off=()):
+    """Build a run's ErrorModels; ``off`` names terms to switch off (errors.TERMS), or is "all"."""
+    resolved = switched_off(scenario.errors, off)
+    rig = open_rig(scenario, resolved)
+    drive = TurntableDrive(resolved["turntable"], seed, scenario.physics_rate, scenario.turntable_rate)
+    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate), drive, rig)
+
+
+def measured_stream(scenario, models, chunk=CHUNK_EPOCHS, progress=False):
+    """Yield MeasuredChunks: physics with the errors that enter it, then the measurement errors."""
+    sensors = models.sensors
+    for c in ideal_stream(scenario, models.rig, chunk, progress, models.drive):
+        dtheta, gyro = sensors.gyro.apply(c.imu.i0, c.imu.dtheta)
+        dvel, accel = sensors.accel.apply(c.imu.i0, c.imu.dvel)
+        encoder = sensors.encoder.read(c.truth.i0, c.truth.turntable_angle)
+        realized = {f"gyro/{k}": v for k, v in gyro.items()}
+        realized.update({f"accel/{k}": v for k, v in accel.items()})
+        realized["encoder/error"] = encoder - c.truth.turntable_angle
+        yield MeasuredChunk(c, Increments(c.imu.i0, dtheta, dvel), encoder, realized)

@@ -7,53 +7,19 @@ Engineering units in the file (deg, deg/s, h) are converted to SI here, with :mo
 Built-in scenarios are the TOML files in ``rotsins_mj/scenarios``; ``rotsins scenarios`` lists them.
 """
 
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import tomli_w
 
-from . import units
+from . import errors, units
 from .model import DEFAULT_MODEL, MODELS_DIR
 from .motion import Sinusoid, SwingProfile, TurntableSchedule
+from .schema import Key, ListOf, fail, validate
 from .userror import UserError
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
-REQUIRED = object()
-
-
-@dataclass(frozen=True)
-class Key:
-    """One scalar key: its type, default, allowed range (lo, hi; open or closed) or choices."""
-
-    kind: type
-    default: object = REQUIRED
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    choices: tuple = ()
-    doc: str = ""
-
-    def allowed(self):
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}]"
-
-
-@dataclass(frozen=True)
-class ListOf:
-    """A key holding a list of scalars (``item``) or of tables (``table``), length in [min_len, max_len]."""
-
-    item: Key | None = None
-    table: dict | None = None
-    default: object = REQUIRED
-    min_len: int = 0
-    max_len: int = 64
-
-
 _SINUSOID = {
     "amplitude_deg": Key(float, lo=0.0, hi=45.0, doc="amplitude, deg"),
     "period_s": Key(float, lo=0.5, hi=3600.0, doc="period, s"),
@@ -93,6 +59,7 @@ SCHEMA = {
         "accel_dps2": Key(float, 10.0, lo=0.0, hi=3600.0, lo_open=True, doc="peak angular acceleration, deg/s^2"),
         "dwell_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="dwell at each angle, s"),
     },
+    "errors": errors.SCHEMA,
 }
 
 
@@ -112,6 +79,8 @@ class Scenario:
     settle: float                   # s
     swing: dict                     # axis name -> SwingProfile
     turntable: TurntableSchedule
+    turntable_rate: float           # rad/s, the scheme's rotation rate (0 when parked)
+    errors: dict                    # the validated [errors] table (engineering units)
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -129,76 +98,21 @@ class Scenario:
         return tomli_w.dumps(self.resolved)
 
 
-def _fail(src, key, msg):
-    raise UserError(f"{src}: key '{key}' {msg}")
-
-
-def _check_scalar(src, key, spec, value):
-    if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if spec.kind is int and isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if not isinstance(value, spec.kind) or isinstance(value, bool) != (spec.kind is bool):
-        _fail(src, key, f"must be {spec.kind.__name__}, got {value!r}")
-    if spec.choices and value not in spec.choices:
-        _fail(src, key, f"= {value!r} is not allowed: {spec.allowed()}")
-    if spec.kind in (int, float):
-        if isinstance(value, float) and not math.isfinite(value):
-            _fail(src, key, f"= {value!r} is not finite: allowed {spec.allowed()}")
-        below = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
-        above = spec.hi is not None and value > spec.hi
-        if below or above:
-            _fail(src, key, f"= {value!r} is out of range: allowed {spec.allowed()}")
-    return value
-
-
-def _validate(src, schema, table, prefix=""):
-    if not isinstance(table, dict):
-        _fail(src, prefix.rstrip("."), f"must be a table, got {table!r}")
-    out = {}
-    for key in table:
-        if key not in schema:
-            allowed = ", ".join(prefix + k for k in schema)
-            raise UserError(f"{src}: unknown key '{prefix}{key}' (allowed here: {allowed})")
-    for key, spec in schema.items():
-        name = prefix + key
-        present = key in table
-        if isinstance(spec, dict):
-            out[key] = _validate(src, spec, table.get(key, {}), name + ".")
-            continue
-        if not present:
-            if spec.default is REQUIRED:
-                _fail(src, name, "is required")
-            out[key] = list(spec.default) if isinstance(spec, ListOf) else spec.default
-            continue
-        value = table[key]
-        if isinstance(spec, ListOf):
-            if not isinstance(value, list) or not spec.min_len <= len(value) <= spec.max_len:
-                _fail(src, name, f"must be a list of {spec.min_len} to {spec.max_len} items, got {value!r}")
-            if spec.table is not None:
-                out[key] = [_validate(src, spec.table, v, f"{name}[{i}].") for i, v in enumerate(value)]
-            else:
-                out[key] = [_check_scalar(src, f"{name}[{i}]", spec.item, v) for i, v in enumerate(value)]
-        else:
-            out[key] = _check_scalar(src, name, spec, value)
-    return out
-
-
 def _model_path(src, name):
     p = Path(name)
     if not p.is_absolute():
         p = MODELS_DIR / p
     if not p.is_file():
-        _fail(src, "physics.model", f"= {name!r}: MJCF model file not found at {p}")
+        fail(src, "physics.model", f"= {name!r}: MJCF model file not found at {p}")
     return p
 
 
 def from_dict(table, source="<dict>"):
     """Validate a parsed TOML table and build the :class:`Scenario`."""
-    r = _validate(source, SCHEMA, table)
+    r = validate(source, SCHEMA, table)
     rates = r["rates"]
     if rates["physics_hz"] % rates["imu_hz"]:
-        _fail(source, "rates.physics_hz", f"= {rates['physics_hz']} must be a whole multiple of "
+        fail(source, "rates.physics_hz", f"= {rates['physics_hz']} must be a whole multiple of "
               f"rates.imu_hz = {rates['imu_hz']}")
     sw = r["swing"]
     swing = {
@@ -209,7 +123,7 @@ def from_dict(table, source="<dict>"):
     tt = r["turntable"]
     rate, accel = tt["rate_dps"] * units.DEG, tt["accel_dps2"] * units.DEG
     if tt["scheme"] == "parked":
-        schedule = TurntableSchedule((tt["angle_deg"] * units.DEG,))
+        schedule, rate = TurntableSchedule((tt["angle_deg"] * units.DEG,)), 0.0
     elif tt["scheme"] == "reversal":
         schedule = TurntableSchedule((0.0, tt["span_deg"] * units.DEG), rate, accel, tt["dwell_s"])
     else:
@@ -220,7 +134,7 @@ def from_dict(table, source="<dict>"):
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=_model_path(source, r["physics"]["model"]), settle=r["physics"]["settle_s"],
-        swing=swing, turntable=schedule, source=source, resolved=r,
+        swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"], source=source, resolved=r,
     )
 
 

@@ -13,10 +13,12 @@ import numpy as np
 
 @dataclass
 class KnotBlock:
-    """MuJoCo joint positions at consecutive physics knots k0 .. k0 + n - 1: qpos (n, nq)."""
+    """MuJoCo joint positions at consecutive physics knots k0 .. k0 + n - 1: qpos (n, nq), and the
+    turntable drive's commanded angle perturbation (rate instability) at the same knots, drive (n,)."""
 
     k0: int
     qpos: np.ndarray
+    drive: np.ndarray
 
 
 @dataclass
@@ -29,6 +31,7 @@ class Truth:
     lla : (n, 3) latitude (rad), longitude (rad), ellipsoidal height (m).
     turntable_angle : (n,) rad, rotor joint angle (rotor relative to stator).
     mount : (n, 6) shock-absorber deflection, 3 slides (m) then 3 hinges (rad), in the case frame.
+    drive : (n,) rad, the turntable drive's commanded angle perturbation (rate instability).
     """
 
     i0: int
@@ -38,6 +41,7 @@ class Truth:
     lla: np.ndarray
     turntable_angle: np.ndarray
     mount: np.ndarray
+    drive: np.ndarray
 
     def __len__(self):
         return len(self.q_ns)
@@ -61,7 +65,19 @@ class Increments:
 
 @dataclass
 class IdealChunk:
-    """Ideal increments over intervals i0 .. i0 + n - 1 and the truth at epochs i0 + 1 .. i0 + n."""
+    """Ideal increments over intervals i0 .. i0 + n - 1 and the truth at epochs i0 + 1 .. i0 + n
+    (the first chunk's truth also holds epoch 0: ``truth.i0`` says where its rows start)."""
 
     imu: Increments
     truth: Truth
+
+
+@dataclass
+class MeasuredChunk:
+    """An IdealChunk with its measurements: the measured increments, the encoder angle (rad) at
+    the truth's epochs, and the realized error terms (name -> array, per interval or per epoch)."""
+
+    ideal: IdealChunk
+    imu: Increments
+    encoder: np.ndarray
+    realized: dict

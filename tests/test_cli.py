@@ -44,6 +44,19 @@ def test_dataset_half_hour(tmp_path):
         for target in (0.0, 180.0, 270.0, 90.0):
             assert np.abs(ang - target).min() < 0.01
         assert np.ptp(f["imu_ideal/dvel"][:, 0]) > 1e-3
+        # the recorded errors are the ground truth: measured = M x + k_asym |x| + b T + white + quant
+        T = 1 / 200
+        for kind, sensor in (("dtheta", "gyro"), ("dvel", "accel")):
+            x, y = f["imu_ideal/" + kind][:], f["imu/" + kind][:]
+            e = f["errors/" + sensor]
+            rebuilt = (x @ e["matrix"][:].T + e["scale_asym"][:] * np.abs(x) + e["bias"][:] * T
+                       + e["white"][:] + e["quantization"][:])
+            np.testing.assert_allclose(rebuilt, y, rtol=0, atol=1e-15 * np.abs(x).max() + 1e-18)
+            assert np.abs(y - x).max() > 0
+        np.testing.assert_allclose(f["encoder/angle"][:], f["truth/turntable_angle"][:] + f["errors/encoder/error"][:],
+                                   rtol=0, atol=1e-15)
+        # the preset's 10 arcsec once-per-revolution encoder error is there
+        np.testing.assert_allclose(np.abs(f["errors/encoder/error"][:]).max(), 10 * np.pi / 180 / 3600, rtol=0.01)
 
 
 def _bad(tmp_path, text):
@@ -62,6 +75,14 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
     ("broken MJCF", BASE + '[physics]\nmodel = "BROKEN"\n', "MJCF does not compile"),
     ("wrong type", BASE + '[turntable]\nrate_dps = "fast"\n', "'turntable.rate_dps' must be float"),
     ("bad choice", BASE + '[turntable]\nscheme = "spin"\n', "'turntable.scheme' = 'spin' is not allowed"),
+    ("negative noise density", BASE + "[errors.gyro]\narw_dpsh = -0.001\n",
+     "'errors.gyro.arw_dpsh' = -0.001 is out of range: allowed [0, 10]"),
+    ("zero correlation time", BASE + "[errors.accel]\ninstability_tau_s = 0\n",
+     "'errors.accel.instability_tau_s' = 0.0 is out of range: allowed (0, 1e+07]"),
+    ("unknown error key", BASE + "[errors.gyro]\ndrift_dph = 0.004\n", "unknown key 'errors.gyro.drift_dph'"),
+    ("unknown error term off", BASE + '[errors]\noff = ["gyro.noise"]\n', "'errors.off[0]' = 'gyro.noise' is not allowed"),
+    ("axes of the wrong length", BASE + "[errors.gyro]\nscale_ppm = [1.0, 2.0]\n",
+     "'errors.gyro.scale_ppm' must be a number or a list of 3 numbers"),
 ])
 def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
     broken = tmp_path / "broken.xml"
@@ -87,6 +108,11 @@ def test_unwritable_output_is_one_line_and_no_file(tmp_path, where):
     assert len(lines) == 1 and ("cannot write" in lines[0] or "is a directory" in lines[0]), r.stderr
     assert str(out) in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_off_flag_takes_only_known_terms():
+    r = rotsins("dataset", "swing-four-position", "--off", "gyro.noise", "--out", "x.h5")
+    assert r.returncode == 2 and "--off gyro.noise: not an error term" in r.stderr
 
 
 def test_unknown_scenario_name_lists_the_builtins():

@@ -1,0 +1,55 @@
+"""Errors that enter the physics, so that the truth carries them.
+
+- Turntable rate instability: a Gauss-Markov rate noise (1-sigma ``rate_instability_dps``,
+  correlation time ``rate_instability_tau_s``), present while the turntable rotates (scaled by
+  |commanded rate| / scheme rate, so a dwell or a parked turntable holds still), added to the
+  drive's command. Its angle is the noise integrated through the outer position loop's leak
+  (time constant ``hold_tau_s``): d(angle)/dt = noise - angle / hold, so a turntable run on its
+  encoder does not wander without bound. The servo follows, and the truth angle carries it.
+- Axis wobble: the IMU sits tilted on the rotor by ``wobble_arcsec`` about a horizontal rotor axis
+  at ``wobble_phase_deg``, so the tilt turns with the rotor; the IMU really tilts.
+"""
+
+import numpy as np
+from scipy.signal import lfilter
+
+from . import units
+from .noise import GaussMarkov, Stream
+from .rotations import quat_mul, rotvec_to_quat
+
+
+class TurntableDrive:
+    """Streaming rate-instability command perturbation, a function of the physics step index."""
+
+    def __init__(self, turntable, seed, physics_rate, scheme_rate):
+        dt = 1.0 / physics_rate
+        self.dt = dt
+        self.hold = turntable["hold_tau_s"]
+        self.scheme_rate = scheme_rate
+        sigma = turntable["rate_instability_dps"] * units.DEG
+        self.active = sigma > 0 and scheme_rate > 0
+        self.gm = GaussMarkov(Stream(seed, "turntable.rate_instability", dim=1), sigma,
+                              turntable["rate_instability_tau_s"], dt)
+        self.angle = np.zeros(1)
+
+    def perturb(self, k0, rate_ref):
+        """(d_angle, d_rate) in rad, rad/s to add to the commands of steps k0 .. k0 + n - 1."""
+        n = len(rate_ref)
+        if not self.active:
+            return np.zeros(n), np.zeros(n)
+        noise = self.gm.next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref) / self.scheme_rate, 1.0)
+        a = 1.0 - self.dt / self.hold
+        angle, zf = lfilter([0.0, self.dt], [1.0, -a], noise, zi=self.angle)
+        self.angle = zf
+        return angle, noise - angle / self.hold
+
+
+def apply_wobble(rig, turntable):
+    """Tilt the IMU body on the rotor by the configured wobble (modifies the model in place)."""
+    tilt = turntable["wobble_arcsec"] * units.ARCSEC
+    if tilt == 0.0:
+        return
+    phase = turntable["wobble_phase_deg"] * units.DEG
+    body = rig.model.site_bodyid[rig.site_imu]
+    q = quat_mul(rig.model.body_quat[body], rotvec_to_quat(tilt * np.array([np.cos(phase), np.sin(phase), 0.0])))
+    rig.model.body_quat[body] = q / np.linalg.norm(q)
