@@ -21,5 +21,5 @@ def run_closure(scenario, progress=False, every=200):
             nav = Strapdown(NavState.start(tr.q_ns[0], tr.vel_enu[0], tr.lla[0]), 1.0 / scenario.imu_rate)
         j = nav.i + 1 - tr.i0
         out = nav.step(c.imu.dtheta, c.imu.dvel, tr.lla[j:, 2], tr.vel_enu[j:, 2])
-        acc.add(errors(out, tr, tr.q_ns))
+        acc.add(errors(out.i0, out.q, out.vel_enu, out.lla, tr, tr.q_ns))
     return acc

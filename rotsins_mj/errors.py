@@ -60,6 +60,7 @@ ENCODER = {
     "noise_arcsec": Key(float, 0.0, lo=0.0, hi=3600.0, doc="white noise 1-sigma, arcsec"),
     "bits": Key(int, 0, lo=0, hi=32, doc="resolution in bits per revolution, 0 = none"),
     "latency_ms": Key(float, 0.0, lo=0.0, hi=100.0, doc="latency of the reading against the IMU epoch, ms"),
+    "fail_after_s": Key(float, -1.0, lo=-1.0, hi=1e7, doc="the encoder gives no reading after this time, s; -1 = never"),
 }
 TURNTABLE = {
     "rate_instability_dps": Key(float, 0.0, lo=0.0, hi=1.0, doc="1-sigma rate instability while rotating, deg/s"),
@@ -184,10 +185,12 @@ class Encoder:
         self.quantum = 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0
         self.lag = e["latency_ms"] * 1e-3 / period         # in IMU periods
         self.stream = Stream(seed, "encoder.noise", dim=1)
+        self.fail_epoch = None if e["fail_after_s"] < 0 else int(np.ceil(e["fail_after_s"] / period))
         self.history = None                               # angles of the last epochs, for the latency
 
     def read(self, i0, angle):
-        """Measured angle (rad) at epochs i0 .. for true angles ``angle`` (n,) at those epochs."""
+        """Measured angle (rad) at epochs i0 .. for true angles ``angle`` (n,) at those epochs;
+        NaN where the encoder has failed."""
         n = len(angle)
         keep = int(np.ceil(self.lag)) + 4
         if self.history is None:                           # before t = 0 the rotor is at rest
@@ -204,6 +207,8 @@ class Encoder:
             m = m + amp * np.sin(k * lagged + ph)
         if self.quantum:
             m = np.round(m / self.quantum) * self.quantum
+        if self.fail_epoch is not None:
+            m[np.arange(i0, i0 + n) >= self.fail_epoch] = np.nan
         return m
 
 

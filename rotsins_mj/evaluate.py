@@ -23,16 +23,17 @@ class Errors:
     pos_ne: np.ndarray
 
 
-def errors(nav, truth, q_true):
-    """Errors of a NavOutput against the Truth rows of the same epochs; ``q_true`` selects the
-    truth attitude the navigated frame is compared with (truth.q_ns or truth.q_nb)."""
-    j = nav.i0 - truth.i0
-    sl = slice(j, j + len(nav))
+def errors(i0, q, vel_enu, lla, truth, q_true):
+    """Errors of navigation results at epochs i0 .. (attitude q, ENU velocity, lla) against the
+    Truth rows of the same epochs; ``q_true`` is the truth attitude the navigated one is compared
+    with (truth.q_ns or truth.q_nb). NaN results give NaN errors."""
+    j = i0 - truth.i0
+    sl = slice(j, j + len(q))
     lat = truth.lla[sl, 0]
     r_m, r_n = radii(lat)
-    d = nav.lla - truth.lla[sl]
+    d = lla - truth.lla[sl]
     pos = np.stack([d[:, 0] * (r_m + truth.lla[sl, 2]), d[:, 1] * (r_n + truth.lla[sl, 2]) * np.cos(lat)], -1)
-    return Errors(nav.i0, attitude_error(nav.q, q_true[sl]), nav.vel_enu - truth.vel_enu[sl], pos)
+    return Errors(i0, attitude_error(q, q_true[sl]), vel_enu - truth.vel_enu[sl], pos)
 
 
 @dataclass
@@ -47,10 +48,14 @@ class RunningMax:
     history: list = field(default_factory=list)
 
     def add(self, e):
-        self.att = np.maximum(self.att, np.abs(e.att).max(0))
-        self.vel = np.maximum(self.vel, np.abs(e.vel).max(0))
-        self.pos_ne = np.maximum(self.pos_ne, np.abs(e.pos_ne).max(0))
-        self.pos_h = max(self.pos_h, float(np.hypot(*e.pos_ne.T).max()))
+        """Fold in a chunk of Errors; NaN rows (unavailable results) are skipped."""
+        def peak(x):
+            x = np.abs(x)
+            return np.where(np.isnan(x), 0.0, x).max(0) if len(x) else 0.0
+        self.att = np.maximum(self.att, peak(e.att))
+        self.vel = np.maximum(self.vel, peak(e.vel))
+        self.pos_ne = np.maximum(self.pos_ne, peak(e.pos_ne))
+        self.pos_h = max(self.pos_h, float(peak(np.hypot(*e.pos_ne.T))))
         idx = np.arange(e.i0, e.i0 + len(e.att))
         keep = idx % self.every == 0
         if keep.any():

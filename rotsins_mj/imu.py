@@ -98,6 +98,11 @@ class IdealImu:
         truth = self._truth(i0 + first, qk, drive[knots])
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
 
+    def _mount(self, qpos):
+        if len(self.rig.qadr_mount) == 0:                    # rigid mount
+            return np.zeros((len(qpos), 6))
+        return qpos[:, self.rig.qadr_mount].copy()
+
     def _truth(self, i0, qk, drive):
         R, p = self.imu_chain.pose(qk, order=1)
         Rb, _ = self.vehicle_chain.pose(qk[:1], order=0)
@@ -110,6 +115,6 @@ class IdealImu:
             vel_enu=(C_nw @ p[1][..., None])[..., 0],
             lla=np.stack([lat, lon, h], axis=-1),
             turntable_angle=qk[0][:, self.rig.qadr_turntable].copy(),
-            mount=qk[0][:, self.rig.qadr_mount].copy(),
+            mount=self._mount(qk[0]),
             drive=drive,
         )

@@ -31,7 +31,8 @@ class Rig:
     Attributes
     ----------
     model : the MjModel (gravity already set for the scenario's site).
-    qadr_gimbal, qadr_mount, qadr_turntable : qpos addresses of those joints.
+    qadr_gimbal, qadr_mount, qadr_turntable : qpos addresses of those joints (qadr_mount is
+        empty for a rigid mount).
     act_pos, act_vel : actuator ids of the position and rate loops, in SERVO_JOINTS order.
     body_vehicle, site_imu : ids of the vehicle body (b-frame) and the IMU site (s-frame).
     """
@@ -59,7 +60,8 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
     """Load and check an MJCF model; ``gravity`` (m/s^2, > 0) overrides the model's gravity.
 
     Raises UserError naming the file for a missing file, an MJCF that does not compile, a missing
-    joint/actuator/body/site, or a joint of the wrong type.
+    joint/actuator/body/site, or a joint of the wrong type. The mount joints are optional: a model
+    without them has a rigid mount (the platform welded to the case).
     """
     path = Path(path)
     if not path.is_file():
@@ -70,8 +72,10 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "compile error"
         raise UserError(f"{path}: MJCF does not compile: {first}") from None
     J, A = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
-    want_type = {n: mujoco.mjtJoint.mjJNT_HINGE for n in SERVO_JOINTS + MOUNT_JOINTS[3:]}
-    want_type.update({n: mujoco.mjtJoint.mjJNT_SLIDE for n in MOUNT_JOINTS[:3]})
+    rigid = all(mujoco.mj_name2id(model, J, n) < 0 for n in MOUNT_JOINTS)
+    mount = () if rigid else MOUNT_JOINTS
+    want_type = {n: mujoco.mjtJoint.mjJNT_HINGE for n in SERVO_JOINTS + mount[3:]}
+    want_type.update({n: mujoco.mjtJoint.mjJNT_SLIDE for n in mount[:3]})
     for name, jtype in want_type.items():
         if model.jnt_type[_id(model, J, name, path)] != jtype:
             raise UserError(f"{path}: joint '{name}' must be of type {jtype.name.removeprefix('mjJNT_').lower()}")
@@ -82,7 +86,7 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         path=path,
         model=model,
         qadr_gimbal=np.array([qadr[n] for n in GIMBAL_JOINTS]),
-        qadr_mount=np.array([qadr[n] for n in MOUNT_JOINTS]),
+        qadr_mount=np.array([qadr[n] for n in mount], dtype=int),
         qadr_turntable=qadr[TURNTABLE_JOINT],
         act_pos=np.array([_id(model, A, f"{n}_pos", path) for n in SERVO_JOINTS]),
         act_vel=np.array([_id(model, A, f"{n}_vel", path) for n in SERVO_JOINTS]),

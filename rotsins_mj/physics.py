@@ -59,7 +59,7 @@ def settle(rig, ctrl, seconds=3.0):
 def _check(rig, qpos, k0, dt):
     """Raise DivergedError at the first knot whose state is not finite or whose mount has left its
     plausible range."""
-    slides, hinges = qpos[:, rig.qadr_mount[:3]], qpos[:, rig.qadr_mount[3:]]
+    slides, hinges = qpos[:, rig.qadr_mount[:3]], qpos[:, rig.qadr_mount[3:]]   # empty if rigid
     bad = (~np.isfinite(qpos).all(1)) | (np.abs(slides) > DIVERGED_SLIDE).any(1) | \
           (np.abs(hinges) > DIVERGED_HINGE).any(1)
     if bad.any():

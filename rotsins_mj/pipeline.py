@@ -5,6 +5,8 @@ Later stages (navigation, evaluation) attach to the same stream of chunks.
 
 from typing import NamedTuple
 
+import numpy as np
+
 from tqdm import tqdm
 
 from . import earth, physics
@@ -12,7 +14,8 @@ from .disturbance import TurntableDrive, apply_wobble
 from .errors import SensorErrors, switched_off
 from .imu import MARGIN, IdealImu
 from .model import load_rig
-from .stream import Increments, MeasuredChunk
+from .nav.schemes import SCHEMES, SchemeOutput
+from .stream import Increments, MeasuredChunk, Truth
 
 CHUNK_EPOCHS = 4000          # IMU intervals per chunk: 20 s at 200 Hz, about 30 MB of work arrays
 
@@ -68,3 +71,33 @@ def measured_stream(scenario, models, chunk=CHUNK_EPOCHS, progress=False):
         realized.update({f"accel/{k}": v for k, v in accel.items()})
         realized["encoder/error"] = encoder - c.truth.turntable_angle
         yield MeasuredChunk(c, Increments(c.imu.i0, dtheta, dvel), encoder, realized)
+
+
+def navigate(scenario, models, schemes=("conventional", "improved"), chunk=CHUNK_EPOCHS, progress=False):
+    """Run the navigation schemes over the measured stream.
+
+    Yields (MeasuredChunk, {name: SchemeOutput}) per chunk; the first chunk's outputs start at
+    epoch 0 (the initial state), later ones at the epoch after their first interval.
+    """
+    navs = {name: SCHEMES[name](scenario) for name in schemes}
+    for c in measured_stream(scenario, models, chunk, progress):
+        tr, outs = c.ideal.truth, {}
+        j = 0
+        if tr.i0 == 0:
+            j = 1
+            first = {name: nav.start(_epoch(tr, 0), c.encoder[0]) for name, nav in navs.items()}
+        for name, nav in navs.items():
+            out = nav.step(c.imu, c.encoder[j:])
+            outs[name] = _join(first[name], out) if j else out
+        yield c, outs
+
+
+def _epoch(truth, k):
+    """Row k of a Truth, as a one-row Truth."""
+    return Truth(truth.i0 + k, *(getattr(truth, f)[k:k + 1] for f in
+                                 ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive")))
+
+
+def _join(a, b):
+    cat = lambda x, y: None if x is None else np.concatenate([x, y])
+    return SchemeOutput(a.i0, cat(a.q_nb, b.q_nb), cat(a.q_ns, b.q_ns), cat(a.vel_enu, b.vel_enu), cat(a.lla, b.lla))

@@ -60,6 +60,12 @@ SCHEMA = {
         "dwell_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="dwell at each angle, s"),
     },
     "errors": errors.SCHEMA,
+    "nav": {
+        "initial_level_arcsec": Key(float, 0.0, lo=-3600.0, hi=3600.0, doc="initial tilt error about east and north, arcsec"),
+        "initial_heading_arcmin": Key(float, 0.0, lo=-600.0, hi=600.0, doc="initial heading error, arcmin"),
+        "conventional_angle": Key(str, "encoder", choices=("encoder", "commanded"),
+                                  doc="turntable angle the conventional scheme removes: measured or commanded"),
+    },
 }
 
 
@@ -81,6 +87,8 @@ class Scenario:
     turntable: TurntableSchedule
     turntable_rate: float           # rad/s, the scheme's rotation rate (0 when parked)
     errors: dict                    # the validated [errors] table (engineering units)
+    initial_error: tuple            # initial attitude error phi (E, N, U), rad, in the n-frame
+    conventional_angle: str         # "encoder" or "commanded"
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -134,7 +142,10 @@ def from_dict(table, source="<dict>"):
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=_model_path(source, r["physics"]["model"]), settle=r["physics"]["settle_s"],
-        swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"], source=source, resolved=r,
+        swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"],
+        initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
+                       r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
+        conventional_angle=r["nav"]["conventional_angle"], source=source, resolved=r,
     )
 
 

@@ -1,0 +1,160 @@
+"""The seed's two navigation computation schemes, as streaming processors of the measured stream.
+
+Improved (seed Fig. 3): strapdown in the s-frame on the raw increments gives the IMU attitude,
+velocity and position; the measured turntable angle alpha_m at each epoch only turns the IMU
+attitude into the vehicle attitude, C_nb = C_ns C_sb(alpha_m), C_sb = Rz(alpha_m)^T. Velocity and
+position never see the encoder. Where the encoder gives no reading (NaN), the vehicle attitude is
+reported unavailable (NaN) and the rest goes on.
+
+Conventional (seed Fig. 1): the increments are resolved in the vehicle frame with the measured
+angle and the turntable's own rotation is removed with the encoder's angle increment, then the
+classical strapdown in the b-frame gives the vehicle attitude, velocity and position. Resolving
+an increment x (dtheta or dvel) is int Rz(a(t)) x'(t) dt; expanded about the interval's mean angle
+a_mid = (a_i + a_{i+1}) / 2 with the rate x' and the angle a varying linearly and quadratically,
+    x_b = Rz(a_mid) [x_k + K (da (x_k - x_{k-1}) - dda x_k) / 12 + K^2 da^2 x_k / 24],
+    dtheta_b -= da e_z,   K = [e_z x],  da = a_{i+1} - a_i,  dda = a_{i+1} - 2 a_i + a_{i-1},
+which is exact to third order (rotating by a_mid alone leaves a second-order error that the
+swing and the turntable's motion rectify into a drift of about 0.02 arcsec per 6 min).
+``conventional_angle = "commanded"`` takes a from the commanded turntable profile instead of the
+encoder (a switch, off by default). The scheme cannot go on without an angle: from the first
+epoch without a reading its outputs are NaN (flagged invalid), and ``failed_at`` says when.
+
+Both are initialised, as an alignment would do, in the frame they integrate: the improved scheme
+with the IMU's attitude, the conventional one with the IMU's attitude turned by the measured
+angle (C_ns Rz(a_m)^T), each with the scenario's initial attitude error. So a static offset of the
+IMU from the turntable's nominal frame (the mount's sag, an axis wobble) is absorbed by the
+alignment and stays visible only in the vehicle attitude compared with the case; what the encoder
+cannot see while moving (the mount flexing) the conventional scheme takes for vehicle motion.
+
+Lever arm: both navigate the IMU sensor site (where the accelerometers measure), and the truth
+velocity and position are the site's. The site circles the turntable axis at 5.4 cm; neither
+scheme removes that circle (it is real motion of the point navigated). Vertical channel: the
+height is held at its initial value and the vertical velocity at zero (marine practice).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..rotations import quat_mul, rotvec_to_quat
+from .strapdown import NavState, Strapdown
+
+
+def _qz(angle):
+    """Quaternion of Rz(angle) (w-first), vectorized."""
+    half = 0.5 * np.asarray(angle, float)
+    z = np.zeros_like(half)
+    return np.stack([np.cos(half), z, z, np.sin(half)], -1)
+
+
+def _kz(v):
+    """[e_z x] v for rows v (n, 3)."""
+    return np.stack([-v[:, 1], v[:, 0], np.zeros(len(v))], -1)
+
+
+@dataclass
+class SchemeOutput:
+    """A scheme's results at epochs i0 .. i0 + n - 1.
+
+    q_nb : (n, 4) vehicle attitude, NaN where unavailable.
+    q_ns : (n, 4) IMU attitude (improved scheme), or None.
+    vel_enu : (n, 3) m/s; lla : (n, 3) rad, rad, m (NaN where the scheme cannot navigate).
+    """
+
+    i0: int
+    q_nb: np.ndarray
+    q_ns: np.ndarray | None
+    vel_enu: np.ndarray
+    lla: np.ndarray
+
+    def __len__(self):
+        return len(self.q_nb)
+
+
+def _initial(q, vel, lla, phi):
+    """A NavState at attitude q with the initial error phi (n-frame), C_est = (I - [phi x]) C."""
+    return NavState.start(quat_mul(rotvec_to_quat(-np.asarray(phi)), q), vel, lla)
+
+
+class Improved:
+    """The improved scheme; ``start`` with the truth at epoch 0 and the encoder angle there."""
+
+    name = "improved"
+
+    def __init__(self, scenario):
+        self.sc = scenario
+        self.sd = None
+
+    def start(self, truth0, encoder0):
+        self.h = truth0.lla[0, 2]
+        state = _initial(truth0.q_ns[0], truth0.vel_enu[0], truth0.lla[0], self.sc.initial_error)
+        self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, truth0.i0)
+        q = state.q[None].copy()                # the strapdown updates its state in place
+        return SchemeOutput(truth0.i0, quat_mul(q, _qz(-np.atleast_1d(encoder0))), q,
+                            state.vel[None].copy(), state.lla[None].copy())
+
+    def step(self, imu, encoder):
+        """imu: measured Increments over intervals; encoder (n,): angles at their end epochs."""
+        n = len(imu)
+        out = self.sd.step(imu.dtheta, imu.dvel, np.full(n, self.h), np.zeros(n))
+        return SchemeOutput(out.i0, quat_mul(out.q, _qz(-encoder)), out.q, out.vel_enu, out.lla)
+
+
+class Conventional:
+    """The conventional scheme; ``start`` with the truth at epoch 0 and the angle there."""
+
+    name = "conventional"
+
+    def __init__(self, scenario):
+        self.sc = scenario
+        self.sd = None
+        self.failed_at = None
+
+    def _angles(self, i0, encoder):
+        if self.sc.conventional_angle == "commanded":
+            return self.sc.turntable(np.arange(i0, i0 + len(encoder)) / self.sc.imu_rate)[0]
+        return encoder
+
+    def start(self, truth0, encoder0):
+        self.h = truth0.lla[0, 2]
+        a0 = self._angles(truth0.i0, np.atleast_1d(encoder0))
+        q = quat_mul(truth0.q_ns[:1], _qz(-a0))
+        state = _initial(q[0], truth0.vel_enu[0], truth0.lla[0], self.sc.initial_error)
+        self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, truth0.i0)
+        self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: at rest before t = 0
+        self.prev = (np.zeros(3), np.zeros(3))             # previous dtheta_s, dvel_s
+        return SchemeOutput(truth0.i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
+
+    def step(self, imu, encoder):
+        n = len(imu)
+        a = np.concatenate([self.alpha, self._angles(imu.i0 + 1, encoder)])   # a_{i0-1} .. a_{i0+n}
+        bad = ~np.isfinite(a[2:])
+        ok = n if not bad.any() else int(np.argmax(bad))
+        if self.failed_at is not None:
+            ok = 0
+        elif ok < n:
+            self.failed_at = imu.i0 + 1 + ok
+        out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
+        if ok:
+            a_prev, a0, a1 = a[:ok], a[1:ok + 1], a[2:ok + 2]
+            da, dda = a1 - a0, a1 - 2.0 * a0 + a_prev
+            c, s = np.cos(0.5 * (a0 + a1)), np.sin(0.5 * (a0 + a1))
+
+            def to_b(x, x_prev):
+                xp = np.concatenate([x_prev[None], x[:ok - 1]])
+                y = x + (da[:, None] * _kz(x - xp) - dda[:, None] * _kz(x)) / 12.0 + (da**2)[:, None] * _kz(_kz(x)) / 24.0
+                return np.stack([c * y[:, 0] - s * y[:, 1], s * y[:, 0] + c * y[:, 1], y[:, 2]], -1)
+
+            dtheta = to_b(imu.dtheta[:ok], self.prev[0])
+            dtheta[:, 2] -= da
+            dvel = to_b(imu.dvel[:ok], self.prev[1])
+            r = self.sd.step(dtheta, dvel, np.full(ok, self.h), np.zeros(ok))
+            out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
+            self.alpha = a[ok:ok + 2]
+            self.prev = (imu.dtheta[ok - 1], imu.dvel[ok - 1])
+        if self.failed_at is not None:
+            self.sd.i += n - ok                                 # the epochs go on, unnavigated
+        return out
+
+
+SCHEMES = {"improved": Improved, "conventional": Conventional}

@@ -1,0 +1,94 @@
+"""The two navigation schemes on the physical model (the two-schemes issue, acceptance 1 and 5).
+
+Bounds: the closure bounds of the core pipeline (0.01 arcsec, 2e-4 m/s, 0.2 m per hour; here
+half an hour). The vehicle attitude is compared with the INS case's.
+"""
+
+import re
+
+import numpy as np
+from rotsins_mj import scenario, units
+from rotsins_mj.evaluate import RunningMax, errors
+from rotsins_mj.model import DEFAULT_MODEL
+from rotsins_mj.pipeline import error_models, navigate
+from rotsins_mj.rotations import quat_mul
+from rotsins_mj.nav.schemes import _qz
+
+SWING = scenario.load("swing-four-position").source
+
+
+def _scenario(tmp_path, hours, rigid=False, **errors_):
+    import tomllib
+    tab = tomllib.loads(open(SWING).read())
+    tab["duration_h"] = hours
+    tab["nav"] = {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}
+    tab["errors"] = errors_
+    if rigid:
+        path = tmp_path / "rigid.xml"
+        path.write_text(re.sub(r'\s*<joint name="mount_[a-z]+"[^>]*/>', "", DEFAULT_MODEL.read_text()))
+        tab["physics"] = {"model": str(path)}
+    return scenario.from_dict(tab)
+
+
+def _run(sc, off="all", seed=0):
+    acc = {k: RunningMax() for k in ("conventional", "improved", "improved_imu")}
+    mount_tilt = RunningMax()
+    for c, outs in navigate(sc, error_models(sc, seed, off)):
+        tr = c.ideal.truth
+        for name, o in outs.items():
+            acc[name].add(errors(o.i0, o.q_nb, o.vel_enu, o.lla, tr, tr.q_nb))
+        o = outs["improved"]
+        acc["improved_imu"].add(errors(o.i0, o.q_ns, o.vel_enu, o.lla, tr, tr.q_ns))
+        # what no scheme can see with a perfect encoder: the IMU's attitude to the case beyond Rz(alpha)
+        j = o.i0 - tr.i0
+        nominal = quat_mul(tr.q_ns[j:], _qz(-tr.turntable_angle[j:]))
+        mount_tilt.add(errors(o.i0, nominal, o.vel_enu, o.lla, tr, tr.q_nb))
+    return acc, mount_tilt
+
+
+def _closes(a, attitude=True):
+    if attitude:
+        assert np.all(a.att < 0.01 * units.ARCSEC), a.att / units.ARCSEC
+    assert np.all(a.vel[:2] < 2e-4), a.vel
+    assert a.pos_h < 0.2, a.pos_h
+
+
+def test_rigid_mount_perfect_encoder_both_schemes_close(tmp_path):
+    acc, tilt = _run(_scenario(tmp_path, 0.5, rigid=True))
+    _closes(acc["conventional"])
+    _closes(acc["improved"])
+    _closes(acc["improved_imu"])
+    assert np.all(tilt.att < 1e-12)                   # rigid: the IMU is exactly Rz(alpha) off the case
+
+
+def test_flexing_mount_reaches_only_the_vehicle_attitude(tmp_path):
+    """With the shock absorber active, the IMU's attitude relative to the case is Rz(alpha) times
+    the mount's deflection (static sag, and the imbalance tilt that turns with the rotor: tens of
+    arcsec). Neither scheme can see it: both vehicle attitudes err by exactly that deflection
+    (to 0.01 arcsec), while the IMU attitude, velocity and position still close, in both schemes:
+    the conventional scheme integrates the frame s Rz(-alpha), which is a frame like any other."""
+    acc, tilt = _run(_scenario(tmp_path, 0.5))
+    assert tilt.att[:2].max() > 20 * units.ARCSEC      # the mount really deflects
+    for name in ("conventional", "improved"):
+        np.testing.assert_allclose(acc[name].att, tilt.att, atol=0.01 * units.ARCSEC)
+        _closes(acc[name], attitude=False)
+    _closes(acc["improved_imu"])
+
+
+def test_encoder_failure(tmp_path):
+    """Acceptance 5: the encoder stops at 60 s. The improved scheme's position is bit-identical to
+    the run without failure and its vehicle attitude is reported unavailable from then on; the
+    conventional scheme flags everything invalid (NaN) from the first missing reading and says
+    when it stopped."""
+    runs = {}
+    for fail in (-1.0, 60.0):
+        sc = _scenario(tmp_path, 0.03, encoder={"fail_after_s": fail, "harmonics": [{"order": 1, "amplitude_arcsec": 10.0}]})
+        outs = [o for _, o in navigate(sc, error_models(sc, 0, ()))]
+        runs[fail] = {f"{name}_{k}": np.concatenate([getattr(o[name], k) for o in outs])
+                      for name in ("improved", "conventional") for k in ("lla", "q_nb")}
+    ok, failed = runs[-1.0], runs[60.0]
+    k = 60 * 200
+    np.testing.assert_array_equal(failed["improved_lla"], ok["improved_lla"])
+    assert np.isfinite(failed["improved_q_nb"][:k]).all() and np.isnan(failed["improved_q_nb"][k:]).all()
+    assert np.isfinite(failed["conventional_lla"][:k]).all() and np.isnan(failed["conventional_lla"][k:]).all()
+    assert np.isfinite(ok["conventional_lla"]).all()
