@@ -22,6 +22,17 @@ class DivergedError(UserError):
     """The simulation blew up (a model or step-size problem, reported to the user in one line)."""
 
 
+_MUJOCO_WARNINGS = []
+
+
+def _keep_warning(text):
+    """MuJoCo's warnings (an unstable state, say) are kept for the one-line error, not printed."""
+    _MUJOCO_WARNINGS.append(text.strip())
+
+
+mujoco.set_mju_user_warning(_keep_warning)
+
+
 def controls(scenario, rig, k, drive=None):
     """Servo commands for consecutive physics steps k (int array): ctrl (len(k), nu), and the
     drive's angle perturbation (len(k),) that went into the turntable command.
@@ -62,11 +73,13 @@ def _check(rig, qpos, k0, dt):
     slides, hinges = qpos[:, rig.qadr_mount[:3]], qpos[:, rig.qadr_mount[3:]]   # empty if rigid
     bad = (~np.isfinite(qpos).all(1)) | (np.abs(slides) > DIVERGED_SLIDE).any(1) | \
           (np.abs(hinges) > DIVERGED_HINGE).any(1)
-    if bad.any():
-        j = int(np.argmax(bad))
+    if bad.any() or _MUJOCO_WARNINGS:
+        j = int(np.argmax(bad)) if bad.any() else 0
+        said = f"; MuJoCo: {_MUJOCO_WARNINGS[0]}" if _MUJOCO_WARNINGS else ""
+        _MUJOCO_WARNINGS.clear()
         raise DivergedError(
-            f"{rig.path}: the simulation diverged at t = {(k0 + j) * dt:.3f} s (mount deflection "
-            f"beyond {DIVERGED_SLIDE} m / {DIVERGED_HINGE} rad or a non-finite state): "
+            f"{rig.path}: the simulation diverged by t = {(k0 + j) * dt:.3f} s (mount deflection "
+            f"beyond {DIVERGED_SLIDE} m / {DIVERGED_HINGE} rad or a non-finite state{said}): "
             "check the model's stiffness, damping and gains against the physics rate")
 
 
@@ -94,9 +107,6 @@ def knots(scenario, rig, margin, block, drive=None):
         out, _ = rollout.rollout(m, data, state[None], ctrl[None])
         qpos = out[0, :, q0:q0 + m.nq]
         _check(rig, qpos, k + 1, dt)
-        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            raise DivergedError(f"{rig.path}: MuJoCo reported a bad acceleration (diverged) between "
-                                f"t = {k * dt:.3f} s and {(k + n) * dt:.3f} s")
         # the command of step k sets the reference at knot k + 1
         yield KnotBlock(k + 1, qpos, d_angle)
         state = out[0, -1]

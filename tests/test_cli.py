@@ -140,3 +140,15 @@ def _peak_rss_mb(tmp_path, hours):
 def test_memory_is_independent_of_run_length(tmp_path):
     short, long = _peak_rss_mb(tmp_path, 0.5), _peak_rss_mb(tmp_path, 2.0)
     assert long < 1.2 * short, (short, long)
+
+
+def test_diverged_simulation_is_one_line_and_no_file(tmp_path):
+    """At 100 Hz physics the 60 Hz mount mode has w dt = 3.8, beyond the semi-implicit Euler
+    stability limit of 2: the run must stop with a clear error, not write garbage."""
+    p = _bad(tmp_path, BASE + "[rates]\nimu_hz = 100\nphysics_hz = 100\n")
+    out = tmp_path / "out.h5"
+    r = rotsins("dataset", p, "--out", out, "--quiet")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "the simulation diverged by t =" in lines[0], r.stderr
+    assert not out.exists() and not Path(str(out) + ".part").exists()
