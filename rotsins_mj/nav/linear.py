@@ -1,0 +1,136 @@
+"""Linear phi-angle error model of a SINS on a stationary or slowly moving base (ENU).
+
+The error propagation of the seed's sections 3.2 and 4.2 (after Titterton & Weston, ch. 12), with
+the vertical channel held (height fixed, as the navigation does):
+
+    dphi/dt = -w_ie^n x phi + dw_in^n - eps^n
+    ddv/dt  = f^n x phi + nabla^n - 2 w_ie^n x dv          (east, north)
+    dL/dt   = dv_N / (R_M + h),    dlam/dt = dv_E / ((R_N + h) cos L)
+    dw_in^n = (-dv_N / (R_M + h), -W sin L dL + dv_E / (R_N + h), W cos L dL + dv_E tan L / (R_N + h))
+
+phi is the attitude error of C_est = (I - [phi x]) C_true, eps^n and nabla^n the gyro and
+accelerometer errors (measured minus true) resolved in n through the attitude of the frame the
+scheme integrates. The drivers of each scheme:
+
+- improved: eps^n = C_ns eps^s, nabla^n = C_ns nabla^s (the IMU's own errors, modulated by the
+  turntable), and the encoder error d_alpha only in the vehicle attitude output (heading).
+- conventional: the same sensor errors, plus what a wrong angle alpha + d_alpha does to the
+  rotated data: eps^b gains d_alpha [e_z x] w_ib^b - d(d_alpha)/dt e_z, nabla^b gains
+  d_alpha [e_z x] f^b (see :func:`conventional_drivers`).
+
+Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import units
+from ..earth import OMEGA_IE, gravity, radii
+from ..rotations import axis_rot, euler_to_dcm
+
+E_Z = (0.0, 0.0, 1.0)
+
+
+@dataclass
+class LinearResult:
+    """Error history at times t (s): phi (n, 3) rad, dv (n, 2) m/s E/N, dpos (n, 2) m N/E."""
+
+    t: np.ndarray
+    phi: np.ndarray
+    dv: np.ndarray
+    dpos: np.ndarray
+
+
+def _rhs(x, lat, h, eps_n, nabla_n, g):
+    phi, dv, dL = x[0:3], x[3:5], x[5]
+    r_m, r_n = radii(lat)
+    sl, cl = np.sin(lat), np.cos(lat)
+    w_ie = np.array([0.0, OMEGA_IE * cl, OMEGA_IE * sl])
+    dw_in = np.array([-dv[1] / (r_m + h), -OMEGA_IE * sl * dL + dv[0] / (r_n + h),
+                      OMEGA_IE * cl * dL + dv[0] * np.tan(lat) / (r_n + h)])
+    dphi = -np.cross(w_ie, phi) + dw_in - eps_n
+    f = np.array([0.0, 0.0, g])
+    a = np.cross(f, phi) + nabla_n - 2.0 * np.cross(w_ie, np.array([dv[0], dv[1], 0.0]))
+    return np.concatenate([dphi, a[:2], [dv[1] / (r_m + h), dv[0] / ((r_n + h) * cl)]])
+
+
+def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
+    """Propagate the error model over times t (uniform, s) with drivers eps_n, nabla_n (len(t), 3)
+    sampled at t and at the midpoints: arrays of shape (2 len(t) - 1, 3), even rows at t."""
+    n = len(t)
+    dt = t[1] - t[0]
+    g = gravity(lat, h)
+    x = np.zeros((n, 7))
+    x[0, :3] = phi0
+    for k in range(n - 1):
+        e0, e1, e2 = eps_n[2 * k], eps_n[2 * k + 1], eps_n[2 * k + 2]
+        a0, a1, a2 = nabla_n[2 * k], nabla_n[2 * k + 1], nabla_n[2 * k + 2]
+        xk = x[k]
+        k1 = _rhs(xk, lat, h, e0, a0, g)
+        k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g)
+        k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g)
+        k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g)
+        x[k + 1] = xk + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    r_m, r_n = radii(lat)
+    dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
+    return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
+
+
+def conventional_drivers(d_alpha, d_alpha_rate, w_ib_b, f_b):
+    """Extra b-frame gyro and accelerometer errors of the conventional scheme when its angle is off
+    by d_alpha (rad; rate rad/s): the rotated data are turned by Rz(d_alpha) and the removed turntable
+    rotation is off by d_alpha_rate. Returns (eps_b, nabla_b), each (n, 3)."""
+    K = lambda v: np.stack([-v[:, 1], v[:, 0], np.zeros(len(v))], -1)   # [e_z x] v
+    eps = d_alpha[:, None] * K(w_ib_b)
+    eps[:, 2] -= d_alpha_rate
+    return eps, d_alpha[:, None] * K(f_b)
+
+
+def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, step=10.0):
+    """The linear model's error history of a scenario, without physics.
+
+    Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
+    the base does not translate); sensor errors in the s-frame, SI: gyro_bias (rad/s),
+    accel_bias (m/s^2), gyro_scale (1). The encoder error is the offset and harmonics of
+    ``encoder`` (a resolved [errors.encoder] table; default the scenario's), its white noise and
+    quantization left out. Returns (IMU result, vehicle attitude phi):
+    for the conventional scheme the two are the same frame's; for the improved scheme the vehicle
+    attitude is the IMU's plus d_alpha about the vehicle's z axis.
+    """
+
+    t = np.arange(0.0, scenario.duration + 0.5 * step, step)
+    tm = np.arange(0.0, scenario.duration + 0.25 * step, 0.5 * step)
+    lat, h = scenario.latitude, scenario.height
+    sw = scenario.swing
+    C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
+    alpha, alpha_rate = scenario.turntable(tm)
+    C_ns = C_nb @ axis_rot(E_Z, alpha)
+    w_ie_n = np.array([0.0, OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)])
+    f_n = np.array([0.0, 0.0, gravity(lat, h)])
+    w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
+    eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
+    e = scenario.errors["encoder"] if encoder is None else encoder
+    d_alpha = np.full_like(alpha, e["offset_arcsec"] * units.ARCSEC)
+    d_rate = np.zeros_like(alpha)
+    for hm in e["harmonics"]:
+        k, amp, ph = hm["order"], hm["amplitude_arcsec"] * units.ARCSEC, hm["phase_deg"] * units.DEG
+        d_alpha += amp * np.sin(k * alpha + ph)
+        d_rate += amp * k * np.cos(k * alpha + ph) * alpha_rate
+    phi0 = np.asarray(scenario.initial_error, float)
+    if scheme == "improved":
+        eps_n = (C_ns @ eps_s[..., None])[..., 0]
+        nab_n = C_ns @ np.asarray(accel_bias)
+        res = propagate(t, eps_n, np.broadcast_to(nab_n, eps_n.shape), lat, h, phi0)
+        vehicle = res.phi + d_alpha[::2, None] * C_nb[::2, :, 2]
+        return res, vehicle
+    C_sb = axis_rot(E_Z, alpha)
+    C_bn_T = np.swapaxes(C_nb, -1, -2)
+    w_ib_b = C_bn_T @ w_ie_n
+    f_b = C_bn_T @ f_n
+    extra_eps, extra_nab = conventional_drivers(d_alpha, d_rate, w_ib_b, f_b)
+    eps_b = (C_sb @ eps_s[..., None])[..., 0] + extra_eps
+    nab_b = C_sb @ np.asarray(accel_bias) + extra_nab
+    phi0 = phi0 + d_alpha[0] * C_nb[0, :, 2]               # the alignment's frame is off by d_alpha(0)
+    res = propagate(t, (C_nb @ eps_b[..., None])[..., 0], (C_nb @ nab_b[..., None])[..., 0], lat, h, phi0)
+    return res, res.phi

@@ -1,0 +1,49 @@
+"""The linear error model against the nonlinear strapdown, on an exact analytic stream.
+
+A level IMU on a static base at 30 deg, parked or spinning at 6 deg/s about z, with constant gyro
+and accelerometer biases of the seed's size and initial errors of 15 arcsec / 1 arcmin, navigated
+24 h by the strapdown and predicted by nav/linear.py. Budget: the neglected second-order terms are
+of the order of the attitude error itself (1e-3 rad) relative; RK4 at 10 s with drivers turning at
+6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 1 % and the
+peaks fall at the same time within 10 min (measured 0.07 % and the same minute).
+"""
+
+import numpy as np
+import pytest
+
+from rotsins_mj import earth, units
+from rotsins_mj.synthetic import spin_attitude, spinning_increments
+from rotsins_mj.nav.linear import propagate
+from rotsins_mj.nav.strapdown import NavState, Strapdown
+from rotsins_mj.rotations import attitude_error, axis_rot, quat_mul, rotvec_to_quat
+
+LAT, H, T, HOURS = np.deg2rad(30.0), 0.0, 0.005, 24.0
+EPS = np.array([0.004, -0.003, 0.002]) * units.DEG_PER_H
+NAB = np.array([10.0, -8.0, 5.0]) * units.MICRO_G
+PHI0 = np.array([15.0, 15.0, 60.0]) * units.ARCSEC
+
+
+@pytest.mark.parametrize("rate_dps", [0.0, 6.0])
+def test_linear_model_overlays_the_strapdown(rate_dps):
+    rate = np.deg2rad(rate_dps)
+    lla0 = np.array([LAT, 1.9, H])
+    nav = Strapdown(NavState.start(quat_mul(rotvec_to_quat(-PHI0), [1.0, 0, 0, 0]), np.zeros(3), lla0), T)
+    step, rows = 200 * 60, []
+    r_m, r_n = earth.radii(LAT)
+    for i in range(0, int(HOURS * 3600 / T), step):
+        dth, dv = spinning_increments(i, step, T, LAT, H, rate)
+        o = nav.step(dth + EPS * T, dv + NAB * T, np.full(step, H), np.zeros(step))
+        phi = attitude_error(o.q[-1], spin_attitude((i + step) * T, rate))
+        rows.append([(i + step) * T, *phi, *o.vel_enu[-1, :2],
+                     (o.lla[-1, 0] - LAT) * r_m, (o.lla[-1, 1] - 1.9) * r_n * np.cos(LAT)])
+    rows = np.array(rows)
+    t = np.arange(0.0, HOURS * 3600 + 1, 10.0)
+    C = axis_rot((0.0, 0.0, 1.0), rate * np.arange(0.0, HOURS * 3600 + 1, 5.0))
+    lin = propagate(t, C @ EPS, C @ NAB, LAT, H, PHI0)
+    k = np.searchsorted(t, rows[:, 0])
+    pred = np.column_stack([lin.phi[k], lin.dv[k], lin.dpos[k]])
+    for j in range(7):
+        got, want = rows[:, 1 + j], pred[:, j]
+        np.testing.assert_allclose(np.abs(got).max(), np.abs(want).max(), rtol=0.01)
+        assert np.abs(got - want).max() < 0.01 * np.abs(want).max()
+        assert abs(rows[np.argmax(np.abs(got)), 0] - rows[np.argmax(np.abs(want)), 0]) <= 600.0
