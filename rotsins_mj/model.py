@@ -93,3 +93,16 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         body_vehicle=_id(model, mujoco.mjtObj.mjOBJ_BODY, VEHICLE_BODY, path),
         site_imu=_id(model, mujoco.mjtObj.mjOBJ_SITE, IMU_SITE, path),
     )
+
+
+def lever_arm(rig):
+    """The IMU site's offset from the turntable axis (m), in the rotor frame at zero angle (s axes),
+    with its axial part removed: what circles the axis as the turntable turns."""
+    m = rig.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, TURNTABLE_JOINT)
+    rotor = m.jnt_bodyid[j]
+    r = d.xmat[rotor].reshape(3, 3).T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
+    u = m.jnt_axis[j]
+    return r - (r @ u) * u

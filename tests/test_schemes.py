@@ -92,3 +92,34 @@ def test_encoder_failure(tmp_path):
     assert np.isfinite(failed["improved_q_nb"][:k]).all() and np.isnan(failed["improved_q_nb"][k:]).all()
     assert np.isfinite(failed["conventional_lla"][:k]).all() and np.isnan(failed["conventional_lla"][k:]).all()
     assert np.isfinite(ok["conventional_lla"]).all()
+
+
+def test_encoder_error_only_offsets_the_vehicle_attitude():
+    """Acceptance 4 with the encoder used throughout (the default): a once-per-revolution encoder
+    error of 10 arcsec, 1 arcmin and 10 arcmin, every other error off, on static-reversal. The
+    improved scheme's position is bit-identical across the three and its vehicle heading error is
+    the encoder error (to 1 %). The conventional scheme's heading error is the encoder error too,
+    and its velocity stays at closure level (< 1e-6 m/s), as its linear model says: resolving with
+    a wrong angle and removing that same angle's rotation is exact navigation of another frame,
+    s Rz(-alpha_m). (The seed's model predicts a degradation; it appears only when the two angles
+    disagree, see the commanded variant in nav/schemes.py and the issue note.)"""
+    from rotsins_mj.errors import TERMS
+    base = scenario.load("static-reversal", hours=0.1)
+    lla = {}
+    for amp in (10.0, 60.0, 600.0):
+        tab = {**base.resolved, "nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}}
+        tab["errors"] = {**base.resolved["errors"], "encoder": {"harmonics": [{"order": 1, "amplitude_arcsec": amp}]}}
+        sc = scenario.from_dict(tab)
+        acc = {k: RunningMax() for k in ("conventional", "improved")}
+        rows = []
+        for c, outs in navigate(sc, error_models(sc, 0, [t for t in TERMS if t != "encoder.harmonics"])):
+            tr = c.ideal.truth
+            for name, o in outs.items():
+                acc[name].add(errors(o.i0, o.q_nb, o.vel_enu, o.lla, tr, tr.q_nb))
+            rows.append(outs["improved"].lla)
+        lla[amp] = np.concatenate(rows)
+        for name in ("improved", "conventional"):
+            np.testing.assert_allclose(acc[name].att[2], amp * units.ARCSEC, rtol=0.01)
+            assert acc[name].vel[:2].max() < 1e-6, (name, amp, acc[name].vel)
+    np.testing.assert_array_equal(lla[10.0], lla[60.0])
+    np.testing.assert_array_equal(lla[10.0], lla[600.0])

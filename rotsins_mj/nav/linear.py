@@ -14,9 +14,12 @@ scheme integrates. The drivers of each scheme:
 
 - improved: eps^n = C_ns eps^s, nabla^n = C_ns nabla^s (the IMU's own errors, modulated by the
   turntable), and the encoder error d_alpha only in the vehicle attitude output (heading).
-- conventional: the same sensor errors, plus what a wrong angle alpha + d_alpha does to the
-  rotated data: eps^b gains d_alpha [e_z x] w_ib^b - d(d_alpha)/dt e_z, nabla^b gains
-  d_alpha [e_z x] f^b (see :func:`conventional_drivers`).
+- conventional: the frame it integrates is s Rz(-alpha_m), so the same sensor errors, resolved
+  the same way; the encoder error d_alpha offsets only its vehicle attitude, exactly (resolving
+  with a wrong angle and removing that angle's rotation is navigation of another frame). With
+  the commanded rotation removed instead, the frame gains the z-rate error dD/dt,
+  D = alpha_m - alpha_cmd; substituting phi = phi' - D e_z^n turns that stiff driver into the
+  smooth ones eps' = eps^n - D (w_ie^n x e_z^n), nabla' = nabla^n - D (f^n x e_z^n).
 
 Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
 """
@@ -77,26 +80,25 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
 
 
-def conventional_drivers(d_alpha, d_alpha_rate, w_ib_b, f_b):
-    """Extra b-frame gyro and accelerometer errors of the conventional scheme when its angle is off
-    by d_alpha (rad; rate rad/s): the rotated data are turned by Rz(d_alpha) and the removed turntable
-    rotation is off by d_alpha_rate. Returns (eps_b, nabla_b), each (n, 3)."""
-    K = lambda v: np.stack([-v[:, 1], v[:, 0], np.zeros(len(v))], -1)   # [e_z x] v
-    eps = d_alpha[:, None] * K(w_ib_b)
-    eps[:, 2] -= d_alpha_rate
-    return eps, d_alpha[:, None] * K(f_b)
-
-
-def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, step=10.0):
+def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, mismatch=None,
+            attitude=None, lever_arm=None, step=10.0):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
     the base does not translate); sensor errors in the s-frame, SI: gyro_bias (rad/s),
     accel_bias (m/s^2), gyro_scale (1). The encoder error is the offset and harmonics of
     ``encoder`` (a resolved [errors.encoder] table; default the scenario's), its white noise and
-    quantization left out. Returns (IMU result, vehicle attitude phi):
-    for the conventional scheme the two are the same frame's; for the improved scheme the vehicle
-    attitude is the IMU's plus d_alpha about the vehicle's z axis.
+    quantization left out. ``mismatch`` (a function of time, rad) replaces the commanded
+    variant's D = alpha_m - alpha_cmd by a realized one, servo lag and rate instability included
+    (from a run's truth and encoder); by default D is the encoder error alone. ``attitude`` (a
+    function of time giving C_ns, (n, 3, 3)) replaces the nominal IMU attitude by a realized one:
+    the mount's sag and the rotor imbalance tilt the frame, and a tilted frame turns a wrong
+    angle into a horizontal specific-force error that a level one does not have. ``lever_arm``
+    (m, s-frame, default from the scenario's MJCF) is the accelerometers' offset from the turntable
+    axis: its centripetal and tangential accelerations are part of the specific force the schemes
+    resolve, and a wrong angle rectifies them. Returns (result, vehicle attitude phi): the result is the error of the frame the
+    scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)); the vehicle attitude
+    adds the encoder error d_alpha about the vehicle's z axis.
     """
 
     t = np.arange(0.0, scenario.duration + 0.5 * step, step)
@@ -105,32 +107,33 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
     alpha, alpha_rate = scenario.turntable(tm)
-    C_ns = C_nb @ axis_rot(E_Z, alpha)
+    C_ns = C_nb @ axis_rot(E_Z, alpha) if attitude is None else attitude(tm)
     w_ie_n = np.array([0.0, OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)])
-    f_n = np.array([0.0, 0.0, gravity(lat, h)])
+    if lever_arm is None:
+        from ..model import lever_arm as model_lever_arm, load_rig
+        lever_arm = model_lever_arm(load_rig(scenario.model_path))
+    r_s = np.asarray(lever_arm, float)
+    alpha_acc = np.gradient(scenario.turntable(tm)[1], tm)
+    f_s = -(scenario.turntable(tm)[1] ** 2)[:, None] * r_s + alpha_acc[:, None] * np.cross(E_Z, r_s)
+    f_n = np.array([0.0, 0.0, gravity(lat, h)]) + (C_nb @ axis_rot(E_Z, alpha) @ f_s[..., None])[..., 0]
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
     eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
     e = scenario.errors["encoder"] if encoder is None else encoder
     d_alpha = np.full_like(alpha, e["offset_arcsec"] * units.ARCSEC)
-    d_rate = np.zeros_like(alpha)
     for hm in e["harmonics"]:
         k, amp, ph = hm["order"], hm["amplitude_arcsec"] * units.ARCSEC, hm["phase_deg"] * units.DEG
         d_alpha += amp * np.sin(k * alpha + ph)
-        d_rate += amp * k * np.cos(k * alpha + ph) * alpha_rate
     phi0 = np.asarray(scenario.initial_error, float)
-    if scheme == "improved":
-        eps_n = (C_ns @ eps_s[..., None])[..., 0]
-        nab_n = C_ns @ np.asarray(accel_bias)
-        res = propagate(t, eps_n, np.broadcast_to(nab_n, eps_n.shape), lat, h, phi0)
-        vehicle = res.phi + d_alpha[::2, None] * C_nb[::2, :, 2]
-        return res, vehicle
-    C_sb = axis_rot(E_Z, alpha)
-    C_bn_T = np.swapaxes(C_nb, -1, -2)
-    w_ib_b = C_bn_T @ w_ie_n
-    f_b = C_bn_T @ f_n
-    extra_eps, extra_nab = conventional_drivers(d_alpha, d_rate, w_ib_b, f_b)
-    eps_b = (C_sb @ eps_s[..., None])[..., 0] + extra_eps
-    nab_b = C_sb @ np.asarray(accel_bias) + extra_nab
-    phi0 = phi0 + d_alpha[0] * C_nb[0, :, 2]               # the alignment's frame is off by d_alpha(0)
-    res = propagate(t, (C_nb @ eps_b[..., None])[..., 0], (C_nb @ nab_b[..., None])[..., 0], lat, h, phi0)
-    return res, res.phi
+    eps_n = (C_ns @ eps_s[..., None])[..., 0]
+    nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
+    e_z = C_ns[:, :, 2]                                     # the turntable axis in n
+    if scheme == "conventional" and scenario.conventional_angle == "commanded":
+        D = d_alpha if mismatch is None else mismatch(tm)  # measured minus commanded angle
+        eps_n = eps_n - D[:, None] * np.cross(w_ie_n, e_z)
+        nab_n = nab_n - D[:, None] * np.cross(f_n, e_z)       # f_n: gravity and the lever arm's circle
+        res = propagate(t, eps_n, nab_n, lat, h, phi0 + D[0] * e_z[0])
+        res.phi = res.phi - D[::2, None] * e_z[::2]
+    else:
+        res = propagate(t, eps_n, nab_n, lat, h, phi0)
+    vehicle = res.phi + d_alpha[::2, None] * e_z[::2]
+    return res, vehicle

@@ -15,9 +15,16 @@ a_mid = (a_i + a_{i+1}) / 2 with the rate x' and the angle a varying linearly an
     dtheta_b -= da e_z,   K = [e_z x],  da = a_{i+1} - a_i,  dda = a_{i+1} - 2 a_i + a_{i-1},
 which is exact to third order (rotating by a_mid alone leaves a second-order error that the
 swing and the turntable's motion rectify into a drift of about 0.02 arcsec per 6 min).
-``conventional_angle = "commanded"`` takes a from the commanded turntable profile instead of the
-encoder (a switch, off by default). The scheme cannot go on without an angle: from the first
-epoch without a reading its outputs are NaN (flagged invalid), and ``failed_at`` says when.
+``conventional_angle = "commanded"`` removes the commanded turntable rotation (the profile's
+angle increments) instead of the encoder's, while the data are still resolved with the encoder
+angle (a switch, off by default). The scheme cannot go on without an angle: from the first epoch
+without a reading its outputs are NaN (flagged invalid), and ``failed_at`` says when.
+
+With the encoder for both (the default), resolving with a wrong angle and removing that same
+angle's rotation is exact navigation of the frame s Rz(-a_m): an encoder error that depends on
+time only (offset, harmonics, latency) offsets the vehicle attitude and nothing else. Only an
+inconsistency between the two angles (the commanded variant against the true rotation, a
+sampling too slow for the rotation) reaches velocity and position; nav/linear.py models it.
 
 Both are initialised, as an alignment would do, in the frame they integrate: the improved scheme
 with the IMU's attitude, the conventional one with the IMU's attitude turned by the measured
@@ -110,24 +117,27 @@ class Conventional:
         self.sd = None
         self.failed_at = None
 
-    def _angles(self, i0, encoder):
+    def _removed(self, i0, encoder):
+        """The angles whose increments are removed as the turntable's rotation."""
         if self.sc.conventional_angle == "commanded":
             return self.sc.turntable(np.arange(i0, i0 + len(encoder)) / self.sc.imu_rate)[0]
         return encoder
 
     def start(self, truth0, encoder0):
         self.h = truth0.lla[0, 2]
-        a0 = self._angles(truth0.i0, np.atleast_1d(encoder0))
+        a0 = np.atleast_1d(encoder0)
         q = quat_mul(truth0.q_ns[:1], _qz(-a0))
         state = _initial(q[0], truth0.vel_enu[0], truth0.lla[0], self.sc.initial_error)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, truth0.i0)
         self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: at rest before t = 0
+        self.removed = self._removed(truth0.i0, a0)[0]
         self.prev = (np.zeros(3), np.zeros(3))             # previous dtheta_s, dvel_s
         return SchemeOutput(truth0.i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
 
     def step(self, imu, encoder):
         n = len(imu)
-        a = np.concatenate([self.alpha, self._angles(imu.i0 + 1, encoder)])   # a_{i0-1} .. a_{i0+n}
+        a = np.concatenate([self.alpha, encoder])           # a_{i0-1} .. a_{i0+n}
+        r_all = np.concatenate([[self.removed], self._removed(imu.i0 + 1, encoder)])
         bad = ~np.isfinite(a[2:])
         ok = n if not bad.any() else int(np.argmax(bad))
         if self.failed_at is not None:
@@ -146,11 +156,12 @@ class Conventional:
                 return np.stack([c * y[:, 0] - s * y[:, 1], s * y[:, 0] + c * y[:, 1], y[:, 2]], -1)
 
             dtheta = to_b(imu.dtheta[:ok], self.prev[0])
-            dtheta[:, 2] -= da
+            dtheta[:, 2] -= np.diff(r_all[:ok + 1])
             dvel = to_b(imu.dvel[:ok], self.prev[1])
             r = self.sd.step(dtheta, dvel, np.full(ok, self.h), np.zeros(ok))
             out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
             self.alpha = a[ok:ok + 2]
+            self.removed = r_all[ok]
             self.prev = (imu.dtheta[ok - 1], imu.dvel[ok - 1])
         if self.failed_at is not None:
             self.sd.i += n - ok                                 # the epochs go on, unnavigated
