@@ -34,7 +34,6 @@ def run(sc, every_s=10.0):
     for c, outs in navigate(sc, models, progress=True):
         tr = c.ideal.truth
         for name, o in outs.items():
-            j = o.i0 - tr.i0
             keep = (np.arange(o.i0, o.i0 + len(o)) % every) == 0
             if not keep.any():
                 continue

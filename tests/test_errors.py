@@ -9,7 +9,6 @@ from scipy.optimize import least_squares
 from rotsins_mj import scenario, units
 from rotsins_mj.errors import ACCEL, ENCODER, GYRO, Encoder, Triad, TriadSpec
 from rotsins_mj.pipeline import error_models, measured_stream
-from rotsins_mj.rotations import attitude_error
 from rotsins_mj.schema import validate
 
 RATE = 10.0          # Hz: the densities do not depend on the sample rate, a long record is cheap at 10 Hz

@@ -30,6 +30,7 @@ import numpy as np
 
 from .. import units
 from ..earth import OMEGA_IE, gravity, radii
+from ..model import lever_arm as model_lever_arm, load_rig
 from ..rotations import axis_rot, euler_to_dcm
 
 E_Z = (0.0, 0.0, 1.0)
@@ -110,7 +111,6 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     C_ns = C_nb @ axis_rot(E_Z, alpha) if attitude is None else attitude(tm)
     w_ie_n = np.array([0.0, OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)])
     if lever_arm is None:
-        from ..model import lever_arm as model_lever_arm, load_rig
         lever_arm = model_lever_arm(load_rig(scenario.model_path))
     r_s = np.asarray(lever_arm, float)
     alpha_acc = np.gradient(scenario.turntable(tm)[1], tm)
