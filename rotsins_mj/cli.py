@@ -32,12 +32,15 @@ def _cmd_dataset(args):
 
 
 def _positive_hours(text):
+    """--hours, checked against the scenario schema's own range for duration_h."""
+    from .scenario import SCHEMA
+    spec = SCHEMA["duration_h"]
     try:
         h = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"--hours takes a number of hours, got {text!r}") from None
-    if not 0 < h <= 240:
-        raise argparse.ArgumentTypeError(f"--hours = {text}: allowed (0, 240]")
+    if not spec.lo < h <= spec.hi:
+        raise argparse.ArgumentTypeError(f"--hours = {text}: allowed {spec.allowed()}")
     return h
 
 

@@ -97,6 +97,13 @@ def quat_to_rotvec(q):
     return k * q[..., 1:]
 
 
+def quat_about_z(angle):
+    """Quaternion (w-first) of a rotation by ``angle`` (rad) about z, i.e. of Rz(angle); vectorized."""
+    half = 0.5 * np.asarray(angle, float)
+    z = np.zeros_like(half)
+    return np.stack([np.cos(half), z, z, np.sin(half)], -1)
+
+
 def axis_rot(axis, angle):
     """DCM of a right-handed rotation by ``angle`` about a unit ``axis`` (Rodrigues)."""
     axis = np.asarray(axis, float)

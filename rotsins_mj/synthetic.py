@@ -8,6 +8,7 @@ stream of the linear-model test and of the navigation throughput benchmark.
 import numpy as np
 
 from . import earth
+from .rotations import quat_about_z
 
 
 def spinning_increments(i0, n, period, lat, h, rate):
@@ -26,6 +27,4 @@ def spinning_increments(i0, n, period, lat, h, rate):
 
 def spin_attitude(t, rate):
     """q_ns (w-first) of the spinning IMU at times t."""
-    half = 0.5 * rate * np.asarray(t, float)
-    z = np.zeros_like(half)
-    return np.stack([np.cos(half), z, z, np.sin(half)], -1)
+    return quat_about_z(rate * np.asarray(t, float))

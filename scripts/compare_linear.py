@@ -18,9 +18,8 @@ import numpy as np
 from rotsins_mj import scenario, units
 from rotsins_mj.evaluate import errors
 from rotsins_mj.nav.linear import predict
-from rotsins_mj.nav.schemes import _qz
 from rotsins_mj.pipeline import error_models, navigate
-from rotsins_mj.rotations import quat_mul
+from rotsins_mj.rotations import quat_about_z, quat_mul
 
 NOISE_AND_SCALE = ["gyro.arw", "accel.vrw", "gyro.scale", "accel.scale", "gyro.quantization",
                    "accel.quantization", "encoder.harmonics", "encoder.noise", "turntable.rate_instability"]
@@ -40,7 +39,7 @@ def run(sc, every_s=10.0):
             if name == "improved":
                 q, q_true = o.q_ns, tr.q_ns
             else:
-                q, q_true = o.q_nb, quat_mul(tr.q_ns, _qz(-tr.turntable_angle))
+                q, q_true = o.q_nb, quat_mul(tr.q_ns, quat_about_z(-tr.turntable_angle))
             e = errors(o.i0, q, o.vel_enu, o.lla, tr, q_true)
             t = np.arange(o.i0, o.i0 + len(o))[keep] / sc.imu_rate
             rows[name].append(np.column_stack([t, e.att[keep], e.vel[keep, :2], e.pos_ne[keep]]))

@@ -11,8 +11,7 @@ from rotsins_mj import scenario, units
 from rotsins_mj.evaluate import RunningMax, errors
 from rotsins_mj.model import DEFAULT_MODEL
 from rotsins_mj.pipeline import error_models, navigate
-from rotsins_mj.rotations import quat_mul
-from rotsins_mj.nav.schemes import _qz
+from rotsins_mj.rotations import quat_about_z, quat_mul
 
 SWING = scenario.load("swing-four-position").source
 
@@ -41,7 +40,7 @@ def _run(sc, off="all", seed=0):
         acc["improved_imu"].add(errors(o.i0, o.q_ns, o.vel_enu, o.lla, tr, tr.q_ns))
         # what no scheme can see with a perfect encoder: the IMU's attitude to the case beyond Rz(alpha)
         j = o.i0 - tr.i0
-        nominal = quat_mul(tr.q_ns[j:], _qz(-tr.turntable_angle[j:]))
+        nominal = quat_mul(tr.q_ns[j:], quat_about_z(-tr.turntable_angle[j:]))
         mount_tilt.add(errors(o.i0, nominal, o.vel_enu, o.lla, tr, tr.q_nb))
     return acc, mount_tilt
 

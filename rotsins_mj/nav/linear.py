@@ -113,8 +113,8 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     if lever_arm is None:
         lever_arm = model_lever_arm(load_rig(scenario.model_path))
     r_s = np.asarray(lever_arm, float)
-    alpha_acc = np.gradient(scenario.turntable(tm)[1], tm)
-    f_s = -(scenario.turntable(tm)[1] ** 2)[:, None] * r_s + alpha_acc[:, None] * np.cross(E_Z, r_s)
+    alpha_acc = np.gradient(alpha_rate, tm)
+    f_s = -(alpha_rate**2)[:, None] * r_s + alpha_acc[:, None] * np.cross(E_Z, r_s)
     f_n = np.array([0.0, 0.0, gravity(lat, h)]) + (C_nb @ axis_rot(E_Z, alpha) @ f_s[..., None])[..., 0]
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
     eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s

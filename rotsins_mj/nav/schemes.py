@@ -43,15 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..rotations import quat_mul, rotvec_to_quat
+from ..rotations import quat_about_z, quat_mul, rotvec_to_quat
 from .strapdown import NavState, Strapdown
-
-
-def _qz(angle):
-    """Quaternion of Rz(angle) (w-first), vectorized."""
-    half = 0.5 * np.asarray(angle, float)
-    z = np.zeros_like(half)
-    return np.stack([np.cos(half), z, z, np.sin(half)], -1)
 
 
 def _kz(v):
@@ -97,14 +90,14 @@ class Improved:
         state = _initial(truth0.q_ns[0], truth0.vel_enu[0], truth0.lla[0], self.sc.initial_error)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, truth0.i0)
         q = state.q[None].copy()                # the strapdown updates its state in place
-        return SchemeOutput(truth0.i0, quat_mul(q, _qz(-np.atleast_1d(encoder0))), q,
+        return SchemeOutput(truth0.i0, quat_mul(q, quat_about_z(-np.atleast_1d(encoder0))), q,
                             state.vel[None].copy(), state.lla[None].copy())
 
     def step(self, imu, encoder):
         """imu: measured Increments over intervals; encoder (n,): angles at their end epochs."""
         n = len(imu)
         out = self.sd.step(imu.dtheta, imu.dvel, np.full(n, self.h), np.zeros(n))
-        return SchemeOutput(out.i0, quat_mul(out.q, _qz(-encoder)), out.q, out.vel_enu, out.lla)
+        return SchemeOutput(out.i0, quat_mul(out.q, quat_about_z(-encoder)), out.q, out.vel_enu, out.lla)
 
 
 class Conventional:
@@ -126,7 +119,7 @@ class Conventional:
     def start(self, truth0, encoder0):
         self.h = truth0.lla[0, 2]
         a0 = np.atleast_1d(encoder0)
-        q = quat_mul(truth0.q_ns[:1], _qz(-a0))
+        q = quat_mul(truth0.q_ns[:1], quat_about_z(-a0))
         state = _initial(q[0], truth0.vel_enu[0], truth0.lla[0], self.sc.initial_error)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, truth0.i0)
         self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: at rest before t = 0
