@@ -60,36 +60,50 @@ def error_models(scenario, seed, off=()):
     return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate), drive, rig)
 
 
+def measure(chunk, sensors):
+    """One IdealChunk -> MeasuredChunk through a run's SensorErrors, realized terms recorded."""
+    dtheta, gyro = sensors.gyro.apply(chunk.imu.i0, chunk.imu.dtheta)
+    dvel, accel = sensors.accel.apply(chunk.imu.i0, chunk.imu.dvel)
+    encoder = sensors.encoder.read(chunk.truth.i0, chunk.truth.turntable_angle)
+    realized = {f"gyro/{k}": v for k, v in gyro.items()}
+    realized.update({f"accel/{k}": v for k, v in accel.items()})
+    realized["encoder/error"] = encoder - chunk.truth.turntable_angle
+    return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)
+
+
 def measured_stream(scenario, models, chunk=CHUNK_EPOCHS, progress=False):
     """Yield MeasuredChunks: physics with the errors that enter it, then the measurement errors."""
-    sensors = models.sensors
     for c in ideal_stream(scenario, models.rig, chunk, progress, models.drive):
-        dtheta, gyro = sensors.gyro.apply(c.imu.i0, c.imu.dtheta)
-        dvel, accel = sensors.accel.apply(c.imu.i0, c.imu.dvel)
-        encoder = sensors.encoder.read(c.truth.i0, c.truth.turntable_angle)
-        realized = {f"gyro/{k}": v for k, v in gyro.items()}
-        realized.update({f"accel/{k}": v for k, v in accel.items()})
-        realized["encoder/error"] = encoder - c.truth.turntable_angle
-        yield MeasuredChunk(c, Increments(c.imu.i0, dtheta, dvel), encoder, realized)
+        yield measure(c, models.sensors)
 
 
-def navigate(scenario, models, schemes=("conventional", "improved"), chunk=CHUNK_EPOCHS, progress=False):
-    """Run the navigation schemes over the measured stream.
+class Navigation:
+    """The navigation schemes as one streaming step over MeasuredChunks in order.
 
-    Yields (MeasuredChunk, {name: SchemeOutput}) per chunk; the first chunk's outputs start at
-    epoch 0 (the initial state), later ones at the epoch after their first interval.
+    ``step`` returns {name: SchemeOutput}; the first chunk's outputs start at epoch 0 (the
+    initial state), later ones at the epoch after their first interval.
     """
-    navs = {name: SCHEMES[name](scenario) for name in schemes}
-    for c in measured_stream(scenario, models, chunk, progress):
+
+    def __init__(self, scenario, schemes=("conventional", "improved")):
+        self.navs = {name: SCHEMES[name](scenario) for name in schemes}
+
+    def step(self, c):
         tr, outs = c.ideal.truth, {}
         j = 0
         if tr.i0 == 0:
             j = 1
-            first = {name: nav.start(_epoch(tr, 0), c.encoder[0]) for name, nav in navs.items()}
-        for name, nav in navs.items():
+            first = {name: nav.start(_epoch(tr, 0), c.encoder[0]) for name, nav in self.navs.items()}
+        for name, nav in self.navs.items():
             out = nav.step(c.imu, c.encoder[j:])
             outs[name] = _join(first[name], out) if j else out
-        yield c, outs
+        return outs
+
+
+def navigate(scenario, models, schemes=("conventional", "improved"), chunk=CHUNK_EPOCHS, progress=False):
+    """Yield (MeasuredChunk, {name: SchemeOutput}) per chunk of the scenario (see Navigation)."""
+    nav = Navigation(scenario, schemes)
+    for c in measured_stream(scenario, models, chunk, progress):
+        yield c, nav.step(c)
 
 
 def _epoch(truth, k):
