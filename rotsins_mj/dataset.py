@@ -20,7 +20,10 @@ Layout (schema_version 1; frames and units as in :mod:`rotsins_mj.stream`):
     /errors/{gyro,accel}/scale_asym    (3,)    asymmetric scale factor, per run
     /errors/{gyro,accel}/bias_fixed    (3,)    constant + turn-on bias, per run
     /errors/encoder/error    (N+1,)    rad, measured minus true rotor angle
-    attributes: schema_version, scenario_toml (errors switched off already zeroed in
+    /nav/<scheme>/q_nb       (N+1, 4)  a navigation scheme's vehicle attitude (b->n), when written
+    /nav/<scheme>/vel_enu, lla         (N+1, 3) as /truth; /nav/improved/q_ns its IMU attitude
+    attributes: complete (False until the last chunk is written; a file that is still .part or
+    says False is not a finished run), schema_version, scenario_toml (errors switched off already zeroed in
     errors_toml), errors_toml, scenario_name, seed, imu_rate_hz, physics_rate_hz, latitude_rad,
     longitude_rad, height_m, rotsins_version, mujoco_version
 """
@@ -53,14 +56,17 @@ def _create(group, name, n, width):
 class DatasetWriter:
     """Write a run to ``path`` chunk by chunk; the file appears under its name only when complete.
 
-    Use as a context manager; ``write(chunk)`` takes MeasuredChunks in order. On an exception the
-    temporary file is removed. ``models`` are the run's pipeline.ErrorModels.
+    Use as a context manager; ``write(chunk)`` takes MeasuredChunks in order, ``write_nav(outs)``
+    the schemes' SchemeOutputs of the same chunk (``schemes`` names them). On an exception the
+    temporary file is removed, or with ``keep_partial`` kept under its .part name (an interrupted
+    run's data up to where it stopped). ``models`` are the run's pipeline.ErrorModels.
     """
 
-    def __init__(self, path, scenario, seed, models):
+    def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False):
         self.path = Path(path)
         self.tmp = self.path.with_name(self.path.name + ".part")
         self.sc = scenario
+        self.keep_partial = keep_partial
         n = scenario.n_epochs
         try:
             self.f = h5py.File(self.tmp, "w")
@@ -68,7 +74,7 @@ class DatasetWriter:
             reason = exc.strerror or str(exc).split(":")[-1].strip()
             raise UserError(f"{self.path}: cannot write the output file ({reason})") from None
         f = self.f
-        f.attrs.update(schema_version=SCHEMA_VERSION, scenario_toml=scenario.to_toml(),
+        f.attrs.update(complete=False, schema_version=SCHEMA_VERSION, scenario_toml=scenario.to_toml(),
                        scenario_name=scenario.name, seed=-1 if seed is None else int(seed),
                        imu_rate_hz=scenario.imu_rate, physics_rate_hz=scenario.physics_rate,
                        latitude_rad=scenario.latitude, longitude_rad=scenario.longitude,
@@ -89,6 +95,11 @@ class DatasetWriter:
         self.realized["encoder/error"] = _create(e, "encoder/error", n + 1, 0)
         for k, v in models.sensors.per_run().items():
             e.create_dataset(k, data=v)
+        self.nav = {}
+        for name in schemes:
+            g = f.create_group(f"nav/{name}")
+            fields = {"q_nb": 4, "vel_enu": 3, "lla": 3, **({"q_ns": 4} if name == "improved" else {})}
+            self.nav[name] = {k: _create(g, k, n + 1, w) for k, w in fields.items()}
 
     def write(self, chunk):
         ideal, tr = chunk.ideal.imu, chunk.ideal.truth
@@ -103,14 +114,23 @@ class DatasetWriter:
         for k, ds in self.realized.items():
             ds[rows if k.startswith("encoder") else slice(i, i + n)] = chunk.realized[k]
 
+    def write_nav(self, outs):
+        """Write one chunk's {scheme: SchemeOutput}."""
+        for name, o in outs.items():
+            rows = slice(o.i0, o.i0 + len(o))
+            for k, ds in self.nav[name].items():
+                ds[rows] = getattr(o, k)
+
     def __enter__(self):
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.f.attrs["complete"] = True
         self.f.close()
         if exc_type is None:
             os.replace(self.tmp, self.path)
-        else:
+        elif not self.keep_partial:
             self.tmp.unlink(missing_ok=True)
         return False
 
