@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .earth import radii
-from .rotations import attitude_error
+from .rotations import attitude_error, dcm_to_euler, quat_to_dcm
 
 
 @dataclass
@@ -34,6 +34,52 @@ def errors(i0, q, vel_enu, lla, truth, q_true):
     d = lla - truth.lla[sl]
     pos = np.stack([d[:, 0] * (r_m + truth.lla[sl, 2]), d[:, 1] * (r_n + truth.lla[sl, 2]) * np.cos(lat)], -1)
     return Errors(i0, attitude_error(q, q_true[sl]), vel_enu - truth.vel_enu[sl], pos)
+
+
+def euler_errors(q_est, q_true):
+    """Roll, pitch and heading errors (rad), estimated minus true, (n, 3); heading is clockwise
+    from north (minus yaw), roll and heading wrapped to (-pi, pi]. NaN attitudes give NaN."""
+    (r_e, p_e, y_e), (r_t, p_t, y_t) = dcm_to_euler(quat_to_dcm(q_est)), dcm_to_euler(quat_to_dcm(q_true))
+    wrap = lambda a: np.angle(np.exp(1j * a))
+    return np.stack([wrap(r_e - r_t), p_e - p_t, wrap(y_t - y_e)], -1)
+
+
+#: Columns of a vehicle error Track's rows (after the time column t_s), SI.
+TRACK_COLUMNS = ("roll_rad", "pitch_rad", "heading_rad", "vel_east_mps", "vel_north_mps",
+                 "pos_north_m", "pos_east_m", "pos_h_m")
+
+
+class Track:
+    """A scheme's vehicle errors over a stream: maximum absolute values and final values at the
+    full rate, and the rows of every ``every``-th epoch (t_s, then TRACK_COLUMNS); and the
+    maximum attitude error phi (E, N, U) of the frame the scheme integrates, which leaves out what
+    lies between that frame and the vehicle (the mount's deflection)."""
+
+    def __init__(self, rate, every):
+        self.rate, self.every = rate, every
+        self.max_abs = np.zeros(len(TRACK_COLUMNS))
+        self.final = np.full(len(TRACK_COLUMNS), np.nan)
+        self.frame_max = np.zeros(3)
+        self._rows = []
+
+    def add(self, i0, q_nb, vel_enu, lla, truth, q_frame, q_frame_true):
+        """Fold in results at epochs i0 .. against the Truth rows of the same epochs; q_frame is
+        the integrated frame's attitude and q_frame_true its truth, both for those epochs."""
+        e = errors(i0, q_nb, vel_enu, lla, truth, truth.q_nb)
+        j = i0 - truth.i0
+        eul = euler_errors(q_nb, truth.q_nb[j:j + len(q_nb)])
+        self.frame_max = np.fmax(self.frame_max, np.abs(attitude_error(q_frame, q_frame_true)).max(0))
+        rows = np.column_stack([eul, e.vel[:, :2], e.pos_ne, np.hypot(*e.pos_ne.T)])
+        self.max_abs = np.fmax(self.max_abs, np.nanmax(np.abs(rows), 0, initial=0.0))
+        self.final = rows[-1]
+        idx = np.arange(i0, i0 + len(rows))
+        keep = idx % self.every == 0
+        if keep.any():
+            self._rows.append(np.column_stack([idx[keep] / self.rate, rows[keep]]))
+
+    def series(self):
+        """(M, 9) decimated rows: t_s, then TRACK_COLUMNS."""
+        return np.concatenate(self._rows) if self._rows else np.empty((0, 1 + len(TRACK_COLUMNS)))
 
 
 @dataclass

@@ -29,14 +29,27 @@ def open_rig(scenario, errors=None):
     return rig
 
 
+class _SimBar(tqdm):
+    """A progress bar over simulated seconds that shows simulated hours and the speed as a
+    multiple of real time."""
+
+    @property
+    def format_dict(self):
+        d = super().format_dict
+        d.update(sim_h=d["n"] / 3600.0, total_h=d["total"] / 3600.0, speed=d["n"] / max(d["elapsed"], 1e-9))
+        return d
+
+
 def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None):
-    """Yield the scenario's IdealChunks in order, with a progress bar in simulated seconds if asked.
+    """Yield the scenario's IdealChunks in order, with a progress bar if asked (simulated hours,
+    speed as a multiple of real time, time left).
     ``drive`` (a TurntableDrive) puts the turntable's rate instability into the physics."""
     rig = rig or open_rig(scenario)
     ideal = IdealImu(scenario, rig, chunk)
     blocks = physics.knots(scenario, rig, MARGIN, chunk * scenario.substeps, drive)
-    with tqdm(total=round(scenario.duration), unit="sim s", disable=not progress, smoothing=0.1,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}, {rate_fmt}]") as bar:
+    with _SimBar(total=round(scenario.duration), disable=not progress, smoothing=0.1,
+                 bar_format="{l_bar}{bar}| {sim_h:.2f}/{total_h:.2f} sim h, {speed:.0f}x real time "
+                            "[{elapsed}<{remaining}]") as bar:
         for c in ideal.run(blocks):
             bar.update(len(c.imu) / scenario.imu_rate)
             yield c

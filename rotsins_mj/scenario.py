@@ -7,6 +7,7 @@ Engineering units in the file (deg, deg/s, h) are converted to SI here, with :mo
 Built-in scenarios are the TOML files in ``rotsins_mj/scenarios``; ``rotsins scenarios`` lists them.
 """
 
+import copy
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -101,6 +102,12 @@ class Scenario:
     def n_epochs(self):
         """Number of IMU intervals N (the dataset has N + 1 epochs)."""
         return int(round(self.duration * self.imu_rate))
+
+    def aligned(self):
+        """The same scenario with perfect initial alignment (the initial errors zero)."""
+        t = copy.deepcopy(self.resolved)
+        t["nav"].update(initial_level_arcsec=0.0, initial_heading_arcmin=0.0)
+        return from_dict(t, source=self.source)
 
     def to_toml(self):
         return tomli_w.dumps(self.resolved)

@@ -30,8 +30,9 @@ import numpy as np
 
 from .. import units
 from ..earth import OMEGA_IE, gravity, radii
+from ..evaluate import euler_errors
 from ..model import lever_arm as model_lever_arm, load_rig
-from ..rotations import axis_rot, euler_to_dcm
+from ..rotations import axis_rot, dcm_to_quat, euler_to_dcm, quat_mul, rotvec_to_quat
 
 E_Z = (0.0, 0.0, 1.0)
 
@@ -102,8 +103,9 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     adds the encoder error d_alpha about the vehicle's z axis.
     """
 
-    t = np.arange(0.0, scenario.duration + 0.5 * step, step)
-    tm = np.arange(0.0, scenario.duration + 0.25 * step, 0.5 * step)
+    n = max(1, int(np.ceil(scenario.duration / step - 1e-9)))     # steps of at most ``step`` to the end
+    t = np.arange(n + 1) * (scenario.duration / n)
+    tm = np.arange(2 * n + 1) * (0.5 * scenario.duration / n)
     lat, h = scenario.latitude, scenario.height
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
@@ -137,3 +139,17 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
         res = propagate(t, eps_n, nab_n, lat, h, phi0)
     vehicle = res.phi + d_alpha[::2, None] * e_z[::2]
     return res, vehicle
+
+
+def predict_track(scenario, scheme, sensors, encoder, step=10.0):
+    """The linear model's vehicle errors as rows of an evaluate.Track: (K, 9), t_s then roll,
+    pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m). ``sensors`` are the run's
+    SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
+    resolved [errors.encoder] table."""
+    g = sensors.gyro
+    res, vehicle = predict(scenario, scheme, g.bias_fixed, sensors.accel.bias_fixed,
+                           np.diag(g.spec.matrix) - 1.0, encoder=encoder, step=step)
+    sw = scenario.swing
+    q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
+    q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true
+    return np.column_stack([res.t, euler_errors(q_est, q_true), res.dv, res.dpos, np.hypot(*res.dpos.T)])

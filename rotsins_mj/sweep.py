@@ -1,0 +1,120 @@
+"""``rotsins sweep``: one scenario key over several values, the runs in parallel on the local cores,
+one table and one plot of the maximum errors of both schemes against the value."""
+
+import copy
+import json
+import multiprocessing
+import tomllib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from tqdm import tqdm
+
+from . import report, scenario as scenario_mod
+from .userror import UserError
+
+#: Summary keys plotted against the swept value.
+PLOTTED = ("heading_arcmin", "vel_east_mps", "vel_north_mps", "pos_nmi")
+
+
+def parse_param(text):
+    """'KEY=V1,V2,...' -> (KEY, [values]); values read as TOML literals (numbers, strings, booleans)."""
+    key, sep, vals = text.partition("=")
+    if not sep or not key or not vals:
+        raise UserError(f"--param {text!r}: expected KEY=V1,V2,..., e.g. "
+                        "errors.encoder.harmonics.0.amplitude_arcsec=10,60,600")
+    values = []
+    for v in vals.split(","):
+        try:
+            values.append(tomllib.loads(f"v = {v.strip()}")["v"])
+        except tomllib.TOMLDecodeError:
+            values.append(v.strip())
+    return key, values
+
+
+def with_value(sc, key, value):
+    """The scenario with the dotted ``key`` (list items by index) set to ``value``, validated."""
+    table = copy.deepcopy(sc.resolved)
+    node, parts = table, key.split(".")
+    for i, part in enumerate(parts):
+        where = ".".join(parts[:i]) or "the scenario"
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise UserError(f"--param {key}: {where} is a list of {len(node)}, index {part!r} is out of range")
+            part = int(part)
+        elif not isinstance(node, dict) or part not in node:
+            allowed = ", ".join(node) if isinstance(node, dict) else "none"
+            raise UserError(f"--param {key}: no key {part!r} in {where} (allowed: {allowed})")
+        if i == len(parts) - 1:
+            node[part] = value
+        else:
+            node = node[part]
+    return scenario_mod.from_dict(table, source=f"--param {key}={value}")
+
+
+def _point(table, source, out, seed):
+    from .run import run
+    return run(scenario_mod.from_dict(table, source=source), out, seed=seed, dataset=False, progress=False)
+
+
+def sweep(sc, key, values, out, seed=0, jobs=None):
+    """Run every value of ``key`` (each a run directory under ``out``) on ``jobs`` processes; write
+    sweep.json, sweep.md and sweep.png; return {value: summary} in the order of ``values``."""
+    points = [with_value(sc, key, v) for v in values]        # validate every value before any physics
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = jobs or min(len(points), multiprocessing.cpu_count())
+    results = {}
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(_point, p.resolved, p.source, out / f"{k:02d}-{str(v).replace('/', '_')}", seed): k
+                   for k, (p, v) in enumerate(zip(points, values))}
+        try:
+            for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}"):
+                results[futures[f]] = f.result()
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    summaries = [results[k] for k in range(len(values))]
+    _write(out, sc, key, values, summaries)
+    return dict(zip(map(str, values), summaries))
+
+
+def _write(out, sc, key, values, summaries):
+    (out / "sweep.json").write_text(json.dumps({"scenario": sc.name, "key": key, "values": values,
+                                                "runs": summaries}, indent=1))
+    fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
+    head = [key] + [f"{name} {fields[f][0]} ({fields[f][1]})" for f in PLOTTED for name in ("conventional", "improved")]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for v, s in zip(values, summaries):
+        cells = [f"{s['schemes'][name]['max_abs'][f]:.4g}" for f in PLOTTED for name in ("conventional", "improved")]
+        lines.append(f"| {v} | " + " | ".join(cells) + " |")
+    table = "\n".join(lines)
+    print(table)
+    (out / "sweep.md").write_text(f"# Sweep of {key} on {sc.name} ({sc.duration / 3600:g} h): maximum absolute "
+                                  f"errors\n\n{table}\n\n![sweep](sweep.png)\n")
+    _plot(out / "sweep.png", key, values, summaries, fields)
+
+
+def _plot(path, key, values, summaries, fields):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    x = values if numeric else list(range(len(values)))
+    fig, axes = plt.subplots(len(PLOTTED), 1, figsize=(7, 2.2 * len(PLOTTED) + 0.6), sharex=True)
+    for ax, f in zip(axes, PLOTTED):
+        for name in ("conventional", "improved"):
+            ax.plot(x, [s["schemes"][name]["max_abs"][f] for s in summaries], "o-", label=name,
+                    **report.SCHEME_STYLE[name])
+        ax.set_ylabel(f"max {fields[f][0]}\n({fields[f][1]})")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    if numeric and min(values) > 0 and max(values) / min(values) >= 10:
+        axes[-1].set_xscale("log")
+    if not numeric:
+        axes[-1].set_xticks(x, [str(v) for v in values])
+    axes[-1].set_xlabel(key)
+    fig.suptitle("Maximum errors against the swept parameter")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
