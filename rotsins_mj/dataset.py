@@ -1,6 +1,9 @@
-"""HDF5 datasets: streaming writer (temporary name, renamed when complete) and reader.
+"""HDF5 datasets: streaming writer (temporary name, renamed when complete); the reader is
+:func:`open` (from :mod:`rotsins_mj.reader`). The format in full, with frames, units and sign
+conventions, is docs/dataset-format.md; as data it is :mod:`rotsins_mj.layout`.
 
-Layout (schema_version 1; frames and units as in :mod:`rotsins_mj.stream`):
+Layout (schema_version 1; frames and units as in :mod:`rotsins_mj.stream`; every array carries
+a ``units`` attribute):
 
     /time                    (N+1,)    s, epoch i at i / imu_rate
     /imu_ideal/dtheta        (N, 3)    rad, s-frame, row k over [time[k], time[k+1]]
@@ -25,7 +28,8 @@ Layout (schema_version 1; frames and units as in :mod:`rotsins_mj.stream`):
     attributes: complete (False until the last chunk is written; a file that is still .part or
     says False is not a finished run), schema_version, scenario_toml (errors switched off already zeroed in
     errors_toml), errors_toml, scenario_name, seed, imu_rate_hz, physics_rate_hz, latitude_rad,
-    longitude_rad, height_m, rotsins_version, mujoco_version
+    longitude_rad, height_m, rotsins_version, mujoco_version; a Monte Carlo member adds its
+    provenance (see rotsins_mj.montecarlo)
 """
 
 import os
@@ -37,11 +41,11 @@ import numpy as np
 import tomli_w
 
 from . import __version__
+from .layout import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields
 from .userror import UserError
 
-SCHEMA_VERSION = 1
 _ROWS_PER_CHUNK = 8192
-_TRUTH = {"q_ns": 4, "q_nb": 4, "vel_enu": 3, "lla": 3, "turntable_angle": 0, "mount": 6, "drive": 0}
+_TRUTH = {k[6:]: (shape or (0,))[0] for k, (_, shape, _) in LAYOUT.items() if k.startswith("truth/")}
 _PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
 
 
@@ -59,10 +63,11 @@ class DatasetWriter:
     Use as a context manager; ``write(chunk)`` takes MeasuredChunks in order, ``write_nav(outs)``
     the schemes' SchemeOutputs of the same chunk (``schemes`` names them). On an exception the
     temporary file is removed, or with ``keep_partial`` kept under its .part name (an interrupted
-    run's data up to where it stopped). ``models`` are the run's pipeline.ErrorModels.
+    run's data up to where it stopped). ``models`` are the run's pipeline.ErrorModels; ``attrs``
+    extra root attributes (a Monte Carlo member's provenance).
     """
 
-    def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False):
+    def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False, attrs=None):
         self.path = Path(path)
         self.tmp = self.path.with_name(self.path.name + ".part")
         self.sc = scenario
@@ -79,10 +84,10 @@ class DatasetWriter:
                        imu_rate_hz=scenario.imu_rate, physics_rate_hz=scenario.physics_rate,
                        latitude_rad=scenario.latitude, longitude_rad=scenario.longitude,
                        height_m=scenario.height, rotsins_version=__version__,
-                       mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(models.resolved))
-        t = f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
-                             chunks=(min(n + 1, _ROWS_PER_CHUNK),), compression="gzip", compression_opts=1)
-        t.attrs["units"] = "s"
+                       mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(models.resolved),
+                       **(attrs or {}))
+        f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
+                         chunks=(min(n + 1, _ROWS_PER_CHUNK),), compression="gzip", compression_opts=1)
         g = f.create_group("imu_ideal")
         self.imu = {k: _create(g, k, n, 3) for k in ("dtheta", "dvel")}
         g = f.create_group("truth")
@@ -98,8 +103,11 @@ class DatasetWriter:
         self.nav = {}
         for name in schemes:
             g = f.create_group(f"nav/{name}")
-            fields = {"q_nb": 4, "vel_enu": 3, "lla": 3, **({"q_ns": 4} if name == "improved" else {})}
-            self.nav[name] = {k: _create(g, k, n + 1, w) for k, w in fields.items()}
+            self.nav[name] = {k: _create(g, k, n + 1, NAV_FIELDS[k][0][0]) for k in nav_fields(name)}
+            for k, ds in self.nav[name].items():
+                ds.attrs["units"] = NAV_FIELDS[k][1]
+        for path, (_, _, units) in LAYOUT.items():
+            f[path].attrs["units"] = units
 
     def write(self, chunk):
         ideal, tr = chunk.ideal.imu, chunk.ideal.truth
@@ -147,3 +155,6 @@ def check_writable(path):
                         f"{exc.strerror})") from None
     if not os.access(path.parent, os.W_OK):
         raise UserError(f"{path}: cannot write the output file (directory {path.parent} is not writable)")
+
+
+from .reader import open  # noqa: E402  the reader, re-exported: rotsins_mj.dataset.open(path)

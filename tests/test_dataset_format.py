@@ -1,0 +1,288 @@
+"""The dataset format (issue 7): round trip to the bit, interrupted runs never taken for complete,
+bad files refused in one line, docs/dataset-format.md covering the file, and the format enough on
+its own: an independent strapdown written from the doc recomputes the closure.
+"""
+
+import math
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from rotsins_mj import dataset, scenario
+from rotsins_mj.dataset import DatasetWriter
+from rotsins_mj.pipeline import error_models, measured_stream
+from rotsins_mj.userror import UserError
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "dataset-format.md"
+ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
+
+
+def _bits(a):
+    """An array's bytes as integers: equality is bit equality (NaN and -0.0 included)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a.view(np.uint64)
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """A 0.02 h static-reversal run with every error on, written by the real writer, and the
+    arrays that went into it, concatenated from the chunks as they were written."""
+    sc = scenario.load("static-reversal", hours=0.02)
+    models = error_models(sc, 11)
+    path = tmp_path_factory.mktemp("fmt") / "run.h5"
+    got = {}
+    with DatasetWriter(path, sc, 11, models) as w:
+        for c in measured_stream(sc, models):
+            w.write(c)
+            parts = {"imu_ideal/dtheta": c.ideal.imu.dtheta, "imu_ideal/dvel": c.ideal.imu.dvel,
+                     "imu/dtheta": c.imu.dtheta, "imu/dvel": c.imu.dvel, "encoder/angle": c.encoder}
+            parts.update({f"truth/{k}": getattr(c.ideal.truth, k) for k in
+                          ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive")})
+            parts.update({f"errors/{k}": v for k, v in c.realized.items()})
+            for k, v in parts.items():
+                got.setdefault(k, []).append(np.array(v))
+    return path, {k: np.concatenate(v) for k, v in got.items()}, models
+
+
+def test_round_trip_to_the_bit(written):
+    path, got, models = written
+    n = 0.02 * 3600 * 200
+    with dataset.open(path) as ds, h5py.File(path, "r") as f:
+        assert ds.n == n and ds.rate == 200 and ds.attrs["seed"] == 11 and ds.nav == {}
+        views = {"imu_ideal/dtheta": ds.imu_ideal.dtheta, "imu_ideal/dvel": ds.imu_ideal.dvel,
+                 "imu/dtheta": ds.imu.dtheta, "imu/dvel": ds.imu.dvel, "encoder/angle": ds.encoder_angle,
+                 "errors/encoder/error": ds.errors.encoder_error}
+        views.update({f"truth/{k}": getattr(ds.truth, k) for k in
+                      ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive")})
+        for s in ("gyro", "accel"):
+            views.update({f"errors/{s}/{k}": getattr(getattr(ds.errors, s), k)
+                          for k in ("bias", "white", "quantization")})
+        assert set(views) == set(got)
+        for k, v in got.items():
+            assert v.shape == f[k].shape, k
+            np.testing.assert_array_equal(_bits(views[k][:]), _bits(v), err_msg=k)
+            np.testing.assert_array_equal(_bits(f[k][:]), _bits(v), err_msg=k)
+            assert f[k].dtype == np.float64 and f[k].compression == "gzip" and f[k].chunks
+        for k, v in models.sensors.per_run().items():
+            np.testing.assert_array_equal(_bits(f["errors/" + k][:]), _bits(v), err_msg=k)
+        # time is the integer epoch index over the rate, in float64, exactly
+        np.testing.assert_array_equal(ds.time[:], np.arange(n + 1) / 200.0)
+        # the measurement is in the file: the recorded errors rebuild it
+        assert np.abs(got["imu/dtheta"] - got["imu_ideal/dtheta"]).max() > 0
+
+
+def test_ideal_chunks_replay_the_stream(written):
+    path, got, _ = written
+    with dataset.open(path) as ds:
+        chunks = list(ds.ideal_chunks(5000))
+    assert [c.imu.i0 for c in chunks] == [0, 5000, 10000] and chunks[0].truth.i0 == 0
+    assert [c.truth.i0 for c in chunks[1:]] == [5001, 10001]
+    np.testing.assert_array_equal(np.concatenate([c.imu.dvel for c in chunks]), got["imu_ideal/dvel"])
+    np.testing.assert_array_equal(np.concatenate([c.truth.q_ns for c in chunks]), got["truth/q_ns"])
+
+
+def test_doc_covers_every_array_and_attribute(written):
+    """Every array and root attribute in a real file is in the doc's tables, with the units the
+    file states."""
+    path = written[0]
+    doc = DOC.read_text()
+    table = dict(re.findall(r"^\| `/([\w/<>]+)` \| [^|]+ \| ([^|]+) \|", doc, re.M))
+    arrays = []
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda name, obj: arrays.append((name, obj)) if isinstance(obj, h5py.Dataset) else None)
+        attrs = set(f.attrs)
+        assert len(arrays) == 26
+        for name, ds in arrays:
+            assert name in table, f"/{name} is not documented"
+            assert table[name].strip() == ds.attrs["units"].split(" (")[0], name
+    rows = [r for r in re.findall(r"^\| ((?:`\w+`(?:, )?)+) \|", doc, re.M)]
+    names = {x for r in rows for x in re.findall(r"`(\w+)`", r)}
+    assert {"schema_version", "complete", "mc_index"} <= names and attrs <= names, attrs - names
+
+
+def _copy(src, dst):
+    shutil.copyfile(src, dst)
+    return dst
+
+
+def _refused(path, *words):
+    with pytest.raises(UserError) as e:
+        dataset.open(path)
+    msg = str(e.value)
+    assert "\n" not in msg and str(path) in msg
+    for w in words:
+        assert w in msg, msg
+    return msg
+
+
+def test_bad_files_are_refused_in_one_line(written, tmp_path):
+    src = written[0]
+    p = _copy(src, tmp_path / "v2.h5")
+    with h5py.File(p, "r+") as f:
+        f.attrs["schema_version"] = 2
+    _refused(p, "schema_version 2", "reads schema_version 1")
+    p = _copy(src, tmp_path / "nogroup.h5")
+    with h5py.File(p, "r+") as f:
+        del f["truth/mount"]
+    _refused(p, "missing dataset /truth/mount")
+    p = _copy(src, tmp_path / "shape.h5")
+    with h5py.File(p, "r+") as f:
+        del f["errors/gyro/matrix"]
+        f["errors/gyro"].create_dataset("matrix", data=np.eye(2))
+    _refused(p, "/errors/gyro/matrix", "expected float64 (3, 3)")
+    p = tmp_path / "truncated.h5"
+    p.write_bytes(src.read_bytes()[: src.stat().st_size // 2])
+    _refused(p, "not a readable HDF5 file")
+    p = _copy(src, tmp_path / "notdone.h5")
+    with h5py.File(p, "r+") as f:
+        f.attrs["complete"] = False
+    _refused(p, "incomplete")
+    _refused(_copy(src, tmp_path / "x.h5.part"), "incomplete", ".part")
+    _refused(tmp_path / "absent.h5", "no such dataset file")
+    p = tmp_path / "text.h5"
+    p.write_text("not hdf5\n")
+    _refused(p, "not a readable HDF5 file")
+
+
+def test_killed_run_is_never_taken_for_complete(tmp_path):
+    """SIGKILL a real `rotsins dataset` midway: no file under the final name, and the .part left
+    behind (or a copy of it renamed to look finished) is refused as incomplete or unreadable."""
+    out = tmp_path / "killed.h5"
+    part = tmp_path / "killed.h5.part"
+    proc = subprocess.Popen(ROTSINS + ["dataset", "static-reversal", "--hours", "0.1", "--out", str(out),
+                                       "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.monotonic()
+        while not (part.exists() and part.stat().st_size > 500_000):        # some chunks in
+            assert proc.poll() is None, "the run ended before it could be killed"
+            assert time.monotonic() - t0 < 60
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    assert not out.exists() and part.exists()
+    _refused(part, "incomplete")
+    fake = _copy(part, tmp_path / "looks-finished.h5")
+    msg = _refused(fake)
+    assert "incomplete" in msg or "not a readable HDF5 file" in msg
+    try:                                              # and plain h5py sees it too, if it opens
+        with h5py.File(fake, "r") as f:
+            assert not f.attrs["complete"]
+    except OSError:
+        pass
+
+
+# -- the format on its own: a strapdown written from docs/dataset-format.md, numpy and math only --
+
+_A, _F = 6378137.0, 1 / 298.257223563
+_E2, _B = _F * (2 - _F), _A * (1 - _F)
+_W_IE, _GM, _GE, _GP = 7.292115e-5, 3.986004418e14, 9.7803253359, 9.8321849378
+_K, _M = _B * _GP / (_A * _GE) - 1, _W_IE**2 * _A**2 * _B / _GM
+
+
+def _radii(lat):
+    s2 = np.sin(lat) ** 2
+    r_n = _A / np.sqrt(1 - _E2 * s2)
+    return r_n * (1 - _E2) / (1 - _E2 * s2), r_n
+
+
+def _gravity(lat, h):
+    s2 = math.sin(lat) ** 2
+    return _GE * (1 + _K * s2) / math.sqrt(1 - _E2 * s2) * (1 - 2 / _A * (1 + _F + _M - 2 * _F * s2) * h
+                                                            + 3 * h * h / _A**2)
+
+
+def _rv2q(v):
+    """Rotation vectors (n, 3) -> quaternions (n, 4), w-first."""
+    a = np.linalg.norm(v, axis=-1, keepdims=True)
+    k = np.where(a > 1e-6, np.sin(0.5 * a) / np.where(a > 0, a, 1.0), 0.5 - a**2 / 48)
+    return np.concatenate([np.cos(0.5 * a), k * v], -1)
+
+
+def _qmul(p, q):
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw)
+
+
+def _qrot(q, v):
+    w, x, y, z = q
+    return ((1 - 2 * (y * y + z * z)) * v[0] + 2 * (x * y - w * z) * v[1] + 2 * (x * z + w * y) * v[2],
+            2 * (x * y + w * z) * v[0] + (1 - 2 * (x * x + z * z)) * v[1] + 2 * (y * z - w * x) * v[2],
+            2 * (x * z - w * y) * v[0] + 2 * (y * z + w * x) * v[1] + (1 - 2 * (x * x + y * y)) * v[2])
+
+
+def _independent_closure(path):
+    """Two-sample strapdown (coning, rotation + sculling, half-interval n-frame rotation) on
+    /imu_ideal from the truth at epoch 0, height and vertical velocity from the truth; returns
+    the maximum attitude error (arcsec), horizontal velocity error (m/s), horizontal position
+    error (m) against /truth."""
+    with h5py.File(path, "r") as f:
+        T = 1.0 / float(f.attrs["imu_rate_hz"])
+        dth, dv = f["imu_ideal/dtheta"][:], f["imu_ideal/dvel"][:]
+        q_t, v_t, p_t = f["truth/q_ns"][:], f["truth/vel_enu"][:], f["truth/lla"][:]
+    n = len(dth)
+    prev = lambda x: np.vstack([np.zeros((1, 3)), x[:-1]])
+    q_body = _rv2q(dth + np.cross(prev(dth), dth) / 12).tolist()
+    dv_body = (dv + 0.5 * np.cross(dth, dv) + (np.cross(prev(dth), dv) + np.cross(prev(dv), dth)) / 12).tolist()
+    q = tuple(q_t[0])
+    ve, vn, vu = v_t[0]
+    lat, lon, h = p_t[0]
+    out = np.empty((n, 9))
+    for k in range(n):
+        r_m, r_n = _radii(lat)
+        w_ie = (0.0, _W_IE * math.cos(lat), _W_IE * math.sin(lat))
+        w_en = (-vn / (r_m + h), ve / (r_n + h), ve * math.tan(lat) / (r_n + h))
+        z = [(a + b) * T for a, b in zip(w_ie, w_en)]
+        d = _qrot(q, dv_body[k])
+        d = (d[0] - 0.5 * (z[1] * d[2] - z[2] * d[1]), d[1] - 0.5 * (z[2] * d[0] - z[0] * d[2]))
+        c = [2 * a + b for a, b in zip(w_ie, w_en)]
+        ve1 = ve + d[0] - (c[1] * vu - c[2] * vn) * T
+        vn1 = vn + d[1] - (c[2] * ve - c[0] * vu) * T
+        vu1, h1 = v_t[k + 1, 2], p_t[k + 1, 2]
+        h_m = 0.5 * (h + h1)
+        lat1 = lat + 0.5 * (vn + vn1) * T / (r_m + h_m)
+        _, r_n_m = _radii(0.5 * (lat + lat1))
+        lon += 0.5 * (ve + ve1) * T / ((r_n_m + h_m) * math.cos(0.5 * (lat + lat1)))
+        q = _qmul(tuple(_rv2q(-np.array([z]))[0]), _qmul(q, q_body[k]))
+        s = math.sqrt(sum(x * x for x in q))
+        q = tuple(x / s for x in q)
+        ve, vn, vu, lat, h = ve1, vn1, vu1, lat1, h1
+        out[k] = (*q, ve, vn, lat, lon, h)
+    conj = q_t[1:] * [1.0, -1.0, -1.0, -1.0]
+    w, x, y, zz = out[:, :4].T
+    a, b, c, e = conj.T
+    dq = np.stack([w * a - x * b - y * c - zz * e, w * b + x * a + y * e - zz * c,
+                   w * c - x * e + y * a + zz * b, w * e + x * c - y * b + zz * a], -1)
+    att = 2 * dq[:, 1:] * np.sign(dq[:, :1])
+    r_m, r_n = _radii(p_t[1:, 0])
+    dn = (out[:, 6] - p_t[1:, 0]) * (r_m + p_t[1:, 2])
+    de = (out[:, 7] - p_t[1:, 1]) * (r_n + p_t[1:, 2]) * np.cos(p_t[1:, 0])
+    return (np.abs(att).max() * 180 / math.pi * 3600, np.abs(out[:, 4:6] - v_t[1:, :2]).max(),
+            np.hypot(dn, de).max())
+
+
+def test_format_alone_recomputes_the_closure(tmp_path):
+    """swing-four-position, 6 min (the swing on, 300 s dwell, then the turn to 180 deg), ideal
+    sensors. The core pipeline's 1 h bounds (0.01 arcsec, 2e-4 m/s, 0.2 m) scaled to 0.1 h by
+    the error budget's growth (attitude and velocity linear, position quadratic): 0.001 arcsec,
+    2e-5 m/s, 2 mm. Measured: 1.3e-5 arcsec, 9.4e-7 m/s, 1.5e-5 m."""
+    out = tmp_path / "swing.h5"
+    r = subprocess.run(ROTSINS + ["dataset", "swing-four-position", "--hours", "0.1", "--ideal", "--out",
+                                  str(out), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    att, vel, pos = _independent_closure(out)
+    print(f"independent closure, 6 min: {att:.2e} arcsec, {vel:.2e} m/s, {pos:.2e} m")
+    assert att < 1e-3 and vel < 2e-5 and pos < 2e-3
+    assert att > 0 and vel > 0 and pos > 0
