@@ -31,6 +31,86 @@ def _cmd_dataset(args):
           f"{sc.imu_rate} Hz, {wall:.1f} s wall ({sc.duration / wall:.0f}x real time)")
 
 
+def _cmd_run(args):
+    from . import report, scenario
+    from .run import default_dir, run
+
+    sc = scenario.load(args.scenario, hours=args.hours)
+    out = args.out or default_dir(sc.name)
+    try:
+        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
+              f"(INCOMPLETE, run.h5.part), no summary written", file=sys.stderr)
+        return 130
+    print(report.table([summ]))
+    print(f"wrote {out}: summary.json, report.md, figures, run.h5 ({summ['wall_s']:.0f} s wall, "
+          f"{summ['speed_x_real_time']:.0f}x real time)")
+    return 0
+
+
+def _cmd_compare(args):
+    from datetime import datetime
+
+    from .compare import compare
+    out = compare(args.runs, args.out or f"runs/compare-{datetime.now():%Y%m%d-%H%M%S}")
+    print(f"wrote {out}: compare.md and figures")
+
+
+def _cmd_sweep(args):
+    from datetime import datetime
+
+    from . import scenario
+    from .sweep import parse_param, sweep
+
+    sc = scenario.load(args.scenario, hours=args.hours)
+    key, values = parse_param(args.param)
+    out = args.out or f"runs/sweep-{sc.name}-{datetime.now():%Y%m%d-%H%M%S}"
+    sweep(sc, key, values, out, seed=args.seed, jobs=args.jobs)
+    print(f"wrote {out}: sweep.md, sweep.json, sweep.png and one run directory per value")
+
+
+def _cmd_view(args):
+    from .viewer.app import serve
+    serve(args.source, host=args.host, port=args.port, live=args.live, hours=args.hours, seed=args.seed,
+          out=lambda line: print(line, flush=True))
+
+
+def _cmd_render(args):
+    from .render import render
+    render(args.source, args.out, seconds=args.seconds, fps=args.fps, start=args.start,
+           size=(args.width, args.height), progress=not args.quiet)
+
+
+def _port(text):
+    try:
+        p = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--port takes an integer, got {text!r}") from None
+    if not 1 <= p <= 65535:
+        raise argparse.ArgumentTypeError(f"--port = {text}: allowed 1 to 65535")
+    return p
+
+
+def _bounded(name, lo, hi, kind=float):
+    """An argparse type: a number of ``kind`` in [lo, hi], with a one-line error naming --name."""
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--{name} takes a number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"--{name} = {text}: allowed {lo} to {hi}")
+        return v
+    return parse
+
+
+def _cmd_export(args):
+    from .export import export
+    files = export(args.file, args.format, args.out)
+    print(f"wrote {args.out}: {', '.join(f.name for f in files)}")
+
+
 def _positive_hours(text):
     """--hours, checked against the scenario schema's own range for duration_h."""
     from .scenario import SCHEMA
@@ -66,20 +146,69 @@ def build_parser():
                    help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_dataset)
+    s = sub.add_parser("run", help="the main job: physics, errors, both navigation schemes, report")
+    s.add_argument("scenario", nargs="?", default="swing-four-position",
+                   help="built-in scenario name or TOML file (default swing-four-position, its full 24 h)")
+    s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
+    s.add_argument("--seed", type=int, default=0, help="seed of every random draw")
+    s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
+    s.add_argument("--ideal", action="store_true", help="switch every error term off")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_cmd_run)
+    s = sub.add_parser("compare", help="finished runs side by side: table and figures")
+    s.add_argument("runs", nargs="+", help="run directories")
+    s.add_argument("--out", help="output directory (default runs/compare-<timestamp>)")
+    s.set_defaults(func=_cmd_compare)
+    s = sub.add_parser("sweep", help="runs over the values of one scenario key, in parallel")
+    s.add_argument("scenario", help="built-in scenario name or TOML file")
+    s.add_argument("--param", required=True, metavar="KEY=V1,V2,...",
+                   help="dotted scenario key and values, e.g. errors.encoder.harmonics.0.amplitude_arcsec=10,60,600")
+    s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
+    s.add_argument("--seed", type=int, default=0, help="seed of every run")
+    s.add_argument("--jobs", type=int, help="parallel runs (default: the number of cores)")
+    s.add_argument("--out", help="output directory (default runs/sweep-<scenario>-<timestamp>)")
+    s.set_defaults(func=_cmd_sweep)
+    s = sub.add_parser("view", help="show a run in the browser (viser): model, playback, charts")
+    s.add_argument("source", help="run directory or dataset file; with --live, a scenario name or TOML file")
+    s.add_argument("--port", type=_port, help="port to serve on (default: a free one; an error if taken)")
+    s.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
+    s.add_argument("--live", action="store_true", help="simulate and navigate the scenario while showing it")
+    s.add_argument("--hours", type=_positive_hours, help="with --live: override the scenario's duration")
+    s.add_argument("--seed", type=int, default=0, help="with --live: seed of every random draw")
+    s.set_defaults(func=_cmd_view)
+    s = sub.add_parser("render", help="render a run or scenario to MP4 or GIF with MuJoCo's offscreen renderer")
+    s.add_argument("source", help="run directory, dataset file, or scenario name / TOML file (simulated)")
+    s.add_argument("--out", required=True, help="output video, FILE.mp4 or FILE.gif")
+    s.add_argument("--seconds", type=_bounded("seconds", 0.1, 86400.0), default=10.0,
+                   help="length of the window rendered, s of simulated time (default 10)")
+    s.add_argument("--start", type=_bounded("start", 0.0, 864000.0), default=0.0,
+                   help="start of the window, s (default 0)")
+    s.add_argument("--fps", type=_bounded("fps", 1, 120, int), default=25, help="frames per second (default 25)")
+    s.add_argument("--width", type=_bounded("width", 16, 3840, int), default=640, help="frame width, px")
+    s.add_argument("--height", type=_bounded("height", 16, 2160, int), default=480, help="frame height, px")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_cmd_render)
+    s = sub.add_parser("export", help="export a dataset for other tools: CSV, KF-GINS or PSINS files")
+    s.add_argument("file", help="dataset file (FILE.h5, see docs/dataset-format.md)")
+    s.add_argument("--format", required=True, choices=("csv", "kf-gins", "psins"),
+                   help="csv: unit-bearing CSV tables; kf-gins: its IMU text file (forward-right-down) and truth; "
+                        "psins: [wm vm t] and [att vn pos t] arrays, text and .mat (docs/export.md)")
+    s.add_argument("--out", required=True, help="output directory")
+    s.set_defaults(func=_cmd_export)
     return p
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        args.func(args)
+        code = args.func(args) or 0
     except UserError as exc:
         print(f"rotsins: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("rotsins: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return code
 
 
 if __name__ == "__main__":

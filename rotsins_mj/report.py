@@ -83,43 +83,58 @@ def markdown(scenario, errors, summ, linear, figures):
     return "\n".join(parts)
 
 
-def _axes_grid(n, title):
+def axes_grid(n, title, width=9):
+    """A figure of n panels stacked on one time axis (matplotlib without a display)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(n, 1, figsize=(9, 2.4 * n + 0.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(width, 2.4 * n + 0.6), sharex=True, squeeze=False)
     fig.suptitle(title)
     return fig, axes[:, 0]
 
 
-def error_figure(path, title, series, linear, columns, labels=None):
-    """Errors against time in hours, one panel per column (index into FIELDS), every scheme
-    solid and its linear prediction dashed; ``series`` and ``linear`` map a name to (M, 9) rows.
-    ``labels`` names the curves (default the scheme names)."""
-    import matplotlib.pyplot as plt
-    fig, axes = _axes_grid(len(columns), title)
+def error_figure(path, title, series, linear, columns):
+    """Errors against time in hours, one panel per column (index into FIELDS), every curve
+    solid and its linear prediction dashed; ``series`` and ``linear`` (or None) map a curve's
+    name (a scheme's gets its colour) to (M, 9) rows."""
+    fig, axes = axes_grid(len(columns), title)
     for ax, j in zip(axes, columns):
         _, label, unit, scale = FIELDS[j]
         for k, (name, s) in enumerate(series.items()):
             style = SCHEME_STYLE.get(name, {"color": f"C{k}"})
-            lab = (labels or {}).get(name, name)
-            ax.plot(s[:, 0] / units.HOUR, s[:, 1 + j] / scale, lw=0.8, label=lab, **style)
+            ax.plot(s[:, 0] / units.HOUR, s[:, 1 + j] / scale, lw=0.8, label=name, **style)
             if linear and name in linear:
                 li = linear[name]
-                ax.plot(li[:, 0] / units.HOUR, li[:, 1 + j] / scale, "--", lw=1.0, label=f"{lab}, linear model", **style)
+                ax.plot(li[:, 0] / units.HOUR, li[:, 1 + j] / scale, "--", lw=1.0, label=f"{name}, linear model", **style)
         ax.set_ylabel(f"{label} error ({unit})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("time (h)")
+    return save(fig, path)
+
+
+def save(fig, path):
+    """Write a figure as PNG and close it; return each panel's (x label, y label, legend entries).
+    A panel without a y label in 'name (unit)' form or without a legend is an error: every
+    figure a person reads carries its units and names its curves."""
+    import matplotlib.pyplot as plt
+    panels = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        panels.append((ax.get_xlabel(), ax.get_ylabel(), [t.get_text() for t in legend.get_texts()] if legend else []))
+        if not ("(" in panels[-1][1] and panels[-1][1].endswith(")")) or not panels[-1][2]:
+            raise ValueError(f"{path}: a panel lacks a y label with units or a legend: {panels[-1]}")
+    if not fig.axes[-1].get_xlabel().endswith(")"):
+        raise ValueError(f"{path}: the x axis has no label with units")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return panels
 
 
 def motion_figure(path, motion):
     """The truth's swing angles and the turntable angle over the motion window."""
-    import matplotlib.pyplot as plt
-    fig, axes = _axes_grid(2, "Truth motion")
+    fig, axes = axes_grid(2, "Truth motion")
     t = motion[:, 0]
     hd = np.angle(np.exp(1j * (motion[:, 3] - motion[0, 3])))
     for y, lab in ((motion[:, 1], "roll"), (motion[:, 2], "pitch"), (hd, "heading change")):
@@ -131,16 +146,14 @@ def motion_figure(path, motion):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return save(fig, path)
 
 
 def figures(out, scenario, series, linear, motion):
-    """Write the run's PNG figures into ``out``; return their names (without .png), in report order."""
+    """Write the run's PNG figures into ``out``; return {name (without .png): its panels (see
+    save)}, in report order."""
     title = f"{scenario.name}: vehicle"
-    error_figure(out / "attitude.png", f"{title} attitude errors", series, linear, (1, 0, 2))
-    error_figure(out / "velocity.png", f"{title} velocity errors", series, linear, (3, 4))
-    error_figure(out / "position.png", f"{title} position errors", series, linear, (5, 6, 7))
-    motion_figure(out / "motion.png", motion)
-    return ["attitude", "velocity", "position", "motion"]
+    return {"attitude": error_figure(out / "attitude.png", f"{title} attitude errors", series, linear, (1, 0, 2)),
+            "velocity": error_figure(out / "velocity.png", f"{title} velocity errors", series, linear, (3, 4)),
+            "position": error_figure(out / "position.png", f"{title} position errors", series, linear, (5, 6, 7)),
+            "motion": motion_figure(out / "motion.png", motion)}

@@ -4,6 +4,7 @@ one table and one plot of the maximum errors of both schemes against the value."
 import copy
 import json
 import multiprocessing
+import os
 import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -53,8 +54,9 @@ def with_value(sc, key, value):
 
 
 def _point(table, source, out, seed):
+    """One sweep run in a worker process: (its summary, the worker's pid)."""
     from .run import run
-    return run(scenario_mod.from_dict(table, source=source), out, seed=seed, dataset=False, progress=False)
+    return run(scenario_mod.from_dict(table, source=source), out, seed=seed, dataset=False, progress=False), os.getpid()
 
 
 def sweep(sc, key, values, out, seed=0, jobs=None):
@@ -74,14 +76,14 @@ def sweep(sc, key, values, out, seed=0, jobs=None):
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
-    summaries = [results[k] for k in range(len(values))]
-    _write(out, sc, key, values, summaries)
+    summaries = [results[k][0] for k in range(len(values))]
+    _write(out, sc, key, values, summaries, [results[k][1] for k in range(len(values))])
     return dict(zip(map(str, values), summaries))
 
 
-def _write(out, sc, key, values, summaries):
+def _write(out, sc, key, values, summaries, pids):
     (out / "sweep.json").write_text(json.dumps({"scenario": sc.name, "key": key, "values": values,
-                                                "runs": summaries}, indent=1))
+                                                "runs": summaries, "worker_pids": pids}, indent=1))
     fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
     head = [key] + [f"{name} {fields[f][0]} ({fields[f][1]})" for f in PLOTTED for name in ("conventional", "improved")]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -98,10 +100,9 @@ def _write(out, sc, key, values, summaries):
 def _plot(path, key, values, summaries, fields):
     import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     x = values if numeric else list(range(len(values)))
-    fig, axes = plt.subplots(len(PLOTTED), 1, figsize=(7, 2.2 * len(PLOTTED) + 0.6), sharex=True)
+    fig, axes = report.axes_grid(len(PLOTTED), "Maximum errors against the swept parameter", width=7)
     for ax, f in zip(axes, PLOTTED):
         for name in ("conventional", "improved"):
             ax.plot(x, [s["schemes"][name]["max_abs"][f] for s in summaries], "o-", label=name,
@@ -113,8 +114,5 @@ def _plot(path, key, values, summaries, fields):
         axes[-1].set_xscale("log")
     if not numeric:
         axes[-1].set_xticks(x, [str(v) for v in values])
-    axes[-1].set_xlabel(key)
-    fig.suptitle("Maximum errors against the swept parameter")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    axes[-1].set_xlabel(f"{key} (as in the scenario file)")
+    report.save(fig, path)
