@@ -30,6 +30,7 @@ from .evaluate import TRACK_COLUMNS, Track
 from .nav.linear import predict_track
 from .pipeline import Navigation, error_models, measured_stream
 from .rotations import dcm_to_euler, heading, quat_about_z, quat_mul, quat_to_dcm
+from .scenario import from_dict
 from .userror import UserError
 
 SCHEMES = ("conventional", "improved")
@@ -143,6 +144,12 @@ def _write_evaluation(path, series, linear, motion):
                 f.create_dataset(f"{name}/{k}", data=v).attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
         m = f.create_dataset("motion", data=motion)
         m.attrs["columns"] = "t_s roll_rad pitch_rad heading_rad turntable_angle_rad"
+
+
+def run_resolved(table, source, out, seed, dataset):
+    """A run of a resolved scenario table, for a worker process (a Scenario holds functions and
+    does not pickle): returns (summary, the worker's pid)."""
+    return run(from_dict(table, source=source), out, seed=seed, dataset=dataset, progress=False), os.getpid()
 
 
 def read_evaluation(run_dir):

@@ -4,7 +4,6 @@ one table and one plot of the maximum errors of both schemes against the value."
 import copy
 import json
 import multiprocessing
-import os
 import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -12,6 +11,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from . import report, scenario as scenario_mod
+from .run import run_resolved
 from .userror import UserError
 
 #: Summary keys plotted against the swept value.
@@ -53,12 +53,6 @@ def with_value(sc, key, value):
     return scenario_mod.from_dict(table, source=f"--param {key}={value}")
 
 
-def _point(table, source, out, seed):
-    """One sweep run in a worker process: (its summary, the worker's pid)."""
-    from .run import run
-    return run(scenario_mod.from_dict(table, source=source), out, seed=seed, dataset=False, progress=False), os.getpid()
-
-
 def sweep(sc, key, values, out, seed=0, jobs=None):
     """Run every value of ``key`` (each a run directory under ``out``) on ``jobs`` processes; write
     sweep.json, sweep.md and sweep.png; return {value: summary} in the order of ``values``."""
@@ -68,7 +62,7 @@ def sweep(sc, key, values, out, seed=0, jobs=None):
     jobs = jobs or min(len(points), multiprocessing.cpu_count())
     results = {}
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_point, p.resolved, p.source, out / f"{k:02d}-{str(v).replace('/', '_')}", seed): k
+        futures = {pool.submit(run_resolved, p.resolved, p.source, out / f"{k:02d}-{str(v).replace('/', '_')}", seed, False): k
                    for k, (p, v) in enumerate(zip(points, values))}
         try:
             for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}"):

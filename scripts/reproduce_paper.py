@@ -1,0 +1,107 @@
+"""Reproduce the seed's results (Zhang et al. 2012) and set our numbers beside what it states.
+
+    python scripts/reproduce_paper.py [--hours 24] [--out runs/paper] [--jobs 2]
+                                      [--reuse NAME=RUN_DIR ...]
+
+Runs ``static-reversal`` (its Table 1 and Fig. 4), ``swing-four-position`` (Fig. 7) and
+``swing-no-rotation`` (Fig. 8) in parallel on the local cores (``--reuse`` takes a finished run
+directory instead, e.g. the README's default run), then writes OUT/report.md. The seed's Table 1
+is an image without numbers in its text; what its text states is checked claim by claim, and
+where our physics disagrees the report says why from the error budget. No parameter is tuned to
+the seed's figures.
+"""
+
+import argparse
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from rotsins_mj import report, scenario
+from rotsins_mj.compare import load_summary
+from rotsins_mj.run import run_resolved
+
+RUNS = {"static-reversal": "Table 1, Fig. 4 (simulation)", "swing-four-position": "Fig. 7 (rotation, swing table)",
+        "swing-no-rotation": "Fig. 8 (no rotation, swing table)"}
+
+
+def claims(s):
+    """(the seed's statement, our figure, agrees) for each claim its text makes."""
+    rot, park, sim = (s[k]["schemes"] for k in ("swing-four-position", "swing-no-rotation", "static-reversal"))
+    pos = lambda x: x["improved"]["max_abs"]["pos_nmi"]
+    h = lambda k: f" in {s[k]['hours']:g} h"
+    vmax = lambda x: max(x["improved"]["max_abs"]["vel_east_mps"], x["improved"]["max_abs"]["vel_north_mps"])
+    imp, conv = sim["improved"]["max_abs"], sim["conventional"]["max_abs"]
+    better = [k for k in imp if imp[k] is not None and conv[k] is not None and imp[k] < conv[k]]
+    return [
+        ("Fig. 7: with rotation, north and east velocity errors under 0.6 m/s", f"{vmax(rot):.3f} m/s", vmax(rot) < 0.6),
+        ("Fig. 7: with rotation, position error about 0.6 nmi in the day",
+         f"{pos(rot):.2f} nmi{h('swing-four-position')}", 0.3 <= pos(rot) <= 1.2),
+        ("Fig. 8: without rotation, velocity errors over 2.5 m/s", f"{vmax(park):.3f} m/s", vmax(park) > 2.5),
+        ("Fig. 8: without rotation, position error about 38 nmi in the day",
+         f"{pos(park):.1f} nmi{h('swing-no-rotation')}", 19 <= pos(park) <= 76),
+        ("Table 1: the improved scheme much better than the conventional one (static-reversal)",
+         f"improved smaller in {len(better)} of {len(imp)} maxima; horizontal position {imp['pos_nmi']:.3f} vs "
+         f"{conv['pos_nmi']:.3f} nmi", len(better) == len(imp) and imp["pos_nmi"] < 0.5 * conv["pos_nmi"]),
+    ]
+
+
+WHY = """\
+## Where we differ, and why
+
+- **Conventional against improved.** Our conventional scheme resolves the increments with the
+  encoder's angle and removes the turntable's rotation with the same encoder's angle increments
+  (the seed's Fig. 1). Done so, it navigates the frame s Rz(-alpha_m) exactly: an encoder error
+  turns the frame it navigates but never enters the strapdown as a rate, so its velocity and
+  position equal the improved scheme's to the strapdown's numerical resolution, and the encoder
+  error only offsets the vehicle attitude, as in the improved scheme. The seed's Table 1 gap can
+  only come from using two inconsistent angles, e.g. removing the *commanded* rotation while
+  resolving with the measured one: that is our `nav.conventional_angle = "commanded"` variant,
+  and its errors (servo lag, rate instability and encoder error entering as a rate) are shown
+  in the README's findings.
+- **Absolute sizes.** The swing-table runs draw their turn-on drifts and biases per run (the
+  seed given); the seed's hardware is one draw we do not know, and its initial errors came from
+  a 4 h self-alignment, not the 15 arcsec / 1 arcmin used here. "About" in the seed's text is
+  read as within a factor of two.
+- **Vehicle attitude** includes the shock absorber's deflection under the swing (tens of arcsec
+  here), which neither scheme can see; `integrated_frame_max_arcsec` in each summary is the
+  attitude error without it.
+"""
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hours", type=float, default=24.0)
+    ap.add_argument("--out", default="runs/paper")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=multiprocessing.cpu_count())
+    ap.add_argument("--reuse", action="append", default=[], metavar="NAME=RUN_DIR")
+    args = ap.parse_args()
+    out = Path(args.out)
+    dirs = {name: out / name for name in RUNS}
+    dirs.update({k: Path(v) for k, v in (r.split("=", 1) for r in args.reuse)})
+    todo = [n for n in RUNS if not (dirs[n] / "summary.json").exists()]
+    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(run_resolved, scenario.load(n, hours=args.hours).resolved, n, dirs[n], args.seed, True)
+                   for n in todo]
+        for n, f in zip(todo, futures):
+            f.result()
+            print(f"finished {n}")
+    s = {n: load_summary(d) for n, d in dirs.items()}
+    lines = ["# The seed's results reproduced (Zhang et al. 2012)", "",
+             "| the seed states | we get | agrees |", "|---|---|---|"]
+    lines += [f"| {c} | {ours} | {'yes' if ok else '**no**'} |" for c, ours, ok in claims(s)]
+    lines += ["", "## Maximum errors of the vehicle", ""]
+    for n, what in RUNS.items():
+        lines += [f"### {n}: the seed's {what}, {s[n]['hours']:g} h", "", report.table([s[n]]), "",
+                  *(f"![{fig}]({Path(dirs[n]).resolve() / (fig + '.png')})" for fig in ("attitude", "velocity", "position")), ""]
+    lines.append(WHY)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.md").write_text("\n".join(lines))
+    (out / "claims.json").write_text(json.dumps([{"seed": c, "ours": o, "agrees": bool(ok)} for c, o, ok in claims(s)], indent=1))
+    print("\n".join(lines[:9]))
+    print(f"wrote {out / 'report.md'}")
+
+
+if __name__ == "__main__":
+    main()
