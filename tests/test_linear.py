@@ -47,3 +47,30 @@ def test_linear_model_overlays_the_strapdown(rate_dps):
         np.testing.assert_allclose(np.abs(got).max(), np.abs(want).max(), rtol=0.01)
         assert np.abs(got - want).max() < 0.01 * np.abs(want).max()
         assert abs(rows[np.argmax(np.abs(got)), 0] - rows[np.argmax(np.abs(want)), 0]) <= 600.0
+
+
+@pytest.mark.slow
+def test_physics_overlays_the_linear_model_and_the_rotation_factor():
+    """The two-schemes issue's acceptance 2 and 3 on 24 h of physics (two passes, about 35 min
+    each on a free core). Budget for 2: the linear model neglects second-order terms (1e-3
+    relative) and the mount's effect on the integrated frame's specific force (the lever arm and
+    the sag are in the physics; measured 0.03 %): every maximum within 5 % and every peak within
+    one Schuler period (84.4 min). For 3: the rotating/parked factor of the improved scheme's
+    horizontal position error as the linear model predicts within 10 %, and with the z drift alone
+    (plus the initial errors) the rotating error within 10 % of the full one."""
+    from rotsins_mj import scenario
+    from rotsins_mj.linear_check import COMPONENTS, check, parked
+
+    sc = scenario.load("static-reversal")
+    cases = {"rotating": check(sc, progress=False), "parked": check(parked(sc), progress=False)}
+    for case in cases.values():
+        for res in case["biases"].values():
+            for comp in COMPONENTS:
+                r = res[comp]
+                assert r["ratio"] == pytest.approx(1.0, abs=0.05), (comp, r)
+                assert abs(r["t_peak_nonlinear_h"] - r["t_peak_linear_h"]) <= 84.4 / 60, (comp, r)
+    dh = lambda label, v: cases[label][v]["improved"]["d_H"]
+    factor = dh("parked", "biases")["max_nonlinear"] / dh("rotating", "biases")["max_nonlinear"]
+    predicted = dh("parked", "biases")["max_linear"] / dh("rotating", "biases")["max_linear"]
+    assert factor == pytest.approx(predicted, rel=0.10)
+    assert dh("rotating", "z-drift")["max_nonlinear"] == pytest.approx(dh("rotating", "biases")["max_nonlinear"], rel=0.10)
