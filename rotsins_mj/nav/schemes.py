@@ -41,15 +41,41 @@ height is held at its initial value and the vertical velocity at zero (marine pr
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..rotations import quat_about_z, quat_mul, rotvec_to_quat
 from .strapdown import NavState, Strapdown
 
 
-def _kz(v):
-    """[e_z x] v for rows v (n, 3)."""
-    return np.stack([-v[:, 1], v[:, 0], np.zeros(len(v))], -1)
+@numba.njit(cache=True)
+def _turn_back_z(q, angle):
+    """Rows q * q_z(-angle): the attitude of the frame q turned back about its own z axis by angle
+    (rad), C = C(q) Rz(angle)^T; a NaN angle gives NaN."""
+    out = np.empty_like(q)
+    for k in range(q.shape[0]):
+        c, s = np.cos(0.5 * angle[k]), -np.sin(0.5 * angle[k])
+        w, x, y, z = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s
+    return out
+
+
+@numba.njit(cache=True)
+def _to_vehicle(x, x_prev, a_prev, a0, a1):
+    """Increments x (n, 3) in s resolved in the vehicle frame over intervals [a0, a1] of the
+    turntable angle (a_prev the angle one epoch before a0), by the third-order expansion of the
+    module docstring; x_prev is the increment before x[0]."""
+    out = np.empty_like(x)
+    px, py = x_prev[0], x_prev[1]
+    for k in range(x.shape[0]):
+        xx, xy = x[k, 0], x[k, 1]
+        da, dda = a1[k] - a0[k], a1[k] - 2.0 * a0[k] + a_prev[k]
+        yx = xx + (da * -(xy - py) - dda * -xy) / 12.0 + da * da * -xx / 24.0
+        yy = xy + (da * (xx - px) - dda * xx) / 12.0 + da * da * -xy / 24.0
+        c, s = np.cos(0.5 * (a0[k] + a1[k])), np.sin(0.5 * (a0[k] + a1[k]))
+        out[k, 0], out[k, 1], out[k, 2] = c * yx - s * yy, s * yx + c * yy, x[k, 2]
+        px, py = xx, xy
+    return out
 
 
 @dataclass
@@ -90,14 +116,15 @@ class Improved:
         state = _initial(truth0.q_ns[0], truth0.vel_enu[0], truth0.lla[0], self.sc.initial_error)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, truth0.i0)
         q = state.q[None].copy()                # the strapdown updates its state in place
-        return SchemeOutput(truth0.i0, quat_mul(q, quat_about_z(-np.atleast_1d(encoder0))), q,
+        return SchemeOutput(truth0.i0, _turn_back_z(q, np.atleast_1d(float(encoder0))), q,
                             state.vel[None].copy(), state.lla[None].copy())
 
     def step(self, imu, encoder):
         """imu: measured Increments over intervals; encoder (n,): angles at their end epochs."""
         n = len(imu)
         out = self.sd.step(imu.dtheta, imu.dvel, np.full(n, self.h), np.zeros(n))
-        return SchemeOutput(out.i0, quat_mul(out.q, quat_about_z(-encoder)), out.q, out.vel_enu, out.lla)
+        return SchemeOutput(out.i0, _turn_back_z(out.q, np.ascontiguousarray(encoder, float)), out.q,
+                            out.vel_enu, out.lla)
 
 
 class Conventional:
@@ -140,17 +167,9 @@ class Conventional:
         out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
         if ok:
             a_prev, a0, a1 = a[:ok], a[1:ok + 1], a[2:ok + 2]
-            da, dda = a1 - a0, a1 - 2.0 * a0 + a_prev
-            c, s = np.cos(0.5 * (a0 + a1)), np.sin(0.5 * (a0 + a1))
-
-            def to_b(x, x_prev):
-                xp = np.concatenate([x_prev[None], x[:ok - 1]])
-                y = x + (da[:, None] * _kz(x - xp) - dda[:, None] * _kz(x)) / 12.0 + (da**2)[:, None] * _kz(_kz(x)) / 24.0
-                return np.stack([c * y[:, 0] - s * y[:, 1], s * y[:, 0] + c * y[:, 1], y[:, 2]], -1)
-
-            dtheta = to_b(imu.dtheta[:ok], self.prev[0])
+            dtheta = _to_vehicle(imu.dtheta[:ok], self.prev[0], a_prev, a0, a1)
             dtheta[:, 2] -= np.diff(r_all[:ok + 1])
-            dvel = to_b(imu.dvel[:ok], self.prev[1])
+            dvel = _to_vehicle(imu.dvel[:ok], self.prev[1], a_prev, a0, a1)
             r = self.sd.step(dtheta, dvel, np.full(ok, self.h), np.zeros(ok))
             out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
             self.alpha = a[ok:ok + 2]

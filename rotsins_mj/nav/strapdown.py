@@ -28,9 +28,8 @@ import numpy as np
 
 from .. import earth
 
-_radii = numba.njit(cache=True)(earth.radii)
-_gravity = numba.njit(cache=True)(earth.gravity)
-_OMEGA = earth.OMEGA_IE
+_OMEGA, _A, _E2, _F, _M = earth.OMEGA_IE, earth.A, earth.E2, earth.F, earth._M
+_GAMMA_E, _K_SOM = earth.GAMMA_E, earth._K_SOMIGLIANA
 
 
 @dataclass
@@ -96,89 +95,122 @@ class Strapdown:
         return out
 
 
-@numba.njit(cache=True)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+# The kernel works on scalars and tuples only: no array is allocated per update.
+
+@numba.njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@numba.njit(cache=True)
-def _qmul(p, q):
-    return np.array([p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3],
-                     p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2],
-                     p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1],
-                     p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0]])
+@numba.njit(cache=True, inline="always")
+def _qmul(p0, p1, p2, p3, q0, q1, q2, q3):
+    return (p0 * q0 - p1 * q1 - p2 * q2 - p3 * q3,
+            p0 * q1 + p1 * q0 + p2 * q3 - p3 * q2,
+            p0 * q2 - p1 * q3 + p2 * q0 + p3 * q1,
+            p0 * q3 + p1 * q2 - p2 * q1 + p3 * q0)
 
 
-@numba.njit(cache=True)
-def _rv2q(v):
-    a2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-    if a2 < 1e-8:
+@numba.njit(cache=True, inline="always")
+def _rv2q(v0, v1, v2):
+    """Rotation vector -> quaternion (w-first); below 0.01 rad the series, whose next terms
+    (a^6 / 46080, a^6 / 645120) are under 1e-16 there: exact in double precision."""
+    a2 = v0 * v0 + v1 * v1 + v2 * v2
+    if a2 < 1e-4:
         c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
         k = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
     else:
         a = np.sqrt(a2)
         c = np.cos(0.5 * a)
         k = np.sin(0.5 * a) / a
-    return np.array([c, k * v[0], k * v[1], k * v[2]])
+    return c, k * v0, k * v1, k * v2
 
 
-@numba.njit(cache=True)
-def _qrot(q, v):
-    """C(q) @ v for a unit quaternion q."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return np.array([
-        (1 - 2 * (y * y + z * z)) * v[0] + 2 * (x * y - w * z) * v[1] + 2 * (x * z + w * y) * v[2],
-        2 * (x * y + w * z) * v[0] + (1 - 2 * (x * x + z * z)) * v[1] + 2 * (y * z - w * x) * v[2],
-        2 * (x * z - w * y) * v[0] + 2 * (y * z + w * x) * v[1] + (1 - 2 * (x * x + y * y)) * v[2]])
+@numba.njit(cache=True, inline="always")
+def _qrot(w, x, y, z, v0, v1, v2):
+    """C(q) v for a unit quaternion q = (w, x, y, z)."""
+    return ((1 - 2 * (y * y + z * z)) * v0 + 2 * (x * y - w * z) * v1 + 2 * (x * z + w * y) * v2,
+            2 * (x * y + w * z) * v0 + (1 - 2 * (x * x + z * z)) * v1 + 2 * (y * z - w * x) * v2,
+            2 * (x * z - w * y) * v0 + 2 * (y * z + w * x) * v1 + (1 - 2 * (x * x + y * y)) * v2)
 
 
-@numba.njit(cache=True)
-def _rates(lat, h, ve, vn):
-    """w_ie^n and w_en^n (rad/s) in ENU at (lat, h) for horizontal velocity (ve, vn)."""
-    r_m, r_n = _radii(lat)
-    w_ie = np.array([0.0, _OMEGA * np.cos(lat), _OMEGA * np.sin(lat)])
-    w_en = np.array([-vn / (r_m + h), ve / (r_n + h), ve * np.tan(lat) / (r_n + h)])
-    return w_ie, w_en
+@numba.njit(cache=True, inline="always")
+def _earth(lat, h, ve, vn):
+    """At (lat, h) with horizontal velocity (ve, vn): R_M, R_N (m), normal gravity (m/s^2),
+    w_in^n = w_ie^n + w_en^n (rad/s, ENU) and w_ie^n's north and up components, with one sine and
+    cosine of the latitude (the formulas of rotsins_mj.earth)."""
+    sl, cl = np.sin(lat), np.cos(lat)
+    s2 = sl * sl
+    w = np.sqrt(1.0 - _E2 * s2)
+    r_n = _A / w
+    r_m = r_n * (1.0 - _E2) / (w * w)
+    g = _GAMMA_E * (1.0 + _K_SOM * s2) / w * (1.0 - 2.0 / _A * (1.0 + _F + _M - 2.0 * _F * s2) * h + 3.0 / _A**2 * h * h)
+    wie_n, wie_u = _OMEGA * cl, _OMEGA * sl
+    w_in = (-vn / (r_m + h), wie_n + ve / (r_n + h), wie_u + ve * (sl / cl) / (r_n + h))
+    return r_m, r_n, g, cl, w_in, wie_n, wie_u
 
 
 @numba.njit(cache=True)
 def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    ve, vn, vu = vel[0], vel[1], vel[2]
+    lat, lon, h = lla[0], lla[1], lla[2]
+    pve, pvn, pvu = vel_p[0], vel_p[1], vel_p[2]
+    plat, plon, ph = lla_p[0], lla_p[1], lla_p[2]
+    tpx, tpy, tpz = dth_p[0], dth_p[1], dth_p[2]
+    upx, upy, upz = dv_p[0], dv_p[1], dv_p[2]
     for k in range(dtheta.shape[0]):
-        dth = dtheta[k]
-        dv = dvel[k]
+        tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
+        ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
         # midpoint extrapolation for the velocity update
-        lat_m = 1.5 * lla[0] - 0.5 * lla_p[0]
-        h_m = 1.5 * lla[2] - 0.5 * lla_p[2]
-        v_m = 1.5 * vel - 0.5 * vel_p
-        w_ie, w_en = _rates(lat_m, h_m, v_m[0], v_m[1])
-        zeta = (w_ie + w_en) * T
-        dv_b = dv + 0.5 * _cross(dth, dv) + (_cross(dth_p, dv) + _cross(dv_p, dth)) / 12.0
-        dv_n = _qrot(q, dv_b)
-        dv_n = dv_n - 0.5 * _cross(zeta, dv_n)
-        g = np.array([0.0, 0.0, -_gravity(lat_m, h_m)])
-        v_new = vel + dv_n + (g - _cross(2.0 * w_ie + w_en, v_m)) * T
-        v_new[2] = vu_ref[k]
+        lat_m = 1.5 * lat - 0.5 * plat
+        h_m = 1.5 * h - 0.5 * ph
+        vme, vmn, vmu = 1.5 * ve - 0.5 * pve, 1.5 * vn - 0.5 * pvn, 1.5 * vu - 0.5 * pvu
+        r_m, r_n, g, _, (we, wn, wu), wie_n, wie_u = _earth(lat_m, h_m, vme, vmn)
+        ze, zn, zu = we * T, wn * T, wu * T
+        # velocity increment in the navigated frame: rotation and sculling
+        c1 = _cross(tx, ty, tz, ux, uy, uz)
+        c2 = _cross(tpx, tpy, tpz, ux, uy, uz)
+        c3 = _cross(upx, upy, upz, tx, ty, tz)
+        bx = ux + 0.5 * c1[0] + (c2[0] + c3[0]) / 12.0
+        by = uy + 0.5 * c1[1] + (c2[1] + c3[1]) / 12.0
+        bz = uz + 0.5 * c1[2] + (c2[2] + c3[2]) / 12.0
+        nx, ny, nz = _qrot(qw, qx, qy, qz, bx, by, bz)
+        cz = _cross(ze, zn, zu, nx, ny, nz)
+        nx, ny = nx - 0.5 * cz[0], ny - 0.5 * cz[1]
+        # Coriolis and transport rate, (2 w_ie + w_en) x v_m; gravity is vertical
+        cc = _cross(we, wn + wie_n, wu + wie_u, vme, vmn, vmu)
+        ve_new = ve + nx - cc[0] * T
+        vn_new = vn + ny - cc[1] * T
+        vu_new = vu_ref[k]                    # g enters only the vertical, which is set from the reference
         # position: trapezoidal velocity, radii at the midpoint latitude
-        r_m, r_n = _radii(lat_m)
-        lat_new = lla[0] + 0.5 * (vel[1] + v_new[1]) * T / (r_m + h_m)
-        lat_mid = 0.5 * (lla[0] + lat_new)
-        _, r_n = _radii(lat_mid)
-        lon_new = lla[1] + 0.5 * (vel[0] + v_new[0]) * T / ((r_n + h_m) * np.cos(lat_mid))
+        lat_new = lat + 0.5 * (vn + vn_new) * T / (r_m + h_m)
+        lat_mid = 0.5 * (lat + lat_new)
         h_new = h_ref[k]
+        _, r_n2, _, cl_mid, (we, wn, wu), _, _ = _earth(lat_mid, 0.5 * (h + h_new), 0.5 * (ve + ve_new),
+                                                        0.5 * (vn + vn_new))
+        lon_new = lon + 0.5 * (ve + ve_new) * T / ((r_n2 + h_m) * cl_mid)
         # attitude: body rotation with coning, n-frame rotation at the interval's mean state
-        w_ie, w_en = _rates(lat_mid, 0.5 * (lla[2] + h_new), 0.5 * (vel[0] + v_new[0]),
-                            0.5 * (vel[1] + v_new[1]))
-        phi = dth + _cross(dth_p, dth) / 12.0
-        q_new = _qmul(_rv2q(-(w_ie + w_en) * T), _qmul(q, _rv2q(phi)))
-        q_new = q_new / np.sqrt(q_new[0] ** 2 + q_new[1] ** 2 + q_new[2] ** 2 + q_new[3] ** 2)
+        cp = _cross(tpx, tpy, tpz, tx, ty, tz)
+        b = _rv2q(tx + cp[0] / 12.0, ty + cp[1] / 12.0, tz + cp[2] / 12.0)
+        r = _rv2q(-we * T, -wn * T, -wu * T)
+        q1 = _qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
+        q2 = _qmul(r[0], r[1], r[2], r[3], q1[0], q1[1], q1[2], q1[3])
+        norm = np.sqrt(q2[0] ** 2 + q2[1] ** 2 + q2[2] ** 2 + q2[3] ** 2)
+        qw, qx, qy, qz = q2[0] / norm, q2[1] / norm, q2[2] / norm, q2[3] / norm
         # shift the state
-        vel_p[:] = vel
-        lla_p[:] = lla
-        vel[:] = v_new
-        lla[0], lla[1], lla[2] = lat_new, lon_new, h_new
-        q[:] = q_new
-        dth_p[:] = dth
-        dv_p[:] = dv
-        out_q[k] = q
-        out_v[k] = vel
-        out_lla[k] = lla
+        pve, pvn, pvu = ve, vn, vu
+        plat, plon, ph = lat, lon, h
+        ve, vn, vu = ve_new, vn_new, vu_new
+        lat, lon, h = lat_new, lon_new, h_new
+        tpx, tpy, tpz = tx, ty, tz
+        upx, upy, upz = ux, uy, uz
+        out_q[k, 0], out_q[k, 1], out_q[k, 2], out_q[k, 3] = qw, qx, qy, qz
+        out_v[k, 0], out_v[k, 1], out_v[k, 2] = ve, vn, vu
+        out_lla[k, 0], out_lla[k, 1], out_lla[k, 2] = lat, lon, h
+    q[0], q[1], q[2], q[3] = qw, qx, qy, qz
+    vel[0], vel[1], vel[2] = ve, vn, vu
+    lla[0], lla[1], lla[2] = lat, lon, h
+    vel_p[0], vel_p[1], vel_p[2] = pve, pvn, pvu
+    lla_p[0], lla_p[1], lla_p[2] = plat, plon, ph
+    dth_p[0], dth_p[1], dth_p[2] = tpx, tpy, tpz
+    dv_p[0], dv_p[1], dv_p[2] = upx, upy, upz
