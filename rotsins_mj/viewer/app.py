@@ -1,0 +1,196 @@
+"""``rotsins view``: the viser server, its port, and the playback loop that poses the scene.
+
+viser moves silently to the next port when the one asked for is taken; here a port given with
+--port is checked first and the server refused if it did not get it, and without --port a free
+port is taken from the system. The URL is printed on one line, then the loop runs in the calling
+thread until interrupted: about 25 frames a second, each one epoch read from the recording.
+"""
+
+import contextlib
+import errno
+import io
+import socket
+import threading
+import time
+
+import mujoco
+import numpy as np
+import tomli_w
+import viser
+
+from ..userror import UserError
+from .panels import Panels
+from .pose import Poser, rig_of
+from .scene import Ghost, ModelScene, Triad, add_enu_axes
+from .source import LiveStore, Recording, RunInfo
+
+FRAME_S = 0.04              # wall time between frames, s
+LIVE_KEEP = 10              # live runs keep every 10th epoch (20 Hz at 200 Hz)
+
+
+def _bind_check(host, port):
+    """Bind (host, port) as the server will (SO_REUSEADDR); returns the port bound."""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as exc:
+        raise UserError(f"--host {host}: not a host name or address here ({exc.strerror})") from None
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(addr)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise UserError(f"--port {port}: already in use on {host} (choose another port, "
+                                "or leave --port out to take a free one)") from None
+            raise UserError(f"--host {host} --port {port}: cannot listen there ({exc.strerror})") from None
+        return s.getsockname()[1]
+
+
+def start_server(host="127.0.0.1", port=None):
+    """A ViserServer on exactly ``port`` (UserError if taken), or on a free port if None."""
+    want = _bind_check(host, 0 if port is None else port)
+    with contextlib.redirect_stdout(io.StringIO()):     # viser's banner; the caller prints the URL
+        server = viser.ViserServer(host=host, port=want, verbose=False)
+    if server.get_port() != want:           # taken between the check and the start
+        server.stop()
+        raise UserError(f"--port {want}: already in use on {host} (choose another port, "
+                        "or leave --port out to take a free one)")
+    return server
+
+
+class Viewer:
+    """The scene and panels of one recording, and the playback state (time, playing, speed)."""
+
+    def __init__(self, server, recording, rig):
+        self.server, self.rec, self.rig = server, recording, rig
+        self.poser = Poser(rig)
+        sc = server.scene
+        server.initial_camera.position = (0.5, -2.3, 1.7)
+        server.initial_camera.look_at = (0.35, 0.0, 0.9)
+        self.model = ModelScene(sc, rig.model)
+        add_enu_axes(sc)
+        self.b = Triad(sc, "/triad_b", "b (vehicle)", 0.35)
+        self.s = Triad(sc, "/triad_s", "s (IMU)", 0.2)
+        self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, side)
+                       for name, side in zip(recording.schemes, (-1, 1, 2, -2))}
+        self.turntable_label = sc.add_label("/turntable_label", "")
+        self.mount_label = sc.add_label("/mount_label", "")
+        self.mount_ref = recording.epoch(0.0).mount
+        self.p = Panels(server, recording)
+        self.t, self.playing, self.dirty = 0.0, False, True
+        self._wire()
+
+    def _wire(self):
+        p = self.p
+
+        @p.play.on_click
+        def _(_):
+            self.playing = not self.playing
+            if self.playing and self.t >= self.rec.duration:
+                self.t = 0.0
+            p.play.label = "Pause" if self.playing else "Play"
+            p.play.icon = viser.Icon.PLAYER_PAUSE if self.playing else viser.Icon.PLAYER_PLAY
+
+        @p.time.on_update
+        def _(event):
+            if event.client is not None:            # moved by a user, not by the playback
+                self.t, self.dirty = float(p.time.value), True
+
+        @p.jump.on_click
+        def _(_):
+            self.t, self.dirty = float(np.clip(p.jump_to.value, 0.0, self.rec.duration)), True
+
+        for h in (p.mount_gain, p.ghost_gain, p.triads, p.ghosts):
+            h.on_update(lambda _: setattr(self, "dirty", True))
+
+    def show(self):
+        """Pose everything at the playback time."""
+        p, rec = self.p, self.rec
+        e = rec.epoch(self.t)
+        gain_m, gain_g = float(p.mount_gain.value), float(p.ghost_gain.value)
+        d = self.poser.pose(e, gain_m, self.mount_ref)
+        rig = self.rig
+        with self.server.atomic():
+            self.model.update(d)
+            case = d.xpos[rig.body_vehicle]
+            self.b.set(case, d.xquat[rig.body_vehicle])
+            q_s = np.zeros(4)
+            mujoco.mju_mat2Quat(q_s, d.site_xmat[rig.site_imu])
+            self.s.set(d.site_xpos[rig.site_imu], q_s)
+            for f in (self.b.frame, self.s.frame):
+                f.visible = p.triads.value
+            for name, g in self.ghosts.items():
+                g.set(case, e.q_nb, e.nav[name], gain_g)
+                g.frame.visible = g.frame.visible and p.ghosts.value
+                g.label.visible = p.ghosts.value
+            rotor = rig.model.jnt_bodyid[rig.model.joint("turntable").id]
+            self.turntable_label.position = d.xpos[rotor] + [-0.45, -0.1, 0.0]
+            self.turntable_label.text = f"turntable {np.rad2deg(e.turntable):.2f} deg"
+            platform = rig.model.jnt_bodyid[rig.qadr_mount[0]] if len(rig.qadr_mount) else rotor
+            self.mount_label.position = d.xpos[platform] + [0.45, -0.1, -0.05]
+            self.mount_label.text = f"mount deflection from t = 0 drawn x{gain_m:g}"
+            if p.time.value != round(e.t, 6):
+                p.time.value = min(max(round(e.t, 6), p.time.min), p.time.max)
+            p.show_readout(e, gain_m)
+            p.show_motion(rec, e.t)
+            p.show_errors_now(e.t)
+
+    def run(self, stop=None):
+        """The playback loop; returns when ``stop`` (a threading.Event) is set."""
+        stop = stop or threading.Event()
+        last = time.perf_counter()
+        while not stop.is_set():
+            now = time.perf_counter()
+            if self.playing:
+                self.t += (now - last) * float(self.p.speed.value)
+                if self.t >= self.rec.duration:
+                    self.t = self.rec.duration
+                    if getattr(self.rec.store, "done", True):
+                        self.p.play.label, self.playing = "Play", False
+                self.dirty = True
+            if self.p.time.max < self.rec.duration:            # a live run grows
+                self.p.time.max = self.rec.duration
+            last = now
+            if self.dirty:
+                self.dirty = False
+                self.show()
+            stop.wait(FRAME_S)
+
+
+def live_recording(scenario, seed):
+    """A Recording of ``scenario`` simulated and navigated now, in a background thread."""
+    from ..pipeline import error_models, navigate
+    models = error_models(scenario, seed)
+    store = LiveStore(scenario, navigate(scenario, models), ("conventional", "improved"), LIVE_KEEP)
+    info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),
+                   errors_toml=tomli_w.dumps(models.resolved))
+    while store.n == 0 and not store.done:          # the first chunk, to have an epoch to show
+        time.sleep(0.05)
+    if store.error:
+        raise UserError(store.error)
+    return Recording(store, info), models.rig
+
+
+def serve(source, recording=None, host="127.0.0.1", port=None, hours=None, seed=0, out=print):
+    """Show ``recording`` (from source.open_recording), or with None simulate the scenario
+    ``source`` live; start the server, print its URL with ``out`` and play until interrupted."""
+    if recording is None:
+        from .. import scenario
+        sc = scenario.load(source, hours=hours)
+        server = start_server(host, port)
+        recording, rig = live_recording(sc, seed)
+    else:
+        rig = rig_of(recording.info, source)
+        server = start_server(host, port)
+    try:
+        viewer = Viewer(server, recording, rig)
+        viewer.show()
+        out(f"rotsins view: serving {recording.info.name} at http://{_url_host(host)}:{server.get_port()}/")
+        viewer.run()
+    finally:
+        server.stop()
+
+
+def _url_host(host):
+    return f"[{host}]" if ":" in host else host

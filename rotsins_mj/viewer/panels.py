@@ -1,0 +1,171 @@
+"""The viewer's GUI: playback controls, view settings, uPlot charts and the run's information.
+
+Charts carry a vertical "now" line at the playback time: two points inserted at t into the x data,
+the other series interpolated there, the line's own series NaN elsewhere (uPlot skips NaN). Truth
+motion is charted over a window around the playback time, read from the recording on demand;
+navigation errors over the whole run from the (thinned) evaluation series. Engineering units
+(deg, arcsec, arcmin) are applied here, at the edge, through :mod:`rotsins_mj.units`.
+"""
+
+import numpy as np
+import viser
+import viser.uplot as up
+
+from .. import units
+
+SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5", "10", "30", "100", "300", "1000", "3000", "10000")
+MOUNT_GAINS = ("1", "100", "1000", "10000", "100000")
+GHOST_GAINS = ("1", "100", "1000", "10000", "100000")
+WINDOW_S = 120.0            # width of the truth-motion charts' window, s
+WINDOW_POINTS = 600
+SCHEME_COLOURS = {"conventional": "#dc3c3c", "improved": "#3caa50"}
+_AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
+#: Navigation error charts: title, [(evaluation column, scale to engineering unit, label)].
+ERROR_CHARTS = (
+    ("level errors (arcsec)", [(1, units.ARCSEC, "roll"), (2, units.ARCSEC, "pitch")]),
+    ("heading error (arcmin)", [(3, units.ARCMIN, "heading")]),
+    ("velocity errors (m/s)", [(4, 1.0, "vE"), (5, 1.0, "vN")]),
+    ("position errors (m)", [(6, 1.0, "north"), (7, 1.0, "east")]),
+)
+
+
+def clock(t):
+    """t (s) -> 'h:mm:ss.ss'."""
+    h, rem = divmod(float(t), 3600.0)
+    m, s = divmod(rem, 60.0)
+    return f"{int(h)}:{int(m):02d}:{s:05.2f}"
+
+
+def with_now(x, ys, t):
+    """Chart data with a vertical line at x = t: (x', *ys', now), three points inserted at t.
+
+    The "now" series runs along the bottom of the data range and rises to its top at t (uPlot
+    draws no gaps in the float arrays viser sends), the other series are interpolated at t.
+    """
+    k = int(np.searchsorted(x, t))
+    x2 = np.insert(x, k, [t, t, t])
+    ys2 = [np.insert(y, k, [np.interp(t, x, y)] * 3) for y in ys]
+    finite = np.concatenate([y[np.isfinite(y)] for y in ys] + [np.zeros(1)])
+    now = np.full(len(x2), finite.min())
+    now[k + 1] = finite.max()
+    return (x2, *ys2, now)
+
+
+class Chart:
+    """A uPlot chart of y series over x (s) with the "now" line; ``show(x, ys, t)`` updates it."""
+
+    def __init__(self, gui, title, labels, colours, x_label="t (s)"):
+        series = (up.Series(label=x_label),
+                  *(up.Series(label=lab, stroke=c, width=1.5) for lab, c in zip(labels, colours)),
+                  up.Series(label="now", stroke="#888888", width=1.0))
+        self.n = len(labels)
+        self.handle = gui.add_uplot(data=(np.zeros(2),) * (self.n + 2), series=series, title=title,
+                                    scales={"x": up.Scale(time=False)}, aspect=1.6,
+                                    legend=up.Legend(show=True))
+        self.x, self.ys = None, None
+
+    def show(self, x, ys, t):
+        self.x, self.ys = x, ys
+        self.handle.data = with_now(x, ys, t)
+
+    def move(self, t):
+        """Move the now line only."""
+        if self.x is not None and len(self.x):
+            self.handle.data = with_now(self.x, self.ys, t)
+
+
+class Panels:
+    """All GUI elements, grouped in folders. Callbacks are wired by the app."""
+
+    def __init__(self, server, recording):
+        gui = server.gui
+        rec = recording
+        with gui.add_folder("Playback"):
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+            self.time = gui.add_slider("time (s)", min=0.0, max=max(rec.duration, 1e-3),
+                                       step=_slider_step(rec.duration), initial_value=0.0)
+            self.speed = gui.add_dropdown("speed (x real time)", SPEEDS, initial_value="1")
+            self.jump_to = gui.add_number("jump to (s)", initial_value=0.0, min=0.0, step=0.01)
+            self.jump = gui.add_button("Jump")
+            self.readout = gui.add_markdown("")
+        with gui.add_folder("View"):
+            self.mount_gain = gui.add_dropdown("mount deflection x", MOUNT_GAINS, initial_value="1000")
+            self.ghost_gain = gui.add_dropdown("ghost error x", GHOST_GAINS, initial_value="1000")
+            self.triads = gui.add_checkbox("triads n, b, s", initial_value=True)
+            self.ghosts = gui.add_checkbox("ghosts", initial_value=bool(rec.schemes))
+        with gui.add_folder("Truth motion"):
+            self.swing = Chart(gui, "swing table (deg)", ("roll", "pitch", "yaw"), _AXIS_COLOURS)
+            self.turn = Chart(gui, "turntable", ("angle (deg)", "rate (deg/s)"), _AXIS_COLOURS[2:])
+        self.errors = []
+        ev = rec.info.evaluation
+        if ev:
+            with gui.add_folder("Navigation errors"):
+                for title, cols in ERROR_CHARTS:
+                    labels = [f"{s} {lab}" for s in ev for _, _, lab in cols]
+                    colours = [_shade(SCHEME_COLOURS.get(s, "#888888"), j) for s in ev for j in range(len(cols))]
+                    chart = Chart(gui, title, labels, colours)
+                    ys = [ev[s][:, c] / scale for s in ev for c, scale, _ in cols]
+                    chart.show(ev[next(iter(ev))][:, 0], ys, 0.0)
+                    self.errors.append(chart)
+        with gui.add_folder("Run", expand_by_default=False):
+            gui.add_markdown(run_markdown(rec))
+        self.window = (np.inf, -np.inf)
+
+    def show_motion(self, rec, t):
+        """Re-read the truth-motion window when t leaves its middle half, else move the now line."""
+        lo, hi = self.window
+        if not (lo + 0.25 * WINDOW_S <= t <= hi - 0.25 * WINDOW_S) or hi - lo < WINDOW_S:
+            t0 = max(0.0, min(t - WINDOW_S / 2, rec.duration - WINDOW_S))
+            w = rec.window(t0, t0 + WINDOW_S, WINDOW_POINTS)
+            self.window = (w["t"][0], w["t"][-1]) if len(w["t"]) else (np.inf, -np.inf)
+            self.swing.show(w["t"], [w["roll"] / units.DEG, w["pitch"] / units.DEG, w["yaw"] / units.DEG], t)
+            self.turn.show(w["t"], [w["turntable"] / units.DEG, w["rate"] / units.DEG], t)
+        else:
+            self.swing.move(t)
+            self.turn.move(t)
+
+    def show_errors_now(self, t):
+        for c in self.errors:
+            c.move(t)
+
+    def show_readout(self, epoch, mount_gain):
+        m = epoch.mount
+        self.readout.content = (
+            f"**t = {clock(epoch.t)}** ({epoch.t:.2f} s)  \n"
+            f"turntable {np.rad2deg(epoch.turntable):.3f} deg  \n"
+            f"mount (its change since t = 0 drawn x{mount_gain:g}): {m[0] * 1e6:.1f}, {m[1] * 1e6:.1f}, {m[2] * 1e6:.1f} um; "
+            f"{m[3] / units.ARCSEC:.1f}, {m[4] / units.ARCSEC:.1f}, {m[5] / units.ARCSEC:.1f} arcsec")
+
+
+def run_markdown(rec):
+    """The run's scenario, error parameters and summary table as markdown."""
+    i = rec.info
+    lines = [f"**{i.name}**, {rec.duration / 3600:.4g} h, seed {i.seed}", ""]
+    s = i.summary
+    if s and "schemes" in s:
+        keys = sorted({k for v in s["schemes"].values() for part in ("max_abs", "final") for k in v.get(part, {})})
+        lines += ["| scheme | | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+        for name, v in s["schemes"].items():
+            for part in ("max_abs", "final"):
+                vals = [_fmt(v.get(part, {}).get(k)) for k in keys]
+                lines.append(f"| {name} | {part} | " + " | ".join(vals) + " |")
+        lines.append("")
+    lines += ["scenario:", "```toml", i.scenario_toml.strip(), "```", "error parameters:", "```toml",
+              i.errors_toml.strip() or "(none recorded)", "```"]
+    return "\n".join(lines)
+
+
+def _fmt(v):
+    return "" if v is None else f"{v:.4g}" if isinstance(v, (int, float)) else str(v)
+
+
+def _slider_step(duration):
+    """A slider step that gives at most about 100000 positions over the run, at least 0.01 s."""
+    return float(max(0.01, 10 ** np.ceil(np.log10(max(duration, 1e-9) / 1e5))))
+
+
+def _shade(hex_colour, j):
+    """The scheme's colour for its first series, lighter for the next ones."""
+    rgb = np.array([int(hex_colour[k:k + 2], 16) for k in (1, 3, 5)])
+    rgb = rgb + (255 - rgb) * min(0.45 * j, 0.9)
+    return "#" + "".join(f"{int(c):02x}" for c in rgb)

@@ -1,0 +1,243 @@
+"""What the viewer shows: a recorded run (run directory or dataset file) or a live run.
+
+A :class:`Recording` answers two kinds of question: one epoch (the truth that poses the model and
+the schemes' vehicle attitudes for the ghosts) and a window of the truth motion for the charts.
+Both read only the rows asked for, from HDF5 (``H5Store``) or from the arrays a live run fills
+(``LiveStore``): a 24 h run (17 million epochs) is never loaded whole, in the server or the
+browser. The small tables (evaluation series, summary, scenario text) are read once, at opening.
+
+Units: SI (s, rad, m); quaternions w-first, q_nb rotates the vehicle frame b to ENU.
+"""
+
+import json
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..rotations import dcm_to_euler, quat_to_dcm
+from ..userror import UserError
+
+#: The truth the model is posed with, key -> row width (0: scalar per epoch).
+TRUTH = {"truth/q_nb": 4, "truth/turntable_angle": 0, "truth/mount": 6}
+#: Columns of an evaluation series (evaluation.h5, /<scheme>/series), SI.
+EVAL_COLUMNS = ("t_s", "roll_rad", "pitch_rad", "heading_rad", "vel_east_mps", "vel_north_mps",
+                "pos_north_m", "pos_east_m", "pos_h_m")
+MAX_CHART_POINTS = 4000      # rows of a whole-run chart sent to the browser
+
+
+@dataclass
+class Epoch:
+    """One epoch: t (s), vehicle attitude q_nb (4,), turntable angle (rad), mount (6,) m/rad, and
+    each scheme's estimated q_nb (NaN where the scheme has none)."""
+
+    t: float
+    q_nb: np.ndarray
+    turntable: float
+    mount: np.ndarray
+    nav: dict
+
+
+@dataclass
+class RunInfo:
+    """A run's small tables: name, seed, scenario and error TOML text, summary.json (or None), and
+    per scheme an evaluation series (M, 9) in EVAL_COLUMNS order, thinned to MAX_CHART_POINTS."""
+
+    name: str
+    seed: int
+    scenario_toml: str
+    errors_toml: str
+    summary: dict | None = None
+    evaluation: dict = field(default_factory=dict)
+
+
+class H5Store:
+    """Rows of a dataset file's truth and navigation arrays, read on request (h5py slices)."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        try:
+            self.f = h5py.File(self.path, "r")
+        except OSError as exc:
+            raise UserError(f"{self.path}: not a readable HDF5 file ({_reason(exc)})") from None
+        a = self.f.attrs
+        for key in ("imu_rate_hz", "scenario_toml"):
+            if key not in a:
+                raise UserError(f"{self.path}: not a rotsins dataset (no attribute {key})")
+        for key in TRUTH:
+            if key not in self.f:
+                raise UserError(f"{self.path}: not a rotsins dataset (no /{key})")
+        if not a.get("complete", True):
+            raise UserError(f"{self.path}: the run did not finish (attribute complete = False)")
+        self.rate = float(a["imu_rate_hz"])
+        self.n = len(self.f["truth/q_nb"])
+        self.schemes = tuple(s for s in self.f.get("nav", {}) if f"nav/{s}/q_nb" in self.f)
+        for key in list(TRUTH) + [f"nav/{s}/q_nb" for s in self.schemes]:   # a corrupt file fails here
+            self.rows(key, 0, 1), self.rows(key, self.n - 1, self.n)
+        self.lock = threading.Lock()
+
+    def rows(self, key, i0, i1):
+        """Rows i0 .. i1 - 1 of array ``key`` (a copy)."""
+        try:
+            return self.f[key][i0:i1]
+        except OSError as exc:
+            raise UserError(f"{self.path}: corrupt HDF5 data in /{key} ({_reason(exc)})") from None
+
+    def info(self, name=None):
+        a = self.f.attrs
+        return RunInfo(name=str(a.get("scenario_name", name or self.path.stem)), seed=int(a.get("seed", -1)),
+                       scenario_toml=str(a["scenario_toml"]), errors_toml=str(a.get("errors_toml", "")))
+
+
+class LiveStore:
+    """Rows of a run being simulated now, every ``keep``-th epoch, filled by a background thread.
+
+    ``stream`` yields (MeasuredChunk, {scheme: SchemeOutput}) as pipeline.navigate does; ``n``
+    grows as chunks arrive, ``error`` holds the one-line message if the run stopped on one.
+    The arrays are allocated for the whole run up front (untouched pages cost no memory).
+    """
+
+    def __init__(self, scenario, stream, schemes, keep):
+        self.rate = scenario.imu_rate / keep
+        self.keep = keep
+        total = scenario.n_epochs // keep + 1
+        self.schemes = tuple(schemes)
+        widths = {**TRUTH, **{f"nav/{s}/q_nb": 4 for s in self.schemes}}
+        self.arrays = {k: np.empty((total,) if w == 0 else (total, w)) for k, w in widths.items()}
+        self.n = 0
+        self.error = None
+        self.done = False
+        self.lock = threading.Lock()
+        self._thread = threading.Thread(target=self._fill, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _fill(self, stream):
+        try:
+            for chunk, outs in stream:
+                tr = chunk.ideal.truth
+                self._put(tr.i0, {"truth/q_nb": tr.q_nb, "truth/turntable_angle": tr.turntable_angle,
+                                  "truth/mount": tr.mount})
+                for s in self.schemes:
+                    self._put(outs[s].i0, {f"nav/{s}/q_nb": outs[s].q_nb})
+                self.n = (tr.i0 + len(tr) - 1) // self.keep + 1
+        except UserError as exc:
+            self.error = str(exc)
+        finally:
+            self.done = True
+
+    def _put(self, i0, cols):
+        first = -i0 % self.keep                      # first kept epoch of this chunk, relative
+        for key, v in cols.items():
+            kept = v[first::self.keep]
+            j = (i0 + first) // self.keep
+            self.arrays[key][j:j + len(kept)] = kept
+
+    def rows(self, key, i0, i1):
+        return self.arrays[key][i0:min(i1, self.n)].copy()
+
+
+class Recording:
+    """A run to show, over a store (H5Store or LiveStore) and its RunInfo."""
+
+    def __init__(self, store, info):
+        self.store, self.info = store, info
+
+    @property
+    def schemes(self):
+        return self.store.schemes
+
+    @property
+    def duration(self):
+        """Time of the last epoch available, s."""
+        return max(self.store.n - 1, 0) / self.store.rate
+
+    def index(self, t):
+        """The epoch nearest to t (s), within the available ones."""
+        return int(np.clip(round(t * self.store.rate), 0, max(self.store.n - 1, 0)))
+
+    def epoch(self, t):
+        """The Epoch nearest to t (s)."""
+        i = self.index(t)
+        with self.store.lock:
+            row = {k: self.store.rows(k, i, i + 1)[0] for k in TRUTH}
+            nav = {s: self.store.rows(f"nav/{s}/q_nb", i, i + 1)[0] for s in self.schemes}
+        return Epoch(i / self.store.rate, row["truth/q_nb"], float(row["truth/turntable_angle"]),
+                     row["truth/mount"], nav)
+
+    def window(self, t0, t1, points):
+        """Truth motion over [t0, t1] s at about ``points`` samples: dict of arrays t (s), roll,
+        pitch, yaw (rad, the gimbal angles of C_nb = Rz(yaw) Rx(pitch) Ry(roll)), turntable angle
+        (rad) and rate (rad/s, central differences of the full-rate angle)."""
+        i0, i1 = self.index(t0), self.index(t1) + 1
+        step = max(1, (i1 - i0) // points)
+        with self.store.lock:
+            q = self.store.rows("truth/q_nb", i0, i1)[::step]
+            a_full = self.store.rows("truth/turntable_angle", i0, i1)
+        rate = np.gradient(a_full) * self.store.rate if len(a_full) > 1 else np.zeros(len(a_full))
+        a, rate = a_full[::step], rate[::step]
+        roll, pitch, yaw = dcm_to_euler(quat_to_dcm(q))
+        t = (i0 + np.arange(len(q)) * step) / self.store.rate
+        return {"t": t, "roll": roll, "pitch": pitch, "yaw": np.unwrap(yaw), "turntable": a, "rate": rate}
+
+
+def open_recording(path):
+    """A run directory (run.h5, evaluation.h5, summary.json) or a dataset file -> Recording.
+
+    Raises UserError, one line naming the file: no such path, a directory without run.h5 or with
+    the INCOMPLETE marker of an interrupted run, a file
+    that is not HDF5 or is corrupt, a dataset without the truth the model is posed with, an
+    unfinished run, a broken summary.json or evaluation.h5.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such run directory or dataset file")
+    run_dir = path if path.is_dir() else None
+    if run_dir is not None:
+        path = run_dir / "run.h5"
+        if (run_dir / "INCOMPLETE").exists():
+            raise UserError(f"{run_dir}: the run did not finish (INCOMPLETE is there)")
+        if not path.is_file():
+            raise UserError(f"{run_dir}: not a run directory (no run.h5 in it)")
+    store = H5Store(path)
+    info = store.info()
+    if run_dir is not None:
+        info.summary = _summary(run_dir / "summary.json")
+        info.evaluation = _evaluation(run_dir / "evaluation.h5")
+    return Recording(store, info)
+
+
+def _summary(path):
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: not valid JSON ({exc})") from None
+
+
+def _evaluation(path):
+    """{scheme: (M, 9) series} from evaluation.h5, thinned to MAX_CHART_POINTS rows."""
+    if not path.is_file():
+        return {}
+    out = {}
+    try:
+        with h5py.File(path, "r") as f:
+            for scheme, g in f.items():
+                if not isinstance(g, h5py.Group) or "series" not in g:
+                    continue
+                ds = g["series"]
+                if ds.ndim != 2 or ds.shape[1] != len(EVAL_COLUMNS):
+                    raise UserError(f"{path}: /{scheme}/series has shape {ds.shape}, expected (M, "
+                                    f"{len(EVAL_COLUMNS)}) with columns {' '.join(EVAL_COLUMNS)}")
+                out[scheme] = ds[::max(1, -(-len(ds) // MAX_CHART_POINTS))]
+    except OSError as exc:
+        raise UserError(f"{path}: not a readable HDF5 file ({_reason(exc)})") from None
+    return out
+
+
+def _reason(exc):
+    """The first line of an h5py OSError (\"Unable to synchronously open file (truncated file: ...)\")."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__

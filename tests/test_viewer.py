@@ -1,0 +1,267 @@
+"""``rotsins view``: acceptance 1, 2 and 5 of issue 6, and the pieces under them.
+
+Everything is real: a run directory written by ``rotsins run`` (36 s of physics), the installed
+command in a subprocess, a viser server, Debian's headless Chromium driven by Playwright.
+"""
+
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import h5py
+import imageio.v3 as iio
+import mujoco
+import numpy as np
+import pytest
+import viser
+
+from rotsins_mj.rotations import attitude_error, rotvec_to_quat, quat_mul
+from rotsins_mj.viewer.panels import with_now
+from rotsins_mj.viewer.pose import Poser, magnified, rig_of
+from rotsins_mj.viewer.scene import ModelScene
+from rotsins_mj.viewer.app import Viewer
+from rotsins_mj.viewer.source import open_recording
+
+ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
+HOURS = 0.01                                  # 36 s
+TURNTABLE_RGB = (242, 140, 26)                # rotor_disc rgba 0.95 0.55 0.10 in the MJCF
+SCENE_W = 660                                 # px of the 1000 px page left of the GUI panel
+BROWSER_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
+
+
+def rotsins(*args, timeout=60):
+    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("view") / "run"
+    r = rotsins("run", "swing-four-position", "--hours", HOURS, "--out", out, "--quiet", timeout=120)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def browser_path():
+    for name in ("chromium-headless-shell", "chromium"):
+        if shutil.which(name):
+            return shutil.which(name)
+    pytest.fail("no headless Chromium: .ci/run installs Debian's chromium-headless-shell with apt-get")
+
+
+def one_error_line(r):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rotsins: error: "), r.stderr
+    assert "Traceback" not in r.stderr
+    return lines[0]
+
+
+# ---- the pieces -----------------------------------------------------------------------------
+
+def test_recording_reads_lazily_and_poses_the_model(run_dir):
+    rec = open_recording(run_dir)
+    assert rec.schemes == ("conventional", "improved")
+    assert rec.duration == pytest.approx(36.0)
+    assert set(rec.info.evaluation) == {"conventional", "improved"}
+    assert rec.info.summary["scenario"] == "swing-four-position"
+    rig = rig_of(rec.info, run_dir)
+    poser = Poser(rig)
+    with h5py.File(run_dir / "run.h5") as f:
+        q_nb, mount = f["truth/q_nb"][4000], f["truth/mount"][4000]
+        q_est = f["nav/conventional/q_nb"][4000]
+    e = rec.epoch(20.0)
+    np.testing.assert_array_equal(e.q_nb, q_nb)
+    np.testing.assert_array_equal(e.nav["conventional"], q_est)
+    d = poser.pose(e)
+    # the case body of the posed model is the recorded vehicle attitude (n at the IMU vs world: 1e-6)
+    assert np.abs(attitude_error(d.xquat[rig.body_vehicle], q_nb)).max() < 1e-6
+    np.testing.assert_allclose(d.qpos[rig.qadr_mount], mount, rtol=0, atol=1e-15)
+    # mount exaggeration about the first epoch: the drawn deflection is ref + k (m - ref)
+    ref = rec.epoch(0.0).mount
+    d = poser.pose(e, 1000.0, ref)
+    np.testing.assert_allclose(d.qpos[rig.qadr_mount], ref + 1000.0 * (mount - ref), rtol=1e-12)
+    # a window of the truth motion is a thinned slice, with the turntable rate
+    w = rec.window(0.0, 36.0, 300)
+    assert 300 <= len(w["t"]) <= 320 and w["t"][0] == 0.0 and w["t"][-1] <= 36.0
+    assert np.ptp(np.rad2deg(w["roll"])) > 2.0         # the table swings
+
+
+def test_ghost_magnifies_the_attitude_error():
+    q_true = rotvec_to_quat(np.array([0.1, -0.2, 0.3]))
+    phi = np.array([2e-5, -1e-5, 3e-5])                 # rad, n-frame
+    q_est = quat_mul(rotvec_to_quat(-phi), q_true)       # C_est = (I - [phi x]) C_true
+    np.testing.assert_allclose(magnified(q_est, q_true, 1.0), q_est, atol=1e-15)
+    np.testing.assert_allclose(attitude_error(magnified(q_est, q_true, 1000.0), q_true), 1000 * phi, rtol=1e-6)
+
+
+def test_now_line_is_inserted_at_the_playback_time():
+    x = np.linspace(0.0, 10.0, 11)
+    y = x ** 2
+    x2, y2, now = with_now(x, [y], 3.5)
+    assert np.all(np.diff(x2) >= 0) and len(x2) == 14
+    k = int(np.searchsorted(x, 3.5))
+    np.testing.assert_array_equal(x2[k:k + 3], 3.5)
+    np.testing.assert_allclose(y2[k:k + 3], np.interp(3.5, x, y))
+    assert now[k + 1] == y.max() and np.all(np.delete(now, k + 1) == y.min())
+
+
+MJCF_ALL_GEOMS = """<mujoco><asset><mesh name="tet" vertex="0 0 0 1 0 0 0 1 0 0 0 1"/></asset>
+<worldbody><geom type="plane" size="1 1 0.1"/><body name="b" pos="0 0 1"><joint type="hinge"/>
+<geom name="box" type="box" size=".1 .2 .3" rgba="1 0 0 1"/><geom name="cyl" type="cylinder" size=".1 .2"/>
+<geom name="sph" type="sphere" size=".1"/><geom name="cap" type="capsule" size=".05 .2"/>
+<geom name="ell" type="ellipsoid" size=".1 .2 .3"/><geom name="msh" type="mesh" mesh="tet" rgba="0 1 0 .5"/>
+</body></worldbody></mujoco>"""
+
+
+def test_scene_has_every_geom_of_the_model():
+    model = mujoco.MjModel.from_xml_string(MJCF_ALL_GEOMS)
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        ms = ModelScene(server.scene, model)
+        nodes = server.scene._handle_from_node_name           # viser's own record of the scene tree
+        kinds = {name: type(h).__name__ for name, h in nodes.items()}
+        assert kinds["/model/b/box"] == "BoxHandle" and kinds["/model/b/cyl"] == "CylinderHandle"
+        assert kinds["/model/b/sph"] == kinds["/model/b/ell"] == "IcosphereHandle"
+        assert kinds["/model/b/cap"] == kinds["/model/b/msh"] == "MeshHandle"
+        assert kinds["/ground"] == "GridHandle" and set(ms.bodies) == {1}
+        np.testing.assert_allclose(nodes["/model/b/box"].dimensions, [0.2, 0.4, 0.6])
+        assert tuple(nodes["/model/b/box"].color) == (255, 0, 0)
+        assert nodes["/model/b/msh"].opacity == pytest.approx(0.5)
+        assert len(nodes["/model/b/msh"].vertices) == 4
+    finally:
+        server.stop()
+
+
+def test_viewer_poses_triads_and_ghosts(run_dir):
+    rec = open_recording(run_dir)
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        v = Viewer(server, rec, rig_of(rec.info, run_dir))
+        v.t = 30.0
+        v.show()
+        e, rig = rec.epoch(30.0), v.rig
+        nodes = server.scene._handle_from_node_name
+        np.testing.assert_allclose(nodes["/model/case"].wxyz, v.poser.data.xquat[rig.body_vehicle])
+        np.testing.assert_allclose(v.b.frame.wxyz, nodes["/model/case"].wxyz)
+        for name, g in v.ghosts.items():
+            np.testing.assert_allclose(g.frame.wxyz, magnified(e.nav[name], e.q_nb, 1000.0), atol=1e-12)
+            err = np.abs(attitude_error(g.frame.wxyz, e.q_nb)).max()
+            assert 1000 * 0.9 * np.abs(attitude_error(e.nav[name], e.q_nb)).max() < err
+        assert v.p.time.value == pytest.approx(30.0)
+        assert "t = 0:00:30.00" in v.p.readout.content
+        assert set(v.p.errors[0].ys[0].shape) == {len(rec.info.evaluation["conventional"])}
+    finally:
+        server.stop()
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+# ---- acceptance 5: bad input, one line, exit 2 ------------------------------------------------
+
+def test_not_a_run_nor_a_dataset(tmp_path):
+    assert "not a run directory" in one_error_line(rotsins("view", tmp_path))
+    text = tmp_path / "notes.h5"
+    text.write_text("these are notes, not HDF5\n")
+    assert "not a readable HDF5 file" in one_error_line(rotsins("view", text))
+    assert "no such run directory or dataset file" in one_error_line(rotsins("view", tmp_path / "absent.h5"))
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = np.zeros(3)
+    assert "not a rotsins dataset" in one_error_line(rotsins("view", other))
+
+
+def test_corrupt_hdf5(run_dir, tmp_path):
+    data = (run_dir / "run.h5").read_bytes()
+    bad = tmp_path / "truncated.h5"
+    bad.write_bytes(data[: len(data) // 2])
+    line = one_error_line(rotsins("view", bad))
+    assert str(bad) in line and ("corrupt" in line or "not a readable HDF5 file" in line)
+
+
+def test_port_in_use(run_dir):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        line = one_error_line(rotsins("view", run_dir, "--port", port))
+    assert f"--port {port}: already in use" in line
+    assert "allowed 1 to 65535" in rotsins("view", run_dir, "--port", 70000).stderr
+
+
+# ---- acceptance 1 and 2: the page in a real browser --------------------------------------------
+
+def _turntable_mask(img):
+    """Pixels of the turntable's orange (lit or shaded: hue kept, brightness free)."""
+    r, g, b = (img[..., k].astype(int) for k in range(3))
+    return (r > 120) & (r - b > 90) & (g > 0.35 * r) & (g < 0.75 * r)
+
+
+def test_view_in_headless_chromium(run_dir, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    proc = subprocess.Popen(ROTSINS + ["view", str(run_dir)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        line = proc.stdout.readline()
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
+        url, origin = m.group(0), f"127.0.0.1:{m.group(1)}"
+        requests = []
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=browser_path(), args=BROWSER_ARGS)
+            page = browser.new_page(viewport={"width": 1000, "height": 700})
+            page.route("**/*", lambda route: (requests.append(route.request.url),
+                                             route.continue_() if origin in route.request.url else route.abort()))
+            page.on("websocket", lambda ws: requests.append(ws.url))
+            page.goto(url)
+            page.wait_for_selector("canvas", timeout=30_000)
+            slider = page.locator("[role=slider]").first
+            slider.wait_for(timeout=30_000)
+            shot1 = _wait_for_scene(page, tmp_path / "t0.png")
+            assert float(slider.get_attribute("aria-valuemax")) == pytest.approx(36.0)
+            assert page.get_by_text("level errors (arcsec)").count() == 1    # error charts
+            # canvas not blank: many distinct colours where the 3-D scene is drawn
+            scene = shot1[:, :SCENE_W]
+            assert len(np.unique(scene.reshape(-1, 3), axis=0)) > 200 and scene.std() > 20
+            mask = _turntable_mask(shot1)
+            assert mask.sum() > 100, "the turntable's orange is not on the page"
+            # move the slider to the end of the run; the readout and the model follow
+            slider.focus()
+            page.keyboard.press("End")
+            page.get_by_text("t = 0:00:36.00").wait_for(timeout=15_000)
+            time.sleep(1.0)
+            shot2 = iio.imread(page.screenshot(path=str(tmp_path / "t36.png")))[..., :3]
+            browser.close()
+        ys, xs = np.nonzero(mask)
+        box = (slice(max(ys.min() - 120, 0), ys.max() + 120), slice(max(xs.min() - 160, 0), min(xs.max() + 160, SCENE_W)))
+        diff = np.abs(shot1[box].astype(int) - shot2[box].astype(int)).sum(-1)
+        assert (diff > 60).sum() > 500, "the model did not move with the slider"
+        # acceptance 2: the browser reached nothing but the local server
+        assert requests and all(origin in u or u.startswith(("data:", "blob:")) for u in requests), \
+            sorted({u.split("/")[2] if "//" in u else u[:30] for u in requests})
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def _wait_for_scene(page, path, timeout=40.0):
+    """Screenshots until the model (its turntable's colour) is drawn and the scene has stopped
+    changing (it fades in); returns the last one (RGB)."""
+    t_end = time.monotonic() + timeout
+    last = None
+    while True:
+        img = iio.imread(page.screenshot(path=str(path)))[..., :3]
+        drawn = _turntable_mask(img).sum() > 100
+        if drawn and last is not None and np.abs(img[:, :SCENE_W].astype(int) - last[:, :SCENE_W]).max() < 8:
+            return img
+        if time.monotonic() > t_end:
+            return img
+        last = img
+        time.sleep(0.5)
