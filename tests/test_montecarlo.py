@@ -149,6 +149,8 @@ def test_vary_physics_draws_the_turntable_per_member(tmp_path):
 ])
 def test_bad_batch_input_is_one_line(tmp_path, args, words):
     """One error line (argparse's own errors put its usage lines before it); no output made."""
+    if "--scheduler" in args:
+        pytest.importorskip("dask.distributed")
     r = subprocess.run(ROTSINS + ["dataset", "static-reversal", "--hours", "0.02", "--out", str(tmp_path / "b"),
                                   *args], capture_output=True, text=True)
     lines = [line for line in r.stderr.splitlines() if "error:" in line]
