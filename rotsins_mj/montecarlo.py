@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from . import units
-from .errors import TERMS, SensorErrors, switched_off
+from .errors import TERMS
 from .userror import UserError
 
 INDEX = "index.json"
@@ -145,18 +145,15 @@ def make_member(scenario, batch, job):
     from .dataset import DatasetWriter
     from .evaluate import RunningMax, errors
     from .nav.schemes import SCHEMES
-    from .pipeline import CHUNK_EPOCHS, ErrorModels, Navigation, error_models, measure, measured_stream
+    from .pipeline import CHUNK_EPOCHS, Navigation, error_models, measure, measured_stream
 
     schemes = tuple(SCHEMES) if batch.nav else ()
     attrs = {"mc_index": job.index, "mc_base_seed": batch.base_seed, "physics_seed": job.physics_seed}
-    truth = None
-    if job.truth is None:
-        models = error_models(scenario, job.seed, list(batch.off))
+    models = error_models(scenario, job.seed, list(batch.off))      # the physics' part unused with a truth
+    truth = None if job.truth is None else reader.open(job.truth)
+    if truth is None:
         chunks = measured_stream(scenario, models)
     else:
-        resolved = switched_off(scenario.errors, list(batch.off))
-        models = ErrorModels(resolved, SensorErrors(resolved, job.seed, 1.0 / scenario.imu_rate), None, None)
-        truth = reader.open(job.truth)
         chunks = (measure(c, models.sensors) for c in truth.ideal_chunks(CHUNK_EPOCHS))
     nav = Navigation(scenario, schemes) if schemes else None
     peaks = {s: RunningMax(every=1 << 62) for s in schemes}
