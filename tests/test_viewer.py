@@ -174,7 +174,7 @@ def test_not_a_run_nor_a_dataset(tmp_path):
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f["x"] = np.zeros(3)
-    assert "not a rotsins dataset" in one_error_line(rotsins("view", other))
+    assert "not a rotsins-mj dataset" in one_error_line(rotsins("view", other))
 
 
 def test_corrupt_hdf5(run_dir, tmp_path):

@@ -17,6 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from .. import dataset
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..userror import UserError
 
@@ -54,41 +55,36 @@ class RunInfo:
 
 
 class H5Store:
-    """Rows of a dataset file's truth and navigation arrays, read on request (h5py slices)."""
+    """Rows of a dataset file's truth and navigation arrays, read on request (h5py slices).
+
+    The file is opened and checked by the project's reader (``rotsins_mj.dataset.open``), which
+    refuses, in one line, anything that is not a finished dataset of the documented format.
+    """
 
     def __init__(self, path):
         self.path = Path(path)
-        try:
-            self.f = h5py.File(self.path, "r")
-        except OSError as exc:
-            raise UserError(f"{self.path}: not a readable HDF5 file ({_reason(exc)})") from None
-        a = self.f.attrs
-        for key in ("imu_rate_hz", "scenario_toml"):
-            if key not in a:
-                raise UserError(f"{self.path}: not a rotsins dataset (no attribute {key})")
-        for key in TRUTH:
-            if key not in self.f:
-                raise UserError(f"{self.path}: not a rotsins dataset (no /{key})")
-        if not a.get("complete", True):
-            raise UserError(f"{self.path}: the run did not finish (attribute complete = False)")
-        self.rate = float(a["imu_rate_hz"])
-        self.n = len(self.f["truth/q_nb"])
-        self.schemes = tuple(s for s in self.f.get("nav", {}) if f"nav/{s}/q_nb" in self.f)
-        for key in list(TRUTH) + [f"nav/{s}/q_nb" for s in self.schemes]:   # a corrupt file fails here
+        self.ds = dataset.open(self.path)
+        self.rate = float(self.ds.rate)
+        self.n = self.ds.n + 1
+        self.schemes = tuple(s for s, v in self.ds.nav.items() if v.q_nb is not None)
+        self.arrays = {"truth/q_nb": self.ds.truth.q_nb, "truth/turntable_angle": self.ds.truth.turntable_angle,
+                       "truth/mount": self.ds.truth.mount,
+                       **{f"nav/{s}/q_nb": self.ds.nav[s].q_nb for s in self.schemes}}
+        for key in self.arrays:                      # a corrupt chunk at either end fails here
             self.rows(key, 0, 1), self.rows(key, self.n - 1, self.n)
         self.lock = threading.Lock()
 
     def rows(self, key, i0, i1):
         """Rows i0 .. i1 - 1 of array ``key`` (a copy)."""
         try:
-            return self.f[key][i0:i1]
+            return self.arrays[key][i0:i1]
         except OSError as exc:
             raise UserError(f"{self.path}: corrupt HDF5 data in /{key} ({_reason(exc)})") from None
 
-    def info(self, name=None):
-        a = self.f.attrs
-        return RunInfo(name=str(a.get("scenario_name", name or self.path.stem)), seed=int(a.get("seed", -1)),
-                       scenario_toml=str(a["scenario_toml"]), errors_toml=str(a.get("errors_toml", "")))
+    def info(self):
+        a = self.ds.attrs
+        return RunInfo(name=str(a["scenario_name"]), seed=int(a["seed"]), scenario_toml=str(a["scenario_toml"]),
+                       errors_toml=str(a["errors_toml"]))
 
 
 class LiveStore:
