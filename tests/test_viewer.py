@@ -22,7 +22,8 @@ from rotsins_mj.rotations import attitude_error, rotvec_to_quat, quat_mul
 from rotsins_mj.viewer.panels import with_now
 from rotsins_mj.viewer.pose import Poser, magnified, rig_of
 from rotsins_mj.viewer.scene import ModelScene
-from rotsins_mj.viewer.app import Viewer
+from rotsins_mj import scenario
+from rotsins_mj.viewer.app import Viewer, live_recording
 from rotsins_mj.viewer.source import open_recording
 
 ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
@@ -155,6 +156,24 @@ def test_viewer_poses_triads_and_ghosts(run_dir):
         assert set(v.p.errors[0].ys[0].shape) == {len(rec.info.evaluation["conventional"])}
     finally:
         server.stop()
+
+
+def test_live_recording_is_the_run_being_simulated(run_dir):
+    rec, _ = live_recording(scenario.load("swing-four-position", hours=HOURS), seed=0)
+    assert 0 < rec.duration < 36.0 or rec.store.done           # it shows the first chunk at once
+    deadline = time.monotonic() + 60
+    while not rec.store.done and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert rec.store.done and rec.store.error is None
+    assert rec.duration == pytest.approx(36.0) and rec.schemes == ("conventional", "improved")
+    with h5py.File(run_dir / "run.h5") as f:                   # rotsins run, same scenario and seed
+        for t in (0.0, 20.0, 36.0):
+            i, e = int(t * 200), rec.epoch(t)
+            np.testing.assert_array_equal(e.q_nb, f["truth/q_nb"][i])
+            np.testing.assert_array_equal(e.mount, f["truth/mount"][i])
+            assert e.turntable == f["truth/turntable_angle"][i]
+            for s in rec.schemes:
+                np.testing.assert_array_equal(e.nav[s], f[f"nav/{s}/q_nb"][i])
 
 
 def _free_port():

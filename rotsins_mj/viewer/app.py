@@ -18,6 +18,8 @@ import numpy as np
 import tomli_w
 import viser
 
+from ..model import MOUNT_JOINTS, TURNTABLE_JOINT
+from ..pipeline import error_models, navigate
 from ..userror import UserError
 from .panels import Panels
 from .pose import Poser, rig_of
@@ -74,6 +76,9 @@ class Viewer:
         self.s = Triad(sc, "/triad_s", "s (IMU)", 0.2)
         self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, side)
                        for name, side in zip(recording.schemes, (-1, 1, 2, -2))}
+        m = rig.model
+        self.rotor = m.jnt_bodyid[m.joint(TURNTABLE_JOINT).id]
+        self.platform = m.jnt_bodyid[m.joint(MOUNT_JOINTS[0]).id] if len(rig.qadr_mount) else self.rotor
         self.turntable_label = sc.add_label("/turntable_label", "")
         self.mount_label = sc.add_label("/mount_label", "")
         self.mount_ref = recording.epoch(0.0).mount
@@ -86,11 +91,9 @@ class Viewer:
 
         @p.play.on_click
         def _(_):
-            self.playing = not self.playing
-            if self.playing and self.t >= self.rec.duration:
+            if not self.playing and self.t >= self.rec.duration:
                 self.t = 0.0
-            p.play.label = "Pause" if self.playing else "Play"
-            p.play.icon = viser.Icon.PLAYER_PAUSE if self.playing else viser.Icon.PLAYER_PLAY
+            self._set_playing(not self.playing)
 
         @p.time.on_update
         def _(event):
@@ -103,6 +106,11 @@ class Viewer:
 
         for h in (p.mount_gain, p.ghost_gain, p.triads, p.ghosts):
             h.on_update(lambda _: setattr(self, "dirty", True))
+
+    def _set_playing(self, playing):
+        self.playing = playing
+        self.p.play.label = "Pause" if playing else "Play"
+        self.p.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
 
     def show(self):
         """Pose everything at the playback time."""
@@ -121,14 +129,10 @@ class Viewer:
             for f in (self.b.frame, self.s.frame):
                 f.visible = p.triads.value
             for name, g in self.ghosts.items():
-                g.set(case, e.q_nb, e.nav[name], gain_g)
-                g.frame.visible = g.frame.visible and p.ghosts.value
-                g.label.visible = p.ghosts.value
-            rotor = rig.model.jnt_bodyid[rig.model.joint("turntable").id]
-            self.turntable_label.position = d.xpos[rotor] + [-0.45, -0.1, 0.0]
+                g.set(case, e.q_nb, e.nav[name], gain_g, shown=p.ghosts.value)
+            self.turntable_label.position = d.xpos[self.rotor] + [-0.45, -0.1, 0.0]
             self.turntable_label.text = f"turntable {np.rad2deg(e.turntable):.2f} deg"
-            platform = rig.model.jnt_bodyid[rig.qadr_mount[0]] if len(rig.qadr_mount) else rotor
-            self.mount_label.position = d.xpos[platform] + [0.45, -0.1, -0.05]
+            self.mount_label.position = d.xpos[self.platform] + [0.45, -0.1, -0.05]
             self.mount_label.text = f"mount deflection from t = 0 drawn x{gain_m:g}"
             if p.time.value != round(e.t, 6):
                 p.time.value = min(max(round(e.t, 6), p.time.min), p.time.max)
@@ -146,8 +150,8 @@ class Viewer:
                 self.t += (now - last) * float(self.p.speed.value)
                 if self.t >= self.rec.duration:
                     self.t = self.rec.duration
-                    if getattr(self.rec.store, "done", True):
-                        self.p.play.label, self.playing = "Play", False
+                    if self.rec.store.done:                     # not a live run still going
+                        self._set_playing(False)
                 self.dirty = True
             if self.p.time.max < self.rec.duration:            # a live run grows
                 self.p.time.max = self.rec.duration
@@ -160,7 +164,6 @@ class Viewer:
 
 def live_recording(scenario, seed):
     """A Recording of ``scenario`` simulated and navigated now, in a background thread."""
-    from ..pipeline import error_models, navigate
     models = error_models(scenario, seed)
     store = LiveStore(scenario, navigate(scenario, models), ("conventional", "improved"), LIVE_KEEP)
     info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),

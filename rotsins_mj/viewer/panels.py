@@ -52,7 +52,9 @@ def with_now(x, ys, t):
 
 
 class Chart:
-    """A uPlot chart of y series over x (s) with the "now" line; ``show(x, ys, t)`` updates it."""
+    """A uPlot chart of y series over x (s) with the "now" line; ``show(x, ys, t)`` sets its data,
+    ``move(t)`` moves the line only, and only once it has moved a pixel or so (1/500 of the x
+    span): a whole-run chart is a few hundred kB, not to be sent 25 times a second."""
 
     def __init__(self, gui, title, labels, colours, x_label="t (s)"):
         series = (up.Series(label=x_label),
@@ -62,16 +64,17 @@ class Chart:
         self.handle = gui.add_uplot(data=(np.zeros(2),) * (self.n + 2), series=series, title=title,
                                     scales={"x": up.Scale(time=False)}, aspect=1.6,
                                     legend=up.Legend(show=True))
-        self.x, self.ys = None, None
+        self.x, self.ys, self.t = None, None, None
 
     def show(self, x, ys, t):
-        self.x, self.ys = x, ys
+        self.x, self.ys, self.t = x, ys, t
         self.handle.data = with_now(x, ys, t)
 
     def move(self, t):
-        """Move the now line only."""
-        if self.x is not None and len(self.x):
-            self.handle.data = with_now(self.x, self.ys, t)
+        if self.x is None or not len(self.x):
+            return
+        if abs(t - self.t) * 500 >= max(self.x[-1] - self.x[0], 1e-9):
+            self.show(self.x, self.ys, t)
 
 
 class Panels:

@@ -138,10 +138,11 @@ class Ghost:
             add_geom(scene, f"/ghost/{scheme}/g{g}", model, g, colour=colour, opacity=0.55)
         self.label = scene.add_label(f"/ghost_label/{scheme}", scheme, position=self.offset)
 
-    def set(self, case_pos, q_true, q_est, gain):
-        """Place the ghost; a NaN estimate (scheme unavailable) hides it."""
+    def set(self, case_pos, q_true, q_est, gain, shown=True):
+        """Place the ghost; ``shown`` False or a NaN estimate (scheme unavailable) hides it."""
         ok = bool(np.isfinite(q_est).all())
-        self.frame.visible = ok
+        self.frame.visible = ok and shown
+        self.label.visible = shown
         if ok:
             self.frame.position = case_pos + self.offset
             self.frame.wxyz = magnified(q_est, q_true, gain)

@@ -61,6 +61,8 @@ class H5Store:
     refuses, in one line, anything that is not a finished dataset of the documented format.
     """
 
+    done = True                                      # a file does not grow (LiveStore's does)
+
     def __init__(self, path):
         self.path = Path(path)
         self.ds = dataset.open(self.path)
