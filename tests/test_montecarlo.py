@@ -6,7 +6,9 @@ line. Real physics (static-reversal, 0.02 h), real HDF5 files, a real Dask clust
 """
 
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 
@@ -107,6 +109,29 @@ def test_dask_local_cluster_gives_the_same_bytes(local, sc, tmp_path):
     assert _checksums(out) == _checksums(local[0])
 
 
+def test_killing_a_dask_worker_loses_no_member(local, sc, tmp_path):
+    """A cluster this test starts (two workers) and addresses as --scheduler would: one worker is
+    SIGKILLed as the first member comes back; Dask reruns its work elsewhere, every member is
+    made, and the files are the local pool's (members do not depend on N)."""
+    dd = pytest.importorskip("dask.distributed")
+    out = tmp_path / "killed"
+    killed = []
+
+    def report(line):
+        if line.startswith("member") and not killed:
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+    with dd.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            dd.Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+        index = run_batch(sc, out, N + 1, base_seed=SEED, nav=True, scheduler=cluster.scheduler_address,
+                          report=report)
+    assert killed and [m["index"] for m in index["members"]] == list(range(N + 1))
+    truth, members = _checksums(out)
+    assert (truth, members[:N]) == _checksums(local[0])
+
+
 def test_resume_skips_complete_members_and_survives_a_failing_one(local, sc, tmp_path):
     out = tmp_path / "resume"
     shutil.copytree(local[0], out)
@@ -165,3 +190,19 @@ def test_out_that_is_a_file_or_another_batch_is_refused(local, sc, tmp_path):
         run_batch(sc, f, 2, base_seed=SEED)
     with pytest.raises(UserError, match="holds a batch with other base_seed"):
         run_batch(sc, local[0], N, base_seed=SEED + 1, nav=True)
+
+
+@pytest.mark.slow
+def test_twenty_members_of_one_hour_on_the_pool_and_on_dask(tmp_path):
+    """Issue 7, acceptance 4 at full size: 20 members of 1 h static-reversal on the local pool and
+    on a two-worker LocalCluster: the same files, the physics once per batch."""
+    pytest.importorskip("dask.distributed")
+    sc = scenario.load("static-reversal", hours=1.0)
+    sums = []
+    for kw in ({"workers": 2}, {"dask_workers": 2}):
+        lines = []
+        out = tmp_path / next(iter(kw))
+        index = run_batch(sc, out, 20, base_seed=SEED, report=lines.append, **kw)
+        assert sum(line.startswith("physics:") for line in lines) == 1 and len(index["members"]) == 20
+        sums.append(_checksums(out))
+    assert sums[0] == sums[1]
