@@ -38,7 +38,8 @@ _NAMED = {"vel_enu": ("e", "n", "u"), "lla": ("lat", "lon", "h")}      # by the 
 _CSV = {
     "imu.csv": ("interval", ["imu/dtheta", "imu/dvel"]),
     "imu_ideal.csv": ("interval", ["imu_ideal/dtheta", "imu_ideal/dvel"]),
-    "errors.csv": ("interval", [f"errors/{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]),
+    "errors.csv": ("interval", [f"errors/{s}/{k}" for s in ("gyro", "accel")
+                                for k in ("bias", "white", "quantization")]),
     "truth.csv": ("epoch", [p for p in LAYOUT if p.startswith("truth/")] + ["encoder/angle", "errors/encoder/error"]),
 }
 

@@ -92,16 +92,12 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
                 index["truth"] = pool.run_one(make_truth, scenario, batch, str(truth))
                 _save_index(out, index)
         done = {m["index"]: m for m in index["members"] if _verified(out / m["file"], m)}
-        jobs = []
-        for i in range(n):
-            seed = member_seed(base_seed, i)
-            if i in done:
-                continue
-            jobs.append(Member(i, seed, seed if vary_physics else int(base_seed), str(out / _name(i)),
-                               None if truth is None else str(truth)))
+        seeds = {i: member_seed(base_seed, i) for i in range(n) if i not in done}
+        jobs = [Member(i, s, s if vary_physics else int(base_seed), str(out / _name(i)),
+                       None if truth is None else str(truth)) for i, s in seeds.items()]
         if done:
             report(f"resuming: {len(done)} member(s) complete (checksums verified), {len(jobs)} to make")
-        failed = {}
+        failed = index["failed"] = {}
         t0 = time.perf_counter()
         for job, result, err in pool.map(make_member, scenario, batch, jobs):
             if err is None:
@@ -109,16 +105,15 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
                 report(f"member {job.index}: {Path(job.path).name} sha256 {result['sha256'][:12]} "
                        f"({len(done)}/{n}, {time.perf_counter() - t0:.1f} s)")
             else:
-                failed[job.index] = err
+                failed[str(job.index)] = err
                 report(f"member {job.index} failed after {RETRIES} retries: {err}")
             index["members"] = [done[i] for i in sorted(done)]
-            index["failed"] = {str(i): e for i, e in sorted(failed.items())}
             _save_index(out, index)
     if nav and any(i < n for i in done):
         write_summary(out, [done[i] for i in sorted(done) if i < n], n)
     if failed:
-        raise UserError(f"{out}: {len(failed)} of {n} members failed (members {sorted(failed)}; see {INDEX}); "
-                        f"rerun the same command to make them")
+        raise UserError(f"{out}: {len(failed)} of {n} members failed (members {sorted(map(int, failed))}; "
+                        f"see {INDEX}); rerun the same command to make them")
     return index
 
 
@@ -299,8 +294,7 @@ class _DaskPool:
     def map(self, fn, scenario, batch, jobs):
         futures = {}
         for j in jobs:
-            futures[self.client.submit(fn, scenario, batch, j, retries=RETRIES, pure=False,
-                                       key=f"rotsins-member-{j.index}-{j.seed}")] = j
+            futures[self.client.submit(fn, scenario, batch, j, retries=RETRIES, pure=False)] = j
         for f in self.dd.as_completed(list(futures)):
             job = futures[f]
             if f.status == "finished":

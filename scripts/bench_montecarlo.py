@@ -37,7 +37,8 @@ def main():
         rows.append(("one member alone (own physics)", 1, time.perf_counter() - t0))
         for label, kw in (("local pool", {"workers": a.workers}), ("Dask LocalCluster", {"dask_workers": a.workers})):
             t0 = time.perf_counter()
-            run_batch(sc, tmp / label.replace(" ", "_"), a.members, base_seed=3, nav=a.nav, report=lambda line: None, **kw)
+            run_batch(sc, tmp / label.replace(" ", "_"), a.members, base_seed=3, nav=a.nav,
+                      report=lambda line: None, **kw)
             rows.append((f"{label}, {a.workers} workers, shared truth", a.members, time.perf_counter() - t0))
     print(f"{sc.name}, {a.hours:g} h per member{', with navigation' if a.nav else ''}")
     print("| how | members | wall, s | members per minute |\n| --- | --- | --- | --- |")
