@@ -27,6 +27,8 @@ from .scene import Ghost, ModelScene, Triad, add_enu_axes
 from .source import LiveStore, Recording, RunInfo
 
 FRAME_S = 0.04              # wall time between frames, s
+CHART_S = 0.3               # wall time between chart updates while playing, s: charts are the
+                            # big messages, and a browser sent more than it can draw falls behind
 LIVE_KEEP = 10              # live runs keep every 10th epoch (20 Hz at 200 Hz)
 
 
@@ -84,6 +86,7 @@ class Viewer:
         self.mount_ref = recording.epoch(0.0).mount
         self.p = Panels(server, recording)
         self.t, self.playing, self.dirty = 0.0, False, True
+        self._charts_at = -np.inf
         self._wire()
 
     def _wire(self):
@@ -137,8 +140,11 @@ class Viewer:
             if p.time.value != round(e.t, 6):
                 p.time.value = min(max(round(e.t, 6), p.time.min), p.time.max)
             p.show_readout(e, gain_m)
-            p.show_motion(rec, e.t)
-            p.show_errors_now(e.t)
+            now = time.perf_counter()
+            if not self.playing or now - self._charts_at >= CHART_S:
+                self._charts_at = now
+                p.show_motion(rec, e.t)
+                p.show_errors_now(e.t)
 
     def run(self, stop=None):
         """The playback loop; returns when ``stop`` (a threading.Event) is set."""
@@ -155,6 +161,8 @@ class Viewer:
                 self.dirty = True
             if self.p.time.max < self.rec.duration:            # a live run grows
                 self.p.time.max = self.rec.duration
+            if self.rec.store.error and not self.p.status.content:
+                self.p.status.content = f"**The live run stopped:** {self.rec.store.error}"
             last = now
             if self.dirty:
                 self.dirty = False

@@ -91,6 +91,7 @@ class Panels:
             self.jump_to = gui.add_number("jump to (s)", initial_value=0.0, min=0.0, step=0.01)
             self.jump = gui.add_button("Jump")
             self.readout = gui.add_markdown("")
+            self.status = gui.add_markdown("")
         with gui.add_folder("View"):
             self.mount_gain = gui.add_dropdown("mount deflection x", MOUNT_GAINS, initial_value="1000")
             self.ghost_gain = gui.add_dropdown("ghost error x", GHOST_GAINS, initial_value="1000")
@@ -146,7 +147,8 @@ def run_markdown(rec):
     lines = [f"**{i.name}**, {rec.duration / 3600:.4g} h, seed {i.seed}", ""]
     s = i.summary
     if s and "schemes" in s:
-        keys = sorted({k for v in s["schemes"].values() for part in ("max_abs", "final") for k in v.get(part, {})})
+        keys = list(dict.fromkeys(k for v in s["schemes"].values() for part in ("max_abs", "final")
+                                  for k in v.get(part, {})))                # summary.json's own order
         lines += ["| scheme | | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
         for name, v in s["schemes"].items():
             for part in ("max_abs", "final"):

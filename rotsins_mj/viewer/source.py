@@ -62,6 +62,7 @@ class H5Store:
     """
 
     done = True                                      # a file does not grow (LiveStore's does)
+    error = None
 
     def __init__(self, path):
         self.path = Path(path)
