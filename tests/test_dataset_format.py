@@ -161,7 +161,7 @@ def test_killed_run_is_never_taken_for_complete(tmp_path):
                                        "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         t0 = time.monotonic()
-        while not (part.exists() and part.stat().st_size > 500_000):        # some chunks in
+        while not (part.exists() and part.stat().st_size > 200_000):        # chunks in
             assert proc.poll() is None, "the run ended before it could be killed"
             assert time.monotonic() - t0 < 60
             time.sleep(0.05)
