@@ -186,6 +186,9 @@ def _free_port():
 
 def test_not_a_run_nor_a_dataset(tmp_path):
     assert "not a run directory" in one_error_line(rotsins("view", tmp_path))
+    (tmp_path / "INCOMPLETE").write_text("")                  # an interrupted rotsins run
+    assert "the run did not finish" in one_error_line(rotsins("view", tmp_path))
+    (tmp_path / "INCOMPLETE").unlink()
     text = tmp_path / "notes.h5"
     text.write_text("these are notes, not HDF5\n")
     assert "not a readable HDF5 file" in one_error_line(rotsins("view", text))
