@@ -158,6 +158,24 @@ def test_viewer_poses_triads_and_ghosts(run_dir):
         server.stop()
 
 
+def test_plain_dataset_shows_the_truth_only(run_dir, tmp_path):
+    plain = tmp_path / "plain.h5"
+    shutil.copy(run_dir / "run.h5", plain)
+    with h5py.File(plain, "a") as f:                               # a dataset as rotsins dataset writes it
+        del f["nav"]
+    rec = open_recording(plain)
+    assert rec.schemes == () and rec.info.evaluation == {} and rec.info.summary is None
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        v = Viewer(server, rec, rig_of(rec.info, plain))
+        v.show()
+        assert v.ghosts == {} and v.p.errors == [] and not v.p.ghosts.value
+        assert "/ghost/conventional" not in server.scene._handle_from_node_name
+        assert len(v.p.swing.x) > 100                              # the truth charts are there
+    finally:
+        server.stop()
+
+
 def test_live_recording_is_the_run_being_simulated(run_dir):
     rec, _ = live_recording(scenario.load("swing-four-position", hours=HOURS), seed=0)
     assert 0 < rec.duration < 36.0 or rec.store.done           # it shows the first chunk at once
