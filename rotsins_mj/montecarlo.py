@@ -23,6 +23,7 @@ import json
 import os
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -216,7 +217,8 @@ def _save_index(out, index):
 
 class _LocalPool:
     """Members on local processes (spawned: no inherited HDF5 or MuJoCo state); a failing member
-    is resubmitted up to RETRIES times."""
+    is resubmitted up to RETRIES times (not for a user mistake, nor once the pool is broken: a
+    worker process killed; the members finished before are kept and a rerun makes the rest)."""
 
     def __init__(self, workers):
         self.workers = max(1, int(workers))
@@ -243,7 +245,7 @@ class _LocalPool:
                 exc = f.exception()
                 if exc is None:
                     yield job, f.result(), None
-                elif tries.get(job.index, 0) < RETRIES and not isinstance(exc, UserError):
+                elif tries.get(job.index, 0) < RETRIES and not isinstance(exc, (UserError, BrokenProcessPool)):
                     tries[job.index] = tries.get(job.index, 0) + 1
                     pending[self.ex.submit(fn, scenario, batch, job)] = job
                 else:
@@ -300,7 +302,7 @@ class _DaskPool:
             if f.status == "finished":
                 yield job, f.result(), None
             else:
-                yield job, None, _message(f.exception())
+                yield job, None, "cancelled" if f.cancelled() else _message(f.exception())
 
 
 def _message(exc):
