@@ -106,7 +106,8 @@ class Panels:
             with gui.add_folder("Navigation errors"):
                 for title, cols in ERROR_CHARTS:
                     labels = [f"{s} {lab}" for s in ev for _, _, lab in cols]
-                    colours = [_shade(SCHEME_COLOURS.get(s, "#888888"), j) for s in ev for j in range(len(cols))]
+                    colours = [_shade(SCHEME_COLOURS.get(s, "#888888"), j)
+                               for s in ev for j in range(len(cols))]
                     chart = Chart(gui, title, labels, colours)
                     ys = [ev[s][:, c] / scale for s in ev for c, scale, _ in cols]
                     chart.show(ev[next(iter(ev))][:, 0], ys, 0.0)
@@ -137,8 +138,9 @@ class Panels:
         self.readout.content = (
             f"**t = {clock(epoch.t)}** ({epoch.t:.2f} s)  \n"
             f"turntable {np.rad2deg(epoch.turntable):.3f} deg  \n"
-            f"mount (its change since t = 0 drawn x{mount_gain:g}): {m[0] * 1e6:.1f}, {m[1] * 1e6:.1f}, {m[2] * 1e6:.1f} um; "
-            f"{m[3] / units.ARCSEC:.1f}, {m[4] / units.ARCSEC:.1f}, {m[5] / units.ARCSEC:.1f} arcsec")
+            f"mount deflection {m[0] * 1e6:.1f}, {m[1] * 1e6:.1f}, {m[2] * 1e6:.1f} um; "
+            f"{m[3] / units.ARCSEC:.1f}, {m[4] / units.ARCSEC:.1f}, {m[5] / units.ARCSEC:.1f} arcsec "
+            f"(its change since t = 0 drawn x{mount_gain:g})")
 
 
 def run_markdown(rec):

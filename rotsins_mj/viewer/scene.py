@@ -73,9 +73,10 @@ class ModelScene:
         self.bodies = {}
         for b in range(model.nbody):
             bname = _name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body")
-            root = "/model" if b == 0 else f"/model/{bname}"
+            root = "/model" if b == 0 else f"/model/{bname}"      # the world body is /model itself
+            frame = scene.add_frame(root, show_axes=False)
             if b:
-                self.bodies[b] = scene.add_frame(root, show_axes=False)
+                self.bodies[b] = frame
             for g in range(model.body_geomadr[b], model.body_geomadr[b] + model.body_geomnum[b]):
                 gname = _name(model, mujoco.mjtObj.mjOBJ_GEOM, g, "geom")
                 if model.geom_type[g] == G.mjGEOM_PLANE:
@@ -87,9 +88,9 @@ class ModelScene:
         """A plane geom as the ground grid (0.25 m cells, 1 m sections) in the plane's colour."""
         rgb, _ = geom_colour(self.model, g)
         w, h = 2 * self.model.geom_size[g][:2]
-        scene.add_grid("/ground", width=w, height=h, cell_size=0.25, section_size=1.0,
-                       plane_color=rgb, plane_opacity=1.0, shadow_opacity=0.0, position=self.model.geom_pos[g] - [0, 0, 1e-3],
-                       wxyz=self.model.geom_quat[g])
+        scene.add_grid("/ground", width=w, height=h, cell_size=0.25, section_size=1.0, plane_color=rgb,
+                       plane_opacity=1.0, shadow_opacity=0.0, wxyz=self.model.geom_quat[g],
+                       position=self.model.geom_pos[g] - [0, 0, 1e-3])     # just below, no z-fighting
 
     def update(self, data):
         for b, h in self.bodies.items():
