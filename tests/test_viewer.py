@@ -88,6 +88,11 @@ def test_recording_reads_lazily_and_poses_the_model(run_dir):
     w = rec.window(0.0, 36.0, 300)
     assert 300 <= len(w["t"]) <= 320 and w["t"][0] == 0.0 and w["t"][-1] <= 36.0
     assert np.ptp(np.rad2deg(w["roll"])) > 2.0         # the table swings
+    with h5py.File(run_dir / "run.h5") as f:           # strided rows of the file, rate by forward difference
+        k = np.arange(0, 7201, 24)
+        a = f["truth/turntable_angle"][:]
+        np.testing.assert_array_equal(w["turntable"], a[k])
+        np.testing.assert_allclose(w["rate"][:-1], (a[k[:-1] + 1] - a[k[:-1]]) * 200, rtol=0, atol=1e-18)
 
 
 def test_ghost_magnifies_the_attitude_error():

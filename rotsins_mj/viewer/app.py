@@ -107,7 +107,7 @@ class Viewer:
         def _(_):
             self.t, self.dirty = float(np.clip(p.jump_to.value, 0.0, self.rec.duration)), True
 
-        for h in (p.mount_gain, p.ghost_gain, p.triads, p.ghosts):
+        for h in (p.mount_gain, p.ghost_gain, p.triads, p.ghosts, p.window_len):
             h.on_update(lambda _: setattr(self, "dirty", True))
 
     def _set_playing(self, playing):

@@ -1,10 +1,10 @@
 """The viewer's GUI: playback controls, view settings, uPlot charts and the run's information.
 
-Charts carry a vertical "now" line at the playback time: two points inserted at t into the x data,
-the other series interpolated there, the line's own series NaN elsewhere (uPlot skips NaN). Truth
-motion is charted over a window around the playback time, read from the recording on demand;
-navigation errors over the whole run from the (thinned) evaluation series. Engineering units
-(deg, arcsec, arcmin) are applied here, at the edge, through :mod:`rotsins_mj.units`.
+Charts carry a vertical "now" line at the playback time (see :func:`with_now`). Truth motion is
+charted over a window around the playback time (2 min to the whole run), read from the recording
+on demand at about WINDOW_POINTS samples; navigation errors over the whole run from the (thinned)
+evaluation series. Engineering units (deg, arcsec, arcmin) are applied here, at the edge, through
+:mod:`rotsins_mj.units`.
 """
 
 import numpy as np
@@ -16,7 +16,8 @@ from .. import units
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5", "10", "30", "100", "300", "1000", "3000", "10000")
 MOUNT_GAINS = ("1", "100", "1000", "10000", "100000")
 GHOST_GAINS = ("1", "100", "1000", "10000", "100000")
-WINDOW_S = 120.0            # width of the truth-motion charts' window, s
+#: Truth-motion chart windows around the playback time: label -> width, s (None: the whole run).
+WINDOWS = {"2 min": 120.0, "20 min": 1200.0, "2 h": 7200.0, "whole run": None}
 WINDOW_POINTS = 600
 SCHEME_COLOURS = {"conventional": "#dc3c3c", "improved": "#3caa50"}
 _AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
@@ -98,6 +99,7 @@ class Panels:
             self.triads = gui.add_checkbox("triads n, b, s", initial_value=True)
             self.ghosts = gui.add_checkbox("ghosts", initial_value=bool(rec.schemes))
         with gui.add_folder("Truth motion"):
+            self.window_len = gui.add_dropdown("chart window", tuple(WINDOWS), initial_value="2 min")
             self.swing = Chart(gui, "swing table (deg)", ("roll", "pitch", "yaw"), _AXIS_COLOURS)
             self.turn = Chart(gui, "turntable", ("angle (deg)", "rate (deg/s)"), _AXIS_COLOURS[2:])
         self.errors = []
@@ -114,15 +116,18 @@ class Panels:
                     self.errors.append(chart)
         with gui.add_folder("Run", expand_by_default=False):
             gui.add_markdown(run_markdown(rec))
-        self.window = (np.inf, -np.inf)
+        self.shown = None             # (width, start, end) of the window the charts hold, s
 
     def show_motion(self, rec, t):
-        """Re-read the truth-motion window when t leaves its middle half, else move the now line."""
-        lo, hi = self.window
-        if not (lo + 0.25 * WINDOW_S <= t <= hi - 0.25 * WINDOW_S) or hi - lo < WINDOW_S:
-            t0 = max(0.0, min(t - WINDOW_S / 2, rec.duration - WINDOW_S))
-            w = rec.window(t0, t0 + WINDOW_S, WINDOW_POINTS)
-            self.window = (w["t"][0], w["t"][-1]) if len(w["t"]) else (np.inf, -np.inf)
+        """Re-read the truth-motion window when its width changes, when t has moved a quarter of
+        it from its middle, or when a live run has grown into it; else move the now line only."""
+        width = WINDOWS[self.window_len.value] or rec.duration
+        t0 = max(0.0, min(t - width / 2, rec.duration - width))
+        end = min(t0 + width, rec.duration)
+        held = self.shown
+        if held is None or held[0] != width or abs(held[1] - t0) > width / 4 or end > held[2]:
+            w = rec.window(t0, t0 + width, WINDOW_POINTS)
+            self.shown = (width, t0, end)
             self.swing.show(w["t"], [w["roll"] / units.DEG, w["pitch"] / units.DEG, w["yaw"] / units.DEG], t)
             self.turn.show(w["t"], [w["turntable"] / units.DEG, w["rate"] / units.DEG], t)
         else:

@@ -77,10 +77,11 @@ class H5Store:
             self.rows(key, 0, 1), self.rows(key, self.n - 1, self.n)
         self.lock = threading.Lock()
 
-    def rows(self, key, i0, i1):
-        """Rows i0 .. i1 - 1 of array ``key`` (a copy)."""
+    def rows(self, key, i0, i1, step=1):
+        """Rows i0, i0 + step, .. below i1 of array ``key`` (a copy; HDF5 reads only the chunks
+        that hold them)."""
         try:
-            return self.arrays[key][i0:i1]
+            return self.arrays[key][i0:i1:step]
         except OSError as exc:
             raise UserError(f"{self.path}: corrupt HDF5 data in /{key} ({_reason(exc)})") from None
 
@@ -133,8 +134,8 @@ class LiveStore:
             j = (i0 + first) // self.keep
             self.arrays[key][j:j + len(kept)] = kept
 
-    def rows(self, key, i0, i1):
-        return self.arrays[key][i0:min(i1, self.n)].copy()
+    def rows(self, key, i0, i1, step=1):
+        return self.arrays[key][i0:min(i1, self.n):step].copy()
 
 
 class Recording:
@@ -166,19 +167,21 @@ class Recording:
                      row["truth/mount"], nav)
 
     def window(self, t0, t1, points):
-        """Truth motion over [t0, t1] s at about ``points`` samples: dict of arrays t (s), roll,
-        pitch, yaw (rad, the gimbal angles of C_nb = Rz(yaw) Rx(pitch) Ry(roll)), turntable angle
-        (rad) and rate (rad/s, central differences of the full-rate angle)."""
+        """Truth motion over [t0, t1] s at about ``points`` samples, read strided (a 24 h window
+        touches each chunk once, never the whole arrays): dict of arrays t (s), roll, pitch, yaw
+        (rad, the gimbal angles of C_nb = Rz(yaw) Rx(pitch) Ry(roll)), turntable angle (rad) and
+        rate (rad/s, the forward difference over one IMU interval at each sample)."""
         i0, i1 = self.index(t0), self.index(t1) + 1
         step = max(1, (i1 - i0) // points)
         with self.store.lock:
-            q = self.store.rows("truth/q_nb", i0, i1)[::step]
-            a_full = self.store.rows("truth/turntable_angle", i0, i1)
-        rate = np.gradient(a_full) * self.store.rate if len(a_full) > 1 else np.zeros(len(a_full))
-        a, rate = a_full[::step], rate[::step]
+            q = self.store.rows("truth/q_nb", i0, i1, step)
+            a = self.store.rows("truth/turntable_angle", i0, i1, step)
+            a_next = self.store.rows("truth/turntable_angle", i0 + 1, i1 + 1, step)
+        a_next = np.concatenate([a_next, a[len(a_next):]])          # the last epoch has no next
         roll, pitch, yaw = dcm_to_euler(quat_to_dcm(q))
         t = (i0 + np.arange(len(q)) * step) / self.store.rate
-        return {"t": t, "roll": roll, "pitch": pitch, "yaw": np.unwrap(yaw), "turntable": a, "rate": rate}
+        return {"t": t, "roll": roll, "pitch": pitch, "yaw": np.unwrap(yaw), "turntable": a,
+                "rate": (a_next - a) * self.store.rate}
 
 
 def open_recording(path):
