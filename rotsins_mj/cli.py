@@ -19,7 +19,13 @@ def _cmd_dataset(args):
     from .dataset import DatasetWriter, check_writable
     from .pipeline import error_models, measured_stream
 
+    if args.monte_carlo is None:
+        for flag in ("nav", "vary_physics", "scheduler", "workers"):
+            if getattr(args, flag):
+                raise UserError(f"--{flag.replace('_', '-')} applies to a batch only: add --monte-carlo N")
     sc = scenario.load(args.scenario, hours=args.hours)
+    if args.monte_carlo is not None:
+        return _monte_carlo(sc, args)
     check_writable(args.out)
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
@@ -38,7 +44,7 @@ def _cmd_run(args):
     sc = scenario.load(args.scenario, hours=args.hours)
     out = args.out or default_dir(sc.name)
     try:
-        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet)
+        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers)
     except KeyboardInterrupt:
         print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
               f"(INCOMPLETE, run.h5.part), no summary written", file=sys.stderr)
@@ -105,6 +111,20 @@ def _bounded(name, lo, hi, kind=float):
     return parse
 
 
+def _monte_carlo(sc, args):
+    from .errors import TERMS
+    from .montecarlo import run_batch
+
+    if args.scheduler and args.workers:
+        raise UserError("--scheduler and --workers: give one (a cluster's address, or a local Dask cluster's size)")
+    t0 = time.perf_counter()
+    run_batch(sc, args.out, args.monte_carlo, base_seed=args.seed, off=list(TERMS) if args.ideal else args.off,
+              nav=args.nav, vary_physics=args.vary_physics, scheduler=args.scheduler, dask_workers=args.workers,
+              report=lambda line: print(line, flush=True))
+    print(f"wrote {args.out}: {args.monte_carlo} members of {sc.name}, {sc.duration / 3600:g} h, index.json"
+          f"{', summary.md/.json/.png' if args.nav else ''} ({time.perf_counter() - t0:.1f} s wall)")
+
+
 def _cmd_export(args):
     from .export import export
     files = export(args.file, args.format, args.out)
@@ -124,6 +144,17 @@ def _positive_hours(text):
     return h
 
 
+def _workers(text):
+    import os
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 4 * (os.cpu_count() or 1):
+        raise argparse.ArgumentTypeError(f"--workers = {text}: allowed 1 .. {4 * (os.cpu_count() or 1)}")
+    return n
+
+
 def _error_term(text):
     from .errors import TERMS
     if text not in TERMS:
@@ -139,12 +170,21 @@ def build_parser():
     s = sub.add_parser("dataset", help="simulate a scenario and write its truth and ideal IMU data to HDF5")
     s.add_argument("scenario", help="built-in scenario name or TOML file")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
-    s.add_argument("--out", required=True, help="output HDF5 file (written as FILE.part, renamed when complete)")
+    s.add_argument("--out", required=True,
+                   help="output HDF5 file (written as FILE.part, renamed when complete); with --monte-carlo a directory")
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw (recorded in the file)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
     s.add_argument("--off", action="append", default=[], type=_error_term, metavar="TERM",
                    help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--monte-carlo", type=_bounded("monte-carlo", 1, 100000, int), metavar="N",
+                   help="a batch of N datasets sharing one truth, each with its own errors; --out is then a directory")
+    s.add_argument("--nav", action="store_true", help="batch: both schemes' navigation in every member, and a summary")
+    s.add_argument("--vary-physics", action="store_true",
+                   help="batch: run the physics per member (turntable rate instability drawn per member)")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="batch: run the members on this Dask scheduler")
+    s.add_argument("--workers", type=_bounded("workers", 1, 1024, int), metavar="N",
+                   help="batch: run the members on a local Dask cluster of N worker processes")
     s.set_defaults(func=_cmd_dataset)
     s = sub.add_parser("run", help="the main job: physics, errors, both navigation schemes, report")
     s.add_argument("scenario", nargs="?", default="swing-four-position",
@@ -153,6 +193,8 @@ def build_parser():
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
+    s.add_argument("--workers", type=_workers, default=1,
+                   help="physics processes, parallel in time (default 1; the stream is the same)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_run)
     s = sub.add_parser("compare", help="finished runs side by side: table and figures")

@@ -50,11 +50,12 @@ class IdealImu:
         self.imu_chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu)
         self.vehicle_chain = Chain(m, rig.body_vehicle)
 
-    def run(self, blocks):
-        """Consume KnotBlocks (covering knots -MARGIN .. n_steps + MARGIN) and yield IdealChunks."""
-        n_total, sub, M = self.sc.n_epochs, self.sub, MARGIN
+    def run(self, blocks, start=0, stop=None):
+        """Consume KnotBlocks (covering knots start * substeps - MARGIN .. stop * substeps + MARGIN)
+        and yield the IdealChunks of IMU epochs ``start`` .. ``stop`` (default the run's end)."""
+        n_total, sub, M = self.sc.n_epochs if stop is None else stop, self.sub, MARGIN
         buf, buf_k0 = None, None
-        i = 0
+        i = start
         for blk in blocks:
             cols = np.column_stack([blk.qpos, blk.drive])      # the drive rides along, unsplined
             if buf is None:

@@ -83,24 +83,39 @@ def _check(rig, qpos, k0, dt):
             "check the model's stiffness, damping and gains against the physics rate")
 
 
-def knots(scenario, rig, margin, block, drive=None):
-    """Yield KnotBlocks covering knots -margin .. n_steps + margin.
+def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s=30.0):
+    """Yield KnotBlocks covering knots -margin .. n_steps + margin, or a segment of them.
 
     Knots before 0 are the settled rest state (the model is static there); the run proper has
     ``n_steps = n_epochs * substeps`` steps. Blocks after the first hold ``block`` knots.
+
+    A segment (``start`` > 0, a knot index) begins ``warmup_s`` early: the model is settled at
+    the references of that time and stepped from there with the very controls of a run from 0
+    (the turntable drive fast-forwarded to it). The servos (8-15 Hz, damped) and the mount
+    (19-60 Hz, damping ratios 0.08-0.19, decay times under 0.11 s) forget the start, so the
+    segment's knots from ``start - margin`` on are the run's to rounding (a test shows it). It
+    yields knots from its warm-up's first step up to ``stop + margin`` (default the run's end).
     """
     m = rig.model
     dt = 1.0 / scenario.physics_rate
     m.opt.timestep = dt
-    data = settle(rig, controls(scenario, rig, [0])[0][0], scenario.settle)
-    yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
+    total = (scenario.n_epochs * scenario.substeps if stop is None else stop) + margin
+    if start == 0:
+        k = 0
+        data = settle(rig, controls(scenario, rig, [0])[0][0], scenario.settle)
+        yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
+    else:
+        k = start - round(warmup_s * scenario.physics_rate)
+        if k < 0:
+            raise ValueError(f"segment start {start} is within the warm-up of the run's start")
+        if drive is not None:
+            _fast_forward(scenario, drive, k)
+        data = settle(rig, controls(scenario, rig, [k])[0][0], scenario.settle)
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, data, state, spec)
     q0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
-    total = scenario.n_epochs * scenario.substeps + margin
-    k = 0
     while k < total:
         n = min(block, total - k)
         ctrl, d_angle = controls(scenario, rig, np.arange(k, k + n), drive)
@@ -111,3 +126,10 @@ def knots(scenario, rig, margin, block, drive=None):
         yield KnotBlock(k + 1, qpos, d_angle)
         state = out[0, -1]
         k += n
+
+
+def _fast_forward(scenario, drive, k, block=1 << 20):
+    """Advance the turntable drive's noise over steps 0 .. k - 1 without physics."""
+    for k0 in range(0, k, block):
+        steps = np.arange(k0, min(k, k0 + block))
+        drive.perturb(k0, scenario.turntable(steps / scenario.physics_rate)[1])

@@ -40,29 +40,40 @@ class _SimBar(tqdm):
         return d
 
 
-def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None):
+def progress_bar(scenario, progress):
+    """A progress bar over the scenario's simulated seconds (shown if ``progress``)."""
+    return _SimBar(total=round(scenario.duration), disable=not progress, smoothing=0.1,
+                   bar_format="{l_bar}{bar}| {sim_h:.2f}/{total_h:.2f} sim h, {speed:.0f}x real time "
+                              "[{elapsed}<{remaining}]")
+
+
+def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None, start=0, stop=None):
     """Yield the scenario's IdealChunks in order, with a progress bar if asked (simulated hours,
-    speed as a multiple of real time, time left).
+    speed as a multiple of real time, time left); or those of IMU epochs ``start`` .. ``stop``
+    only, a segment simulated from a warm-up before it (physics.knots).
     ``drive`` (a TurntableDrive) puts the turntable's rate instability into the physics."""
     rig = rig or open_rig(scenario)
     ideal = IdealImu(scenario, rig, chunk)
-    blocks = physics.knots(scenario, rig, MARGIN, chunk * scenario.substeps, drive)
-    with _SimBar(total=round(scenario.duration), disable=not progress, smoothing=0.1,
-                 bar_format="{l_bar}{bar}| {sim_h:.2f}/{total_h:.2f} sim h, {speed:.0f}x real time "
-                            "[{elapsed}<{remaining}]") as bar:
-        for c in ideal.run(blocks):
+    sub = scenario.substeps
+    blocks = physics.knots(scenario, rig, MARGIN, chunk * sub, drive, start * sub,
+                           None if stop is None else stop * sub)
+    with progress_bar(scenario, progress) as bar:
+        for c in ideal.run(blocks, start, stop):
             bar.update(len(c.imu) / scenario.imu_rate)
             yield c
 
 
 class ErrorModels(NamedTuple):
     """A run's error models: the resolved [errors] table (terms switched off zeroed), the
-    measurement errors, the turntable drive, and the rig with the axis wobble built in."""
+    measurement errors, the turntable drive, the rig with the axis wobble built in, and the
+    (seed, off) they were built from."""
 
     resolved: dict
     sensors: SensorErrors
     drive: TurntableDrive
     rig: object
+    seed: int
+    off: tuple
 
 
 def error_models(scenario, seed, off=()):
@@ -70,7 +81,8 @@ def error_models(scenario, seed, off=()):
     resolved = switched_off(scenario.errors, off)
     rig = open_rig(scenario, resolved)
     drive = TurntableDrive(resolved["turntable"], seed, scenario.physics_rate, scenario.turntable_rate)
-    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate), drive, rig)
+    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate), drive, rig, seed,
+                       off if off == "all" else tuple(off))
 
 
 def measure(chunk, sensors):
@@ -84,9 +96,15 @@ def measure(chunk, sensors):
     return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)
 
 
-def measured_stream(scenario, models, chunk=CHUNK_EPOCHS, progress=False):
-    """Yield MeasuredChunks: physics with the errors that enter it, then the measurement errors."""
-    for c in ideal_stream(scenario, models.rig, chunk, progress, models.drive):
+def measured_stream(scenario, models, chunk=CHUNK_EPOCHS, progress=False, workers=1):
+    """Yield MeasuredChunks: physics with the errors that enter it, then the measurement errors;
+    with ``workers`` > 1 the physics runs parallel in time (rotsins_mj.parallel), same stream."""
+    if workers > 1:
+        from .parallel import parallel_ideal_stream
+        ideal = parallel_ideal_stream(scenario, models.seed, models.off, workers, chunk=chunk, progress=progress)
+    else:
+        ideal = ideal_stream(scenario, models.rig, chunk, progress, models.drive)
+    for c in ideal:
         yield measure(c, models.sensors)
 
 

@@ -83,11 +83,12 @@ def _write_atomic(path, write):
     os.replace(tmp, path)
 
 
-def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True):
+def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers=1):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
-    chain); ``dataset`` False skips run.h5 (sweeps). On any exception, KeyboardInterrupt
+    chain); ``dataset`` False skips run.h5 (sweeps); ``workers`` > 1 runs the physics parallel
+    in time on that many processes (the same stream). On any exception, KeyboardInterrupt
     included, the directory keeps INCOMPLETE and what was written.
     """
     if ideal:
@@ -104,7 +105,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True):
     t0, done = time.perf_counter(), 0.0
     try:
         with writer or contextlib.nullcontext():
-            for c in measured_stream(scenario, models, progress=progress):
+            for c in measured_stream(scenario, models, progress=progress, workers=workers):
                 outs = nav.step(c)
                 tr = c.ideal.truth
                 for name, o in outs.items():

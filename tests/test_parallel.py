@@ -1,0 +1,39 @@
+"""Parallel-in-time physics: segments simulated at once and stitched equal the sequential run.
+
+The budget is the core pipeline's closure bounds (0.01 arcsec, 2e-4 m/s, 0.2 m): the stitched
+stream must not add anything the closure could see. After the 30 s warm-up the servos' and the
+mount's transients (decay times under 0.11 s) have fallen by more than e^-270, so what is left
+is rounding: a few ulps of the joint angles (2.2e-16 at 1 rad), seen through the spline's
+differences. Asserted: 1e-13 absolute on quantities of order one (angles, quaternions, increments
+in rad and m/s), relative on larger ones. Even summed coherently over the run's 240 000 epochs,
+1e-13 rad per increment is 2.4e-8 rad (0.005 arcsec), under the closure bound.
+"""
+
+import numpy as np
+
+from rotsins_mj import scenario
+from rotsins_mj.parallel import parallel_ideal_stream, segments
+from rotsins_mj.pipeline import error_models, ideal_stream
+
+
+def test_two_segments_in_parallel_equal_the_sequential_truth():
+    """20 min of swing-four-position with the turntable's rate noise (0.0002 deg/s, the physics'
+    only random input), cut in two 10 min segments run on two processes."""
+    sc = scenario.load("swing-four-position", hours=20 / 60)
+    assert sc.errors["turntable"]["rate_instability_dps"] > 0
+    models = error_models(sc, 5)
+    seq = list(ideal_stream(sc, models.rig, drive=models.drive))
+    assert len(segments(sc, segment_s=600)) == 2
+    par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=600))
+    assert [c.imu.i0 for c in par] == [c.imu.i0 for c in seq]
+    diff, scale = {}, {}
+    for a, b in zip(seq, par):
+        for src, fields in ((("imu"), ("dtheta", "dvel")),
+                            (("truth"), ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive"))):
+            for k in fields:
+                x, y = getattr(getattr(a, src), k), getattr(getattr(b, src), k)
+                diff[k] = max(diff.get(k, 0.0), np.abs(x - y).max())
+                scale[k] = max(scale.get(k, 0.0), np.abs(x).max())
+    assert np.abs(seq[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
+    for k in diff:
+        assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
