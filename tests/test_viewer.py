@@ -22,7 +22,7 @@ from rotsins_mj.rotations import attitude_error, rotvec_to_quat, quat_mul
 from rotsins_mj.viewer.panels import with_now
 from rotsins_mj.viewer.pose import Poser, magnified, rig_of
 from rotsins_mj.viewer.scene import ModelScene
-from rotsins_mj import scenario
+from rotsins_mj import cli, scenario
 from rotsins_mj.viewer.app import Viewer, live_recording
 from rotsins_mj.viewer.source import open_recording
 
@@ -58,6 +58,14 @@ def one_error_line(r):
     assert len(lines) == 1 and lines[0].startswith("rotsins: error: "), r.stderr
     assert "Traceback" not in r.stderr
     return lines[0]
+
+
+def view_error(capsys, *args):
+    """``rotsins view ARGS`` through cli.main in this process (the subprocess path is tested by
+    test_port_in_use): the one error line it printed, after checking the exit status 2."""
+    code = cli.main(["view", *map(str, args)])
+    err = capsys.readouterr().err
+    return one_error_line(subprocess.CompletedProcess(args, code, "", err))
 
 
 # ---- the pieces -----------------------------------------------------------------------------
@@ -207,26 +215,26 @@ def _free_port():
 
 # ---- acceptance 5: bad input, one line, exit 2 ------------------------------------------------
 
-def test_not_a_run_nor_a_dataset(tmp_path):
-    assert "not a run directory" in one_error_line(rotsins("view", tmp_path))
+def test_not_a_run_nor_a_dataset(tmp_path, capsys):
+    assert "not a run directory" in view_error(capsys, tmp_path)
     (tmp_path / "INCOMPLETE").write_text("")                  # an interrupted rotsins run
-    assert "the run did not finish" in one_error_line(rotsins("view", tmp_path))
+    assert "the run did not finish" in view_error(capsys, tmp_path)
     (tmp_path / "INCOMPLETE").unlink()
     text = tmp_path / "notes.h5"
     text.write_text("these are notes, not HDF5\n")
-    assert "not a readable HDF5 file" in one_error_line(rotsins("view", text))
-    assert "no such run directory or dataset file" in one_error_line(rotsins("view", tmp_path / "absent.h5"))
+    assert "not a readable HDF5 file" in view_error(capsys, text)
+    assert "no such run directory or dataset file" in view_error(capsys, tmp_path / "absent.h5")
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f["x"] = np.zeros(3)
-    assert "not a rotsins-mj dataset" in one_error_line(rotsins("view", other))
+    assert "not a rotsins-mj dataset" in view_error(capsys, other)
 
 
-def test_corrupt_hdf5(run_dir, tmp_path):
+def test_corrupt_hdf5(run_dir, tmp_path, capsys):
     data = (run_dir / "run.h5").read_bytes()
     bad = tmp_path / "truncated.h5"
     bad.write_bytes(data[: len(data) // 2])
-    line = one_error_line(rotsins("view", bad))
+    line = view_error(capsys, bad)
     assert str(bad) in line and ("corrupt" in line or "not a readable HDF5 file" in line)
 
 

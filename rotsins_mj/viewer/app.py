@@ -24,7 +24,7 @@ from ..userror import UserError
 from .panels import Panels
 from .pose import Poser, rig_of
 from .scene import Ghost, ModelScene, Triad, add_enu_axes
-from .source import LiveStore, Recording, RunInfo
+from .source import LiveStore, Recording, RunInfo, open_recording
 
 FRAME_S = 0.04              # wall time between frames, s
 CHART_S = 0.3               # wall time between chart updates while playing, s: charts are the
@@ -183,15 +183,17 @@ def live_recording(scenario, seed):
     return Recording(store, info), models.rig
 
 
-def serve(source, recording=None, host="127.0.0.1", port=None, hours=None, seed=0, out=print):
-    """Show ``recording`` (from source.open_recording), or with None simulate the scenario
-    ``source`` live; start the server, print its URL with ``out`` and play until interrupted."""
-    if recording is None:
+def serve(source, host="127.0.0.1", port=None, live=False, hours=None, seed=0, out=print):
+    """Open ``source`` (a run directory or dataset file; with ``live`` a scenario, simulated and
+    navigated now), start the server, print its URL with ``out`` and play until interrupted.
+    Bad input fails before the server starts."""
+    if live:
         from .. import scenario
         sc = scenario.load(source, hours=hours)
         server = start_server(host, port)
         recording, rig = live_recording(sc, seed)
     else:
+        recording = open_recording(source)
         rig = rig_of(recording.info, source)
         server = start_server(host, port)
     try:
