@@ -1,0 +1,104 @@
+"""The whole pipeline's cost against bare MuJoCo stepping of the same model, measured in one run.
+
+    python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--skip-parallel]
+
+Prints, each as a ratio to the baseline measured here first:
+- baseline: ``mujoco.rollout`` of the scenario's model for the run's number of physics steps, in
+  the pipeline's blocks, the servo commands computed outside the timed calls (no Python in the
+  stepping);
+- ``rotsins run`` in-process on one core (physics, ideal IMU, errors, both schemes, evaluation,
+  dataset writing, report), and with --workers 2 (the physics parallel in time);
+- peak resident memory of each run (a fresh process each, so the peaks are the run's own);
+- navigation updates per second per scheme (scripts/bench_nav.py does the peer comparison);
+- ``rotsins --help`` start-up time.
+"""
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from rotsins_mj import physics, scenario
+from rotsins_mj.pipeline import CHUNK_EPOCHS, open_rig
+
+
+def baseline(sc):
+    """Seconds of bare rollout stepping for the run's physics steps, in the pipeline's blocks."""
+    rig = open_rig(sc)
+    m = rig.model
+    m.opt.timestep = 1.0 / sc.physics_rate
+    data = physics.settle(rig, physics.controls(sc, rig, [0])[0][0], 1.0)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, data, state, spec)
+    total, block, k, wall = sc.n_epochs * sc.substeps, CHUNK_EPOCHS * sc.substeps, 0, 0.0
+    while k < total:
+        n = min(block, total - k)
+        ctrl = physics.controls(sc, rig, np.arange(k, k + n))[0][None]
+        t0 = time.perf_counter()
+        out, _ = rollout.rollout(m, data, state[None], ctrl)
+        wall += time.perf_counter() - t0
+        state = out[0, -1]
+        k += n
+    return wall
+
+
+def timed_run(name, hours, workers, out):
+    """Wall seconds and peak RSS (MB) of `rotsins run` in a fresh process."""
+    code = ("import resource, sys, time; from rotsins_mj import scenario; from rotsins_mj.run import run; "
+            f"sc = scenario.load({name!r}, hours={hours}); t0 = time.perf_counter(); "
+            f"run(sc, {str(out)!r}, progress=False, workers={workers}); "
+            "print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    wall, rss = map(float, res.stdout.split()[-2:])
+    return wall, rss
+
+
+def nav_rate(hours=1.0):
+    sys.path.insert(0, str(Path(__file__).parent))
+    import bench_nav
+    dth, dv, angle = bench_nav.stream(hours)
+    bench_nav.run_scheme("improved", dth[:4000], dv[:4000], angle[:4000])      # compile
+    return {name: len(dth) / bench_nav.run_scheme(name, dth, dv, angle) for name in ("improved", "conventional")}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hours", type=float, default=1.0)
+    ap.add_argument("--scenario", default="swing-four-position")
+    ap.add_argument("--skip-parallel", action="store_true")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    sc = scenario.load(args.scenario, hours=args.hours)
+    res = {"scenario": sc.name, "hours": args.hours, "steps": sc.n_epochs * sc.substeps}
+    res["baseline_s"] = base = baseline(sc)
+    print(f"baseline: {res['steps'] / 1e6:.2f} M rollout steps in {base:.1f} s ({base / res['steps'] * 1e6:.2f} us/step)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in (1,) if args.skip_parallel else (1, 2):
+            wall, rss = timed_run(sc.name, args.hours, workers, Path(tmp) / f"w{workers}")
+            res[f"run_workers{workers}"] = {"wall_s": wall, "ratio": wall / base, "peak_rss_mb": rss}
+            print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {wall / base:.2f} x baseline, "
+                  f"peak RSS {rss:.0f} MB")
+    rates = nav_rate()
+    res["nav_updates_per_s"] = rates
+    for name, r in rates.items():
+        print(f"navigation, {name}: {r / 1e6:.2f} M updates/s")
+    t0 = time.perf_counter()
+    subprocess.run(["rotsins", "--help"], capture_output=True, check=True)
+    res["help_s"] = time.perf_counter() - t0
+    print(f"rotsins --help: {res['help_s']:.2f} s")
+    print(f"(this process: peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1))
+
+
+if __name__ == "__main__":
+    main()
