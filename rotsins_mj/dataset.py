@@ -157,4 +157,4 @@ def check_writable(path):
         raise UserError(f"{path}: cannot write the output file (directory {path.parent} is not writable)")
 
 
-from .reader import open  # noqa: E402  the reader, re-exported: rotsins_mj.dataset.open(path)
+from .reader import open  # noqa: E402, F401  the reader, re-exported: rotsins_mj.dataset.open(path)

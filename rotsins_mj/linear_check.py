@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from . import scenario as scenario_mod, units
+from . import scenario as scenario_mod
 from .evaluate import errors
 from .nav.linear import predict
 from .pipeline import Navigation, error_models, ideal_stream, measure
