@@ -32,6 +32,11 @@ CHART_S = 0.3               # wall time between chart updates while playing, s: 
 LIVE_KEEP = 10              # live runs keep every 10th epoch (20 Hz at 200 Hz)
 
 
+def _in_use(host, port):
+    return UserError(f"--port {port}: already in use on {host} (choose another port, or leave --port out "
+                     "to take a free one)")
+
+
 def _bind_check(host, port):
     """Bind (host, port) as the server will (SO_REUSEADDR); returns the port bound."""
     try:
@@ -45,8 +50,7 @@ def _bind_check(host, port):
             s.bind(addr)
         except OSError as exc:
             if exc.errno == errno.EADDRINUSE:
-                raise UserError(f"--port {port}: already in use on {host} (choose another port, "
-                                "or leave --port out to take a free one)") from None
+                raise _in_use(host, port) from None
             raise UserError(f"--host {host} --port {port}: cannot listen there ({exc.strerror})") from None
         return s.getsockname()[1]
 
@@ -58,8 +62,7 @@ def start_server(host="127.0.0.1", port=None):
         server = viser.ViserServer(host=host, port=want, verbose=False)
     if server.get_port() != want:           # taken between the check and the start
         server.stop()
-        raise UserError(f"--port {want}: already in use on {host} (choose another port, "
-                        "or leave --port out to take a free one)")
+        raise _in_use(host, want)
     return server
 
 
