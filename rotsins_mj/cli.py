@@ -1,6 +1,7 @@
 """The ``rotsins`` command line: thin over the pipeline; user mistakes are one line and exit 2."""
 
 import argparse
+import os
 import sys
 import time
 
@@ -253,5 +254,16 @@ def main(argv=None):
     return code
 
 
+def entry():
+    """The console script: main(), and after an interrupt, whose outputs are closed and marked by
+    then, an immediate exit (the interpreter's teardown of numba and MuJoCo would take seconds)."""
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -44,7 +44,11 @@ from . import __version__
 from .layout import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields
 from .userror import UserError
 
-_ROWS_PER_CHUNK = 8192
+# Chunks of the pipeline's 4000 epochs, so that each streamed write completes chunks, and a chunk
+# cache (per array) of a few chunks that evicts completed ones first: the data are compressed as
+# they stream and little is left to compress at close (an interrupted run stops quickly).
+_ROWS_PER_CHUNK = 4000
+_CACHE = {"rdcc_nbytes": 1 << 19, "rdcc_w0": 1.0}
 _TRUTH = {k[6:]: (shape or (0,))[0] for k, (_, shape, _) in LAYOUT.items() if k.startswith("truth/")}
 _PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
 
@@ -74,7 +78,7 @@ class DatasetWriter:
         self.keep_partial = keep_partial
         n = scenario.n_epochs
         try:
-            self.f = h5py.File(self.tmp, "w")
+            self.f = h5py.File(self.tmp, "w", **_CACHE)
         except OSError as exc:
             reason = exc.strerror or str(exc).split(":")[-1].strip()
             raise UserError(f"{self.path}: cannot write the output file ({reason})") from None

@@ -105,7 +105,7 @@ def test_interrupt_leaves_outputs_marked_incomplete(tmp_path):
     _, err = p.communicate(timeout=30)
     stopped = time.monotonic() - t0
     assert p.returncode == 130
-    assert stopped < 3.0, stopped                      # the run issue asks for a second; 3 s with a busy core
+    assert stopped < 2.0, stopped                      # asked: a second; measured 0.6 s at load 5 on 2 cores
     assert "marked incomplete" in err and "Traceback" not in err
     assert "interrupted at" in (out / "INCOMPLETE").read_text()
     assert not (out / "summary.json").exists() and not (out / "run.h5").exists()
