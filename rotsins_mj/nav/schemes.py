@@ -60,22 +60,29 @@ def _turn_back_z(q, angle):
     return out
 
 
+@numba.njit(cache=True, inline="always")
+def _expand(xx, xy, px, py, da, dda):
+    """The x, y components of the third-order expansion (module docstring) before the turn."""
+    return (xx + (da * -(xy - py) - dda * -xy) / 12.0 + da * da * -xx / 24.0,
+            xy + (da * (xx - px) - dda * xx) / 12.0 + da * da * -xy / 24.0)
+
+
 @numba.njit(cache=True)
-def _to_vehicle(x, x_prev, a_prev, a0, a1):
-    """Increments x (n, 3) in s resolved in the vehicle frame over intervals [a0, a1] of the
-    turntable angle (a_prev the angle one epoch before a0), by the third-order expansion of the
-    module docstring; x_prev is the increment before x[0]."""
-    out = np.empty_like(x)
-    px, py = x_prev[0], x_prev[1]
-    for k in range(x.shape[0]):
-        xx, xy = x[k, 0], x[k, 1]
+def _to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a_prev, a0, a1):
+    """Increments dtheta, dvel (n, 3) in s resolved in the vehicle frame over intervals [a0, a1]
+    of the turntable angle (a_prev the angle one epoch before a0), by the third-order expansion of
+    the module docstring; the *_prev are the increments before the first row."""
+    th, dv = np.empty_like(dtheta), np.empty_like(dvel)
+    tpx, tpy, vpx, vpy = dtheta_prev[0], dtheta_prev[1], dvel_prev[0], dvel_prev[1]
+    for k in range(dtheta.shape[0]):
         da, dda = a1[k] - a0[k], a1[k] - 2.0 * a0[k] + a_prev[k]
-        yx = xx + (da * -(xy - py) - dda * -xy) / 12.0 + da * da * -xx / 24.0
-        yy = xy + (da * (xx - px) - dda * xx) / 12.0 + da * da * -xy / 24.0
         c, s = np.cos(0.5 * (a0[k] + a1[k])), np.sin(0.5 * (a0[k] + a1[k]))
-        out[k, 0], out[k, 1], out[k, 2] = c * yx - s * yy, s * yx + c * yy, x[k, 2]
-        px, py = xx, xy
-    return out
+        tx, ty = _expand(dtheta[k, 0], dtheta[k, 1], tpx, tpy, da, dda)
+        vx, vy = _expand(dvel[k, 0], dvel[k, 1], vpx, vpy, da, dda)
+        th[k, 0], th[k, 1], th[k, 2] = c * tx - s * ty, s * tx + c * ty, dtheta[k, 2]
+        dv[k, 0], dv[k, 1], dv[k, 2] = c * vx - s * vy, s * vx + c * vy, dvel[k, 2]
+        tpx, tpy, vpx, vpy = dtheta[k, 0], dtheta[k, 1], dvel[k, 0], dvel[k, 1]
+    return th, dv
 
 
 @dataclass
@@ -167,9 +174,8 @@ class Conventional:
         out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
         if ok:
             a_prev, a0, a1 = a[:ok], a[1:ok + 1], a[2:ok + 2]
-            dtheta = _to_vehicle(imu.dtheta[:ok], self.prev[0], a_prev, a0, a1)
+            dtheta, dvel = _to_vehicle(imu.dtheta[:ok], imu.dvel[:ok], self.prev[0], self.prev[1], a_prev, a0, a1)
             dtheta[:, 2] -= np.diff(r_all[:ok + 1])
-            dvel = _to_vehicle(imu.dvel[:ok], self.prev[1], a_prev, a0, a1)
             r = self.sd.step(dtheta, dvel, np.full(ok, self.h), np.zeros(ok))
             out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
             self.alpha = a[ok:ok + 2]
