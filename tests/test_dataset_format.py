@@ -273,16 +273,21 @@ def _independent_closure(path):
             np.hypot(dn, de).max())
 
 
-def test_format_alone_recomputes_the_closure(tmp_path):
-    """swing-four-position, 6 min (the swing on, 300 s dwell, then the turn to 180 deg), ideal
-    sensors. The core pipeline's 1 h bounds (0.01 arcsec, 2e-4 m/s, 0.2 m) scaled to 0.1 h by
-    the error budget's growth (attitude and velocity linear, position quadratic): 0.001 arcsec,
-    2e-5 m/s, 2 mm. Measured: 1.3e-5 arcsec, 9.4e-7 m/s, 1.5e-5 m."""
+@pytest.mark.parametrize("hours, bounds", [
+    (0.1, (1e-3, 2e-5, 2e-3)),
+    pytest.param(1.0, (0.01, 2e-4, 0.2), marks=pytest.mark.slow),
+])
+def test_format_alone_recomputes_the_closure(tmp_path, hours, bounds):
+    """swing-four-position, ideal sensors, the core pipeline's 1 h closure bounds (0.01 arcsec,
+    2e-4 m/s, 0.2 m) over 1 h (a slow test), and by default over 6 min (the swing on, 300 s
+    dwell, then the turn to 180 deg) with the bounds scaled to 0.1 h by the error budget's growth
+    (attitude and velocity linear, position quadratic): 0.001 arcsec, 2e-5 m/s, 2 mm. Measured
+    over 6 min: 1.3e-5 arcsec, 9.4e-7 m/s, 1.5e-5 m."""
     out = tmp_path / "swing.h5"
-    r = subprocess.run(ROTSINS + ["dataset", "swing-four-position", "--hours", "0.1", "--ideal", "--out",
+    r = subprocess.run(ROTSINS + ["dataset", "swing-four-position", "--hours", str(hours), "--ideal", "--out",
                                   str(out), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     att, vel, pos = _independent_closure(out)
-    print(f"independent closure, 6 min: {att:.2e} arcsec, {vel:.2e} m/s, {pos:.2e} m")
-    assert att < 1e-3 and vel < 2e-5 and pos < 2e-3
+    print(f"independent closure, {hours:g} h: {att:.2e} arcsec, {vel:.2e} m/s, {pos:.2e} m")
+    assert att < bounds[0] and vel < bounds[1] and pos < bounds[2]
     assert att > 0 and vel > 0 and pos > 0
