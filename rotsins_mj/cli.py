@@ -78,6 +78,9 @@ def _cmd_sweep(args):
 
 
 def _cmd_view(args):
+    if not args.live:                    # bad input fails before viser and MuJoCo are imported
+        from .viewer.source import open_recording
+        open_recording(args.source)
     from .viewer.app import serve
     serve(args.source, host=args.host, port=args.port, live=args.live, hours=args.hours, seed=args.seed,
           out=lambda line: print(line, flush=True))
