@@ -15,12 +15,10 @@ s Rz(-alpha), the case as the encoder sees it), so the mount's deflection, which
 does not carry, is not counted.
 """
 
-import copy
 import time
 
 import numpy as np
 
-from . import scenario as scenario_mod
 from .evaluate import errors
 from .nav.linear import predict
 from .pipeline import Navigation, error_models, ideal_stream, measure
@@ -34,9 +32,7 @@ COMPONENTS = ["phi_E", "phi_N", "phi_U", "v_E", "v_N", "d_N", "d_E"]
 def variants(sc):
     """{variant: scenario} with the errors of each variant (see the module docstring)."""
     def with_errors(gyro_bias, accel_bias):
-        t = copy.deepcopy(sc.resolved)
-        t["errors"]["gyro"]["bias_dph"], t["errors"]["accel"]["bias_ug"] = gyro_bias, accel_bias
-        return scenario_mod.from_dict(t, source=sc.source)
+        return sc.updated({"errors": {"gyro": {"bias_dph": gyro_bias}, "accel": {"bias_ug": accel_bias}}})
     g = sc.errors["gyro"]["bias_dph"]
     return {"biases": sc, "z-drift": with_errors([0.0, 0.0, g[2]], [0.0] * 3),
             "initial": with_errors([0.0] * 3, [0.0] * 3)}
@@ -87,9 +83,7 @@ def compare(h, lin):
 
 def parked(sc):
     """The scenario with its turntable parked."""
-    t = copy.deepcopy(sc.resolved)
-    t["turntable"]["scheme"] = "parked"
-    return scenario_mod.from_dict(t, source=sc.source)
+    return sc.updated({"turntable": {"scheme": "parked"}})
 
 
 def check(sc, every_s=10.0, progress=True):

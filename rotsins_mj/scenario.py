@@ -103,11 +103,22 @@ class Scenario:
         """Number of IMU intervals N (the dataset has N + 1 epochs)."""
         return int(round(self.duration * self.imu_rate))
 
+    def updated(self, changes):
+        """The scenario with the nested table ``changes`` merged into its resolved one, validated
+        again, e.g. ``updated({"turntable": {"scheme": "parked"}})``."""
+        def merge(table, new):
+            for k, v in new.items():
+                if isinstance(v, dict) and isinstance(table.get(k), dict):
+                    merge(table[k], v)
+                else:
+                    table[k] = v
+        t = copy.deepcopy(self.resolved)
+        merge(t, changes)
+        return from_dict(t, source=self.source)
+
     def aligned(self):
         """The same scenario with perfect initial alignment (the initial errors zero)."""
-        t = copy.deepcopy(self.resolved)
-        t["nav"].update(initial_level_arcsec=0.0, initial_heading_arcmin=0.0)
-        return from_dict(t, source=self.source)
+        return self.updated({"nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}})
 
     def to_toml(self):
         return tomli_w.dumps(self.resolved)
