@@ -141,14 +141,34 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     return res, vehicle
 
 
+def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), step=10.0):
+    """Which error causes what: {term: (K, 9) rows as predict_track's} with each term alone, the
+    others zero: "initial" (the initial level and heading errors), "gyro x, y" (the drifts the
+    turntable modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases),
+    "gyro scale". SI inputs in the s-frame; no encoder error (it offsets the vehicle attitude only)."""
+    zero, aligned = np.zeros(3), scenario.aligned()
+    g = np.asarray(gyro_bias, float)
+    terms = {"initial": (scenario, zero, zero, zero), "gyro x, y": (aligned, g * [1, 1, 0], zero, zero),
+             "gyro z": (aligned, g * [0, 0, 1], zero, zero), "accel": (aligned, zero, accel_bias, zero),
+             "gyro scale": (aligned, zero, zero, gyro_scale)}
+    none = {"offset_arcsec": 0.0, "harmonics": []}
+    return {name: track(sc, scheme, gb, ab, gs, none, step) for name, (sc, gb, ab, gs) in terms.items()}
+
+
 def predict_track(scenario, scheme, sensors, encoder, step=10.0):
     """The linear model's vehicle errors as rows of an evaluate.Track: (K, 9), t_s then roll,
     pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m). ``sensors`` are the run's
     SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
     resolved [errors.encoder] table."""
     g = sensors.gyro
-    res, vehicle = predict(scenario, scheme, g.bias_fixed, sensors.accel.bias_fixed,
-                           np.diag(g.spec.matrix) - 1.0, encoder=encoder, step=step)
+    return track(scenario, scheme, g.bias_fixed, sensors.accel.bias_fixed, np.diag(g.spec.matrix) - 1.0,
+                  encoder, step)
+
+
+def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, step=10.0):
+    """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` a resolved
+    [errors.encoder] table) as rows of an evaluate.Track (see predict_track)."""
+    res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, step=step)
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
     q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true
