@@ -5,7 +5,8 @@
 
 Runs ``static-reversal`` (its Table 1 and Fig. 4), ``swing-four-position`` (Fig. 7) and
 ``swing-no-rotation`` (Fig. 8) in parallel on the local cores (``--reuse`` takes a finished run
-directory instead, e.g. the README's default run), then writes OUT/report.md. The seed's Table 1
+directory instead, e.g. the README's default run), then writes OUT/report.md with the linear
+model's error budget of each run's own drawn errors. The seed's Table 1
 is an image without numbers in its text; what its text states is checked claim by claim, and
 where our physics disagrees the report says why from the error budget. No parameter is tuned to
 the seed's figures.
@@ -17,8 +18,12 @@ import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from rotsins_mj import report, scenario
+import h5py
+import numpy as np
+
+from rotsins_mj import report, scenario, units
 from rotsins_mj.compare import load_summary
+from rotsins_mj.nav.linear import error_budget
 from rotsins_mj.run import run_resolved
 
 RUNS = {"static-reversal": "Table 1, Fig. 4 (simulation)", "swing-four-position": "Fig. 7 (rotation, swing table)",
@@ -47,26 +52,53 @@ def claims(s):
 
 
 WHY = """\
-## Where we differ, and why
+## Where we differ, and why (from the error budget above)
 
-- **Conventional against improved.** Our conventional scheme resolves the increments with the
+- **Improved against conventional.** Our conventional scheme resolves the increments with the
   encoder's angle and removes the turntable's rotation with the same encoder's angle increments
   (the seed's Fig. 1). Done so, it navigates the frame s Rz(-alpha_m) exactly: an encoder error
   turns the frame it navigates but never enters the strapdown as a rate, so its velocity and
-  position equal the improved scheme's to the strapdown's numerical resolution, and the encoder
-  error only offsets the vehicle attitude, as in the improved scheme. The seed's Table 1 gap can
-  only come from using two inconsistent angles, e.g. removing the *commanded* rotation while
-  resolving with the measured one: that is our `nav.conventional_angle = "commanded"` variant,
-  and its errors (servo lag, rate instability and encoder error entering as a rate) are shown
-  in the README's findings.
-- **Absolute sizes.** The swing-table runs draw their turn-on drifts and biases per run (the
-  seed given); the seed's hardware is one draw we do not know, and its initial errors came from
-  a 4 h self-alignment, not the 15 arcsec / 1 arcmin used here. "About" in the seed's text is
-  read as within a factor of two.
-- **Vehicle attitude** includes the shock absorber's deflection under the swing (tens of arcsec
-  here), which neither scheme can see; `integrated_frame_max_arcsec` in each summary is the
-  attitude error without it.
+  position equal the improved scheme's to the strapdown's rounding and the encoder error only
+  offsets the vehicle attitude, as in the improved scheme. The seed's Table 1 gap needs two
+  inconsistent angles, e.g. the *commanded* rotation removed while the measured angle resolves:
+  our `nav.conventional_angle = "commanded"` variant (README, "Navigation schemes").
+- **Position with rotation.** Rotation modulates the horizontal drifts (their term is small in the
+  budget) but not the rotation-axis drift: a vertical drift eps_U makes the longitude error grow
+  as eps_U tan(L) t, whatever the turntable does: 2.5 nmi in the day for 0.004 deg/h at 30 deg N
+  in the budget of static-reversal. The seed's 0.6 nmi a day would need a vertical drift about
+  four times smaller than the 0.004 deg/h it quotes and initial errors smaller than its 15 arcsec
+  and 1 arcmin (which alone give 1.4 nmi here), as a 4 h self-alignment might.
+- **Position without rotation.** The north drift then adds eps_N sec(L) t to the longitude error:
+  with drifts of 0.004 deg/h that is the few nmi a day of our parked run (the budget of
+  swing-no-rotation); the seed's 38 nmi a day corresponds to drifts about six times larger than
+  it quotes for its hardware.
+- **Velocity.** The 15 arcsec initial level errors of the seed's simulation settings are not
+  consistent with 10 micro-g accelerometer biases (those would level to 2 arcsec), so they excite
+  a Schuler oscillation of g phi / omega_s, about 0.6 m/s, from the start; the seed's Fig. 7 starts
+  from a self-alignment, which does not. Beyond the linear model (which has no noise), the angle
+  random walk, read as 0.001 deg/sqrt(h), walks the attitude by about 18 arcsec (1 sigma) in 24 h,
+  and the velocity error grows with it after a few hours (the solid curves leave the dashed ones).
+- **Vehicle attitude** holds the shock absorber's deflection under the swing (tens of arcsec),
+  which neither scheme can see; `integrated_frame_max_arcsec` in each summary leaves it out.
+- **Sizes drawn per run.** The swing-table scenarios draw their turn-on drifts per run (the seed
+  given); the seed's hardware is one draw we do not know.
 """
+
+
+def budget(name, run_dir):
+    """The linear model's budget of the improved scheme for the run's own constant errors:
+    Markdown rows of each term's maximum velocity and horizontal position error."""
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        g, a, M = (f[f"errors/{k}"][()] for k in ("gyro/bias_fixed", "accel/bias_fixed", "gyro/matrix"))
+    sc = scenario.load(name, hours=load_summary(run_dir)["hours"])
+    rows = [f"drifts drawn (deg/h): {', '.join(f'{x / units.DEG_PER_H:+.4f}' for x in g)}; accelerometer "
+            f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", "",
+            "| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
+            "|---|---|---|---|"]
+    for term, tr in error_budget(sc, "improved", g, a, np.diag(M) - 1.0).items():
+        m = np.abs(tr[:, 1:]).max(0)
+        rows.append(f"| {term} | {m[3]:.3f} | {m[4]:.3f} | {m[7] / units.NMI:.3f} |")
+    return rows
 
 
 def main():
@@ -94,6 +126,7 @@ def main():
     lines += ["", "## Maximum errors of the vehicle", ""]
     for n, what in RUNS.items():
         lines += [f"### {n}: the seed's {what}, {s[n]['hours']:g} h", "", report.table([s[n]]), "",
+                  "Error budget of the improved scheme:", "", *budget(n, dirs[n]), "",
                   *(f"![{fig}]({Path(dirs[n]).resolve() / (fig + '.png')})" for fig in ("attitude", "velocity", "position")), ""]
     lines.append(WHY)
     out.mkdir(parents=True, exist_ok=True)
