@@ -37,7 +37,7 @@ def claims(s):
     h = lambda k: f" in {s[k]['hours']:g} h"
     vmax = lambda x: max(x["improved"]["max_abs"]["vel_east_mps"], x["improved"]["max_abs"]["vel_north_mps"])
     imp, conv = sim["improved"]["max_abs"], sim["conventional"]["max_abs"]
-    better = [k for k in imp if imp[k] is not None and conv[k] is not None and imp[k] < conv[k]]
+    better = [k for k in imp if imp[k] is not None and conv[k] is not None and imp[k] < conv[k] * (1 - 1e-6)]
     return [
         ("Fig. 7: with rotation, north and east velocity errors under 0.6 m/s", f"{vmax(rot):.3f} m/s", vmax(rot) < 0.6),
         ("Fig. 7: with rotation, position error about 0.6 nmi in the day",
@@ -46,7 +46,7 @@ def claims(s):
         ("Fig. 8: without rotation, position error about 38 nmi in the day",
          f"{pos(park):.1f} nmi{h('swing-no-rotation')}", 19 <= pos(park) <= 76),
         ("Table 1: the improved scheme much better than the conventional one (static-reversal)",
-         f"improved smaller in {len(better)} of {len(imp)} maxima; horizontal position {imp['pos_nmi']:.3f} vs "
+         f"improved smaller (beyond 1e-6 relative) in {len(better)} of {len(imp)} maxima; horizontal position {imp['pos_nmi']:.3f} vs "
          f"{conv['pos_nmi']:.3f} nmi", len(better) == len(imp) and imp["pos_nmi"] < 0.5 * conv["pos_nmi"]),
     ]
 
