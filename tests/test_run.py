@@ -94,8 +94,10 @@ def test_ideal_run_closes_in_the_summary(tmp_path):
 
 def test_interrupt_leaves_outputs_marked_incomplete(tmp_path):
     out = tmp_path / "interrupted"
+    # as from a terminal: SIGINT at its default (a shell's background job, CI's perhaps, ignores it)
     p = subprocess.Popen([sys.executable, "-m", "rotsins_mj.cli", "run", "static-reversal", "--hours", "2",
-                          "--out", str(out)], stderr=subprocess.PIPE, text=True)
+                          "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (out / "run.h5.part").exists() and time.monotonic() < deadline:
         time.sleep(0.2)
