@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .earth import radii
-from .rotations import attitude_error, dcm_to_euler, quat_to_dcm
+from .rotations import attitude_error, dcm_to_euler, quat_about_z, quat_mul, quat_to_dcm
 
 
 @dataclass
@@ -34,6 +34,15 @@ def errors(i0, q, vel_enu, lla, truth, q_true):
     d = lla - truth.lla[sl]
     pos = np.stack([d[:, 0] * (r_m + truth.lla[sl, 2]), d[:, 1] * (r_n + truth.lla[sl, 2]) * np.cos(lat)], -1)
     return Errors(i0, attitude_error(q, q_true[sl]), vel_enu - truth.vel_enu[sl], pos)
+
+
+def integrated_frame(scheme, out, truth):
+    """The attitude of the frame a scheme integrates (from its SchemeOutput ``out``) and that
+    frame's truth at the Truth's own epochs: improved, the IMU (q_ns); conventional, the IMU
+    turned back by the measured angle, s Rz(-alpha_m), against s Rz(-alpha)."""
+    if scheme == "improved":
+        return out.q_ns, truth.q_ns
+    return out.q_nb, quat_mul(truth.q_ns, quat_about_z(-truth.turntable_angle))
 
 
 def euler_errors(q_est, q_true):
@@ -64,11 +73,13 @@ class Track:
 
     def add(self, i0, q_nb, vel_enu, lla, truth, q_frame, q_frame_true):
         """Fold in results at epochs i0 .. against the Truth rows of the same epochs; q_frame is
-        the integrated frame's attitude and q_frame_true its truth, both for those epochs."""
+        the integrated frame's attitude there and q_frame_true its truth at the Truth's epochs
+        (see integrated_frame)."""
         e = errors(i0, q_nb, vel_enu, lla, truth, truth.q_nb)
         j = i0 - truth.i0
         eul = euler_errors(q_nb, truth.q_nb[j:j + len(q_nb)])
-        self.frame_max = np.fmax(self.frame_max, np.abs(attitude_error(q_frame, q_frame_true)).max(0))
+        phi = attitude_error(q_frame, q_frame_true[j:j + len(q_nb)])
+        self.frame_max = np.fmax(self.frame_max, np.abs(phi).max(0))
         rows = np.column_stack([eul, e.vel[:, :2], e.pos_ne, np.hypot(*e.pos_ne.T)])
         self.max_abs = np.fmax(self.max_abs, np.nanmax(np.abs(rows), 0, initial=0.0))
         self.final = rows[-1]

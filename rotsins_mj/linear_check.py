@@ -19,10 +19,9 @@ import time
 
 import numpy as np
 
-from .evaluate import errors
+from .evaluate import errors, integrated_frame
 from .nav.linear import predict
 from .pipeline import Navigation, error_models, ideal_stream, measure
-from .rotations import quat_about_z, quat_mul
 
 NOISE_AND_SCALE = ["gyro.arw", "accel.vrw", "gyro.scale", "accel.scale", "gyro.quantization",
                    "accel.quantization", "encoder.harmonics", "encoder.noise", "turntable.rate_instability"]
@@ -53,10 +52,7 @@ def run(sc, every_s=10.0, progress=True):
                 keep = (np.arange(o.i0, o.i0 + len(o)) % every) == 0
                 if not keep.any():
                     continue
-                if name == "improved":
-                    q, q_true = o.q_ns, tr.q_ns
-                else:
-                    q, q_true = o.q_nb, quat_mul(tr.q_ns, quat_about_z(-tr.turntable_angle))
+                q, q_true = integrated_frame(name, o, tr)
                 e = errors(o.i0, q, o.vel_enu, o.lla, tr, q_true)
                 t = np.arange(o.i0, o.i0 + len(o))[keep] / sc.imu_rate
                 rows[v][name].append(np.column_stack([t, e.att[keep], e.vel[keep, :2], e.pos_ne[keep]]))

@@ -26,10 +26,10 @@ import numpy as np
 
 from . import report
 from .dataset import DatasetWriter
-from .evaluate import TRACK_COLUMNS, Track
+from .evaluate import TRACK_COLUMNS, Track, integrated_frame
 from .nav.linear import predict_track
 from .pipeline import Navigation, error_models, measured_stream
-from .rotations import dcm_to_euler, heading, quat_about_z, quat_mul, quat_to_dcm
+from .rotations import dcm_to_euler, heading, quat_to_dcm
 from .scenario import from_dict
 from .userror import UserError
 
@@ -109,12 +109,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers
                 outs = nav.step(c)
                 tr = c.ideal.truth
                 for name, o in outs.items():
-                    rows = slice(o.i0 - tr.i0, o.i0 - tr.i0 + len(o))
-                    if name == "improved":
-                        frame, frame_true = o.q_ns, tr.q_ns[rows]
-                    else:                           # s Rz(-alpha_m), against s Rz(-alpha)
-                        frame, frame_true = o.q_nb, quat_mul(tr.q_ns[rows], quat_about_z(-tr.turntable_angle[rows]))
-                    tracks[name].add(o.i0, o.q_nb, o.vel_enu, o.lla, tr, frame, frame_true)
+                    tracks[name].add(o.i0, o.q_nb, o.vel_enu, o.lla, tr, *integrated_frame(name, o, tr))
                 motion.add(tr)
                 if writer:
                     writer.write(c)
