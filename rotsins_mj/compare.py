@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 
 from . import report
-from .run import read_evaluation
+from .evaluate import read_evaluation
 from .userror import UserError
 
 
@@ -33,7 +33,7 @@ def compare(run_dirs, out):
     out.mkdir(parents=True, exist_ok=True)
     series = {}
     for d, lab in zip(run_dirs, labels):
-        for name, (s, _) in read_evaluation(d)[0].items():
+        for name, (s, _) in read_evaluation(Path(d) / "evaluation.h5")[0].items():
             series[f"{lab}: {name}"] = s
     figs = []
     for name, cols in (("attitude", (1, 0, 2)), ("velocity", (3, 4)), ("position", (5, 6, 7))):

@@ -6,11 +6,14 @@ and east metres on the local meridian and parallel.
 """
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
+import h5py
 import numpy as np
 
 from .earth import radii
 from .rotations import attitude_error, dcm_to_euler, quat_about_z, quat_mul, quat_to_dcm
+from .userror import UserError
 
 
 @dataclass
@@ -56,6 +59,29 @@ def euler_errors(q_est, q_true):
 #: Columns of a vehicle error Track's rows (after the time column t_s), SI.
 TRACK_COLUMNS = ("roll_rad", "pitch_rad", "heading_rad", "vel_east_mps", "vel_north_mps",
                  "pos_north_m", "pos_east_m", "pos_h_m")
+
+
+def read_evaluation(path, max_rows=None):
+    """A run's evaluation.h5: ({scheme: (series, linear)}, motion), the series and predictions
+    (M, 9) with columns t_s + TRACK_COLUMNS, the motion (K, 5); with ``max_rows`` every array is
+    read strided to at most that many rows. A file that is not one is a one-line UserError."""
+    path = Path(path)
+    width = 1 + len(TRACK_COLUMNS)
+    take = lambda ds: ds[::max(1, -(-len(ds) // max_rows))] if max_rows else ds[()]
+    try:
+        with h5py.File(path, "r") as f:
+            out = {}
+            for scheme, g in f.items():
+                if not isinstance(g, h5py.Group):
+                    continue
+                for k in ("series", "linear"):
+                    if g[k].ndim != 2 or g[k].shape[1] != width:
+                        raise UserError(f"{path}: /{scheme}/{k} has shape {g[k].shape}, expected (M, {width}) "
+                                        f"with columns t_s {' '.join(TRACK_COLUMNS)}")
+                out[scheme] = (take(g["series"]), take(g["linear"]))
+            return out, take(f["motion"])
+    except (OSError, KeyError) as exc:
+        raise UserError(f"{path}: not a readable run evaluation ({str(exc).splitlines()[0]})") from None
 
 
 class Track:

@@ -146,14 +146,3 @@ def run_resolved(table, source, out, seed, dataset):
     """A run of a resolved scenario table, for a worker process (a Scenario holds functions and
     does not pickle): returns (summary, the worker's pid)."""
     return run(from_dict(table, source=source), out, seed=seed, dataset=dataset, progress=False), os.getpid()
-
-
-def read_evaluation(run_dir):
-    """{scheme: (series, linear)} and the motion array of a finished run directory."""
-    path = Path(run_dir) / "evaluation.h5"
-    try:
-        with h5py.File(path, "r") as f:
-            out = {name: (f[f"{name}/series"][()], f[f"{name}/linear"][()]) for name in SCHEMES if name in f}
-            return out, f["motion"][()]
-    except (OSError, KeyError) as exc:
-        raise UserError(f"{path}: not a readable run evaluation ({exc})") from None

@@ -62,9 +62,9 @@ def test_figures_label_their_axes(short_runs, tmp_path):
     """Every panel of every run figure has a y label with units and a legend (report.save
     refuses otherwise), and the figures are PNG images of a readable size."""
     from rotsins_mj.report import figures
-    from rotsins_mj.run import read_evaluation
+    from rotsins_mj.evaluate import read_evaluation
     d = short_runs["swing-four-position"]
-    evaluation, motion = read_evaluation(d)
+    evaluation, motion = read_evaluation(d / "evaluation.h5")
     sc = scenario.load("swing-four-position", hours=0.05)
     panels = figures(tmp_path, sc, {k: v[0] for k, v in evaluation.items()}, {k: v[1] for k, v in evaluation.items()}, motion)
     assert set(panels) == {"attitude", "velocity", "position", "motion"}

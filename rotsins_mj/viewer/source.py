@@ -14,18 +14,17 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from .. import dataset
+from ..evaluate import TRACK_COLUMNS, read_evaluation
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..userror import UserError
 
 #: The truth the model is posed with, key -> row width (0: scalar per epoch).
 TRUTH = {"truth/q_nb": 4, "truth/turntable_angle": 0, "truth/mount": 6}
 #: Columns of an evaluation series (evaluation.h5, /<scheme>/series), SI.
-EVAL_COLUMNS = ("t_s", "roll_rad", "pitch_rad", "heading_rad", "vel_east_mps", "vel_north_mps",
-                "pos_north_m", "pos_east_m", "pos_h_m")
+EVAL_COLUMNS = ("t_s",) + TRACK_COLUMNS
 MAX_CHART_POINTS = 4000      # rows of a whole-run chart sent to the browser
 
 
@@ -223,20 +222,7 @@ def _evaluation(path):
     """{scheme: (M, 9) series} from evaluation.h5, thinned to MAX_CHART_POINTS rows."""
     if not path.is_file():
         return {}
-    out = {}
-    try:
-        with h5py.File(path, "r") as f:
-            for scheme, g in f.items():
-                if not isinstance(g, h5py.Group) or "series" not in g:
-                    continue
-                ds = g["series"]
-                if ds.ndim != 2 or ds.shape[1] != len(EVAL_COLUMNS):
-                    raise UserError(f"{path}: /{scheme}/series has shape {ds.shape}, expected (M, "
-                                    f"{len(EVAL_COLUMNS)}) with columns {' '.join(EVAL_COLUMNS)}")
-                out[scheme] = ds[::max(1, -(-len(ds) // MAX_CHART_POINTS))]
-    except OSError as exc:
-        raise UserError(f"{path}: not a readable HDF5 file ({_reason(exc)})") from None
-    return out
+    return {scheme: series for scheme, (series, _) in read_evaluation(path, MAX_CHART_POINTS)[0].items()}
 
 
 def _reason(exc):
