@@ -113,3 +113,17 @@ class LocalTangent:
         lat, lon, h = self.lla(p_w)
         up_w = (self.C_ew.T @ C_en(lat, lon)[..., :, 2, None])[..., 0]
         return -gravity(lat, h)[..., None] * up_w
+
+    def gravity_linear(self, step=10.0):
+        """Normal gravity to first order about the origin: g_w(p) ~ g0 + G p, returns g0 (3,) in
+        m/s^2 and the gradient G (3, 3) in 1/s^2 (central differences of :meth:`gravity_w`; their
+        truncation, step^2 |d3g/dp3| / 6, is below 1e-17). The second-order remainder is mostly the
+        normal gravity's height term 3 g h^2 / a^2, with the turn of the vertical (g |p|^2 / 2 r^2):
+        7e-13 |p|^2 m/s^2 (|p| in m), 7e-9 m/s^2 at 100 m (a test measures it)."""
+        g0 = self.gravity_w(np.zeros(3))
+        G = np.empty((3, 3))
+        for j in range(3):
+            d = np.zeros(3)
+            d[j] = step
+            G[:, j] = (self.gravity_w(d) - self.gravity_w(-d)) / (2.0 * step)
+        return g0, G

@@ -7,29 +7,38 @@ pose, velocity and acceleration along it come from :mod:`kinematics`; the truth 
 position at the knots are exactly MuJoCo's poses.
 
 Ideal increments over each IMU interval, in the s-frame (the site frame), as an integrating RLG
-IMU outputs them (Gauss-Legendre, 3 nodes per physics step):
+IMU outputs them (Gauss-Legendre, 2 nodes per physics step):
     dtheta = int w_is^s dt,   w_is^s = C_sw (w_ie^w) + w_ws^s
     dvel   = int f^s dt,      f^s    = C_sw (a_w + 2 w_ie^w x v_w - g_w(p_w))
 with w the Earth-fixed world (ENU at the scenario's origin), w_ie^w the Earth rate in it, a_w and
 v_w the site's acceleration and velocity relative to the Earth, and g_w WGS-84 normal gravity at
-the site's position, the same model the navigation uses.
+the site's position, the same model the navigation uses, taken to first order about the origin
+(earth.LocalTangent.gravity_linear: off by 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within
+MAX_EXCURSION of it).
+
+Two Gauss-Legendre nodes integrate a cubic exactly: the parts of the integrands that are linear
+in the joint rates and accelerations (the spline's quadratics and lines) are integrated without
+error, and what is left comes from products of the mount's micro-radians with the swing's slow
+rates (the closure in the README is the measurement). The per-node work (spline, kinematics,
+Earth terms, sum) is one compiled kernel that allocates nothing.
 
 Streaming: the spline of each chunk is fitted over the chunk's knots plus MARGIN knots on each
 side; the influence of a cubic spline's end conditions decays by (2 - sqrt 3) ~ 0.27 per knot, so
 a margin of 64 makes windowed and global splines agree to rounding.
 """
 
+import numba
 import numpy as np
-from scipy.interpolate import CubicSpline
 
+from . import spline
 from .earth import LocalTangent
-from .kinematics import Chain, body_rate
+from .kinematics import Chain, motion
 from .rotations import dcm_to_quat
 from .stream import IdealChunk, Increments, Truth
 
 MARGIN = 64
-_GL_X = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])     # Gauss-Legendre nodes on [-1, 1]
-_GL_W = np.array([5.0, 8.0, 5.0]) / 9.0
+MAX_EXCURSION = 100.0                                     # m from the world origin (gravity model)
+_GL_X = np.array([-1.0, 1.0]) / np.sqrt(3.0)              # Gauss-Legendre nodes on [-1, 1], weights 1
 
 
 class IdealImu:
@@ -46,6 +55,7 @@ class IdealImu:
         self.dt = 1.0 / scenario.physics_rate
         self.sub = scenario.substeps
         self.earth = LocalTangent(scenario.latitude, scenario.longitude, scenario.height)
+        self.g0, self.G = self.earth.gravity_linear()
         m = rig.model
         self.imu_chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu)
         self.vehicle_chain = Chain(m, rig.body_vehicle)
@@ -76,46 +86,90 @@ class IdealImu:
 
     def _chunk(self, i0, n, window):
         sub, dt, M = self.sub, self.dt, MARGIN
-        drive, window = window[:, -1], window[:, :-1]
-        spline = CubicSpline(np.arange(len(window)) * dt, window, axis=0, bc_type="not-a-knot")
-        c = spline.c[:, M:M + n * sub]                     # (4, n*sub, nq): the chunk's steps
-        u = (0.5 * (1.0 + _GL_X) * dt)[None, :, None]      # node offsets within a step
-        c3, c2, c1, c0 = (ci[:, None, :] for ci in c)
-        q = np.stack([((c3 * u + c2) * u + c1) * u + c0,
-                      (3.0 * c3 * u + 2.0 * c2) * u + c1,
-                      6.0 * c3 * u + 2.0 * c2]).reshape(3, -1, window.shape[1])
-        R, p = self.imu_chain.pose(q)
-        C_sw = np.swapaxes(R[0], -1, -2)
-        w_ie = self.earth.omega_ie_w
-        omega = body_rate(R) + C_sw @ w_ie
-        f = (C_sw @ (p[2] + 2.0 * np.cross(w_ie, p[1]) - self.earth.gravity_w(p[0]))[..., None])[..., 0]
-        w = (0.5 * dt * _GL_W)[None, :, None]
-        dtheta = (omega.reshape(n, sub, 3, 3) * w[:, None]).sum(axis=(1, 2))
-        dvel = (f.reshape(n, sub, 3, 3) * w[:, None]).sum(axis=(1, 2))
-
+        drive, y = window[:, -1], np.ascontiguousarray(window[:, :-1])
+        m = spline.second_derivatives(y, dt)
+        dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
+        excursion = _increments(y, m, dt, M, sub, 0.5 * dt * (1.0 + _GL_X), *self.imu_chain.table,
+                                self.earth.omega_ie_w, self.g0, self.G, dtheta, dvel)
+        if excursion > MAX_EXCURSION:
+            raise ValueError(f"the IMU site is {excursion:.0f} m from the world origin, beyond the "
+                             f"{MAX_EXCURSION:g} m of the linear gravity model")
         first = 0 if i0 == 0 else 1                          # epoch 0 travels with chunk 0
         knots = M + np.arange(first, n + 1) * sub
-        qk = np.stack([window[knots], spline(knots * dt, 1)])
-        truth = self._truth(i0 + first, qk, drive[knots])
+        truth = self._truth(i0 + first, y, m, knots, drive[knots])
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
+
+    def _truth(self, i0, y, m, knots, drive):
+        n = len(knots)
+        R, Rb, pv = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 6))
+        _knot_poses(y, m, self.dt, knots, *self.imu_chain.table, *self.vehicle_chain.table, R, Rb, pv)
+        lat, lon, h = self.earth.lla(pv[:, :3])
+        C_nw = self.earth.C_nw(lat, lon)
+        qk = y[knots]
+        return Truth(
+            i0=i0,
+            q_ns=dcm_to_quat(C_nw @ R),
+            q_nb=dcm_to_quat(C_nw @ Rb),
+            vel_enu=(C_nw @ pv[:, 3:, None])[..., 0],
+            lla=np.stack([lat, lon, h], axis=-1),
+            turntable_angle=qk[:, self.rig.qadr_turntable].copy(),
+            mount=self._mount(qk),
+            drive=drive,
+        )
 
     def _mount(self, qpos):
         if len(self.rig.qadr_mount) == 0:                    # rigid mount
             return np.zeros((len(qpos), 6))
         return qpos[:, self.rig.qadr_mount].copy()
 
-    def _truth(self, i0, qk, drive):
-        R, p = self.imu_chain.pose(qk, order=1)
-        Rb, _ = self.vehicle_chain.pose(qk[:1], order=0)
-        lat, lon, h = self.earth.lla(p[0])
-        C_nw = self.earth.C_nw(lat, lon)
-        return Truth(
-            i0=i0,
-            q_ns=dcm_to_quat(C_nw @ R[0]),
-            q_nb=dcm_to_quat(C_nw @ Rb[0]),
-            vel_enu=(C_nw @ p[1][..., None])[..., 0],
-            lla=np.stack([lat, lon, h], axis=-1),
-            turntable_angle=qk[0][:, self.rig.qadr_turntable].copy(),
-            mount=self._mount(qk[0]),
-            drive=drive,
-        )
+
+@numba.njit(cache=True)
+def _increments(y, m, dt, k0, sub, nodes, kind, vec, rot, adr, ref, w_ie, g0, G, dtheta, dvel):
+    """dtheta, dvel (n, 3) over IMU intervals of ``sub`` steps from knot k0 of the spline (y, m),
+    Gauss-Legendre ``nodes`` (offsets in s, equal weights) in each step; see the module
+    docstring. Returns the largest distance (m) of the site from the origin at the nodes."""
+    nq = y.shape[1]
+    q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
+    R = np.empty((3, 3))
+    st = np.empty(15)                            # p, v, a, w, al
+    weight = dt / nodes.shape[0]
+    W0, W1, W2 = w_ie[0], w_ie[1], w_ie[2]
+    far = 0.0
+    for i in range(dtheta.shape[0]):
+        th0 = th1 = th2 = dv0 = dv1 = dv2 = 0.0
+        for s in range(sub):
+            k = k0 + i * sub + s
+            for j in range(nodes.shape[0]):
+                spline.evaluate(y, m, dt, k, nodes[j], q, qd, qdd)
+                motion(kind, vec, rot, adr, ref, q, qd, qdd, R, st)
+                p0, p1, p2, v0, v1, v2, a0, a1, a2, w0, w1, w2 = st[0], st[1], st[2], st[3], st[4], st[5], \
+                    st[6], st[7], st[8], st[9], st[10], st[11]
+                far = max(far, p0 * p0 + p1 * p1 + p2 * p2)
+                # w_is = w + w_ie and f = a + 2 w_ie x v - (g0 + G p), in w; then into s by R^T
+                o0, o1, o2 = w0 + W0, w1 + W1, w2 + W2
+                f0 = a0 + 2.0 * (W1 * v2 - W2 * v1) - g0[0] - (G[0, 0] * p0 + G[0, 1] * p1 + G[0, 2] * p2)
+                f1 = a1 + 2.0 * (W2 * v0 - W0 * v2) - g0[1] - (G[1, 0] * p0 + G[1, 1] * p1 + G[1, 2] * p2)
+                f2 = a2 + 2.0 * (W0 * v1 - W1 * v0) - g0[2] - (G[2, 0] * p0 + G[2, 1] * p1 + G[2, 2] * p2)
+                th0 += R[0, 0] * o0 + R[1, 0] * o1 + R[2, 0] * o2
+                th1 += R[0, 1] * o0 + R[1, 1] * o1 + R[2, 1] * o2
+                th2 += R[0, 2] * o0 + R[1, 2] * o1 + R[2, 2] * o2
+                dv0 += R[0, 0] * f0 + R[1, 0] * f1 + R[2, 0] * f2
+                dv1 += R[0, 1] * f0 + R[1, 1] * f1 + R[2, 1] * f2
+                dv2 += R[0, 2] * f0 + R[1, 2] * f1 + R[2, 2] * f2
+        dtheta[i, 0], dtheta[i, 1], dtheta[i, 2] = th0 * weight, th1 * weight, th2 * weight
+        dvel[i, 0], dvel[i, 1], dvel[i, 2] = dv0 * weight, dv1 * weight, dv2 * weight
+    return np.sqrt(far)
+
+
+@numba.njit(cache=True)
+def _knot_poses(y, m, dt, knots, kind, vec, rot, adr, ref, kind_b, vec_b, rot_b, adr_b, ref_b, R, Rb, pv):
+    """At the given knots of the spline (y, m): the site's R_ws (n, 3, 3), position and velocity
+    pv (n, 6) in w, and the vehicle body's R_wb."""
+    nq = y.shape[1]
+    q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
+    st = np.empty(15)
+    for t in range(knots.shape[0]):
+        spline.evaluate(y, m, dt, knots[t], 0.0, q, qd, qdd)
+        motion(kind, vec, rot, adr, ref, q, qd, qdd, R[t], st)
+        pv[t, :] = st[:6]
+        motion(kind_b, vec_b, rot_b, adr_b, ref_b, q, qd, qdd, Rb[t], st)

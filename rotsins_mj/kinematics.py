@@ -1,31 +1,42 @@
-"""Forward kinematics of the model's joint chain, with first and second time derivatives.
+"""Forward kinematics of the model's joint chain with velocities and accelerations.
 
 MuJoCo's own ``mj_kinematics`` gives poses only. The ideal IMU needs the angular rate and the
-linear acceleration of the sensor site along a smooth trajectory q(t), so this module walks the
-same chain (body offsets, then each joint in the body's order, exactly as ``mj_kinematics``
-does) on second-order jets: each quantity is carried with its first and second time derivative,
-(x, dx/dt, d2x/dt2), vectorized over many time points.
+linear acceleration of the sensor site along a smooth trajectory (q, dq/dt, d2q/dt2), so this
+module walks the same chain (body offsets, then each joint in the body's order, exactly as
+``mj_kinematics`` does) with the classical outward recursion of rigid-body velocities and
+accelerations (Featherstone 2008, ch. 3), all in the world frame:
 
-Frames: w = MuJoCo world. A pose jet is (R, p) with R (3, N, 3, 3) = (R_wx, dR_wx/dt, d2R_wx/dt2)
-and p (3, N, 3) = (p_w, v_w, a_w) of a frame x's origin.
+    fixed offset d = R o:   p += d,   v += w x d,   a += al x d + w x (w x d),   R <- R R_o
+    slide along e = R u:    p += e x, v += w x (e x) + e x',
+                            a += al x (e x) + w x (w x (e x)) + 2 w x (e x') + e x''
+    hinge about e = R u:    R <- Rot(e, theta) R,  al += e theta'' + w x (e theta'),  w += e theta'
+
+Frames: w = MuJoCo world. The state of a frame x is R = R_wx (3, 3), p (m), v (m/s), a (m/s^2)
+of its origin, and w (rad/s), al (rad/s^2) its angular velocity and acceleration, all in w.
+A hinge's anchor c becomes offsets c and -c around it, and consecutive fixed offsets are merged,
+so the compiled op table holds four kinds of op only (an offset with or without a rotation, a
+hinge, a slide).
 """
+
+import math
 
 import mujoco
 import numba
 import numpy as np
 
-from .rotations import quat_to_dcm, vee
+from .rotations import quat_to_dcm
 
-
-_FIXED, _HINGE, _SLIDE = 0, 1, 2
+FIXED, HINGE, SLIDE, OFFSET = 0, 1, 2, 3       # OFFSET: a fixed offset without rotation
 
 
 class Chain:
-    """The path of bodies from the world to ``body`` (and optionally a site on it).
+    """The path of bodies from the world to ``body`` (and optionally a site on it), as an op table.
 
     Only hinge and slide joints are supported (the swing table, mount and turntable are made of
-    them); every joint coordinate is a scalar, so the chain is driven by qpos jets directly. The
-    walk is compiled to an op table (fixed offset, hinge, slide) run by a numba kernel.
+    them): every joint coordinate is a scalar, so the chain is driven by qpos and its derivatives
+    directly. Arrays: ``kind`` (n_ops,), ``vec`` (n_ops, 3) offset (m) or joint axis, ``rot``
+    (n_ops, 3, 3) the fixed rotation of an offset, ``adr`` the joint's qpos address and ``ref``
+    its qpos0 (the angle or length at which the body sits at its MJCF pose).
     """
 
     def __init__(self, model, body, site=None):
@@ -36,141 +47,133 @@ class Chain:
             b = model.body_parentid[b]
         ops = []
         for b in reversed(path):
-            ops.append((_FIXED, model.body_pos[b], np.zeros(3), quat_to_dcm(model.body_quat[b]), 0, 0.0))
+            ops.append((FIXED, model.body_pos[b], quat_to_dcm(model.body_quat[b]), 0, 0.0))
             for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
                 jt = int(model.jnt_type[j])
-                kind = {int(mujoco.mjtJoint.mjJNT_HINGE): _HINGE, int(mujoco.mjtJoint.mjJNT_SLIDE): _SLIDE}.get(jt)
+                kind = {int(mujoco.mjtJoint.mjJNT_HINGE): HINGE, int(mujoco.mjtJoint.mjJNT_SLIDE): SLIDE}.get(jt)
                 if kind is None:
                     raise ValueError(f"joint {model.joint(j).name!r}: only hinge and slide joints are supported")
                 adr = int(model.jnt_qposadr[j])
-                ops.append((kind, model.jnt_axis[j], model.jnt_pos[j], np.eye(3), adr, float(model.qpos0[adr])))
+                joint = (kind, model.jnt_axis[j], np.eye(3), adr, float(model.qpos0[adr]))
+                anchor = model.jnt_pos[j] if kind == HINGE else np.zeros(3)
+                ops += [(FIXED, anchor, np.eye(3), 0, 0.0), joint, (FIXED, -anchor, np.eye(3), 0, 0.0)]
         if site is not None:
-            ops.append((_FIXED, model.site_pos[site], np.zeros(3), quat_to_dcm(model.site_quat[site]), 0, 0.0))
-        self.op_kind = np.array([o[0] for o in ops], dtype=np.int64)
-        self.op_vec = np.array([o[1] for o in ops], dtype=float)
-        self.op_anchor = np.array([o[2] for o in ops], dtype=float)
-        self.op_rot = np.array([o[3] for o in ops], dtype=float)
-        self.op_adr = np.array([o[4] for o in ops], dtype=np.int64)
-        self.op_ref = np.array([o[5] for o in ops], dtype=float)
+            ops.append((FIXED, model.site_pos[site], quat_to_dcm(model.site_quat[site]), 0, 0.0))
+        ops = _merged(ops)
+        self.kind = np.array([o[0] for o in ops], dtype=np.int64)
+        self.vec = np.array([o[1] for o in ops], dtype=float)
+        self.rot = np.array([o[2] for o in ops], dtype=float)
+        self.adr = np.array([o[3] for o in ops], dtype=np.int64)
+        self.ref = np.array([o[4] for o in ops], dtype=float)
 
-    def pose(self, q, order=2):
-        """Pose jets of the chain's end frame.
+    @property
+    def table(self):
+        """The op table as the tuple the compiled kernels take."""
+        return self.kind, self.vec, self.rot, self.adr, self.ref
 
-        q : (order + 1, N, nq) joint position jets (qpos, qvel, qacc along the trajectory).
-        Returns R (order + 1, N, 3, 3) and p (order + 1, N, 3).
-        """
-        q = np.ascontiguousarray(q[: order + 1], dtype=float)
-        R = np.empty((order + 1, q.shape[1], 3, 3))
-        p = np.empty((order + 1, q.shape[1], 3))
-        _walk(self.op_kind, self.op_vec, self.op_anchor, self.op_rot, self.op_adr, self.op_ref, q, R, p)
-        return R, p
+    def motion(self, q, qd=None, qdd=None):
+        """State of the chain's end frame for joint positions q (N, nq), velocities qd and
+        accelerations qdd (default zero): R (N, 3, 3), p, v, a, w, al (N, 3), in the world frame."""
+        q = np.ascontiguousarray(q, dtype=float)
+        qd = np.zeros_like(q) if qd is None else np.ascontiguousarray(qd, dtype=float)
+        qdd = np.zeros_like(q) if qdd is None else np.ascontiguousarray(qdd, dtype=float)
+        n = len(q)
+        R = np.empty((n, 3, 3))
+        out = np.empty((n, 15))
+        _motion_many(*self.table, q, qd, qdd, R, out)
+        return (R, *np.moveaxis(out.reshape(n, 5, 3), 1, 0))
 
 
-def body_rate(R):
-    """Angular rate of the frame relative to w, in the frame itself: vee(R^T dR/dt), (N, 3)."""
-    return vee(np.swapaxes(R[0], -1, -2) @ R[1])
+def _merged(ops):
+    """Merge runs of fixed offsets into one (R_1 R_2, o_1 + R_1 o_2); drop identity ones."""
+    merged = []
+    for op in ops:
+        if op[0] == FIXED and merged and merged[-1][0] == FIXED:
+            _, o1, R1, _, _ = merged[-1]
+            merged[-1] = (FIXED, o1 + R1 @ op[1], R1 @ op[2], 0, 0.0)
+        else:
+            merged.append(op)
+    table = []
+    for op in merged:
+        if op[0] == FIXED and np.array_equal(op[2], np.eye(3)):
+            if not op[1].any():
+                continue
+            op = (OFFSET,) + op[1:]
+        table.append(op)
+    return table
 
 
 @numba.njit(cache=True, inline="always")
-def _mm(A, B, out):
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+def _carry(d0, d1, d2, w0, w1, w2, l0, l1, l2, p0, p1, p2, v0, v1, v2, a0, a1, a2):
+    """Move the origin by d (world) on the same rigid frame: p + d, v + w x d,
+    a + al x d + w x (w x d), with w x (w x d) = w (w . d) - d |w|^2."""
+    wd = w0 * d0 + w1 * d1 + w2 * d2
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    return (p0 + d0, p1 + d1, p2 + d2,
+            v0 + w1 * d2 - w2 * d1, v1 + w2 * d0 - w0 * d2, v2 + w0 * d1 - w1 * d0,
+            a0 + l1 * d2 - l2 * d1 + w0 * wd - d0 * ww,
+            a1 + l2 * d0 - l0 * d2 + w1 * wd - d1 * ww,
+            a2 + l0 * d1 - l1 * d0 + w2 * wd - d2 * ww)
 
 
 @numba.njit(cache=True, inline="always")
-def _mm_add(A, B, s, out):
-    """out += s * A @ B"""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] += s * (A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j])
+def _turn(e0, e1, e2, s, c, r0, r1, r2):
+    """Rodrigues: the vector r turned by the angle with sine s and cosine c about the unit axis e."""
+    k = (e0 * r0 + e1 * r1 + e2 * r2) * (1.0 - c)
+    return (r0 * c + (e1 * r2 - e2 * r1) * s + e0 * k,
+            r1 * c + (e2 * r0 - e0 * r2) * s + e1 * k,
+            r2 * c + (e0 * r1 - e1 * r0) * s + e2 * k)
 
 
 @numba.njit(cache=True, inline="always")
-def _mv_add(A, x, s, out):
-    """out += s * A @ x"""
-    for i in range(3):
-        out[i] += s * (A[i, 0] * x[0] + A[i, 1] * x[1] + A[i, 2] * x[2])
+def motion(kind, vec, rot, adr, ref, q, qd, qdd, R, out):
+    """End-frame state for one time point (see module docstring): R (3, 3) = R_wx, and out (15,)
+    = p, v, a, w, al. Scalar code, kept in registers: nothing is allocated or aliased per op."""
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    p0 = p1 = p2 = v0 = v1 = v2 = a0 = a1 = a2 = w0 = w1 = w2 = l0 = l1 = l2 = 0.0
+    for o in range(kind.shape[0]):
+        u0, u1, u2 = vec[o, 0], vec[o, 1], vec[o, 2]
+        e0 = R00 * u0 + R01 * u1 + R02 * u2          # R u: the offset or the axis in w
+        e1 = R10 * u0 + R11 * u1 + R12 * u2
+        e2 = R20 * u0 + R21 * u1 + R22 * u2
+        op = kind[o]
+        if op == OFFSET or op == FIXED:
+            p0, p1, p2, v0, v1, v2, a0, a1, a2 = _carry(e0, e1, e2, w0, w1, w2, l0, l1, l2,
+                                                        p0, p1, p2, v0, v1, v2, a0, a1, a2)
+            if op == FIXED:
+                F = rot[o]
+                R00, R01, R02 = (R00 * F[0, 0] + R01 * F[1, 0] + R02 * F[2, 0], R00 * F[0, 1] + R01 * F[1, 1] + R02 * F[2, 1],
+                                 R00 * F[0, 2] + R01 * F[1, 2] + R02 * F[2, 2])
+                R10, R11, R12 = (R10 * F[0, 0] + R11 * F[1, 0] + R12 * F[2, 0], R10 * F[0, 1] + R11 * F[1, 1] + R12 * F[2, 1],
+                                 R10 * F[0, 2] + R11 * F[1, 2] + R12 * F[2, 2])
+                R20, R21, R22 = (R20 * F[0, 0] + R21 * F[1, 0] + R22 * F[2, 0], R20 * F[0, 1] + R21 * F[1, 1] + R22 * F[2, 1],
+                                 R20 * F[0, 2] + R21 * F[1, 2] + R22 * F[2, 2])
+            continue
+        x = q[adr[o]] - ref[o]
+        x1, x2 = qd[adr[o]], qdd[adr[o]]
+        if op == SLIDE:
+            p0, p1, p2, v0, v1, v2, a0, a1, a2 = _carry(e0 * x, e1 * x, e2 * x, w0, w1, w2, l0, l1, l2,
+                                                        p0, p1, p2, v0, v1, v2, a0, a1, a2)
+            v0, v1, v2 = v0 + e0 * x1, v1 + e1 * x1, v2 + e2 * x1
+            a0 += 2.0 * x1 * (w1 * e2 - w2 * e1) + e0 * x2
+            a1 += 2.0 * x1 * (w2 * e0 - w0 * e2) + e1 * x2
+            a2 += 2.0 * x1 * (w0 * e1 - w1 * e0) + e2 * x2
+            continue
+        s, c = math.sin(x), math.cos(x)                # hinge: every column of R turns about e
+        R00, R10, R20 = _turn(e0, e1, e2, s, c, R00, R10, R20)
+        R01, R11, R21 = _turn(e0, e1, e2, s, c, R01, R11, R21)
+        R02, R12, R22 = _turn(e0, e1, e2, s, c, R02, R12, R22)
+        l0 += x1 * (w1 * e2 - w2 * e1) + e0 * x2
+        l1 += x1 * (w2 * e0 - w0 * e2) + e1 * x2
+        l2 += x1 * (w0 * e1 - w1 * e0) + e2 * x2
+        w0, w1, w2 = w0 + e0 * x1, w1 + e1 * x1, w2 + e2 * x1
+    R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2] = (
+        R00, R01, R02, R10, R11, R12, R20, R21, R22)
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = p0, p1, p2, v0, v1, v2, a0, a1
+    out[8], out[9], out[10], out[11], out[12], out[13], out[14] = a2, w0, w1, w2, l0, l1, l2
 
 
 @numba.njit(cache=True)
-def _walk(kind, vec, anchor, rot, adr, ref, q, R_out, p_out):
-    """Jet forward kinematics for every time point (see module docstring)."""
-    order = q.shape[0] - 1
-    n = q.shape[1]
-    R = np.zeros((3, 3, 3))
-    Rn = np.zeros((3, 3, 3))
-    p = np.zeros((3, 3))
-    Q = np.zeros((3, 3, 3))
-    K = np.zeros((3, 3))
-    KK = np.zeros((3, 3))
-    tmp = np.zeros((3, 3))
-    for t in range(n):
-        R[:] = 0.0
-        p[:] = 0.0
-        for i in range(3):
-            R[0, i, i] = 1.0
-        for o in range(kind.shape[0]):
-            if kind[o] == _FIXED:
-                for k in range(order + 1):
-                    _mv_add(R[k], vec[o], 1.0, p[k])
-                    _mm(R[k], rot[o], Rn[k])
-                R, Rn = Rn, R
-            elif kind[o] == _SLIDE:
-                x0, x1, x2 = q[0, t, adr[o]] - ref[o], 0.0, 0.0
-                if order >= 1:
-                    x1 = q[1, t, adr[o]]
-                if order >= 2:
-                    x2 = q[2, t, adr[o]]
-                _mv_add(R[0], vec[o], x0, p[0])
-                if order >= 1:
-                    _mv_add(R[1], vec[o], x0, p[1])
-                    _mv_add(R[0], vec[o], x1, p[1])
-                if order >= 2:
-                    _mv_add(R[2], vec[o], x0, p[2])
-                    _mv_add(R[1], vec[o], 2.0 * x1, p[2])
-                    _mv_add(R[0], vec[o], x2, p[2])
-            else:
-                u = vec[o]
-                c = anchor[o]
-                th = q[0, t, adr[o]] - ref[o]
-                x1, x2 = 0.0, 0.0
-                if order >= 1:
-                    x1 = q[1, t, adr[o]]
-                if order >= 2:
-                    x2 = q[2, t, adr[o]]
-                K[0, 0], K[0, 1], K[0, 2] = 0.0, -u[2], u[1]
-                K[1, 0], K[1, 1], K[1, 2] = u[2], 0.0, -u[0]
-                K[2, 0], K[2, 1], K[2, 2] = -u[1], u[0], 0.0
-                _mm(K, K, KK)
-                sn, cs = np.sin(th), 1.0 - np.cos(th)
-                for i in range(3):
-                    for j in range(3):
-                        Q[0, i, j] = (1.0 if i == j else 0.0) + sn * K[i, j] + cs * KK[i, j]
-                if order >= 1:
-                    Q[1] = 0.0
-                    _mm_add(Q[0], K, x1, Q[1])
-                if order >= 2:
-                    for i in range(3):
-                        for j in range(3):
-                            tmp[i, j] = KK[i, j] * x1 * x1 + K[i, j] * x2
-                    _mm(Q[0], tmp, Q[2])
-                # anchor a = p + R c (jets), then R <- R Q (Leibniz), then p = a - R c
-                for k in range(order + 1):
-                    _mv_add(R[k], c, 1.0, p[k])
-                _mm(R[0], Q[0], Rn[0])
-                if order >= 1:
-                    _mm(R[1], Q[0], Rn[1])
-                    _mm_add(R[0], Q[1], 1.0, Rn[1])
-                if order >= 2:
-                    _mm(R[2], Q[0], Rn[2])
-                    _mm_add(R[1], Q[1], 2.0, Rn[2])
-                    _mm_add(R[0], Q[2], 1.0, Rn[2])
-                R, Rn = Rn, R
-                for k in range(order + 1):
-                    _mv_add(R[k], c, -1.0, p[k])
-        for k in range(order + 1):
-            for i in range(3):
-                p_out[k, t, i] = p[k, i]
-                for j in range(3):
-                    R_out[k, t, i, j] = R[k, i, j]
+def _motion_many(kind, vec, rot, adr, ref, q, qd, qdd, R, out):
+    for t in range(q.shape[0]):
+        motion(kind, vec, rot, adr, ref, q[t], qd[t], qdd[t], R[t], out[t])

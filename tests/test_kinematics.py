@@ -1,46 +1,51 @@
-"""The jet forward kinematics walks MuJoCo's chain exactly, and its derivatives are right."""
+"""The forward kinematics walks MuJoCo's chain exactly, and its rates and accelerations are right."""
 
 import mujoco
 import numpy as np
 
-from rotsins_mj.kinematics import Chain, body_rate
+from rotsins_mj.kinematics import Chain
+
+
+def _chain(rig):
+    m = rig.model
+    return Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu)
 
 
 def test_pose_matches_mj_kinematics(rig):
     m = rig.model
     d = mujoco.MjData(m)
-    ch = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu)
     q = np.random.default_rng(1).normal(size=(20, m.nq)) * 0.5
-    R, p = ch.pose(q[None], order=0)
+    R, p, *_ = _chain(rig).motion(q)
     for i in range(len(q)):
         d.qpos[:] = q[i]
         mujoco.mj_kinematics(m, d)
-        np.testing.assert_allclose(R[0, i], d.site_xmat[rig.site_imu].reshape(3, 3), atol=1e-14)
-        np.testing.assert_allclose(p[0, i], d.site_xpos[rig.site_imu], atol=1e-14)
+        np.testing.assert_allclose(R[i], d.site_xmat[rig.site_imu].reshape(3, 3), atol=1e-14)
+        np.testing.assert_allclose(p[i], d.site_xpos[rig.site_imu], atol=1e-14)
 
 
 def test_velocity_matches_mujoco_and_acceleration_matches_difference(rig):
+    """Velocities against MuJoCo's own (mj_objectVelocity, site frame) to rounding; accelerations
+    against the central difference of the velocities along q(t) = a + b t + c t^2: truncation
+    h^2 v'''/6 ~ 1e-10 at h = 1e-5, rounding 1e-16 / h ~ 1e-11; bound 1e-8."""
     m = rig.model
     d = mujoco.MjData(m)
-    ch = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu)
+    ch = _chain(rig)
     rng = np.random.default_rng(2)
     a, b, c = rng.normal(size=(3, m.nq)) * 0.5
 
-    def jets(t):
+    def state(t):
         t = np.atleast_1d(t)[:, None]
-        return np.stack([a + b * t + c * t * t, b + 2 * c * t, 2 * c + 0 * t])
+        return ch.motion(a + b * t + c * t * t, b + 2 * c * t, 2 * c + 0 * t)
 
-    R, p = ch.pose(jets(0.3))
-    d.qpos[:], d.qvel[:] = jets(0.3)[0, 0], jets(0.3)[1, 0]
+    R, p, v, acc, w, al = state(0.3)
+    d.qpos[:], d.qvel[:] = a + b * 0.3 + c * 0.09, b + 2 * c * 0.3
     mujoco.mj_forward(m, d)
-    v = np.zeros(6)
-    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, rig.site_imu, v, 1)  # site frame
-    np.testing.assert_allclose(body_rate(R)[0], v[:3], atol=1e-13)
-    np.testing.assert_allclose(R[0, 0].T @ p[1, 0], v[3:], atol=1e-13)
-    # second derivatives: central difference of the first, truncation h^2 q'''/6 ~ 1e-9 at h = 1e-5,
-    # rounding 1e-16 / h ~ 1e-11
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, rig.site_imu, vel, 1)
+    np.testing.assert_allclose(R[0].T @ w[0], vel[:3], atol=1e-13)
+    np.testing.assert_allclose(R[0].T @ v[0], vel[3:], atol=1e-13)
     h = 1e-5
-    Rp, pp = ch.pose(jets(0.3 + h), order=1)
-    Rm, pm = ch.pose(jets(0.3 - h), order=1)
-    np.testing.assert_allclose((pp[1] - pm[1]) / (2 * h), p[2], atol=1e-8)
-    np.testing.assert_allclose((Rp[1] - Rm[1]) / (2 * h), R[2], atol=1e-8)
+    _, _, vp, _, wp, _ = state(0.3 + h)
+    _, _, vm, _, wm, _ = state(0.3 - h)
+    np.testing.assert_allclose((vp - vm) / (2 * h), acc, atol=1e-8)
+    np.testing.assert_allclose((wp - wm) / (2 * h), al, atol=1e-8)
