@@ -8,6 +8,9 @@ import time
 from .userror import UserError
 
 
+_COMPRESS = "store the dataset with gzip (about 40 %% smaller, several times slower to write)"
+
+
 def _cmd_scenarios(args):
     from . import scenario
     for name in scenario.builtin_names():
@@ -30,7 +33,7 @@ def _cmd_dataset(args):
     check_writable(args.out)
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
-    with DatasetWriter(args.out, sc, args.seed, models) as w:
+    with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
         for chunk in measured_stream(sc, models, progress=not args.quiet):
             w.write(chunk)
     wall = time.perf_counter() - t0
@@ -45,7 +48,8 @@ def _cmd_run(args):
     sc = scenario.load(args.scenario, hours=args.hours)
     out = args.out or default_dir(sc.name)
     try:
-        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers)
+        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
+                   compress=args.compress)
     except KeyboardInterrupt:
         print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
               f"(INCOMPLETE, run.h5.part), no summary written", file=sys.stderr)
@@ -181,6 +185,7 @@ def build_parser():
     s.add_argument("--off", action="append", default=[], type=_error_term, metavar="TERM",
                    help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--compress", action="store_true", help=_COMPRESS)
     s.add_argument("--monte-carlo", type=_bounded("monte-carlo", 1, 100000, int), metavar="N",
                    help="a batch of N datasets sharing one truth, each with its own errors; --out is then a directory")
     s.add_argument("--nav", action="store_true", help="batch: both schemes' navigation in every member, and a summary")
@@ -200,6 +205,7 @@ def build_parser():
     s.add_argument("--workers", type=_workers, default=1,
                    help="physics processes, parallel in time (default 1; the stream is the same)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--compress", action="store_true", help=_COMPRESS)
     s.set_defaults(func=_cmd_run)
     s = sub.add_parser("compare", help="finished runs side by side: table and figures")
     s.add_argument("runs", nargs="+", help="run directories")

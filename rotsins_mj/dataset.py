@@ -45,20 +45,25 @@ from .layout import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields
 from .userror import UserError
 
 # Chunks of the pipeline's 4000 epochs, so that each streamed write completes chunks, and a chunk
-# cache (per array) of a few chunks that evicts completed ones first: the data are compressed as
-# they stream and little is left to compress at close (an interrupted run stops quickly).
+# cache (per array) of a few chunks that evicts completed ones first: with compression on, the
+# data are compressed as they stream and little is left at close (an interrupted run stops
+# quickly). Compression is off by default: the increments and noise are near-random doubles,
+# gzip level 1 saves about 40 % of the size and costs about half of the physics' own time
+# (scripts/bench_pipeline.py; measured in issue 8).
 _ROWS_PER_CHUNK = 4000
 _CACHE = {"rdcc_nbytes": 1 << 19, "rdcc_w0": 1.0}
 _TRUTH = {k[6:]: (shape or (0,))[0] for k, (_, shape, _) in LAYOUT.items() if k.startswith("truth/")}
 _PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
 
 
-def _create(group, name, n, width):
+def _create(group, name, n, width, compress):
     shape = (n,) if width == 0 else (n, width)
     chunks = (min(n, _ROWS_PER_CHUNK),) + shape[1:] if n else None
-    return group.create_dataset(name, shape=shape, dtype="f8", chunks=chunks,
-                                compression="gzip" if n else None, compression_opts=1 if n else None,
-                                shuffle=bool(n))
+    return group.create_dataset(name, shape=shape, dtype="f8", chunks=chunks, **_filters(n and compress))
+
+
+def _filters(compress):
+    return {"compression": "gzip", "compression_opts": 1, "shuffle": True} if compress else {}
 
 
 class DatasetWriter:
@@ -68,10 +73,11 @@ class DatasetWriter:
     the schemes' SchemeOutputs of the same chunk (``schemes`` names them). On an exception the
     temporary file is removed, or with ``keep_partial`` kept under its .part name (an interrupted
     run's data up to where it stopped). ``models`` are the run's pipeline.ErrorModels; ``attrs``
-    extra root attributes (a Monte Carlo member's provenance).
+    extra root attributes (a Monte Carlo member's provenance); ``compress`` stores the arrays
+    with gzip level 1 and byte shuffle (about 40 % smaller, several times slower to write).
     """
 
-    def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False, attrs=None):
+    def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False, attrs=None, compress=False):
         self.path = Path(path)
         self.tmp = self.path.with_name(self.path.name + ".part")
         self.sc = scenario
@@ -91,23 +97,24 @@ class DatasetWriter:
                        mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(models.resolved),
                        **(attrs or {}))
         f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
-                         chunks=(min(n + 1, _ROWS_PER_CHUNK),), compression="gzip", compression_opts=1)
+                         chunks=(min(n + 1, _ROWS_PER_CHUNK),), **_filters(compress))
         g = f.create_group("imu_ideal")
-        self.imu = {k: _create(g, k, n, 3) for k in ("dtheta", "dvel")}
+        self.imu = {k: _create(g, k, n, 3, compress) for k in ("dtheta", "dvel")}
         g = f.create_group("truth")
-        self.truth = {k: _create(g, k, n + 1, w) for k, w in _TRUTH.items()}
+        self.truth = {k: _create(g, k, n + 1, w, compress) for k, w in _TRUTH.items()}
         g = f.create_group("imu")
-        self.meas = {k: _create(g, k, n, 3) for k in ("dtheta", "dvel")}
-        self.encoder = _create(f.create_group("encoder"), "angle", n + 1, 0)
+        self.meas = {k: _create(g, k, n, 3, compress) for k in ("dtheta", "dvel")}
+        self.encoder = _create(f.create_group("encoder"), "angle", n + 1, 0, compress)
         e = f.create_group("errors")
-        self.realized = {k: _create(e, k, n, 3) for k in _PER_INTERVAL}
-        self.realized["encoder/error"] = _create(e, "encoder/error", n + 1, 0)
+        self.realized = {k: _create(e, k, n, 3, compress) for k in _PER_INTERVAL}
+        self.realized["encoder/error"] = _create(e, "encoder/error", n + 1, 0, compress)
         for k, v in models.sensors.per_run().items():
             e.create_dataset(k, data=v)
         self.nav = {}
         for name in schemes:
             g = f.create_group(f"nav/{name}")
-            self.nav[name] = {k: _create(g, k, n + 1, NAV_FIELDS[k][0][0]) for k in nav_fields(name)}
+            self.nav[name] = {k: _create(g, k, n + 1, NAV_FIELDS[k][0][0], compress)
+                             for k in nav_fields(name)}
             for k, ds in self.nav[name].items():
                 ds.attrs["units"] = NAV_FIELDS[k][1]
         for path, (_, _, units) in LAYOUT.items():

@@ -83,12 +83,13 @@ def _write_atomic(path, write):
     os.replace(tmp, path)
 
 
-def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers=1):
+def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers=1, compress=False):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``dataset`` False skips run.h5 (sweeps); ``workers`` > 1 runs the physics parallel
-    in time on that many processes (the same stream). On any exception, KeyboardInterrupt
+    in time on that many processes (the same stream); ``compress`` stores run.h5 with gzip. On
+    any exception, KeyboardInterrupt
     included, the directory keeps INCOMPLETE and what was written.
     """
     if ideal:
@@ -100,7 +101,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers
     nav = Navigation(scenario, SCHEMES)
     tracks = {name: Track(scenario.imu_rate, every=scenario.imu_rate) for name in SCHEMES}
     motion = _Motion(scenario)
-    writer = (DatasetWriter(out / "run.h5", scenario, seed, models, SCHEMES, keep_partial=True)
+    writer = (DatasetWriter(out / "run.h5", scenario, seed, models, SCHEMES, keep_partial=True, compress=compress)
               if dataset else None)
     t0, done = time.perf_counter(), 0.0
     try:

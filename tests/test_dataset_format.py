@@ -70,7 +70,7 @@ def test_round_trip_to_the_bit(written):
             assert v.shape == f[k].shape, k
             np.testing.assert_array_equal(_bits(views[k][:]), _bits(v), err_msg=k)
             np.testing.assert_array_equal(_bits(f[k][:]), _bits(v), err_msg=k)
-            assert f[k].dtype == np.float64 and f[k].compression == "gzip" and f[k].chunks
+            assert f[k].dtype == np.float64 and f[k].chunks
         for k, v in models.sensors.per_run().items():
             np.testing.assert_array_equal(_bits(f["errors/" + k][:]), _bits(v), err_msg=k)
         # time is the integer epoch index over the rate, in float64, exactly
