@@ -11,10 +11,9 @@
 """
 
 import numpy as np
-from scipy.signal import lfilter
 
 from . import units
-from .noise import GaussMarkov, Stream
+from .noise import GaussMarkov, Stream, first_order
 from .rotations import quat_mul, rotvec_to_quat
 
 
@@ -38,9 +37,8 @@ class TurntableDrive:
         if not self.active:
             return np.zeros(n), np.zeros(n)
         noise = self.gm.next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref) / self.scheme_rate, 1.0)
-        a = 1.0 - self.dt / self.hold
-        angle, zf = lfilter([0.0, self.dt], [1.0, -a], noise, zi=self.angle)
-        self.angle = zf
+        angle, self.angle = first_order(self.dt * noise[:, None], 1.0 - self.dt / self.hold, self.angle)
+        angle = angle[:, 0]
         return angle, noise - angle / self.hold
 
 

@@ -20,7 +20,6 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from . import units
 from .noise import GaussMarkov, RandomWalk, Stream
@@ -198,6 +197,7 @@ class Encoder:
         a = np.concatenate([self.history, angle])
         self.history = a[-keep:]
         if self.lag > 0:
+            from scipy.interpolate import CubicSpline     # here, not at the top: 0.5 s of start-up
             x = np.arange(len(a), dtype=float)
             lagged = CubicSpline(x, a)(x[keep:] - self.lag)
         else:

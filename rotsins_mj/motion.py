@@ -5,21 +5,21 @@ servos of the MJCF model track them. Being functions of time only (no state), th
 evaluated for any chunk of the run in any order.
 """
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
+@numba.njit(cache=True, inline="always")
 def smoothstep(t, duration):
-    """Quintic ramp 0 -> 1 over [0, duration] and its derivative (1/s): zero slope and curvature
-    at both ends, so a profile multiplied by it starts without kicking the servos."""
+    """Quintic ramp 0 -> 1 over [0, duration] and its derivative (1/s) at time t (s): zero slope
+    and curvature at both ends, so a profile multiplied by it starts without kicking the servos."""
     if duration <= 0.0:
-        one = np.ones_like(t)
-        return one, np.zeros_like(t)
-    s = np.clip(t / duration, 0.0, 1.0)
-    w = s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
-    dw = 30.0 * s * s * (1.0 - s) ** 2 / duration
-    return w, dw
+        return 1.0, 0.0
+    s = min(max(t / duration, 0.0), 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2 / duration
 
 
 @dataclass(frozen=True)
@@ -38,17 +38,32 @@ class SwingProfile:
     components: tuple[Sinusoid, ...] = ()
     ramp: float = 0.0
 
+    def __post_init__(self):
+        c = self.components
+        object.__setattr__(self, "_table", np.array([[x.amplitude, 2.0 * np.pi / x.period, x.phase] for x in c],
+                                                    dtype=float).reshape(len(c), 3))
+
     def __call__(self, t):
         """Reference (angle, rate) at times t (s)."""
         t = np.asarray(t, float)
-        s = np.zeros_like(t)
-        ds = np.zeros_like(t)
-        for c in self.components:
-            w = 2.0 * np.pi / c.period
-            s += c.amplitude * np.sin(w * t + c.phase)
-            ds += c.amplitude * w * np.cos(w * t + c.phase)
-        r, dr = smoothstep(t, self.ramp)
-        return r * s, dr * s + r * ds
+        angle, rate = np.empty_like(t), np.empty_like(t)
+        _swing(t.ravel(), self._table, self.ramp, angle.reshape(-1), rate.reshape(-1))
+        return angle, rate
+
+
+@numba.njit(cache=True)
+def _swing(t, table, ramp, angle, rate):
+    """angle = r(t) sum A sin(w t + phase) with the start ramp r, rate its time derivative; table
+    rows (A, w, phase). Compiled: the physics evaluates it at every step, and numpy's separate
+    sine, cosine and ramp passes cost 3x more."""
+    for i in range(t.shape[0]):
+        s = ds = 0.0
+        for c in range(table.shape[0]):
+            x = table[c, 1] * t[i] + table[c, 2]
+            s += table[c, 0] * math.sin(x)
+            ds += table[c, 0] * table[c, 1] * math.cos(x)
+        r, dr = smoothstep(t[i], ramp)
+        angle[i], rate[i] = r * s, dr * s + r * ds
 
 
 def _move(tau, distance, rate, accel):

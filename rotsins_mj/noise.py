@@ -8,8 +8,8 @@ only, not of the chunking or of the order of calls: samples are generated in fix
 
 import zlib
 
+import numba
 import numpy as np
-from scipy.signal import lfilter
 
 BLOCK = 1 << 16
 
@@ -57,9 +57,7 @@ class GaussMarkov:
         if self.x is None:
             self.x = self.sigma * self.stream.normal(0, 1)[0]
         drive = self.sigma * np.sqrt(1.0 - self.a**2) * w
-        # y_k = a y_{k-1} + drive_{k-1}, y_0 = the carried state; zf is the state at i0 + n
-        y, zf = lfilter([0.0, 1.0], [1.0, -self.a], drive, axis=0, zi=self.x[None, :])
-        self.x = zf[0]
+        y, self.x = first_order(drive, self.a, self.x)
         return y
 
 
@@ -76,3 +74,16 @@ class RandomWalk:
         y = self.x + np.concatenate([np.zeros((1, inc.shape[1])), np.cumsum(inc[:-1], axis=0)])
         self.x = y[-1] + inc[-1]
         return y
+
+
+@numba.njit(cache=True)
+def first_order(x, a, y0):
+    """The recursion y_0 = y0, y_k = a y_{k-1} + x_{k-1} over the rows of x (n, dim): returns y
+    (n, dim) and the state after the last row, a y_{n-1} + x_{n-1} (the next call's y0)."""
+    y = np.empty_like(x)
+    state = y0.copy()
+    for k in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            y[k, j] = state[j]
+            state[j] = a * state[j] + x[k, j]
+    return y, state
