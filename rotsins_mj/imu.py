@@ -124,7 +124,7 @@ class IdealImu:
 
 
 @numba.njit(cache=True)
-def _increments(y, m, dt, k0, sub, nodes, kind, vec, rot, adr, ref, w_ie, g0, G, dtheta, dvel):
+def _increments(y, m, dt, k0, sub, nodes, kind, vec, rot, adr, ref, axis, w_ie, g0, G, dtheta, dvel):
     """dtheta, dvel (n, 3) over IMU intervals of ``sub`` steps from knot k0 of the spline (y, m),
     Gauss-Legendre ``nodes`` (offsets in s, equal weights) in each step; see the module
     docstring. Returns the largest distance (m) of the site from the origin at the nodes."""
@@ -141,7 +141,7 @@ def _increments(y, m, dt, k0, sub, nodes, kind, vec, rot, adr, ref, w_ie, g0, G,
             k = k0 + i * sub + s
             for j in range(nodes.shape[0]):
                 spline.evaluate(y, m, dt, k, nodes[j], q, qd, qdd)
-                motion(kind, vec, rot, adr, ref, q, qd, qdd, R, st)
+                motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st)
                 p0, p1, p2, v0, v1, v2, a0, a1, a2, w0, w1, w2 = st[0], st[1], st[2], st[3], st[4], st[5], \
                     st[6], st[7], st[8], st[9], st[10], st[11]
                 far = max(far, p0 * p0 + p1 * p1 + p2 * p2)
@@ -162,7 +162,7 @@ def _increments(y, m, dt, k0, sub, nodes, kind, vec, rot, adr, ref, w_ie, g0, G,
 
 
 @numba.njit(cache=True)
-def _knot_poses(y, m, dt, knots, kind, vec, rot, adr, ref, kind_b, vec_b, rot_b, adr_b, ref_b, R, Rb, pv):
+def _knot_poses(y, m, dt, knots, kind, vec, rot, adr, ref, axis, kind_b, vec_b, rot_b, adr_b, ref_b, axis_b, R, Rb, pv):
     """At the given knots of the spline (y, m): the site's R_ws (n, 3, 3), position and velocity
     pv (n, 6) in w, and the vehicle body's R_wb."""
     nq = y.shape[1]
@@ -170,6 +170,6 @@ def _knot_poses(y, m, dt, knots, kind, vec, rot, adr, ref, kind_b, vec_b, rot_b,
     st = np.empty(15)
     for t in range(knots.shape[0]):
         spline.evaluate(y, m, dt, knots[t], 0.0, q, qd, qdd)
-        motion(kind, vec, rot, adr, ref, q, qd, qdd, R[t], st)
+        motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R[t], st)
         pv[t, :] = st[:6]
-        motion(kind_b, vec_b, rot_b, adr_b, ref_b, q, qd, qdd, Rb[t], st)
+        motion(kind_b, vec_b, rot_b, adr_b, ref_b, axis_b, q, qd, qdd, Rb[t], st)

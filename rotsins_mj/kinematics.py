@@ -35,8 +35,9 @@ class Chain:
     Only hinge and slide joints are supported (the swing table, mount and turntable are made of
     them): every joint coordinate is a scalar, so the chain is driven by qpos and its derivatives
     directly. Arrays: ``kind`` (n_ops,), ``vec`` (n_ops, 3) offset (m) or joint axis, ``rot``
-    (n_ops, 3, 3) the fixed rotation of an offset, ``adr`` the joint's qpos address and ``ref``
-    its qpos0 (the angle or length at which the body sits at its MJCF pose).
+    (n_ops, 3, 3) the fixed rotation of an offset, ``adr`` the joint's qpos address, ``ref``
+    its qpos0 (the angle or length at which the body sits at its MJCF pose), and ``axis`` 0, 1, 2
+    for a joint along that body axis (the common case, taken by a shorter path) or -1.
     """
 
     def __init__(self, model, body, site=None):
@@ -65,11 +66,12 @@ class Chain:
         self.rot = np.array([o[2] for o in ops], dtype=float)
         self.adr = np.array([o[3] for o in ops], dtype=np.int64)
         self.ref = np.array([o[4] for o in ops], dtype=float)
+        self.axis = np.array([_coordinate_axis(o[1]) if o[0] in (HINGE, SLIDE) else -1 for o in ops], dtype=np.int64)
 
     @property
     def table(self):
         """The op table as the tuple the compiled kernels take."""
-        return self.kind, self.vec, self.rot, self.adr, self.ref
+        return self.kind, self.vec, self.rot, self.adr, self.ref, self.axis
 
     def motion(self, q, qd=None, qdd=None):
         """State of the chain's end frame for joint positions q (N, nq), velocities qd and
@@ -82,6 +84,12 @@ class Chain:
         out = np.empty((n, 15))
         _motion_many(*self.table, q, qd, qdd, R, out)
         return (R, *np.moveaxis(out.reshape(n, 5, 3), 1, 0))
+
+
+def _coordinate_axis(u):
+    """k if the unit vector u is the k-th coordinate axis exactly, else -1."""
+    hits = np.flatnonzero(u == 1.0)
+    return int(hits[0]) if len(hits) == 1 and np.count_nonzero(u) == 1 else -1
 
 
 def _merged(ops):
@@ -126,16 +134,41 @@ def _turn(e0, e1, e2, s, c, r0, r1, r2):
 
 
 @numba.njit(cache=True, inline="always")
-def motion(kind, vec, rot, adr, ref, q, qd, qdd, R, out):
+def _pair(s, c, a0, a1, a2, b0, b1, b2):
+    """Two columns (a, b) of R turned about the third, body axis: a c + b s, b c - a s."""
+    return a0 * c + b0 * s, a1 * c + b1 * s, a2 * c + b2 * s, b0 * c - a0 * s, b1 * c - a1 * s, b2 * c - a2 * s
+
+
+@numba.njit(cache=True, inline="always")
+def _sincos(x):
+    """sin x, cos x; below 1e-3 rad (the mount's angles) by their series, exact to rounding (the
+    first term left out is under 1e-27 of the result)."""
+    if abs(x) < 1e-3:
+        x2 = x * x
+        return x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))), \
+            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0))
+    return math.sin(x), math.cos(x)
+
+
+@numba.njit(cache=True, inline="always")
+def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out):
     """End-frame state for one time point (see module docstring): R (3, 3) = R_wx, and out (15,)
-    = p, v, a, w, al. Scalar code, kept in registers: nothing is allocated or aliased per op."""
+    = p, v, a, w, al. Scalar code: nothing is allocated or aliased per op."""
     R00, R01, R02, R10, R11, R12, R20, R21, R22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
     p0 = p1 = p2 = v0 = v1 = v2 = a0 = a1 = a2 = w0 = w1 = w2 = l0 = l1 = l2 = 0.0
     for o in range(kind.shape[0]):
-        u0, u1, u2 = vec[o, 0], vec[o, 1], vec[o, 2]
-        e0 = R00 * u0 + R01 * u1 + R02 * u2          # R u: the offset or the axis in w
-        e1 = R10 * u0 + R11 * u1 + R12 * u2
-        e2 = R20 * u0 + R21 * u1 + R22 * u2
+        ax = axis[o]
+        if ax == 0:                                    # e = R u: the offset or the axis in w
+            e0, e1, e2 = R00, R10, R20
+        elif ax == 1:
+            e0, e1, e2 = R01, R11, R21
+        elif ax == 2:
+            e0, e1, e2 = R02, R12, R22
+        else:
+            u0, u1, u2 = vec[o, 0], vec[o, 1], vec[o, 2]
+            e0 = R00 * u0 + R01 * u1 + R02 * u2
+            e1 = R10 * u0 + R11 * u1 + R12 * u2
+            e2 = R20 * u0 + R21 * u1 + R22 * u2
         op = kind[o]
         if op == OFFSET or op == FIXED:
             p0, p1, p2, v0, v1, v2, a0, a1, a2 = _carry(e0, e1, e2, w0, w1, w2, l0, l1, l2,
@@ -159,10 +192,17 @@ def motion(kind, vec, rot, adr, ref, q, qd, qdd, R, out):
             a1 += 2.0 * x1 * (w2 * e0 - w0 * e2) + e1 * x2
             a2 += 2.0 * x1 * (w0 * e1 - w1 * e0) + e2 * x2
             continue
-        s, c = math.sin(x), math.cos(x)                # hinge: every column of R turns about e
-        R00, R10, R20 = _turn(e0, e1, e2, s, c, R00, R10, R20)
-        R01, R11, R21 = _turn(e0, e1, e2, s, c, R01, R11, R21)
-        R02, R12, R22 = _turn(e0, e1, e2, s, c, R02, R12, R22)
+        s, c = _sincos(x)                              # hinge: R <- R Rot(u, x) = Rot(e, x) R
+        if ax == 0:
+            R01, R11, R21, R02, R12, R22 = _pair(s, c, R01, R11, R21, R02, R12, R22)
+        elif ax == 1:
+            R02, R12, R22, R00, R10, R20 = _pair(s, c, R02, R12, R22, R00, R10, R20)
+        elif ax == 2:
+            R00, R10, R20, R01, R11, R21 = _pair(s, c, R00, R10, R20, R01, R11, R21)
+        else:
+            R00, R10, R20 = _turn(e0, e1, e2, s, c, R00, R10, R20)
+            R01, R11, R21 = _turn(e0, e1, e2, s, c, R01, R11, R21)
+            R02, R12, R22 = _turn(e0, e1, e2, s, c, R02, R12, R22)
         l0 += x1 * (w1 * e2 - w2 * e1) + e0 * x2
         l1 += x1 * (w2 * e0 - w0 * e2) + e1 * x2
         l2 += x1 * (w0 * e1 - w1 * e0) + e2 * x2
@@ -174,6 +214,6 @@ def motion(kind, vec, rot, adr, ref, q, qd, qdd, R, out):
 
 
 @numba.njit(cache=True)
-def _motion_many(kind, vec, rot, adr, ref, q, qd, qdd, R, out):
+def _motion_many(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out):
     for t in range(q.shape[0]):
-        motion(kind, vec, rot, adr, ref, q[t], qd[t], qdd[t], R[t], out[t])
+        motion(kind, vec, rot, adr, ref, axis, q[t], qd[t], qdd[t], R[t], out[t])

@@ -79,6 +79,21 @@ def test_round_trip_to_the_bit(written):
         assert np.abs(got["imu/dtheta"] - got["imu_ideal/dtheta"]).max() > 0
 
 
+def test_compressed_file_holds_the_same_bits(written, tmp_path):
+    """--compress changes the storage only: gzip on every row array, the same values."""
+    path = written[0]
+    sc = scenario.load("static-reversal", hours=0.02)
+    models = error_models(sc, 11)                      # fresh: the streams carry state
+    comp = tmp_path / "c.h5"
+    with DatasetWriter(comp, sc, 11, models, compress=True) as w:
+        for c in measured_stream(sc, models):
+            w.write(c)
+    with h5py.File(path) as f, h5py.File(comp) as g:
+        for k in ("imu/dtheta", "truth/q_ns", "errors/gyro/white", "encoder/angle", "time"):
+            assert f[k].compression is None and g[k].compression == "gzip", k
+            np.testing.assert_array_equal(_bits(f[k][:]), _bits(g[k][:]), err_msg=k)
+
+
 def test_ideal_chunks_replay_the_stream(written):
     path, got, _ = written
     with dataset.open(path) as ds:

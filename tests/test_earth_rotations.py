@@ -52,3 +52,21 @@ def test_quaternion_dcm_euler_identities():
     np.testing.assert_allclose(rot.dcm_to_euler(rot.euler_to_dcm(r, p, y)), (r, p, y), atol=1e-15)
     # the gimbal order: a pure yaw of +10 deg (counter-clockwise) is a heading of 350 deg
     np.testing.assert_allclose(rot.heading(np.deg2rad(10.0)), np.deg2rad(350.0))
+
+
+def test_linear_gravity_about_the_origin():
+    """The ideal IMU's gravity, g0 + G p, against the exact field: the remainder is second order,
+    7e-13 |p|^2 m/s^2 (the normal gravity's height term and the turn of the vertical), so under
+    1e-12 at 1 m and 1e-8 at the 100 m the IMU allows (imu.MAX_EXCURSION)."""
+    from rotsins_mj.imu import MAX_EXCURSION
+    lt = earth.LocalTangent(0.5, 1.9, 10.0)
+    g0, G = lt.gravity_linear()
+    np.testing.assert_allclose(g0, [0.0, 0.0, -earth.gravity(0.5, 10.0)], atol=1e-15)
+    free_air = (earth.gravity(0.5, 11.0) - earth.gravity(0.5, 9.0)) / 2.0      # d|g|/dh < 0
+    np.testing.assert_allclose(G[2, 2], -free_air, rtol=1e-6)                   # g_z = -|g|
+    rng = np.random.default_rng(4)
+    for r, bound in ((1.0, 1e-12), (MAX_EXCURSION, 1e-8)):
+        u = rng.normal(size=(200, 3))
+        p = r * u / np.linalg.norm(u, axis=1)[:, None]
+        rem = np.abs(lt.gravity_w(p) - (g0 + p @ G.T)).max()
+        assert 0.2 * bound < rem < bound, (r, rem)

@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 
 from rotsins_mj.kinematics import Chain
+from rotsins_mj.model import DEFAULT_MODEL, load_rig
 
 
 def _chain(rig):
@@ -49,3 +50,29 @@ def test_velocity_matches_mujoco_and_acceleration_matches_difference(rig):
     _, _, vm, _, wm, _ = state(0.3 - h)
     np.testing.assert_allclose((vp - vm) / (2 * h), acc, atol=1e-8)
     np.testing.assert_allclose((wp - wm) / (2 * h), al, atol=1e-8)
+
+
+def test_oblique_axes_and_anchors_match_mujoco():
+    """The general path (an axis that is not a body axis, a hinge anchored off the body origin)
+    against MuJoCo: poses by mj_kinematics, velocities by mj_objectVelocity, to rounding."""
+    rig = load_rig(DEFAULT_MODEL)                      # its own copy: the model is changed here
+    m = rig.model
+    rng = np.random.default_rng(3)
+    for j in range(m.njnt):
+        axis = rng.normal(size=3)
+        m.jnt_axis[j] = axis / np.linalg.norm(axis)
+        m.jnt_pos[j] = rng.normal(size=3) * 0.05
+    ch = _chain(rig)
+    assert (ch.axis == -1).all()
+    d = mujoco.MjData(m)
+    q, qd = rng.normal(size=(2, 5, m.nq)) * 0.5
+    R, p, v, _, w, _ = ch.motion(q, qd)
+    for i in range(len(q)):
+        d.qpos[:], d.qvel[:] = q[i], qd[i]
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(R[i], d.site_xmat[rig.site_imu].reshape(3, 3), atol=1e-14)
+        np.testing.assert_allclose(p[i], d.site_xpos[rig.site_imu], atol=1e-14)
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, rig.site_imu, vel, 0)   # world frame
+        np.testing.assert_allclose(w[i], vel[:3], atol=1e-13)
+        np.testing.assert_allclose(v[i], vel[3:], atol=1e-13)
