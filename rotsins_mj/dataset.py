@@ -37,6 +37,7 @@ from pathlib import Path
 
 import h5py
 import mujoco
+from h5py import h5s
 import numpy as np
 import tomli_w
 
@@ -60,6 +61,15 @@ def _create(group, name, n, width, compress):
     shape = (n,) if width == 0 else (n, width)
     chunks = (min(n, _ROWS_PER_CHUNK),) + shape[1:] if n else None
     return group.create_dataset(name, shape=shape, dtype="f8", chunks=chunks, **_filters(n and compress))
+
+
+def _put(ds, start, rows):
+    """ds[start:start + len(rows)] = rows through HDF5's own call: h5py's slicing costs about
+    100 us per write, four times the low-level call, and a run makes dozens per chunk."""
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    fspace = ds.id.get_space()
+    fspace.select_hyperslab((start,) + (0,) * (rows.ndim - 1), rows.shape)
+    ds.id.write(h5s.create_simple(rows.shape), fspace, rows)
 
 
 def _filters(compress):
@@ -122,23 +132,21 @@ class DatasetWriter:
 
     def write(self, chunk):
         ideal, tr = chunk.ideal.imu, chunk.ideal.truth
-        i, n = ideal.i0, len(ideal)
+        i = ideal.i0
         for k in ("dtheta", "dvel"):
-            self.imu[k][i:i + n] = getattr(ideal, k)
-            self.meas[k][i:i + n] = getattr(chunk.imu, k)
-        rows = slice(tr.i0, tr.i0 + len(tr))
+            _put(self.imu[k], i, getattr(ideal, k))
+            _put(self.meas[k], i, getattr(chunk.imu, k))
         for k, ds in self.truth.items():
-            ds[rows] = getattr(tr, k)
-        self.encoder[rows] = chunk.encoder
+            _put(ds, tr.i0, getattr(tr, k))
+        _put(self.encoder, tr.i0, chunk.encoder)
         for k, ds in self.realized.items():
-            ds[rows if k.startswith("encoder") else slice(i, i + n)] = chunk.realized[k]
+            _put(ds, tr.i0 if k.startswith("encoder") else i, chunk.realized[k])
 
     def write_nav(self, outs):
         """Write one chunk's {scheme: SchemeOutput}."""
         for name, o in outs.items():
-            rows = slice(o.i0, o.i0 + len(o))
             for k, ds in self.nav[name].items():
-                ds[rows] = getattr(o, k)
+                _put(ds, o.i0, getattr(o, k))
 
     def __enter__(self):
         return self

@@ -4,10 +4,13 @@ The one Earth model of the package: the truth (ideal IMU) and every navigation s
 functions, so a mismatch of constants can never appear as a tilt.
 
 Frames: e = ECEF (WGS-84), n = local-level East-North-Up at a geodetic position (lat, lon, h).
-Angles in rad, lengths in m. Functions accept scalars or arrays (broadcasting over leading axes).
+Angles in rad, lengths in m. Functions accept scalars or arrays (broadcasting over leading axes);
+those marked ``register_jitable`` are also compiled into numba kernels (the ideal IMU's truth),
+the same source for both.
 """
 
 import numpy as np
+from numba.extending import register_jitable
 
 A = 6378137.0                    #: semi-major axis, m
 F = 1.0 / 298.257223563          #: flattening
@@ -21,6 +24,7 @@ _K_SOMIGLIANA = B * GAMMA_P / (A * GAMMA_E) - 1.0
 _M = OMEGA_IE**2 * A**2 * B / GM
 
 
+@register_jitable
 def radii(lat):
     """Meridian radius R_M and prime-vertical radius R_N (m) at geodetic latitude ``lat``."""
     s2 = np.sin(lat) ** 2
@@ -47,14 +51,17 @@ def omega_ie_n(lat):
     return np.stack([np.zeros_like(lat), OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)], axis=-1)
 
 
-def C_en(lat, lon):
-    """C_en: DCM taking ENU vectors at (lat, lon) to ECEF, shape (..., 3, 3); columns E, N, U."""
+@register_jitable
+def enu_axes(lat, lon):
+    """The East, North and Up unit vectors at (lat, lon) in ECEF, as three 3-tuples."""
     sl, cl = np.sin(lat), np.cos(lat)
     so, co = np.sin(lon), np.cos(lon)
-    east = np.stack([-so, co, np.zeros_like(so)], axis=-1)
-    north = np.stack([-sl * co, -sl * so, cl], axis=-1)
-    up = np.stack([cl * co, cl * so, sl], axis=-1)
-    return np.stack([east, north, up], axis=-1)
+    return (-so, co, 0.0 * so), (-sl * co, -sl * so, cl), (cl * co, cl * so, sl)
+
+
+def C_en(lat, lon):
+    """C_en: DCM taking ENU vectors at (lat, lon) to ECEF, shape (..., 3, 3); columns E, N, U."""
+    return np.stack([np.stack(axis, axis=-1) for axis in enu_axes(lat, lon)], axis=-1)
 
 
 def lla_to_ecef(lat, lon, h):
@@ -66,6 +73,7 @@ def lla_to_ecef(lat, lon, h):
                      (r_n * (1.0 - E2) + h) * np.sin(lat)], axis=-1)
 
 
+@register_jitable
 def ecef_to_lla(r):
     """ECEF (m), shape (..., 3) -> (lat, lon, h) in rad, rad, m.
 

@@ -31,9 +31,9 @@ import numba
 import numpy as np
 
 from . import spline
-from .earth import LocalTangent
+from .earth import LocalTangent, ecef_to_lla, enu_axes
 from .kinematics import Chain, motion
-from .rotations import dcm_to_quat
+from .rotations import quat_of_dcm
 from .stream import IdealChunk, Increments, Truth
 
 MARGIN = 64
@@ -101,21 +101,12 @@ class IdealImu:
 
     def _truth(self, i0, y, m, knots, drive):
         n = len(knots)
-        R, Rb, pv = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 6))
-        _knot_poses(y, m, self.dt, knots, *self.imu_chain.table, *self.vehicle_chain.table, R, Rb, pv)
-        lat, lon, h = self.earth.lla(pv[:, :3])
-        C_nw = self.earth.C_nw(lat, lon)
+        q_ns, q_nb, vel, lla = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3))
+        _knot_truth(y, m, self.dt, knots, *self.imu_chain.table, *self.vehicle_chain.table,
+                    self.earth.r0, self.earth.C_ew, q_ns, q_nb, vel, lla)
         qk = y[knots]
-        return Truth(
-            i0=i0,
-            q_ns=dcm_to_quat(C_nw @ R),
-            q_nb=dcm_to_quat(C_nw @ Rb),
-            vel_enu=(C_nw @ pv[:, 3:, None])[..., 0],
-            lla=np.stack([lat, lon, h], axis=-1),
-            turntable_angle=qk[:, self.rig.qadr_turntable].copy(),
-            mount=self._mount(qk),
-            drive=drive,
-        )
+        return Truth(i0=i0, q_ns=q_ns, q_nb=q_nb, vel_enu=vel, lla=lla,
+                     turntable_angle=qk[:, self.rig.qadr_turntable].copy(), mount=self._mount(qk), drive=drive)
 
     def _mount(self, qpos):
         if len(self.rig.qadr_mount) == 0:                    # rigid mount
@@ -162,14 +153,32 @@ def _increments(y, m, dt, k0, sub, nodes, kind, vec, rot, adr, ref, axis, w_ie, 
 
 
 @numba.njit(cache=True)
-def _knot_poses(y, m, dt, knots, kind, vec, rot, adr, ref, axis, kind_b, vec_b, rot_b, adr_b, ref_b, axis_b, R, Rb, pv):
-    """At the given knots of the spline (y, m): the site's R_ws (n, 3, 3), position and velocity
-    pv (n, 6) in w, and the vehicle body's R_wb."""
+def _knot_truth(y, m, dt, knots, kind, vec, rot, adr, ref, axis, kind_b, vec_b, rot_b, adr_b, ref_b, axis_b,
+                r0, C_ew, q_ns, q_nb, vel, lla):
+    """The truth at the given knots of the spline (y, m): attitudes q_ns, q_nb (w-first), ENU
+    velocity and geodetic position of the IMU site, with n the local level at the site (the
+    Earth functions of rotsins_mj.earth, compiled)."""
     nq = y.shape[1]
     q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
     st = np.empty(15)
+    R, Rb, C_nw, C = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    r = np.empty(3)
     for t in range(knots.shape[0]):
         spline.evaluate(y, m, dt, knots[t], 0.0, q, qd, qdd)
-        motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R[t], st)
-        pv[t, :] = st[:6]
-        motion(kind_b, vec_b, rot_b, adr_b, ref_b, axis_b, q, qd, qdd, Rb[t], st)
+        motion(kind_b, vec_b, rot_b, adr_b, ref_b, axis_b, q, qd, qdd, Rb, st)
+        motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st)
+        for i in range(3):
+            r[i] = r0[i] + C_ew[i, 0] * st[0] + C_ew[i, 1] * st[1] + C_ew[i, 2] * st[2]
+        lat, lon, h = ecef_to_lla(r)
+        lla[t, 0], lla[t, 1], lla[t, 2] = lat, lon, h
+        east, north, up = enu_axes(lat, lon)
+        for i, axis_e in enumerate((east, north, up)):       # C_nw = C_ne C_ew
+            for j in range(3):
+                C_nw[i, j] = axis_e[0] * C_ew[0, j] + axis_e[1] * C_ew[1, j] + axis_e[2] * C_ew[2, j]
+        for i in range(3):
+            vel[t, i] = C_nw[i, 0] * st[3] + C_nw[i, 1] * st[4] + C_nw[i, 2] * st[5]
+        for out, Rx in ((q_ns, R), (q_nb, Rb)):
+            for i in range(3):
+                for j in range(3):
+                    C[i, j] = C_nw[i, 0] * Rx[0, j] + C_nw[i, 1] * Rx[1, j] + C_nw[i, 2] * Rx[2, j]
+            out[t, 0], out[t, 1], out[t, 2], out[t, 3] = quat_of_dcm(C)

@@ -9,6 +9,7 @@ about y (right wing down positive), yaw about z (counter-clockwise from north se
 heading = -yaw, clockwise from north, in [0, 2pi).
 """
 
+import numba
 import numpy as np
 
 
@@ -53,27 +54,43 @@ def quat_to_dcm(q):
 
 
 def dcm_to_quat(C):
-    """DCM C_ab -> unit quaternion q_ab with w >= 0 (Shepperd's method, branch per element)."""
+    """DCM C_ab -> unit quaternion q_ab with w >= 0 (Shepperd's method, see :func:`quat_of_dcm`)."""
     C = np.asarray(C, float)
-    tr = np.trace(C, axis1=-2, axis2=-1)
-    cand = np.stack([tr, C[..., 0, 0], C[..., 1, 1], C[..., 2, 2]], -1)
-    i = np.argmax(cand, axis=-1)
-    q = np.empty(C.shape[:-2] + (4,))
-    c00, c11, c22 = C[..., 0, 0], C[..., 1, 1], C[..., 2, 2]
-    d21, d02, d10 = C[..., 2, 1] - C[..., 1, 2], C[..., 0, 2] - C[..., 2, 0], C[..., 1, 0] - C[..., 0, 1]
-    s21, s02, s10 = C[..., 2, 1] + C[..., 1, 2], C[..., 0, 2] + C[..., 2, 0], C[..., 1, 0] + C[..., 0, 1]
-    branches = [
-        (1 + tr, d21, d02, d10),
-        (d21, 1 + c00 - c11 - c22, s10, s02),
-        (d02, s10, 1 - c00 + c11 - c22, s21),
-        (d10, s02, s21, 1 - c00 - c11 + c22),
-    ]
-    for k, comps in enumerate(branches):
-        m = i == k
-        if np.any(m):
-            v = np.stack([np.broadcast_to(c, tr.shape)[m] for c in comps], -1)
-            q[m] = v / (2.0 * np.sqrt(v[..., k : k + 1]))
-    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    flat = np.ascontiguousarray(C.reshape(-1, 3, 3))
+    q = np.empty((len(flat), 4))
+    _dcm_to_quat_many(flat, q)
+    return q.reshape(C.shape[:-2] + (4,))
+
+
+@numba.njit(cache=True)
+def _dcm_to_quat_many(C, q):
+    for i in range(C.shape[0]):
+        q[i, 0], q[i, 1], q[i, 2], q[i, 3] = quat_of_dcm(C[i])
+
+
+@numba.njit(cache=True, inline="always")
+def quat_of_dcm(C):
+    """One DCM (3, 3) -> (w, x, y, z) with w >= 0: Shepperd's method, from the largest of the
+    trace and the diagonal, so no division is by a small number."""
+    tr = C[0, 0] + C[1, 1] + C[2, 2]
+    d21, d02, d10 = C[2, 1] - C[1, 2], C[0, 2] - C[2, 0], C[1, 0] - C[0, 1]
+    s21, s02, s10 = C[2, 1] + C[1, 2], C[0, 2] + C[2, 0], C[1, 0] + C[0, 1]
+    if tr >= C[0, 0] and tr >= C[1, 1] and tr >= C[2, 2]:
+        w, x, y, z = 1.0 + tr, d21, d02, d10
+        k = w
+    elif C[0, 0] >= C[1, 1] and C[0, 0] >= C[2, 2]:
+        w, x, y, z = d21, 1.0 + C[0, 0] - C[1, 1] - C[2, 2], s10, s02
+        k = x
+    elif C[1, 1] >= C[2, 2]:
+        w, x, y, z = d02, s10, 1.0 - C[0, 0] + C[1, 1] - C[2, 2], s21
+        k = y
+    else:
+        w, x, y, z = d10, s02, s21, 1.0 - C[0, 0] - C[1, 1] + C[2, 2]
+        k = z
+    f = 0.5 / np.sqrt(k)
+    if w < 0.0:
+        f = -f
+    return w * f, x * f, y * f, z * f
 
 
 def rotvec_to_quat(phi):
