@@ -7,21 +7,39 @@ of the step index. So a segment started a warm-up early from the references of t
 segments, taken in order, are the sequential stream (tests/test_parallel.py shows it including
 the rate noise).
 
-Segments go to a process pool; the stream yields them in order, with at most ``workers``
+Each segment also returns its joint positions on the MARGIN knots either side of its start and
+of its end; consecutive segments share those knots, and they must agree to CONVERGED. If they do
+not (a warm-up that did not converge: a model with slow or undamped modes), the stream says so
+on stderr and simulates the rest sequentially from the run's start, yielding from where the
+segments stopped: the same stream, at sequential speed.
+
+Segments go to a process pool; the stream yields them in order, with at most ``workers + 1``
 segments in flight, so memory stays bounded by a few segments whatever the run's length.
 """
 
 import multiprocessing
+import sys
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 
+import numpy as np
+
+from . import physics
+from .imu import MARGIN, IdealImu
 from .pipeline import CHUNK_EPOCHS, error_models, ideal_stream, progress_bar
 from .scenario import from_dict
 
-SEGMENT_S = 1800.0          # simulated seconds per segment: a warm-up of 30 s costs 1.7 %
+SEGMENT_S = (300.0, 1800.0)     # simulated seconds per segment: the 10 s warm-up costs 3.3-0.6 %
+PER_WORKER = 4                  # segments per worker at least, so that the last ones overlap the navigation
+CONVERGED = 1e-14               # rad or m: shared knots of two segments agree to this (rounding is 1e-16)
 
 
-def segments(scenario, segment_s=SEGMENT_S, chunk=CHUNK_EPOCHS):
+def segment_length(scenario, workers):
+    """Seconds per segment: a PER_WORKER-th of each worker's share, within SEGMENT_S."""
+    return min(max(scenario.duration / (PER_WORKER * workers), SEGMENT_S[0]), SEGMENT_S[1])
+
+
+def segments(scenario, segment_s, chunk=CHUNK_EPOCHS):
     """IMU epoch ranges [(start, stop), ...] covering the run, cut at whole chunks so that the
     chunks are the sequential run's."""
     n = scenario.n_epochs
@@ -29,18 +47,34 @@ def segments(scenario, segment_s=SEGMENT_S, chunk=CHUNK_EPOCHS):
     return [(a, min(a + step, n)) for a in range(0, n, step)]
 
 
-def _segment(table, source, seed, off, start, stop, chunk):
-    """Worker: the IdealChunks of epochs start .. stop, as a list."""
+def _segment(table, source, seed, off, start, stop, chunk, warmup_s):
+    """Worker: the IdealChunks of epochs start .. stop, as a list, and the joint positions on
+    the knots within MARGIN of the segment's first and last knot, (head, tail)."""
     sc = from_dict(table, source=source)
     models = error_models(sc, seed, off)
-    return list(ideal_stream(sc, models.rig, chunk, False, models.drive, start, stop))
+    sub = sc.substeps
+    edges = {start * sub: [], stop * sub: []}
+
+    def recorded(blocks):
+        for b in blocks:
+            for k, rows in edges.items():
+                lo, hi = max(k - MARGIN - b.k0, 0), min(k + MARGIN + 1 - b.k0, len(b.qpos))
+                if lo < hi:
+                    rows.append(b.qpos[lo:hi])
+            yield b
+
+    blocks = physics.knots(sc, models.rig, MARGIN, chunk * sub, models.drive, start * sub, stop * sub, warmup_s)
+    chunks = list(IdealImu(sc, models.rig, chunk).run(recorded(blocks), start, stop))
+    head, tail = (np.concatenate(rows) for rows in edges.values())
+    return chunks, head, tail
 
 
-def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=SEGMENT_S, chunk=CHUNK_EPOCHS,
-                          progress=False):
+def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=None, chunk=CHUNK_EPOCHS,
+                          progress=False, warmup_s=physics.WARMUP_S):
     """Yield the scenario's IdealChunks in order, as ideal_stream with the error models of
-    (seed, off) would, the physics of ``workers`` segments running at once."""
-    todo = deque(segments(scenario, segment_s, chunk))
+    (seed, off) would, the physics of ``workers`` segments running at once (segments of
+    ``segment_s`` seconds, default segment_length, each warmed up for ``warmup_s``)."""
+    todo = deque(segments(scenario, segment_s or segment_length(scenario, workers), chunk))
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=ctx) as pool, progress_bar(scenario, progress) as bar:
         inflight = deque()
@@ -48,13 +82,24 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=SEGMENT_S
         def submit():
             if todo:
                 a, b = todo.popleft()
-                inflight.append(pool.submit(_segment, scenario.resolved, scenario.source, seed, off, a, b, chunk))
+                inflight.append((a, pool.submit(_segment, scenario.resolved, scenario.source, seed, off, a, b,
+                                                chunk, warmup_s)))
 
         for _ in range(workers + 1):
             submit()
+        tail = None
         try:
             while inflight:
-                chunks = inflight.popleft().result()
+                start, future = inflight.popleft()
+                chunks, head, next_tail = future.result()
+                if tail is not None and np.abs(head - tail).max() > CONVERGED:
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    print(f"rotsins: the segment at {start / scenario.imu_rate:.0f} s did not converge in its "
+                          f"{warmup_s:g} s warm-up (shared knots differ by {np.abs(head - tail).max():.1e}); "
+                          "simulating the rest sequentially", file=sys.stderr)
+                    yield from _sequential_from(scenario, seed, off, start, chunk, bar)
+                    return
+                tail = next_tail
                 submit()
                 for c in chunks:
                     bar.update(len(c.imu) / scenario.imu_rate)
@@ -62,3 +107,12 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=SEGMENT_S
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
+
+
+def _sequential_from(scenario, seed, off, start, chunk, bar):
+    """The fallback: the sequential stream from the run's start, yielding from epoch ``start``."""
+    models = error_models(scenario, seed, off)
+    for c in ideal_stream(scenario, models.rig, chunk, False, models.drive):
+        if c.imu.i0 >= start:
+            bar.update(len(c.imu) / scenario.imu_rate)
+            yield c

@@ -83,7 +83,10 @@ def _check(rig, qpos, k0, dt):
             "check the model's stiffness, damping and gains against the physics rate")
 
 
-def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s=30.0):
+WARMUP_S = 10.0     # a segment's warm-up: the start transient decays by e^-90 (measured: at rounding after 5 s)
+
+
+def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s=WARMUP_S):
     """Yield KnotBlocks covering knots -margin .. n_steps + margin, or a segment of them.
 
     Knots before 0 are the settled rest state (the model is static there); the run proper has
@@ -106,6 +109,8 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
         yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
     else:
         k = start - round(warmup_s * scenario.physics_rate)
+        if start - k <= margin:
+            raise ValueError(f"a warm-up of {warmup_s} s does not reach the {margin} knots before the segment")
         if k < 0:
             raise ValueError(f"segment start {start} is within the warm-up of the run's start")
         if drive is not None:

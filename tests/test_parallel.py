@@ -1,8 +1,8 @@
 """Parallel-in-time physics: segments simulated at once and stitched equal the sequential run.
 
 The budget is the core pipeline's closure bounds (0.01 arcsec, 2e-4 m/s, 0.2 m): the stitched
-stream must not add anything the closure could see. After the 30 s warm-up the servos' and the
-mount's transients (decay times under 0.11 s) have fallen by more than e^-270, so what is left
+stream must not add anything the closure could see. After the 10 s warm-up the servos' and the
+mount's transients (decay times under 0.11 s) have fallen by more than e^-90, so what is left
 is rounding: a few ulps of the joint angles (2.2e-16 at 1 rad), seen through the spline's
 differences. Asserted: 1e-13 absolute on quantities of order one (angles, quaternions, increments
 in rad and m/s), relative on larger ones. Even summed coherently over the run's 240 000 epochs,
@@ -16,15 +16,8 @@ from rotsins_mj.parallel import parallel_ideal_stream, segments
 from rotsins_mj.pipeline import error_models, ideal_stream
 
 
-def test_two_segments_in_parallel_equal_the_sequential_truth():
-    """20 min of swing-four-position with the turntable's rate noise (0.0002 deg/s, the physics'
-    only random input), cut in two 10 min segments run on two processes."""
-    sc = scenario.load("swing-four-position", hours=20 / 60)
-    assert sc.errors["turntable"]["rate_instability_dps"] > 0
-    models = error_models(sc, 5)
-    seq = list(ideal_stream(sc, models.rig, drive=models.drive))
-    assert len(segments(sc, segment_s=600)) == 2
-    par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=600))
+def _differences(seq, par):
+    """Largest difference and magnitude of every stream field, over the chunks."""
     assert [c.imu.i0 for c in par] == [c.imu.i0 for c in seq]
     diff, scale = {}, {}
     for a, b in zip(seq, par):
@@ -34,6 +27,34 @@ def test_two_segments_in_parallel_equal_the_sequential_truth():
                 x, y = getattr(getattr(a, src), k), getattr(getattr(b, src), k)
                 diff[k] = max(diff.get(k, 0.0), np.abs(x - y).max())
                 scale[k] = max(scale.get(k, 0.0), np.abs(x).max())
+    return diff, scale
+
+
+def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
+    """20 min of swing-four-position with the turntable's rate noise (0.0002 deg/s, the physics'
+    only random input), cut in two 10 min segments run on two processes."""
+    sc = scenario.load("swing-four-position", hours=20 / 60)
+    assert sc.errors["turntable"]["rate_instability_dps"] > 0
+    models = error_models(sc, 5)
+    seq = list(ideal_stream(sc, models.rig, drive=models.drive))
+    assert len(segments(sc, segment_s=600)) == 2
+    par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=600))
+    diff, scale = _differences(seq, par)
     assert np.abs(seq[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
     for k in diff:
         assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
+    assert "did not converge" not in capfd.readouterr().err
+
+
+def test_a_warm_up_that_does_not_converge_is_reported_and_run_sequentially(capfd):
+    """Segments warmed up for 0.1 s (the mount's decay time) begin near rest on a moving
+    reference: their first knots are not the run's. The stream says so and falls back to sequential physics: the same stream,
+    to the bit, from the first segment that failed."""
+    sc = scenario.load("swing-four-position", hours=0.1)
+    models = error_models(sc, 5)
+    seq = list(ideal_stream(sc, models.rig, drive=models.drive))
+    par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=120, warmup_s=0.1))
+    err = capfd.readouterr().err
+    assert "the segment at 120 s did not converge in its 0.1 s warm-up" in err, err
+    diff, _ = _differences(seq, par)
+    assert max(diff.values()) == 0.0, diff
