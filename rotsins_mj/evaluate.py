@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 
 from .earth import radii
-from .rotations import attitude_error, dcm_to_euler, quat_about_z, quat_mul, quat_to_dcm
+from .rotations import attitude_error, quat_about_z, quat_mul, quat_to_euler
 from .userror import UserError
 
 
@@ -31,12 +31,19 @@ def errors(i0, q, vel_enu, lla, truth, q_true):
     Truth rows of the same epochs; ``q_true`` is the truth attitude the navigated one is compared
     with (truth.q_ns or truth.q_nb). NaN results give NaN errors."""
     j = i0 - truth.i0
-    sl = slice(j, j + len(q))
+    vel, pos = motion_errors(i0, vel_enu, lla, truth)
+    return Errors(i0, attitude_error(q, q_true[j:j + len(q)]), vel, pos)
+
+
+def motion_errors(i0, vel_enu, lla, truth):
+    """Velocity (n, 3) m/s and north/east position (n, 2) m errors at epochs i0 .. against the
+    Truth rows of the same epochs."""
+    sl = slice(i0 - truth.i0, i0 - truth.i0 + len(vel_enu))
     lat = truth.lla[sl, 0]
     r_m, r_n = radii(lat)
     d = lla - truth.lla[sl]
     pos = np.stack([d[:, 0] * (r_m + truth.lla[sl, 2]), d[:, 1] * (r_n + truth.lla[sl, 2]) * np.cos(lat)], -1)
-    return Errors(i0, attitude_error(q, q_true[sl]), vel_enu - truth.vel_enu[sl], pos)
+    return vel_enu - truth.vel_enu[sl], pos
 
 
 def integrated_frame(scheme, out, truth):
@@ -51,8 +58,8 @@ def integrated_frame(scheme, out, truth):
 def euler_errors(q_est, q_true):
     """Roll, pitch and heading errors (rad), estimated minus true, (n, 3); heading is clockwise
     from north (minus yaw), roll and heading wrapped to (-pi, pi]. NaN attitudes give NaN."""
-    (r_e, p_e, y_e), (r_t, p_t, y_t) = dcm_to_euler(quat_to_dcm(q_est)), dcm_to_euler(quat_to_dcm(q_true))
-    wrap = lambda a: np.angle(np.exp(1j * a))
+    (r_e, p_e, y_e), (r_t, p_t, y_t) = quat_to_euler(q_est), quat_to_euler(q_true)
+    wrap = lambda a: np.pi - np.remainder(np.pi - a, 2.0 * np.pi)
     return np.stack([wrap(r_e - r_t), p_e - p_t, wrap(y_t - y_e)], -1)
 
 
@@ -101,12 +108,12 @@ class Track:
         """Fold in results at epochs i0 .. against the Truth rows of the same epochs; q_frame is
         the integrated frame's attitude there and q_frame_true its truth at the Truth's epochs
         (see integrated_frame)."""
-        e = errors(i0, q_nb, vel_enu, lla, truth, truth.q_nb)
+        vel, pos_ne = motion_errors(i0, vel_enu, lla, truth)
         j = i0 - truth.i0
         eul = euler_errors(q_nb, truth.q_nb[j:j + len(q_nb)])
         phi = attitude_error(q_frame, q_frame_true[j:j + len(q_nb)])
         self.frame_max = np.fmax(self.frame_max, np.abs(phi).max(0))
-        rows = np.column_stack([eul, e.vel[:, :2], e.pos_ne, np.hypot(*e.pos_ne.T)])
+        rows = np.column_stack([eul, vel[:, :2], pos_ne, np.hypot(*pos_ne.T)])
         self.max_abs = np.fmax(self.max_abs, np.nanmax(np.abs(rows), 0, initial=0.0))
         self.final = rows[-1]
         idx = np.arange(i0, i0 + len(rows))

@@ -143,6 +143,15 @@ def dcm_to_euler(C):
     return roll, pitch, yaw
 
 
+def quat_to_euler(q):
+    """q_nb -> (roll, pitch, yaw) as :func:`dcm_to_euler` of its DCM, from the five DCM elements
+    the angles use (C21, C20, C22, C01, C11), without forming the matrix."""
+    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    c21, c20, c22 = 2 * (y * z + w * x), 2 * (x * z - w * y), 1 - 2 * (x * x + y * y)
+    c01, c11 = 2 * (x * y - w * z), 1 - 2 * (x * x + z * z)
+    return np.arctan2(-c20, c22), np.arcsin(np.clip(c21, -1.0, 1.0)), np.arctan2(-c01, c11)
+
+
 def heading(yaw):
     """Heading clockwise from north in [0, 2pi) from the yaw angle."""
     return np.mod(-np.asarray(yaw, float), 2 * np.pi)

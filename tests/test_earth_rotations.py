@@ -50,6 +50,7 @@ def test_quaternion_dcm_euler_identities():
     np.testing.assert_allclose(rot.quat_to_rotvec(rot.rotvec_to_quat(phi)), phi, atol=1e-14)
     r, p, y = 0.3, -0.2, 2.5
     np.testing.assert_allclose(rot.dcm_to_euler(rot.euler_to_dcm(r, p, y)), (r, p, y), atol=1e-15)
+    np.testing.assert_allclose(rot.quat_to_euler(q), rot.dcm_to_euler(C), atol=1e-13)
     # the gimbal order: a pure yaw of +10 deg (counter-clockwise) is a heading of 350 deg
     np.testing.assert_allclose(rot.heading(np.deg2rad(10.0)), np.deg2rad(350.0))
 
