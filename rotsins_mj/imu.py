@@ -64,29 +64,29 @@ class IdealImu:
         """Consume KnotBlocks (covering knots start * substeps - MARGIN .. stop * substeps + MARGIN)
         and yield the IdealChunks of IMU epochs ``start`` .. ``stop`` (default the run's end)."""
         n_total, sub, M = self.sc.n_epochs if stop is None else stop, self.sub, MARGIN
-        buf, buf_k0 = None, None
+        qpos, drive, k0 = None, None, None
         i = start
         for blk in blocks:
-            cols = np.column_stack([blk.qpos, blk.drive])      # the drive rides along, unsplined
-            if buf is None:
-                buf, buf_k0 = cols, blk.k0
+            if qpos is None:
+                qpos, drive, k0 = blk.qpos, blk.drive, blk.k0
             else:
-                buf = np.concatenate([buf, cols])
+                qpos, drive = np.concatenate([qpos, blk.qpos]), np.concatenate([drive, blk.drive])
             while i < n_total:
                 n = min(self.chunk, n_total - i)
                 lo, hi = i * sub - M, (i + n) * sub + M
-                if buf_k0 + len(buf) - 1 < hi:
+                if k0 + len(qpos) - 1 < hi:
                     break
-                yield self._chunk(i, n, buf[lo - buf_k0: hi - buf_k0 + 1])
+                yield self._chunk(i, n, qpos[lo - k0: hi - k0 + 1], drive[lo - k0: hi - k0 + 1])
                 i += n
                 keep = i * sub - M
-                buf, buf_k0 = buf[keep - buf_k0:], keep
+                qpos, drive, k0 = qpos[keep - k0:], drive[keep - k0:], keep
         if i < n_total:
             raise RuntimeError(f"knot stream ended at epoch {i} of {n_total}")
 
-    def _chunk(self, i0, n, window):
+    def _chunk(self, i0, n, y, drive):
+        """IdealChunk of intervals i0 .. i0 + n - 1 from the knots y (joint positions) and the
+        drive's perturbation on them, MARGIN knots either side."""
         sub, dt, M = self.sub, self.dt, MARGIN
-        drive, y = window[:, -1], np.ascontiguousarray(window[:, :-1])
         m = spline.second_derivatives(y, dt)
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         excursion = _increments(y, m, dt, M, sub, 0.5 * dt * (1.0 + _GL_X), *self.imu_chain.table,

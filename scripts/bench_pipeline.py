@@ -9,7 +9,8 @@ Prints, each as a ratio to the baseline measured here first:
 - ``rotsins run`` in-process on one core (physics, ideal IMU, errors, both schemes, evaluation,
   dataset writing, report), and with --workers 2 (the physics parallel in time);
 - peak resident memory of each run (a fresh process each, so the peaks are the run's own);
-- navigation updates per second per scheme (scripts/bench_nav.py does the peer comparison);
+- navigation updates per second per scheme, and of pyins (PyPI python-ins, if installed) on 0.1 h
+  of the same analytic stream (scripts/bench_nav.py has the details);
 - ``rotsins --help`` start-up time.
 """
 
@@ -62,12 +63,18 @@ def timed_run(name, hours, workers, out):
     return wall, rss
 
 
-def nav_rate(hours=1.0):
+def nav_rate(hours=1.0, pyins_hours=0.1):
     sys.path.insert(0, str(Path(__file__).parent))
     import bench_nav
     dth, dv, angle = bench_nav.stream(hours)
     bench_nav.run_scheme("improved", dth[:4000], dv[:4000], angle[:4000])      # compile
-    return {name: len(dth) / bench_nav.run_scheme(name, dth, dv, angle) for name in ("improved", "conventional")}
+    rates = {name: len(dth) / bench_nav.run_scheme(name, dth, dv, angle) for name in ("improved", "conventional")}
+    try:
+        m = int(pyins_hours * 3600 * bench_nav.RATE_HZ)
+        rates["pyins"] = m / bench_nav.run_pyins(dth[:m], dv[:m])
+    except ImportError:
+        print("(pyins not installed: pip install python-ins pandas for the peer figure)")
+    return rates
 
 
 def main():
@@ -90,7 +97,8 @@ def main():
     rates = nav_rate()
     res["nav_updates_per_s"] = rates
     for name, r in rates.items():
-        print(f"navigation, {name}: {r / 1e6:.2f} M updates/s")
+        peer = f" = {r / rates['pyins']:.0f} x pyins" if "pyins" in rates and name != "pyins" else ""
+        print(f"navigation, {name}: {r / 1e6:.2f} M updates/s{peer}")
     t0 = time.perf_counter()
     subprocess.run(["rotsins", "--help"], capture_output=True, check=True)
     res["help_s"] = time.perf_counter() - t0
