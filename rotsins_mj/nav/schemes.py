@@ -171,18 +171,20 @@ class Conventional:
             ok = 0
         elif ok < n:
             self.failed_at = imu.i0 + 1 + ok
-        out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
         if ok:
             a_prev, a0, a1 = a[:ok], a[1:ok + 1], a[2:ok + 2]
             dtheta, dvel = _to_vehicle(imu.dtheta[:ok], imu.dvel[:ok], self.prev[0], self.prev[1], a_prev, a0, a1)
             dtheta[:, 2] -= np.diff(r_all[:ok + 1])
             r = self.sd.step(dtheta, dvel, np.full(ok, self.h), np.zeros(ok))
-            out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
             self.alpha = a[ok:ok + 2]
             self.removed = r_all[ok]
             self.prev = (imu.dtheta[ok - 1], imu.dvel[ok - 1])
-        if self.failed_at is not None:
-            self.sd.i += n - ok                                 # the epochs go on, unnavigated
+            if ok == n:
+                return SchemeOutput(r.i0, r.q, None, r.vel_enu, r.lla)
+        out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
+        if ok:
+            out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
+        self.sd.i += n - ok                                     # the epochs go on, unnavigated
         return out
 
 
