@@ -50,6 +50,17 @@ class SwingProfile:
         _swing(t.ravel(), self._table, self.ramp, angle.reshape(-1), rate.reshape(-1))
         return angle, rate
 
+    def at_steps(self, k0, n, step_rate):
+        """Reference (angle, rate) at t = k / step_rate for the steps k = k0 .. k0 + n - 1, as
+        the physics needs them: each sine and cosine is evaluated at every ANCHOR-th step of the
+        run and carried between by the exact rotation of one step (four products), so the
+        values are a function of k alone; they differ from __call__'s by the recurrence's
+        rounding over at most ANCHOR steps (1e-13 of the amplitude) and by the rounding of
+        w t in __call__ itself (1e-11 rad at 24 h)."""
+        angle, rate = np.empty(n), np.empty(n)
+        _swing_steps(int(k0), n, float(step_rate), self._table, self.ramp, angle, rate)
+        return angle, rate
+
 
 @numba.njit(cache=True)
 def _swing(t, table, ramp, angle, rate):
@@ -64,6 +75,38 @@ def _swing(t, table, ramp, angle, rate):
             ds += table[c, 0] * table[c, 1] * math.cos(x)
         r, dr = smoothstep(t[i], ramp)
         angle[i], rate[i] = r * s, dr * s + r * ds
+
+
+ANCHOR = 1000      # steps between exact evaluations in SwingProfile.at_steps
+
+
+@numba.njit(cache=True)
+def _swing_steps(k0, n, step_rate, table, ramp, angle, rate):
+    """_swing at t = k / step_rate, k = k0 .. k0 + n - 1, by the anchored recurrence (at_steps):
+    from the anchor at or before k0, (s, c) <- (s C + c S, c C - s S) with C, S = cos, sin(w / rate)."""
+    m = table.shape[0]
+    sn, cs, C, S = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    for c in range(m):
+        C[c], S[c] = math.cos(table[c, 1] / step_rate), math.sin(table[c, 1] / step_rate)
+    k = k0 - k0 % ANCHOR
+    while True:
+        if k % ANCHOR == 0:
+            for c in range(m):
+                x = table[c, 1] * (k / step_rate) + table[c, 2]
+                sn[c], cs[c] = math.sin(x), math.cos(x)
+        if k >= k0:
+            i = k - k0
+            s = ds = 0.0
+            for c in range(m):
+                s += table[c, 0] * sn[c]
+                ds += table[c, 0] * table[c, 1] * cs[c]
+            r, dr = smoothstep(k / step_rate, ramp)
+            angle[i], rate[i] = r * s, dr * s + r * ds
+            if i == n - 1:
+                return
+        for c in range(m):
+            sn[c], cs[c] = sn[c] * C[c] + cs[c] * S[c], cs[c] * C[c] - sn[c] * S[c]
+        k += 1
 
 
 def _move(tau, distance, rate, accel):

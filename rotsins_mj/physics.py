@@ -34,25 +34,23 @@ mujoco.set_mju_user_warning(_keep_warning)
 
 
 def controls(scenario, rig, k, drive=None):
-    """Servo commands for consecutive physics steps k (int array): ctrl (len(k), nu), and the
-    drive's angle perturbation (len(k),) that went into the turntable command.
+    """Servo commands for consecutive physics steps k (int array, k[0] .. k[0] + len(k) - 1):
+    ctrl (len(k), nu), and the drive's angle perturbation (len(k),) that went into the turntable
+    command.
 
     Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate;
     ``drive`` (a TurntableDrive) adds the turntable's rate instability.
     """
     k = np.asarray(k, dtype=np.int64)
-    t = k / scenario.physics_rate
-    ctrl = np.zeros((len(t), rig.model.nu))
-    profiles = (scenario.swing["azimuth"], scenario.swing["pitch"], scenario.swing["roll"],
-                scenario.turntable)
-    d_angle = np.zeros(len(t))
-    for i, profile in enumerate(profiles):
-        angle, rate = profile(t)
-        if profile is scenario.turntable and drive is not None:
-            d_angle, d_rate = drive.perturb(int(k[0]), rate)
-            angle, rate = angle + d_angle, rate + d_rate
-        ctrl[:, rig.act_pos[i]] = angle
-        ctrl[:, rig.act_vel[i]] = rate
+    ctrl = np.zeros((len(k), rig.model.nu))
+    for i, axis in enumerate(("azimuth", "pitch", "roll")):
+        ctrl[:, rig.act_pos[i]], ctrl[:, rig.act_vel[i]] = scenario.swing[axis].at_steps(k[0], len(k), scenario.physics_rate)
+    angle, rate = scenario.turntable(k / scenario.physics_rate)
+    d_angle = np.zeros(len(k))
+    if drive is not None:
+        d_angle, d_rate = drive.perturb(int(k[0]), rate)
+        angle, rate = angle + d_angle, rate + d_rate
+    ctrl[:, rig.act_pos[3]], ctrl[:, rig.act_vel[3]] = angle, rate
     return ctrl, d_angle
 
 
