@@ -160,7 +160,7 @@ class Triad:
         bias (n, 3) rate, white (n, 3) increment noise, quantization (n, 3) output minus unquantized."""
         s, n = self.spec, len(x)
         bias = self.bias_fixed + self.gm.next(i0, n) + self.rw.next(i0, n)
-        white = s.white * np.sqrt(self.T) * self.white.normal(i0, n)
+        white = s.white * np.sqrt(self.T) * self.white.normal(i0, n) if s.white else np.zeros((n, 3))
         y = x @ s.matrix.T + s.scale_asym * np.abs(x) + bias * self.T + white
         q = np.zeros_like(y)
         if s.quantum > 0:

@@ -53,6 +53,8 @@ class GaussMarkov:
 
     def next(self, i0, n):
         """Values at samples i0 .. i0 + n - 1 (call with consecutive ranges), shape (n, dim)."""
+        if not self.sigma.any():                           # switched off: nothing to draw
+            return np.zeros((n, self.stream.dim))
         w = self.stream.normal(i0 + 1, n)                  # draw 0 is the stationary start
         if self.x is None:
             self.x = self.sigma * self.stream.normal(0, 1)[0]
@@ -70,6 +72,8 @@ class RandomWalk:
         self.x = np.zeros(stream.dim)
 
     def next(self, i0, n):
+        if not self.step.any():                            # switched off: nothing to draw
+            return np.zeros((n, self.stream.dim))
         inc = self.step * self.stream.normal(i0, n)
         y = self.x + np.concatenate([np.zeros((1, inc.shape[1])), np.cumsum(inc[:-1], axis=0)])
         self.x = y[-1] + inc[-1]
