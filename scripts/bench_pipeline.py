@@ -2,7 +2,8 @@
 
     python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--skip-parallel]
 
-Prints, each as a ratio to the baseline measured here first:
+Prints, each as a ratio to the baseline measured here before and after the runs (their mean; the
+machine's speed drifts, and the two baselines show by how much):
 - baseline: ``mujoco.rollout`` of the scenario's model for the run's number of physics steps, in
   the pipeline's blocks, the servo commands computed outside the timed calls (no Python in the
   stepping);
@@ -86,14 +87,19 @@ def main():
     args = ap.parse_args()
     sc = scenario.load(args.scenario, hours=args.hours)
     res = {"scenario": sc.name, "hours": args.hours, "steps": sc.n_epochs * sc.substeps}
-    res["baseline_s"] = base = baseline(sc)
-    print(f"baseline: {res['steps'] / 1e6:.2f} M rollout steps in {base:.1f} s ({base / res['steps'] * 1e6:.2f} us/step)")
-    with tempfile.TemporaryDirectory() as tmp:
-        for workers in (1,) if args.skip_parallel else (1, 2):
-            wall, rss = timed_run(sc.name, args.hours, workers, Path(tmp) / f"w{workers}")
-            res[f"run_workers{workers}"] = {"wall_s": wall, "ratio": wall / base, "peak_rss_mb": rss}
-            print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {wall / base:.2f} x baseline, "
-                  f"peak RSS {rss:.0f} MB")
+    first = baseline(sc)
+    print(f"baseline: {res['steps'] / 1e6:.2f} M rollout steps in {first:.1f} s ({first / res['steps'] * 1e6:.2f} us/step)")
+    runs = {}
+    for workers in (1,) if args.skip_parallel else (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
+            runs[workers] = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
+    second = baseline(sc)
+    res["baseline_s"] = base = 0.5 * (first + second)
+    print(f"baseline again: {second:.1f} s ({second / res['steps'] * 1e6:.2f} us/step); mean {base:.1f} s")
+    for workers, (wall, rss) in runs.items():
+        res[f"run_workers{workers}"] = {"wall_s": wall, "ratio": wall / base, "peak_rss_mb": rss}
+        print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {wall / base:.2f} x baseline "
+              f"({wall / max(first, second):.2f}-{wall / min(first, second):.2f}), peak RSS {rss:.0f} MB")
     rates = nav_rate()
     res["nav_updates_per_s"] = rates
     for name, r in rates.items():
