@@ -35,6 +35,7 @@ from .earth import LocalTangent, ecef_to_lla, enu_axes
 from .kinematics import Chain, motion
 from .rotations import quat_of_dcm
 from .stream import IdealChunk, Increments, Truth
+from .userror import UserError
 
 MARGIN = 64
 MAX_EXCURSION = 100.0                                     # m from the world origin (gravity model)
@@ -92,8 +93,8 @@ class IdealImu:
         excursion = _increments(y, m, dt, M, sub, 0.5 * dt * (1.0 + _GL_X), *self.imu_chain.table,
                                 self.earth.omega_ie_w, self.g0, self.G, dtheta, dvel)
         if excursion > MAX_EXCURSION:
-            raise ValueError(f"the IMU site is {excursion:.0f} m from the world origin, beyond the "
-                             f"{MAX_EXCURSION:g} m of the linear gravity model")
+            raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
+                            f"beyond the {MAX_EXCURSION:g} m the ideal IMU's gravity model allows")
         first = 0 if i0 == 0 else 1                          # epoch 0 travels with chunk 0
         knots = M + np.arange(first, n + 1) * sub
         truth = self._truth(i0 + first, y, m, knots, drive[knots])
