@@ -37,9 +37,9 @@ from pathlib import Path
 
 import h5py
 import mujoco
-from h5py import h5s
 import numpy as np
 import tomli_w
+from h5py import h5s
 
 from . import __version__
 from .layout import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields

@@ -197,7 +197,8 @@ class Encoder:
         a = np.concatenate([self.history, angle])
         self.history = a[-keep:]
         if self.lag > 0:
-            from scipy.interpolate import CubicSpline     # here, not at the top: 0.5 s of start-up
+            # imported here, not at the top: 0.5 s of start-up for a term most runs leave off
+            from scipy.interpolate import CubicSpline
             x = np.arange(len(a), dtype=float)
             lagged = CubicSpline(x, a)(x[keep:] - self.lag)
         else:
