@@ -112,10 +112,6 @@ class LocalTangent:
         """Geodetic position of world points p_w (..., 3) -> (lat, lon, h)."""
         return ecef_to_lla(self.r0 + p_w @ self.C_ew.T)
 
-    def C_nw(self, lat, lon):
-        """C_nw: DCM taking w vectors to the local-level ENU frame at (lat, lon), shape (..., 3, 3)."""
-        return np.swapaxes(C_en(lat, lon), -1, -2) @ self.C_ew
-
     def gravity_w(self, p_w):
         """Normal gravity vector (m/s^2) at world points p_w, expressed in w, shape (..., 3)."""
         lat, lon, h = self.lla(p_w)

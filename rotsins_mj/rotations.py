@@ -137,18 +137,19 @@ def euler_to_dcm(roll, pitch, yaw):
 def dcm_to_euler(C):
     """C_nb -> (roll, pitch, yaw) in rad, the inverse of :func:`euler_to_dcm` for |pitch| < 90 deg."""
     C = np.asarray(C, float)
-    pitch = np.arcsin(np.clip(C[..., 2, 1], -1.0, 1.0))
-    roll = np.arctan2(-C[..., 2, 0], C[..., 2, 2])
-    yaw = np.arctan2(-C[..., 0, 1], C[..., 1, 1])
-    return roll, pitch, yaw
+    return _euler(C[..., 2, 1], C[..., 2, 0], C[..., 2, 2], C[..., 0, 1], C[..., 1, 1])
 
 
 def quat_to_euler(q):
     """q_nb -> (roll, pitch, yaw) as :func:`dcm_to_euler` of its DCM, from the five DCM elements
-    the angles use (C21, C20, C22, C01, C11), without forming the matrix."""
+    the angles use, without forming the matrix."""
     w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
-    c21, c20, c22 = 2 * (y * z + w * x), 2 * (x * z - w * y), 1 - 2 * (x * x + y * y)
-    c01, c11 = 2 * (x * y - w * z), 1 - 2 * (x * x + z * z)
+    return _euler(2 * (y * z + w * x), 2 * (x * z - w * y), 1 - 2 * (x * x + y * y),
+                  2 * (x * y - w * z), 1 - 2 * (x * x + z * z))
+
+
+def _euler(c21, c20, c22, c01, c11):
+    """Roll, pitch, yaw from the DCM elements C21, C20, C22, C01, C11 of Rz(yaw) Rx(pitch) Ry(roll)."""
     return np.arctan2(-c20, c22), np.arcsin(np.clip(c21, -1.0, 1.0)), np.arctan2(-c01, c11)
 
 

@@ -30,7 +30,7 @@ def test_geodetic_round_trip():
 def test_local_tangent_is_enu_at_origin():
     lt = earth.LocalTangent(0.5, 1.9, 10.0)
     np.testing.assert_allclose(lt.lla(np.zeros(3)), [0.5, 1.9, 10.0], atol=1e-9)
-    np.testing.assert_allclose(lt.C_nw(0.5, 1.9), np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(lt.C_ew, earth.C_en(0.5, 1.9), atol=0)      # w is ENU at the origin
     # 1 km north: latitude up by 1000 / (R_M + h), the local level tilted by the same angle about east
     lat, lon, h = lt.lla(np.array([0.0, 1000.0, 0.0]))
     r_m, _ = earth.radii(0.5)
