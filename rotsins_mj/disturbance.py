@@ -17,6 +17,9 @@ from .noise import GaussMarkov, Stream, first_order
 from .rotations import quat_mul, rotvec_to_quat
 
 
+MEMORY = 40.0       # time constants after which the drive's state has forgotten its start: e^-40 = 4e-18
+
+
 class TurntableDrive:
     """Streaming rate-instability command perturbation, a function of the physics step index."""
 
@@ -24,11 +27,18 @@ class TurntableDrive:
         dt = 1.0 / physics_rate
         self.dt = dt
         self.hold = turntable["hold_tau_s"]
+        self.memory_steps = int(np.ceil(MEMORY * max(self.hold, turntable["rate_instability_tau_s"]) / dt))
         self.scheme_rate = scheme_rate
         sigma = turntable["rate_instability_dps"] * units.DEG
         self.active = sigma > 0 and scheme_rate > 0
         self.gm = GaussMarkov(Stream(seed, "turntable.rate_instability", dim=1), sigma,
                               turntable["rate_instability_tau_s"], dt)
+        self.angle = np.zeros(1)
+
+    def rest(self):
+        """Set the state (noise and angle) to zero: a fast-forward that starts memory_steps before
+        its target from rest reaches the state of a run from step 0 to e^-MEMORY of its size."""
+        self.gm.x = np.zeros(1)
         self.angle = np.zeros(1)
 
     def perturb(self, k0, rate_ref):

@@ -132,7 +132,16 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
 
 
 def _fast_forward(scenario, drive, k, block=1 << 20):
-    """Advance the turntable drive's noise over steps 0 .. k - 1 without physics."""
-    for k0 in range(0, k, block):
+    """Bring the turntable drive's noise to step k without physics: over steps 0 .. k - 1, or,
+    for a k further out than the drive's memory (MEMORY time constants of its noise and angle
+    leak), over the last memory_steps from rest; the state then differs from the full run's by
+    e^-MEMORY of its size (4e-18: about 1e-23 rad for 0.0002 deg/s), and a segment late in a
+    24 h run does not iterate the noise of every step before it."""
+    if not drive.active:
+        return
+    start = max(0, k - drive.memory_steps)
+    if start > 0:
+        drive.rest()
+    for k0 in range(start, k, block):
         steps = np.arange(k0, min(k, k0 + block))
         drive.perturb(k0, scenario.turntable(steps / scenario.physics_rate)[1])

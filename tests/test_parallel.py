@@ -11,7 +11,7 @@ in rad and m/s), relative on larger ones. Even summed coherently over the run's 
 
 import numpy as np
 
-from rotsins_mj import scenario
+from rotsins_mj import physics, scenario
 from rotsins_mj.parallel import parallel_ideal_stream, segments
 from rotsins_mj.pipeline import error_models, ideal_stream
 
@@ -58,3 +58,22 @@ def test_a_warm_up_that_does_not_converge_is_reported_and_run_sequentially(capfd
     assert "the segment at 120 s did not converge in its 0.1 s warm-up" in err, err
     diff, _ = _differences(seq, par)
     assert max(diff.values()) == 0.0, diff
+
+
+def test_drive_fast_forward_from_its_memory_equals_the_full_run():
+    """A segment late in a run starts the drive's noise memory_steps back from rest instead of
+    from step 0: after 40 time constants of the slowest filter (the 100 s angle leak) the start
+    has fallen to e^-40 = 4e-18 of the state, below its rounding. Compared at 8e6 steps (twice
+    the memory), where the turntable is moving, with the full iteration from step 0."""
+    sc = scenario.load("swing-four-position", hours=3.0)
+    k = 8_000_000
+    fast, full = error_models(sc, 5).drive, error_models(sc, 5).drive
+    assert k > fast.memory_steps
+    physics._fast_forward(sc, fast, k)
+    block = 1 << 20
+    for k0 in range(0, k, block):
+        steps = np.arange(k0, min(k, k0 + block))
+        full.perturb(k0, sc.turntable(steps / sc.physics_rate)[1])
+    assert np.abs(full.angle).max() > 0 and np.abs(full.gm.x).max() > 0
+    np.testing.assert_allclose(fast.angle, full.angle, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(fast.gm.x, full.gm.x, rtol=1e-15, atol=0)
