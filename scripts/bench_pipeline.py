@@ -1,6 +1,6 @@
 """The whole pipeline's cost against bare MuJoCo stepping of the same model, measured in one run.
 
-    python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--skip-parallel]
+    python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--workers 1 2]
 
 Prints, each as a ratio to the baseline measured here before and after the runs (their mean; the
 machine's speed drifts, and the two baselines show by how much):
@@ -82,7 +82,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--scenario", default="swing-four-position")
-    ap.add_argument("--skip-parallel", action="store_true")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="the runs to time (default 1 2)")
     ap.add_argument("--json")
     args = ap.parse_args()
     sc = scenario.load(args.scenario, hours=args.hours)
@@ -90,7 +90,7 @@ def main():
     first = baseline(sc)
     print(f"baseline: {res['steps'] / 1e6:.2f} M rollout steps in {first:.1f} s ({first / res['steps'] * 1e6:.2f} us/step)")
     runs = {}
-    for workers in (1,) if args.skip_parallel else (1, 2):
+    for workers in args.workers:
         with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
             runs[workers] = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
     second = baseline(sc)
