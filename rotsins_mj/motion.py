@@ -62,19 +62,28 @@ class SwingProfile:
         return angle, rate
 
 
+@numba.njit(cache=True, inline="always")
+def _value(table, sn, cs, t, ramp):
+    """(angle, rate) at time t from each component's sin and cos of (w t + phase): the ramp
+    times sum A sin, and its derivative; table rows (A, w, phase)."""
+    s = ds = 0.0
+    for c in range(table.shape[0]):
+        s += table[c, 0] * sn[c]
+        ds += table[c, 0] * table[c, 1] * cs[c]
+    r, dr = smoothstep(t, ramp)
+    return r * s, dr * s + r * ds
+
+
 @numba.njit(cache=True)
 def _swing(t, table, ramp, angle, rate):
-    """angle = r(t) sum A sin(w t + phase) with the start ramp r, rate its time derivative; table
-    rows (A, w, phase). Compiled: the physics evaluates it at every step, and numpy's separate
-    sine, cosine and ramp passes cost 3x more."""
+    """_value at arbitrary times t, each sine and cosine evaluated directly."""
+    m = table.shape[0]
+    sn, cs = np.empty(m), np.empty(m)
     for i in range(t.shape[0]):
-        s = ds = 0.0
-        for c in range(table.shape[0]):
+        for c in range(m):
             x = table[c, 1] * t[i] + table[c, 2]
-            s += table[c, 0] * math.sin(x)
-            ds += table[c, 0] * table[c, 1] * math.cos(x)
-        r, dr = smoothstep(t[i], ramp)
-        angle[i], rate[i] = r * s, dr * s + r * ds
+            sn[c], cs[c] = math.sin(x), math.cos(x)
+        angle[i], rate[i] = _value(table, sn, cs, t[i], ramp)
 
 
 ANCHOR = 1000      # steps between exact evaluations in SwingProfile.at_steps
@@ -96,12 +105,7 @@ def _swing_steps(k0, n, step_rate, table, ramp, angle, rate):
                 sn[c], cs[c] = math.sin(x), math.cos(x)
         if k >= k0:
             i = k - k0
-            s = ds = 0.0
-            for c in range(m):
-                s += table[c, 0] * sn[c]
-                ds += table[c, 0] * table[c, 1] * cs[c]
-            r, dr = smoothstep(k / step_rate, ramp)
-            angle[i], rate[i] = r * s, dr * s + r * ds
+            angle[i], rate[i] = _value(table, sn, cs, k / step_rate, ramp)
             if i == n - 1:
                 return
         for c in range(m):
