@@ -14,8 +14,9 @@ accelerations (Featherstone 2008, ch. 3), all in the world frame:
 Frames: w = MuJoCo world. The state of a frame x is R = R_wx (3, 3), p (m), v (m/s), a (m/s^2)
 of its origin, and w (rad/s), al (rad/s^2) its angular velocity and acceleration, all in w.
 A hinge's anchor c becomes offsets c and -c around it, and consecutive fixed offsets are merged,
-so the compiled op table holds four kinds of op only (an offset with or without a rotation, a
-hinge, a slide).
+so the compiled op table holds four kinds of op (an offset with or without a rotation, a hinge, a
+slide) and a mark: where an inner body's frame is complete, its rotation is kept on the way out
+(the vehicle's attitude on the IMU's walk).
 """
 
 import math
@@ -26,11 +27,12 @@ import numpy as np
 
 from .rotations import quat_to_dcm
 
-FIXED, HINGE, SLIDE, OFFSET = 0, 1, 2, 3       # OFFSET: a fixed offset without rotation
+FIXED, HINGE, SLIDE, OFFSET, MARK = 0, 1, 2, 3, 4     # OFFSET: without rotation; MARK: keep R here
 
 
 class Chain:
-    """The path of bodies from the world to ``body`` (and optionally a site on it), as an op table.
+    """The path of bodies from the world to ``body`` (and optionally a site on it), as an op table;
+    ``mark``, a body on the path, has its rotation R_w,mark kept by the walk (see :func:`motion`).
 
     Only hinge and slide joints are supported (the swing table, mount and turntable are made of
     them): every joint coordinate is a scalar, so the chain is driven by qpos and its derivatives
@@ -40,7 +42,7 @@ class Chain:
     for a joint along that body axis (the common case, taken by a shorter path) or -1.
     """
 
-    def __init__(self, model, body, site=None):
+    def __init__(self, model, body, site=None, mark=None):
         path = []
         b = body
         while b != 0:
@@ -58,6 +60,10 @@ class Chain:
                 joint = (kind, model.jnt_axis[j], np.eye(3), adr, float(model.qpos0[adr]))
                 anchor = model.jnt_pos[j] if kind == HINGE else np.zeros(3)
                 ops += [(FIXED, anchor, np.eye(3), 0, 0.0), joint, (FIXED, -anchor, np.eye(3), 0, 0.0)]
+            if b == mark:
+                ops.append((MARK, np.zeros(3), np.eye(3), 0, 0.0))
+        if mark is not None and not any(o[0] == MARK for o in ops):
+            raise ValueError(f"body {model.body(mark).name!r} is not on the path to {model.body(body).name!r}")
         if site is not None:
             ops.append((FIXED, model.site_pos[site], quat_to_dcm(model.site_quat[site]), 0, 0.0))
         ops = _merged(ops)
@@ -75,15 +81,16 @@ class Chain:
 
     def motion(self, q, qd=None, qdd=None):
         """State of the chain's end frame for joint positions q (N, nq), velocities qd and
-        accelerations qdd (default zero): R (N, 3, 3), p, v, a, w, al (N, 3), in the world frame."""
+        accelerations qdd (default zero): R (N, 3, 3), p, v, a, w, al (N, 3), in the world frame,
+        and the marked body's rotation R_w,mark (N, 3, 3) (the identity without a mark)."""
         q = np.ascontiguousarray(q, dtype=float)
         qd = np.zeros_like(q) if qd is None else np.ascontiguousarray(qd, dtype=float)
         qdd = np.zeros_like(q) if qdd is None else np.ascontiguousarray(qdd, dtype=float)
         n = len(q)
-        R = np.empty((n, 3, 3))
+        R, R_mark = np.empty((n, 3, 3)), np.tile(np.eye(3), (n, 1, 1))
         out = np.empty((n, 15))
-        _motion_many(*self.table, q, qd, qdd, R, out)
-        return (R, *np.moveaxis(out.reshape(n, 5, 3), 1, 0))
+        _motion_many(*self.table, q, qd, qdd, R, out, R_mark)
+        return (R, *np.moveaxis(out.reshape(n, 5, 3), 1, 0), R_mark)
 
 
 def _coordinate_axis(u):
@@ -151,12 +158,19 @@ def _sincos(x):
 
 
 @numba.njit(cache=True, inline="always")
-def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out):
+def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out, R_mark):
     """End-frame state for one time point (see module docstring): R (3, 3) = R_wx, and out (15,)
-    = p, v, a, w, al. Scalar code: nothing is allocated or aliased per op."""
+    = p, v, a, w, al; R_mark (3, 3) gets the rotation at the table's MARK, if it has one. Scalar
+    code: nothing is allocated or aliased per op."""
     R00, R01, R02, R10, R11, R12, R20, R21, R22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
     p0 = p1 = p2 = v0 = v1 = v2 = a0 = a1 = a2 = w0 = w1 = w2 = l0 = l1 = l2 = 0.0
     for o in range(kind.shape[0]):
+        op = kind[o]
+        if op == MARK:
+            R_mark[0, 0], R_mark[0, 1], R_mark[0, 2], R_mark[1, 0], R_mark[1, 1], R_mark[1, 2] = (
+                R00, R01, R02, R10, R11, R12)
+            R_mark[2, 0], R_mark[2, 1], R_mark[2, 2] = R20, R21, R22
+            continue
         ax = axis[o]
         if ax == 0:                                    # e = R u: the offset or the axis in w
             e0, e1, e2 = R00, R10, R20
@@ -169,7 +183,6 @@ def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out):
             e0 = R00 * u0 + R01 * u1 + R02 * u2
             e1 = R10 * u0 + R11 * u1 + R12 * u2
             e2 = R20 * u0 + R21 * u1 + R22 * u2
-        op = kind[o]
         if op == OFFSET or op == FIXED:
             p0, p1, p2, v0, v1, v2, a0, a1, a2 = _carry(e0, e1, e2, w0, w1, w2, l0, l1, l2,
                                                         p0, p1, p2, v0, v1, v2, a0, a1, a2)
@@ -214,6 +227,6 @@ def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out):
 
 
 @numba.njit(cache=True)
-def _motion_many(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out):
+def _motion_many(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out, R_mark):
     for t in range(q.shape[0]):
-        motion(kind, vec, rot, adr, ref, axis, q[t], qd[t], qdd[t], R[t], out[t])
+        motion(kind, vec, rot, adr, ref, axis, q[t], qd[t], qdd[t], R[t], out[t], R_mark[t])

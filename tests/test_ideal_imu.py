@@ -1,12 +1,15 @@
 """The ideal IMU against analytic cases: a static base, a constant-rate spin with lever arm, and
 independence of the result from the chunking of the stream."""
 
+import tomllib
+
 import numpy as np
 import pytest
 
-from rotsins_mj import earth, scenario
+from rotsins_mj import earth, physics, scenario, spline
+from rotsins_mj.imu import MARGIN, IdealImu
 from rotsins_mj.model import DEFAULT_MODEL
-from rotsins_mj.pipeline import ideal_stream
+from rotsins_mj.pipeline import ideal_stream, open_rig
 from rotsins_mj.rotations import quat_to_dcm
 
 SITE = {"latitude_deg": 30.0, "longitude_deg": 110.0, "height_m": 50.0}
@@ -116,3 +119,47 @@ def test_stream_is_independent_of_chunking(chunk):
     got, _ = _collect(sc, chunk=chunk)
     np.testing.assert_allclose(got["dtheta"], ref["dtheta"], rtol=0, atol=1e-15)
     np.testing.assert_allclose(got["dvel"], ref["dvel"], rtol=0, atol=1e-13)
+
+
+def _composite_gauss_legendre(ideal, y, pieces=4):
+    """Increments by 2-node Gauss-Legendre on each of ``pieces`` parts of every physics step (its
+    error is pieces^4 times smaller than one 2-node rule's, exact for the spline's cubics): the
+    reference, written in numpy on the same spline and kinematics."""
+    dt, sub, M = ideal.dt, ideal.sub, MARGIN
+    m = spline.second_derivatives(y, dt)
+    k = np.arange(M, len(y) - M - 1)
+    g = (np.arange(pieces)[:, None] + 0.5 * (1.0 + np.array([-1.0, 1.0]) / np.sqrt(3.0))).ravel() / pieces * dt
+    u = np.tile(g, len(k))[:, None]
+    k = np.repeat(k, len(g))
+    dm = (m[k + 1] - m[k]) / dt
+    b = (y[k + 1] - y[k]) / dt - dt * (2.0 * m[k] + m[k + 1]) / 6.0
+    q, qd, qdd = y[k] + u * (b + u * (m[k] / 2 + u * dm / 6)), b + u * (m[k] + u * dm / 2), m[k] + u * dm
+    R, p, v, a, w, _, _ = ideal.chain.motion(q, qd, qdd)
+    W = ideal.earth.omega_ie_w
+    f = a + 2.0 * np.cross(W, v) - ideal.g0 - p @ ideal.G.T
+    per_step = lambda x: np.einsum("nji,nj->ni", R, x).reshape(-1, len(g) * sub, 3).sum(1) * dt / len(g)
+    return per_step(w + W), per_step(f)
+
+
+def test_quadrature_against_composite_gauss_legendre():
+    """The kernel's midpoint rule with its end correction against a 4 x 2-node Gauss-Legendre
+    reference on the same spline, over the swing and a turntable turn (the largest rate
+    derivatives). Budget: dtheta is exact to O(h^4) (7 h^4/5760 |w'''| ~ 1e-15 |w'''|), so within
+    1e-15 rad of the reference per interval; dvel keeps the midpoint's h^2 error (h^2/24 times the
+    jump of the force's derivative), which does not accumulate: it may take 1/200 of the closure's
+    2e-4 m/s (1e-6 m/s) in sum and a tenth of that per interval."""
+    table = tomllib.loads(open(scenario.load("swing-four-position").source).read())
+    table["duration_h"] = 0.008
+    table["turntable"]["dwell_s"] = 5.0                      # 90 deg turns from t = 5 s
+    sc = scenario.from_dict(table)
+    rig = open_rig(sc)
+    ideal = IdealImu(sc, rig)
+    blocks = list(physics.knots(sc, rig, MARGIN, 4000))
+    y = np.concatenate([blk.qpos for blk in blocks])
+    n = sc.n_epochs
+    y = y[: n * sc.substeps + 2 * MARGIN + 1]
+    got = ideal._chunk(0, n, y, np.zeros(len(y))).imu
+    dtheta, dvel = _composite_gauss_legendre(ideal, y)
+    assert np.abs(got.dtheta - dtheta).max() < 1e-15
+    assert np.abs(got.dvel - dvel).max() < 1e-7
+    assert np.abs(np.cumsum(got.dvel - dvel, 0)).max() < 1e-6

@@ -2,6 +2,7 @@
 
 import mujoco
 import numpy as np
+import pytest
 
 from rotsins_mj.kinematics import Chain
 from rotsins_mj.model import DEFAULT_MODEL, load_rig
@@ -9,19 +10,27 @@ from rotsins_mj.model import DEFAULT_MODEL, load_rig
 
 def _chain(rig):
     m = rig.model
-    return Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu)
+    return Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
 
 
 def test_pose_matches_mj_kinematics(rig):
+    """The site's pose, and the vehicle's attitude kept at the walk's mark, against mj_kinematics."""
     m = rig.model
     d = mujoco.MjData(m)
     q = np.random.default_rng(1).normal(size=(20, m.nq)) * 0.5
-    R, p, *_ = _chain(rig).motion(q)
+    R, p, *_, R_vehicle = _chain(rig).motion(q)
     for i in range(len(q)):
         d.qpos[:] = q[i]
         mujoco.mj_kinematics(m, d)
         np.testing.assert_allclose(R[i], d.site_xmat[rig.site_imu].reshape(3, 3), atol=1e-14)
         np.testing.assert_allclose(p[i], d.site_xpos[rig.site_imu], atol=1e-14)
+        np.testing.assert_allclose(R_vehicle[i], d.xmat[rig.body_vehicle].reshape(3, 3), atol=1e-14)
+
+
+def test_a_mark_off_the_path_is_refused(rig):
+    m = rig.model
+    with pytest.raises(ValueError, match="not on the path"):
+        Chain(m, rig.body_vehicle, mark=m.site_bodyid[rig.site_imu])
 
 
 def test_velocity_matches_mujoco_and_acceleration_matches_difference(rig):
@@ -38,7 +47,7 @@ def test_velocity_matches_mujoco_and_acceleration_matches_difference(rig):
         t = np.atleast_1d(t)[:, None]
         return ch.motion(a + b * t + c * t * t, b + 2 * c * t, 2 * c + 0 * t)
 
-    R, p, v, acc, w, al = state(0.3)
+    R, p, v, acc, w, al, _ = state(0.3)
     d.qpos[:], d.qvel[:] = a + b * 0.3 + c * 0.09, b + 2 * c * 0.3
     mujoco.mj_forward(m, d)
     vel = np.zeros(6)
@@ -46,8 +55,8 @@ def test_velocity_matches_mujoco_and_acceleration_matches_difference(rig):
     np.testing.assert_allclose(R[0].T @ w[0], vel[:3], atol=1e-13)
     np.testing.assert_allclose(R[0].T @ v[0], vel[3:], atol=1e-13)
     h = 1e-5
-    _, _, vp, _, wp, _ = state(0.3 + h)
-    _, _, vm, _, wm, _ = state(0.3 - h)
+    _, _, vp, _, wp, _, _ = state(0.3 + h)
+    _, _, vm, _, wm, _, _ = state(0.3 - h)
     np.testing.assert_allclose((vp - vm) / (2 * h), acc, atol=1e-8)
     np.testing.assert_allclose((wp - wm) / (2 * h), al, atol=1e-8)
 
@@ -66,7 +75,7 @@ def test_oblique_axes_and_anchors_match_mujoco():
     assert (ch.axis == -1).all()
     d = mujoco.MjData(m)
     q, qd = rng.normal(size=(2, 5, m.nq)) * 0.5
-    R, p, v, _, w, _ = ch.motion(q, qd)
+    R, p, v, _, w, _, _ = ch.motion(q, qd)
     for i in range(len(q)):
         d.qpos[:], d.qvel[:] = q[i], qd[i]
         mujoco.mj_forward(m, d)
