@@ -54,8 +54,12 @@ def omega_ie_n(lat):
 @register_jitable
 def enu_axes(lat, lon):
     """The East, North and Up unit vectors at (lat, lon) in ECEF, as three 3-tuples."""
-    sl, cl = np.sin(lat), np.cos(lat)
-    so, co = np.sin(lon), np.cos(lon)
+    return enu_axes_of(np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon))
+
+
+@register_jitable
+def enu_axes_of(sl, cl, so, co):
+    """enu_axes from the sine and cosine of latitude (sl, cl) and longitude (so, co)."""
     return (-so, co, 0.0 * so), (-sl * co, -sl * so, cl), (cl * co, cl * so, sl)
 
 
@@ -131,3 +135,26 @@ class LocalTangent:
             d[j] = step
             G[:, j] = (self.gravity_w(d) - self.gravity_w(-d)) / (2.0 * step)
         return g0, G
+
+    def lla_quadratic(self, step=10.0):
+        """Geodetic position of world points to second order about the origin: the rows of
+        (3, 13) are, for lat (rad), lon (rad), h (m) in turn, the change's gradient (3,) and
+        Hessian (9,) in p_w (m), then the value at the origin:
+        lla_i(p) ~ lla0_i + J_i p + p H_i p / 2 (central differences of :meth:`lla` with
+        ``step``: truncation step^2 |d3/dp3| / 6, 1e-20 rad and 4e-13 m per m; rounding of h's
+        differences 1e-10 m per m). The remainder is third order, |p|^3 / R^3 rad and |p|^3 / R^2
+        m: 4e-15 rad and 3e-8 m at 100 m (a test measures it)."""
+        base = np.array(self.lla(np.zeros(3)))
+
+        def f(p):                                   # the change from the origin, longitude unwrapped
+            d = np.array(self.lla(p)) - base
+            d[1] = (d[1] + np.pi) % (2.0 * np.pi) - np.pi
+            return d
+        e = np.eye(3) * step
+        out = np.zeros((3, 13))
+        for i in range(3):
+            out[:, i] = (f(e[i]) - f(-e[i])) / (2.0 * step)
+            for j in range(3):
+                out[:, 3 + 3 * i + j] = (f(e[i] + e[j]) - f(e[i] - e[j]) - f(e[j] - e[i]) + f(-e[i] - e[j])) / (4.0 * step**2)
+        out[:, 12] = base
+        return out

@@ -4,7 +4,8 @@ The true motion is defined as the C2 cubic spline through MuJoCo's joint positio
 physics knot (MuJoCo's own motion between knots is piecewise-constant-velocity, which no IMU
 could see; the spline differs from it by the integrator's O(dt^2) error only). The sensor site's
 pose, velocity and acceleration along it come from :mod:`kinematics`; the truth attitude and
-position at the knots are exactly MuJoCo's poses.
+position at the knots are exactly MuJoCo's poses (their geodetic position to second order about
+the origin, earth.LocalTangent.lla_quadratic: the rounding of the exact conversion within 10 m).
 
 Ideal increments over each IMU interval, in the s-frame (the site frame), as an integrating RLG
 IMU outputs them:
@@ -34,12 +35,14 @@ side; the influence of a cubic spline's end conditions decays by (2 - sqrt 3) ~ 
 a margin of 64 makes windowed and global splines agree to rounding.
 """
 
+import math
+
 import numba
 import numpy as np
 
 from . import spline
-from .earth import LocalTangent, ecef_to_lla, enu_axes
-from .kinematics import Chain, motion
+from .earth import LocalTangent, enu_axes_of
+from .kinematics import Chain, motion, sincos
 from .rotations import quat_of_dcm
 from .stream import IdealChunk, Increments, Truth
 from .userror import UserError
@@ -63,6 +66,7 @@ class IdealImu:
         self.sub = scenario.substeps
         self.earth = LocalTangent(scenario.latitude, scenario.longitude, scenario.height)
         self.g0, self.G = self.earth.gravity_linear()
+        self.geo = self.earth.lla_quadratic()
         m = rig.model
         self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
 
@@ -97,7 +101,7 @@ class IdealImu:
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
         excursion = _kernel(y, m, dt, M, sub, *self.chain.table, self.earth.omega_ie_w, self.g0, self.G,
-                            self.earth.r0, self.earth.C_ew, dtheta, dvel, q_ns, q_nb, vel, lla)
+                            self.geo, self.earth.C_ew, dtheta, dvel, q_ns, q_nb, vel, lla)
         if excursion > MAX_EXCURSION:
             raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
                             f"beyond the {MAX_EXCURSION:g} m the ideal IMU's gravity model allows")
@@ -116,16 +120,17 @@ class IdealImu:
 
 
 @numba.njit(cache=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
-def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, r0, C_ew,
+def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew,
             dtheta, dvel, q_ns, q_nb, vel, lla):
     """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the
     spline (y, m), and the truth (q_ns, q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see
     the module docstring. Returns the largest distance (m) of the site from the origin."""
     nq = y.shape[1]
     q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
-    R, R_b = np.empty((3, 3)), np.empty((3, 3))
+    R, R_b, C_nw, C = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     st = np.empty(15)                            # p, v, a, w, al
     W0, W1, W2 = w_ie[0], w_ie[1], w_ie[2]
+    trig0 = np.array([math.sin(geo[0, 12]), math.cos(geo[0, 12]), math.sin(geo[1, 12]), math.cos(geo[1, 12])])
     n = dtheta.shape[0]
     far = 0.0
     c0 = c1 = c2 = 0.0                           # h^2/24 d/dt w_is^s at the interval's start
@@ -134,7 +139,7 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, r0, 
         spline.evaluate(y, m, dt, k, 0.0, q, qd, qdd)
         motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st, R_b)
         far = max(far, st[0] * st[0] + st[1] * st[1] + st[2] * st[2])
-        _truth(R, R_b, st, r0, C_ew, q_ns[i], q_nb[i], vel[i], lla[i])
+        _truth(R, R_b, st, geo, trig0, C_ew, q_ns[i], q_nb[i], vel[i], lla[i], C_nw, C)
         # the end correction: d/dt (C_sw (w + w_ie)) = C_sw (al - w x w_ie)
         b0 = st[12] - (st[10] * W2 - st[11] * W1)
         b1 = st[13] - (st[11] * W0 - st[9] * W2)
@@ -173,18 +178,25 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, r0, 
 
 
 @numba.njit(cache=True, inline="always")
-def _truth(R, R_b, st, r0, C_ew, q_ns, q_nb, vel, lla):
+def _truth(R, R_b, st, geo, trig0, C_ew, q_ns, q_nb, vel, lla, C_nw, C):
     """The truth at one knot from the walk's site rotation R = R_ws, the vehicle's R_b = R_wb and
     the site's state st (p, v, ...): attitudes q_ns, q_nb (w-first), ENU velocity and geodetic
-    position of the site, with n the local level at the site (the Earth functions of
-    rotsins_mj.earth, compiled)."""
-    r = np.empty(3)
-    C_nw, C = np.empty((3, 3)), np.empty((3, 3))
+    position of the site, with n the local level at the site. The position is the quadratic model
+    ``geo`` (earth.LocalTangent.lla_quadratic) and the level's sines come from the origin's
+    (trig0: sin, cos of lat0 and lon0) by the angle sums; C_nw, C are (3, 3) scratch."""
+    p0, p1, p2 = st[0], st[1], st[2]
     for i in range(3):
-        r[i] = r0[i] + C_ew[i, 0] * st[0] + C_ew[i, 1] * st[1] + C_ew[i, 2] * st[2]
-    lat, lon, h = ecef_to_lla(r)
-    lla[0], lla[1], lla[2] = lat, lon, h
-    east, north, up = enu_axes(lat, lon)
+        d = geo[i, 0] * p0 + geo[i, 1] * p1 + geo[i, 2] * p2
+        H = geo[i, 3:12]
+        d += 0.5 * (p0 * (H[0] * p0 + H[1] * p1 + H[2] * p2) + p1 * (H[3] * p0 + H[4] * p1 + H[5] * p2)
+                    + p2 * (H[6] * p0 + H[7] * p1 + H[8] * p2))
+        lla[i] = geo[i, 12] + d
+        if i < 2:                                # sin, cos of lat and lon from the change d
+            sd, cd = sincos(d)
+            C[i, 0], C[i, 1] = trig0[2 * i] * cd + trig0[2 * i + 1] * sd, trig0[2 * i + 1] * cd - trig0[2 * i] * sd
+    if lla[1] > math.pi:
+        lla[1] -= 2.0 * math.pi
+    east, north, up = enu_axes_of(C[0, 0], C[0, 1], C[1, 0], C[1, 1])
     for i, axis_e in enumerate((east, north, up)):       # C_nw = C_ne C_ew
         for j in range(3):
             C_nw[i, j] = axis_e[0] * C_ew[0, j] + axis_e[1] * C_ew[1, j] + axis_e[2] * C_ew[2, j]

@@ -147,7 +147,7 @@ def _pair(s, c, a0, a1, a2, b0, b1, b2):
 
 
 @numba.njit(cache=True, inline="always")
-def _sincos(x):
+def sincos(x):
     """sin x, cos x; below 1e-3 rad (the mount's angles) by their series, exact to rounding (the
     first term left out is under 1e-27 of the result)."""
     if abs(x) < 1e-3:
@@ -205,7 +205,7 @@ def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out, R_mark):
             a1 += 2.0 * x1 * (w2 * e0 - w0 * e2) + e1 * x2
             a2 += 2.0 * x1 * (w0 * e1 - w1 * e0) + e2 * x2
             continue
-        s, c = _sincos(x)                              # hinge: R <- R Rot(u, x) = Rot(e, x) R
+        s, c = sincos(x)                              # hinge: R <- R Rot(u, x) = Rot(e, x) R
         if ax == 0:
             R01, R11, R21, R02, R12, R22 = _pair(s, c, R01, R11, R21, R02, R12, R22)
         elif ax == 1:

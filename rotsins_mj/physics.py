@@ -7,6 +7,7 @@ integer step index, ``t = k / physics_rate``, never from accumulated time.
 """
 
 import mujoco
+import numba
 import numpy as np
 from mujoco import rollout
 
@@ -68,17 +69,31 @@ def settle(rig, ctrl, seconds=3.0):
 def _check(rig, qpos, k0, dt):
     """Raise DivergedError at the first knot whose state is not finite or whose mount has left its
     plausible range."""
-    slides, hinges = qpos[:, rig.qadr_mount[:3]], qpos[:, rig.qadr_mount[3:]]   # empty if rigid
-    bad = (~np.isfinite(qpos).all(1)) | (np.abs(slides) > DIVERGED_SLIDE).any(1) | \
-          (np.abs(hinges) > DIVERGED_HINGE).any(1)
-    if bad.any() or _MUJOCO_WARNINGS:
-        j = int(np.argmax(bad)) if bad.any() else 0
+    j = _first_bad(qpos, rig.qadr_mount[:3], rig.qadr_mount[3:])      # empty if rigid
+    if j >= 0 or _MUJOCO_WARNINGS:
         said = f"; MuJoCo: {_MUJOCO_WARNINGS[0]}" if _MUJOCO_WARNINGS else ""
         _MUJOCO_WARNINGS.clear()
         raise DivergedError(
-            f"{rig.path}: the simulation diverged by t = {(k0 + j) * dt:.3f} s (mount deflection "
+            f"{rig.path}: the simulation diverged by t = {(k0 + max(j, 0)) * dt:.3f} s (mount deflection "
             f"beyond {DIVERGED_SLIDE} m / {DIVERGED_HINGE} rad or a non-finite state{said}): "
             "check the model's stiffness, damping and gains against the physics rate")
+
+
+@numba.njit(cache=True)
+def _first_bad(qpos, slides, hinges):
+    """The first row of qpos (n, nq) with a non-finite entry, a slide beyond DIVERGED_SLIDE or a
+    hinge beyond DIVERGED_HINGE (qpos addresses), or -1: one pass, no temporaries."""
+    for k in range(qpos.shape[0]):
+        for j in range(qpos.shape[1]):
+            if not np.isfinite(qpos[k, j]):
+                return k
+        for j in slides:
+            if abs(qpos[k, j]) > DIVERGED_SLIDE:
+                return k
+        for j in hinges:
+            if abs(qpos[k, j]) > DIVERGED_HINGE:
+                return k
+    return -1
 
 
 WARMUP_S = 10.0     # a segment's warm-up: the start transient decays by e^-90 (measured: at rounding after 5 s)

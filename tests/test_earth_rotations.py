@@ -1,6 +1,7 @@
 """WGS-84 and rotation helpers against published values and exact identities."""
 
 import numpy as np
+import pytest
 
 from rotsins_mj import earth, rotations as rot
 
@@ -71,3 +72,24 @@ def test_linear_gravity_about_the_origin():
         p = r * u / np.linalg.norm(u, axis=1)[:, None]
         rem = np.abs(lt.gravity_w(p) - (g0 + p @ G.T)).max()
         assert 0.2 * bound < rem < bound, (r, rem)
+
+
+@pytest.mark.parametrize("lon0", [1.9, np.pi - 1e-9])
+def test_quadratic_geodetic_position_about_the_origin(lon0):
+    """The truth's geodetic position, lla0 + J p + p H p / 2, against the exact conversion: the
+    remainder is third order (|p|^3 / R^3 rad, |p|^3 / R^2 m), so at 1 m it is the exact one's own
+    rounding (2e-16 rad; its height rounds at 3e-9 m, ECEF coordinates of 6e6 m), and at the 100 m
+    the IMU allows 2e-14 rad and 1e-7 m; the longitude is unwrapped across the date line."""
+    from rotsins_mj.imu import MAX_EXCURSION
+    lt = earth.LocalTangent(0.5, lon0, 10.0)
+    geo = lt.lla_quadratic()
+    rng = np.random.default_rng(5)
+    for r, bound_rad, bound_m in ((1.0, 1e-15, 1e-8), (MAX_EXCURSION, 2e-14, 1e-7)):
+        u = rng.normal(size=(200, 3))
+        p = r * u / np.linalg.norm(u, axis=1)[:, None]
+        exact = lt.lla(p)
+        for i in range(3):
+            H = geo[i, 3:12].reshape(3, 3)
+            quad = geo[i, 12] + p @ geo[i, :3] + 0.5 * np.einsum("ni,ij,nj->n", p, H, p)
+            err = np.abs((quad - exact[i] + np.pi) % (2 * np.pi) - np.pi) if i == 1 else np.abs(quad - exact[i])
+            assert err.max() < (bound_m if i == 2 else bound_rad), (r, i, err.max())

@@ -26,6 +26,7 @@ Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and mi
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .. import units
@@ -47,28 +48,29 @@ class LinearResult:
     dpos: np.ndarray
 
 
+@numba.njit(cache=True, inline="always")
 def _rhs(x, lat, h, eps_n, nabla_n, g):
-    phi, dv, dL = x[0:3], x[3:5], x[5]
+    """dx/dt of the state x = (phi E N U, dv E N, dL, dlam) for drivers eps_n, nabla_n (3,)."""
+    dv_e, dv_n, dL = x[3], x[4], x[5]
     r_m, r_n = radii(lat)
     sl, cl = np.sin(lat), np.cos(lat)
-    w_ie = np.array([0.0, OMEGA_IE * cl, OMEGA_IE * sl])
-    dw_in = np.array([-dv[1] / (r_m + h), -OMEGA_IE * sl * dL + dv[0] / (r_n + h),
-                      OMEGA_IE * cl * dL + dv[0] * np.tan(lat) / (r_n + h)])
-    dphi = -np.cross(w_ie, phi) + dw_in - eps_n
-    f = np.array([0.0, 0.0, g])
-    a = np.cross(f, phi) + nabla_n - 2.0 * np.cross(w_ie, np.array([dv[0], dv[1], 0.0]))
-    return np.concatenate([dphi, a[:2], [dv[1] / (r_m + h), dv[0] / ((r_n + h) * cl)]])
+    w_n, w_u = OMEGA_IE * cl, OMEGA_IE * sl                  # w_ie^n = (0, w_n, w_u)
+    dw_in = (-dv_n / (r_m + h), -w_u * dL + dv_e / (r_n + h), w_n * dL + dv_e * np.tan(lat) / (r_n + h))
+    out = np.empty(7)
+    out[0] = -(w_n * x[2] - w_u * x[1]) + dw_in[0] - eps_n[0]      # -w_ie x phi + dw_in - eps
+    out[1] = -(w_u * x[0]) + dw_in[1] - eps_n[1]
+    out[2] = -(-w_n * x[0]) + dw_in[2] - eps_n[2]
+    out[3] = -g * x[1] + nabla_n[0] - 2.0 * (-w_u * dv_n)          # f x phi + nabla - 2 w_ie x dv
+    out[4] = g * x[0] + nabla_n[1] - 2.0 * (w_u * dv_e)
+    out[5] = dv_n / (r_m + h)
+    out[6] = dv_e / ((r_n + h) * cl)
+    return out
 
 
-def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
-    """Propagate the error model over times t (uniform, s) with drivers eps_n, nabla_n (len(t), 3)
-    sampled at t and at the midpoints: arrays of shape (2 len(t) - 1, 3), even rows at t."""
-    n = len(t)
-    dt = t[1] - t[0]
-    g = gravity(lat, h)
-    x = np.zeros((n, 7))
-    x[0, :3] = phi0
-    for k in range(n - 1):
+@numba.njit(cache=True)
+def _rk4(x, dt, eps_n, nabla_n, lat, h, g):
+    """RK4 over the rows of x (n, 7) from x[0], the drivers at the steps' ends and middles."""
+    for k in range(x.shape[0] - 1):
         e0, e1, e2 = eps_n[2 * k], eps_n[2 * k + 1], eps_n[2 * k + 2]
         a0, a1, a2 = nabla_n[2 * k], nabla_n[2 * k + 1], nabla_n[2 * k + 2]
         xk = x[k]
@@ -76,7 +78,17 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
         k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g)
         k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g)
         k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g)
-        x[k + 1] = xk + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x[k + 1] = xk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
+    """Propagate the error model over times t (uniform, s) with drivers eps_n, nabla_n (len(t), 3)
+    sampled at t and at the midpoints: arrays of shape (2 len(t) - 1, 3), even rows at t."""
+    n = len(t)
+    x = np.zeros((n, 7))
+    x[0, :3] = phi0
+    _rk4(x, t[1] - t[0], np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
+         float(lat), float(h), float(gravity(lat, h)))
     r_m, r_n = radii(lat)
     dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
