@@ -9,10 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
+import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from .earth import radii
-from .rotations import attitude_error, quat_about_z, quat_mul, quat_to_euler
+from .rotations import attitude_error, euler_of, qmul, quat_about_z, quat_mul, rotvec_of
 from .userror import UserError
 
 
@@ -39,11 +41,17 @@ def motion_errors(i0, vel_enu, lla, truth):
     """Velocity (n, 3) m/s and north/east position (n, 2) m errors at epochs i0 .. against the
     Truth rows of the same epochs."""
     sl = slice(i0 - truth.i0, i0 - truth.i0 + len(vel_enu))
-    lat = truth.lla[sl, 0]
-    r_m, r_n = radii(lat)
     d = lla - truth.lla[sl]
-    pos = np.stack([d[:, 0] * (r_m + truth.lla[sl, 2]), d[:, 1] * (r_n + truth.lla[sl, 2]) * np.cos(lat)], -1)
-    return vel_enu - truth.vel_enu[sl], pos
+    lat, h = truth.lla[sl, 0], truth.lla[sl, 2]
+    return vel_enu - truth.vel_enu[sl], np.stack(position_error(d[:, 0], d[:, 1], lat, h), -1)
+
+
+@register_jitable
+def position_error(d_lat, d_lon, lat, h):
+    """North and east error (m) of a geodetic error (d_lat, d_lon) at the true (lat, lon, h);
+    scalars or arrays (compiled into kernels too)."""
+    r_m, r_n = radii(lat)
+    return d_lat * (r_m + h), d_lon * (r_n + h) * np.cos(lat)
 
 
 def integrated_frame(scheme, out, truth):
@@ -58,9 +66,21 @@ def integrated_frame(scheme, out, truth):
 def euler_errors(q_est, q_true):
     """Roll, pitch and heading errors (rad), estimated minus true, (n, 3); heading is clockwise
     from north (minus yaw), roll and heading wrapped to (-pi, pi]. NaN attitudes give NaN."""
-    (r_e, p_e, y_e), (r_t, p_t, y_t) = quat_to_euler(q_est), quat_to_euler(q_true)
-    wrap = lambda a: np.pi - np.remainder(np.pi - a, 2.0 * np.pi)
-    return np.stack([wrap(r_e - r_t), p_e - p_t, wrap(y_t - y_e)], -1)
+    return np.stack(_euler_error(*np.moveaxis(np.asarray(q_est, float), -1, 0),
+                                 *np.moveaxis(np.asarray(q_true, float), -1, 0)), -1)
+
+
+@register_jitable
+def _euler_error(ew, ex, ey, ez, tw, tx, ty, tz):
+    """euler_errors of one estimated and one true quaternion by components (or arrays of them)."""
+    (r_e, p_e, y_e), (r_t, p_t, y_t) = euler_of(ew, ex, ey, ez), euler_of(tw, tx, ty, tz)
+    return _wrap(r_e - r_t), p_e - p_t, _wrap(y_t - y_e)
+
+
+@register_jitable
+def _wrap(a):
+    """An angle difference (rad) wrapped to (-pi, pi]."""
+    return np.pi - np.remainder(np.pi - a, 2.0 * np.pi)
 
 
 #: Columns of a vehicle error Track's rows (after the time column t_s), SI.
@@ -108,22 +128,43 @@ class Track:
         """Fold in results at epochs i0 .. against the Truth rows of the same epochs; q_frame is
         the integrated frame's attitude there and q_frame_true its truth at the Truth's epochs
         (see integrated_frame)."""
-        vel, pos_ne = motion_errors(i0, vel_enu, lla, truth)
-        j = i0 - truth.i0
-        eul = euler_errors(q_nb, truth.q_nb[j:j + len(q_nb)])
-        phi = attitude_error(q_frame, q_frame_true[j:j + len(q_nb)])
-        self.frame_max = np.fmax(self.frame_max, np.abs(phi).max(0))
-        rows = np.column_stack([eul, vel[:, :2], pos_ne, np.hypot(*pos_ne.T)])
-        self.max_abs = np.fmax(self.max_abs, np.nanmax(np.abs(rows), 0, initial=0.0))
+        sl = slice(i0 - truth.i0, i0 - truth.i0 + len(q_nb))
+        rows = np.empty((len(q_nb), len(TRACK_COLUMNS)))
+        _track_rows(q_nb, vel_enu, lla, truth.q_nb[sl], truth.vel_enu[sl], truth.lla[sl], q_frame,
+                    q_frame_true[sl], rows, self.max_abs, self.frame_max)
         self.final = rows[-1]
-        idx = np.arange(i0, i0 + len(rows))
-        keep = idx % self.every == 0
-        if keep.any():
-            self._rows.append(np.column_stack([idx[keep] / self.rate, rows[keep]]))
+        first = -i0 % self.every                       # the rows of epochs that are multiples of every
+        if first < len(rows):
+            keep = slice(first, None, self.every)
+            idx = np.arange(i0 + first, i0 + len(rows), self.every)
+            self._rows.append(np.column_stack([idx / self.rate, rows[keep]]))
 
     def series(self):
         """(M, 9) decimated rows: t_s, then TRACK_COLUMNS."""
         return np.concatenate(self._rows) if self._rows else np.empty((0, 1 + len(TRACK_COLUMNS)))
+
+
+@numba.njit(cache=True)
+def _track_rows(q_nb, vel, lla, q_nb_true, vel_true, lla_true, q_frame, q_frame_true, rows, max_abs, frame_max):
+    """Track.add's work in one pass: rows (n, 8) of TRACK_COLUMNS, and the running maxima of
+    their absolute values (max_abs) and of the integrated frame's attitude error (frame_max),
+    updated in place; NaN results give NaN rows, which the maxima skip."""
+    for i in range(rows.shape[0]):
+        rows[i, 0], rows[i, 1], rows[i, 2] = _euler_error(q_nb[i, 0], q_nb[i, 1], q_nb[i, 2], q_nb[i, 3],
+                                                          q_nb_true[i, 0], q_nb_true[i, 1], q_nb_true[i, 2], q_nb_true[i, 3])
+        rows[i, 3], rows[i, 4] = vel[i, 0] - vel_true[i, 0], vel[i, 1] - vel_true[i, 1]
+        rows[i, 5], rows[i, 6] = position_error(lla[i, 0] - lla_true[i, 0], lla[i, 1] - lla_true[i, 1],
+                                                lla_true[i, 0], lla_true[i, 2])
+        rows[i, 7] = np.hypot(rows[i, 5], rows[i, 6])
+        for c in range(rows.shape[1]):
+            if abs(rows[i, c]) > max_abs[c]:
+                max_abs[c] = abs(rows[i, c])
+        e, t = q_frame[i], q_frame_true[i]
+        w, x, y, z = qmul(t[0], t[1], t[2], t[3], e[0], -e[1], -e[2], -e[3])     # as attitude_error
+        phi = rotvec_of(w, x, y, z)
+        for c in range(3):
+            if abs(phi[c]) > frame_max[c]:
+                frame_max[c] = abs(phi[c])
 
 
 @dataclass

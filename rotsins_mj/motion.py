@@ -50,16 +50,14 @@ class SwingProfile:
         _swing(t.ravel(), self._table, self.ramp, angle.reshape(-1), rate.reshape(-1))
         return angle, rate
 
-    def at_steps(self, k0, n, step_rate):
-        """Reference (angle, rate) at t = k / step_rate for the steps k = k0 .. k0 + n - 1, as
-        the physics needs them: each sine and cosine is evaluated at every ANCHOR-th step of the
-        run and carried between by the exact rotation of one step (four products), so the
-        values are a function of k alone; they differ from __call__'s by the recurrence's
-        rounding over at most ANCHOR steps (1e-13 of the amplitude) and by the rounding of
-        w t in __call__ itself (1e-11 rad at 24 h)."""
-        angle, rate = np.empty(n), np.empty(n)
+    def at_steps(self, k0, n, step_rate, angle, rate):
+        """Reference (angle, rate) at t = k / step_rate for the steps k = k0 .. k0 + n - 1, into
+        the arrays angle and rate (n,) (views into the physics' controls, say): each sine and
+        cosine is evaluated at every ANCHOR-th step of the run and carried between by the exact
+        rotation of one step (four products), so the values are a function of k alone; they
+        differ from __call__'s by the recurrence's rounding over at most ANCHOR steps (1e-13 of
+        the amplitude) and by the rounding of w t in __call__ itself (1e-11 rad at 24 h)."""
         _swing_steps(int(k0), n, float(step_rate), self._table, self.ramp, angle, rate)
-        return angle, rate
 
 
 @numba.njit(cache=True, inline="always")
@@ -113,30 +111,50 @@ def _swing_steps(k0, n, step_rate, table, ramp, angle, rate):
         k += 1
 
 
-def _move(tau, distance, rate, accel):
+@numba.njit(cache=True, inline="always")
+def _move_shape(distance, rate, accel):
     """Rest-to-rest move of ``distance`` (rad) at most ``rate`` (rad/s), peak acceleration
-    ``accel`` (rad/s^2): raised-cosine rate ramps, so the acceleration is continuous and bounded.
-
-    Returns (duration, angle(tau), rate(tau)) for tau in [0, duration].
-    """
+    ``accel`` (rad/s^2), with raised-cosine rate ramps (the acceleration continuous and bounded):
+    its peak rate, ramp time and cruise time (s)."""
     d = abs(distance)
-    sign = 1.0 if distance >= 0 else -1.0
-    peak = min(rate, np.sqrt(2.0 * accel * d / np.pi))
-    ramp = np.pi * peak / (2.0 * accel)
-    cruise = d / peak - ramp if peak > 0 else 0.0
-    duration = 2.0 * ramp + cruise
-    tau = np.clip(tau, 0.0, duration)
+    peak = min(rate, math.sqrt(2.0 * accel * d / math.pi))
+    ramp = math.pi * peak / (2.0 * accel)
+    cruise = max(d / peak - ramp, 0.0) if peak > 0 else 0.0
+    return peak, ramp, cruise
 
-    def ramp_up(x):  # angle and rate after x seconds of the acceleration ramp
-        return 0.5 * peak * (x - ramp / np.pi * np.sin(np.pi * x / ramp)), 0.5 * peak * (1 - np.cos(np.pi * x / ramp))
 
-    a1, r1 = ramp_up(np.minimum(tau, ramp))
-    mid = np.clip(tau - ramp, 0.0, cruise)
-    down = np.clip(tau - ramp - cruise, 0.0, ramp)
-    a3, r3 = ramp_up(ramp - down)
-    angle = a1 + peak * mid + np.where(down > 0, 0.5 * peak * ramp - a3, 0.0)
-    omega = np.where(tau < ramp, r1, np.where(down > 0, r3, peak))
-    return duration, sign * angle, sign * omega
+@numba.njit(cache=True, inline="always")
+def _move_at(tau, peak, ramp, cruise):
+    """Angle (rad) and rate (rad/s) of a positive move of that shape tau s after its start."""
+    tau = min(max(tau, 0.0), 2.0 * ramp + cruise)
+    if tau < ramp:                                      # accelerating
+        x = math.pi * tau / ramp
+        return 0.5 * peak * (tau - ramp / math.pi * math.sin(x)), 0.5 * peak * (1.0 - math.cos(x))
+    if tau <= ramp + cruise:                            # cruising
+        return 0.5 * peak * ramp + peak * (tau - ramp), peak
+    x = math.pi * (2.0 * ramp + cruise - tau) / ramp    # decelerating: the ramp's mirror image
+    left = 0.5 * peak * ((2.0 * ramp + cruise - tau) - ramp / math.pi * math.sin(x))
+    return peak * (ramp + cruise) - left, 0.5 * peak * (1.0 - math.cos(x))
+
+
+@numba.njit(cache=True)
+def _schedule(t, segments, cycle, angle, rate):
+    """TurntableSchedule at times t (s) into angle, rate; rows of ``segments`` (start, duration,
+    angle at the start, distance, peak, ramp, cruise), a dwell having distance 0."""
+    j = 0
+    for i in range(t.shape[0]):
+        tc = t[i] % cycle
+        if not (segments[j, 0] <= tc < segments[j, 0] + segments[j, 1]):    # consecutive times: the same one mostly
+            j = 0
+            while j < segments.shape[0] - 1 and tc >= segments[j, 0] + segments[j, 1]:
+                j += 1
+        start, _, a, dist, peak, ramp, cruise = segments[j]
+        if dist == 0.0:
+            angle[i], rate[i] = a, 0.0
+        else:
+            da, r = _move_at(tc - start, peak, ramp, cruise)
+            sign = 1.0 if dist > 0 else -1.0
+            angle[i], rate[i] = a + sign * da, sign * r
 
 
 @dataclass(frozen=True)
@@ -146,6 +164,8 @@ class TurntableSchedule:
     ``angles`` (rad) are visited in order and the last returns to the first; moves go by the plain
     difference of consecutive angles, so [0, 180, 270, 90] deg moves +180, +90, -180, -90 and a
     cycle has no net rotation. ``parked`` is a single angle; ``reversal`` is [0, span] with no dwell.
+    Moves are rest to rest at most ``rate`` (rad/s) with raised-cosine rate ramps of peak
+    acceleration ``accel`` (rad/s^2).
     """
 
     angles: tuple[float, ...]
@@ -159,30 +179,28 @@ class TurntableSchedule:
         for i in range(n if n > 1 else 0):
             a, b = self.angles[i], self.angles[(i + 1) % n]
             if self.dwell > 0:
-                segs.append((t, self.dwell, a, 0.0))
+                segs.append((t, self.dwell, a, 0.0, 0.0, 0.0, 0.0))
                 t += self.dwell
-            dur = _move(0.0, b - a, self.rate, self.accel)[0]
-            segs.append((t, dur, a, b - a))
-            t += dur
-        object.__setattr__(self, "_segments", tuple(segs))
+            peak, ramp, cruise = _move_shape(b - a, self.rate, self.accel)
+            segs.append((t, 2.0 * ramp + cruise, a, b - a, peak, ramp, cruise))
+            t += 2.0 * ramp + cruise
+        object.__setattr__(self, "_segments", np.array(segs, dtype=float).reshape(len(segs), 7))
         object.__setattr__(self, "cycle", t)
 
     def __call__(self, t):
         """Reference (angle, rate) at times t (s)."""
         t = np.asarray(t, float)
-        if not self._segments:
-            return np.full_like(t, self.angles[0]), np.zeros_like(t)
-        tc = np.mod(t, self.cycle)
-        angle = np.empty_like(t)
-        rate = np.zeros_like(t)
-        for start, dur, a, dist in self._segments:
-            m = (tc >= start) & (tc < start + dur)
-            if not np.any(m):
-                continue
-            if dist == 0.0:
-                angle[m] = a
-            else:
-                _, da, r = _move(tc[m] - start, dist, self.rate, self.accel)
-                angle[m] = a + da
-                rate[m] = r
+        angle, rate = np.empty_like(t), np.empty_like(t)
+        self._into(t.ravel(), angle.reshape(-1), rate.reshape(-1))
         return angle, rate
+
+    def at_steps(self, k0, n, step_rate, angle, rate):
+        """Reference (angle, rate) at t = k / step_rate for the steps k = k0 .. k0 + n - 1, into
+        the arrays angle and rate (n,) (views into the physics' controls, say)."""
+        self._into(np.arange(k0, k0 + n) / step_rate, angle, rate)
+
+    def _into(self, t, angle, rate):
+        if len(self._segments) == 0:
+            angle[:], rate[:] = self.angles[0], 0.0
+        else:
+            _schedule(t, self._segments, self.cycle, angle, rate)

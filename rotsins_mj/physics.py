@@ -34,24 +34,24 @@ def _keep_warning(text):
 mujoco.set_mju_user_warning(_keep_warning)
 
 
-def controls(scenario, rig, k, drive=None):
-    """Servo commands for consecutive physics steps k (int array, k[0] .. k[0] + len(k) - 1):
-    ctrl (len(k), nu), and the drive's angle perturbation (len(k),) that went into the turntable
-    command.
+def controls(scenario, rig, k0, n, drive=None):
+    """Servo commands for the physics steps k0 .. k0 + n - 1: ctrl (n, nu), and the drive's angle
+    perturbation (n,) that went into the turntable command.
 
-    Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate;
-    ``drive`` (a TurntableDrive) adds the turntable's rate instability.
+    Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate, written
+    by the profiles straight into ctrl's columns; ``drive`` (a TurntableDrive) adds the
+    turntable's rate instability.
     """
-    k = np.asarray(k, dtype=np.int64)
-    ctrl = np.zeros((len(k), rig.model.nu))
+    ctrl = np.zeros((n, rig.model.nu))
     for i, axis in enumerate(("azimuth", "pitch", "roll")):
-        ctrl[:, rig.act_pos[i]], ctrl[:, rig.act_vel[i]] = scenario.swing[axis].at_steps(k[0], len(k), scenario.physics_rate)
-    angle, rate = scenario.turntable(k / scenario.physics_rate)
-    d_angle = np.zeros(len(k))
+        scenario.swing[axis].at_steps(k0, n, scenario.physics_rate, ctrl[:, rig.act_pos[i]], ctrl[:, rig.act_vel[i]])
+    angle, rate = ctrl[:, rig.act_pos[3]], ctrl[:, rig.act_vel[3]]
+    scenario.turntable.at_steps(k0, n, scenario.physics_rate, angle, rate)
+    d_angle = np.zeros(n)
     if drive is not None:
-        d_angle, d_rate = drive.perturb(int(k[0]), rate)
-        angle, rate = angle + d_angle, rate + d_rate
-    ctrl[:, rig.act_pos[3]], ctrl[:, rig.act_vel[3]] = angle, rate
+        d_angle, d_rate = drive.perturb(k0, rate)
+        angle += d_angle
+        rate += d_rate
     return ctrl, d_angle
 
 
@@ -69,7 +69,9 @@ def settle(rig, ctrl, seconds=3.0):
 def _check(rig, qpos, k0, dt):
     """Raise DivergedError at the first knot whose state is not finite or whose mount has left its
     plausible range."""
-    j = _first_bad(qpos, rig.qadr_mount[:3], rig.qadr_mount[3:])      # empty if rigid
+    limit = np.full(qpos.shape[1], np.finfo(float).max)        # finite, for the other joints
+    limit[rig.qadr_mount[:3]], limit[rig.qadr_mount[3:]] = DIVERGED_SLIDE, DIVERGED_HINGE   # empty if rigid
+    j = _first_beyond(qpos, limit)
     if j >= 0 or _MUJOCO_WARNINGS:
         said = f"; MuJoCo: {_MUJOCO_WARNINGS[0]}" if _MUJOCO_WARNINGS else ""
         _MUJOCO_WARNINGS.clear()
@@ -80,19 +82,15 @@ def _check(rig, qpos, k0, dt):
 
 
 @numba.njit(cache=True)
-def _first_bad(qpos, slides, hinges):
-    """The first row of qpos (n, nq) with a non-finite entry, a slide beyond DIVERGED_SLIDE or a
-    hinge beyond DIVERGED_HINGE (qpos addresses), or -1: one pass, no temporaries."""
+def _first_beyond(qpos, limit):
+    """The first row of qpos (n, nq) with an entry not within +-limit (nq,), or -1; a NaN or an
+    infinity is never within. One pass without branches in the row, so it vectorizes."""
     for k in range(qpos.shape[0]):
+        ok = True
         for j in range(qpos.shape[1]):
-            if not np.isfinite(qpos[k, j]):
-                return k
-        for j in slides:
-            if abs(qpos[k, j]) > DIVERGED_SLIDE:
-                return k
-        for j in hinges:
-            if abs(qpos[k, j]) > DIVERGED_HINGE:
-                return k
+            ok &= abs(qpos[k, j]) <= limit[j]
+        if not ok:
+            return k
     return -1
 
 
@@ -118,7 +116,7 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
     total = (scenario.n_epochs * scenario.substeps if stop is None else stop) + margin
     if start == 0:
         k = 0
-        data = settle(rig, controls(scenario, rig, [0])[0][0], scenario.settle)
+        data = settle(rig, controls(scenario, rig, 0, 1)[0][0], scenario.settle)
         yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
     else:
         k = start - round(warmup_s * scenario.physics_rate)
@@ -128,7 +126,7 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
             raise ValueError(f"segment start {start} is within the warm-up of the run's start")
         if drive is not None:
             _fast_forward(scenario, drive, k)
-        data = settle(rig, controls(scenario, rig, [k])[0][0], scenario.settle)
+        data = settle(rig, controls(scenario, rig, k, 1)[0][0], scenario.settle)
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
@@ -136,7 +134,7 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
     q0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
     while k < total:
         n = min(block, total - k)
-        ctrl, d_angle = controls(scenario, rig, np.arange(k, k + n), drive)
+        ctrl, d_angle = controls(scenario, rig, k, n, drive)
         out, _ = rollout.rollout(m, data, state[None], ctrl[None])
         qpos = out[0, :, q0:q0 + m.nq]
         _check(rig, qpos, k + 1, dt)

@@ -11,6 +11,7 @@ heading = -yaw, clockwise from north, in [0, 2pi).
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 
 def skew(v):
@@ -31,12 +32,17 @@ def vee(m):
 
 def quat_mul(p, q):
     """Hamilton product p * q (w-first)."""
-    pw, px, py, pz = np.moveaxis(np.asarray(p, float), -1, 0)
-    qw, qx, qy, qz = np.moveaxis(np.asarray(q, float), -1, 0)
-    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
-                     pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw], -1)
+    return np.stack(qmul(*np.moveaxis(np.asarray(p, float), -1, 0), *np.moveaxis(np.asarray(q, float), -1, 0)), -1)
+
+
+@register_jitable
+def qmul(pw, px, py, pz, qw, qx, qy, qz):
+    """Hamilton product p * q of quaternions given by their components (scalars, or arrays
+    elementwise; compiled into kernels too): the (w, x, y, z) tuple."""
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
 
 
 def quat_conj(q):
@@ -106,12 +112,27 @@ def rotvec_to_quat(phi):
 def quat_to_rotvec(q):
     """Unit quaternion -> rotation vector (rad) of the shortest equivalent rotation."""
     q = np.asarray(q, float)
-    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
-    s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
-    a = 2.0 * np.arctan2(s, q[..., :1])
-    small = s < 1e-8
-    k = np.where(small, 2.0 / q[..., :1], a / np.where(small, 1.0, s))
-    return k * q[..., 1:]
+    flat = np.ascontiguousarray(q.reshape(-1, 4))
+    out = np.empty((len(flat), 3))
+    _rotvec_many(flat, out)
+    return out.reshape(q.shape[:-1] + (3,))
+
+
+@numba.njit(cache=True)
+def _rotvec_many(q, out):
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = rotvec_of(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+
+
+@numba.njit(cache=True, inline="always")
+def rotvec_of(w, x, y, z):
+    """Rotation vector (rad) of the unit quaternion (w, x, y, z), the shortest equivalent
+    rotation: 2 atan2(|v|, w) v / |v|, by its series 2 v / w below |v| = 1e-8."""
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    s = np.sqrt(x * x + y * y + z * z)
+    k = 2.0 / w if s < 1e-8 else 2.0 * np.arctan2(s, w) / s
+    return k * x, k * y, k * z
 
 
 def quat_about_z(angle):
@@ -143,14 +164,21 @@ def dcm_to_euler(C):
 def quat_to_euler(q):
     """q_nb -> (roll, pitch, yaw) as :func:`dcm_to_euler` of its DCM, from the five DCM elements
     the angles use, without forming the matrix."""
-    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    return euler_of(*np.moveaxis(np.asarray(q, float), -1, 0))
+
+
+@register_jitable
+def euler_of(w, x, y, z):
+    """(roll, pitch, yaw) of q_nb = (w, x, y, z), components as scalars or arrays (compiled into
+    kernels too), from the DCM elements C21, C20, C22, C01, C11."""
     return _euler(2 * (y * z + w * x), 2 * (x * z - w * y), 1 - 2 * (x * x + y * y),
                   2 * (x * y - w * z), 1 - 2 * (x * x + z * z))
 
 
+@register_jitable
 def _euler(c21, c20, c22, c01, c11):
     """Roll, pitch, yaw from the DCM elements C21, C20, C22, C01, C11 of Rz(yaw) Rx(pitch) Ry(roll)."""
-    return np.arctan2(-c20, c22), np.arcsin(np.clip(c21, -1.0, 1.0)), np.arctan2(-c01, c11)
+    return np.arctan2(-c20, c22), np.arcsin(np.minimum(np.maximum(c21, -1.0), 1.0)), np.arctan2(-c01, c11)
 
 
 def heading(yaw):

@@ -37,14 +37,14 @@ def baseline(sc):
     rig = open_rig(sc)
     m = rig.model
     m.opt.timestep = 1.0 / sc.physics_rate
-    data = physics.settle(rig, physics.controls(sc, rig, [0])[0][0], 1.0)
+    data = physics.settle(rig, physics.controls(sc, rig, 0, 1)[0][0], 1.0)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, data, state, spec)
     total, block, k, wall = sc.n_epochs * sc.substeps, CHUNK_EPOCHS * sc.substeps, 0, 0.0
     while k < total:
         n = min(block, total - k)
-        ctrl = physics.controls(sc, rig, np.arange(k, k + n))[0][None]
+        ctrl = physics.controls(sc, rig, k, n)[0][None]
         t0 = time.perf_counter()
         out, _ = rollout.rollout(m, data, state[None], ctrl)
         wall += time.perf_counter() - t0

@@ -1,9 +1,16 @@
-"""The physics' evaluation of the swing profiles (SwingProfile.at_steps) against the direct one."""
+"""The motion references: the physics' evaluation of the swing profiles (SwingProfile.at_steps)
+against the direct one, and the turntable schedule against its own definition."""
 
 import numpy as np
 
 from rotsins_mj import scenario
 from rotsins_mj.motion import ANCHOR
+
+
+def _at_steps(profile, k0, n, rate):
+    angle, omega = np.empty(n), np.empty(n)
+    profile.at_steps(k0, n, rate, angle, omega)
+    return angle, omega
 
 
 def test_anchored_recurrence_is_the_profile_and_a_function_of_the_step():
@@ -16,11 +23,40 @@ def test_anchored_recurrence_is_the_profile_and_a_function_of_the_step():
     for axis in ("roll", "pitch", "azimuth"):
         p = sc.swing[axis]
         for k0 in (0, 12_345, 3_000_000):
-            angle, omega = p.at_steps(k0, 3 * ANCHOR + 17, rate)
+            angle, omega = _at_steps(p, k0, 3 * ANCHOR + 17, rate)
             direct, direct_omega = p(np.arange(k0, k0 + len(angle)) / rate)
             assert np.abs(angle - direct).max() < 2e-13, axis
             assert np.abs(omega - direct_omega).max() < 2e-13, axis
-        whole = p.at_steps(2_999_000, 5000, rate)
-        part = p.at_steps(3_000_777, 1500, rate)
+        whole = _at_steps(p, 2_999_000, 5000, rate)
+        part = _at_steps(p, 3_000_777, 1500, rate)
         for w, q in zip(whole, part):
             np.testing.assert_array_equal(q, w[1777:3277])
+
+
+def test_turntable_schedule_moves_rest_to_rest_within_its_limits():
+    """Four-position schedule [0, 180, 270, 90] deg at 9 deg/s, 10 deg/s^2, dwell 300 s, over two
+    cycles: the angle dwells at each position and ends each move there; the rate is the angle's
+    derivative (central differences at 1 ms: truncation h^2 |a'| / 6 ~ 1e-8 rad/s), never above
+    the limit, continuous, and its change never above the acceleration limit. A time at the
+    very end of a cycle (rounding of t mod cycle) still lies in the last move."""
+    sc = scenario.load("swing-four-position")
+    tt = sc.turntable
+    deg = np.pi / 180.0
+    h = 1e-3
+    t = np.arange(0.0, 2 * tt.cycle, h)
+    angle, rate = tt(t)
+    assert np.isfinite(angle).all() and np.isfinite(rate).all()
+    np.testing.assert_allclose(np.gradient(angle, h)[1:-1], rate[1:-1], atol=1e-7)
+    assert np.abs(rate).max() <= 9.0 * deg * (1 + 1e-12)
+    assert np.abs(np.diff(rate)).max() <= 10.0 * deg * h * (1 + 1e-6)
+    dwell = rate == 0.0                                    # the dwells: runs of exact rest
+    edges = np.flatnonzero(np.diff(dwell.astype(int)))
+    runs = np.split(np.arange(len(t)), edges + 1)
+    runs = [r for r in runs if dwell[r[0]]]
+    assert len(runs) == 8                                  # four per cycle
+    for run, target in zip(runs, (0.0, 180.0, 270.0, 90.0) * 2):
+        assert abs(len(run) * h - 300.0) < 2 * h
+        np.testing.assert_allclose(angle[run], target * deg, atol=1e-12)
+    a, r = tt(np.array([np.nextafter(tt.cycle, 0.0)]))
+    np.testing.assert_allclose(a, 0.0, atol=1e-9)
+    np.testing.assert_allclose(r, 0.0, atol=1e-9)
