@@ -45,12 +45,14 @@ from . import __version__
 from .layout import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields
 from .userror import UserError
 
-# Chunks of the pipeline's 4000 epochs, so that each streamed write completes chunks, and a chunk
-# cache (per array) of a few chunks that evicts completed ones first: with compression on, the
-# data are compressed as they stream and little is left at close (an interrupted run stops
-# quickly). Compression is off by default: the increments and noise are near-random doubles,
-# gzip level 1 saves about 40 % of the size and costs about half of the physics' own time
-# (scripts/bench_pipeline.py; measured in issue 8).
+# Uncompressed (the default) the arrays are contiguous: a streamed write is one plain write into
+# the file, 30 % faster than into chunks (HDF5's chunk index and cache; measured in issue 8).
+# Compressed, they are chunked by the pipeline's 4000 epochs, so that each streamed write
+# completes chunks, with a chunk cache (per array) of a few chunks that evicts completed ones
+# first: the data are compressed as they stream and little is left at close (an interrupted run
+# stops quickly). Compression is off by default: the increments and noise are near-random
+# doubles, gzip level 1 saves about 40 % of the size and costs about half of the physics' own
+# time (scripts/bench_pipeline.py; measured in issue 8).
 _ROWS_PER_CHUNK = 4000
 _CACHE = {"rdcc_nbytes": 1 << 19, "rdcc_w0": 1.0}
 _TRUTH = {k[6:]: (shape or (0,))[0] for k, (_, shape, _) in LAYOUT.items() if k.startswith("truth/")}
@@ -59,7 +61,7 @@ _PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white"
 
 def _create(group, name, n, width, compress):
     shape = (n,) if width == 0 else (n, width)
-    chunks = (min(n, _ROWS_PER_CHUNK),) + shape[1:] if n else None
+    chunks = (min(n, _ROWS_PER_CHUNK),) + shape[1:] if n and compress else None
     return group.create_dataset(name, shape=shape, dtype="f8", chunks=chunks, **_filters(n and compress))
 
 
@@ -107,7 +109,7 @@ class DatasetWriter:
                        mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(models.resolved),
                        **(attrs or {}))
         f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
-                         chunks=(min(n + 1, _ROWS_PER_CHUNK),), **_filters(compress))
+                         chunks=(min(n + 1, _ROWS_PER_CHUNK),) if compress else None, **_filters(compress))
         g = f.create_group("imu_ideal")
         self.imu = {k: _create(g, k, n, 3, compress) for k in ("dtheta", "dvel")}
         g = f.create_group("truth")

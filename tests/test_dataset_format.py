@@ -70,7 +70,7 @@ def test_round_trip_to_the_bit(written):
             assert v.shape == f[k].shape, k
             np.testing.assert_array_equal(_bits(views[k][:]), _bits(v), err_msg=k)
             np.testing.assert_array_equal(_bits(f[k][:]), _bits(v), err_msg=k)
-            assert f[k].dtype == np.float64 and f[k].chunks
+            assert f[k].dtype == np.float64 and f[k].chunks is None      # contiguous: one plain write per chunk
         for k, v in models.sensors.per_run().items():
             np.testing.assert_array_equal(_bits(f["errors/" + k][:]), _bits(v), err_msg=k)
         # time is the integer epoch index over the rate, in float64, exactly
@@ -80,7 +80,8 @@ def test_round_trip_to_the_bit(written):
 
 
 def test_compressed_file_holds_the_same_bits(written, tmp_path):
-    """--compress changes the storage only: gzip on every row array, the same values."""
+    """--compress changes the storage only: gzip on every row array (chunks of the pipeline's
+    4000 epochs), the same values."""
     path = written[0]
     sc = scenario.load("static-reversal", hours=0.02)
     models = error_models(sc, 11)                      # fresh: the streams carry state
@@ -90,7 +91,7 @@ def test_compressed_file_holds_the_same_bits(written, tmp_path):
             w.write(c)
     with h5py.File(path) as f, h5py.File(comp) as g:
         for k in ("imu/dtheta", "truth/q_ns", "errors/gyro/white", "encoder/angle", "time"):
-            assert f[k].compression is None and g[k].compression == "gzip", k
+            assert f[k].compression is None and g[k].compression == "gzip" and g[k].chunks[0] == 4000, k
             np.testing.assert_array_equal(_bits(f[k][:]), _bits(g[k][:]), err_msg=k)
 
 
