@@ -42,8 +42,8 @@ import numpy as np
 
 from . import spline
 from .earth import LocalTangent, enu_axes_of
-from .kinematics import Chain, motion, sincos
-from .rotations import quat_of_dcm
+from .kinematics import Chain, motion
+from .rotations import quat_of_dcm, sincos
 from .stream import IdealChunk, Increments, Truth
 from .userror import UserError
 

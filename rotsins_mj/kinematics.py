@@ -19,13 +19,11 @@ slide) and a mark: where an inner body's frame is complete, its rotation is kept
 (the vehicle's attitude on the IMU's walk).
 """
 
-import math
-
 import mujoco
 import numba
 import numpy as np
 
-from .rotations import quat_to_dcm
+from .rotations import quat_to_dcm, sincos
 
 FIXED, HINGE, SLIDE, OFFSET, MARK = 0, 1, 2, 3, 4     # OFFSET: without rotation; MARK: keep R here
 
@@ -144,17 +142,6 @@ def _turn(e0, e1, e2, s, c, r0, r1, r2):
 def _pair(s, c, a0, a1, a2, b0, b1, b2):
     """Two columns (a, b) of R turned about the third, body axis: a c + b s, b c - a s."""
     return a0 * c + b0 * s, a1 * c + b1 * s, a2 * c + b2 * s, b0 * c - a0 * s, b1 * c - a1 * s, b2 * c - a2 * s
-
-
-@numba.njit(cache=True, inline="always")
-def sincos(x):
-    """sin x, cos x; below 1e-3 rad (the mount's angles) by their series, exact to rounding (the
-    first term left out is under 1e-27 of the result)."""
-    if abs(x) < 1e-3:
-        x2 = x * x
-        return x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))), \
-            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0))
-    return math.sin(x), math.cos(x)
 
 
 @numba.njit(cache=True, inline="always")

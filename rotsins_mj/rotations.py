@@ -99,6 +99,17 @@ def quat_of_dcm(C):
     return w * f, x * f, y * f, z * f
 
 
+@numba.njit(cache=True, inline="always")
+def sincos(x):
+    """sin x, cos x; below 1e-3 rad (the mount's angles, small changes of an angle) by their
+    series, exact to rounding (the first term left out is under 1e-27 of the result)."""
+    if abs(x) < 1e-3:
+        x2 = x * x
+        return x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0))), \
+            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0))
+    return np.sin(x), np.cos(x)
+
+
 def rotvec_to_quat(phi):
     """Rotation vector (rad) -> unit quaternion, accurate for small angles."""
     phi = np.asarray(phi, float)

@@ -63,26 +63,30 @@ def _turn_back_z(q, angle):
 @numba.njit(cache=True, inline="always")
 def _expand(xx, xy, px, py, da, dda):
     """The x, y components of the third-order expansion (module docstring) before the turn."""
-    return (xx + (da * -(xy - py) - dda * -xy) / 12.0 + da * da * -xx / 24.0,
-            xy + (da * (xx - px) - dda * xx) / 12.0 + da * da * -xy / 24.0)
+    return (xx + (da * -(xy - py) - dda * -xy) * (1.0 / 12.0) + da * da * -xx * (1.0 / 24.0),
+            xy + (da * (xx - px) - dda * xx) * (1.0 / 12.0) + da * da * -xy * (1.0 / 24.0))
 
 
 @numba.njit(cache=True)
-def _to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a_prev, a0, a1):
-    """Increments dtheta, dvel (n, 3) in s resolved in the vehicle frame over intervals [a0, a1]
-    of the turntable angle (a_prev the angle one epoch before a0), by the third-order expansion of
-    the module docstring; the *_prev are the increments before the first row."""
-    th, dv = np.empty_like(dtheta), np.empty_like(dvel)
+def _to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a, removed, th, dv):
+    """Increments dtheta, dvel (n, 3) in s resolved in the vehicle frame into th, dv, by the
+    third-order expansion of the module docstring over the turntable angles a (n + 2,: the epoch
+    before the first interval's start, then its ends), with the rotation of the angles
+    ``removed`` (n + 1,: the intervals' ends) taken out of dtheta_z; the *_prev are the
+    increments before the first row. Stops at the first interval whose end angle is not finite
+    and returns the number of intervals resolved."""
     tpx, tpy, vpx, vpy = dtheta_prev[0], dtheta_prev[1], dvel_prev[0], dvel_prev[1]
     for k in range(dtheta.shape[0]):
-        da, dda = a1[k] - a0[k], a1[k] - 2.0 * a0[k] + a_prev[k]
-        c, s = np.cos(0.5 * (a0[k] + a1[k])), np.sin(0.5 * (a0[k] + a1[k]))
+        if not np.isfinite(a[k + 2]):
+            return k
+        da, dda = a[k + 2] - a[k + 1], a[k + 2] - 2.0 * a[k + 1] + a[k]
+        c, s = np.cos(0.5 * (a[k + 1] + a[k + 2])), np.sin(0.5 * (a[k + 1] + a[k + 2]))
         tx, ty = _expand(dtheta[k, 0], dtheta[k, 1], tpx, tpy, da, dda)
         vx, vy = _expand(dvel[k, 0], dvel[k, 1], vpx, vpy, da, dda)
-        th[k, 0], th[k, 1], th[k, 2] = c * tx - s * ty, s * tx + c * ty, dtheta[k, 2]
+        th[k, 0], th[k, 1], th[k, 2] = c * tx - s * ty, s * tx + c * ty, dtheta[k, 2] - (removed[k + 1] - removed[k])
         dv[k, 0], dv[k, 1], dv[k, 2] = c * vx - s * vy, s * vx + c * vy, dvel[k, 2]
         tpx, tpy, vpx, vpy = dtheta[k, 0], dtheta[k, 1], dvel[k, 0], dvel[k, 1]
-    return th, dv
+    return dtheta.shape[0]
 
 
 @dataclass
@@ -164,20 +168,17 @@ class Conventional:
     def step(self, imu, encoder):
         n = len(imu)
         a = np.concatenate([self.alpha, encoder])           # a_{i0-1} .. a_{i0+n}
-        r_all = np.concatenate([[self.removed], self._removed(imu.i0 + 1, encoder)])
-        bad = ~np.isfinite(a[2:])
-        ok = n if not bad.any() else int(np.argmax(bad))
-        if self.failed_at is not None:
-            ok = 0
-        elif ok < n:
+        removed = a[1:] if self.sc.conventional_angle != "commanded" else \
+            np.concatenate([[self.removed], self._removed(imu.i0 + 1, encoder)])
+        th, dv = np.empty((n, 3)), np.empty((n, 3))
+        ok = 0 if self.failed_at is not None else \
+            _to_vehicle(imu.dtheta, imu.dvel, self.prev[0], self.prev[1], a, removed, th, dv)
+        if ok < n and self.failed_at is None:
             self.failed_at = imu.i0 + 1 + ok
         if ok:
-            a_prev, a0, a1 = a[:ok], a[1:ok + 1], a[2:ok + 2]
-            dtheta, dvel = _to_vehicle(imu.dtheta[:ok], imu.dvel[:ok], self.prev[0], self.prev[1], a_prev, a0, a1)
-            dtheta[:, 2] -= np.diff(r_all[:ok + 1])
-            r = self.sd.step(dtheta, dvel, np.full(ok, self.h), np.zeros(ok))
+            r = self.sd.step(th[:ok], dv[:ok], np.full(ok, self.h), np.zeros(ok))
             self.alpha = a[ok:ok + 2]
-            self.removed = r_all[ok]
+            self.removed = removed[ok]
             self.prev = (imu.dtheta[ok - 1], imu.dvel[ok - 1])
             if ok == n:
                 return SchemeOutput(r.i0, r.q, None, r.vel_enu, r.lla)
