@@ -15,8 +15,9 @@ Frames: w = MuJoCo world. The state of a frame x is R = R_wx (3, 3), p (m), v (m
 of its origin, and w (rad/s), al (rad/s^2) its angular velocity and acceleration, all in w.
 A hinge's anchor c becomes offsets c and -c around it, and consecutive fixed offsets are merged,
 so the compiled op table holds four kinds of op (an offset with or without a rotation, a hinge, a
-slide) and a mark: where an inner body's frame is complete, its rotation is kept on the way out
-(the vehicle's attitude on the IMU's walk).
+slide, three slides along the body's x, y, z as one translation) and a mark: where an inner
+body's frame is complete, its rotation is kept on the way out (the vehicle's attitude on the
+IMU's walk).
 """
 
 import mujoco
@@ -25,7 +26,8 @@ import numpy as np
 
 from .rotations import quat_to_dcm, sincos
 
-FIXED, HINGE, SLIDE, OFFSET, MARK = 0, 1, 2, 3, 4     # OFFSET: without rotation; MARK: keep R here
+FIXED, HINGE, SLIDE, OFFSET, MARK, TRANSLATE = 0, 1, 2, 3, 4, 5   # OFFSET: without rotation; MARK: keep R
+# here; TRANSLATE: three slides along the frame's own x, y, z (a shock mount), as one op
 
 
 class Chain:
@@ -98,7 +100,9 @@ def _coordinate_axis(u):
 
 
 def _merged(ops):
-    """Merge runs of fixed offsets into one (R_1 R_2, o_1 + R_1 o_2); drop identity ones."""
+    """Merge runs of fixed offsets into one (R_1 R_2, o_1 + R_1 o_2); drop identity ones; three
+    slides along x, y, z of one frame (consecutive coordinates) become a TRANSLATE whose vec holds
+    their reference lengths."""
     merged = []
     for op in ops:
         if op[0] == FIXED and merged and merged[-1][0] == FIXED:
@@ -113,6 +117,10 @@ def _merged(ops):
                 continue
             op = (OFFSET,) + op[1:]
         table.append(op)
+        xyz = table[-3:]
+        if len(xyz) == 3 and all(o[0] == SLIDE and np.array_equal(o[1], e) and o[3] == xyz[0][3] + i
+                                 for i, (o, e) in enumerate(zip(xyz, np.eye(3)))):
+            table[-3:] = [(TRANSLATE, np.array([o[4] for o in xyz]), np.eye(3), xyz[0][3], 0.0)]
     return table
 
 
@@ -157,6 +165,21 @@ def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out, R_mark):
             R_mark[0, 0], R_mark[0, 1], R_mark[0, 2], R_mark[1, 0], R_mark[1, 1], R_mark[1, 2] = (
                 R00, R01, R02, R10, R11, R12)
             R_mark[2, 0], R_mark[2, 1], R_mark[2, 2] = R20, R21, R22
+            continue
+        if op == TRANSLATE:                            # d = R x, and its rates R x', R x''
+            j = adr[o]
+            s0, s1, s2 = q[j] - vec[o, 0], q[j + 1] - vec[o, 1], q[j + 2] - vec[o, 2]
+            d0, d1, d2 = R00 * s0 + R01 * s1 + R02 * s2, R10 * s0 + R11 * s1 + R12 * s2, R20 * s0 + R21 * s1 + R22 * s2
+            s0, s1, s2 = qd[j], qd[j + 1], qd[j + 2]
+            u0, u1, u2 = R00 * s0 + R01 * s1 + R02 * s2, R10 * s0 + R11 * s1 + R12 * s2, R20 * s0 + R21 * s1 + R22 * s2
+            s0, s1, s2 = qdd[j], qdd[j + 1], qdd[j + 2]
+            f0, f1, f2 = R00 * s0 + R01 * s1 + R02 * s2, R10 * s0 + R11 * s1 + R12 * s2, R20 * s0 + R21 * s1 + R22 * s2
+            p0, p1, p2, v0, v1, v2, a0, a1, a2 = _carry(d0, d1, d2, w0, w1, w2, l0, l1, l2,
+                                                        p0, p1, p2, v0, v1, v2, a0, a1, a2)
+            v0, v1, v2 = v0 + u0, v1 + u1, v2 + u2
+            a0 += 2.0 * (w1 * u2 - w2 * u1) + f0
+            a1 += 2.0 * (w2 * u0 - w0 * u2) + f1
+            a2 += 2.0 * (w0 * u1 - w1 * u0) + f2
             continue
         ax = axis[o]
         if ax == 0:                                    # e = R u: the offset or the axis in w
