@@ -85,3 +85,20 @@ def test_oblique_axes_and_anchors_match_mujoco():
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, rig.site_imu, vel, 0)   # world frame
         np.testing.assert_allclose(w[i], vel[:3], atol=1e-13)
         np.testing.assert_allclose(v[i], vel[3:], atol=1e-13)
+
+
+def test_the_kernel_cache_is_keyed_by_every_source(tmp_path):
+    """numba keys a cached kernel by its own file only; the package's cache directory changes
+    with the content of any of its sources (the IMU kernel inlines the chain walk of another
+    module), and this process uses it."""
+    import os
+    import shutil
+
+    import rotsins_mj
+    src = tmp_path / "pkg"
+    shutil.copytree(os.path.dirname(rotsins_mj.__file__), src, ignore=shutil.ignore_patterns("__pycache__"))
+    before = rotsins_mj.numba_cache_dir(src)
+    assert before == rotsins_mj.numba_cache_dir(src)
+    (src / "kinematics.py").write_text((src / "kinematics.py").read_text() + "\n# changed\n")
+    assert rotsins_mj.numba_cache_dir(src) != before
+    assert os.environ["NUMBA_CACHE_DIR"] == str(rotsins_mj.numba_cache_dir())
