@@ -19,6 +19,7 @@ are in engineering units; conversion is here, with :mod:`rotsins_mj.units`, once
 import copy
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from . import units
@@ -161,16 +162,33 @@ class Triad:
         s, n = self.spec, len(x)
         bias = self.bias_fixed + self.gm.next(i0, n) + self.rw.next(i0, n)
         white = s.white * np.sqrt(self.T) * self.white.normal(i0, n) if s.white else np.zeros((n, 3))
-        y = x @ s.matrix.T + s.scale_asym * np.abs(x) + bias * self.T + white
-        q = np.zeros_like(y)
-        if s.quantum > 0:
-            cum = self.residual + np.cumsum(y, axis=0)
-            pulses = np.round(cum / s.quantum)
-            out = np.diff(np.vstack([np.zeros((1, 3)), pulses]), axis=0) * s.quantum
-            self.residual = cum[-1] - pulses[-1] * s.quantum
-            q = out - y
-            y = out
+        y, q = np.empty((n, 3)), np.empty((n, 3))
+        _sense(np.ascontiguousarray(x, float), s.matrix, s.scale_asym, bias, self.T, white, s.quantum, self.residual, y, q)
         return y, {"bias": bias, "white": white, "quantization": q}
+
+
+@numba.njit(cache=True)
+def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
+    """One triad's output for ideal increments x (n, 3): M x + asym |x| + bias T + white per row;
+    with a quantum, whole pulses of it, the running sum's residual (3,) carried from call to call
+    (updated in place); q gets the output minus the unquantized value."""
+    total = np.zeros(3)                          # the running sum of this call's unquantized output
+    pulses = np.zeros(3)
+    for k in range(x.shape[0]):
+        for i in range(3):
+            v = (M[i, 0] * x[k, 0] + M[i, 1] * x[k, 1] + M[i, 2] * x[k, 2]) + asym[i] * abs(x[k, i]) \
+                + bias[k, i] * T + white[k, i]
+            if quantum > 0:
+                total[i] += v
+                p = np.rint((residual[i] + total[i]) / quantum)
+                y[k, i] = (p - pulses[i]) * quantum
+                pulses[i] = p
+                q[k, i] = y[k, i] - v
+            else:
+                y[k, i], q[k, i] = v, 0.0
+    if quantum > 0:
+        for i in range(3):
+            residual[i] = residual[i] + total[i] - pulses[i] * quantum
 
 
 class Encoder:
@@ -203,7 +221,9 @@ class Encoder:
             lagged = CubicSpline(x, a)(x[keep:] - self.lag)
         else:
             lagged = angle
-        m = lagged + self.offset + self.noise * self.stream.normal(i0, n)[:, 0]
+        m = lagged + self.offset
+        if self.noise:                                     # switched off: nothing to draw
+            m = m + self.noise * self.stream.normal(i0, n)[:, 0]
         for k, amp, ph in self.harmonics:
             m = m + amp * np.sin(k * lagged + ph)
         if self.quantum:
