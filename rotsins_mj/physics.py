@@ -68,10 +68,11 @@ def settle(rig, ctrl, seconds=3.0):
 
 def _check(rig, qpos, k0, dt):
     """Raise DivergedError at the first knot whose state is not finite or whose mount has left its
-    plausible range."""
+    plausible range; returns qpos, a contiguous copy of the (n, nq) rows (one pass over them)."""
     limit = np.full(qpos.shape[1], np.finfo(float).max)        # finite, for the other joints
     limit[rig.qadr_mount[:3]], limit[rig.qadr_mount[3:]] = DIVERGED_SLIDE, DIVERGED_HINGE   # empty if rigid
-    j = _first_beyond(qpos, limit)
+    out = np.empty(qpos.shape)
+    j = _copy_within(qpos, limit, out)
     if j >= 0 or _MUJOCO_WARNINGS:
         said = f"; MuJoCo: {_MUJOCO_WARNINGS[0]}" if _MUJOCO_WARNINGS else ""
         _MUJOCO_WARNINGS.clear()
@@ -79,16 +80,20 @@ def _check(rig, qpos, k0, dt):
             f"{rig.path}: the simulation diverged by t = {(k0 + max(j, 0)) * dt:.3f} s (mount deflection "
             f"beyond {DIVERGED_SLIDE} m / {DIVERGED_HINGE} rad or a non-finite state{said}): "
             "check the model's stiffness, damping and gains against the physics rate")
+    return out
 
 
 @numba.njit(cache=True)
-def _first_beyond(qpos, limit):
-    """The first row of qpos (n, nq) with an entry not within +-limit (nq,), or -1; a NaN or an
-    infinity is never within. One pass without branches in the row, so it vectorizes."""
+def _copy_within(qpos, limit, out):
+    """Copy the rows of qpos (n, nq) into out, up to the first one with an entry not within
+    +-limit (nq,), whose index it returns (-1 if none); a NaN or an infinity is never within.
+    Branch-free in the row, so it vectorizes."""
     for k in range(qpos.shape[0]):
         ok = True
         for j in range(qpos.shape[1]):
-            ok &= abs(qpos[k, j]) <= limit[j]
+            x = qpos[k, j]
+            out[k, j] = x
+            ok &= abs(x) <= limit[j]
         if not ok:
             return k
     return -1
@@ -136,8 +141,7 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
         n = min(block, total - k)
         ctrl, d_angle = controls(scenario, rig, k, n, drive)
         out, _ = rollout.rollout(m, data, state[None], ctrl[None])
-        qpos = out[0, :, q0:q0 + m.nq]
-        _check(rig, qpos, k + 1, dt)
+        qpos = _check(rig, out[0, :, q0:q0 + m.nq], k + 1, dt)
         # the command of step k sets the reference at knot k + 1
         yield KnotBlock(k + 1, qpos, d_angle)
         state = out[0, -1]
