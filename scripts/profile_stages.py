@@ -1,0 +1,83 @@
+"""Where a run's time goes, stage by stage: `rotsins run` in-process with each stage timed.
+
+    python scripts/profile_stages.py [--hours 1] [--scenario swing-four-position]
+
+Wraps the pipeline's stage functions with wall-clock timers (nothing else changes) and prints
+each one's seconds and share of the MuJoCo rollout's own time, the run's wall time against it,
+largest first. Stages nest: the IMU kernel and the spline are inside imu._chunk, the drive, the
+swing and the turntable schedule inside controls, the triads and the encoder inside measure, and
+the Philox blocks inside the drive and the triads. A sampling profile of the same run:
+py-spy record -r 100 -f raw -o prof.txt -- python -m rotsins_mj.cli run swing-four-position --hours 1
+"""
+
+import argparse
+import functools
+import tempfile
+import time
+from collections import defaultdict
+
+from mujoco import rollout
+
+from rotsins_mj import (
+    dataset,
+    disturbance,
+    errors,
+    evaluate,
+    imu,
+    motion,
+    noise,
+    physics,
+    pipeline,
+    report,
+    scenario,
+)
+from rotsins_mj import run as runner
+
+STAGES = [  # (owner, attribute, label)
+    (rollout, "rollout", "rollout"), (physics, "controls", "controls"), (physics, "_check", "divergence check"),
+    (disturbance.TurntableDrive, "perturb", "drive"), (motion.SwingProfile, "at_steps", "swing"),
+    (motion.TurntableSchedule, "at_steps", "turntable schedule"), (imu.IdealImu, "_chunk", "imu._chunk"),
+    (imu, "_kernel", "imu kernel"), (imu.spline, "second_derivatives", "spline"),
+    (pipeline, "measure", "measure"), (errors.Triad, "apply", "triads"), (errors.Encoder, "read", "encoder"),
+    (noise.Stream, "_block", "Philox blocks"), (pipeline.Navigation, "step", "navigation"),
+    (evaluate.Track, "add", "evaluation"), (runner, "integrated_frame", "integrated frame"),
+    (runner._Motion, "add", "motion record"), (dataset.DatasetWriter, "write", "dataset"),
+    (dataset.DatasetWriter, "write_nav", "dataset (navigation)"), (runner, "predict_track", "linear model"),
+    (report, "figures", "figures"),
+]
+
+
+def timed(seconds, label, f):
+    @functools.wraps(f)
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return f(*args, **kwargs)
+        finally:
+            seconds[label] += time.perf_counter() - t0
+    return wrapper
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hours", type=float, default=1.0)
+    ap.add_argument("--scenario", default="swing-four-position")
+    args = ap.parse_args()
+    seconds = defaultdict(float)
+    for owner, name, label in STAGES:
+        setattr(owner, name, timed(seconds, label, getattr(owner, name)))
+    sc = scenario.load(args.scenario, hours=args.hours)
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        runner.run(sc, f"{d}/run", progress=False)
+        wall = time.perf_counter() - t0
+    base = seconds["rollout"]
+    steps = sc.n_epochs * sc.substeps
+    print(f"{sc.name}, {args.hours:g} h: wall {wall:.2f} s = {wall / base:.3f} x the rollout's "
+          f"{base:.2f} s ({base / steps * 1e6:.2f} us per step)")
+    for label, s in sorted(seconds.items(), key=lambda kv: -kv[1]):
+        print(f"  {label:22s} {s:8.3f} s  {100 * s / base:6.2f} % of the rollout")
+
+
+if __name__ == "__main__":
+    main()
