@@ -48,7 +48,7 @@ def motion_errors(i0, vel_enu, lla, truth):
 
 @register_jitable
 def position_error(d_lat, d_lon, lat, h):
-    """North and east error (m) of a geodetic error (d_lat, d_lon) at the true (lat, lon, h);
+    """North and east error (m) of a geodetic error (d_lat, d_lon) at the true latitude and height;
     scalars or arrays (compiled into kernels too)."""
     r_m, r_n = radii(lat)
     return d_lat * (r_m + h), d_lon * (r_n + h) * np.cos(lat)
