@@ -51,7 +51,6 @@ def omega_ie_n(lat):
     return np.stack([np.zeros_like(lat), OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)], axis=-1)
 
 
-@register_jitable
 def enu_axes(lat, lon):
     """The East, North and Up unit vectors at (lat, lon) in ECEF, as three 3-tuples."""
     return enu_axes_of(np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon))
@@ -77,7 +76,6 @@ def lla_to_ecef(lat, lon, h):
                      (r_n * (1.0 - E2) + h) * np.sin(lat)], axis=-1)
 
 
-@register_jitable
 def ecef_to_lla(r):
     """ECEF (m), shape (..., 3) -> (lat, lon, h) in rad, rad, m.
 

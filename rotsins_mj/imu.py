@@ -26,9 +26,9 @@ walk at the epoch knots: dtheta is exact to O(h^4). The specific force holds the
 accelerations, whose derivative (the spline's third) jumps at every knot, so dvel keeps the
 midpoint's h^2 error; it does not accumulate (on the spline's linear parts the midpoint is exact;
 what is left are products of the slow rotation with the jerk, whose sum telescopes). The README
-gives both against a 4-node composite Gauss-Legendre reference. One compiled kernel per chunk walks
-the chain once per step and once per epoch; the epoch's walk also gives the truth (the vehicle's
-attitude is kept at the walk's mark).
+gives both against a reference of 2-node Gauss-Legendre on each quarter step. One compiled
+kernel per chunk walks the chain once per step and once per epoch; the epoch's walk also gives
+the truth (the vehicle's attitude is kept at the walk's mark).
 
 Streaming: the spline of each chunk is fitted over the chunk's knots plus MARGIN knots on each
 side; the influence of a cubic spline's end conditions decays by (2 - sqrt 3) ~ 0.27 per knot, so
