@@ -110,6 +110,23 @@ def sincos(x):
     return np.sin(x), np.cos(x)
 
 
+ANGLE_SUM_RUN = 16      # steps of sincos_next between fresh evaluations: at most 2 roundings each
+
+
+@numba.njit(cache=True, inline="always")
+def sincos_next(x, x_prev, s_prev, c_prev, fresh):
+    """sin x, cos x for an angle x (rad) that walks in small steps: by the angle sum from
+    s_prev, c_prev = sin, cos of x_prev with the series of the step (sincos), each step adding
+    at most two roundings, so that a caller evaluates afresh (``fresh``) every ANGLE_SUM_RUN
+    steps (the result is then within 1e-14 of libm's); afresh as well where the step is 1e-3
+    rad or more or not finite (a NaN angle gives NaN, and the next angle starts afresh)."""
+    d = x - x_prev
+    if fresh or not abs(d) < 1e-3:
+        return np.sin(x), np.cos(x)
+    sd, cd = sincos(d)
+    return s_prev * cd + c_prev * sd, c_prev * cd - s_prev * sd
+
+
 def rotvec_to_quat(phi):
     """Rotation vector (rad) -> unit quaternion, accurate for small angles."""
     phi = np.asarray(phi, float)

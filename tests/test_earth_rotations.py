@@ -93,3 +93,22 @@ def test_quadratic_geodetic_position_about_the_origin(lon0):
             quad = geo[i, 12] + p @ geo[i, :3] + 0.5 * np.einsum("ni,ij,nj->n", p, H, p)
             err = np.abs((quad - exact[i] + np.pi) % (2 * np.pi) - np.pi) if i == 1 else np.abs(quad - exact[i])
             assert err.max() < (bound_m if i == 2 else bound_rad), (r, i, err.max())
+
+
+def test_sincos_by_angle_sums_stays_on_libm():
+    """sincos_next over a walk of small steps (and a jump, a NaN) against libm: starting afresh
+    every ANGLE_SUM_RUN steps, its two roundings a step stay within 1e-14 (32 roundings of 2e-16
+    at most, the bound its callers rely on)."""
+    rng = np.random.default_rng(3)
+    x = np.cumsum(rng.uniform(-9e-4, 9e-4, 5000)) + 1.3
+    x[2000:] += 2.0                          # a jump of 2 rad: evaluated afresh
+    x[3000] = np.nan                         # a dropout: NaN there, afresh after it
+    s, c, prev = 0.0, 1.0, np.nan
+    out = np.empty((len(x), 2))
+    for k, xk in enumerate(x):
+        s, c = rot.sincos_next(xk, prev, s, c, k % rot.ANGLE_SUM_RUN == 0)
+        out[k], prev = (s, c), xk
+    assert np.isnan(out[3000]).all()
+    ok = np.isfinite(x)
+    err = np.abs(out[ok] - np.column_stack([np.sin(x), np.cos(x)])[ok]).max()
+    assert 0 < err < 1e-14, err

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ..rotations import quat_about_z, quat_mul, rotvec_to_quat
+from ..rotations import ANGLE_SUM_RUN, quat_about_z, quat_mul, rotvec_to_quat, sincos_next
 from .strapdown import NavState, Strapdown
 
 
@@ -53,10 +53,12 @@ def _turn_back_z(q, angle):
     """Rows q * q_z(-angle): the attitude of the frame q turned back about its own z axis by angle
     (rad), C = C(q) Rz(angle)^T; a NaN angle gives NaN."""
     out = np.empty_like(q)
+    s, c, half = 0.0, 1.0, np.nan
     for k in range(q.shape[0]):
-        c, s = np.cos(0.5 * angle[k]), -np.sin(0.5 * angle[k])
+        s, c = sincos_next(0.5 * angle[k], half, s, c, k % ANGLE_SUM_RUN == 0)
+        half = 0.5 * angle[k]
         w, x, y, z = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
-        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = w * c + z * s, x * c - y * s, y * c + x * s, z * c - w * s
     return out
 
 
@@ -76,11 +78,13 @@ def _to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a, removed, th, dv):
     increments before the first row. Stops at the first interval whose end angle is not finite
     and returns the number of intervals resolved."""
     tpx, tpy, vpx, vpy = dtheta_prev[0], dtheta_prev[1], dvel_prev[0], dvel_prev[1]
+    s, c, mid = 0.0, 1.0, np.nan
     for k in range(dtheta.shape[0]):
         if not np.isfinite(a[k + 2]):
             return k
         da, dda = a[k + 2] - a[k + 1], a[k + 2] - 2.0 * a[k + 1] + a[k]
-        c, s = np.cos(0.5 * (a[k + 1] + a[k + 2])), np.sin(0.5 * (a[k + 1] + a[k + 2]))
+        s, c = sincos_next(0.5 * (a[k + 1] + a[k + 2]), mid, s, c, k % ANGLE_SUM_RUN == 0)
+        mid = 0.5 * (a[k + 1] + a[k + 2])
         tx, ty = _expand(dtheta[k, 0], dtheta[k, 1], tpx, tpy, da, dda)
         vx, vy = _expand(dvel[k, 0], dvel[k, 1], vpx, vpy, da, dda)
         th[k, 0], th[k, 1], th[k, 2] = c * tx - s * ty, s * tx + c * ty, dtheta[k, 2] - (removed[k + 1] - removed[k])

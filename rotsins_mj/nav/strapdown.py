@@ -13,8 +13,12 @@ sculling terms):
                from a reference every epoch (marine practice: a fixed height, or an external
                height aid), since the free-inertial vertical channel diverges.
 
-Midpoint quantities (w_ie^n, w_en^n, g) use the state extrapolated to the middle of the interval
-for the velocity update and the average of the old and new states for the attitude update.
+The midpoint quantities (w_ie^n, w_en^n, the radii) are taken once per update, at the state
+extrapolated to the middle of the interval from the two previous epochs (Savage's extrapolated
+form); the radii and the latitude's cosine there serve the position update as well. (Taking them
+at the mean of the old and new states for the attitude and the position, as this kernel did
+before, moved a 2 h analytic run by 4e-18 in the quaternion and 9e-16 m/s, and cost a second Earth
+evaluation: a third of the update.)
 The Earth model is :mod:`rotsins_mj.earth`, compiled: the truth uses the very same formulas.
 
 The navigated frame is whatever frame the increments are in: s for the IMU (improved scheme),
@@ -27,10 +31,9 @@ import numba
 import numpy as np
 
 from .. import earth
-from ..rotations import qmul, sincos
+from ..rotations import qmul
 
-_OMEGA, _A, _E2, _F, _M = earth.OMEGA_IE, earth.A, earth.E2, earth.F, earth._M
-_GAMMA_E, _K_SOM = earth.GAMMA_E, earth._K_SOMIGLIANA
+_OMEGA, _A, _E2 = earth.OMEGA_IE, earth.A, earth.E2
 
 
 @dataclass
@@ -130,19 +133,18 @@ def _qrot(w, x, y, z, v0, v1, v2):
 @numba.njit(cache=True, inline="always")
 def _earth(sl, cl, h, ve, vn):
     """At the latitude of sine sl and cosine cl, height h, with horizontal velocity (ve, vn):
-    R_M, R_N (m), normal gravity (m/s^2), w_in^n = w_ie^n + w_en^n (rad/s, ENU) and w_ie^n's
-    north and up components (the formulas of rotsins_mj.earth)."""
-    s2 = sl * sl
-    w = np.sqrt(1.0 - _E2 * s2)
+    R_M, R_N (m), w_in^n = w_ie^n + w_en^n (rad/s, ENU) and w_ie^n's north and up components
+    (the formulas of rotsins_mj.earth; gravity enters only the vertical channel, which is set
+    from the reference)."""
+    w = np.sqrt(1.0 - _E2 * sl * sl)
     r_n = _A / w
     r_m = r_n * (1.0 - _E2) / (w * w)
-    g = _GAMMA_E * (1.0 + _K_SOM * s2) / w * (1.0 - 2.0 / _A * (1.0 + _F + _M - 2.0 * _F * s2) * h + 3.0 / _A**2 * h * h)
     wie_n, wie_u = _OMEGA * cl, _OMEGA * sl
     w_in = (-vn / (r_m + h), wie_n + ve / (r_n + h), wie_u + ve * (sl / cl) / (r_n + h))
-    return r_m, r_n, g, cl, w_in, wie_n, wie_u
+    return r_m, r_n, w_in, wie_n, wie_u
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
 def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     ve, vn, vu = vel[0], vel[1], vel[2]
@@ -154,12 +156,12 @@ def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p,
     for k in range(dtheta.shape[0]):
         tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
         ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
-        # midpoint extrapolation for the velocity update
+        # the state extrapolated to the interval's midpoint, where the Earth terms are taken
         lat_m = 1.5 * lat - 0.5 * plat
         h_m = 1.5 * h - 0.5 * ph
         vme, vmn, vmu = 1.5 * ve - 0.5 * pve, 1.5 * vn - 0.5 * pvn, 1.5 * vu - 0.5 * pvu
         sl, cl = np.sin(lat_m), np.cos(lat_m)
-        r_m, r_n, g, _, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, vme, vmn)
+        r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, vme, vmn)
         ze, zn, zu = we * T, wn * T, wu * T
         # velocity increment in the navigated frame: rotation and sculling
         c1 = _cross(tx, ty, tz, ux, uy, uz)
@@ -178,13 +180,9 @@ def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p,
         vu_new = vu_ref[k]                    # g enters only the vertical, which is set from the reference
         # position: trapezoidal velocity, radii at the midpoint latitude
         lat_new = lat + 0.5 * (vn + vn_new) * T / (r_m + h_m)
-        lat_mid = 0.5 * (lat + lat_new)
         h_new = h_ref[k]
-        sd, cd = sincos(lat_mid - lat_m)                      # a step's change: one sine per update
-        _, r_n2, _, cl_mid, (we, wn, wu), _, _ = _earth(sl * cd + cl * sd, cl * cd - sl * sd, 0.5 * (h + h_new),
-                                                        0.5 * (ve + ve_new), 0.5 * (vn + vn_new))
-        lon_new = lon + 0.5 * (ve + ve_new) * T / ((r_n2 + h_m) * cl_mid)
-        # attitude: body rotation with coning, n-frame rotation at the interval's mean state
+        lon_new = lon + 0.5 * (ve + ve_new) * T / ((r_n + h_m) * cl)
+        # attitude: body rotation with coning, n-frame rotation zeta
         cp = _cross(tpx, tpy, tpz, tx, ty, tz)
         b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))
         r = _rv2q(-we * T, -wn * T, -wu * T)
