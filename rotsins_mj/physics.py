@@ -148,12 +148,13 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
         k += n
 
 
-def _fast_forward(scenario, drive, k, block=1 << 20):
+def _fast_forward(scenario, drive, k, block=1 << 16):
     """Bring the turntable drive's noise to step k without physics: over steps 0 .. k - 1, or,
     for a k further out than the drive's memory (MEMORY time constants of its noise and angle
     leak), over the last memory_steps from rest; the state then differs from the full run's by
     e^-MEMORY of its size (4e-18: about 1e-23 rad for 0.0002 deg/s), and a segment late in a
-    24 h run does not iterate the noise of every step before it."""
+    24 h run does not iterate the noise of every step before it. In blocks of ``block`` steps, whose
+    temporaries stay in cache (72 -> 50 ns a step against blocks of 2^20, measured)."""
     if not drive.active:
         return
     start = max(0, k - drive.memory_steps)
