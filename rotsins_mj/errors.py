@@ -167,7 +167,7 @@ class Triad:
         return y, {"bias": bias, "white": white, "quantization": q}
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
     """One triad's output for ideal increments x (n, 3): M x + asym |x| + bias T + white per row;
     with a quantum, whole pulses of it, the running sum's residual (3,) carried from call to call

@@ -144,7 +144,7 @@ class Track:
         return np.concatenate(self._rows) if self._rows else np.empty((0, 1 + len(TRACK_COLUMNS)))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _track_rows(q_nb, vel, lla, q_nb_true, vel_true, lla_true, q_frame, q_frame_true, rows, max_abs, frame_max):
     """Track.add's work in one pass: rows (n, 8) of TRACK_COLUMNS, and the running maxima of
     their absolute values (max_abs) and of the integrated frame's attitude error (frame_max),

@@ -119,7 +119,7 @@ class IdealImu:
         return qpos[:, self.rig.qadr_mount].copy()
 
 
-@numba.njit(cache=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
 def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew,
             dtheta, dvel, q_ns, q_nb, vel, lla):
     """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the

@@ -236,7 +236,7 @@ def motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out, R_mark):
     out[8], out[9], out[10], out[11], out[12], out[13], out[14] = a2, w0, w1, w2, l0, l1, l2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _motion_many(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, out, R_mark):
     for t in range(q.shape[0]):
         motion(kind, vec, rot, adr, ref, axis, q[t], qd[t], qdd[t], R[t], out[t], R_mark[t])

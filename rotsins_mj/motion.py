@@ -72,7 +72,7 @@ def _value(table, sn, cs, t, ramp):
     return r * s, dr * s + r * ds
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _swing(t, table, ramp, angle, rate):
     """_value at arbitrary times t, each sine and cosine evaluated directly."""
     m = table.shape[0]
@@ -87,7 +87,7 @@ def _swing(t, table, ramp, angle, rate):
 ANCHOR = 1000      # steps between exact evaluations in SwingProfile.at_steps
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _swing_steps(k0, n, step_rate, table, ramp, angle, rate):
     """_swing at t = k / step_rate, k = k0 .. k0 + n - 1, by the anchored recurrence (at_steps):
     from the anchor at or before k0, (s, c) <- (s C + c S, c C - s S) with C, S = cos, sin(w / rate)."""
@@ -137,7 +137,7 @@ def _move_at(tau, peak, ramp, cruise):
     return peak * (ramp + cruise) - left, 0.5 * peak * (1.0 - math.cos(x))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _schedule(t, segments, cycle, angle, rate):
     """TurntableSchedule at times t (s) into angle, rate; rows of ``segments`` (start, duration,
     angle at the start, distance, peak, ramp, cruise), a dwell having distance 0."""

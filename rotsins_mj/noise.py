@@ -80,7 +80,7 @@ class RandomWalk:
         return y
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def first_order(x, a, y0):
     """The recursion y_0 = y0, y_k = a y_{k-1} + x_{k-1} over the rows of x (n, dim): returns y
     (n, dim) and the state after the last row, a y_{n-1} + x_{n-1} (the next call's y0)."""

@@ -13,21 +13,25 @@ not (a warm-up that did not converge: a model with slow or undamped modes), the 
 on stderr and simulates the rest sequentially from the run's start, yielding from where the
 segments stopped: the same stream, at sequential speed.
 
-Segments go to a process pool; the stream yields them in order, with at most ``workers + 1``
-segments in flight, so memory stays bounded by a few segments whatever the run's length.
+Segments run on threads of this process: MuJoCo's rollout and the compiled kernels (numba,
+nogil) release the GIL, so the threads step on separate cores while the consumer navigates,
+and a segment's chunks reach the consumer as they are, with no copy (processes cost each
+segment a pickle of its 86 MB through a pipe and each worker its own start-up). The stream
+yields the segments in order, with at most ``workers + 1`` in flight, so memory stays bounded
+by a few segments whatever the run's length; if the consumer stops (an error, Ctrl-C), the
+running segments stop at their next block.
 """
 
-import multiprocessing
 import sys
+import threading
 from collections import deque
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from . import physics
 from .imu import MARGIN, IdealImu
 from .pipeline import CHUNK_EPOCHS, error_models, ideal_stream, progress_bar
-from .scenario import from_dict
 
 SEGMENT_S = (300.0, 1800.0)     # simulated seconds per segment: the 10 s warm-up costs 3.3-0.6 %
 PER_WORKER = 4                  # segments per worker at least, so that the last ones overlap the navigation
@@ -47,16 +51,26 @@ def segments(scenario, segment_s, chunk=CHUNK_EPOCHS):
     return [(a, min(a + step, n)) for a in range(0, n, step)]
 
 
-def _segment(table, source, seed, off, start, stop, chunk, warmup_s):
-    """Worker: the IdealChunks of epochs start .. stop, as a list, and the joint positions on
-    the knots within MARGIN of the segment's first and last knot, (head, tail)."""
-    sc = from_dict(table, source=source)
-    models = error_models(sc, seed, off)
+_LOADING = threading.Lock()     # MJCF parsing, one thread at a time (MuJoCo does not promise more)
+
+
+class _Stopped(Exception):
+    """A segment abandoned because its consumer stopped."""
+
+
+def _segment(sc, seed, off, start, stop, chunk, warmup_s, stopped):
+    """The IdealChunks of epochs start .. stop, as a list, and the joint positions on the knots
+    within MARGIN of the segment's first and last knot, (head, tail); raises _Stopped at the
+    first block after ``stopped`` (a threading.Event) is set."""
+    with _LOADING:
+        models = error_models(sc, seed, off)
     sub = sc.substeps
     edges = {start * sub: [], stop * sub: []}
 
     def recorded(blocks):
         for b in blocks:
+            if stopped.is_set():
+                raise _Stopped
             for k, rows in edges.items():
                 lo, hi = max(k - MARGIN - b.k0, 0), min(k + MARGIN + 1 - b.k0, len(b.qpos))
                 if lo < hi:
@@ -75,15 +89,15 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=None, chu
     (seed, off) would, the physics of ``workers`` segments running at once (segments of
     ``segment_s`` seconds, default segment_length, each warmed up for ``warmup_s``)."""
     todo = deque(segments(scenario, segment_s or segment_length(scenario, workers), chunk))
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(workers, mp_context=ctx) as pool, progress_bar(scenario, progress) as bar:
+    stopped = threading.Event()
+    with ThreadPoolExecutor(workers, thread_name_prefix="segment") as pool, \
+            progress_bar(scenario, progress) as bar:
         inflight = deque()
 
         def submit():
             if todo:
                 a, b = todo.popleft()
-                inflight.append((a, pool.submit(_segment, scenario.resolved, scenario.source, seed, off, a, b,
-                                                chunk, warmup_s)))
+                inflight.append((a, pool.submit(_segment, scenario, seed, off, a, b, chunk, warmup_s, stopped)))
 
         for _ in range(workers + 1):
             submit()
@@ -93,7 +107,7 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=None, chu
                 start, future = inflight.popleft()
                 chunks, head, next_tail = future.result()
                 if tail is not None and np.abs(head - tail).max() > CONVERGED:
-                    pool.shutdown(wait=False, cancel_futures=True)
+                    stopped.set()
                     print(f"rotsins: the segment at {start / scenario.imu_rate:.0f} s did not converge in its "
                           f"{warmup_s:g} s warm-up (shared knots differ by {np.abs(head - tail).max():.1e}); "
                           "simulating the rest sequentially", file=sys.stderr)
@@ -104,9 +118,9 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=None, chu
                 for c in chunks:
                     bar.update(len(c.imu) / scenario.imu_rate)
                     yield c
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+        finally:
+            stopped.set()           # the running segments stop at their next block; the pool waits for them
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _sequential_from(scenario, seed, off, start, chunk, bar):

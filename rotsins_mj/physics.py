@@ -83,7 +83,7 @@ def _check(rig, qpos, k0, dt):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _copy_within(qpos, limit, out):
     """Copy the rows of qpos (n, nq) into out, up to the first one with an entry not within
     +-limit (nq,), whose index it returns (-1 if none); a NaN or an infinity is never within.

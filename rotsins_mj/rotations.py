@@ -68,7 +68,7 @@ def dcm_to_quat(C):
     return q.reshape(C.shape[:-2] + (4,))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _dcm_to_quat_many(C, q):
     for i in range(C.shape[0]):
         q[i, 0], q[i, 1], q[i, 2], q[i, 3] = quat_of_dcm(C[i])
@@ -146,7 +146,7 @@ def quat_to_rotvec(q):
     return out.reshape(q.shape[:-1] + (3,))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _rotvec_many(q, out):
     for i in range(q.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = rotvec_of(q[i, 0], q[i, 1], q[i, 2], q[i, 3])

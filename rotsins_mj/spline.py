@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def second_derivatives(y, h):
     """Second derivatives m (L, ncol) of the natural spline through y (L, ncol) at spacing h."""
     L, ncol = y.shape

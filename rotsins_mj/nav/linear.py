@@ -67,7 +67,7 @@ def _rhs(x, lat, h, eps_n, nabla_n, g):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _rk4(x, dt, eps_n, nabla_n, lat, h, g):
     """RK4 over the rows of x (n, 7) from x[0], the drivers at the steps' ends and middles."""
     for k in range(x.shape[0] - 1):

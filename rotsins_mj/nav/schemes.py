@@ -48,7 +48,7 @@ from ..rotations import ANGLE_SUM_RUN, quat_about_z, quat_mul, rotvec_to_quat, s
 from .strapdown import NavState, Strapdown
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _turn_back_z(q, angle):
     """Rows q * q_z(-angle): the attitude of the frame q turned back about its own z axis by angle
     (rad), C = C(q) Rz(angle)^T; a NaN angle gives NaN."""
@@ -69,7 +69,7 @@ def _expand(xx, xy, px, py, da, dda):
             xy + (da * (xx - px) - dda * xx) * (1.0 / 12.0) + da * da * -xy * (1.0 / 24.0))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a, removed, th, dv):
     """Increments dtheta, dvel (n, 3) in s resolved in the vehicle frame into th, dv, by the
     third-order expansion of the module docstring over the turntable angles a (n + 2,: the epoch

@@ -144,7 +144,7 @@ def _earth(sl, cl, h, ve, vn):
     return r_m, r_n, w_in, wie_n, wie_u
 
 
-@numba.njit(cache=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
 def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     ve, vn, vu = vel[0], vel[1], vel[2]
