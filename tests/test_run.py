@@ -92,11 +92,14 @@ def test_ideal_run_closes_in_the_summary(tmp_path):
     assert imp["max_abs"]["roll_arcsec"] == pytest.approx(hinge[1], rel=0.25)
 
 
-def test_interrupt_leaves_outputs_marked_incomplete(tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, workers):
+    """Ctrl-C stops the run within a second, with the physics parallel in time too (its running
+    segments stop at their next block)."""
     out = tmp_path / "interrupted"
     # as from a terminal: SIGINT at its default (a shell's background job, CI's perhaps, ignores it)
     p = subprocess.Popen([sys.executable, "-m", "rotsins_mj.cli", "run", "static-reversal", "--hours", "2",
-                          "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                          "--workers", str(workers), "--out", str(out)], stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (out / "run.h5.part").exists() and time.monotonic() < deadline:
