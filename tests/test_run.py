@@ -94,8 +94,8 @@ def test_ideal_run_closes_in_the_summary(tmp_path):
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, workers):
-    """Ctrl-C stops the run within a second, with the physics parallel in time too (its running
-    segments stop at their next block)."""
+    """Ctrl-C stops the run and marks its outputs incomplete, with the physics parallel in time
+    too (its running segments stop at their next block)."""
     out = tmp_path / "interrupted"
     # as from a terminal: SIGINT at its default (a shell's background job, CI's perhaps, ignores it)
     p = subprocess.Popen([sys.executable, "-m", "rotsins_mj.cli", "run", "static-reversal", "--hours", "2",

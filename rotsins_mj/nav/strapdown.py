@@ -16,9 +16,9 @@ sculling terms):
 The midpoint quantities (w_ie^n, w_en^n, the radii) are taken once per update, at the state
 extrapolated to the middle of the interval from the two previous epochs (Savage's extrapolated
 form); the radii and the latitude's cosine there serve the position update as well. (Taking them
-at the mean of the old and new states for the attitude and the position, as this kernel did
-before, moved a 2 h analytic run by 4e-18 in the quaternion and 9e-16 m/s, and cost a second Earth
-evaluation: a third of the update.)
+instead at the mean of the old and new states for the attitude and the position moves a 2 h
+analytic run by 4e-18 in the quaternion and 9e-16 m/s, and costs a second Earth evaluation: a
+third of the update.)
 The Earth model is :mod:`rotsins_mj.earth`, compiled: the truth uses the very same formulas.
 
 The navigated frame is whatever frame the increments are in: s for the IMU (improved scheme),
