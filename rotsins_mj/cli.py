@@ -203,7 +203,7 @@ def build_parser():
     s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
     s.add_argument("--workers", type=_workers, default=1,
-                   help="physics processes, parallel in time (default 1; the stream is the same)")
+                   help="physics threads, parallel in time (default 1; the stream is the same)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help=_COMPRESS)
     s.set_defaults(func=_cmd_run)

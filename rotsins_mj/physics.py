@@ -4,7 +4,16 @@ The model is held at the references of t = 0 until it settles (``settle_s``), th
 ``mujoco.rollout`` in blocks of constant size, each block starting from the full physics state
 the previous one ended in (bit-identical to one long rollout). Controls are computed from the
 integer step index, ``t = k / physics_rate``, never from accumulated time.
+
+MuJoCo 4.0 times every stage of every step for its profiler (``MjData.timer``), about 30 clock
+reads a step: a fifth of this model's step (measured: 5.1 -> 4.0 us). The stepping here runs with
+those timers off (stage_timers_off); the physics is bit-identical, only ``timer[].duration``
+reads 0 meanwhile.
 """
+
+import ctypes
+import threading
+from contextlib import contextmanager
 
 import mujoco
 import numba
@@ -34,6 +43,35 @@ def _keep_warning(text):
 mujoco.set_mju_user_warning(_keep_warning)
 
 
+@numba.cfunc("float64()", cache=True)
+def _no_clock():
+    """An mjcb_time that reads no clock (MuJoCo calls it natively, without the GIL)."""
+    return 0.0
+
+
+_NO_CLOCK = ctypes.CFUNCTYPE(ctypes.c_double)(_no_clock.address)
+_TIMERS = threading.Lock()
+_untimed = [0, None]            # how many are stepping untimed, and the mjcb_time they replaced
+
+
+@contextmanager
+def stage_timers_off():
+    """MuJoCo's stage timers off inside (mjcb_time is process-wide: the first to enter sets it,
+    the last to leave puts back what was there, so concurrent segments may nest)."""
+    with _TIMERS:
+        if _untimed[0] == 0:
+            _untimed[1] = mujoco.get_mjcb_time()
+            mujoco.set_mjcb_time(_NO_CLOCK)
+        _untimed[0] += 1
+    try:
+        yield
+    finally:
+        with _TIMERS:
+            _untimed[0] -= 1
+            if _untimed[0] == 0:
+                mujoco.set_mjcb_time(_untimed[1])
+
+
 def controls(scenario, rig, k0, n, drive=None):
     """Servo commands for the physics steps k0 .. k0 + n - 1: ctrl (n, nu), and the drive's angle
     perturbation (n,) that went into the turntable command.
@@ -60,8 +98,8 @@ def settle(rig, ctrl, seconds=3.0):
     m = rig.model
     data = mujoco.MjData(m)
     data.ctrl[:] = ctrl
-    for _ in range(int(round(seconds / m.opt.timestep))):
-        mujoco.mj_step(m, data)
+    with stage_timers_off():
+        mujoco.mj_step(m, data, nstep=int(round(seconds / m.opt.timestep)))
     _check(rig, data.qpos[None], 0, m.opt.timestep)
     return data
 
@@ -140,7 +178,8 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
     while k < total:
         n = min(block, total - k)
         ctrl, d_angle = controls(scenario, rig, k, n, drive)
-        out, _ = rollout.rollout(m, data, state[None], ctrl[None])
+        with stage_timers_off():
+            out, _ = rollout.rollout(m, data, state[None], ctrl[None])
         qpos = _check(rig, out[0, :, q0:q0 + m.nq], k + 1, dt)
         # the command of step k sets the reference at knot k + 1
         yield KnotBlock(k + 1, qpos, d_angle)

@@ -6,7 +6,9 @@ Prints, each as a ratio to the baseline measured here before and after the runs 
 machine's speed drifts, and the two baselines show by how much):
 - baseline: ``mujoco.rollout`` of the scenario's model for the run's number of physics steps, in
   the pipeline's blocks, the servo commands computed outside the timed calls (no Python in the
-  stepping);
+  stepping); twice over: MuJoCo as shipped (its stage timers on), and with its stage timers off
+  as the pipeline steps (physics.stage_timers_off), each block both ways from the same state in
+  alternating order, so that the machine's drift hits both alike;
 - ``rotsins run`` in-process on one core (physics, ideal IMU, errors, both schemes, evaluation,
   dataset writing, report), and with --workers 2 (the physics parallel in time);
 - peak resident memory of each run (a fresh process each, so the peaks are the run's own);
@@ -22,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 import mujoco
@@ -33,7 +36,8 @@ from rotsins_mj.pipeline import CHUNK_EPOCHS, open_rig
 
 
 def baseline(sc):
-    """Seconds of bare rollout stepping for the run's physics steps, in the pipeline's blocks."""
+    """Seconds of bare rollout stepping for the run's physics steps, in the pipeline's blocks:
+    (MuJoCo as shipped, with its stage timers off)."""
     rig = open_rig(sc)
     m = rig.model
     m.opt.timestep = 1.0 / sc.physics_rate
@@ -41,16 +45,18 @@ def baseline(sc):
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, data, state, spec)
-    total, block, k, wall = sc.n_epochs * sc.substeps, CHUNK_EPOCHS * sc.substeps, 0, 0.0
+    total, block, k, wall = sc.n_epochs * sc.substeps, CHUNK_EPOCHS * sc.substeps, 0, [0.0, 0.0]
     while k < total:
         n = min(block, total - k)
         ctrl = physics.controls(sc, rig, k, n)[0][None]
-        t0 = time.perf_counter()
-        out, _ = rollout.rollout(m, data, state[None], ctrl)
-        wall += time.perf_counter() - t0
+        for untimed in (0, 1) if k // block % 2 else (1, 0):
+            with physics.stage_timers_off() if untimed else nullcontext():
+                t0 = time.perf_counter()
+                out, _ = rollout.rollout(m, data, state[None], ctrl)
+                wall[untimed] += time.perf_counter() - t0
         state = out[0, -1]
         k += n
-    return wall
+    return tuple(wall)
 
 
 def timed_run(name, hours, workers, out):
@@ -88,18 +94,30 @@ def main():
     sc = scenario.load(args.scenario, hours=args.hours)
     res = {"scenario": sc.name, "hours": args.hours, "steps": sc.n_epochs * sc.substeps}
     first = baseline(sc)
-    print(f"baseline: {res['steps'] / 1e6:.2f} M rollout steps in {first:.1f} s ({first / res['steps'] * 1e6:.2f} us/step)")
+    steps = res["steps"] / 1e6
+    print(f"baseline: {steps:.2f} M rollout steps in {first[0]:.1f} s as shipped ({first[0] / steps:.2f} us/step), "
+          f"{first[1]:.1f} s with MuJoCo's stage timers off ({first[1] / steps:.2f} us/step)")
     runs = {}
     for workers in args.workers:
         with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
             runs[workers] = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
     second = baseline(sc)
-    res["baseline_s"] = base = 0.5 * (first + second)
-    print(f"baseline again: {second:.1f} s ({second / res['steps'] * 1e6:.2f} us/step); mean {base:.1f} s")
+    print(f"baseline again: {second[0]:.1f} s as shipped ({second[0] / steps:.2f} us/step), "
+          f"{second[1]:.1f} s untimed ({second[1] / steps:.2f} us/step)")
+    for i, key in enumerate(("baseline_s", "baseline_untimed_s")):
+        res[key] = 0.5 * (first[i] + second[i])
+    print(f"mean: {res['baseline_s']:.1f} s as shipped, {res['baseline_untimed_s']:.1f} s untimed "
+          f"(untimed / shipped {res['baseline_untimed_s'] / res['baseline_s']:.3f})")
     for workers, (wall, rss) in runs.items():
-        res[f"run_workers{workers}"] = {"wall_s": wall, "ratio": wall / base, "peak_rss_mb": rss}
-        print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {wall / base:.2f} x baseline "
-              f"({wall / max(first, second):.2f}-{wall / min(first, second):.2f}), peak RSS {rss:.0f} MB")
+        r = {"wall_s": wall, "peak_rss_mb": rss}
+        for i, (key, name) in enumerate((("ratio", "as shipped"), ("ratio_untimed", "untimed"))):
+            r[key] = wall / res["baseline_s" if i == 0 else "baseline_untimed_s"]
+            lo, hi = sorted((first[i], second[i]))
+            r[key + "_range"] = (wall / hi, wall / lo)
+        res[f"run_workers{workers}"] = r
+        print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {r['ratio']:.2f} x the baseline as shipped "
+              f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), {r['ratio_untimed']:.2f} x the untimed one "
+              f"({r['ratio_untimed_range'][0]:.2f}-{r['ratio_untimed_range'][1]:.2f}), peak RSS {rss:.0f} MB", flush=True)
     rates = nav_rate()
     res["nav_updates_per_s"] = rates
     for name, r in rates.items():
