@@ -34,16 +34,29 @@ class TurntableDrive:
         self.gm = GaussMarkov(Stream(seed, "turntable.rate_instability", dim=1), sigma,
                               turntable["rate_instability_tau_s"], dt)
         self.angle = np.zeros(1)
+        self.step = 0           # the physics step the state is at: where the next perturb continues
 
-    def rest(self):
-        """Set the state (noise and angle) to zero: a fast-forward that starts memory_steps before
-        its target from rest reaches the state of a run from step 0 to e^-MEMORY of its size."""
+    def rest(self, step):
+        """Set the state (noise and angle) to zero at ``step``: a fast-forward that starts
+        memory_steps before its target from rest reaches the state of a run from step 0 to
+        e^-MEMORY of its size."""
         self.gm.x = np.zeros(1)
         self.angle = np.zeros(1)
+        self.step = step
+
+    def state(self):
+        """(step, noise, angle), copies: for another drive of the same run to resume from."""
+        return self.step, None if self.gm.x is None else self.gm.x.copy(), self.angle.copy()
+
+    def resume(self, state):
+        """Continue from a state another drive of the same run (seed, configuration) was in."""
+        self.step, x, angle = state
+        self.gm.x, self.angle = None if x is None else x.copy(), angle.copy()
 
     def perturb(self, k0, rate_ref):
         """(d_angle, d_rate) in rad, rad/s to add to the commands of steps k0 .. k0 + n - 1."""
         n = len(rate_ref)
+        self.step = k0 + n
         if not self.active:
             return np.zeros(n), np.zeros(n)
         noise = self.gm.next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref) / self.scheme_rate, 1.0)

@@ -5,7 +5,10 @@ damped, and every random input of the physics (the turntable drive's rate noise)
 of the step index. So a segment started a warm-up early from the references of that time
 (physics.knots) reproduces the sequential run's knots to rounding, and the IdealChunks of the
 segments, taken in order, are the sequential stream (tests/test_parallel.py shows it including
-the rate noise).
+the rate noise). The drive's noise state at each warm-up's start comes from one lead drive
+walked from step 0 as the segments are submitted: the sequential run's state to the bit, each
+stretch of noise iterated once (a segment fast-forwarding its own drive would iterate the
+drive's 4e6-step memory again for each of a 24 h run's 48 segments).
 
 Each segment also returns its joint positions on the MARGIN knots either side of its start and
 of its end; consecutive segments share those knots, and they must agree to CONVERGED. If they do
@@ -31,7 +34,8 @@ import numpy as np
 
 from . import physics
 from .imu import MARGIN, IdealImu
-from .pipeline import CHUNK_EPOCHS, error_models, ideal_stream, progress_bar
+from .errors import switched_off
+from .pipeline import CHUNK_EPOCHS, error_models, ideal_stream, progress_bar, turntable_drive
 
 SEGMENT_S = (300.0, 1800.0)     # simulated seconds per segment: the 10 s warm-up costs 3.3-0.6 %
 PER_WORKER = 4                  # segments per worker at least, so that the last ones overlap the navigation
@@ -58,12 +62,15 @@ class _Stopped(Exception):
     """A segment abandoned because its consumer stopped."""
 
 
-def _segment(sc, seed, off, start, stop, chunk, warmup_s, stopped):
+def _segment(sc, seed, off, start, stop, chunk, warmup_s, drive, stopped):
     """The IdealChunks of epochs start .. stop, as a list, and the joint positions on the knots
-    within MARGIN of the segment's first and last knot, (head, tail); raises _Stopped at the
-    first block after ``stopped`` (a threading.Event) is set."""
+    within MARGIN of the segment's first and last knot, (head, tail); the turntable drive starts
+    from ``drive`` (a TurntableDrive.state, or None: from step 0); raises _Stopped at the first
+    block after ``stopped`` (a threading.Event) is set."""
     with _LOADING:
         models = error_models(sc, seed, off)
+    if drive is not None:
+        models.drive.resume(drive)
     sub = sc.substeps
     edges = {start * sub: [], stop * sub: []}
 
@@ -90,6 +97,7 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=None, chu
     ``segment_s`` seconds, default segment_length, each warmed up for ``warmup_s``)."""
     todo = deque(segments(scenario, segment_s or segment_length(scenario, workers), chunk))
     stopped = threading.Event()
+    lead = turntable_drive(scenario, switched_off(scenario.errors, off), seed)     # walked from step 0
     with ThreadPoolExecutor(workers, thread_name_prefix="segment") as pool, \
             progress_bar(scenario, progress) as bar:
         inflight = deque()
@@ -97,7 +105,11 @@ def parallel_ideal_stream(scenario, seed, off=(), workers=2, segment_s=None, chu
         def submit():
             if todo:
                 a, b = todo.popleft()
-                inflight.append((a, pool.submit(_segment, scenario, seed, off, a, b, chunk, warmup_s, stopped)))
+                drive = None
+                if a > 0:
+                    physics.fast_forward(scenario, lead, physics.warmup_start(scenario, a * scenario.substeps, warmup_s))
+                    drive = lead.state()
+                inflight.append((a, pool.submit(_segment, scenario, seed, off, a, b, chunk, warmup_s, drive, stopped)))
 
         for _ in range(workers + 1):
             submit()

@@ -162,13 +162,13 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
         data = settle(rig, controls(scenario, rig, 0, 1)[0][0], scenario.settle)
         yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
     else:
-        k = start - round(warmup_s * scenario.physics_rate)
+        k = warmup_start(scenario, start, warmup_s)
         if start - k <= margin:
             raise ValueError(f"a warm-up of {warmup_s} s does not reach the {margin} knots before the segment")
         if k < 0:
             raise ValueError(f"segment start {start} is within the warm-up of the run's start")
         if drive is not None:
-            _fast_forward(scenario, drive, k)
+            fast_forward(scenario, drive, k)
         data = settle(rig, controls(scenario, rig, k, 1)[0][0], scenario.settle)
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -187,18 +187,26 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
         k += n
 
 
-def _fast_forward(scenario, drive, k, block=1 << 16):
-    """Bring the turntable drive's noise to step k without physics: over steps 0 .. k - 1, or,
-    for a k further out than the drive's memory (MEMORY time constants of its noise and angle
-    leak), over the last memory_steps from rest; the state then differs from the full run's by
-    e^-MEMORY of its size (4e-18: about 1e-23 rad for 0.0002 deg/s), and a segment late in a
-    24 h run does not iterate the noise of every step before it. In blocks of ``block`` steps, whose
-    temporaries stay in cache (72 -> 50 ns a step against blocks of 2^20, measured)."""
+def warmup_start(scenario, start, warmup_s=WARMUP_S):
+    """The physics step a segment starting at knot ``start`` begins its warm-up on."""
+    return start - round(warmup_s * scenario.physics_rate)
+
+
+def fast_forward(scenario, drive, k, block=1 << 16):
+    """Bring the turntable drive's noise to step k without physics: over the steps from where it
+    is (drive.step) to k, or, for a k further out than the drive's memory (MEMORY time constants
+    of its noise and angle leak), over the last memory_steps from rest; the state then differs
+    from the full run's by e^-MEMORY of its size (4e-18: about 1e-23 rad for 0.0002 deg/s), and
+    a segment late in a 24 h run does not iterate the noise of every step before it. In blocks of
+    ``block`` steps, whose temporaries stay in cache (72 -> 50 ns a step against blocks of 2^20,
+    measured)."""
     if not drive.active:
         return
-    start = max(0, k - drive.memory_steps)
-    if start > 0:
-        drive.rest()
+    if k < drive.step:
+        raise ValueError(f"the drive is at step {drive.step}, past {k}")
+    start = max(drive.step, k - drive.memory_steps)
+    if start > drive.step:
+        drive.rest(start)
     for k0 in range(start, k, block):
         steps = np.arange(k0, min(k, k0 + block))
         drive.perturb(k0, scenario.turntable(steps / scenario.physics_rate)[1])

@@ -80,9 +80,14 @@ def error_models(scenario, seed, off=()):
     """Build a run's ErrorModels; ``off`` names terms to switch off (errors.TERMS), or is "all"."""
     resolved = switched_off(scenario.errors, off)
     rig = open_rig(scenario, resolved)
-    drive = TurntableDrive(resolved["turntable"], seed, scenario.physics_rate, scenario.turntable_rate)
-    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate), drive, rig, seed,
+    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate),
+                       turntable_drive(scenario, resolved, seed), rig, seed,
                        off if off == "all" else tuple(off))
+
+
+def turntable_drive(scenario, resolved, seed):
+    """The turntable drive's rate instability of a resolved [errors] table."""
+    return TurntableDrive(resolved["turntable"], seed, scenario.physics_rate, scenario.turntable_rate)
 
 
 def measure(chunk, sensors):

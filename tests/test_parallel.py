@@ -32,7 +32,9 @@ def _differences(seq, par):
 
 def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
     """20 min of swing-four-position with the turntable's rate noise (0.0002 deg/s, the physics'
-    only random input), cut in two 10 min segments run on two processes."""
+    only random input), cut in two 10 min segments run on two threads. The drive's state is
+    handed to the second segment from a lead walked from step 0, so its perturbation is the
+    sequential run's to the bit."""
     sc = scenario.load("swing-four-position", hours=20 / 60)
     assert sc.errors["turntable"]["rate_instability_dps"] > 0
     models = error_models(sc, 5)
@@ -41,6 +43,7 @@ def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
     par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=600))
     diff, scale = _differences(seq, par)
     assert np.abs(seq[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
+    assert diff["drive"] == 0.0
     for k in diff:
         assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
     assert "did not converge" not in capfd.readouterr().err
@@ -69,7 +72,7 @@ def test_drive_fast_forward_from_its_memory_equals_the_full_run():
     k = 8_000_000
     fast, full = error_models(sc, 5).drive, error_models(sc, 5).drive
     assert k > fast.memory_steps
-    physics._fast_forward(sc, fast, k)
+    physics.fast_forward(sc, fast, k)
     block = 1 << 20
     for k0 in range(0, k, block):
         steps = np.arange(k0, min(k, k0 + block))
