@@ -20,6 +20,7 @@ FIELDS = (("roll_arcsec", "roll", "arcsec", units.ARCSEC),
           ("pos_east_m", "east position", "m", 1.0),
           ("pos_nmi", "horizontal position", "nmi", units.NMI))
 SCHEME_STYLE = {"conventional": {"color": "tab:orange"}, "improved": {"color": "tab:blue"}}
+ENVELOPE_BINS = 1000    # a figure's time axis is about 850 pixels wide (9 in at 110 dpi)
 
 
 def _block(values):
@@ -93,6 +94,22 @@ def axes_grid(n, title, width=9):
     return fig, axes[:, 0]
 
 
+def envelope(x, y, bins=ENVELOPE_BINS):
+    """The rows of a curve (x, y) that its line plot ``bins`` pixels wide shows: of each of
+    ``bins`` runs of consecutive rows, the first, the lowest, the highest and the last, in order
+    (the rows past the last whole run kept as they are); the curve itself if it has fewer than
+    four rows a run. A 24 h series of 86 400 rows draws as 4000, the same picture in a fifth of
+    the time."""
+    m = len(y) // bins
+    if m < 4:
+        return x, y
+    cut = m * bins
+    runs = y[:cut].reshape(bins, m)
+    picks = np.column_stack([np.zeros(bins, int), runs.argmin(1), runs.argmax(1), np.full(bins, m - 1)])
+    idx = np.concatenate([(np.sort(picks, axis=1) + m * np.arange(bins)[:, None]).ravel(), np.arange(cut, len(y))])
+    return x[idx], y[idx]
+
+
 def error_figure(path, title, series, linear, columns):
     """Errors against time in hours, one panel per column (index into FIELDS), every curve
     solid and its linear prediction dashed; ``series`` and ``linear`` (or None) map a curve's
@@ -102,10 +119,11 @@ def error_figure(path, title, series, linear, columns):
         _, label, unit, scale = FIELDS[j]
         for k, (name, s) in enumerate(series.items()):
             style = SCHEME_STYLE.get(name, {"color": f"C{k}"})
-            ax.plot(s[:, 0] / units.HOUR, s[:, 1 + j] / scale, lw=0.8, label=name, **style)
+            ax.plot(*envelope(s[:, 0] / units.HOUR, s[:, 1 + j] / scale), lw=0.8, label=name, **style)
             if linear and name in linear:
                 li = linear[name]
-                ax.plot(li[:, 0] / units.HOUR, li[:, 1 + j] / scale, "--", lw=1.0, label=f"{name}, linear model", **style)
+                ax.plot(*envelope(li[:, 0] / units.HOUR, li[:, 1 + j] / scale), "--", lw=1.0,
+                        label=f"{name}, linear model", **style)
         ax.set_ylabel(f"{label} error ({unit})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")

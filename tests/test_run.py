@@ -76,6 +76,25 @@ def test_figures_label_their_axes(short_runs, tmp_path):
     assert any("linear model" in entry for entry in panels["attitude"][0][2])
 
 
+def test_figure_envelope_keeps_every_pixel_columns_extremes():
+    """A 24 h series drawn through report.envelope: in each run of rows (a pixel column's worth)
+    the lowest and highest values survive, in time order, and the ends of the curve stay."""
+    from rotsins_mj.report import envelope
+    rng = np.random.default_rng(3)
+    x = np.arange(86_412) / 3600.0
+    y = np.cumsum(rng.standard_normal(len(x)))
+    ex, ey = envelope(x, y, bins=1000)
+    assert len(ey) < len(y) / 15 and np.all(np.diff(ex) >= 0)
+    assert (ex[0], ey[0], ex[-1], ey[-1]) == (x[0], y[0], x[-1], y[-1])
+    m = len(y) // 1000
+    runs = y[:m * 1000].reshape(1000, m)
+    kept = np.searchsorted(x, ex)
+    for b in rng.choice(1000, 50, replace=False):
+        inside = ey[(kept >= b * m) & (kept < (b + 1) * m)]
+        assert inside.min() == runs[b].min() and inside.max() == runs[b].max()
+    assert len(envelope(x[:3000], y[:3000], bins=1000)[1]) == 3000      # under four rows a run: as it is
+
+
 def test_ideal_run_closes_in_the_summary(tmp_path):
     """--ideal: no sensor error and perfect alignment; the improved scheme's integrated frame,
     velocity and position then close to the core pipeline's bounds (0.01 arcsec, 2e-4 m/s,
