@@ -88,7 +88,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``dataset`` False skips run.h5 (sweeps); ``workers`` > 1 runs the physics parallel
-    in time on that many processes (the same stream); ``compress`` stores run.h5 with gzip. On
+    in time on that many threads (the same stream); ``compress`` stores run.h5 with gzip. On
     any exception, KeyboardInterrupt
     included, the directory keeps INCOMPLETE and what was written.
     """
