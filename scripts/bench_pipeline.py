@@ -110,8 +110,8 @@ def main():
           f"(untimed / shipped {res['baseline_untimed_s'] / res['baseline_s']:.3f})")
     for workers, (wall, rss) in runs.items():
         r = {"wall_s": wall, "peak_rss_mb": rss}
-        for i, (key, name) in enumerate((("ratio", "as shipped"), ("ratio_untimed", "untimed"))):
-            r[key] = wall / res["baseline_s" if i == 0 else "baseline_untimed_s"]
+        for i, (key, base) in enumerate((("ratio", "baseline_s"), ("ratio_untimed", "baseline_untimed_s"))):
+            r[key] = wall / res[base]
             lo, hi = sorted((first[i], second[i]))
             r[key + "_range"] = (wall / hi, wall / lo)
         res[f"run_workers{workers}"] = r

@@ -1,6 +1,7 @@
 """The stepping's own settings: MuJoCo's stage timers off changes no bit of the physics."""
 
 import threading
+from contextlib import nullcontext
 
 import mujoco
 import numpy as np
@@ -13,10 +14,7 @@ def _settled(rig, timers_off):
     m = rig.model
     data = mujoco.MjData(m)
     data.ctrl[:] = 0.1
-    if timers_off:
-        with physics.stage_timers_off():
-            mujoco.mj_step(m, data, nstep=500)
-    else:
+    with physics.stage_timers_off() if timers_off else nullcontext():
         mujoco.mj_step(m, data, nstep=500)
     return data
 
