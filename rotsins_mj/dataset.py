@@ -108,8 +108,7 @@ class DatasetWriter:
                        height_m=scenario.height, rotsins_version=__version__,
                        mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(models.resolved),
                        **(attrs or {}))
-        f.create_dataset("time", data=np.arange(n + 1, dtype=np.int64) / scenario.imu_rate,
-                         chunks=(min(n + 1, _ROWS_PER_CHUNK),) if compress else None, **_filters(compress))
+        self.time = _create(f, "time", n + 1, 0, compress)     # written with the truth: memory is not O(run)
         g = f.create_group("imu_ideal")
         self.imu = {k: _create(g, k, n, 3, compress) for k in ("dtheta", "dvel")}
         g = f.create_group("truth")
@@ -138,6 +137,7 @@ class DatasetWriter:
         for k in ("dtheta", "dvel"):
             _put(self.imu[k], i, getattr(ideal, k))
             _put(self.meas[k], i, getattr(chunk.imu, k))
+        _put(self.time, tr.i0, np.arange(tr.i0, tr.i0 + len(tr), dtype=np.int64) / self.sc.imu_rate)
         for k, ds in self.truth.items():
             _put(ds, tr.i0, getattr(tr, k))
         _put(self.encoder, tr.i0, chunk.encoder)
