@@ -82,6 +82,7 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
     qadr = {n: int(model.jnt_qposadr[_id(model, J, n, path)]) for n in want_type}
     if gravity is not None:
         model.opt.gravity[:] = (0.0, 0.0, -float(gravity))
+    skip_empty_stages(model)
     return Rig(
         path=path,
         model=model,
@@ -93,6 +94,31 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         body_vehicle=_id(model, mujoco.mjtObj.mjOBJ_BODY, VEHICLE_BODY, path),
         site_imu=_id(model, mujoco.mjtObj.mjOBJ_SITE, IMU_SITE, path),
     )
+
+
+def skip_empty_stages(model):
+    """Switch off MuJoCo's collision detection if no two geoms of ``model`` can touch, and its
+    constraint stage too if the model has no constraint either; returns the mjtDisableBit set.
+
+    MuJoCo runs its broadphase every step even when every geom has contype = conaffinity = 0
+    (this model's are: it has no contacts by design), and assembles an empty constraint problem:
+    together a fifth of this model's step (measured: 0.78 x the time). With nothing to detect or
+    assemble, the physics is the same to the bit (tests/test_physics.py). A model that can make
+    a contact (a geom whose contype meets another's conaffinity, an explicit pair, a flex) keeps
+    them, and one with an equality, a joint or tendon limit or dry friction keeps its constraints.
+    """
+    D = mujoco.mjtDisableBit
+    t, a = model.geom_contype, model.geom_conaffinity
+    touch = (t[:, None] & a[None, :]) | (a[:, None] & t[None, :])
+    np.fill_diagonal(touch, 0)
+    skipped = 0
+    if not touch.any() and model.npair == 0 and model.nflex == 0:
+        skipped = D.mjDSBL_CONTACT
+        if (model.neq == 0 and not model.jnt_limited.any() and not model.tendon_limited.any()
+                and not model.dof_frictionloss.any() and not model.tendon_frictionloss.any()):
+            skipped |= D.mjDSBL_CONSTRAINT
+    model.opt.disableflags |= skipped
+    return skipped
 
 
 def lever_arm(rig):

@@ -1,4 +1,5 @@
-"""The stepping's own settings: MuJoCo's stage timers off changes no bit of the physics."""
+"""The stepping's own settings: MuJoCo's stage timers off, and its empty collision and
+constraint stages skipped, change no bit of the physics."""
 
 import threading
 from contextlib import nullcontext
@@ -7,7 +8,10 @@ import mujoco
 import numpy as np
 
 from rotsins_mj import physics, scenario
+from rotsins_mj.model import skip_empty_stages
 from rotsins_mj.pipeline import open_rig
+
+D = mujoco.mjtDisableBit
 
 
 def _settled(rig, timers_off):
@@ -49,3 +53,43 @@ def test_stage_timers_stay_off_until_the_last_concurrent_user_leaves():
     second_out.set()
     t.join()
     assert seen == [True] and mujoco.get_mjcb_time() is before
+
+
+def _rollout(rig, sc, k0, n):
+    """n steps of the scenario's own commands from the settled state at step k0: (n, nstate)."""
+    m = rig.model
+    m.opt.timestep = 1.0 / sc.physics_rate
+    data = physics.settle(rig, physics.controls(sc, rig, k0, 1)[0][0], 0.5)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, data, state, spec)
+    return mujoco.rollout.rollout(m, data, state[None], physics.controls(sc, rig, k0, n)[0][None])[0][0]
+
+
+def test_skipped_collision_and_constraint_stages_leave_the_physics():
+    sc = scenario.load("swing-four-position", hours=0.1)
+    skipped, full = open_rig(sc), open_rig(sc)
+    assert skipped.model.opt.disableflags & D.mjDSBL_CONTACT and skipped.model.opt.disableflags & D.mjDSBL_CONSTRAINT
+    full.model.opt.disableflags &= ~(D.mjDSBL_CONTACT | D.mjDSBL_CONSTRAINT)
+    k0 = round(61.0 * sc.physics_rate)          # the table swinging and the turntable turning
+    a, b = _rollout(skipped, sc, k0, 3000), _rollout(full, sc, k0, 3000)
+    assert np.abs(a[-1] - a[0]).max() > 1e-3    # it moved
+    assert np.array_equal(a, b)
+
+
+def _model(body):
+    return mujoco.MjModel.from_xml_string(f"<mujoco><worldbody>{body}</worldbody></mujoco>")
+
+
+def test_a_model_that_can_touch_or_constrain_keeps_those_stages():
+    free = '<body><joint type="hinge"/><geom size="0.1" contype="0" conaffinity="0"/></body>'
+    assert skip_empty_stages(_model(free)) == D.mjDSBL_CONTACT | D.mjDSBL_CONSTRAINT
+    touching = free + '<body pos="1 0 0"><joint type="slide"/><geom size="0.1" contype="2" conaffinity="0"/></body>' \
+                      '<geom size="0.1" contype="0" conaffinity="2"/>'
+    assert skip_empty_stages(_model(touching)) == 0
+    alone = '<body><joint type="hinge"/><geom size="0.1" contype="1" conaffinity="0"/></body>'     # meets no conaffinity
+    assert skip_empty_stages(_model(alone)) == D.mjDSBL_CONTACT | D.mjDSBL_CONSTRAINT
+    limited = '<body><joint type="hinge" range="-1 1"/><geom size="0.1" contype="0" conaffinity="0"/></body>'
+    assert skip_empty_stages(_model(limited)) == D.mjDSBL_CONTACT
+    rubbing = '<body><joint type="hinge" frictionloss="0.1"/><geom size="0.1" contype="0" conaffinity="0"/></body>'
+    assert skip_empty_stages(_model(rubbing)) == D.mjDSBL_CONTACT
