@@ -2,8 +2,9 @@
 
     python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--workers 1 2]
 
-Prints, each as a ratio to the baseline measured here before and after the runs (their mean; the
-machine's speed drifts, and the two baselines show by how much):
+Prints, each as a ratio to the baseline measured here just before and just after that run (their
+mean: the machine's speed drifts by 10-30 % within an hour, and the two baselines either side
+show by how much; one before each run and one after the last):
 - baseline: ``mujoco.rollout`` of the scenario's model for the run's number of physics steps, in
   the pipeline's blocks, the servo commands computed outside the timed calls (no Python in the
   stepping); twice over: MuJoCo as shipped (its stage timers on), and with its stage timers off
@@ -84,6 +85,11 @@ def nav_rate(hours=1.0, pyins_hours=0.1):
     return rates
 
 
+def _say_baseline(base, steps):
+    print(f"baseline: {steps:.2f} M rollout steps in {base[0]:.1f} s as shipped ({base[0] / steps:.2f} us/step), "
+          f"{base[1]:.1f} s with MuJoCo's stage timers off ({base[1] / steps:.2f} us/step)", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=1.0)
@@ -93,31 +99,27 @@ def main():
     args = ap.parse_args()
     sc = scenario.load(args.scenario, hours=args.hours)
     res = {"scenario": sc.name, "hours": args.hours, "steps": sc.n_epochs * sc.substeps}
-    first = baseline(sc)
     steps = res["steps"] / 1e6
-    print(f"baseline: {steps:.2f} M rollout steps in {first[0]:.1f} s as shipped ({first[0] / steps:.2f} us/step), "
-          f"{first[1]:.1f} s with MuJoCo's stage timers off ({first[1] / steps:.2f} us/step)")
-    runs = {}
+    bases = [baseline(sc)]
+    _say_baseline(bases[-1], steps)
     for workers in args.workers:
         with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
-            runs[workers] = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
-    second = baseline(sc)
-    print(f"baseline again: {second[0]:.1f} s as shipped ({second[0] / steps:.2f} us/step), "
-          f"{second[1]:.1f} s untimed ({second[1] / steps:.2f} us/step)")
-    for i, key in enumerate(("baseline_s", "baseline_untimed_s")):
-        res[key] = 0.5 * (first[i] + second[i])
-    print(f"mean: {res['baseline_s']:.1f} s as shipped, {res['baseline_untimed_s']:.1f} s untimed "
-          f"(untimed / shipped {res['baseline_untimed_s'] / res['baseline_s']:.3f})")
-    for workers, (wall, rss) in runs.items():
-        r = {"wall_s": wall, "peak_rss_mb": rss}
-        for i, (key, base) in enumerate((("ratio", "baseline_s"), ("ratio_untimed", "baseline_untimed_s"))):
-            r[key] = wall / res[base]
-            lo, hi = sorted((first[i], second[i]))
-            r[key + "_range"] = (wall / hi, wall / lo)
+            wall, rss = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
+        bases.append(baseline(sc))
+        _say_baseline(bases[-1], steps)
+        r = {"wall_s": wall, "peak_rss_mb": rss, "baselines_s": bases[-2:]}
+        for i, key in enumerate(("ratio", "ratio_untimed")):
+            either = (bases[-2][i], bases[-1][i])
+            r[key] = wall / (0.5 * sum(either))
+            r[key + "_range"] = (wall / max(either), wall / min(either))
         res[f"run_workers{workers}"] = r
         print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {r['ratio']:.2f} x the baseline as shipped "
               f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), {r['ratio_untimed']:.2f} x the untimed one "
               f"({r['ratio_untimed_range'][0]:.2f}-{r['ratio_untimed_range'][1]:.2f}), peak RSS {rss:.0f} MB", flush=True)
+    for i, key in enumerate(("baseline_s", "baseline_untimed_s")):
+        res[key] = float(np.mean([b[i] for b in bases]))
+    print(f"mean of the {len(bases)} baselines: {res['baseline_s']:.1f} s as shipped, {res['baseline_untimed_s']:.1f} s "
+          f"untimed (untimed / shipped {res['baseline_untimed_s'] / res['baseline_s']:.3f})")
     rates = nav_rate()
     res["nav_updates_per_s"] = rates
     for name, r in rates.items():
