@@ -54,6 +54,13 @@ from .userror import UserError
 # doubles, gzip level 1 saves about 40 % of the size and costs about half of the physics' own
 # time (scripts/bench_pipeline.py; measured in issue 8).
 _ROWS_PER_CHUNK = 4000
+# Every _DROP_EVERY chunks (about 250 MB of a run.h5) the file's pages that the kernel has already
+# written back leave the page cache (posix_fadvise DONTNEED; dirty ones stay until written). A run
+# writes each byte once and never reads it back, and a page cache grown past a few GB made every
+# later write 6 x slower on the 2-core machine of issue 8 (a 24 h run writes 11 GB: its writes
+# took 86.5 s, 2-3 ms a chunk up to 4 GB and 12-16 ms after; with the drops 22.6 s, flat).
+_DROP_EVERY = 100
+_DROP = getattr(os, "posix_fadvise", None)         # Linux; elsewhere the cache is left to the system
 _CACHE = {"rdcc_nbytes": 1 << 19, "rdcc_w0": 1.0}
 _TRUTH = {k[6:]: (shape or (0,))[0] for k, (_, shape, _) in LAYOUT.items() if k.startswith("truth/")}
 _PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
@@ -94,6 +101,7 @@ class DatasetWriter:
         self.tmp = self.path.with_name(self.path.name + ".part")
         self.sc = scenario
         self.keep_partial = keep_partial
+        self._written = 0
         n = scenario.n_epochs
         try:
             self.f = h5py.File(self.tmp, "w", **_CACHE)
@@ -143,6 +151,9 @@ class DatasetWriter:
         _put(self.encoder, tr.i0, chunk.encoder)
         for k, ds in self.realized.items():
             _put(ds, tr.i0 if k.startswith("encoder") else i, chunk.realized[k])
+        self._written += 1
+        if _DROP and self._written % _DROP_EVERY == 0:
+            _DROP(self.f.id.get_vfd_handle(), 0, 0, os.POSIX_FADV_DONTNEED)
 
     def write_nav(self, outs):
         """Write one chunk's {scheme: SchemeOutput}."""

@@ -33,13 +33,15 @@ def _bits(a):
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
-    """A 0.02 h static-reversal run with every error on, written by the real writer, and the
+    """A 0.02 h static-reversal run with every error on, written by the real writer (its written
+    pages dropped from the page cache after every chunk, as a long run's are every 100), and the
     arrays that went into it, concatenated from the chunks as they were written."""
     sc = scenario.load("static-reversal", hours=0.02)
     models = error_models(sc, 11)
     path = tmp_path_factory.mktemp("fmt") / "run.h5"
     got = {}
-    with DatasetWriter(path, sc, 11, models) as w:
+    with pytest.MonkeyPatch.context() as mp, DatasetWriter(path, sc, 11, models) as w:
+        mp.setattr(dataset, "_DROP_EVERY", 1)
         for c in measured_stream(sc, models):
             w.write(c)
             parts = {"imu_ideal/dtheta": c.ideal.imu.dtheta, "imu_ideal/dvel": c.ideal.imu.dvel,
