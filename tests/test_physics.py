@@ -5,6 +5,7 @@ import threading
 from contextlib import nullcontext
 
 import mujoco
+from mujoco import rollout
 import numpy as np
 
 from rotsins_mj import physics, scenario
@@ -63,7 +64,7 @@ def _rollout(rig, sc, k0, n):
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, data, state, spec)
-    return mujoco.rollout.rollout(m, data, state[None], physics.controls(sc, rig, k0, n)[0][None])[0][0]
+    return rollout.rollout(m, data, state[None], physics.controls(sc, rig, k0, n)[0][None])[0][0]
 
 
 def test_skipped_collision_and_constraint_stages_leave_the_physics():
