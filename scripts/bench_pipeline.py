@@ -10,8 +10,12 @@ show by how much; one before each run and one after the last):
   stepping); twice over: MuJoCo as shipped (its stage timers on), and with its stage timers off
   as the pipeline steps (physics.stage_timers_off), each block both ways from the same state in
   alternating order, so that the machine's drift hits both alike;
-- ``rotsins run`` in-process on one core (physics, ideal IMU, errors, both schemes, evaluation,
-  dataset writing, report), and with --workers 2 (the physics parallel in time);
+- ``rotsins run`` in a fresh process on one core (physics, ideal IMU, errors, both schemes,
+  evaluation, dataset writing, report), and with --workers 2 (the physics parallel in time);
+- for the one-core run, the same ratio free of the drift: the run's wall time over the time of
+  its own rollout calls (timed inside it, so at the same moments), times the baselines' untimed /
+  shipped; it differs from the bracketed ratio by how much the machine's speed during the run
+  differed from its speed during the baselines (10-35 % on the 2-core VM of issue 8);
 - peak resident memory of each run (a fresh process each, so the peaks are the run's own);
 - navigation updates per second per scheme, and of pyins (PyPI python-ins, if installed) on 0.1 h
   of the same analytic stream (scripts/bench_nav.py has the details);
@@ -60,15 +64,36 @@ def baseline(sc):
     return tuple(wall)
 
 
+# The child: `rotsins run` with its MuJoCo rollout calls timed (a perf_counter pair around each
+# 20 000-step call: 1 in 10^5 of it), printing wall s, peak RSS MB and the rollout calls' s
+# (summed over the segment threads with workers > 1).
+_CHILD = """
+import resource, sys, time
+from mujoco import rollout
+from rotsins_mj import scenario
+from rotsins_mj.run import run
+stepping, bare = [0.0], rollout.rollout
+def timed(*args, **kwargs):
+    t0 = time.perf_counter()
+    try:
+        return bare(*args, **kwargs)
+    finally:
+        stepping[0] += time.perf_counter() - t0
+rollout.rollout = timed
+sc = scenario.load(sys.argv[1], hours=float(sys.argv[2]))
+t0 = time.perf_counter()
+run(sc, sys.argv[3], progress=False, workers=int(sys.argv[4]))
+print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, stepping[0])
+"""
+
+
 def timed_run(name, hours, workers, out):
-    """Wall seconds and peak RSS (MB) of `rotsins run` in a fresh process."""
-    code = ("import resource, sys, time; from rotsins_mj import scenario; from rotsins_mj.run import run; "
-            f"sc = scenario.load({name!r}, hours={hours}); t0 = time.perf_counter(); "
-            f"run(sc, {str(out)!r}, progress=False, workers={workers}); "
-            "print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    wall, rss = map(float, res.stdout.split()[-2:])
-    return wall, rss
+    """Wall seconds, peak RSS (MB) and seconds inside MuJoCo's rollout of `rotsins run` in a
+    fresh process."""
+    res = subprocess.run([sys.executable, "-c", _CHILD, name, str(hours), str(out), str(workers)],
+                         capture_output=True, text=True, check=True)
+    wall, rss, stepping = map(float, res.stdout.split()[-3:])
+    return wall, rss, stepping
 
 
 def nav_rate(hours=1.0, pyins_hours=0.1):
@@ -90,6 +115,19 @@ def _say_baseline(base, steps):
           f"{base[1]:.1f} s with MuJoCo's stage timers off ({base[1] / steps:.2f} us/step)", flush=True)
 
 
+def _say_in_run(r, either):
+    """The one-core run against its own MuJoCo stepping, timed inside it: both at the same moments,
+    so free of the machine's drift. That stepping runs untimed, as the untimed baseline does (the
+    same blocks, the same calls), so wall / stepping times the baselines' untimed / shipped (each
+    block both ways in turn: drift-free too) is the ratio to the baseline as shipped."""
+    untimed_share = sum(b[1] for b in either) / sum(b[0] for b in either)
+    r["ratio_in_run"] = r["wall_s"] / r["rollout_in_run_s"]
+    r["ratio_drift_free"] = r["ratio_in_run"] * untimed_share
+    print(f"  inside it: {r['rollout_in_run_s']:.1f} s in MuJoCo's rollout, the run {r['ratio_in_run']:.3f} x that; "
+          f"x untimed / shipped {untimed_share:.3f} = {r['ratio_drift_free']:.2f} x the baseline as shipped, "
+          "free of the machine's drift", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=1.0)
@@ -104,10 +142,10 @@ def main():
     _say_baseline(bases[-1], steps)
     for workers in args.workers:
         with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
-            wall, rss = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
+            wall, rss, stepping = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
         bases.append(baseline(sc))
         _say_baseline(bases[-1], steps)
-        r = {"wall_s": wall, "peak_rss_mb": rss, "baselines_s": bases[-2:]}
+        r = {"wall_s": wall, "peak_rss_mb": rss, "baselines_s": bases[-2:], "rollout_in_run_s": stepping}
         for i, key in enumerate(("ratio", "ratio_untimed")):
             either = (bases[-2][i], bases[-1][i])
             r[key] = wall / (0.5 * sum(either))
@@ -116,6 +154,8 @@ def main():
         print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {r['ratio']:.2f} x the baseline as shipped "
               f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), {r['ratio_untimed']:.2f} x the untimed one "
               f"({r['ratio_untimed_range'][0]:.2f}-{r['ratio_untimed_range'][1]:.2f}), peak RSS {rss:.0f} MB", flush=True)
+        if workers == 1:
+            _say_in_run(r, bases[-2:])
     for i, key in enumerate(("baseline_s", "baseline_untimed_s")):
         res[key] = float(np.mean([b[i] for b in bases]))
     print(f"mean of the {len(bases)} baselines: {res['baseline_s']:.1f} s as shipped, {res['baseline_untimed_s']:.1f} s "

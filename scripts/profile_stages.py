@@ -6,7 +6,10 @@ Wraps the pipeline's stage functions with wall-clock timers (nothing else change
 each one's seconds and share of the MuJoCo rollout's own time, the run's wall time against it,
 largest first. Stages nest: the IMU kernel and the spline are inside imu._chunk, the drive, the
 swing and the turntable schedule inside controls, the triads and the encoder inside measure, and
-the Philox blocks inside the drive and the triads. A sampling profile of the same run:
+the Philox blocks inside the drive and the triads. With --tenths, each stage's seconds in each
+tenth of the run as well (tenths of its rollout calls): a stage whose cost grows with the run's
+length shows as a rising row, the machine's drift as every row moving together. A sampling
+profile of the same run:
 py-spy record -r 100 -f raw -o prof.txt -- python -m rotsins_mj.cli run swing-four-position --hours 1
 """
 
@@ -16,6 +19,7 @@ import tempfile
 import time
 from collections import defaultdict
 
+import numpy as np
 from mujoco import rollout
 
 from rotsins_mj import (
@@ -47,36 +51,56 @@ STAGES = [  # (owner, attribute, label)
 ]
 
 
-def timed(seconds, label, f):
+def timed(calls, label, f):
+    """f, appending (label, end time, seconds) to ``calls`` at each call."""
     @functools.wraps(f)
     def wrapper(*args, **kwargs):
         t0 = time.perf_counter()
         try:
             return f(*args, **kwargs)
         finally:
-            seconds[label] += time.perf_counter() - t0
+            t1 = time.perf_counter()
+            calls.append((label, t1, t1 - t0))
     return wrapper
+
+
+def by_tenth(calls):
+    """{label: seconds in each tenth of the run}, the tenths cut at every tenth rollout call."""
+    ends = np.array([t for label, t, _ in calls if label == "rollout"])
+    cuts = np.quantile(ends, np.linspace(0.1, 0.9, 9))
+    rows = defaultdict(lambda: np.zeros(10))
+    for label, t, s in calls:
+        rows[label][np.searchsorted(cuts, t)] += s
+    return rows
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--scenario", default="swing-four-position")
+    ap.add_argument("--tenths", action="store_true", help="each stage's seconds by tenth of the run too")
     args = ap.parse_args()
-    seconds = defaultdict(float)
+    calls = []
     for owner, name, label in STAGES:
-        setattr(owner, name, timed(seconds, label, getattr(owner, name)))
+        setattr(owner, name, timed(calls, label, getattr(owner, name)))
     sc = scenario.load(args.scenario, hours=args.hours)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         runner.run(sc, f"{d}/run", progress=False)
         wall = time.perf_counter() - t0
+    seconds = defaultdict(float)
+    for label, _, s in calls:
+        seconds[label] += s
     base = seconds["rollout"]
     steps = sc.n_epochs * sc.substeps
     print(f"{sc.name}, {args.hours:g} h: wall {wall:.2f} s = {wall / base:.3f} x the rollout's "
           f"{base:.2f} s ({base / steps * 1e6:.2f} us per step)")
+    tenths = by_tenth(calls) if args.tenths else {}
+    if tenths:
+        print(f"  {'':59s}seconds in each tenth of the run")
     for label, s in sorted(seconds.items(), key=lambda kv: -kv[1]):
-        print(f"  {label:22s} {s:8.3f} s  {100 * s / base:6.2f} % of the rollout")
+        row = " ".join(f"{x:6.2f}" for x in tenths.get(label, ()))
+        print(f"  {label:22s} {s:8.3f} s  {100 * s / base:6.2f} % of the rollout  {row}")
 
 
 if __name__ == "__main__":
