@@ -12,10 +12,11 @@ show by how much; one before each run and one after the last):
   alternating order, so that the machine's drift hits both alike;
 - ``rotsins run`` in a fresh process on one core (physics, ideal IMU, errors, both schemes,
   evaluation, dataset writing, report), and with --workers 2 (the physics parallel in time);
-- for the one-core run, the same ratio free of the drift: the run's wall time over the time of
-  its own rollout calls (timed inside it, so at the same moments), times the baselines' untimed /
-  shipped; it differs from the bracketed ratio by how much the machine's speed during the run
-  differed from its speed during the baselines (10-35 % on the 2-core VM of issue 8);
+- each run's ratio free of the drift: its wall time against the untimed baseline at the speed of
+  the run's own rollout calls (timed inside it, so at the same moments), times the baselines'
+  untimed / shipped (see _say_in_run); it differs from the bracketed ratio by how far the
+  machine's speed during the run was from its speed during the baselines (10-50 % on the 2-core
+  VM of issue 8);
 - peak resident memory of each run (a fresh process each, so the peaks are the run's own);
 - navigation updates per second per scheme, and of pyins (PyPI python-ins, if installed) on 0.1 h
   of the same analytic stream (scripts/bench_nav.py has the details);
@@ -65,35 +66,34 @@ def baseline(sc):
 
 
 # The child: `rotsins run` with its MuJoCo rollout calls timed (a perf_counter pair around each
-# 20 000-step call: 1 in 10^5 of it), printing wall s, peak RSS MB and the rollout calls' s
-# (summed over the segment threads with workers > 1).
+# 20 000-step call: 1 in 10^5 of it), printing wall s, peak RSS MB, and the rollout calls' s and
+# steps (summed over the segment threads with workers > 1, their warm-ups included).
 _CHILD = """
 import resource, sys, time
 from mujoco import rollout
 from rotsins_mj import scenario
 from rotsins_mj.run import run
-stepping, bare = [0.0], rollout.rollout
-def timed(*args, **kwargs):
+stepping, bare = [], rollout.rollout
+def timed(model, data, state, control, **kwargs):
     t0 = time.perf_counter()
     try:
-        return bare(*args, **kwargs)
-    finally:
-        stepping[0] += time.perf_counter() - t0
+        return bare(model, data, state, control, **kwargs)
+    finally:       # one append a call: atomic across the segment threads
+        stepping.append((time.perf_counter() - t0, control.shape[1]))
 rollout.rollout = timed
 sc = scenario.load(sys.argv[1], hours=float(sys.argv[2]))
 t0 = time.perf_counter()
 run(sc, sys.argv[3], progress=False, workers=int(sys.argv[4]))
-print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, stepping[0])
+print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, *map(sum, zip(*stepping)))
 """
 
 
 def timed_run(name, hours, workers, out):
-    """Wall seconds, peak RSS (MB) and seconds inside MuJoCo's rollout of `rotsins run` in a
-    fresh process."""
+    """Wall seconds, peak RSS (MB), and the seconds and steps inside MuJoCo's rollout of
+    `rotsins run` in a fresh process."""
     res = subprocess.run([sys.executable, "-c", _CHILD, name, str(hours), str(out), str(workers)],
                          capture_output=True, text=True, check=True)
-    wall, rss, stepping = map(float, res.stdout.split()[-3:])
-    return wall, rss, stepping
+    return tuple(map(float, res.stdout.split()[-4:]))
 
 
 def nav_rate(hours=1.0, pyins_hours=0.1):
@@ -115,17 +115,21 @@ def _say_baseline(base, steps):
           f"{base[1]:.1f} s with MuJoCo's stage timers off ({base[1] / steps:.2f} us/step)", flush=True)
 
 
-def _say_in_run(r, either):
-    """The one-core run against its own MuJoCo stepping, timed inside it: both at the same moments,
-    so free of the machine's drift. That stepping runs untimed, as the untimed baseline does (the
-    same blocks, the same calls), so wall / stepping times the baselines' untimed / shipped (each
-    block both ways in turn: drift-free too) is the ratio to the baseline as shipped."""
+def _say_in_run(r, either, steps):
+    """The run against its own MuJoCo stepping, timed inside it: both at the same moments, so free
+    of the machine's drift. That stepping runs untimed, as the untimed baseline does (the same
+    blocks, the same calls): at its seconds per step, the untimed baseline's ``steps`` would have
+    taken ``at_run_speed`` s then, and times the baselines' untimed / shipped (each block both ways
+    in turn: drift-free too) the baseline as shipped. With two workers this takes two rollouts at
+    once to step as fast as one alone (measured in issue 8: 1.01 x, 0.94-1.12, in 8 alternations),
+    and the warm-ups' extra steps count as the run's overhead."""
     untimed_share = sum(b[1] for b in either) / sum(b[0] for b in either)
-    r["ratio_in_run"] = r["wall_s"] / r["rollout_in_run_s"]
-    r["ratio_drift_free"] = r["ratio_in_run"] * untimed_share
-    print(f"  inside it: {r['rollout_in_run_s']:.1f} s in MuJoCo's rollout, the run {r['ratio_in_run']:.3f} x that; "
-          f"x untimed / shipped {untimed_share:.3f} = {r['ratio_drift_free']:.2f} x the baseline as shipped, "
-          "free of the machine's drift", flush=True)
+    at_run_speed = r["rollout_in_run_s"] / r["rollout_in_run_steps"] * steps
+    r["ratio_drift_free"] = r["wall_s"] / at_run_speed * untimed_share
+    print(f"  inside it: {r['rollout_in_run_s']:.1f} s in MuJoCo's rollout for {r['rollout_in_run_steps'] / 1e6:.2f} M "
+          f"steps ({r['rollout_in_run_s'] / r['rollout_in_run_steps'] * 1e6:.2f} us/step); the untimed baseline at that "
+          f"speed {at_run_speed:.1f} s, x untimed / shipped {untimed_share:.3f}: the run {r['ratio_drift_free']:.2f} x "
+          "the baseline as shipped, free of the machine's drift", flush=True)
 
 
 def main():
@@ -142,10 +146,11 @@ def main():
     _say_baseline(bases[-1], steps)
     for workers in args.workers:
         with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
-            wall, rss, stepping = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
+            wall, rss, stepping_s, stepping_steps = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
         bases.append(baseline(sc))
         _say_baseline(bases[-1], steps)
-        r = {"wall_s": wall, "peak_rss_mb": rss, "baselines_s": bases[-2:], "rollout_in_run_s": stepping}
+        r = {"wall_s": wall, "peak_rss_mb": rss, "baselines_s": bases[-2:], "rollout_in_run_s": stepping_s,
+             "rollout_in_run_steps": stepping_steps}
         for i, key in enumerate(("ratio", "ratio_untimed")):
             either = (bases[-2][i], bases[-1][i])
             r[key] = wall / (0.5 * sum(either))
@@ -154,8 +159,7 @@ def main():
         print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {r['ratio']:.2f} x the baseline as shipped "
               f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), {r['ratio_untimed']:.2f} x the untimed one "
               f"({r['ratio_untimed_range'][0]:.2f}-{r['ratio_untimed_range'][1]:.2f}), peak RSS {rss:.0f} MB", flush=True)
-        if workers == 1:
-            _say_in_run(r, bases[-2:])
+        _say_in_run(r, bases[-2:], res["steps"])
     for i, key in enumerate(("baseline_s", "baseline_untimed_s")):
         res[key] = float(np.mean([b[i] for b in bases]))
     print(f"mean of the {len(bases)} baselines: {res['baseline_s']:.1f} s as shipped, {res['baseline_untimed_s']:.1f} s "
