@@ -5,8 +5,8 @@ import threading
 from contextlib import nullcontext
 
 import mujoco
-from mujoco import rollout
 import numpy as np
+from mujoco import rollout
 
 from rotsins_mj import physics, scenario
 from rotsins_mj.model import skip_empty_stages
