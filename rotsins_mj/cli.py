@@ -5,7 +5,7 @@ import os
 import sys
 import time
 
-from .userror import UserError
+from .refusal import UserError
 
 
 _COMPRESS = "store the dataset with gzip (about 40 %% smaller, several times slower to write)"
@@ -20,8 +20,8 @@ def _cmd_scenarios(args):
 
 def _cmd_dataset(args):
     from . import scenario
-    from .dataset import DatasetWriter, check_writable
-    from .pipeline import error_models, measured_stream
+    from .io.dataset_writer import DatasetWriter, check_writable
+    from .pipeline import Chain, drive, error_models, ideal_chunks
 
     if args.monte_carlo is None:
         for flag in ("nav", "vary_physics", "scheduler", "workers"):
@@ -34,16 +34,16 @@ def _cmd_dataset(args):
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
     with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
-        for chunk in measured_stream(sc, models, progress=not args.quiet):
-            w.write(chunk)
+        drive(ideal_chunks(sc, models, progress=not args.quiet), Chain([w], models.sensors))
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "
           f"{sc.imu_rate} Hz, {wall:.1f} s wall ({sc.duration / wall:.0f}x real time)")
 
 
 def _cmd_run(args):
-    from . import report, scenario
-    from .run import default_dir, run
+    from . import scenario
+    from .jobs import report
+    from .jobs.run import default_dir, run
 
     sc = scenario.load(args.scenario, hours=args.hours)
     out = args.out or default_dir(sc.name)
@@ -63,7 +63,7 @@ def _cmd_run(args):
 def _cmd_compare(args):
     from datetime import datetime
 
-    from .compare import compare
+    from .jobs.compare import compare
     out = compare(args.runs, args.out or f"runs/compare-{datetime.now():%Y%m%d-%H%M%S}")
     print(f"wrote {out}: compare.md and figures")
 
@@ -72,7 +72,7 @@ def _cmd_sweep(args):
     from datetime import datetime
 
     from . import scenario
-    from .sweep import parse_param, sweep
+    from .jobs.sweep import parse_param, sweep
 
     sc = scenario.load(args.scenario, hours=args.hours)
     key, values = parse_param(args.param)
@@ -83,7 +83,7 @@ def _cmd_sweep(args):
 
 def _cmd_view(args):
     if not args.live:                    # bad input fails before viser and MuJoCo are imported
-        from .viewer.source import open_recording
+        from .viewer.recording import open_recording
         open_recording(args.source)
     from .viewer.app import serve
     serve(args.source, host=args.host, port=args.port, live=args.live, hours=args.hours, seed=args.seed,
@@ -91,7 +91,7 @@ def _cmd_view(args):
 
 
 def _cmd_render(args):
-    from .render import render
+    from .viewer.video import render
     render(args.source, args.out, seconds=args.seconds, fps=args.fps, start=args.start,
            size=(args.width, args.height), progress=not args.quiet)
 
@@ -120,8 +120,8 @@ def _bounded(name, lo, hi, kind=float):
 
 
 def _monte_carlo(sc, args):
-    from .errors import TERMS
-    from .montecarlo import run_batch
+    from .sensors.error_models import TERMS
+    from .jobs.montecarlo import run_batch
 
     if args.scheduler and args.workers:
         raise UserError("--scheduler and --workers: give one (a cluster's address, or a local Dask cluster's size)")
@@ -134,7 +134,7 @@ def _monte_carlo(sc, args):
 
 
 def _cmd_export(args):
-    from .export import export
+    from .io.export import export
     files = export(args.file, args.format, args.out)
     print(f"wrote {args.out}: {', '.join(f.name for f in files)}")
 
@@ -164,7 +164,7 @@ def _workers(text):
 
 
 def _error_term(text):
-    from .errors import TERMS
+    from .sensors.error_models import TERMS
     if text not in TERMS:
         raise argparse.ArgumentTypeError(f"--off {text}: not an error term (allowed: {', '.join(TERMS)})")
     return text

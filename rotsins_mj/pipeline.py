@@ -1,66 +1,28 @@
-"""Wiring of the stages over chunks: scenario -> physics -> truth and ideal IMU -> errors.
+"""The streaming driver: a producer of chunks, the sensors, the navigation schemes, and the
+consumers attached to them, over the run's chunks in order.
 
-Later stages (navigation, evaluation) attach to the same stream of chunks.
+    producer -> IdealChunk -> sensors -> MeasuredChunk -> navigation -> Step -> consumers
+
+A producer yields IdealChunks: the physics (:func:`ideal_chunks`, sequential or parallel in
+time) or a stored truth (a dataset's ``ideal_chunks``). A :class:`Chain` measures each chunk
+through a run's SensorErrors (or passes the ideal increments through as measured, with the true
+turntable angle as the encoder's), navigates it with a :class:`~rotsins_mj.nav.navigation.Navigation`
+(or not), and hands the :class:`Step` to each of its consumers. A consumer is any object with
+``add(step)``: the evaluation's tracks and peaks, the motion window, the dataset writer, a job's
+own bookkeeping. :func:`drive` feeds one producer to one or more chains: several error variants
+of one physics pass are several chains.
 """
 
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
-import numpy as np
-
-from tqdm import tqdm
-
-from . import earth, physics
-from .disturbance import TurntableDrive, apply_wobble
-from .errors import SensorErrors, switched_off
-from .imu import MARGIN, IdealImu
-from .model import load_rig
-from .nav.schemes import SCHEMES, SchemeOutput
-from .stream import Increments, MeasuredChunk, Truth
-
-CHUNK_EPOCHS = 4000          # IMU intervals per chunk: 20 s at 200 Hz, about 30 MB of work arrays
-
-
-def open_rig(scenario, errors=None):
-    """The scenario's MJCF model with gravity set to WGS-84 normal gravity at its site, and the
-    axis wobble of ``errors`` (a resolved [errors] table) built into it."""
-    rig = load_rig(scenario.model_path, gravity=earth.gravity(scenario.latitude, scenario.height))
-    if errors is not None:
-        apply_wobble(rig, errors["turntable"])
-    return rig
-
-
-class _SimBar(tqdm):
-    """A progress bar over simulated seconds that shows simulated hours and the speed as a
-    multiple of real time."""
-
-    @property
-    def format_dict(self):
-        d = super().format_dict
-        d.update(sim_h=d["n"] / 3600.0, total_h=d["total"] / 3600.0, speed=d["n"] / max(d["elapsed"], 1e-9))
-        return d
-
-
-def progress_bar(scenario, progress):
-    """A progress bar over the scenario's simulated seconds (shown if ``progress``)."""
-    return _SimBar(total=round(scenario.duration), disable=not progress, smoothing=0.1,
-                   bar_format="{l_bar}{bar}| {sim_h:.2f}/{total_h:.2f} sim h, {speed:.0f}x real time "
-                              "[{elapsed}<{remaining}]")
-
-
-def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None, start=0, stop=None):
-    """Yield the scenario's IdealChunks in order, with a progress bar if asked (simulated hours,
-    speed as a multiple of real time, time left); or those of IMU epochs ``start`` .. ``stop``
-    only, a segment simulated from a warm-up before it (physics.knots).
-    ``drive`` (a TurntableDrive) puts the turntable's rate instability into the physics."""
-    rig = rig or open_rig(scenario)
-    ideal = IdealImu(scenario, rig, chunk)
-    sub = scenario.substeps
-    blocks = physics.knots(scenario, rig, MARGIN, chunk * sub, drive, start * sub,
-                           None if stop is None else stop * sub)
-    with progress_bar(scenario, progress) as bar:
-        for c in ideal.run(blocks, start, stop):
-            bar.update(len(c.imu) / scenario.imu_rate)
-            yield c
+from .chunks import CHUNK_EPOCHS, IdealChunk, MeasuredChunk
+from .nav.navigation import Navigation
+from .sensors.error_models import SensorErrors, switched_off
+from .sim.disturbances import TurntableDrive, turntable_drive
+from .sim.model import open_rig
+from .sim.parallel import parallel_ideal_stream
+from .sim.sequential import ideal_stream
 
 
 class ErrorModels(NamedTuple):
@@ -77,77 +39,77 @@ class ErrorModels(NamedTuple):
 
 
 def error_models(scenario, seed, off=()):
-    """Build a run's ErrorModels; ``off`` names terms to switch off (errors.TERMS), or is "all"."""
+    """Build a run's ErrorModels; ``off`` names terms to switch off (sensors.error_models.TERMS),
+    or is "all"."""
     resolved = switched_off(scenario.errors, off)
-    rig = open_rig(scenario, resolved)
     return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate),
-                       turntable_drive(scenario, resolved, seed), rig, seed,
+                       turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed,
                        off if off == "all" else tuple(off))
 
 
-def turntable_drive(scenario, resolved, seed):
-    """The turntable drive's rate instability of a resolved [errors] table."""
-    return TurntableDrive(resolved["turntable"], seed, scenario.physics_rate, scenario.turntable_rate)
-
-
-def measure(chunk, sensors):
-    """One IdealChunk -> MeasuredChunk through a run's SensorErrors, realized terms recorded."""
-    dtheta, gyro = sensors.gyro.apply(chunk.imu.i0, chunk.imu.dtheta)
-    dvel, accel = sensors.accel.apply(chunk.imu.i0, chunk.imu.dvel)
-    encoder = sensors.encoder.read(chunk.truth.i0, chunk.truth.turntable_angle)
-    realized = {f"gyro/{k}": v for k, v in gyro.items()}
-    realized.update({f"accel/{k}": v for k, v in accel.items()})
-    realized["encoder/error"] = encoder - chunk.truth.turntable_angle
-    return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)
-
-
-def measured_stream(scenario, models, chunk=CHUNK_EPOCHS, progress=False, workers=1):
-    """Yield MeasuredChunks: physics with the errors that enter it, then the measurement errors;
-    with ``workers`` > 1 the physics runs parallel in time (rotsins_mj.parallel), same stream."""
+def ideal_chunks(scenario, models, workers=1, progress=False, chunk=CHUNK_EPOCHS):
+    """The physics as a producer: the scenario's IdealChunks in order, with the errors of
+    ``models`` that enter the physics; with ``workers`` > 1 simulated parallel in time
+    (rotsins_mj.sim.parallel), the same stream."""
     if workers > 1:
-        from .parallel import parallel_ideal_stream
-        ideal = parallel_ideal_stream(scenario, models.seed, models.off, workers, chunk=chunk, progress=progress)
-    else:
-        ideal = ideal_stream(scenario, models.rig, chunk, progress, models.drive)
-    for c in ideal:
-        yield measure(c, models.sensors)
+        return parallel_ideal_stream(scenario, models.resolved, models.seed, workers, chunk=chunk,
+                                     progress=progress)
+    return ideal_stream(scenario, models.rig, chunk, progress, models.drive)
 
 
-class Navigation:
-    """The navigation schemes as one streaming step over MeasuredChunks in order.
+@dataclass
+class Step:
+    """What the consumers get for one chunk: the measured chunk (its ``ideal`` inside) and each
+    scheme's output, {name: SchemeOutput} (empty when nothing navigates)."""
 
-    ``step`` returns {name: SchemeOutput}; the first chunk's outputs start at epoch 0 (the
-    initial state), later ones at the epoch after their first interval.
-    """
+    chunk: MeasuredChunk
+    nav: dict
 
-    def __init__(self, scenario, schemes=("conventional", "improved")):
-        self.navs = {name: SCHEMES[name](scenario) for name in schemes}
-
-    def step(self, c):
-        tr, outs = c.ideal.truth, {}
-        j = 0
-        if tr.i0 == 0:
-            j = 1
-            first = {name: nav.start(_epoch(tr, 0), c.encoder[0]) for name, nav in self.navs.items()}
-        for name, nav in self.navs.items():
-            out = nav.step(c.imu, c.encoder[j:])
-            outs[name] = _join(first[name], out) if j else out
-        return outs
+    @property
+    def truth(self):
+        return self.chunk.ideal.truth
 
 
-def navigate(scenario, models, schemes=("conventional", "improved"), chunk=CHUNK_EPOCHS, progress=False):
-    """Yield (MeasuredChunk, {name: SchemeOutput}) per chunk of the scenario (see Navigation)."""
-    nav = Navigation(scenario, schemes)
-    for c in measured_stream(scenario, models, chunk, progress):
-        yield c, nav.step(c)
+class Consumer(Protocol):
+    """The one interface of everything attached to the stream."""
+
+    def add(self, step: Step) -> None: ...
 
 
-def _epoch(truth, k):
-    """Row k of a Truth, as a one-row Truth."""
-    return Truth(truth.i0 + k, *(getattr(truth, f)[k:k + 1] for f in
-                                 ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive")))
+def unmeasured(chunk: IdealChunk):
+    """An IdealChunk as a MeasuredChunk with no errors: the ideal increments, the true turntable
+    angle as the encoder's reading."""
+    return MeasuredChunk(chunk, chunk.imu, chunk.truth.turntable_angle, {})
 
 
-def _join(a, b):
-    cat = lambda x, y: None if x is None else np.concatenate([x, y])
-    return SchemeOutput(a.i0, cat(a.q_nb, b.q_nb), cat(a.q_ns, b.q_ns), cat(a.vel_enu, b.vel_enu), cat(a.lla, b.lla))
+class Chain:
+    """Sensors (a SensorErrors, or None: ideal), navigation (a Navigation, or None) and the
+    consumers of their Steps; ``add(ideal_chunk)`` runs one chunk through them."""
+
+    def __init__(self, consumers=(), sensors=None, navigation=None):
+        self.consumers, self.sensors, self.navigation = list(consumers), sensors, navigation
+
+    def add(self, chunk):
+        measured = self.sensors.measure(chunk) if self.sensors is not None else unmeasured(chunk)
+        step = Step(measured, self.navigation.step(measured) if self.navigation is not None else {})
+        for c in self.consumers:
+            c.add(step)
+        return step
+
+
+def drive(producer, *chains):
+    """Feed every IdealChunk of ``producer`` to each chain in turn."""
+    for chunk in producer:
+        for chain in chains:
+            chain.add(chunk)
+
+
+
+def stream(scenario, models, schemes=None, workers=1, progress=False, chunk=CHUNK_EPOCHS):
+    """The run's Steps as a generator, for code that pulls the chunks itself (a user's own filter,
+    a test): the physics, the sensors of ``models`` and a Navigation of ``schemes`` (default
+    every registered one; () for none)."""
+    nav = None if schemes == () else Navigation(scenario, schemes)
+    chain = Chain(sensors=models.sensors, navigation=nav)
+    for c in ideal_chunks(scenario, models, workers, progress, chunk):
+        yield chain.add(c)

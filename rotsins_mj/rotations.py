@@ -214,6 +214,26 @@ def heading(yaw):
     return np.mod(-np.asarray(yaw, float), 2 * np.pi)
 
 
+def euler_errors(q_est, q_true):
+    """Roll, pitch and heading errors (rad), estimated minus true, (n, 3); heading is clockwise
+    from north (minus yaw), roll and heading wrapped to (-pi, pi]. NaN attitudes give NaN."""
+    return np.stack(euler_error_of(*np.moveaxis(np.asarray(q_est, float), -1, 0),
+                                   *np.moveaxis(np.asarray(q_true, float), -1, 0)), -1)
+
+
+@register_jitable
+def euler_error_of(ew, ex, ey, ez, tw, tx, ty, tz):
+    """euler_errors of one estimated and one true quaternion by components (or arrays of them)."""
+    (r_e, p_e, y_e), (r_t, p_t, y_t) = euler_of(ew, ex, ey, ez), euler_of(tw, tx, ty, tz)
+    return _wrap(r_e - r_t), p_e - p_t, _wrap(y_t - y_e)
+
+
+@register_jitable
+def _wrap(a):
+    """An angle difference (rad) wrapped to (-pi, pi]."""
+    return np.pi - np.remainder(np.pi - a, 2.0 * np.pi)
+
+
 def attitude_error(q_est, q_true):
     """Small-angle attitude error phi (rad), shape (..., 3), in the reference frame a of q_ab.
 

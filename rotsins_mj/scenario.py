@@ -1,7 +1,7 @@
 """Scenarios: TOML files -> a validated, typed :class:`Scenario`.
 
 Validation is strict: an unknown key, a wrong type or an out-of-range value raises
-:class:`~rotsins_mj.userror.UserError` with one line naming the file, the key and what is allowed.
+:class:`~rotsins_mj.refusal.UserError` with one line naming the file, the key and what is allowed.
 Engineering units in the file (deg, deg/s, h) are converted to SI here, with :mod:`units`.
 
 Built-in scenarios are the TOML files in ``rotsins_mj/scenarios``; ``rotsins scenarios`` lists them.
@@ -14,11 +14,12 @@ from pathlib import Path
 
 import tomli_w
 
-from . import errors, units
-from .model import DEFAULT_MODEL, MODELS_DIR
-from .motion import Sinusoid, SwingProfile, TurntableSchedule
-from .schema import Key, ListOf, fail, validate
-from .userror import UserError
+from .sensors import error_models as errors
+from . import units
+from .sim.model import DEFAULT_MODEL, MODELS_DIR
+from .sim.profiles import Sinusoid, SwingProfile, TurntableSchedule
+from .keys import Key, ListOf, fail, validate
+from .refusal import UserError
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
 _SINUSOID = {

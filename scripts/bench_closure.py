@@ -1,4 +1,4 @@
-"""Closure of the ideal chain over a long run, with wall time: the figures of the core-pipeline note.
+"""Closure of the ideal chain over a long run, with wall time: docs/validation.md's closure rows.
 
     python scripts/bench_closure.py [--scenario swing-four-position] [--hours 24]
 
@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from rotsins_mj import scenario, units
-from rotsins_mj.closure import run_closure
+from rotsins_mj.verify.closure import run_closure
 
 
 def main():

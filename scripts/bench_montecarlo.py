@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 
 from rotsins_mj import scenario
-from rotsins_mj.dataset import DatasetWriter
-from rotsins_mj.montecarlo import run_batch
-from rotsins_mj.pipeline import error_models, measured_stream
+from rotsins_mj.io.dataset_writer import DatasetWriter
+from rotsins_mj.jobs.montecarlo import run_batch
+from rotsins_mj.pipeline import error_models, stream
 
 
 def main():
@@ -32,7 +32,7 @@ def main():
         t0 = time.perf_counter()
         models = error_models(sc, 1)
         with DatasetWriter(tmp / "alone.h5", sc, 1, models) as w:
-            for c in measured_stream(sc, models):
+            for c in (s.chunk for s in stream(sc, models, schemes=())):
                 w.write(c)
         rows.append(("one member alone (own physics)", 1, time.perf_counter() - t0))
         for label, kw in (("local pool", {"workers": a.workers}), ("Dask LocalCluster", {"dask_workers": a.workers})):

@@ -15,8 +15,8 @@ show by how much; one before each run and one after the last):
 - each run's ratio free of the drift: its wall time against the untimed baseline at the speed of
   the run's own rollout calls (timed inside it, so at the same moments), times the baselines'
   untimed / shipped (see _say_in_run); it differs from the bracketed ratio by how far the
-  machine's speed during the run was from its speed during the baselines (10-50 % on the 2-core
-  VM of issue 8);
+  machine's speed during the run was from its speed during the baselines (10-50 % on a 2-core
+  VM);
 - peak resident memory of each run (a fresh process each, so the peaks are the run's own);
 - navigation updates per second per scheme, and of pyins (PyPI python-ins, if installed) on 0.1 h
   of the same analytic stream (scripts/bench_nav.py has the details);
@@ -37,8 +37,10 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from rotsins_mj import physics, scenario
-from rotsins_mj.pipeline import CHUNK_EPOCHS, open_rig
+from rotsins_mj.sim import physics
+from rotsins_mj import scenario
+from rotsins_mj.chunks import CHUNK_EPOCHS
+from rotsins_mj.sim.model import open_rig
 
 
 def baseline(sc):
@@ -72,7 +74,7 @@ _CHILD = """
 import resource, sys, time
 from mujoco import rollout
 from rotsins_mj import scenario
-from rotsins_mj.run import run
+from rotsins_mj.jobs.run import run
 stepping, bare = [], rollout.rollout
 def timed(model, data, state, control, **kwargs):
     t0 = time.perf_counter()
@@ -121,7 +123,7 @@ def _say_in_run(r, either, steps):
     blocks, the same calls): at its seconds per step, the untimed baseline's ``steps`` would have
     taken ``at_run_speed`` s then, and times the baselines' untimed / shipped (each block both ways
     in turn: drift-free too) the baseline as shipped. With two workers this takes two rollouts at
-    once to step as fast as one alone (measured in issue 8: 1.01 x, 0.94-1.12, in 8 alternations),
+    once to step as fast as one alone (measured: 1.01 x, 0.94-1.12, in 8 alternations),
     and the warm-ups' extra steps count as the run's overhead."""
     untimed_share = sum(b[1] for b in either) / sum(b[0] for b in either)
     at_run_speed = r["rollout_in_run_s"] / r["rollout_in_run_steps"] * steps

@@ -1,13 +1,14 @@
-"""Benchmark of ``rotsins view`` on a 24 h run: time to open, memory of the server (issue 6, acceptance 3).
+"""Benchmark of ``rotsins view`` on a 24 h run: time to open, memory of the server.
 
-Running 24 h of physics takes most of an hour, so the run directory is synthesized, quickly, with the
-layout ``rotsins run`` writes (rotsins_mj/dataset.py, rotsins_mj/run.py): run.h5 with /time, every
-/truth array and /nav/<scheme>/ for both schemes at 200 Hz (17.28 million epochs), chunked and
-compressed as DatasetWriter writes them; evaluation.h5 with /<scheme>/series and /linear at 1 Hz;
-summary.json. The truth is the scenario's own commanded motion (swing profiles, turntable schedule)
-with a small mount wobble; the schemes' attitudes are the truth turned by a few arcseconds. /imu,
-/imu_ideal, /encoder and /errors, which the viewer never reads, are created with their full shapes
-(the reader checks them) but left unwritten: HDF5 stores no chunks for them and reads them as zeros.
+Running 24 h of physics takes most of an hour, so the run directory is synthesized, quickly, with
+the layout ``rotsins run`` writes (rotsins_mj/io/dataset_writer.py, rotsins_mj/io/run_dir.py):
+run.h5 with /time, every /truth array and /nav/<scheme>/ for both schemes at 200 Hz (17.28 million
+epochs), chunked and compressed as DatasetWriter writes them; evaluation.h5 with /<scheme>/series
+and /linear at 1 Hz; summary.json. The truth is the scenario's own commanded motion (swing profiles,
+turntable schedule) with a small mount wobble; the schemes' attitudes are the truth turned by a few
+arcseconds. /imu, /imu_ideal, /encoder and /errors, which the viewer never reads, are created with
+their full shapes (the reader checks them) but left unwritten: HDF5 stores no chunks for them and
+reads them as zeros.
 
 Measured, with the server started as a user starts it (the installed command in a subprocess):
     url_s     command start -> URL printed (the run opened, scene built and posed, server listening)
@@ -34,7 +35,7 @@ import numpy as np
 import tomli_w
 
 from rotsins_mj import scenario
-from rotsins_mj.layout import LAYOUT
+from rotsins_mj.io.dataset_format import LAYOUT
 from rotsins_mj.pipeline import error_models
 from rotsins_mj.rotations import dcm_to_quat, euler_to_dcm, quat_about_z, quat_mul, rotvec_to_quat
 from rotsins_mj.units import ARCSEC

@@ -1,6 +1,5 @@
-"""Nonlinear (physics, both schemes) against the linear error model: the two-schemes issue's
-acceptance 2 (error curves overlay) and 3 (the rotation factor and what remains of it); the
-comparison itself is rotsins_mj.linear_check.
+"""Nonlinear (physics, both schemes) against the linear error model: the error curves overlay, and
+the rotation factor and what remains of it; the comparison itself is rotsins_mj.verify.linear_check.
 
     python scripts/compare_linear.py [--scenario static-reversal] [--hours 24]
                                      [--turntable rotating|parked|both] [--json OUT]
@@ -15,7 +14,7 @@ import argparse
 import json
 
 from rotsins_mj import scenario, units
-from rotsins_mj.linear_check import COMPONENTS, check, parked
+from rotsins_mj.verify.linear_check import COMPONENTS, check, parked
 
 
 def print_case(label, name, res):

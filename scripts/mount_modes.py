@@ -9,8 +9,8 @@ import argparse
 import re
 from pathlib import Path
 
-from rotsins_mj.model import DEFAULT_MODEL, load_rig
-from rotsins_mj.mount import linear_modes
+from rotsins_mj.sim.model import DEFAULT_MODEL, load_rig
+from rotsins_mj.verify.mount_modes import linear_modes
 
 
 def main():

@@ -22,31 +22,27 @@ from collections import defaultdict
 import numpy as np
 from mujoco import rollout
 
-from rotsins_mj import (
-    dataset,
-    disturbance,
-    errors,
-    evaluate,
-    imu,
-    motion,
-    noise,
-    physics,
-    pipeline,
-    report,
-    scenario,
-)
-from rotsins_mj import run as runner
+from rotsins_mj import scenario
+from rotsins_mj.evaluation import track
+from rotsins_mj.io import dataset_writer
+from rotsins_mj.jobs import report
+from rotsins_mj.jobs import run as runner
+from rotsins_mj.nav.navigation import Navigation
+from rotsins_mj.sensors import error_models as sensor_errors
+from rotsins_mj.sensors import noise
+from rotsins_mj.sim import disturbances, ideal_imu, physics, profiles
 
 STAGES = [  # (owner, attribute, label)
     (rollout, "rollout", "rollout"), (physics, "controls", "controls"), (physics, "_check", "divergence check"),
-    (disturbance.TurntableDrive, "perturb", "drive"), (motion.SwingProfile, "at_steps", "swing"),
-    (motion.TurntableSchedule, "at_steps", "turntable schedule"), (imu.IdealImu, "_chunk", "imu._chunk"),
-    (imu, "_kernel", "imu kernel"), (imu.spline, "second_derivatives", "spline"),
-    (pipeline, "measure", "measure"), (errors.Triad, "apply", "triads"), (errors.Encoder, "read", "encoder"),
-    (noise.Stream, "_block", "Philox blocks"), (pipeline.Navigation, "step", "navigation"),
-    (evaluate.Track, "add", "evaluation"), (runner, "integrated_frame", "integrated frame"),
-    (runner._Motion, "add", "motion record"), (dataset.DatasetWriter, "write", "dataset"),
-    (dataset.DatasetWriter, "write_nav", "dataset (navigation)"), (runner, "predict_track", "linear model"),
+    (disturbances.TurntableDrive, "perturb", "drive"), (profiles.SwingProfile, "at_steps", "swing"),
+    (profiles.TurntableSchedule, "at_steps", "turntable schedule"), (ideal_imu.IdealImu, "_chunk", "imu._chunk"),
+    (ideal_imu, "_kernel", "imu kernel"), (ideal_imu.spline, "second_derivatives", "spline"),
+    (sensor_errors.SensorErrors, "measure", "measure"), (sensor_errors.Triad, "apply", "triads"),
+    (sensor_errors.Encoder, "read", "encoder"),
+    (noise.Stream, "_block", "Philox blocks"), (Navigation, "step", "navigation"),
+    (track.SchemeTracks, "add", "evaluation"), (track.MotionWindow, "add", "motion record"),
+    (dataset_writer.DatasetWriter, "write", "dataset"),
+    (dataset_writer.DatasetWriter, "write_nav", "dataset (navigation)"), (runner, "predict_track", "linear model"),
     (report, "figures", "figures"),
 ]
 

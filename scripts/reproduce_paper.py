@@ -21,10 +21,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from rotsins_mj import report, scenario, units
-from rotsins_mj.compare import load_summary
+from rotsins_mj.jobs import report
+from rotsins_mj import scenario, units
+from rotsins_mj.io.run_dir import RunDir
 from rotsins_mj.nav.linear import error_budget
-from rotsins_mj.run import run_resolved
+from rotsins_mj.jobs.run import run_resolved
 
 RUNS = {"static-reversal": "Table 1, Fig. 4 (simulation)", "swing-four-position": "Fig. 7 (rotation, swing table)",
         "swing-no-rotation": "Fig. 8 (no rotation, swing table)"}
@@ -90,7 +91,7 @@ def budget(name, run_dir):
     Markdown rows of each term's maximum velocity and horizontal position error."""
     with h5py.File(Path(run_dir) / "run.h5", "r") as f:
         g, a, M = (f[f"errors/{k}"][()] for k in ("gyro/bias_fixed", "accel/bias_fixed", "gyro/matrix"))
-    sc = scenario.load(name, hours=load_summary(run_dir)["hours"])
+    sc = scenario.load(name, hours=RunDir(run_dir).summary()["hours"])
     rows = [f"drifts drawn (deg/h): {', '.join(f'{x / units.DEG_PER_H:+.4f}' for x in g)}; accelerometer "
             f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", "",
             "| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
@@ -119,7 +120,7 @@ def main():
         for n, f in zip(todo, futures):
             f.result()
             print(f"finished {n}")
-    s = {n: load_summary(d) for n, d in dirs.items()}
+    s = {n: RunDir(d).summary() for n, d in dirs.items()}
     lines = ["# The seed's results reproduced (Zhang et al. 2012)", "",
              "| the seed states | we get | agrees |", "|---|---|---|"]
     lines += [f"| {c} | {ours} | {'yes' if ok else '**no**'} |" for c, ours, ok in claims(s)]

@@ -1,11 +1,72 @@
+"""Shared test helpers: the command line run as a user runs it (a subprocess) or in-process
+(where a subprocess proves nothing more: argument and input checks), the shipped model, and the
+short run directory and dataset that the tests which only read them share."""
+
+import contextlib
+import io
+import subprocess
+import sys
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
 from rotsins_mj import earth
-from rotsins_mj.model import DEFAULT_MODEL, load_rig
+from rotsins_mj.cli import main
+from rotsins_mj.sim.model import DEFAULT_MODEL, load_rig
+
+#: The installed command, as a user runs it.
+ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
+#: The shared run directory's and dataset's simulated hours.
+RUN_HOURS = 0.01                # 36 s of swing-four-position
+DATASET_HOURS = 0.003           # 10.8 s of swing-four-position
+
+
+def rotsins(*args, cwd=None, timeout=300):
+    """``rotsins ARGS`` in a subprocess: a CompletedProcess with text stdout and stderr."""
+    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, cwd=cwd,
+                          timeout=timeout)
+
+
+@dataclass
+class Result:
+    """What ``cli`` returns: the fields of a CompletedProcess that the tests read."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def cli(*args):
+    """``rotsins ARGS`` in this process through rotsins_mj.cli.main, its output captured."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:                  # argparse's usage errors
+            code = exc.code
+    return Result(code, out.getvalue(), err.getvalue())
 
 
 @pytest.fixture(scope="session")
 def rig():
     """The shipped swing-table model with gravity at 30 deg latitude."""
     return load_rig(DEFAULT_MODEL, gravity=earth.gravity(np.deg2rad(30.0), 0.0))
+
+
+@pytest.fixture(scope="session")
+def run_dir(tmp_path_factory):
+    """A finished run directory of swing-four-position, RUN_HOURS long, seed 0."""
+    out = tmp_path_factory.mktemp("run") / "run"
+    r = cli("run", "swing-four-position", "--hours", RUN_HOURS, "--out", out, "--quiet")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
+def short_dataset(tmp_path_factory):
+    """A dataset of swing-four-position, DATASET_HOURS long, seed 0, every error on."""
+    out = tmp_path_factory.mktemp("dataset") / "short.h5"
+    r = cli("dataset", "swing-four-position", "--hours", DATASET_HOURS, "--out", out, "--quiet")
+    assert r.returncode == 0, r.stderr
+    return out

@@ -1,6 +1,9 @@
-"""Acceptance 4 and 5 of the core pipeline: the dataset command, and bad input.
+"""The dataset command, and bad input.
 
-The command runs as a user runs it: the installed ``rotsins`` entry point in a subprocess.
+A run that writes a dataset, and a simulation that diverges (MuJoCo's own warnings reach the
+process's stderr), go through the installed ``rotsins`` entry point in a subprocess, as a user
+runs it; the checks of the input and the output path run in-process through ``cli.main``, where
+a subprocess proves nothing more.
 """
 
 import subprocess
@@ -11,13 +14,10 @@ import h5py
 import numpy as np
 import pytest
 
-from rotsins_mj.model import DEFAULT_MODEL
+from rotsins_mj.sim.model import DEFAULT_MODEL
+from conftest import cli, rotsins
 
-ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
 
-
-def rotsins(*args, cwd=None):
-    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_dataset_half_hour(tmp_path):
@@ -89,7 +89,7 @@ def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
     broken.write_text(DEFAULT_MODEL.read_text().replace("</worldbody>", "<body><joint type='bogus'/></body></worldbody>"))
     p = _bad(tmp_path, text.replace("BROKEN", str(broken)))
     out = tmp_path / "out.h5"
-    r = rotsins("dataset", p, "--out", out, "--quiet")
+    r = cli("dataset", p, "--out", out, "--quiet")
     assert r.returncode == 2, (case, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
@@ -102,7 +102,7 @@ def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
 def test_unwritable_output_is_one_line_and_no_file(tmp_path, where):
     (tmp_path / "a_file").write_text("a regular file cannot hold an output file")
     out = tmp_path / where
-    r = rotsins("dataset", "swing-four-position", "--hours", 0.01, "--out", out, "--quiet")
+    r = cli("dataset", "swing-four-position", "--hours", 0.01, "--out", out, "--quiet")
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and ("cannot write" in lines[0] or "is a directory" in lines[0]), r.stderr
@@ -111,17 +111,17 @@ def test_unwritable_output_is_one_line_and_no_file(tmp_path, where):
 
 
 def test_off_flag_takes_only_known_terms():
-    r = rotsins("dataset", "swing-four-position", "--off", "gyro.noise", "--out", "x.h5")
+    r = cli("dataset", "swing-four-position", "--off", "gyro.noise", "--out", "x.h5")
     assert r.returncode == 2 and "--off gyro.noise: not an error term" in r.stderr
 
 
 def test_unknown_scenario_name_lists_the_builtins():
-    r = rotsins("dataset", "swing-four-positions", "--out", "x.h5")
+    r = cli("dataset", "swing-four-positions", "--out", "x.h5")
     assert r.returncode == 2 and "built-in: static-reversal, swing-four-position, swing-no-rotation" in r.stderr
 
 
 def test_scenarios_lists_builtins():
-    r = rotsins("scenarios")
+    r = cli("scenarios")
     assert r.returncode == 0
     names = [line.split()[0] for line in r.stdout.splitlines()]
     assert names == ["static-reversal", "swing-four-position", "swing-no-rotation"]

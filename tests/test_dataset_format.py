@@ -1,6 +1,6 @@
-"""The dataset format (issue 7): round trip to the bit, interrupted runs never taken for complete,
-bad files refused in one line, docs/dataset-format.md covering the file, and the format enough on
-its own: an independent strapdown written from the doc recomputes the closure.
+"""The dataset format: round trip to the bit, interrupted runs never taken for complete, bad files
+refused in one line, docs/dataset-format.md covering the file, and the format enough on its own: an
+independent strapdown written from the doc recomputes the closure.
 """
 
 import math
@@ -8,7 +8,6 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,13 +15,14 @@ import h5py
 import numpy as np
 import pytest
 
-from rotsins_mj import dataset, scenario
-from rotsins_mj.dataset import DatasetWriter
-from rotsins_mj.pipeline import error_models, measured_stream
-from rotsins_mj.userror import UserError
+from rotsins_mj.io import dataset_writer, open_dataset
+from rotsins_mj import scenario
+from rotsins_mj.io.dataset_writer import DatasetWriter
+from rotsins_mj.pipeline import error_models, stream
+from rotsins_mj.refusal import UserError
+from conftest import ROTSINS
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "dataset-format.md"
-ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
 
 
 def _bits(a):
@@ -41,8 +41,8 @@ def written(tmp_path_factory):
     path = tmp_path_factory.mktemp("fmt") / "run.h5"
     got = {}
     with pytest.MonkeyPatch.context() as mp, DatasetWriter(path, sc, 11, models) as w:
-        mp.setattr(dataset, "_DROP_EVERY", 1)
-        for c in measured_stream(sc, models):
+        mp.setattr(dataset_writer, "_DROP_EVERY", 1)
+        for c in (s.chunk for s in stream(sc, models, schemes=())):
             w.write(c)
             parts = {"imu_ideal/dtheta": c.ideal.imu.dtheta, "imu_ideal/dvel": c.ideal.imu.dvel,
                      "imu/dtheta": c.imu.dtheta, "imu/dvel": c.imu.dvel, "encoder/angle": c.encoder}
@@ -57,7 +57,7 @@ def written(tmp_path_factory):
 def test_round_trip_to_the_bit(written):
     path, got, models = written
     n = 0.02 * 3600 * 200
-    with dataset.open(path) as ds, h5py.File(path, "r") as f:
+    with open_dataset(path) as ds, h5py.File(path, "r") as f:
         assert ds.n == n and ds.rate == 200 and ds.attrs["seed"] == 11 and ds.nav == {}
         views = {"imu_ideal/dtheta": ds.imu_ideal.dtheta, "imu_ideal/dvel": ds.imu_ideal.dvel,
                  "imu/dtheta": ds.imu.dtheta, "imu/dvel": ds.imu.dvel, "encoder/angle": ds.encoder_angle,
@@ -89,7 +89,7 @@ def test_compressed_file_holds_the_same_bits(written, tmp_path):
     models = error_models(sc, 11)                      # fresh: the streams carry state
     comp = tmp_path / "c.h5"
     with DatasetWriter(comp, sc, 11, models, compress=True) as w:
-        for c in measured_stream(sc, models):
+        for c in (s.chunk for s in stream(sc, models, schemes=())):
             w.write(c)
     with h5py.File(path) as f, h5py.File(comp) as g:
         for k in ("imu/dtheta", "truth/q_ns", "errors/gyro/white", "encoder/angle", "time"):
@@ -99,7 +99,7 @@ def test_compressed_file_holds_the_same_bits(written, tmp_path):
 
 def test_ideal_chunks_replay_the_stream(written):
     path, got, _ = written
-    with dataset.open(path) as ds:
+    with open_dataset(path) as ds:
         chunks = list(ds.ideal_chunks(5000))
     assert [c.imu.i0 for c in chunks] == [0, 5000, 10000] and chunks[0].truth.i0 == 0
     assert [c.truth.i0 for c in chunks[1:]] == [5001, 10001]
@@ -133,7 +133,7 @@ def _copy(src, dst):
 
 def _refused(path, *words):
     with pytest.raises(UserError) as e:
-        dataset.open(path)
+        open_dataset(path)
     msg = str(e.value)
     assert "\n" not in msg and str(path) in msg
     for w in words:

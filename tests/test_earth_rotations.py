@@ -59,8 +59,8 @@ def test_quaternion_dcm_euler_identities():
 def test_linear_gravity_about_the_origin():
     """The ideal IMU's gravity, g0 + G p, against the exact field: the remainder is second order,
     7e-13 |p|^2 m/s^2 (the normal gravity's height term and the turn of the vertical), so under
-    1e-12 at 1 m and 1e-8 at the 100 m the IMU allows (imu.MAX_EXCURSION)."""
-    from rotsins_mj.imu import MAX_EXCURSION
+    1e-12 at 1 m and 1e-8 at the 100 m the IMU allows (sim.ideal_imu.MAX_EXCURSION)."""
+    from rotsins_mj.sim.ideal_imu import MAX_EXCURSION
     lt = earth.LocalTangent(0.5, 1.9, 10.0)
     g0, G = lt.gravity_linear()
     np.testing.assert_allclose(g0, [0.0, 0.0, -earth.gravity(0.5, 10.0)], atol=1e-15)
@@ -80,7 +80,7 @@ def test_quadratic_geodetic_position_about_the_origin(lon0):
     remainder is third order (|p|^3 / R^3 rad, |p|^3 / R^2 m), so at 1 m it is the exact one's own
     rounding (2e-16 rad; its height rounds at 3e-9 m, ECEF coordinates of 6e6 m), and at the 100 m
     the IMU allows 2e-14 rad and 1e-7 m; the longitude is unwrapped across the date line."""
-    from rotsins_mj.imu import MAX_EXCURSION
+    from rotsins_mj.sim.ideal_imu import MAX_EXCURSION
     lt = earth.LocalTangent(0.5, lon0, 10.0)
     geo = lt.lla_quadratic()
     rng = np.random.default_rng(5)

@@ -1,5 +1,5 @@
-"""Error models (the error-models issue): Allan deviation, scale factor and misalignment,
-quantization, encoder, turntable disturbances entering the physics, seeds."""
+"""Error models: Allan deviation, scale factor and misalignment, quantization, encoder, turntable
+disturbances entering the physics, seeds."""
 
 import allantools
 import numpy as np
@@ -7,9 +7,9 @@ import pytest
 from scipy.optimize import least_squares
 
 from rotsins_mj import scenario, units
-from rotsins_mj.errors import ACCEL, ENCODER, GYRO, Encoder, Triad, TriadSpec
-from rotsins_mj.pipeline import error_models, measured_stream
-from rotsins_mj.schema import validate
+from rotsins_mj.sensors.error_models import ACCEL, ENCODER, GYRO, Encoder, Triad, TriadSpec
+from rotsins_mj.pipeline import error_models, stream
+from rotsins_mj.keys import validate
 
 RATE = 10.0          # Hz: the densities do not depend on the sample rate, a long record is cheap at 10 Hz
 
@@ -33,13 +33,13 @@ def _gm_avar_shape(x):
 
 
 def test_allan_deviation_recovers_gyro_arw_instability_rrw():
-    """Acceptance 1 (gyros). The three terms sit in separate tau regimes (ARW below 1 s, the
+    """Gyros: the three terms sit in separate tau regimes (ARW below 1 s, the
     Gauss-Markov peak at 2 tau_c = 4 s, RRW beyond 30 s) of a 100 h record at 10 Hz, and the Allan
     variance model N^2/tau + sigma^2 h(tau/tau_c) + K^2 tau/3 is fitted for tau <= 1800 s (at least
     200 windows), weighted by allantools' confidence of each point. Over 72 realizations (24 seeds
     x 3 axes) of this very estimator the worst errors were 1.4 %, 1.3 % and 5.1 % (rms 1.0, 0.6 and
-    2.2 %): the issue's 10 % holds by the estimator's spread, not by a lucky seed. (Fitting up to a
-    fraction of the record instead leaves the RRW to 20 windows and a 10 % tail.)"""
+    2.2 %): the 10 % tolerance holds by the estimator's spread, not by a lucky seed. (Fitting up
+    to a fraction of the record instead leaves the RRW to 20 windows and a 10 % tail.)"""
     N, B, tau_c, K = 0.005, 1.0, 2.0, 10.0         # deg/sqrt(h), deg/h, s, deg/h/sqrt(h)
     spec = TriadSpec.gyro(validate("test", GYRO, {"arw_dpsh": N, "instability_dph": B,
                                                   "instability_tau_s": tau_c, "rrw_dph_per_sqrth": K}))
@@ -59,7 +59,7 @@ def test_allan_deviation_recovers_gyro_arw_instability_rrw():
 
 
 def test_allan_deviation_recovers_accel_vrw_and_bias():
-    """Acceptance 1 (accelerometers): the VRW from the -1/2 slope, the bias from the mean (its
+    """Accelerometers: the VRW from the -1/2 slope, the bias from the mean (its
     estimation noise VRW / sqrt(record) = 0.03 micro-g is far below 10 %)."""
     vrw, bias = 20.0, [50.0, -30.0, 20.0]                 # micro-g/sqrt(Hz), micro-g
     spec = TriadSpec.accel(validate("test", ACCEL, {"vrw_ug_per_sqrthz": vrw, "bias_ug": bias}))
@@ -73,8 +73,9 @@ def test_allan_deviation_recovers_accel_vrw_and_bias():
 
 @pytest.mark.parametrize("kind", ["gyro", "accel"])
 def test_scale_factor_and_misalignment_are_the_configured_matrix(kind):
-    """Acceptance 2: a constant-rate spin about each axis, both ways: measured - ideal is the
-    configured (M - I) x plus the asymmetric part k_asym |x|, to 1e-12 relative."""
+    """Scale factor and misalignment: a constant-rate spin about each axis, both ways:
+    measured - ideal is the configured (M - I) x plus the asymmetric part k_asym |x|, to 1e-12
+    relative."""
     cfg = {"scale_ppm": [120.0, -80.0, 40.0], "scale_asym_ppm": [10.0, -5.0, 3.0],
            "misalignment_arcsec": [20.0, -15.0, 8.0, 30.0, -25.0, 12.0]}
     spec = getattr(TriadSpec, kind)(validate("test", GYRO if kind == "gyro" else ACCEL, cfg))
@@ -95,12 +96,12 @@ def test_scale_factor_and_misalignment_are_the_configured_matrix(kind):
 
 
 def test_quantization_window_sums_within_one_quantum():
-    """Acceptance 3, on a real swing-four-position stream: over any window, the sum of quantized
+    """Quantization, on a real swing-four-position stream: over any window, the sum of quantized
     increments differs from the sum of unquantized ones by less than one quantum (the residual
     is carried), however the stream is chunked."""
     sc = scenario.from_dict({**_SWING, "errors": {"gyro": {"quantum_arcsec": 0.466}, "accel": {"quantum_mmps": 1.0}}})
     models = error_models(sc, seed=3)
-    chunks = list(measured_stream(sc, models, chunk=777))
+    chunks = list(s.chunk for s in stream(sc, models, chunk=777, schemes=()))
     for kind, q in (("dtheta", 0.466 * units.ARCSEC), ("dvel", 1e-3)):
         meas = np.concatenate([getattr(c.imu, kind) for c in chunks])
         ideal = np.concatenate([getattr(c.ideal.imu, kind) for c in chunks])
@@ -119,7 +120,7 @@ _SWING = {"name": "swing", "duration_h": 0.01, "site": {"latitude_deg": 30.0, "l
 
 
 def test_encoder_offset_harmonics_noise_latency():
-    """Acceptance 4: on a steady 10 deg/s rotation, a least-squares fit of the encoder error
+    """Encoder: on a steady 10 deg/s rotation, a least-squares fit of the encoder error
     recovers the offset and each harmonic's amplitude and phase (to 0.1 arcsec: the white noise
     averages down as 5 / sqrt(n)), the white part's standard deviation within 5 %, and the
     latency as -rate x latency."""
@@ -162,7 +163,7 @@ def test_rate_instability_enters_the_physics():
     sc = scenario.from_dict({"name": "ri", "duration_h": 0.1, "site": {"latitude_deg": 30.0, "longitude_deg": 110.0},
                              "turntable": {"scheme": "reversal", "span_deg": 3600.0, "rate_dps": 6.0},
                              "errors": {"turntable": {"rate_instability_dps": 0.002, "rate_instability_tau_s": 5.0}}})
-    chunks = list(measured_stream(sc, error_models(sc, seed=1)))
+    chunks = list(s.chunk for s in stream(sc, error_models(sc, seed=1), schemes=()))
     tr = {k: np.concatenate([getattr(c.ideal.truth, k) for c in chunks]) for k in ("turntable_angle", "drive")}
     t = np.arange(len(tr["drive"])) / sc.imu_rate
     steady = (t > 20) & (t < 350)
@@ -185,20 +186,20 @@ def test_axis_wobble_tilts_the_imu():
     runs = []
     for wobble in (0.0, 60.0):
         sc = scenario.from_dict({**base, "errors": {"turntable": {"wobble_arcsec": wobble, "wobble_phase_deg": 30.0}}})
-        runs.append(next(iter(measured_stream(sc, error_models(sc, seed=0)))).ideal.truth.q_ns[-1])
+        runs.append(next(s.chunk for s in stream(sc, error_models(sc, seed=0), schemes=())).ideal.truth.q_ns[-1])
     from rotsins_mj.rotations import quat_conj, quat_mul, quat_to_rotvec
     rel = quat_to_rotvec(quat_mul(quat_conj(runs[0]), runs[1])) / units.ARCSEC   # in the IMU frame
     np.testing.assert_allclose(rel, 60.0 * np.array([np.cos(np.deg2rad(30)), np.sin(np.deg2rad(30)), 0.0]), atol=0.6)
 
 
 def _run_bytes(sc, seed, off=()):
-    chunks = list(measured_stream(sc, error_models(sc, seed, off)))
+    chunks = list(s.chunk for s in stream(sc, error_models(sc, seed, off), schemes=()))
     return {k: np.concatenate([getattr(c.imu, k) for c in chunks]).tobytes() for k in ("dtheta", "dvel")} | {
         "encoder": np.concatenate([c.encoder for c in chunks]).tobytes()}
 
 
 def test_same_seed_same_bytes_and_terms_are_independent():
-    """Acceptance 5: one seed, identical bytes; another seed, other bytes; switching the
+    """Seeds: one seed, identical bytes; another seed, other bytes; switching the
     accelerometer noise off leaves the gyro stream and the encoder bit-identical."""
     sc = scenario.load("swing-four-position", hours=0.003)
     a, b, c = _run_bytes(sc, 42), _run_bytes(sc, 42), _run_bytes(sc, 43)

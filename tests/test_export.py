@@ -1,25 +1,20 @@
-"""Exports (issue 7, acceptance 3): a 10 min dataset exported as KF-GINS, CSV and PSINS files reads
-back with numpy (and scipy.io.loadmat) to the same numbers within the printed precision, the
-frames mapped as docs/export.md says, the CSV headers with units; bad input is one line.
+"""Exports: a 10 min dataset exported as KF-GINS, CSV and PSINS files reads back with numpy (and
+scipy.io.loadmat) to the same numbers within the printed precision, the frames mapped as
+docs/export.md says, the CSV headers with units; bad input is one line.
 
 All through the real `rotsins` command line on a real dataset.
 """
 
 import re
-import subprocess
-import sys
 
 import h5py
 import numpy as np
 import pytest
 import scipy.io
+from conftest import rotsins
 
-ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
 P = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
-
-def rotsins(*args):
-    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True)
 
 
 def _dcm(q):

@@ -6,10 +6,12 @@ import tomllib
 import numpy as np
 import pytest
 
-from rotsins_mj import earth, physics, scenario, spline
-from rotsins_mj.imu import MARGIN, IdealImu
-from rotsins_mj.model import DEFAULT_MODEL
-from rotsins_mj.pipeline import ideal_stream, open_rig
+from rotsins_mj import earth, scenario
+from rotsins_mj.sim import physics, spline
+from rotsins_mj.sim.ideal_imu import MARGIN, IdealImu
+from rotsins_mj.sim.model import DEFAULT_MODEL
+from rotsins_mj.sim.model import open_rig
+from rotsins_mj.sim.sequential import ideal_stream
 from rotsins_mj.rotations import quat_to_dcm
 
 SITE = {"latitude_deg": 30.0, "longitude_deg": 110.0, "height_m": 50.0}
@@ -24,7 +26,7 @@ def _collect(sc, chunk=1000):
 
 
 def test_static_base_reads_earth_rate_and_gravity():
-    """Acceptance 1: swing table and turntable still, mount settled: w = C_sn w_ie^n and
+    """Static base: swing table and turntable still, mount settled: w = C_sn w_ie^n and
     f = C_sn (0, 0, g) to 1e-8 relative. Budget: a settled mount moves by < 1e-12 m, rounding of
     the increments is 1e-16 relative; 1e-8 leaves room only for a wrong frame, sign or constant."""
     sc = scenario.from_dict({"name": "static", "duration_h": 0.005, "site": SITE,

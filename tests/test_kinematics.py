@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from rotsins_mj.kinematics import Chain
-from rotsins_mj.model import DEFAULT_MODEL, load_rig
+from rotsins_mj.sim.kinematics import Chain
+from rotsins_mj.sim.model import DEFAULT_MODEL, load_rig
 
 
 def _chain(rig):
@@ -99,6 +99,6 @@ def test_the_kernel_cache_is_keyed_by_every_source(tmp_path):
     shutil.copytree(os.path.dirname(rotsins_mj.__file__), src, ignore=shutil.ignore_patterns("__pycache__"))
     before = rotsins_mj.numba_cache_dir(src)
     assert before == rotsins_mj.numba_cache_dir(src)
-    (src / "kinematics.py").write_text((src / "kinematics.py").read_text() + "\n# changed\n")
+    (src / "sim" / "kinematics.py").write_text((src / "sim" / "kinematics.py").read_text() + "\n# changed\n")
     assert rotsins_mj.numba_cache_dir(src) != before
     assert os.environ["NUMBA_CACHE_DIR"] == str(rotsins_mj.numba_cache_dir())

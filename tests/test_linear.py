@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from rotsins_mj import earth, units
-from rotsins_mj.synthetic import spin_attitude, spinning_increments
+from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
 from rotsins_mj.nav.linear import propagate
 from rotsins_mj.nav.strapdown import NavState, Strapdown
 from rotsins_mj.rotations import attitude_error, axis_rot, quat_mul, rotvec_to_quat
@@ -51,15 +51,16 @@ def test_linear_model_overlays_the_strapdown(rate_dps):
 
 @pytest.mark.slow
 def test_physics_overlays_the_linear_model_and_the_rotation_factor():
-    """The two-schemes issue's acceptance 2 and 3 on 24 h of physics (two passes, about 35 min
-    each on a free core). Budget for 2: the linear model neglects second-order terms (1e-3
-    relative) and the mount's effect on the integrated frame's specific force (the lever arm and
-    the sag are in the physics; measured 0.03 %): every maximum within 5 % and every peak within
-    one Schuler period (84.4 min). For 3: the rotating/parked factor of the improved scheme's
-    horizontal position error as the linear model predicts within 10 %, and with the z drift alone
-    (plus the initial errors) the rotating error within 10 % of the full one."""
+    """Physics against the linear model on 24 h (two passes, about 35 min each on a free core): the
+    error curves overlay, and the rotation factor. Budget for the overlay: the linear model neglects
+    second-order terms (1e-3 relative) and the mount's effect on the integrated frame's specific
+    force (the lever arm and the sag are in the physics; measured 0.03 %): every maximum within 5 %
+    and every peak within one Schuler period (84.4 min). For the rotation factor: the
+    rotating/parked factor of the improved scheme's horizontal position error as the linear model
+    predicts within 10 %, and with the z drift alone (plus the initial errors) the rotating error
+    within 10 % of the full one."""
     from rotsins_mj import scenario
-    from rotsins_mj.linear_check import COMPONENTS, check, parked
+    from rotsins_mj.verify.linear_check import COMPONENTS, check, parked
 
     sc = scenario.load("static-reversal")
     cases = {"rotating": check(sc, progress=False), "parked": check(parked(sc), progress=False)}

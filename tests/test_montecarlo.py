@@ -1,8 +1,8 @@
-"""Monte Carlo batches (issue 7): members share one truth to the bit and differ in their errors,
-the same base seed gives the same bytes on the local pool and on a Dask LocalCluster, a rerun
-resumes (complete members, checksum verified, are not redone; a failing member is reported
-without losing the others), the summary's statistics are the members' maxima; bad input is one
-line. Real physics (static-reversal, 0.02 h), real HDF5 files, a real Dask cluster.
+"""Monte Carlo batches: members share one truth to the bit and differ in their errors, the same base
+seed gives the same bytes on the local pool and on a Dask LocalCluster, a rerun resumes (complete
+members, checksum verified, are not redone; a failing member is reported without losing the others),
+the summary's statistics are the members' maxima; bad input is one line. Real physics
+(static-reversal, 0.02 h), real HDF5 files, a real Dask cluster.
 """
 
 import json
@@ -10,17 +10,17 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 
 import h5py
 import numpy as np
 import pytest
 
-from rotsins_mj import dataset, scenario, units
-from rotsins_mj.montecarlo import INDEX, member_seed, run_batch, sha256
-from rotsins_mj.userror import UserError
+from rotsins_mj.io import open_dataset
+from rotsins_mj import scenario, units
+from rotsins_mj.jobs.montecarlo import INDEX, member_seed, run_batch, sha256
+from rotsins_mj.refusal import UserError
+from conftest import ROTSINS
 
-ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
 N, SEED = 3, 5
 
 
@@ -57,7 +57,7 @@ def test_members_share_one_truth_and_differ_in_errors(local):
         path = out / m["file"]
         assert m["seed"] == member_seed(SEED, m["index"]) and m["physics_seed"] == SEED
         assert m["sha256"] == sha256(path)
-        with dataset.open(path) as ds:
+        with open_dataset(path) as ds:
             assert ds.attrs["seed"] == m["seed"] and ds.attrs["mc_index"] == m["index"]
             assert ds.attrs["mc_base_seed"] == SEED and set(ds.nav) == {"improved", "conventional"}
             for k, v in truth.items():
@@ -101,6 +101,7 @@ def _left(p):
                      np.stack([y, z, w, -x], -1), np.stack([z, -y, x, w], -1)], -2)
 
 
+@pytest.mark.dask
 def test_dask_local_cluster_gives_the_same_bytes(local, sc, tmp_path):
     """Two Dask workers, started and stopped here: the same files (checksums) as the local pool."""
     pytest.importorskip("dask.distributed")
@@ -109,6 +110,7 @@ def test_dask_local_cluster_gives_the_same_bytes(local, sc, tmp_path):
     assert _checksums(out) == _checksums(local[0])
 
 
+@pytest.mark.dask
 def test_killing_a_dask_worker_loses_no_member(local, sc, tmp_path):
     """A cluster this test starts (two workers) and addresses as --scheduler would: one worker is
     SIGKILLed as the first member comes back; Dask reruns its work elsewhere, every member is
@@ -162,7 +164,7 @@ def test_vary_physics_draws_the_turntable_per_member(tmp_path):
     drives = []
     for m in index["members"]:
         assert m["physics_seed"] == m["seed"]
-        with dataset.open(out / m["file"]) as ds:
+        with open_dataset(out / m["file"]) as ds:
             drives.append(ds.truth.drive[()])
     assert np.abs(drives[0] - drives[1]).max() > 0
 
@@ -193,9 +195,10 @@ def test_out_that_is_a_file_or_another_batch_is_refused(local, sc, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.dask
 def test_twenty_members_of_one_hour_on_the_pool_and_on_dask(tmp_path):
-    """Issue 7, acceptance 4 at full size: 20 members of 1 h static-reversal on the local pool and
-    on a two-worker LocalCluster: the same files, the physics once per batch."""
+    """At full size: 20 members of 1 h static-reversal on the local pool and on a two-worker
+    LocalCluster: the same files, the physics once per batch."""
     pytest.importorskip("dask.distributed")
     sc = scenario.load("static-reversal", hours=1.0)
     sums = []

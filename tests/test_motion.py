@@ -4,7 +4,7 @@ against the direct one, and the turntable schedule against its own definition.""
 import numpy as np
 
 from rotsins_mj import scenario
-from rotsins_mj.motion import ANCHOR
+from rotsins_mj.sim.profiles import ANCHOR
 
 
 def _at_steps(profile, k0, n, rate):

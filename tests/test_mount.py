@@ -1,9 +1,9 @@
-"""Acceptance 3 of the core pipeline: free decay of the shock absorber shows the documented modes.
+"""Free decay of the shock absorber shows the documented modes.
 
 The design values are the custom numerics of the MJCF file (from the linearization,
 scripts/mount_modes.py). Here the full nonlinear model, servos holding the swing table, is
 released from a small mount deflection and its response identified by the matrix pencil method.
-Tolerance: the issue's 5 %. Budget: the deflection (tens of micrometres, sub-milliradian) keeps the
+Tolerance: 5 %. Budget: the deflection (tens of micrometres, sub-milliradian) keeps the
 geometric nonlinearity below 1e-3 relative, and the identification of noise-free data is exact
 to far below that, so a miss means the model and its documentation disagree.
 """
@@ -11,8 +11,8 @@ to far below that, so a miss means the model and its documentation disagree.
 import mujoco
 import numpy as np
 
-from rotsins_mj.mount import design_modes, identify_modes, linear_modes
-from rotsins_mj.physics import settle
+from rotsins_mj.verify.mount_modes import design_modes, identify_modes, linear_modes
+from rotsins_mj.sim.physics import settle
 
 
 def _free_decay(rig, deflection, seconds=0.4):

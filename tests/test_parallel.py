@@ -11,9 +11,11 @@ in rad and m/s), relative on larger ones. Even summed coherently over the run's 
 
 import numpy as np
 
-from rotsins_mj import physics, scenario
-from rotsins_mj.parallel import parallel_ideal_stream, segments
-from rotsins_mj.pipeline import error_models, ideal_stream
+from rotsins_mj.sim import physics
+from rotsins_mj import scenario
+from rotsins_mj.sim.parallel import parallel_ideal_stream, segments
+from rotsins_mj.pipeline import error_models
+from rotsins_mj.sim.sequential import ideal_stream
 
 
 def _differences(seq, par):
@@ -40,7 +42,7 @@ def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
     assert len(segments(sc, segment_s=600)) == 2
-    par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=600))
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=600))
     diff, scale = _differences(seq, par)
     assert np.abs(seq[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
     assert diff["drive"] == 0.0
@@ -56,7 +58,7 @@ def test_a_warm_up_that_does_not_converge_is_reported_and_run_sequentially(capfd
     sc = scenario.load("swing-four-position", hours=0.1)
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
-    par = list(parallel_ideal_stream(sc, 5, workers=2, segment_s=120, warmup_s=0.1))
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=120, warmup_s=0.1))
     err = capfd.readouterr().err
     assert "the segment at 120 s did not converge in its 0.1 s warm-up" in err, err
     diff, _ = _differences(seq, par)

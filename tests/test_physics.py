@@ -8,9 +8,10 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from rotsins_mj import physics, scenario
-from rotsins_mj.model import skip_empty_stages
-from rotsins_mj.pipeline import open_rig
+from rotsins_mj.sim import physics
+from rotsins_mj import scenario
+from rotsins_mj.sim.model import skip_empty_stages
+from rotsins_mj.sim.model import open_rig
 
 D = mujoco.mjtDisableBit
 

@@ -1,28 +1,15 @@
-"""``rotsins render``: acceptance 4 of issue 6 (a playable MP4 and GIF of a 10 s window, read back
-with the right frame count) and its bad input, through the installed command in a subprocess
-(MuJoCo's offscreen renderer on EGL, imageio's ffmpeg and GIF writers)."""
+"""``rotsins render``: a playable MP4 and GIF of a 10 s window, read back with the right frame
+count, and its bad input, through the installed command in a subprocess (MuJoCo's offscreen renderer
+on EGL, imageio's ffmpeg and GIF writers)."""
 
-import subprocess
-import sys
 
 import imageio.v3 as iio
 import imageio_ffmpeg
 import numpy as np
 import pytest
-
-ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
-
-
-def rotsins(*args):
-    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, timeout=180)
+from conftest import cli, rotsins
 
 
-@pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    out = tmp_path_factory.mktemp("render") / "short.h5"
-    r = rotsins("dataset", "swing-four-position", "--hours", 0.003, "--out", out, "--quiet")   # 10.8 s
-    assert r.returncode == 0, r.stderr
-    return out
 
 
 def _check_video(path, n, width, height):
@@ -37,9 +24,9 @@ def _check_video(path, n, width, height):
     return frames
 
 
-def test_mp4_of_a_recorded_window(dataset, tmp_path):
+def test_mp4_of_a_recorded_window(short_dataset, tmp_path):
     out = tmp_path / "window.mp4"
-    r = rotsins("render", dataset, "--out", out, "--start", 0.5, "--seconds", 10, "--fps", 10,
+    r = rotsins("render", short_dataset, "--out", out, "--start", 0.5, "--seconds", 10, "--fps", 10,
                 "--width", 320, "--height", 240)
     assert r.returncode == 0, r.stderr
     assert "100/100" in r.stderr                     # the tqdm progress bar ran to the end
@@ -58,13 +45,13 @@ def test_gif_of_a_simulated_scenario(tmp_path):
     assert iio.immeta(out, index=0)["duration"] == pytest.approx(200, abs=10)    # ms per frame
 
 
-def test_bad_render_input(dataset, tmp_path):
+def test_bad_render_input(short_dataset, tmp_path):
     for args, says in (
         (("--out", tmp_path / "x.avi"), "allowed .mp4, .gif"),
         (("--out", tmp_path / "x.mp4", "--start", 5, "--seconds", 10), "past the run's end"),
         (("--out", tmp_path / "x.mp4", "--fps", 0), "--fps = 0: allowed 1 to 120"),
     ):
-        r = rotsins("render", dataset, *args)
+        r = cli("render", short_dataset, *args)
         assert r.returncode == 2, r.stderr
         lines = r.stderr.strip().splitlines()
         assert says in lines[-1] and "Traceback" not in r.stderr, r.stderr

@@ -1,6 +1,6 @@
 """`rotsins run`, `compare` and `sweep` end to end: real physics, real files, real processes.
 
-Short runs here; the 2 h runs of the run issue's acceptance 2 are slow tests.
+Short runs here; the 2 h runs (their summary.json validated against the schema) are slow tests.
 """
 
 import json
@@ -18,9 +18,9 @@ import pytest
 from rotsins_mj import scenario, units
 from rotsins_mj.cli import main
 from rotsins_mj.earth import radii
-from rotsins_mj.run import run
+from rotsins_mj.jobs.run import run
 
-SCHEMA = json.loads(resources.files("rotsins_mj").joinpath("schemas/summary.schema.json").read_text())
+SCHEMA = json.loads(resources.files("rotsins_mj").joinpath("io/summary.schema.json").read_text())
 RUN_FILES = {"summary.json", "report.md", "run.h5", "evaluation.h5", "attitude.png", "velocity.png",
              "position.png", "motion.png"}
 
@@ -61,8 +61,8 @@ def test_run_writes_every_output(short_runs):
 def test_figures_label_their_axes(short_runs, tmp_path):
     """Every panel of every run figure has a y label with units and a legend (report.save
     refuses otherwise), and the figures are PNG images of a readable size."""
-    from rotsins_mj.report import figures
-    from rotsins_mj.evaluate import read_evaluation
+    from rotsins_mj.jobs.report import figures
+    from rotsins_mj.io.run_dir import read_evaluation
     d = short_runs["swing-four-position"]
     evaluation, motion = read_evaluation(d / "evaluation.h5")
     sc = scenario.load("swing-four-position", hours=0.05)
@@ -79,7 +79,7 @@ def test_figures_label_their_axes(short_runs, tmp_path):
 def test_figure_envelope_keeps_every_pixel_columns_extremes():
     """A 24 h series drawn through report.envelope: in each run of rows (a pixel column's worth)
     the lowest and highest values survive, in time order, and the ends of the curve stay."""
-    from rotsins_mj.report import envelope
+    from rotsins_mj.jobs.report import envelope
     rng = np.random.default_rng(3)
     x = np.arange(86_412) / 3600.0
     y = np.cumsum(rng.standard_normal(len(x)))
@@ -129,7 +129,7 @@ def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, workers):
     _, err = p.communicate(timeout=30)
     stopped = time.monotonic() - t0
     assert p.returncode == 130
-    assert stopped < 2.0, stopped                      # asked: a second; measured 0.6 s at load 5 on 2 cores
+    assert stopped < 2.0, stopped                      # required: a second; measured 0.6 s at load 5 on 2 cores
     assert "marked incomplete" in err and "Traceback" not in err
     assert "interrupted at" in (out / "INCOMPLETE").read_text()
     assert not (out / "summary.json").exists() and not (out / "run.h5").exists()

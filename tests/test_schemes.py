@@ -1,4 +1,5 @@
-"""The two navigation schemes on the physical model (the two-schemes issue, acceptance 1 and 5).
+"""The navigation schemes on the physical model: closure with ideal data, the mount's deflection,
+an encoder that fails, an encoder error.
 
 Bounds: the closure bounds of the core pipeline (0.01 arcsec, 2e-4 m/s, 0.2 m per hour; here
 half an hour). The vehicle attitude is compared with the INS case's.
@@ -8,9 +9,10 @@ import re
 
 import numpy as np
 from rotsins_mj import scenario, units
-from rotsins_mj.evaluate import RunningMax, errors
-from rotsins_mj.model import DEFAULT_MODEL
-from rotsins_mj.pipeline import error_models, navigate
+from rotsins_mj.evaluation.nav_error import nav_errors as errors
+from rotsins_mj.evaluation.track import RunningMax
+from rotsins_mj.sim.model import DEFAULT_MODEL
+from rotsins_mj.pipeline import error_models, stream
 from rotsins_mj.rotations import quat_about_z, quat_mul
 
 SWING = scenario.load("swing-four-position").source
@@ -32,8 +34,8 @@ def _scenario(tmp_path, hours, rigid=False, **errors_):
 def _run(sc, off="all", seed=0):
     acc = {k: RunningMax() for k in ("conventional", "improved", "improved_imu")}
     mount_tilt = RunningMax()
-    for c, outs in navigate(sc, error_models(sc, seed, off)):
-        tr = c.ideal.truth
+    for step in stream(sc, error_models(sc, seed, off)):
+        tr, outs = step.truth, step.nav
         for name, o in outs.items():
             acc[name].add(errors(o.i0, o.q_nb, o.vel_enu, o.lla, tr, tr.q_nb))
         o = outs["improved"]
@@ -75,14 +77,14 @@ def test_flexing_mount_reaches_only_the_vehicle_attitude(tmp_path):
 
 
 def test_encoder_failure(tmp_path):
-    """Acceptance 5: the encoder stops at 60 s. The improved scheme's position is bit-identical to
+    """The encoder stops at 60 s. The improved scheme's position is bit-identical to
     the run without failure and its vehicle attitude is reported unavailable from then on; the
     conventional scheme flags everything invalid (NaN) from the first missing reading and says
     when it stopped."""
     runs = {}
     for fail in (-1.0, 60.0):
         sc = _scenario(tmp_path, 0.03, encoder={"fail_after_s": fail, "harmonics": [{"order": 1, "amplitude_arcsec": 10.0}]})
-        outs = [o for _, o in navigate(sc, error_models(sc, 0, ()))]
+        outs = [s.nav for s in stream(sc, error_models(sc, 0, ()))]
         runs[fail] = {f"{name}_{k}": np.concatenate([getattr(o[name], k) for o in outs])
                       for name in ("improved", "conventional") for k in ("lla", "q_nb")}
     ok, failed = runs[-1.0], runs[60.0]
@@ -94,15 +96,15 @@ def test_encoder_failure(tmp_path):
 
 
 def test_encoder_error_only_offsets_the_vehicle_attitude():
-    """Acceptance 4 with the encoder used throughout (the default): a once-per-revolution encoder
+    """The encoder used throughout (the default): a once-per-revolution encoder
     error of 10 arcsec, 1 arcmin and 10 arcmin, every other error off, on static-reversal. The
     improved scheme's position is bit-identical across the three and its vehicle heading error is
     the encoder error (to 1 %). The conventional scheme's heading error is the encoder error too,
     and its velocity stays at closure level (< 1e-6 m/s), as its linear model says: resolving with
     a wrong angle and removing that same angle's rotation is exact navigation of another frame,
     s Rz(-alpha_m). (The seed's model predicts a degradation; it appears only when the two angles
-    disagree, see the commanded variant in nav/schemes.py and the issue note.)"""
-    from rotsins_mj.errors import TERMS
+    disagree, see the commanded variant in nav/schemes/conventional.py.)"""
+    from rotsins_mj.sensors.error_models import TERMS
     base = scenario.load("static-reversal", hours=0.1)
     lla = {}
     for amp in (10.0, 60.0, 600.0):
@@ -111,8 +113,8 @@ def test_encoder_error_only_offsets_the_vehicle_attitude():
         sc = scenario.from_dict(tab)
         acc = {k: RunningMax() for k in ("conventional", "improved")}
         rows = []
-        for c, outs in navigate(sc, error_models(sc, 0, [t for t in TERMS if t != "encoder.harmonics"])):
-            tr = c.ideal.truth
+        for step in stream(sc, error_models(sc, 0, [t for t in TERMS if t != "encoder.harmonics"])):
+            tr, outs = step.truth, step.nav
             for name, o in outs.items():
                 acc[name].add(errors(o.i0, o.q_nb, o.vel_enu, o.lla, tr, tr.q_nb))
             rows.append(outs["improved"].lla)

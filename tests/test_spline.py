@@ -3,8 +3,8 @@
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from rotsins_mj import spline
-from rotsins_mj.imu import MARGIN
+from rotsins_mj.sim import spline
+from rotsins_mj.sim.ideal_imu import MARGIN
 
 
 def test_spline_matches_scipy_away_from_the_ends():

@@ -1,4 +1,5 @@
-"""``rotsins view``: acceptance 1, 2 and 5 of issue 6, and the pieces under them.
+"""``rotsins view``: the page in a real browser (nothing reached but the local server), bad
+input, and the pieces under them.
 
 Everything is real: a run directory written by ``rotsins run`` (36 s of physics), the installed
 command in a subprocess, a viser server, Debian's headless Chromium driven by Playwright.
@@ -8,7 +9,6 @@ import re
 import shutil
 import socket
 import subprocess
-import sys
 import time
 
 import h5py
@@ -24,25 +24,13 @@ from rotsins_mj.viewer.pose import Poser, magnified, rig_of
 from rotsins_mj.viewer.scene import ModelScene
 from rotsins_mj import cli, scenario
 from rotsins_mj.viewer.app import Viewer, live_recording
-from rotsins_mj.viewer.source import open_recording
+from rotsins_mj.viewer.recording import open_recording
+from conftest import ROTSINS, RUN_HOURS, rotsins
 
-ROTSINS = [sys.executable, "-m", "rotsins_mj.cli"]
-HOURS = 0.01                                  # 36 s
 TURNTABLE_RGB = (242, 140, 26)                # rotor_disc rgba 0.95 0.55 0.10 in the MJCF
 SCENE_W = 660                                 # px of the 1000 px page left of the GUI panel
 BROWSER_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
 
-
-def rotsins(*args, timeout=60):
-    return subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, timeout=timeout)
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("view") / "run"
-    r = rotsins("run", "swing-four-position", "--hours", HOURS, "--out", out, "--quiet", timeout=120)
-    assert r.returncode == 0, r.stderr
-    return out
 
 
 def browser_path():
@@ -190,7 +178,7 @@ def test_plain_dataset_shows_the_truth_only(run_dir, tmp_path):
 
 
 def test_live_recording_is_the_run_being_simulated(run_dir):
-    rec, _ = live_recording(scenario.load("swing-four-position", hours=HOURS), seed=0)
+    rec, _ = live_recording(scenario.load("swing-four-position", hours=RUN_HOURS), seed=0)
     assert 0 < rec.duration < 36.0 or rec.store.done           # it shows the first chunk at once
     deadline = time.monotonic() + 60
     while not rec.store.done and time.monotonic() < deadline:
@@ -213,7 +201,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
-# ---- acceptance 5: bad input, one line, exit 2 ------------------------------------------------
+# ---- bad input: one line, exit 2 ---------------------------------------------------------------
 
 def test_not_a_run_nor_a_dataset(tmp_path, capsys):
     assert "not a run directory" in view_error(capsys, tmp_path)
@@ -248,7 +236,7 @@ def test_port_in_use(run_dir):
     assert "allowed 1 to 65535" in rotsins("view", run_dir, "--port", 70000).stderr
 
 
-# ---- acceptance 1 and 2: the page in a real browser --------------------------------------------
+# ---- the page in a real browser ----------------------------------------------------------------
 
 def _turntable_mask(img):
     """Pixels of the turntable's orange (lit or shaded: hue kept, brightness free)."""
@@ -256,6 +244,7 @@ def _turntable_mask(img):
     return (r > 120) & (r - b > 90) & (g > 0.35 * r) & (g < 0.75 * r)
 
 
+@pytest.mark.browser
 def test_view_in_headless_chromium(run_dir, tmp_path):
     from playwright.sync_api import sync_playwright
 
@@ -296,7 +285,7 @@ def test_view_in_headless_chromium(run_dir, tmp_path):
         box = (slice(max(ys.min() - 120, 0), ys.max() + 120), slice(max(xs.min() - 160, 0), min(xs.max() + 160, SCENE_W)))
         diff = np.abs(shot1[box].astype(int) - shot2[box].astype(int)).sum(-1)
         assert (diff > 60).sum() > 500, "the model did not move with the slider"
-        # acceptance 2: the browser reached nothing but the local server
+        # offline: the browser reached nothing but the local server
         assert requests and all(origin in u or u.startswith(("data:", "blob:")) for u in requests), \
             sorted({u.split("/")[2] if "//" in u else u[:30] for u in requests})
     finally:

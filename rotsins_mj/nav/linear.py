@@ -31,9 +31,9 @@ import numpy as np
 
 from .. import units
 from ..earth import OMEGA_IE, gravity, radii
-from ..evaluate import euler_errors
-from ..model import lever_arm as model_lever_arm, load_rig
-from ..rotations import axis_rot, dcm_to_quat, euler_to_dcm, quat_mul, rotvec_to_quat
+from ..sim.model import lever_arm as model_lever_arm, load_rig
+from ..rotations import axis_rot, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
+from .schemes import SCHEMES
 
 E_Z = (0.0, 0.0, 1.0)
 
@@ -141,7 +141,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
     e_z = C_ns[:, :, 2]                                     # the turntable axis in n
-    if scheme == "conventional" and scenario.conventional_angle == "commanded":
+    if SCHEMES[scheme].removed_rotation(scenario) == "commanded":
         D = d_alpha if mismatch is None else mismatch(tm)  # measured minus commanded angle
         eps_n = eps_n - D[:, None] * np.cross(w_ie_n, e_z)
         nab_n = nab_n - D[:, None] * np.cross(f_n, e_z)       # f_n: gravity and the lever arm's circle
@@ -168,7 +168,7 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
 
 
 def predict_track(scenario, scheme, sensors, encoder, step=10.0):
-    """The linear model's vehicle errors as rows of an evaluate.Track: (K, 9), t_s then roll,
+    """The linear model's vehicle errors as rows of an evaluation.track.Track: (K, 9), t_s then roll,
     pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m). ``sensors`` are the run's
     SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
     resolved [errors.encoder] table."""
@@ -179,7 +179,7 @@ def predict_track(scenario, scheme, sensors, encoder, step=10.0):
 
 def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, step=10.0):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` a resolved
-    [errors.encoder] table) as rows of an evaluate.Track (see predict_track)."""
+    [errors.encoder] table) as rows of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, step=step)
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))

@@ -18,13 +18,15 @@ import numpy as np
 import tomli_w
 import viser
 
-from ..model import MOUNT_JOINTS, TURNTABLE_JOINT
-from ..pipeline import error_models, navigate
-from ..userror import UserError
+from ..sim.model import MOUNT_JOINTS, TURNTABLE_JOINT
+from ..nav.navigation import Navigation
+from ..nav.schemes import SCHEMES
+from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..refusal import UserError
 from .panels import Panels
 from .pose import Poser, rig_of
 from .scene import Ghost, ModelScene, Triad, add_enu_axes
-from .source import LiveStore, Recording, RunInfo, open_recording
+from .recording import LiveStore, Recording, RunInfo, open_recording
 
 FRAME_S = 0.04              # wall time between frames, s
 CHART_S = 0.3               # wall time between chart updates while playing, s: charts are the
@@ -176,7 +178,12 @@ class Viewer:
 def live_recording(scenario, seed):
     """A Recording of ``scenario`` simulated and navigated now, in a background thread."""
     models = error_models(scenario, seed)
-    store = LiveStore(scenario, navigate(scenario, models), ("conventional", "improved"), LIVE_KEEP)
+    schemes = tuple(SCHEMES)
+
+    def run(store):
+        drive(ideal_chunks(scenario, models), Chain([store], models.sensors, Navigation(scenario, schemes)))
+
+    store = LiveStore(scenario, run, schemes, LIVE_KEEP)
     info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),
                    errors_toml=tomli_w.dumps(models.resolved))
     while store.n == 0 and not store.done:          # the first chunk, to have an epoch to show

@@ -12,6 +12,7 @@ import viser
 import viser.uplot as up
 
 from .. import units
+from ..nav.schemes import SCHEMES
 
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5", "10", "30", "100", "300", "1000", "3000", "10000")
 MOUNT_GAINS = ("1", "100", "1000", "10000", "100000")
@@ -19,7 +20,6 @@ GHOST_GAINS = ("1", "100", "1000", "10000", "100000")
 #: Truth-motion chart windows around the playback time: label -> width, s (None: the whole run).
 WINDOWS = {"2 min": 120.0, "20 min": 1200.0, "2 h": 7200.0, "whole run": None}
 WINDOW_POINTS = 600
-SCHEME_COLOURS = {"conventional": "#dc3c3c", "improved": "#3caa50"}
 _AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
 #: Navigation error charts: title, [(evaluation column, scale to engineering unit, label)].
 ERROR_CHARTS = (
@@ -108,7 +108,7 @@ class Panels:
             with gui.add_folder("Navigation errors"):
                 for title, cols in ERROR_CHARTS:
                     labels = [f"{s} {lab}" for s in ev for _, _, lab in cols]
-                    colours = [_shade(SCHEME_COLOURS.get(s, "#888888"), j)
+                    colours = [_shade(SCHEMES[s].colour if s in SCHEMES else "#888888", j)
                                for s in ev for j in range(len(cols))]
                     chart = Chart(gui, title, labels, colours)
                     ys = [ev[s][:, c] / scale for s in ev for c, scale, _ in cols]

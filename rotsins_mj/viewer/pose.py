@@ -15,10 +15,10 @@ import mujoco
 import numpy as np
 
 from .. import scenario as scenario_mod
-from ..disturbance import apply_wobble
-from ..pipeline import open_rig
+from ..sim.disturbances import apply_wobble
+from ..sim.model import open_rig
 from ..rotations import attitude_error, dcm_to_euler, quat_mul, quat_to_dcm, rotvec_to_quat
-from ..userror import UserError
+from ..refusal import UserError
 
 
 def rig_of(info, source):

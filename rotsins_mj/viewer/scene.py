@@ -15,14 +15,14 @@ import mujoco
 import numpy as np
 import trimesh
 
+from ..nav.schemes import SCHEMES
 from .pose import magnified
 
 G = mujoco.mjtGeom
-GHOST_COLOURS = {"conventional": (220, 60, 60), "improved": (60, 170, 80)}
 # Shadow maps cost more than the rest of the scene in a software-rendered browser (swiftshader:
 # each frame several times slower); the model reads well without them.
 NO_SHADOWS = dict(cast_shadow=False, receive_shadow=False)
-GHOST_OFFSET = 1.15      # m east (conventional: west) of the vehicle, so that both sit beside it
+GHOST_OFFSET = 1.15      # m east or west of the vehicle per ghost side, so that the ghosts sit beside it
 
 
 def _name(model, objtype, i, prefix):
@@ -133,7 +133,8 @@ class Ghost:
     def __init__(self, scene, model, case_body, scheme, side):
         self.scheme = scheme
         self.offset = np.array([side * GHOST_OFFSET, 0.0, 0.0])
-        colour = GHOST_COLOURS.get(scheme, (200, 200, 60))
+        hexa = SCHEMES[scheme].colour if scheme in SCHEMES else "#c8c83c"
+        colour = tuple(int(hexa[k:k + 2], 16) for k in (1, 3, 5))
         self.frame = scene.add_frame(f"/ghost/{scheme}", axes_length=0.3, axes_radius=0.006)
         for g in range(model.body_geomadr[case_body], model.body_geomadr[case_body] + model.body_geomnum[case_body]):
             add_geom(scene, f"/ghost/{scheme}/g{g}", model, g, colour=colour, opacity=0.55)

@@ -1,0 +1,85 @@
+"""The typed chunks that pass between the stages of the pipeline.
+
+Indices, not times: physics knot k is at t = k / physics_rate, IMU epoch i at t = i / imu_rate.
+An increment chunk covers the IMU intervals [i0, i0 + n), interval i being [t_i, t_{i+1}]; the
+truth that travels with it is at the epochs i0 + 1 .. i0 + n (the end of each interval). Epoch 0
+travels alone, as the initial truth.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+CHUNK_EPOCHS = 4000          # IMU intervals per chunk: 20 s at 200 Hz, about 30 MB of work arrays
+
+
+@dataclass
+class KnotBlock:
+    """MuJoCo joint positions at consecutive physics knots k0 .. k0 + n - 1: qpos (n, nq), and the
+    turntable drive's commanded angle perturbation (rate instability) at the same knots, drive (n,)."""
+
+    k0: int
+    qpos: np.ndarray
+    drive: np.ndarray
+
+
+@dataclass
+class Truth:
+    """Truth at consecutive IMU epochs i0 .. i0 + n - 1, all at the IMU sensor site.
+
+    q_ns, q_nb : (n, 4) w-first, IMU (s) and vehicle (b) attitude to the local-level ENU frame
+        at the IMU's position.
+    vel_enu : (n, 3) m/s, velocity relative to the Earth in ENU.
+    lla : (n, 3) latitude (rad), longitude (rad), ellipsoidal height (m).
+    turntable_angle : (n,) rad, rotor joint angle (rotor relative to stator).
+    mount : (n, 6) shock-absorber deflection, 3 slides (m) then 3 hinges (rad), in the case frame.
+    drive : (n,) rad, the turntable drive's commanded angle perturbation (rate instability).
+    """
+
+    i0: int
+    q_ns: np.ndarray
+    q_nb: np.ndarray
+    vel_enu: np.ndarray
+    lla: np.ndarray
+    turntable_angle: np.ndarray
+    mount: np.ndarray
+    drive: np.ndarray
+
+    def __len__(self):
+        return len(self.q_ns)
+
+
+@dataclass
+class Increments:
+    """IMU increments over intervals i0 .. i0 + n - 1, in the s-frame.
+
+    dtheta : (n, 3) rad, integral of the angular rate of s relative to inertial space.
+    dvel : (n, 3) m/s, integral of the specific force (an integrating accelerometer's output).
+    """
+
+    i0: int
+    dtheta: np.ndarray
+    dvel: np.ndarray
+
+    def __len__(self):
+        return len(self.dtheta)
+
+
+@dataclass
+class IdealChunk:
+    """Ideal increments over intervals i0 .. i0 + n - 1 and the truth at epochs i0 + 1 .. i0 + n
+    (the first chunk's truth also holds epoch 0: ``truth.i0`` says where its rows start)."""
+
+    imu: Increments
+    truth: Truth
+
+
+@dataclass
+class MeasuredChunk:
+    """An IdealChunk with its measurements: the measured increments, the encoder angle (rad) at
+    the truth's epochs, and the realized error terms (name -> array, per interval or per epoch)."""
+
+    ideal: IdealChunk
+    imu: Increments
+    encoder: np.ndarray
+    realized: dict

@@ -1,0 +1,64 @@
+"""The dataset format (schema_version 1) as data: every array's rows, shape and units, and the
+root attributes. The writer (:mod:`rotsins_mj.io.dataset_writer`) stamps the units from here and the reader
+(:mod:`rotsins_mj.io.dataset_reader`) checks a file against it; docs/dataset-format.md is its prose.
+
+Rows: "interval" arrays have N rows (row k covers [time[k], time[k+1]]), "epoch" arrays N + 1
+(row i at time[i]), "run" arrays a fixed shape (one value for the whole run).
+"""
+
+from ..nav.scheme import FIELDS, Scheme
+from ..nav.schemes import SCHEMES
+
+SCHEMA_VERSION = 1
+
+#: path -> (rows, trailing shape, units)
+LAYOUT = {
+    "time": ("epoch", (), "s"),
+    "imu_ideal/dtheta": ("interval", (3,), "rad"),
+    "imu_ideal/dvel": ("interval", (3,), "m/s"),
+    "imu/dtheta": ("interval", (3,), "rad"),
+    "imu/dvel": ("interval", (3,), "m/s"),
+    "encoder/angle": ("epoch", (), "rad"),
+    "truth/q_ns": ("epoch", (4,), "1 (w, x, y, z)"),
+    "truth/q_nb": ("epoch", (4,), "1 (w, x, y, z)"),
+    "truth/vel_enu": ("epoch", (3,), "m/s"),
+    "truth/lla": ("epoch", (3,), "rad, rad, m"),
+    "truth/turntable_angle": ("epoch", (), "rad"),
+    "truth/mount": ("epoch", (6,), "m, m, m, rad, rad, rad"),
+    "truth/drive": ("epoch", (), "rad"),
+    "errors/gyro/bias": ("interval", (3,), "rad/s"),
+    "errors/gyro/white": ("interval", (3,), "rad"),
+    "errors/gyro/quantization": ("interval", (3,), "rad"),
+    "errors/gyro/matrix": ("run", (3, 3), "1"),
+    "errors/gyro/scale_asym": ("run", (3,), "1"),
+    "errors/gyro/bias_fixed": ("run", (3,), "rad/s"),
+    "errors/accel/bias": ("interval", (3,), "m/s^2"),
+    "errors/accel/white": ("interval", (3,), "m/s"),
+    "errors/accel/quantization": ("interval", (3,), "m/s"),
+    "errors/accel/matrix": ("run", (3, 3), "1"),
+    "errors/accel/scale_asym": ("run", (3,), "1"),
+    "errors/accel/bias_fixed": ("run", (3,), "m/s^2"),
+    "errors/encoder/error": ("epoch", (), "rad"),
+}
+
+#: /nav/<scheme>/<field> -> (trailing shape, units), all "epoch" rows: the fields a scheme can
+#: output (nav.scheme.FIELDS); each scheme's group holds those its registration declares.
+NAV_FIELDS = FIELDS
+
+#: Root attributes every complete file carries, and their Python types.
+ROOT_ATTRS = {"complete": bool, "schema_version": int, "scenario_name": str, "scenario_toml": str,
+              "errors_toml": str, "seed": int, "imu_rate_hz": float, "physics_rate_hz": float,
+              "latitude_rad": float, "longitude_rad": float, "height_m": float,
+              "rotsins_version": str, "mujoco_version": str}
+
+
+def nav_fields(scheme):
+    """The fields a scheme's /nav group holds: those the registered scheme outputs, or for a name
+    this version does not register, the fields every scheme outputs."""
+    outputs = SCHEMES[scheme].outputs if scheme in SCHEMES else Scheme.outputs
+    return [k for k in NAV_FIELDS if k in outputs]
+
+
+def rows(kind, n):
+    """Number of rows of an array of row kind ``kind`` in a file of n intervals."""
+    return {"interval": n, "epoch": n + 1}[kind]

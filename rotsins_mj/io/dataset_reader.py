@@ -1,0 +1,178 @@
+"""Reading datasets: ``rotsins_mj.io.open_dataset(path)`` checks a file against the format
+(:mod:`rotsins_mj.io.dataset_format`, docs/dataset-format.md) and returns typed views over it.
+
+The views hold h5py datasets, not arrays: nothing is read until sliced (``ds.imu.dtheta[i:j]``),
+so a 24 h file opens in milliseconds and streams in constant memory. A file that is not a
+finished dataset of this schema is refused with a one-line UserError: still named .part, or
+``complete`` not True (the run was interrupted), not HDF5 or truncated, another schema_version,
+a missing attribute, group or array, or an array of the wrong shape or type.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .dataset_format import LAYOUT, NAV_FIELDS, ROOT_ATTRS, SCHEMA_VERSION, nav_fields, rows
+from ..chunks import IdealChunk, Increments, Truth
+from ..refusal import UserError
+
+
+@dataclass(frozen=True)
+class IncrementsView:
+    """Increments over the N intervals, s-frame: dtheta (N, 3) rad, dvel (N, 3) m/s."""
+
+    dtheta: h5py.Dataset
+    dvel: h5py.Dataset
+
+
+@dataclass(frozen=True)
+class TruthView:
+    """Truth at the N + 1 epochs, at the IMU sensor site (see :class:`rotsins_mj.chunks.Truth`)."""
+
+    q_ns: h5py.Dataset
+    q_nb: h5py.Dataset
+    vel_enu: h5py.Dataset
+    lla: h5py.Dataset
+    turntable_angle: h5py.Dataset
+    mount: h5py.Dataset
+    drive: h5py.Dataset
+
+
+@dataclass(frozen=True)
+class TriadErrorsView:
+    """A triad's realized errors: per interval bias (rate), white and quantization (increment);
+    per run matrix (3, 3), scale_asym (3,), bias_fixed (3,)."""
+
+    bias: h5py.Dataset
+    white: h5py.Dataset
+    quantization: h5py.Dataset
+    matrix: h5py.Dataset
+    scale_asym: h5py.Dataset
+    bias_fixed: h5py.Dataset
+
+
+@dataclass(frozen=True)
+class ErrorsView:
+    """Realized errors: gyro and accel triads, encoder_error (N + 1,) rad, measured minus true."""
+
+    gyro: TriadErrorsView
+    accel: TriadErrorsView
+    encoder_error: h5py.Dataset
+
+
+@dataclass(frozen=True)
+class NavView:
+    """A scheme's navigation output at the N + 1 epochs; q_ns only for the improved scheme."""
+
+    q_nb: h5py.Dataset
+    vel_enu: h5py.Dataset
+    lla: h5py.Dataset
+    q_ns: h5py.Dataset | None
+
+
+class Dataset:
+    """An open, checked dataset. Use as a context manager (or call ``close``).
+
+    attrs : dict of the root attributes (Python scalars and strings).
+    n : number of IMU intervals N; rate : IMU rate (Hz).
+    time, encoder_angle : (N + 1,) datasets; imu, imu_ideal : IncrementsView; truth : TruthView;
+    errors : ErrorsView; nav : {scheme: NavView} (empty when no navigation was written).
+    """
+
+    def __init__(self, path, f):
+        self.path, self.file = Path(path), f
+        self.attrs = {k: _scalar(v) for k, v in f.attrs.items()}
+        self.n = len(f["time"]) - 1
+        self.rate = self.attrs["imu_rate_hz"]
+        self.time = f["time"]
+        self.encoder_angle = f["encoder/angle"]
+        self.imu = IncrementsView(f["imu/dtheta"], f["imu/dvel"])
+        self.imu_ideal = IncrementsView(f["imu_ideal/dtheta"], f["imu_ideal/dvel"])
+        self.truth = TruthView(**{k: f[f"truth/{k}"] for k in TruthView.__dataclass_fields__})
+        triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in TriadErrorsView.__dataclass_fields__})
+        self.errors = ErrorsView(triad("gyro"), triad("accel"), f["errors/encoder/error"])
+        self.nav = {name: NavView(**{k: g.get(k) for k in NAV_FIELDS}) for name, g in f.get("nav", {}).items()}
+
+    def ideal_chunks(self, chunk):
+        """Replay the file's ideal stream as the pipeline's IdealChunks of ``chunk`` intervals
+        (the first chunk's truth also holds epoch 0), read chunk by chunk."""
+        for i in range(0, self.n, chunk):
+            j = min(i + chunk, self.n)
+            e0 = 0 if i == 0 else i + 1
+            truth = Truth(e0, *(getattr(self.truth, k)[e0:j + 1] for k in TruthView.__dataclass_fields__))
+            yield IdealChunk(Increments(i, self.imu_ideal.dtheta[i:j], self.imu_ideal.dvel[i:j]), truth)
+
+    def close(self):
+        self.file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def _scalar(v):
+    """An HDF5 attribute value as a plain Python value."""
+    if isinstance(v, bytes):
+        return v.decode()
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def open_dataset(path):
+    """Open and check a dataset file; returns a :class:`Dataset` (raises UserError if refused)."""
+    p = Path(path)
+    if p.name.endswith(".part"):
+        raise UserError(f"{p}: an incomplete dataset (still named .part: the run writing it has not finished)")
+    if not p.is_file():
+        raise UserError(f"{p}: no such dataset file")
+    try:
+        f = h5py.File(p, "r")
+    except OSError:
+        raise UserError(f"{p}: not a readable HDF5 file (truncated or corrupt)") from None
+    try:
+        _check(p, f)
+    except UserError:
+        f.close()
+        raise
+    except (OSError, KeyError, ValueError) as exc:
+        f.close()
+        raise UserError(f"{p}: unreadable dataset ({str(exc).splitlines()[0]})") from None
+    return Dataset(p, f)
+
+
+def _check(p, f):
+    a = f.attrs
+    if "schema_version" not in a:
+        raise UserError(f"{p}: not a rotsins-mj dataset (no schema_version attribute)")
+    if int(a["schema_version"]) != SCHEMA_VERSION:
+        raise UserError(f"{p}: schema_version {int(a['schema_version'])}, this reader reads schema_version "
+                        f"{SCHEMA_VERSION} only")
+    if not bool(a.get("complete", False)):
+        raise UserError(f"{p}: an incomplete dataset (attribute complete is not True: the run that wrote it "
+                        f"was interrupted)")
+    for k, t in ROOT_ATTRS.items():
+        if k not in a:
+            raise UserError(f"{p}: missing root attribute {k!r}")
+        if not isinstance(_scalar(a[k]), t if t is not float else (float, int)):
+            raise UserError(f"{p}: root attribute {k!r} = {_scalar(a[k])!r} is not of type {t.__name__}")
+    expected = dict(LAYOUT)
+    for name in f.get("nav", {}):
+        expected.update({f"nav/{name}/{k}": ("epoch",) + NAV_FIELDS[k] for k in nav_fields(name)})
+    if "time" not in f:
+        raise UserError(f"{p}: missing dataset /time")
+    n = f["time"].shape[0] - 1
+    for path, (kind, shape, _) in expected.items():
+        ds = f.get(path)
+        if not isinstance(ds, h5py.Dataset):
+            raise UserError(f"{p}: missing dataset /{path}")
+        want = shape if kind == "run" else (rows(kind, n),) + shape
+        if ds.shape != want or ds.dtype != np.float64:
+            raise UserError(f"{p}: /{path} is {ds.dtype} {ds.shape}, expected float64 {want} "
+                            f"(N = {n} intervals from /time)")
+    rate = float(a["imu_rate_hz"])
+    if n < 1 or f["time"][n] != n / rate:
+        raise UserError(f"{p}: /time does not run from 0 to N / imu_rate_hz = {n / rate} s")

@@ -1,0 +1,218 @@
+"""Exports of a dataset for other tools, streamed block by block (a 24 h file in constant memory).
+
+Formats (docs/export.md says every column, unit and frame mapping):
+
+- ``csv``: imu.csv, imu_ideal.csv, errors.csv (per interval), truth.csv (per epoch, with the
+  encoder), nav_<scheme>.csv when navigation was written, metadata.json (root attributes and the
+  per-run errors). Headers carry the units, ``name [unit]``; our frames (ENU, x right / y forward /
+  z up) unchanged.
+- ``kf-gins``: imu.txt in KF-GINS's IMU text format (time, then angular and velocity increments,
+  IMU axes forward-right-down), truth_imu.nav in its navigation-result format (NED, ZYX Euler
+  angles of the IMU), kf-gins-init.yaml with the initial state for its configuration file.
+- ``psins``: PSINS's [wm vm t] increment array and [att vn pos t] trajectory (ENU, right-front-up,
+  as PSINS), as text (imu.txt, avp.txt) and as MATLAB arrays ``imu`` and ``avp`` in psins.mat
+  (MAT v5, written column by column in place, read by MATLAB's load and scipy.io.loadmat).
+
+Every file is written as NAME.part and renamed when complete.
+"""
+
+import json
+import os
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from .dataset_reader import open_dataset
+from .dataset_format import LAYOUT, NAV_FIELDS
+from ..rotations import dcm_to_euler, quat_to_dcm
+from ..refusal import UserError
+
+BLOCK = 1 << 16                         # rows per block read and written
+
+#: Our x right, y forward, z up (and ENU) -> forward, right, down (and NED): v' = P v, C' = P C P.
+P_FRD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+_COMPONENTS = {4: ("w", "x", "y", "z"), 3: ("x", "y", "z"), 6: ("x", "y", "z", "rx", "ry", "rz"), 1: ("",)}
+_NAMED = {"vel_enu": ("e", "n", "u"), "lla": ("lat", "lon", "h")}      # by the array's name
+_CSV = {
+    "imu.csv": ("interval", ["imu/dtheta", "imu/dvel"]),
+    "imu_ideal.csv": ("interval", ["imu_ideal/dtheta", "imu_ideal/dvel"]),
+    "errors.csv": ("interval", [f"errors/{s}/{k}" for s in ("gyro", "accel")
+                                for k in ("bias", "white", "quantization")]),
+    "truth.csv": ("epoch", [p for p in LAYOUT if p.startswith("truth/")] + ["encoder/angle", "errors/encoder/error"]),
+}
+
+
+def export(path, fmt, out_dir):
+    """Export dataset ``path`` in format ``fmt`` (csv, kf-gins, psins) into ``out_dir``; returns
+    the paths written."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: --out is a file, not a directory")
+    with open_dataset(path) as ds:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"{out}: cannot create the output directory ({exc.strerror})") from None
+        return FORMATS[fmt](ds, out)
+
+
+def _blocks(n):
+    for i in range(0, n, BLOCK):
+        yield i, min(i + BLOCK, n)
+
+
+class _Out:
+    """A text or binary output written as NAME.part, renamed on success, removed on failure."""
+
+    def __init__(self, path, mode="w"):
+        self.path, self.mode = Path(path), mode
+        self.tmp = self.path.with_name(self.path.name + ".part")
+
+    def __enter__(self):
+        try:
+            self.fh = open(self.tmp, self.mode)
+        except OSError as exc:
+            raise UserError(f"{self.path}: cannot write ({exc.strerror})") from None
+        return self.fh
+
+    def __exit__(self, exc_type, *_):
+        self.fh.close()
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+        return False
+
+
+# -- csv ------------------------------------------------------------------------------------------
+
+def _columns(path, width, units):
+    """Unit-bearing column headers of one array: ``truth/vel_enu`` -> 'vel_e [m/s]', ...;
+    errors/<sensor>/<term> -> '<sensor>_<term>_x [unit]', encoder/angle -> 'encoder_angle [rad]'."""
+    parts = path.split("/")
+    leaf = parts[-1]
+    name = {"errors": "_".join(parts[1:]), "encoder": "encoder_angle"}.get(parts[0], leaf)
+    name = {"vel_enu": "vel"}.get(leaf, name)
+    comps = _NAMED.get(leaf, _COMPONENTS[width])
+    us = units.split(" (")[0].split(", ")
+    us = us if len(us) == width else us * width
+    if leaf == "lla":
+        return [f"{c} [{u}]" for c, u in zip(comps, us)]
+    return [f"{name}_{c} [{u}]" if c else f"{name} [{u}]" for c, u in zip(comps, us)]
+
+
+def _write_csv(ds, file, kind, paths, units):
+    arrays = [ds.file[p] for p in paths]
+    widths = [1 if a.ndim == 1 else a.shape[1] for a in arrays]
+    header = ["t_end [s]" if kind == "interval" else "t [s]"]
+    for p, w in zip(paths, widths):
+        header += _columns(p, w, units[p])
+    n = arrays[0].shape[0]
+    with _Out(file) as fh:
+        fh.write(",".join(header) + "\n")
+        for i, j in _blocks(n):
+            t = ds.time[i + 1:j + 1] if kind == "interval" else ds.time[i:j]
+            block = np.column_stack([t] + [a[i:j].reshape(j - i, -1) for a in arrays])
+            np.savetxt(fh, block, fmt="%.17g", delimiter=",")
+    return file
+
+
+def _csv(ds, out):
+    units = {p: u for p, (_, _, u) in LAYOUT.items()}
+    written = [_write_csv(ds, out / name, kind, paths, units) for name, (kind, paths) in _CSV.items()]
+    for scheme, view in ds.nav.items():
+        paths = [f"nav/{scheme}/{k}" for k in NAV_FIELDS if getattr(view, k) is not None]
+        units.update({p: NAV_FIELDS[p.rsplit("/", 1)[1]][1] for p in paths})
+        written.append(_write_csv(ds, out / f"nav_{scheme}.csv", "epoch", paths, units))
+    meta = dict(ds.attrs)
+    meta["per_run_errors"] = {k: ds.file[k][()].tolist() for k, (kind, _, _) in LAYOUT.items() if kind == "run"}
+    meta["per_run_errors_units"] = {k: LAYOUT[k][2] for k in meta["per_run_errors"]}
+    with _Out(out / "metadata.json") as fh:
+        json.dump(meta, fh, indent=1)
+    return written + [out / "metadata.json"]
+
+
+# -- KF-GINS --------------------------------------------------------------------------------------
+
+def _ned_euler_deg(q_ns):
+    """Roll, pitch, yaw (deg) of the IMU in KF-GINS's convention: C_ned_frd = P C_ns P, ZYX."""
+    C = P_FRD @ quat_to_dcm(q_ns) @ P_FRD
+    roll = np.arctan2(C[:, 2, 1], C[:, 2, 2])
+    pitch = np.arcsin(np.clip(-C[:, 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(C[:, 1, 0], C[:, 0, 0])
+    return np.rad2deg(np.column_stack([roll, pitch, yaw]))
+
+
+def _kf_gins(ds, out):
+    with _Out(out / "imu.txt") as fh:
+        for i, j in _blocks(ds.n):
+            block = np.column_stack([ds.time[i + 1:j + 1], ds.imu.dtheta[i:j] @ P_FRD.T, ds.imu.dvel[i:j] @ P_FRD.T])
+            np.savetxt(fh, block, fmt=["%.9f"] + ["%.16e"] * 6, delimiter=" ")
+    with _Out(out / "truth_imu.nav") as fh:
+        for i, j in _blocks(ds.n + 1):
+            lla = ds.truth.lla[i:j]
+            block = np.column_stack([np.zeros(j - i), ds.time[i:j], np.rad2deg(lla[:, :2]), lla[:, 2],
+                                     ds.truth.vel_enu[i:j] @ P_FRD.T, _ned_euler_deg(ds.truth.q_ns[i:j])])
+            np.savetxt(fh, block, fmt=["%d", "%.9f"] + ["%.12f"] * 2 + ["%.6f"] + ["%.12e"] * 3 + ["%.12f"] * 3)
+    lla0, v0 = ds.truth.lla[0], ds.truth.vel_enu[0] @ P_FRD.T
+    att0 = _ned_euler_deg(ds.truth.q_ns[:1])[0]
+    f = lambda xs: "[ " + ", ".join(f"{x:.12g}" for x in xs) + " ]"
+    with _Out(out / "kf-gins-init.yaml") as fh:
+        fh.write(f"# From {ds.path.name} (rotsins-mj export --format kf-gins): the true initial state of the IMU\n"
+                 f"imupath: \"imu.txt\"\nimudatalen: 7\nimudatarate: {ds.rate:g}\n"
+                 f"starttime: {ds.time[0]:.9f}\nendtime: {ds.time[ds.n]:.9f}\n"
+                 f"initpos: {f([*np.rad2deg(lla0[:2]), lla0[2]])}    # lat, lon [deg], h [m]\n"
+                 f"initvel: {f(v0)}    # north, east, down [m/s]\n"
+                 f"initatt: {f(att0)}    # roll, pitch, yaw [deg], IMU forward-right-down to NED\n")
+    return [out / "imu.txt", out / "truth_imu.nav", out / "kf-gins-init.yaml"]
+
+
+# -- PSINS ----------------------------------------------------------------------------------------
+
+def _psins_rows(ds, i, j, what):
+    """Rows i..j of PSINS's imu = [wm vm t] (per interval) or avp = [att vn pos t] (per epoch)."""
+    if what == "imu":
+        return np.column_stack([ds.imu.dtheta[i:j], ds.imu.dvel[i:j], ds.time[i + 1:j + 1]])
+    roll, pitch, yaw = dcm_to_euler(quat_to_dcm(ds.truth.q_ns[i:j]))
+    return np.column_stack([pitch, roll, yaw, ds.truth.vel_enu[i:j], ds.truth.lla[i:j], ds.time[i:j]])
+
+
+def _psins(ds, out):
+    sizes = {"imu": (ds.n, 7), "avp": (ds.n + 1, 10)}
+    with _Out(out / "psins.mat", "wb") as mat:
+        mat.write(_mat_header())
+        for what, (rows, cols) in sizes.items():
+            with _Out(out / f"{what}.txt") as txt:
+                base = _mat_begin(mat, what, rows, cols)
+                for i, j in _blocks(rows):
+                    block = _psins_rows(ds, i, j, what)
+                    np.savetxt(txt, block, fmt="%.17g")
+                    for c in range(cols):                     # column-major, in place
+                        mat.seek(base + (c * rows + i) * 8)
+                        mat.write(np.ascontiguousarray(block[:, c], "<f8").tobytes())
+                mat.seek(base + rows * cols * 8)
+    return [out / "imu.txt", out / "avp.txt", out / "psins.mat"]
+
+
+def _mat_header():
+    """The 128-byte MAT v5 header: text, no subsystem data, version 0x0100, little-endian."""
+    text = b"MATLAB 5.0 MAT-file, Platform: rotsins-mj export, written column by column"
+    return text.ljust(116, b" ") + b"\0" * 8 + struct.pack("<H", 0x0100) + b"IM"
+
+
+def _mat_begin(fh, name, rows, cols):
+    """Write a double matrix element's tags at the end of ``fh``; returns the offset of its data."""
+    nbytes = rows * cols * 8
+    pname = name.encode().ljust(-(-len(name) // 8) * 8, b"\0")
+    body = (struct.pack("<IIII", 6, 8, 6, 0) + struct.pack("<IIii", 5, 8, rows, cols)
+            + struct.pack("<II", 1, len(name)) + pname + struct.pack("<II", 9, nbytes))
+    if len(body) + nbytes >= 2**32:
+        raise UserError(f"{name}: {rows} x {cols} is too large for a MAT v5 variable (4 GiB); use {name}.txt")
+    fh.seek(0, os.SEEK_END)
+    fh.write(struct.pack("<II", 14, len(body) + nbytes) + body)
+    return fh.tell()
+
+
+FORMATS = {"csv": _csv, "kf-gins": _kf_gins, "psins": _psins}

@@ -1,0 +1,108 @@
+"""A run directory, written by ``rotsins run`` and read by ``compare``, ``sweep`` and the viewer.
+
+    summary.json     the comparison (schema: rotsins_mj/io/summary.schema.json)
+    report.md        the comparison table first, then the scenario, errors and figures
+    *.png            attitude, velocity and position errors against time; the motion
+    run.h5           the dataset of the run (rotsins_mj.io) with /nav/<scheme>/
+    evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 9): t_s, then
+                     evaluation.track.TRACK_COLUMNS; /motion (K, 5): t_s, vehicle roll, pitch,
+                     heading, turntable angle (rad), the motion window at its rate
+    INCOMPLETE       present while the run is going and left if it is interrupted; the
+                     dataset is then still run.h5.part. Finished runs do not have it.
+"""
+
+import json
+from pathlib import Path
+
+import h5py
+
+from ..evaluation.track import TRACK_COLUMNS
+from ..refusal import UserError
+from .atomic import write_atomic
+
+SUMMARY, REPORT, DATASET, EVALUATION, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
+                                                   "INCOMPLETE")
+MOTION_COLUMNS = "t_s roll_rad pitch_rad heading_rad turntable_angle_rad"
+
+
+def prepare(out):
+    """Create a run directory; refuse one that already holds files."""
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise UserError(f"{out}: already exists and is not an empty directory; choose another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create the run directory ({exc.strerror})") from None
+    return out
+
+
+class RunDir:
+    """A finished run directory; opening checks that it is one (one-line UserError otherwise)."""
+
+    def __init__(self, path, need=SUMMARY):
+        """``need``: the file that must be there (SUMMARY for a comparison, DATASET for the viewer)."""
+        self.path = d = Path(path)
+        if not d.is_dir():
+            raise UserError(f"{d}: not a run directory")
+        if (d / INCOMPLETE).exists():
+            raise UserError(f"{d}: the run did not finish, its outputs are incomplete "
+                            f"({(d / INCOMPLETE).read_text().strip() or 'INCOMPLETE is there'})")
+        if not (d / need).is_file():
+            raise UserError(f"{d}: not a run directory (no {need} in it)" if need != SUMMARY else
+                            f"{d}: no {SUMMARY}, not a finished run directory")
+
+    @property
+    def dataset(self):
+        return self.path / DATASET
+
+    def summary(self):
+        """summary.json as a dict, or None if there is none."""
+        p = self.path / SUMMARY
+        if not p.is_file():
+            return None
+        try:
+            return json.loads(p.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise UserError(f"{p}: not valid JSON ({exc})") from None
+
+    def evaluation(self, max_rows=None):
+        """read_evaluation of the run's evaluation.h5, or ({}, None) if there is none."""
+        p = self.path / EVALUATION
+        return read_evaluation(p, max_rows) if p.is_file() else ({}, None)
+
+
+def write_evaluation(path, series, linear, motion):
+    """evaluation.h5: per scheme its series and linear prediction (M, 9), and the motion (K, 5)."""
+    def write(tmp):
+        with h5py.File(tmp, "w") as f:
+            for name in series:
+                for k, v in (("series", series[name]), ("linear", linear[name])):
+                    f.create_dataset(f"{name}/{k}", data=v).attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
+            f.create_dataset("motion", data=motion).attrs["columns"] = MOTION_COLUMNS
+    write_atomic(path, write)
+
+
+def read_evaluation(path, max_rows=None):
+    """A run's evaluation.h5: ({scheme: (series, linear)}, motion), the series and predictions
+    (M, 9) with columns t_s + TRACK_COLUMNS, the motion (K, 5); with ``max_rows`` every array is
+    read strided to at most that many rows. A file that is not one is a one-line UserError."""
+    path = Path(path)
+    width = 1 + len(TRACK_COLUMNS)
+    take = lambda ds: ds[::max(1, -(-len(ds) // max_rows))] if max_rows else ds[()]
+    try:
+        with h5py.File(path, "r") as f:
+            out = {}
+            for scheme, g in f.items():
+                if not isinstance(g, h5py.Group):
+                    continue
+                for k in ("series", "linear"):
+                    if g[k].ndim != 2 or g[k].shape[1] != width:
+                        raise UserError(f"{path}: /{scheme}/{k} has shape {g[k].shape}, expected (M, {width}) "
+                                        f"with columns t_s {' '.join(TRACK_COLUMNS)}")
+                out[scheme] = (take(g["series"]), take(g["linear"]))
+            return out, take(f["motion"])
+    except (OSError, KeyError) as exc:
+        raise UserError(f"{path}: not a readable run evaluation ({str(exc).splitlines()[0]})") from None
+
+

@@ -1,0 +1,341 @@
+"""Monte Carlo batches: N datasets that share one truth, each with its own error realization.
+
+``rotsins dataset SCENARIO --monte-carlo N --out DIR``:
+
+- ``DIR/truth.h5``: the physics, run once, with the errors that enter it (turntable rate
+  instability, axis wobble) drawn from the base seed and every measurement error off; a dataset of
+  the ordinary format whose /imu equals /imu_ideal.
+- ``DIR/member-NNNN.h5``: member i replays truth.h5's ideal stream chunk by chunk through its own
+  SensorErrors (seed :func:`member_seed` (base, i)) and, with ``nav``, both navigation schemes.
+  With ``vary_physics`` there is no truth.h5: each member runs the physics with its own seed.
+- ``DIR/index.json``: the batch's parameters, and per member its file, seeds, sha256 and (with
+  ``nav``) its maximum errors; rewritten (.part, renamed) after every member that finishes.
+- with ``nav``: ``DIR/summary.md``, ``summary.json``, ``summary.png``: mean, standard deviation and
+  95th percentile over the members of each scheme's maximum errors.
+
+Members run in parallel on a local process pool, or as Dask tasks (``scheduler`` address, or a
+LocalCluster of ``dask_workers``), each retried on failure without losing the others. A rerun
+into the same DIR resumes: a member whose file's sha256 matches the index is not redone.
+"""
+
+import contextlib
+import hashlib
+import json
+import os
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from .. import units
+from ..chunks import CHUNK_EPOCHS
+from ..evaluation.track import SchemePeaks
+from ..io import open_dataset
+from ..io.atomic import write_atomic, write_text_atomic
+from ..io.dataset_writer import DatasetWriter
+from ..nav.navigation import Navigation
+from ..nav.schemes import SCHEMES
+from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..refusal import UserError
+from ..sensors.error_models import TERMS
+
+INDEX = "index.json"
+TRUTH = "truth.h5"
+RETRIES = 2                                         # extra attempts of a failing member
+_SENSOR_TERMS = tuple(t for t in TERMS if not t.startswith("turntable."))
+_METRICS = {"level_arcsec": "max level (tilt) error, arcsec", "heading_arcsec": "max heading error, arcsec",
+            "vel_mps": "max horizontal velocity error, m/s", "pos_m": "max horizontal position error, m"}
+
+
+def member_seed(base_seed, index):
+    """Member ``index``'s seed: 63 bits of numpy's SeedSequence(base_seed) spawned child ``index``."""
+    ss = np.random.SeedSequence(int(base_seed), spawn_key=(int(index),))
+    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+@dataclass(frozen=True)
+class Batch:
+    """What defines a batch (a rerun into the same directory must match it)."""
+
+    scenario_toml: str
+    base_seed: int
+    off: tuple
+    nav: bool
+    vary_physics: bool
+
+
+@dataclass(frozen=True)
+class Member:
+    """One member's job: everything a worker needs (picklable)."""
+
+    index: int
+    seed: int
+    physics_seed: int
+    path: str
+    truth: str | None                               # the shared truth file, or None: own physics
+
+
+def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=False, scheduler=None,
+              dask_workers=None, workers=None, report=print):
+    """Make (or complete) the batch of ``n`` members in directory ``out``; returns the index dict.
+    Raises UserError if a member still fails after its retries (the others are kept)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: --out is a file; a Monte Carlo batch needs a directory")
+    batch = Batch(scenario.to_toml(), int(base_seed), tuple(sorted(off)), bool(nav), bool(vary_physics))
+    index = _load_index(out, batch)
+    pool = _DaskPool(scheduler, dask_workers) if scheduler or dask_workers else _LocalPool(workers or os.cpu_count())
+    with pool:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"{out}: cannot create the batch directory ({exc.strerror})") from None
+        truth = None
+        if not vary_physics:
+            truth = out / TRUTH
+            if not _verified(truth, index["truth"]):
+                report(f"physics: {scenario.name}, {scenario.duration / 3600:g} h, once for all members -> {truth}")
+                index["truth"] = pool.run_one(make_truth, scenario, batch, str(truth))
+                _save_index(out, index)
+        done = {m["index"]: m for m in index["members"] if _verified(out / m["file"], m)}
+        seeds = {i: member_seed(base_seed, i) for i in range(n) if i not in done}
+        jobs = [Member(i, s, s if vary_physics else int(base_seed), str(out / _name(i)),
+                       None if truth is None else str(truth)) for i, s in seeds.items()]
+        if done:
+            report(f"resuming: {len(done)} member(s) complete (checksums verified), {len(jobs)} to make")
+        failed = index["failed"] = {}
+        t0 = time.perf_counter()
+        for job, result, err in pool.map(make_member, scenario, batch, jobs):
+            if err is None:
+                done[job.index] = result
+                report(f"member {job.index}: {Path(job.path).name} sha256 {result['sha256'][:12]} "
+                       f"({len(done)}/{n}, {time.perf_counter() - t0:.1f} s)")
+            else:
+                failed[str(job.index)] = err
+                report(f"member {job.index} failed after {RETRIES} retries: {err}")
+            index["members"] = [done[i] for i in sorted(done)]
+            _save_index(out, index)
+    if nav and any(i < n for i in done):
+        write_summary(out, [done[i] for i in sorted(done) if i < n], n)
+    if failed:
+        raise UserError(f"{out}: {len(failed)} of {n} members failed (members {sorted(map(int, failed))}; "
+                        f"see {INDEX}); rerun the same command to make them")
+    return index
+
+
+def _name(i):
+    return f"member-{i:04d}.h5"
+
+
+def make_truth(scenario, batch, path):
+    """The shared truth: physics with the base seed's turntable errors, measurement errors off."""
+    models = error_models(scenario, batch.base_seed, list(batch.off) + list(_SENSOR_TERMS))
+    attrs = {"mc_base_seed": batch.base_seed, "physics_seed": batch.base_seed}
+    with DatasetWriter(path, scenario, batch.base_seed, models, attrs=attrs) as w:
+        drive(ideal_chunks(scenario, models), Chain([w], models.sensors))
+    return {"file": Path(path).name, "sha256": sha256(path), "physics_seed": batch.base_seed}
+
+
+def make_member(scenario, batch, job):
+    """Write one member file; returns its index entry (file, seeds, sha256, maxima with nav)."""
+    schemes = tuple(SCHEMES) if batch.nav else ()
+    attrs = {"mc_index": job.index, "mc_base_seed": batch.base_seed, "physics_seed": job.physics_seed}
+    models = error_models(scenario, job.seed, list(batch.off))      # the physics' part unused with a truth
+    peaks = SchemePeaks(schemes)
+    with contextlib.ExitStack() as stack:
+        if job.truth is None:
+            producer = ideal_chunks(scenario, models)
+        else:
+            producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
+        w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))
+        drive(producer, Chain([w, peaks], models.sensors, Navigation(scenario, schemes) if schemes else None))
+    entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
+             "sha256": sha256(job.path)}
+    if schemes:
+        entry["maxima"] = {s: {"level_arcsec": float(p.att[:2].max() / units.ARCSEC),
+                               "heading_arcsec": float(p.att[2] / units.ARCSEC),
+                               "vel_mps": float(p.vel[:2].max()), "pos_m": float(p.pos_h)}
+                           for s, p in peaks.items()}
+    return entry
+
+
+def sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 22):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _verified(path, entry):
+    """A file is complete when the index has its checksum and the file still matches it."""
+    return bool(entry) and Path(path).is_file() and sha256(path) == entry.get("sha256")
+
+
+def _load_index(out, batch):
+    """The directory's index (checked to be the same batch), or a new one."""
+    p = out / INDEX
+    if not p.is_file():
+        return {"batch": asdict(batch) | {"off": list(batch.off)}, "truth": None, "members": [], "failed": {}}
+    try:
+        index = json.loads(p.read_text())
+        old = index["batch"]
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise UserError(f"{p}: not a Monte Carlo index (broken JSON or no 'batch'); use another --out") from None
+    new = asdict(batch) | {"off": list(batch.off)}
+    diff = [k for k in new if old.get(k) != new[k]]
+    if diff:
+        raise UserError(f"{out}: holds a batch with other {', '.join(diff)}; rerun with the same scenario, "
+                        f"--hours, --seed, --off, --nav and --vary-physics, or use another --out")
+    return index
+
+
+def _save_index(out, index):
+    write_text_atomic(out / INDEX, json.dumps(index, indent=1) + "\n")
+
+
+# -- execution: a local process pool or Dask ------------------------------------------------------
+
+class _LocalPool:
+    """Members on local processes (spawned: no inherited HDF5 or MuJoCo state); a failing member
+    is resubmitted up to RETRIES times (not for a user mistake, nor once the pool is broken: a
+    worker process killed; the members finished before are kept and a rerun makes the rest)."""
+
+    def __init__(self, workers):
+        self.workers = max(1, int(workers))
+
+    def __enter__(self):
+        self.ex = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"))
+        return self
+
+    def __exit__(self, *exc):
+        self.ex.shutdown(cancel_futures=True)
+        return False
+
+    def run_one(self, fn, *args):
+        return fn(*args)                            # in this process: nothing to wait for
+
+    def map(self, fn, scenario, batch, jobs):
+        """Yield (job, result, error message or None) as members finish."""
+        tries = {}
+        pending = {self.ex.submit(fn, scenario, batch, j): j for j in jobs}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                job = pending.pop(f)
+                exc = f.exception()
+                if exc is None:
+                    yield job, f.result(), None
+                elif tries.get(job.index, 0) < RETRIES and not isinstance(exc, (UserError, BrokenProcessPool)):
+                    tries[job.index] = tries.get(job.index, 0) + 1
+                    pending[self.ex.submit(fn, scenario, batch, job)] = job
+                else:
+                    yield job, None, _message(exc)
+
+
+class _DaskPool:
+    """Members as Dask tasks on a scheduler at ``address``, or on a LocalCluster of ``workers``
+    processes that this pool starts and stops. Dask retries a failing task RETRIES times."""
+
+    def __init__(self, address, workers):
+        try:
+            from dask import distributed
+        except ImportError:
+            raise UserError("--scheduler/--workers need Dask: pip install 'rotsins-mj[dask]'") from None
+        self.dd, self.address, self.workers = distributed, address, workers
+        self.cluster = None
+
+    def __enter__(self):
+        dd = self.dd
+        if self.address:
+            try:
+                self.client = dd.Client(self.address, timeout="5s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise UserError(f"--scheduler {self.address}: cannot reach the Dask scheduler "
+                                f"({_message(exc)})") from None
+        else:
+            self.cluster = dd.LocalCluster(n_workers=int(self.workers), threads_per_worker=1, processes=True,
+                                           dashboard_address=None)
+            self.client = dd.Client(self.cluster)
+        return self
+
+    def __exit__(self, *exc):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+        return False
+
+    def run_one(self, fn, *args):
+        f = self.client.submit(fn, *args, retries=RETRIES, pure=False)
+        try:
+            return f.result()
+        except UserError:
+            raise
+        except Exception as exc:                     # noqa: BLE001  a task's failure, whatever it was
+            raise UserError(f"{fn.__name__} failed on the Dask cluster: {_message(exc)}") from None
+
+    def map(self, fn, scenario, batch, jobs):
+        futures = {}
+        for j in jobs:
+            futures[self.client.submit(fn, scenario, batch, j, retries=RETRIES, pure=False)] = j
+        for f in self.dd.as_completed(list(futures)):
+            job = futures[f]
+            if f.status == "finished":
+                yield job, f.result(), None
+            else:
+                yield job, None, "cancelled" if f.cancelled() else _message(f.exception())
+
+
+def _message(exc):
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+# -- summary ----------------------------------------------------------------------------------------
+
+def write_summary(out, members, n):
+    """Statistics over members of each scheme's maximum errors: summary.json, summary.md, summary.png."""
+    schemes = sorted(members[0]["maxima"])
+    stats = {}
+    for s in schemes:
+        stats[s] = {}
+        for m in _METRICS:
+            x = np.array([e["maxima"][s][m] for e in members])
+            stats[s][m] = {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+                           "p95": float(np.percentile(x, 95)), "values": x.tolist()}
+    write_text_atomic(out / "summary.json", json.dumps({"members": len(members), "of": n, "metrics": _METRICS,
+                                                  "schemes": stats}, indent=1) + "\n")
+    lines = [f"# Monte Carlo summary: maximum errors over {len(members)} of {n} members", "",
+             "| scheme | metric | mean | std | 95th percentile |", "| --- | --- | --- | --- | --- |"]
+    for s in schemes:
+        for m, label in _METRICS.items():
+            st = stats[s][m]
+            lines.append(f"| {s} | {label} | {st['mean']:.4g} | {st['std']:.4g} | {st['p95']:.4g} |")
+    write_text_atomic(out / "summary.md", "\n".join(lines) + "\n")
+    _plot(out / "summary.png", stats, schemes)
+
+
+def _plot(path, stats, schemes):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(_METRICS), figsize=(4 * len(_METRICS), 3.6))
+    for ax, (m, label) in zip(axes, _METRICS.items()):
+        for k, s in enumerate(schemes):
+            st = stats[s][m]
+            x = np.full(len(st["values"]), k) + np.linspace(-0.15, 0.15, len(st["values"]))
+            ax.plot(x, st["values"], "o", ms=3, alpha=0.6, label="members" if k == 0 else None)
+            ax.errorbar(k + 0.3, st["mean"], yerr=st["std"], fmt="s", color="k", capsize=3,
+                        label="mean ± std" if k == 0 else None)
+            ax.plot(k + 0.3, st["p95"], "v", color="C3", label="95th percentile" if k == 0 else None)
+        ax.set_xticks(range(len(schemes)), schemes)
+        ax.set_title(label, fontsize=9)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110), keep_suffix=True)
+    plt.close(fig)

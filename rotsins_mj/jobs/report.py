@@ -1,0 +1,178 @@
+"""A run's summary (JSON), report (Markdown) and figures (PNG), in engineering units.
+
+The quantities are the vehicle's errors of evaluation.track.TRACK_COLUMNS; each is reported in the unit
+of the seed's Table 1 and figures (attitude in arcsec, heading in arcmin, velocity in m/s,
+position in metres and the horizontal error in nautical miles), converted here with units.
+"""
+
+import numpy as np
+import tomli_w
+
+from .. import units
+from ..io.atomic import write_atomic
+from ..nav.schemes import SCHEMES
+
+#: (summary key, label, unit, SI -> unit divisor), in TRACK_COLUMNS order.
+FIELDS = (("roll_arcsec", "roll", "arcsec", units.ARCSEC),
+          ("pitch_arcsec", "pitch", "arcsec", units.ARCSEC),
+          ("heading_arcmin", "heading", "arcmin", units.ARCMIN),
+          ("vel_east_mps", "east velocity", "m/s", 1.0),
+          ("vel_north_mps", "north velocity", "m/s", 1.0),
+          ("pos_north_m", "north position", "m", 1.0),
+          ("pos_east_m", "east position", "m", 1.0),
+          ("pos_nmi", "horizontal position", "nmi", units.NMI))
+ENVELOPE_BINS = 1000    # a figure's time axis is about 850 pixels wide (9 in at 110 dpi)
+
+
+def _block(values):
+    return {k: (None if v != v else float(v) / s) for (k, _, _, s), v in zip(FIELDS, values)}
+
+
+def summary(scenario, seed, ideal, tracks, wall_s):
+    """The run's summary.json content; NaN (a result unavailable at the end) becomes null.
+
+    ``max_abs`` and ``final`` are the vehicle's errors: its attitude error holds the mount's
+    deflection, which no scheme sees. ``integrated_frame_max_arcsec`` is the maximum attitude
+    error of the frame the scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)
+    against s Rz(-alpha)), the closure of the navigation proper."""
+    return {"scenario": scenario.name, "hours": scenario.duration / units.HOUR, "seed": seed, "ideal": ideal,
+            "wall_s": wall_s, "speed_x_real_time": scenario.duration / wall_s,
+            "schemes": {name: {"max_abs": _block(t.max_abs), "final": _block(t.final),
+                               "integrated_frame_max_arcsec": dict(zip(("phi_E", "phi_N", "phi_U"),
+                                                                       (t.frame_max / units.ARCSEC).tolist()))}
+                        for name, t in tracks.items()}}
+
+
+def linear_max(linear):
+    """Maximum absolute values of a linear prediction's columns, in FIELDS units."""
+    return _block(np.abs(linear[:, 1:]).max(0))
+
+
+def table(summaries, block="max_abs", labels=None):
+    """A Markdown table of the schemes' errors: rows the FIELDS, columns scheme per summary."""
+    labels = labels or [None] * len(summaries)
+    head, cols = ["error"], []
+    for s, lab in zip(summaries, labels):
+        for name, res in s["schemes"].items():
+            head.append(f"{name}" + (f" ({lab})" if lab else ""))
+            cols.append(res[block])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key, label, unit, _ in FIELDS:
+        cells = ["—" if c[key] is None else f"{c[key]:.4g}" for c in cols]
+        lines.append(f"| {label} ({unit}) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def markdown(scenario, errors, summ, linear, figures):
+    """report.md: the comparison table first, then the linear model, the scenario and the figures."""
+    lin = {name: {"max_abs": linear_max(v)} for name, v in linear.items()}
+    h = summ["hours"]
+    parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}",
+             "", "## Maximum absolute errors of the vehicle (the seed's Table 1)", "",
+             table([summ]), "", "## Final errors", "", table([summ], "final"), "",
+             "## The linear error model's prediction (maximum absolute values)", "",
+             "Constant biases, gyro scale factors, encoder offset and harmonics, initial errors; "
+             "no noise (rotsins_mj.nav.linear).", "", table([{"schemes": lin}]), "",
+             "## Scenario", "", f"{scenario.description}", "",
+             f"Site {scenario.latitude / units.DEG:.4f} deg N, {scenario.longitude / units.DEG:.4f} deg E, "
+             f"{scenario.height:g} m; IMU {scenario.imu_rate} Hz, physics {scenario.physics_rate} Hz; "
+             f"initial errors (E, N, U) {', '.join(f'{e / units.ARCSEC:.1f}' for e in scenario.initial_error)} arcsec; "
+             f"conventional scheme removes the {scenario.conventional_angle} rotation.", "",
+             "## Error parameters (as resolved, terms switched off zeroed)", "", "```toml",
+             tomli_w.dumps(errors).rstrip(), "```", "", "## Figures", ""]
+    parts += [f"![{name}]({name}.png)" for name in figures]
+    parts += ["", f"Wall time {summ['wall_s']:.0f} s, {summ['speed_x_real_time']:.0f} x real time.", ""]
+    return "\n".join(parts)
+
+
+def axes_grid(n, title, width=9):
+    """A figure of n panels stacked on one time axis (matplotlib without a display)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(n, 1, figsize=(width, 2.4 * n + 0.6), sharex=True, squeeze=False)
+    fig.suptitle(title)
+    return fig, axes[:, 0]
+
+
+def envelope(x, y, bins=ENVELOPE_BINS):
+    """The rows of a curve (x, y) that its line plot ``bins`` pixels wide shows: of each of
+    ``bins`` runs of consecutive rows, the first, the lowest, the highest and the last, in order
+    (the rows past the last whole run kept as they are); the curve itself if it has fewer than
+    four rows a run. A 24 h series of 86 400 rows draws as 4000, the same picture in a fifth of
+    the time."""
+    m = len(y) // bins
+    if m < 4:
+        return x, y
+    cut = m * bins
+    runs = y[:cut].reshape(bins, m)
+    picks = np.column_stack([np.zeros(bins, int), runs.argmin(1), runs.argmax(1), np.full(bins, m - 1)])
+    idx = np.concatenate([(np.sort(picks, axis=1) + m * np.arange(bins)[:, None]).ravel(), np.arange(cut, len(y))])
+    return x[idx], y[idx]
+
+
+def error_figure(path, title, series, linear, columns):
+    """Errors against time in hours, one panel per column (index into FIELDS), every curve
+    solid and its linear prediction dashed; ``series`` and ``linear`` (or None) map a curve's
+    name (a scheme's gets its colour) to (M, 9) rows."""
+    fig, axes = axes_grid(len(columns), title)
+    for ax, j in zip(axes, columns):
+        _, label, unit, scale = FIELDS[j]
+        for k, (name, s) in enumerate(series.items()):
+            style = {"color": SCHEMES[name].colour if name in SCHEMES else f"C{k}"}
+            ax.plot(*envelope(s[:, 0] / units.HOUR, s[:, 1 + j] / scale), lw=0.8, label=name, **style)
+            if linear and name in linear:
+                li = linear[name]
+                ax.plot(*envelope(li[:, 0] / units.HOUR, li[:, 1 + j] / scale), "--", lw=1.0,
+                        label=f"{name}, linear model", **style)
+        ax.set_ylabel(f"{label} error ({unit})")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("time (h)")
+    return save(fig, path)
+
+
+def save(fig, path):
+    """Write a figure as PNG and close it; return each panel's (x label, y label, legend entries).
+    A panel without a y label in 'name (unit)' form or without a legend is an error: every
+    figure a person reads carries its units and names its curves."""
+    import matplotlib.pyplot as plt
+    panels = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        panels.append((ax.get_xlabel(), ax.get_ylabel(), [t.get_text() for t in legend.get_texts()] if legend else []))
+        if not ("(" in panels[-1][1] and panels[-1][1].endswith(")")) or not panels[-1][2]:
+            raise ValueError(f"{path}: a panel lacks a y label with units or a legend: {panels[-1]}")
+    if not fig.axes[-1].get_xlabel().endswith(")"):
+        raise ValueError(f"{path}: the x axis has no label with units")
+    fig.tight_layout()
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110), keep_suffix=True)
+    plt.close(fig)
+    return panels
+
+
+def motion_figure(path, motion):
+    """The truth's swing angles and the turntable angle over the motion window."""
+    fig, axes = axes_grid(2, "Truth motion")
+    t = motion[:, 0]
+    hd = np.angle(np.exp(1j * (motion[:, 3] - motion[0, 3])))
+    for y, lab in ((motion[:, 1], "roll"), (motion[:, 2], "pitch"), (hd, "heading change")):
+        axes[0].plot(t, y / units.DEG, lw=0.8, label=lab)
+    axes[0].set_ylabel("swing table (deg)")
+    axes[1].plot(t, np.unwrap(motion[:, 4]) / units.DEG, color="tab:green", lw=1.0, label="turntable angle")
+    axes[1].set_ylabel("turntable angle (deg)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    return save(fig, path)
+
+
+def figures(out, scenario, series, linear, motion):
+    """Write the run's PNG figures into ``out``; return {name (without .png): its panels (see
+    save)}, in report order."""
+    title = f"{scenario.name}: vehicle"
+    return {"attitude": error_figure(out / "attitude.png", f"{title} attitude errors", series, linear, (1, 0, 2)),
+            "velocity": error_figure(out / "velocity.png", f"{title} velocity errors", series, linear, (3, 4)),
+            "position": error_figure(out / "position.png", f"{title} position errors", series, linear, (5, 6, 7)),
+            "motion": motion_figure(out / "motion.png", motion)}

@@ -1,0 +1,119 @@
+"""Declarative schemas for TOML tables: strict validation with one-line errors.
+
+An unknown key, a wrong type or an out-of-range value raises
+:class:`~rotsins_mj.refusal.UserError` naming the file, the key and what is allowed.
+"""
+
+import math
+from dataclasses import dataclass
+
+from .refusal import UserError
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scalar key: its type, default, allowed range (lo, hi; open or closed) or choices."""
+
+    kind: type
+    default: object = REQUIRED
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple = ()
+    doc: str = ""
+
+    def allowed(self):
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}]"
+
+
+@dataclass(frozen=True)
+class ListOf:
+    """A key holding a list of scalars (``item``) or of tables (``table``), length in [min_len, max_len]."""
+
+    item: Key | None = None
+    table: dict | None = None
+    default: object = REQUIRED
+    min_len: int = 0
+    max_len: int = 64
+
+
+@dataclass(frozen=True)
+class Axes:
+    """A per-axis value: one number for all three axes, or a list of three, each in [lo, hi]."""
+
+    default: object = 0.0
+    lo: float | None = None
+    hi: float | None = None
+    doc: str = ""
+
+
+def fail(src, key, msg):
+    raise UserError(f"{src}: key '{key}' {msg}")
+
+
+def _check_scalar(src, key, spec, value):
+    if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if spec.kind is int and isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if not isinstance(value, spec.kind) or isinstance(value, bool) != (spec.kind is bool):
+        fail(src, key, f"must be {spec.kind.__name__}, got {value!r}")
+    if spec.choices and value not in spec.choices:
+        fail(src, key, f"= {value!r} is not allowed: {spec.allowed()}")
+    if spec.kind in (int, float):
+        if isinstance(value, float) and not math.isfinite(value):
+            fail(src, key, f"= {value!r} is not finite: allowed {spec.allowed()}")
+        below = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
+        above = spec.hi is not None and value > spec.hi
+        if below or above:
+            fail(src, key, f"= {value!r} is out of range: allowed {spec.allowed()}")
+    return value
+
+
+def validate(src, schema, table, prefix=""):
+    if not isinstance(table, dict):
+        fail(src, prefix.rstrip("."), f"must be a table, got {table!r}")
+    out = {}
+    for key in table:
+        if key not in schema:
+            allowed = ", ".join(prefix + k for k in schema)
+            raise UserError(f"{src}: unknown key '{prefix}{key}' (allowed here: {allowed})")
+    for key, spec in schema.items():
+        name = prefix + key
+        present = key in table
+        if isinstance(spec, dict):
+            out[key] = validate(src, spec, table.get(key, {}), name + ".")
+            continue
+        if not present:
+            if spec.default is REQUIRED:
+                fail(src, name, "is required")
+            if isinstance(spec, Axes):
+                out[key] = [float(spec.default)] * 3
+            else:
+                out[key] = list(spec.default) if isinstance(spec, ListOf) else spec.default
+            continue
+        value = table[key]
+        if isinstance(spec, Axes):
+            item = Key(float, lo=spec.lo, hi=spec.hi)
+            vals = value if isinstance(value, list) else [value] * 3
+            if len(vals) != 3:
+                fail(src, name, f"must be a number or a list of 3 numbers (x, y, z), got {value!r}")
+            out[key] = [_check_scalar(src, f"{name}[{i}]", item, v) for i, v in enumerate(vals)]
+        elif isinstance(spec, ListOf):
+            if not isinstance(value, list) or not spec.min_len <= len(value) <= spec.max_len:
+                fail(src, name, f"must be a list of {spec.min_len} to {spec.max_len} items, got {value!r}")
+            if spec.table is not None:
+                out[key] = [validate(src, spec.table, v, f"{name}[{i}].") for i, v in enumerate(value)]
+            else:
+                out[key] = [_check_scalar(src, f"{name}[{i}]", spec.item, v) for i, v in enumerate(value)]
+        else:
+            out[key] = _check_scalar(src, name, spec, value)
+    return out
+
+

@@ -1,0 +1,110 @@
+"""What a navigation scheme is, and the registry the rest of the package iterates.
+
+A scheme is a class, one module of :mod:`rotsins_mj.nav.schemes` each, decorated with
+:func:`register`. It declares
+
+- ``name`` (the key of its outputs everywhere: summary, dataset, viewer), ``description`` (one
+  sentence for the report), ``colour`` (its curves and its ghost in the viewer), ``order`` (its
+  column among the others);
+- ``outputs``: the SchemeOutput fields it fills (the dataset's /nav/<name>/ arrays);
+- the frame it integrates, through ``integrated_frame(out, truth)``: its own attitude of that
+  frame and the frame's truth, the navigation proper without what lies between that frame and
+  the vehicle (the mount's deflection);
+- how it is started: ``start(i0, q_ns, vel_enu, lla, encoder)`` takes the IMU's estimated state
+  at epoch i0 from an initialiser (:mod:`rotsins_mj.nav.initial`) and the encoder's angle there,
+  and sets up the scheme in the frame it integrates;
+- ``step(imu, encoder, height, vel_up)``: measured Increments over intervals, the encoder angles
+  (rad) at their end epochs, and the vertical channel's height (m) and vertical velocity (m/s)
+  there; returns a SchemeOutput of those epochs;
+- ``removed_rotation(scenario)``: which turntable rotation the scheme takes out of the gyro data,
+  "encoder", "commanded" or None (the linear model's drivers depend on it).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..refusal import UserError
+
+#: The fields a SchemeOutput can carry, with their trailing shape and units (dataset /nav arrays).
+FIELDS = {"q_nb": ((4,), "1 (w, x, y, z)"), "vel_enu": ((3,), "m/s"), "lla": ((3,), "rad, rad, m"),
+          "q_ns": ((4,), "1 (w, x, y, z)")}
+
+
+@dataclass
+class SchemeOutput:
+    """A scheme's results at epochs i0 .. i0 + n - 1.
+
+    q_nb : (n, 4) vehicle attitude, NaN where unavailable.
+    q_ns : (n, 4) IMU attitude (for a scheme that integrates the IMU frame), or None.
+    vel_enu : (n, 3) m/s; lla : (n, 3) rad, rad, m (NaN where the scheme cannot navigate).
+    """
+
+    i0: int
+    q_nb: np.ndarray
+    q_ns: np.ndarray | None
+    vel_enu: np.ndarray
+    lla: np.ndarray
+
+    def __len__(self):
+        return len(self.q_nb)
+
+    def join(self, later):
+        """This output followed by ``later``'s epochs."""
+        cat = lambda a, b: None if a is None else np.concatenate([a, b])
+        return SchemeOutput(self.i0, cat(self.q_nb, later.q_nb), cat(self.q_ns, later.q_ns),
+                            cat(self.vel_enu, later.vel_enu), cat(self.lla, later.lla))
+
+
+class Scheme:
+    """The base of every scheme (see the module docstring for what a scheme declares)."""
+
+    name = ""
+    description = ""
+    colour = "#000000"
+    order = 0
+    outputs = ("q_nb", "vel_enu", "lla")
+
+    def __init__(self, scenario):
+        self.sc = scenario
+
+    @staticmethod
+    def integrated_frame(out, truth):
+        raise NotImplementedError
+
+    @staticmethod
+    def removed_rotation(scenario):
+        return None
+
+    def start(self, i0, q_ns, vel_enu, lla, encoder):
+        raise NotImplementedError
+
+    def step(self, imu, encoder, height, vel_up):
+        raise NotImplementedError
+
+
+_REGISTRY = {}
+
+
+def register(cls):
+    """Class decorator: add a Scheme subclass to the registry under its ``name``."""
+    if not cls.name or cls.name in _REGISTRY:
+        raise ValueError(f"scheme {cls.__name__}: its name {cls.name!r} is empty or taken")
+    if set(cls.outputs) - set(FIELDS):
+        raise ValueError(f"scheme {cls.name}: unknown outputs {sorted(set(cls.outputs) - set(FIELDS))}")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def registered():
+    """{name: Scheme class} of every registered scheme, in column order."""
+    return dict(sorted(_REGISTRY.items(), key=lambda kv: (kv[1].order, kv[0])))
+
+
+def check_names(names, what="--scheme"):
+    """The names, each checked to be a registered scheme; an unknown one is a one-line UserError."""
+    known = registered()
+    for n in names:
+        if n not in known:
+            raise UserError(f"{what} {n}: not a navigation scheme (allowed: {', '.join(known)})")
+    return tuple(names)

@@ -1,0 +1,129 @@
+"""The seed's conventional scheme (its Fig. 1): increments resolved in the vehicle frame, then
+strapdown in the vehicle frame.
+
+The increments are resolved in the vehicle frame with the measured angle and the turntable's own
+rotation is removed with the encoder's angle increment, then the classical strapdown in the
+b-frame gives the vehicle attitude, velocity and position. Resolving an increment x (dtheta or
+dvel) is int Rz(a(t)) x'(t) dt; expanded about the interval's mean angle a_mid = (a_i + a_{i+1}) / 2
+with the rate x' and the angle a varying linearly and quadratically,
+    x_b = Rz(a_mid) [x_k + K (da (x_k - x_{k-1}) - dda x_k) / 12 + K^2 da^2 x_k / 24],
+    dtheta_b -= da e_z,   K = [e_z x],  da = a_{i+1} - a_i,  dda = a_{i+1} - 2 a_i + a_{i-1},
+which is exact to third order (rotating by a_mid alone leaves a second-order error that the
+swing and the turntable's motion rectify into a drift of about 0.02 arcsec per 6 min).
+``conventional_angle = "commanded"`` removes the commanded turntable rotation (the profile's
+angle increments) instead of the encoder's, while the data are still resolved with the encoder
+angle (a switch, off by default). The scheme cannot go on without an angle: from the first epoch
+without a reading its outputs are NaN (flagged invalid), and ``failed_at`` says when.
+
+With the encoder for both (the default), resolving with a wrong angle and removing that same
+angle's rotation is exact navigation of the frame s Rz(-a_m): an encoder error that depends on
+time only (offset, harmonics, latency) offsets the vehicle attitude and nothing else. Only an
+inconsistency between the two angles (the commanded variant against the true rotation, a
+sampling too slow for the rotation) reaches velocity and position; nav/linear.py models it.
+
+Started in the frame it integrates: the IMU's estimated attitude turned by the measured angle,
+C_ns Rz(a_m)^T. What the encoder cannot see while moving (the mount flexing) the scheme takes for
+vehicle motion.
+
+Lever arm: like every scheme it navigates the IMU sensor site (where the accelerometers measure),
+and the truth velocity and position are the site's. The site circles the turntable axis at
+5.4 cm; the scheme does not remove that circle (it is real motion of the point navigated).
+"""
+
+import numba
+import numpy as np
+
+from ...rotations import ANGLE_SUM_RUN, quat_about_z, quat_mul, sincos_next
+from ..scheme import Scheme, SchemeOutput, register
+from ..strapdown import NavState, Strapdown
+
+
+@numba.njit(cache=True, inline="always")
+def _expand(xx, xy, px, py, da, dda):
+    """The x, y components of the third-order expansion (module docstring) before the turn."""
+    return (xx + (da * -(xy - py) - dda * -xy) * (1.0 / 12.0) + da * da * -xx * (1.0 / 24.0),
+            xy + (da * (xx - px) - dda * xx) * (1.0 / 12.0) + da * da * -xy * (1.0 / 24.0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a, removed, th, dv):
+    """Increments dtheta, dvel (n, 3) in s resolved in the vehicle frame into th, dv, by the
+    third-order expansion of the module docstring over the turntable angles a (n + 2,: the epoch
+    before the first interval's start, then its ends), with the rotation of the angles
+    ``removed`` (n + 1,: the intervals' ends) taken out of dtheta_z; the *_prev are the
+    increments before the first row. Stops at the first interval whose end angle is not finite
+    and returns the number of intervals resolved."""
+    tpx, tpy, vpx, vpy = dtheta_prev[0], dtheta_prev[1], dvel_prev[0], dvel_prev[1]
+    s, c, mid = 0.0, 1.0, np.nan
+    for k in range(dtheta.shape[0]):
+        if not np.isfinite(a[k + 2]):
+            return k
+        da, dda = a[k + 2] - a[k + 1], a[k + 2] - 2.0 * a[k + 1] + a[k]
+        s, c = sincos_next(0.5 * (a[k + 1] + a[k + 2]), mid, s, c, k % ANGLE_SUM_RUN == 0)
+        mid = 0.5 * (a[k + 1] + a[k + 2])
+        tx, ty = _expand(dtheta[k, 0], dtheta[k, 1], tpx, tpy, da, dda)
+        vx, vy = _expand(dvel[k, 0], dvel[k, 1], vpx, vpy, da, dda)
+        th[k, 0], th[k, 1], th[k, 2] = c * tx - s * ty, s * tx + c * ty, dtheta[k, 2] - (removed[k + 1] - removed[k])
+        dv[k, 0], dv[k, 1], dv[k, 2] = c * vx - s * vy, s * vx + c * vy, dvel[k, 2]
+        tpx, tpy, vpx, vpy = dtheta[k, 0], dtheta[k, 1], dvel[k, 0], dvel[k, 1]
+    return dtheta.shape[0]
+
+
+@register
+class Conventional(Scheme):
+    name = "conventional"
+    description = ("increments resolved in the vehicle frame with the measured turntable angle and the "
+                   "turntable's rotation removed, then strapdown in the vehicle frame")
+    colour = "#ff7f0e"
+    order = 1
+
+    def __init__(self, scenario):
+        super().__init__(scenario)
+        self.failed_at = None
+
+    @staticmethod
+    def integrated_frame(out, truth):
+        """The IMU turned back by the measured angle, s Rz(-alpha_m), against s Rz(-alpha)."""
+        return out.q_nb, quat_mul(truth.q_ns, quat_about_z(-truth.turntable_angle))
+
+    @staticmethod
+    def removed_rotation(scenario):
+        return scenario.conventional_angle
+
+    def _removed(self, i0, encoder):
+        """The angles whose increments are removed as the turntable's rotation."""
+        if self.sc.conventional_angle == "commanded":
+            return self.sc.turntable(np.arange(i0, i0 + len(encoder)) / self.sc.imu_rate)[0]
+        return encoder
+
+    def start(self, i0, q_ns, vel_enu, lla, encoder):
+        a0 = np.atleast_1d(encoder)
+        state = NavState.start(quat_mul(q_ns[None], quat_about_z(-a0))[0], vel_enu, lla)
+        self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
+        self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: at rest before t = 0
+        self.removed = self._removed(i0, a0)[0]
+        self.prev = (np.zeros(3), np.zeros(3))             # previous dtheta_s, dvel_s
+        return SchemeOutput(i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
+
+    def step(self, imu, encoder, height, vel_up):
+        n = len(imu)
+        a = np.concatenate([self.alpha, encoder])           # a_{i0-1} .. a_{i0+n}
+        removed = a[1:] if self.sc.conventional_angle != "commanded" else \
+            np.concatenate([[self.removed], self._removed(imu.i0 + 1, encoder)])
+        th, dv = np.empty((n, 3)), np.empty((n, 3))
+        ok = 0 if self.failed_at is not None else \
+            _to_vehicle(imu.dtheta, imu.dvel, self.prev[0], self.prev[1], a, removed, th, dv)
+        if ok < n and self.failed_at is None:
+            self.failed_at = imu.i0 + 1 + ok
+        if ok:
+            r = self.sd.step(th[:ok], dv[:ok], height[:ok], vel_up[:ok])
+            self.alpha = a[ok:ok + 2]
+            self.removed = removed[ok]
+            self.prev = (imu.dtheta[ok - 1], imu.dvel[ok - 1])
+            if ok == n:
+                return SchemeOutput(r.i0, r.q, None, r.vel_enu, r.lla)
+        out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
+        if ok:
+            out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
+        self.sd.i += n - ok                                     # the epochs go on, unnavigated
+        return out

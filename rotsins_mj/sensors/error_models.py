@@ -1,0 +1,265 @@
+"""Measurement errors: ideal stream -> measured stream, with every realized error term recorded.
+
+Gyro and accelerometer triads (s-frame, increments x over one IMU interval T):
+
+    y = M x + k_asym |x| + b T + w,   then quantized with the residual carried
+    M = I + diag(k) + N        k scale factor, N the off-diagonal non-orthogonality/misalignment
+    b = b_fixed + b_GM(t) + b_RW(t)   b_fixed = constant + turn-on (drawn once per run)
+    w = white increment noise, std N_w sqrt(T) (angle / velocity random walk)
+
+Encoder (rotor angle at each IMU epoch): measured = true(t - latency) + offset
++ sum_k A_k sin(k alpha + phi_k) + white noise, quantized to 2 pi / 2^bits.
+
+Errors that enter the physics (turntable rate instability, axis wobble) are in
+:mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.sensors.noise`), so a
+term switched off leaves the others' realizations unchanged. The scenario's ``[errors]`` tables
+are in engineering units; conversion is here, with :mod:`rotsins_mj.units`, once.
+"""
+
+import copy
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .. import units
+from ..chunks import Increments, MeasuredChunk
+from .noise import GaussMarkov, RandomWalk, Stream
+from ..keys import Axes, Key, ListOf
+
+_MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6)
+_TAU = Key(float, 3600.0, lo=0.0, lo_open=True, hi=1e7, doc="bias instability correlation time, s")
+
+GYRO = {
+    "bias_dph": Axes(0.0, -100.0, 100.0, "constant drift, deg/h"),
+    "turnon_dph": Key(float, 0.0, lo=0.0, hi=100.0, doc="1-sigma turn-on drift drawn per run, deg/h"),
+    "instability_dph": Key(float, 0.0, lo=0.0, hi=100.0, doc="1-sigma Gauss-Markov bias instability, deg/h"),
+    "instability_tau_s": _TAU,
+    "rrw_dph_per_sqrth": Key(float, 0.0, lo=0.0, hi=100.0, doc="rate random walk, deg/h/sqrt(h)"),
+    "arw_dpsh": Key(float, 0.0, lo=0.0, hi=10.0, doc="angle random walk, deg/sqrt(h)"),
+    "scale_ppm": Axes(0.0, -1e5, 1e5, "scale-factor error, ppm"),
+    "scale_asym_ppm": Axes(0.0, -1e5, 1e5, "asymmetric scale-factor error, ppm"),
+    "misalignment_arcsec": _MISALIGN,
+    "quantum_arcsec": Key(float, 0.0, lo=0.0, hi=100.0, doc="angle per output pulse (RLG 0.466), 0 = none"),
+}
+ACCEL = {
+    "bias_ug": Axes(0.0, -1e5, 1e5, "constant bias, micro-g"),
+    "turnon_ug": Key(float, 0.0, lo=0.0, hi=1e5, doc="1-sigma turn-on bias drawn per run, micro-g"),
+    "instability_ug": Key(float, 0.0, lo=0.0, hi=1e5, doc="1-sigma Gauss-Markov bias instability, micro-g"),
+    "instability_tau_s": _TAU,
+    "random_walk_ug_per_sqrth": Key(float, 0.0, lo=0.0, hi=1e5, doc="acceleration random walk, micro-g/sqrt(h)"),
+    "vrw_ug_per_sqrthz": Key(float, 0.0, lo=0.0, hi=1e5, doc="velocity random walk, micro-g/sqrt(Hz)"),
+    "scale_ppm": Axes(0.0, -1e5, 1e5, "scale-factor error, ppm"),
+    "scale_asym_ppm": Axes(0.0, -1e5, 1e5, "asymmetric scale-factor error, ppm"),
+    "misalignment_arcsec": _MISALIGN,
+    "quantum_mmps": Key(float, 0.0, lo=0.0, hi=100.0, doc="velocity per output pulse, mm/s, 0 = none"),
+}
+ENCODER = {
+    "offset_arcsec": Key(float, 0.0, lo=-3600.0, hi=3600.0, doc="constant offset, arcsec"),
+    "harmonics": ListOf(table={"order": Key(int, lo=1, hi=64), "amplitude_arcsec": Key(float, lo=0.0, hi=3600.0),
+                               "phase_deg": Key(float, 0.0, lo=-360.0, hi=360.0)}, default=[], max_len=8),
+    "noise_arcsec": Key(float, 0.0, lo=0.0, hi=3600.0, doc="white noise 1-sigma, arcsec"),
+    "bits": Key(int, 0, lo=0, hi=32, doc="resolution in bits per revolution, 0 = none"),
+    "latency_ms": Key(float, 0.0, lo=0.0, hi=100.0, doc="latency of the reading against the IMU epoch, ms"),
+    "fail_after_s": Key(float, -1.0, lo=-1.0, hi=1e7, doc="the encoder gives no reading after this time, s; -1 = never"),
+}
+TURNTABLE = {
+    "rate_instability_dps": Key(float, 0.0, lo=0.0, hi=1.0, doc="1-sigma rate instability while rotating, deg/s"),
+    "rate_instability_tau_s": Key(float, 10.0, lo=0.0, lo_open=True, hi=1e5, doc="its correlation time, s"),
+    "hold_tau_s": Key(float, 100.0, lo=0.0, lo_open=True, hi=1e6, doc="position-loop time constant that bounds the angle wander, s"),
+    "wobble_arcsec": Key(float, 0.0, lo=0.0, hi=3600.0, doc="axis wobble: tilt of the IMU on the rotor, arcsec"),
+    "wobble_phase_deg": Key(float, 0.0, lo=-360.0, hi=360.0, doc="direction of that tilt in the rotor frame, deg"),
+}
+
+#: Term names that ``errors.off`` (and ``--off``) switch off, and the keys each one zeroes.
+TERMS = {
+    **{f"gyro.{t}": ("gyro", keys) for t, keys in {
+        "bias": ["bias_dph"], "turnon": ["turnon_dph"], "instability": ["instability_dph"],
+        "rrw": ["rrw_dph_per_sqrth"], "arw": ["arw_dpsh"], "scale": ["scale_ppm"],
+        "scale_asym": ["scale_asym_ppm"], "misalignment": ["misalignment_arcsec"],
+        "quantization": ["quantum_arcsec"]}.items()},
+    **{f"accel.{t}": ("accel", keys) for t, keys in {
+        "bias": ["bias_ug"], "turnon": ["turnon_ug"], "instability": ["instability_ug"],
+        "random_walk": ["random_walk_ug_per_sqrth"], "vrw": ["vrw_ug_per_sqrthz"], "scale": ["scale_ppm"],
+        "scale_asym": ["scale_asym_ppm"], "misalignment": ["misalignment_arcsec"],
+        "quantization": ["quantum_mmps"]}.items()},
+    **{f"encoder.{t}": ("encoder", keys) for t, keys in {
+        "offset": ["offset_arcsec"], "harmonics": ["harmonics"], "noise": ["noise_arcsec"],
+        "quantization": ["bits"], "latency": ["latency_ms"]}.items()},
+    "turntable.rate_instability": ("turntable", ["rate_instability_dps"]),
+    "turntable.wobble": ("turntable", ["wobble_arcsec"]),
+}
+
+SCHEMA = {"gyro": GYRO, "accel": ACCEL, "encoder": ENCODER, "turntable": TURNTABLE,
+          "off": ListOf(item=Key(str, choices=tuple(TERMS)), default=[], max_len=len(TERMS))}
+
+
+def switched_off(resolved, off):
+    """A copy of a resolved ``[errors]`` table with the named terms (or all, off="all") zeroed."""
+    r = copy.deepcopy(resolved)
+    names = TERMS if off == "all" else list(off) + list(r.get("off", []))
+    for name in names:
+        group, keys = TERMS[name]
+        for k in keys:
+            v = r[group][k]
+            r[group][k] = [] if k == "harmonics" else ([0.0] * len(v) if isinstance(v, list) else type(v)(0))
+    return r
+
+
+def _matrix(scale, misalignment):
+    """I + diag(scale) + off-diagonals [xy, xz, yx, yz, zx, zy] (element M[i, j] couples input j into axis i)."""
+    M = np.eye(3) + np.diag(scale)
+    for (i, j), v in zip(((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)), misalignment):
+        M[i, j] = v
+    return M
+
+
+@dataclass(frozen=True)
+class TriadSpec:
+    """One sensor triad's error parameters in SI (rate units: rad/s for gyros, m/s^2 for accelerometers)."""
+
+    bias: np.ndarray            # constant, (3,)
+    turnon: float               # 1-sigma per run
+    instability: float          # Gauss-Markov 1-sigma
+    instability_tau: float      # s
+    random_walk: float          # per sqrt(s)
+    white: float                # increment noise density: rad/sqrt(s) or m/s/sqrt(s)
+    matrix: np.ndarray          # (3, 3)
+    scale_asym: np.ndarray      # (3,)
+    quantum: float              # rad or m/s per pulse, 0 = none
+
+    @classmethod
+    def gyro(cls, g):
+        return cls(np.array(g["bias_dph"]) * units.DEG_PER_H, g["turnon_dph"] * units.DEG_PER_H,
+                   g["instability_dph"] * units.DEG_PER_H, g["instability_tau_s"],
+                   g["rrw_dph_per_sqrth"] * units.DEG_PER_H_PER_SQRT_H, g["arw_dpsh"] * units.DEG_PER_SQRT_H,
+                   _matrix(np.array(g["scale_ppm"]) * units.PPM, np.array(g["misalignment_arcsec"]) * units.ARCSEC),
+                   np.array(g["scale_asym_ppm"]) * units.PPM, g["quantum_arcsec"] * units.ARCSEC)
+
+    @classmethod
+    def accel(cls, a):
+        return cls(np.array(a["bias_ug"]) * units.MICRO_G, a["turnon_ug"] * units.MICRO_G,
+                   a["instability_ug"] * units.MICRO_G, a["instability_tau_s"],
+                   a["random_walk_ug_per_sqrth"] * units.MICRO_G_PER_SQRT_H,
+                   a["vrw_ug_per_sqrthz"] * units.MICRO_G_PER_SQRT_HZ,
+                   _matrix(np.array(a["scale_ppm"]) * units.PPM, np.array(a["misalignment_arcsec"]) * units.ARCSEC),
+                   np.array(a["scale_asym_ppm"]) * units.PPM, a["quantum_mmps"] * units.MM_PER_S)
+
+
+class Triad:
+    """A streaming error model of one triad; ``apply`` takes consecutive chunks of ideal increments."""
+
+    def __init__(self, spec, name, seed, period):
+        self.spec, self.T = spec, period
+        self.bias_fixed = spec.bias + spec.turnon * Stream(seed, f"{name}.turnon").normal(0, 1)[0]
+        self.gm = GaussMarkov(Stream(seed, f"{name}.instability"), spec.instability, spec.instability_tau, period)
+        self.rw = RandomWalk(Stream(seed, f"{name}.random_walk"), spec.random_walk, period)
+        self.white = Stream(seed, f"{name}.white")
+        self.residual = np.zeros(3)
+
+    def apply(self, i0, x):
+        """Measured increments for ideal ones x (n, 3) over intervals i0 ..; and the realized terms:
+        bias (n, 3) rate, white (n, 3) increment noise, quantization (n, 3) output minus unquantized."""
+        s, n = self.spec, len(x)
+        bias = self.bias_fixed + self.gm.next(i0, n) + self.rw.next(i0, n)
+        white = s.white * np.sqrt(self.T) * self.white.normal(i0, n) if s.white else np.zeros((n, 3))
+        y, q = np.empty((n, 3)), np.empty((n, 3))
+        _sense(np.ascontiguousarray(x, float), s.matrix, s.scale_asym, bias, self.T, white, s.quantum, self.residual, y, q)
+        return y, {"bias": bias, "white": white, "quantization": q}
+
+
+@numba.njit(cache=True, nogil=True)
+def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
+    """One triad's output for ideal increments x (n, 3): M x + asym |x| + bias T + white per row;
+    with a quantum, whole pulses of it, the running sum's residual (3,) carried from call to call
+    (updated in place); q gets the output minus the unquantized value."""
+    total = np.zeros(3)                          # the running sum of this call's unquantized output
+    pulses = np.zeros(3)
+    for k in range(x.shape[0]):
+        for i in range(3):
+            v = (M[i, 0] * x[k, 0] + M[i, 1] * x[k, 1] + M[i, 2] * x[k, 2]) + asym[i] * abs(x[k, i]) \
+                + bias[k, i] * T + white[k, i]
+            if quantum > 0:
+                total[i] += v
+                p = np.rint((residual[i] + total[i]) / quantum)
+                y[k, i] = (p - pulses[i]) * quantum
+                pulses[i] = p
+                q[k, i] = y[k, i] - v
+            else:
+                y[k, i], q[k, i] = v, 0.0
+    if quantum > 0:
+        for i in range(3):
+            residual[i] = residual[i] + total[i] - pulses[i] * quantum
+
+
+class Encoder:
+    """Streaming encoder model: the rotor angle as read at each IMU epoch."""
+
+    def __init__(self, e, seed, period):
+        self.offset = e["offset_arcsec"] * units.ARCSEC
+        self.harmonics = [(h["order"], h["amplitude_arcsec"] * units.ARCSEC, h["phase_deg"] * units.DEG)
+                          for h in e["harmonics"]]
+        self.noise = e["noise_arcsec"] * units.ARCSEC
+        self.quantum = 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0
+        self.lag = e["latency_ms"] * 1e-3 / period         # in IMU periods
+        self.stream = Stream(seed, "encoder.noise", dim=1)
+        self.fail_epoch = None if e["fail_after_s"] < 0 else int(np.ceil(e["fail_after_s"] / period))
+        self.history = None                               # angles of the last epochs, for the latency
+
+    def read(self, i0, angle):
+        """Measured angle (rad) at epochs i0 .. for true angles ``angle`` (n,) at those epochs;
+        NaN where the encoder has failed."""
+        n = len(angle)
+        keep = int(np.ceil(self.lag)) + 4
+        if self.history is None:                           # before t = 0 the rotor is at rest
+            self.history = np.full(keep, angle[0])
+        a = np.concatenate([self.history, angle])
+        self.history = a[-keep:]
+        if self.lag > 0:
+            # imported here, not at the top: 0.5 s of start-up for a term most runs leave off
+            from scipy.interpolate import CubicSpline
+            x = np.arange(len(a), dtype=float)
+            lagged = CubicSpline(x, a)(x[keep:] - self.lag)
+        else:
+            lagged = angle
+        m = lagged + self.offset
+        if self.noise:                                     # switched off: nothing to draw
+            m = m + self.noise * self.stream.normal(i0, n)[:, 0]
+        for k, amp, ph in self.harmonics:
+            m = m + amp * np.sin(k * lagged + ph)
+        if self.quantum:
+            m = np.round(m / self.quantum) * self.quantum
+        if self.fail_epoch is not None:
+            m[np.arange(i0, i0 + n) >= self.fail_epoch] = np.nan
+        return m
+
+
+class SensorErrors:
+    """All measurement errors of a run: gyro and accelerometer triads and the encoder.
+
+    ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`).
+    """
+
+    def __init__(self, resolved, seed, period):
+        self.gyro = Triad(TriadSpec.gyro(resolved["gyro"]), "gyro", seed, period)
+        self.accel = Triad(TriadSpec.accel(resolved["accel"]), "accel", seed, period)
+        self.encoder = Encoder(resolved["encoder"], seed, period)
+
+    def per_run(self):
+        """The errors fixed for the whole run, for the dataset: name -> array (SI)."""
+        out = {}
+        for name, t in (("gyro", self.gyro), ("accel", self.accel)):
+            out[f"{name}/matrix"] = t.spec.matrix
+            out[f"{name}/scale_asym"] = t.spec.scale_asym
+            out[f"{name}/bias_fixed"] = t.bias_fixed
+        return out
+
+    def measure(self, chunk):
+        """One IdealChunk -> its MeasuredChunk, the realized terms recorded."""
+        dtheta, gyro = self.gyro.apply(chunk.imu.i0, chunk.imu.dtheta)
+        dvel, accel = self.accel.apply(chunk.imu.i0, chunk.imu.dvel)
+        encoder = self.encoder.read(chunk.truth.i0, chunk.truth.turntable_angle)
+        realized = {f"gyro/{k}": v for k, v in gyro.items()}
+        realized.update({f"accel/{k}": v for k, v in accel.items()})
+        realized["encoder/error"] = encoder - chunk.truth.turntable_angle
+        return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)

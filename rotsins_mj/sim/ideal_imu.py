@@ -1,0 +1,209 @@
+"""Truth and ideal IMU increments from the MuJoCo knots, on the rotating Earth.
+
+The true motion is defined as the C2 cubic spline through MuJoCo's joint positions at every
+physics knot (MuJoCo's own motion between knots is piecewise-constant-velocity, which no IMU
+could see; the spline differs from it by the integrator's O(dt^2) error only). The sensor site's
+pose, velocity and acceleration along it come from :mod:`kinematics`; the truth attitude and
+position at the knots are exactly MuJoCo's poses (their geodetic position to second order about
+the origin, earth.LocalTangent.lla_quadratic: the rounding of the exact conversion within 10 m).
+
+Ideal increments over each IMU interval, in the s-frame (the site frame), as an integrating RLG
+IMU outputs them:
+    dtheta = int w_is^s dt,   w_is^s = C_sw (w_ie^w) + w_ws^s
+    dvel   = int f^s dt,      f^s    = C_sw (a_w + 2 w_ie^w x v_w - g_w(p_w))
+with w the Earth-fixed world (ENU at the scenario's origin), w_ie^w the Earth rate in it, a_w and
+v_w the site's acceleration and velocity relative to the Earth, and g_w WGS-84 normal gravity at
+the site's position, the same model the navigation uses, taken to first order about the origin
+(earth.LocalTangent.gravity_linear: off by 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within
+MAX_EXCURSION of it).
+
+Quadrature: the midpoint rule on every physics step h, with the Euler-Maclaurin end correction
+over each IMU interval [a, b]:
+    int_a^b f dt = h sum_k f(t_k + h/2) + h^2/24 (f'(b) - f'(a)) + O(h^4)
+The rate w_is^s is C1 along the spline (it holds the joint rates), so its h^2 terms telescope to
+the interval's ends, where its derivative C_sw (al_w - w_ws^w x w_ie^w) comes from the truth's own
+walk at the epoch knots: dtheta is exact to O(h^4). The specific force holds the joint
+accelerations, whose derivative (the spline's third) jumps at every knot, so dvel keeps the
+midpoint's h^2 error; it does not accumulate (on the spline's linear parts the midpoint is exact;
+what is left are products of the slow rotation with the jerk, whose sum telescopes). docs/validation.md
+gives both against a reference of 2-node Gauss-Legendre on each quarter step. One compiled
+kernel per chunk walks the chain once per step and once per epoch; the epoch's walk also gives
+the truth (the vehicle's attitude is kept at the walk's mark).
+
+Streaming: the spline of each chunk is fitted over the chunk's knots plus MARGIN knots on each
+side; the influence of a cubic spline's end conditions decays by (2 - sqrt 3) ~ 0.27 per knot, so
+a margin of 64 makes windowed and global splines agree to rounding.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from . import spline
+from ..earth import LocalTangent, enu_axes_of
+from .kinematics import Chain, motion
+from ..rotations import quat_of_dcm, sincos
+from ..chunks import IdealChunk, Increments, Truth
+from ..refusal import UserError
+
+MARGIN = 64
+MAX_EXCURSION = 100.0                                     # m from the world origin (gravity model)
+
+
+class IdealImu:
+    """Turns a stream of KnotBlocks into IdealChunks of ``chunk`` IMU intervals.
+
+    The first chunk's truth also carries epoch 0 (its ``truth.i0`` is 0; later chunks' truth
+    starts at the epoch after their first interval).
+    """
+
+    def __init__(self, scenario, rig, chunk=2000):
+        self.sc = scenario
+        self.rig = rig
+        self.chunk = int(chunk)
+        self.dt = 1.0 / scenario.physics_rate
+        self.sub = scenario.substeps
+        self.earth = LocalTangent(scenario.latitude, scenario.longitude, scenario.height)
+        self.g0, self.G = self.earth.gravity_linear()
+        self.geo = self.earth.lla_quadratic()
+        m = rig.model
+        self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
+
+    def run(self, blocks, start=0, stop=None):
+        """Consume KnotBlocks (covering knots start * substeps - MARGIN .. stop * substeps + MARGIN)
+        and yield the IdealChunks of IMU epochs ``start`` .. ``stop`` (default the run's end)."""
+        n_total, sub, M = self.sc.n_epochs if stop is None else stop, self.sub, MARGIN
+        qpos, drive, k0 = None, None, None
+        i = start
+        for blk in blocks:
+            if qpos is None:
+                qpos, drive, k0 = blk.qpos, blk.drive, blk.k0
+            else:
+                qpos, drive = np.concatenate([qpos, blk.qpos]), np.concatenate([drive, blk.drive])
+            while i < n_total:
+                n = min(self.chunk, n_total - i)
+                lo, hi = i * sub - M, (i + n) * sub + M
+                if k0 + len(qpos) - 1 < hi:
+                    break
+                yield self._chunk(i, n, qpos[lo - k0: hi - k0 + 1], drive[lo - k0: hi - k0 + 1])
+                i += n
+                keep = i * sub - M
+                qpos, drive, k0 = qpos[keep - k0:], drive[keep - k0:], keep
+        if i < n_total:
+            raise RuntimeError(f"knot stream ended at epoch {i} of {n_total}")
+
+    def _chunk(self, i0, n, y, drive):
+        """IdealChunk of intervals i0 .. i0 + n - 1 from the knots y (joint positions) and the
+        drive's perturbation on them, MARGIN knots either side."""
+        sub, dt, M = self.sub, self.dt, MARGIN
+        m = spline.second_derivatives(y, dt)
+        dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
+        q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
+        excursion = _kernel(y, m, dt, M, sub, *self.chain.table, self.earth.omega_ie_w, self.g0, self.G,
+                            self.geo, self.earth.C_ew, dtheta, dvel, q_ns, q_nb, vel, lla)
+        if excursion > MAX_EXCURSION:
+            raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
+                            f"beyond the {MAX_EXCURSION:g} m the ideal IMU's gravity model allows")
+        first = 0 if i0 == 0 else 1                          # epoch 0 travels with chunk 0
+        knots = M + np.arange(first, n + 1) * sub
+        qk = y[knots]
+        truth = Truth(i0=i0 + first, q_ns=q_ns[first:], q_nb=q_nb[first:], vel_enu=vel[first:], lla=lla[first:],
+                      turntable_angle=qk[:, self.rig.qadr_turntable].copy(), mount=self._mount(qk),
+                      drive=drive[knots])
+        return IdealChunk(Increments(i0, dtheta, dvel), truth)
+
+    def _mount(self, qpos):
+        if len(self.rig.qadr_mount) == 0:                    # rigid mount
+            return np.zeros((len(qpos), 6))
+        return qpos[:, self.rig.qadr_mount].copy()
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
+def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew,
+            dtheta, dvel, q_ns, q_nb, vel, lla):
+    """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the
+    spline (y, m), and the truth (q_ns, q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see
+    the module docstring. Returns the largest distance (m) of the site from the origin."""
+    nq = y.shape[1]
+    q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
+    R, R_b, C_nw, C = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    st = np.empty(15)                            # p, v, a, w, al
+    W0, W1, W2 = w_ie[0], w_ie[1], w_ie[2]
+    trig0 = np.array([math.sin(geo[0, 12]), math.cos(geo[0, 12]), math.sin(geo[1, 12]), math.cos(geo[1, 12])])
+    n = dtheta.shape[0]
+    far = 0.0
+    c0 = c1 = c2 = 0.0                           # h^2/24 d/dt w_is^s at the interval's start
+    for i in range(n + 1):
+        k = k0 + i * sub
+        spline.evaluate(y, m, dt, k, 0.0, q, qd, qdd)
+        motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st, R_b)
+        far = max(far, st[0] * st[0] + st[1] * st[1] + st[2] * st[2])
+        _truth(R, R_b, st, geo, trig0, C_ew, q_ns[i], q_nb[i], vel[i], lla[i], C_nw, C)
+        # the end correction: d/dt (C_sw (w + w_ie)) = C_sw (al - w x w_ie)
+        b0 = st[12] - (st[10] * W2 - st[11] * W1)
+        b1 = st[13] - (st[11] * W0 - st[9] * W2)
+        b2 = st[14] - (st[9] * W1 - st[10] * W0)
+        e0 = (R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2) * dt * dt / 24.0
+        e1 = (R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2) * dt * dt / 24.0
+        e2 = (R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2) * dt * dt / 24.0
+        if i > 0:
+            dtheta[i - 1, 0] += e0 - c0
+            dtheta[i - 1, 1] += e1 - c1
+            dtheta[i - 1, 2] += e2 - c2
+        c0, c1, c2 = e0, e1, e2
+        if i == n:
+            break
+        th0 = th1 = th2 = dv0 = dv1 = dv2 = 0.0
+        for s in range(sub):
+            spline.evaluate(y, m, dt, k + s, 0.5 * dt, q, qd, qdd)
+            motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st, R_b)
+            p0, p1, p2, v0, v1, v2, a0, a1, a2, w0, w1, w2 = st[0], st[1], st[2], st[3], st[4], st[5], \
+                st[6], st[7], st[8], st[9], st[10], st[11]
+            far = max(far, p0 * p0 + p1 * p1 + p2 * p2)
+            # w_is = w + w_ie and f = a + 2 w_ie x v - (g0 + G p), in w; then into s by R^T
+            o0, o1, o2 = w0 + W0, w1 + W1, w2 + W2
+            f0 = a0 + 2.0 * (W1 * v2 - W2 * v1) - g0[0] - (G[0, 0] * p0 + G[0, 1] * p1 + G[0, 2] * p2)
+            f1 = a1 + 2.0 * (W2 * v0 - W0 * v2) - g0[1] - (G[1, 0] * p0 + G[1, 1] * p1 + G[1, 2] * p2)
+            f2 = a2 + 2.0 * (W0 * v1 - W1 * v0) - g0[2] - (G[2, 0] * p0 + G[2, 1] * p1 + G[2, 2] * p2)
+            th0 += R[0, 0] * o0 + R[1, 0] * o1 + R[2, 0] * o2
+            th1 += R[0, 1] * o0 + R[1, 1] * o1 + R[2, 1] * o2
+            th2 += R[0, 2] * o0 + R[1, 2] * o1 + R[2, 2] * o2
+            dv0 += R[0, 0] * f0 + R[1, 0] * f1 + R[2, 0] * f2
+            dv1 += R[0, 1] * f0 + R[1, 1] * f1 + R[2, 1] * f2
+            dv2 += R[0, 2] * f0 + R[1, 2] * f1 + R[2, 2] * f2
+        dtheta[i, 0], dtheta[i, 1], dtheta[i, 2] = th0 * dt, th1 * dt, th2 * dt
+        dvel[i, 0], dvel[i, 1], dvel[i, 2] = dv0 * dt, dv1 * dt, dv2 * dt
+    return np.sqrt(far)
+
+
+@numba.njit(cache=True, inline="always")
+def _truth(R, R_b, st, geo, trig0, C_ew, q_ns, q_nb, vel, lla, C_nw, C):
+    """The truth at one knot from the walk's site rotation R = R_ws, the vehicle's R_b = R_wb and
+    the site's state st (p, v, ...): attitudes q_ns, q_nb (w-first), ENU velocity and geodetic
+    position of the site, with n the local level at the site. The position is the quadratic model
+    ``geo`` (earth.LocalTangent.lla_quadratic) and the level's sines come from the origin's
+    (trig0: sin, cos of lat0 and lon0) by the angle sums; C_nw, C are (3, 3) scratch."""
+    p0, p1, p2 = st[0], st[1], st[2]
+    for i in range(3):
+        d = geo[i, 0] * p0 + geo[i, 1] * p1 + geo[i, 2] * p2
+        H = geo[i, 3:12]
+        d += 0.5 * (p0 * (H[0] * p0 + H[1] * p1 + H[2] * p2) + p1 * (H[3] * p0 + H[4] * p1 + H[5] * p2)
+                    + p2 * (H[6] * p0 + H[7] * p1 + H[8] * p2))
+        lla[i] = geo[i, 12] + d
+        if i < 2:                                # sin, cos of lat and lon from the change d
+            sd, cd = sincos(d)
+            C[i, 0], C[i, 1] = trig0[2 * i] * cd + trig0[2 * i + 1] * sd, trig0[2 * i + 1] * cd - trig0[2 * i] * sd
+    if lla[1] > math.pi:
+        lla[1] -= 2.0 * math.pi
+    east, north, up = enu_axes_of(C[0, 0], C[0, 1], C[1, 0], C[1, 1])
+    for i, axis_e in enumerate((east, north, up)):       # C_nw = C_ne C_ew
+        for j in range(3):
+            C_nw[i, j] = axis_e[0] * C_ew[0, j] + axis_e[1] * C_ew[1, j] + axis_e[2] * C_ew[2, j]
+    for i in range(3):
+        vel[i] = C_nw[i, 0] * st[3] + C_nw[i, 1] * st[4] + C_nw[i, 2] * st[5]
+    for out, Rx in ((q_ns, R), (q_nb, R_b)):
+        for i in range(3):
+            for j in range(3):
+                C[i, j] = C_nw[i, 0] * Rx[0, j] + C_nw[i, 1] * Rx[1, j] + C_nw[i, 2] * Rx[2, j]
+        out[0], out[1], out[2], out[3] = quat_of_dcm(C)

@@ -1,0 +1,111 @@
+"""``rotsins render``: the model posed by a run's truth, drawn by MuJoCo's offscreen renderer, to
+MP4 (imageio's ffmpeg plugin, H.264) or GIF.
+
+The source is a run directory or dataset file (its recorded truth), or a scenario, which is then
+simulated for the window first (physics only, no sensor errors: the truth needs none). Frame k
+shows the epoch nearest to start + k / fps; the camera looks at the table from the south-east. A
+timeline strip along the bottom edge fills as the window plays (it also keeps consecutive frames
+distinct, which GIF writers would otherwise merge, changing the frame count).
+MUJOCO_GL defaults to egl (headless); it must be set before mujoco is first imported.
+"""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from pathlib import Path  # noqa: E402
+
+import imageio.v2 as imageio  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from ..io.dataset_writer import check_writable  # noqa: E402
+from ..refusal import UserError  # noqa: E402
+from .pose import Poser, rig_of  # noqa: E402
+from .recording import Epoch, open_recording  # noqa: E402
+
+FORMATS = (".mp4", ".gif")
+HEADLIGHT_AMBIENT = (0.35, 0.35, 0.35)
+CAMERA = dict(lookat=(0.0, 0.0, 0.85), distance=2.4, azimuth=125.0, elevation=-22.0)
+
+
+def _recorded(source, start, seconds, fps):
+    """(rig, epochs) of a run directory or dataset file over the window."""
+    rec = open_recording(source)
+    if start + seconds > rec.duration + 1e-9:
+        raise UserError(f"{source}: the window {start:g} s + {seconds:g} s is past the run's end "
+                        f"({rec.duration:g} s); allowed --start + --seconds <= {rec.duration:g}")
+    times = start + np.arange(round(seconds * fps)) / fps
+    return rig_of(rec.info, source), [rec.epoch(t) for t in times]
+
+
+def _simulated(name, start, seconds, fps):
+    """(rig, epochs) of a scenario simulated from 0 to the window's end."""
+    from .. import scenario
+    from ..sim.model import open_rig
+    from ..sim.sequential import ideal_stream
+
+    sc = scenario.load(name, hours=(start + seconds) / 3600.0)
+    rig = open_rig(sc)
+    want = np.round((start + np.arange(round(seconds * fps)) / fps) * sc.imu_rate).astype(int)
+    epochs = []
+    for chunk in ideal_stream(sc, rig):
+        tr = chunk.truth
+        for i in want[(want >= tr.i0) & (want < tr.i0 + len(tr))]:
+            j = i - tr.i0
+            epochs.append(Epoch(i / sc.imu_rate, tr.q_nb[j], float(tr.turntable_angle[j]), tr.mount[j], {}))
+    return rig, epochs
+
+
+def epochs_of(source, start, seconds, fps):
+    """A run directory or dataset file if ``source`` is a path to one, else a scenario."""
+    p = Path(source)
+    if p.is_dir() or p.suffix.lower() in (".h5", ".hdf5"):
+        return _recorded(source, start, seconds, fps)
+    return _simulated(source, start, seconds, fps)
+
+
+def _writer(out, fps):
+    if out.suffix.lower() == ".mp4":
+        return imageio.get_writer(out, format="FFMPEG", fps=fps, codec="libx264", quality=7,
+                                  macro_block_size=8, ffmpeg_log_level="error")
+    return imageio.get_writer(out, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
+
+
+def timeline(frame, k, n, rows=4):
+    """Draw frame k of n's timeline strip (the bottom ``rows`` pixel rows) in place."""
+    width = frame.shape[1]
+    filled = int(round(width * (k + 1) / n))
+    frame[-rows:, :filled] = (235, 235, 235)
+    frame[-rows:, filled:] = (40, 40, 40)
+    return frame
+
+
+def render(source, out, seconds=10.0, fps=25, start=0.0, size=(640, 480), progress=True):
+    """Render ``seconds`` of ``source`` from ``start`` (s) at ``fps`` to ``out`` (.mp4 or .gif);
+    ``size`` is (width, height) in pixels. Returns the number of frames written."""
+    out = Path(out)
+    if out.suffix.lower() not in FORMATS:
+        raise UserError(f"--out {out}: the video format is chosen by the suffix; allowed {', '.join(FORMATS)}")
+    check_writable(out)
+    rig, epochs = epochs_of(source, start, seconds, fps)
+    model = rig.model
+    width, height = size
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT    # the model's one light leaves it dim
+    poser = Poser(rig)
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = CAMERA["lookat"]
+    camera.distance, camera.azimuth, camera.elevation = CAMERA["distance"], CAMERA["azimuth"], CAMERA["elevation"]
+    tmp = out.with_name(out.name + ".part" + out.suffix)
+    try:
+        with mujoco.Renderer(model, height, width) as renderer, _writer(tmp, fps) as writer:
+            for k, e in enumerate(tqdm(epochs, unit="frame", disable=not progress)):
+                renderer.update_scene(poser.pose(e), camera)
+                writer.append_data(timeline(renderer.render(), k, len(epochs)))
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return len(epochs)

@@ -1,0 +1,88 @@
+"""The streaming driver: consumers see every step in order, several chains share one physics
+pass bit for bit, a stored truth replays as the physics' producer, and a step's schemes are the
+registered ones. Bit-exact comparisons: the driver only routes arrays, it computes nothing."""
+
+import numpy as np
+import pytest
+
+from rotsins_mj import scenario
+from rotsins_mj.io import open_dataset
+from rotsins_mj.io.dataset_writer import DatasetWriter
+from rotsins_mj.nav.navigation import Navigation
+from rotsins_mj.nav.schemes import SCHEMES
+from rotsins_mj.pipeline import Chain, drive, error_models, ideal_chunks, stream
+
+CHUNK = 700                     # several chunks in a short run, none of the default size
+
+
+class Recorder:
+    """A consumer that keeps what it is given."""
+
+    def __init__(self):
+        self.steps = []
+
+    def add(self, step):
+        self.steps.append(step)
+
+
+@pytest.fixture(scope="module")
+def sc():
+    return scenario.load("swing-four-position", hours=0.004)
+
+
+@pytest.fixture(scope="module")
+def chunks(sc):
+    """The ideal chunks of one physics pass, kept."""
+    return list(ideal_chunks(sc, error_models(sc, 3), chunk=CHUNK))
+
+
+def _nav(steps, name, field):
+    return np.concatenate([getattr(s.nav[name], field) for s in steps])
+
+
+def test_consumers_get_every_step_in_order(sc, chunks):
+    a, b = Recorder(), Recorder()
+    drive(iter(chunks), Chain([a, b], error_models(sc, 3).sensors, Navigation(sc)))
+    assert [s.truth.i0 for s in a.steps] == [c.truth.i0 for c in chunks]
+    assert all(x is y for x, y in zip(a.steps, b.steps))          # one Step, handed to each consumer
+    assert all(set(s.nav) == set(SCHEMES) for s in a.steps)
+    for name in SCHEMES:                                           # one output row per epoch 0 .. N
+        assert len(_nav(a.steps, name, "lla")) == sc.n_epochs + 1
+    assert a.steps[0].nav[next(iter(SCHEMES))].i0 == 0
+
+
+def test_chains_on_one_pass_equal_separate_passes(sc, chunks):
+    """Two error variants on one producer give, bit for bit, what each gives alone."""
+    seeds = (3, 4)
+    together = [Recorder() for _ in seeds]
+    drive(iter(chunks), *(Chain([r], error_models(sc, s).sensors, Navigation(sc)) for r, s in zip(together, seeds)))
+    for r, s in zip(together, seeds):
+        alone = list(stream(sc, error_models(sc, s), chunk=CHUNK))
+        for name in SCHEMES:
+            for field in ("q_nb", "vel_enu", "lla"):
+                np.testing.assert_array_equal(_nav(r.steps, name, field), _nav(alone, name, field))
+    assert not np.array_equal(_nav(together[0].steps, "improved", "lla"), _nav(together[1].steps, "improved", "lla"))
+
+
+def test_a_stored_truth_replays_as_the_physics(sc, chunks, tmp_path):
+    """A dataset's ideal stream, replayed as the producer, navigates to the same bytes as the
+    physics that wrote it."""
+    models = error_models(sc, 3)
+    path = tmp_path / "truth.h5"
+    with DatasetWriter(path, sc, 3, models) as w:
+        drive(iter(chunks), Chain([w], models.sensors))
+    live, replayed = Recorder(), Recorder()
+    drive(iter(chunks), Chain([live], error_models(sc, 3).sensors, Navigation(sc)))
+    with open_dataset(path) as ds:
+        drive(ds.ideal_chunks(CHUNK), Chain([replayed], error_models(sc, 3).sensors, Navigation(sc)))
+    for name in SCHEMES:
+        np.testing.assert_array_equal(_nav(replayed.steps, name, "lla"), _nav(live.steps, name, "lla"))
+        np.testing.assert_array_equal(_nav(replayed.steps, name, "q_nb"), _nav(live.steps, name, "q_nb"))
+
+
+def test_without_sensors_the_measured_stream_is_the_ideal_one(sc, chunks):
+    r = Recorder()
+    drive(iter(chunks[:2]), Chain([r]))
+    for s, c in zip(r.steps, chunks):
+        assert s.chunk.imu is c.imu and s.nav == {}
+        np.testing.assert_array_equal(s.chunk.encoder, c.truth.turntable_angle)
