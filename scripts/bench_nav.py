@@ -17,7 +17,7 @@ import numpy as np
 
 from rotsins_mj import scenario
 from rotsins_mj.nav.schemes import SCHEMES
-from rotsins_mj.chunks import Increments, Truth
+from rotsins_mj.chunks import Increments
 from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
 
 RATE_HZ, LAT, LON, H, SPIN = 200, np.deg2rad(30.0), np.deg2rad(110.0), 0.0, np.deg2rad(6.0)
@@ -34,12 +34,11 @@ def stream(hours):
 def run_scheme(name, dth, dv, angle):
     sc = scenario.load("static-reversal")
     nav = SCHEMES[name](sc)
-    truth0 = Truth(0, spin_attitude(np.zeros(1), SPIN), np.array([[1.0, 0, 0, 0]]), np.zeros((1, 3)),
-                   np.array([[LAT, LON, H]]), np.zeros(1), np.zeros((1, 6)), np.zeros(1))
-    nav.start(truth0, 0.0)
+    nav.start(0, spin_attitude(np.zeros(1), SPIN)[0], np.zeros(3), np.array([LAT, LON, H]), 0.0)
     t0 = time.perf_counter()
     for i in range(0, len(dth), CHUNK):
-        nav.step(Increments(i, dth[i:i + CHUNK], dv[i:i + CHUNK]), angle[i:i + CHUNK])
+        n = len(dth[i:i + CHUNK])                 # the vertical channel held, as Navigation holds it
+        nav.step(Increments(i, dth[i:i + CHUNK], dv[i:i + CHUNK]), angle[i:i + CHUNK], np.full(n, H), np.zeros(n))
     return time.perf_counter() - t0
 
 

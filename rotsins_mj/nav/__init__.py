@@ -1,1 +1,3 @@
-"""Navigation: the strapdown core and, built on it, the computation schemes."""
+"""Navigation: the strapdown mechanization, the schemes (one module each in ``schemes/``, registered
+by :func:`rotsins_mj.nav.scheme.register`), their initialisers, the stage that runs them side by
+side, and the linear error model."""
