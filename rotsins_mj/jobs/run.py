@@ -64,8 +64,8 @@ def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers
     t0 = time.perf_counter()
     try:
         with writer or contextlib.nullcontext():
-            chain = Chain([tracks, motion, reached] + ([writer] if writer else []), models.sensors,
-                          Navigation(scenario, schemes))
+            chain = Chain([tracks, motion] + ([writer] if writer else []) + [reached], models.sensors,
+                          Navigation(scenario, schemes))          # reached last: the time every output holds
             drive(ideal_chunks(scenario, models, workers, progress), chain)
     except BaseException as exc:
         what = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"failed ({type(exc).__name__})"
