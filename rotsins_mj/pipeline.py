@@ -27,15 +27,14 @@ from .sim.sequential import ideal_stream
 
 class ErrorModels(NamedTuple):
     """A run's error models: the resolved [errors] table (terms switched off zeroed), the
-    measurement errors, the turntable drive, the rig with the axis wobble built in, and the
-    (seed, off) they were built from."""
+    measurement errors, the turntable drive, the rig with the axis wobble built in, and the seed
+    they were drawn from."""
 
     resolved: dict
     sensors: SensorErrors
     drive: TurntableDrive
     rig: object
     seed: int
-    off: tuple
 
 
 def error_models(scenario, seed, off=()):
@@ -43,8 +42,7 @@ def error_models(scenario, seed, off=()):
     or is "all"."""
     resolved = switched_off(scenario.errors, off)
     return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate),
-                       turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed,
-                       off if off == "all" else tuple(off))
+                       turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed)
 
 
 def ideal_chunks(scenario, models, workers=1, progress=False, chunk=CHUNK_EPOCHS):

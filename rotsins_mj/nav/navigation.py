@@ -32,9 +32,6 @@ class Navigation:
         self.vertical = vertical
         self.height = None
 
-    def __iter__(self):
-        return iter(self.navs)
-
     def step(self, chunk):
         tr, outs, first = chunk.ideal.truth, {}, None
         j = 0
