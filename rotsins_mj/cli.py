@@ -5,7 +5,7 @@ import os
 import sys
 import time
 
-from .refusal import UserError
+from .refusal import UserError, reason
 
 
 _COMPRESS = "store the dataset with gzip (about 40 %% smaller, several times slower to write)"
@@ -45,18 +45,20 @@ def _cmd_run(args):
     from .jobs import report
     from .jobs.run import default_dir, run
 
+    if args.compress and not args.dataset:
+        raise UserError("--compress applies to the full-rate dataset: add --dataset")
     sc = scenario.load(args.scenario, hours=args.hours)
     out = args.out or default_dir(sc.name)
     try:
         summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
-                   compress=args.compress)
+                   dataset=args.dataset, compress=args.compress, off=args.off)
     except KeyboardInterrupt:
         print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
-              f"(INCOMPLETE, run.h5.part), no summary written", file=sys.stderr)
+              f"(INCOMPLETE, *.h5.part), no summary written", file=sys.stderr)
         return 130
     print(report.table([summ]))
-    print(f"wrote {out}: summary.json, report.md, figures, run.h5 ({summ['wall_s']:.0f} s wall, "
-          f"{summ['speed_x_real_time']:.0f}x real time)")
+    print(f"wrote {out}: summary.json, report.md, figures, playback.h5{', run.h5' if args.dataset else ''} "
+          f"({summ['wall_s']:.0f} s wall, {summ['speed_x_real_time']:.0f}x real time)")
     return 0
 
 
@@ -202,10 +204,14 @@ def build_parser():
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
+    s.add_argument("--off", action="append", default=[], type=_error_term, metavar="TERM",
+                   help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
+    s.add_argument("--dataset", action="store_true",
+                   help="also write the full-rate dataset run.h5 (every epoch: about 0.45 GB per simulated hour)")
     s.add_argument("--workers", type=_workers, default=1,
                    help="physics threads, parallel in time (default 1; the stream is the same)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.add_argument("--compress", action="store_true", help=_COMPRESS)
+    s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)
     s.set_defaults(func=_cmd_run)
     s = sub.add_parser("compare", help="finished runs side by side: table and figures")
     s.add_argument("runs", nargs="+", help="run directories")
@@ -257,17 +263,28 @@ def main(argv=None):
     except UserError as exc:
         print(f"rotsins: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:                  # the machine refused an output (full disk, read-only, quota)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"rotsins: error: {where}cannot write ({reason(exc)})", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("rotsins: interrupted", file=sys.stderr)
         return 130
     return code
 
 
+def _abandoned_output():
+    """Whether an output failed even to close (its HDF5 objects must not be torn down)."""
+    streamed = sys.modules.get("rotsins_mj.io.streamed_h5")
+    return streamed is not None and streamed.abandoned()
+
+
 def entry():
     """The console script: main(), and after an interrupt, whose outputs are closed and marked by
-    then, an immediate exit (the interpreter's teardown of numba and MuJoCo would take seconds)."""
+    then, an immediate exit (the interpreter's teardown of numba and MuJoCo would take seconds);
+    likewise after an output that failed to close (StreamedH5: its partial file is removed)."""
     code = main()
-    if code == 130:
+    if code == 130 or (code == 2 and _abandoned_output()):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -41,6 +41,7 @@ class ListOf:
     default: object = REQUIRED
     min_len: int = 0
     max_len: int = 64
+    doc: str = ""
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,7 @@ SCHEMA = {
         "physics_hz": Key(int, 1000, lo=100, hi=20000, doc="MuJoCo step rate, Hz (a multiple of imu_hz)"),
     },
     "physics": {
-        "model": Key(str, DEFAULT_MODEL.name, doc="MJCF file, relative to models/ or absolute"),
+        "model": Key(str, DEFAULT_MODEL.name, doc="MJCF file, relative to the package's models/ or absolute"),
         "settle_s": Key(float, 5.0, lo=0.5, hi=600.0, doc="hold time before t = 0 for the mount to settle, s"),
     },
     "swing": {

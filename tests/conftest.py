@@ -54,13 +54,24 @@ def rig():
     return load_rig(DEFAULT_MODEL, gravity=earth.gravity(np.deg2rad(30.0), 0.0))
 
 
-@pytest.fixture(scope="session")
-def run_dir(tmp_path_factory):
-    """A finished run directory of swing-four-position, RUN_HOURS long, seed 0."""
+def _run_dir(tmp_path_factory, *flags):
     out = tmp_path_factory.mktemp("run") / "run"
-    r = cli("run", "swing-four-position", "--hours", RUN_HOURS, "--out", out, "--quiet")
+    r = cli("run", "swing-four-position", "--hours", RUN_HOURS, "--out", out, "--quiet", *flags)
     assert r.returncode == 0, r.stderr
     return out
+
+
+@pytest.fixture(scope="session")
+def run_dir(tmp_path_factory):
+    """A finished run directory of swing-four-position, RUN_HOURS long, seed 0, as ``rotsins run``
+    writes it by default (no full-rate dataset)."""
+    return _run_dir(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def dataset_run_dir(tmp_path_factory):
+    """The same run with its full-rate dataset (``--dataset``): run.h5 beside the rest."""
+    return _run_dir(tmp_path_factory, "--dataset")
 
 
 @pytest.fixture(scope="session")

@@ -19,26 +19,29 @@ from rotsins_mj import scenario, units
 from rotsins_mj.cli import main
 from rotsins_mj.earth import radii
 from rotsins_mj.jobs.run import run
+from conftest import cli
 
 SCHEMA = json.loads(resources.files("rotsins_mj").joinpath("io/summary.schema.json").read_text())
-RUN_FILES = {"summary.json", "report.md", "run.h5", "evaluation.h5", "attitude.png", "velocity.png",
+RUN_FILES = {"summary.json", "report.md", "playback.h5", "evaluation.h5", "attitude.png", "velocity.png",
              "position.png", "motion.png"}
 
 
 @pytest.fixture(scope="module")
 def short_runs(tmp_path_factory):
-    """Two finished runs of 3 simulated minutes: swing-four-position and static-reversal."""
+    """Two finished runs of 3 simulated minutes: swing-four-position with its full-rate dataset
+    (--dataset), and static-reversal as a run writes by default."""
     base = tmp_path_factory.mktemp("runs")
     dirs = {}
-    for name in ("swing-four-position", "static-reversal"):
+    for name, flags in (("swing-four-position", ["--dataset"]), ("static-reversal", [])):
         dirs[name] = base / name
-        assert main(["run", name, "--hours", "0.05", "--out", str(dirs[name]), "--quiet"]) == 0
+        assert main(["run", name, "--hours", "0.05", "--out", str(dirs[name]), "--quiet", *flags]) == 0
     return dirs
 
 
 def test_run_writes_every_output(short_runs):
     for name, d in short_runs.items():
-        assert {p.name for p in d.iterdir()} == RUN_FILES
+        full = name == "swing-four-position"                 # written with --dataset
+        assert {p.name for p in d.iterdir()} == RUN_FILES | ({"run.h5"} if full else set())
         summ = json.loads((d / "summary.json").read_text())
         jsonschema.validate(summ, SCHEMA)
         assert summ["scenario"] == name and summ["hours"] == pytest.approx(0.05)
@@ -46,6 +49,10 @@ def test_run_writes_every_output(short_runs):
         first_section = next(i for i, line in enumerate(report) if line.startswith("## "))
         assert "Maximum absolute errors" in report[first_section]
         assert report[first_section + 2].startswith("| error | conventional | improved |")
+        with h5py.File(d / "playback.h5") as f:
+            assert f.attrs["complete"]
+        if not full:
+            continue
         with h5py.File(d / "run.h5") as f:
             assert f.attrs["complete"]
             n = f["time"].shape[0]
@@ -118,7 +125,7 @@ def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, workers):
     out = tmp_path / "interrupted"
     # as from a terminal: SIGINT at its default (a shell's background job, CI's perhaps, ignores it)
     p = subprocess.Popen([sys.executable, "-m", "rotsins_mj.cli", "run", "static-reversal", "--hours", "2",
-                          "--workers", str(workers), "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                          "--workers", str(workers), "--out", str(out), "--dataset"], stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (out / "run.h5.part").exists() and time.monotonic() < deadline:
@@ -180,3 +187,22 @@ def test_sweep_runs_in_parallel_and_shows_the_encoder_sensitivity(tmp_path, caps
 def test_two_hour_runs_validate(name, tmp_path):
     assert main(["run", name, "--hours", "2", "--out", str(tmp_path / name), "--quiet"]) == 0
     jsonschema.validate(json.loads((tmp_path / name / "summary.json").read_text()), SCHEMA)
+
+
+def test_off_switches_terms_for_a_run_and_the_summary_records_them(tmp_path):
+    out = tmp_path / "off"
+    r = cli("run", "swing-four-position", "--hours", 0.05, "--off", "gyro.arw", "--off", "accel.vrw", "--out", out,
+            "--quiet")
+    assert r.returncode == 0, r.stderr
+    summ = json.loads((out / "summary.json").read_text())
+    jsonschema.validate(summ, SCHEMA)
+    assert summ["off"] == ["accel.vrw", "gyro.arw"]
+    report = (out / "report.md").read_text()
+    assert report.splitlines()[0].endswith("terms switched off: accel.vrw, gyro.arw")
+    assert "| gyro.arw_dpsh | 0 |" in report and "| accel.vrw_ug_per_sqrthz | 0 |" in report
+    assert "## The errors drawn for this run" in report and "| gyro drift (deg/h) |" in report
+    for bad, says in ((["--off", "gyro.noise"], "--off gyro.noise: not an error term"),
+                      (["--compress"], "--compress applies to the full-rate dataset: add --dataset")):
+        r = cli("run", "swing-four-position", "--hours", 0.05, "--out", tmp_path / "bad", *bad)
+        assert r.returncode == 2 and says in r.stderr.strip().splitlines()[-1], r.stderr
+    assert not (tmp_path / "bad").exists()

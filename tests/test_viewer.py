@@ -58,7 +58,9 @@ def view_error(capsys, *args):
 
 # ---- the pieces -----------------------------------------------------------------------------
 
-def test_recording_reads_lazily_and_poses_the_model(run_dir):
+def test_recording_reads_lazily_and_poses_the_model(run_dir, dataset_run_dir):
+    """A run directory shows its playback file (every tenth epoch), a dataset file every epoch;
+    both the recorded rows to the bit."""
     rec = open_recording(run_dir)
     assert rec.schemes == ("conventional", "improved")
     assert rec.duration == pytest.approx(36.0)
@@ -66,7 +68,7 @@ def test_recording_reads_lazily_and_poses_the_model(run_dir):
     assert rec.info.summary["scenario"] == "swing-four-position"
     rig = rig_of(rec.info, run_dir)
     poser = Poser(rig)
-    with h5py.File(run_dir / "run.h5") as f:
+    with h5py.File(dataset_run_dir / "run.h5") as f:
         q_nb, mount = f["truth/q_nb"][4000], f["truth/mount"][4000]
         q_est = f["nav/conventional/q_nb"][4000]
     e = rec.epoch(20.0)
@@ -81,14 +83,30 @@ def test_recording_reads_lazily_and_poses_the_model(run_dir):
     d = poser.pose(e, 1000.0, ref)
     np.testing.assert_allclose(d.qpos[rig.qadr_mount], ref + 1000.0 * (mount - ref), rtol=1e-12)
     # a window of the truth motion is a thinned slice, with the turntable rate
-    w = rec.window(0.0, 36.0, 300)
+    w = open_recording(dataset_run_dir / "run.h5").window(0.0, 36.0, 300)
     assert 300 <= len(w["t"]) <= 320 and w["t"][0] == 0.0 and w["t"][-1] <= 36.0
     assert np.ptp(np.rad2deg(w["roll"])) > 2.0         # the table swings
-    with h5py.File(run_dir / "run.h5") as f:           # strided rows of the file, rate by forward difference
+    with h5py.File(dataset_run_dir / "run.h5") as f:   # strided rows of the file, rate by forward difference
         k = np.arange(0, 7201, 24)
         a = f["truth/turntable_angle"][:]
         np.testing.assert_array_equal(w["turntable"], a[k])
         np.testing.assert_allclose(w["rate"][:-1], (a[k[:-1] + 1] - a[k[:-1]]) * 200, rtol=0, atol=1e-18)
+
+
+def test_playback_is_every_tenth_epoch_of_the_dataset(run_dir, dataset_run_dir):
+    """The default run directory's playback file holds the dataset's truth and vehicle attitudes
+    at every tenth epoch (20 Hz), to the bit, and the directory is small: at most 45 MB per
+    simulated hour (1 GB a day) beyond the report and figures."""
+    with h5py.File(run_dir / "playback.h5") as p, h5py.File(dataset_run_dir / "run.h5") as f:
+        assert p.attrs["playback_rate_hz"] == 20.0 and p.attrs["complete"]
+        for key in ("truth/q_nb", "truth/turntable_angle", "truth/mount", "nav/improved/q_nb", "nav/conventional/q_nb"):
+            np.testing.assert_array_equal(p[key][()], f[key][::10])
+        np.testing.assert_array_equal(p["time"][()], f["time"][::10])
+    assert not (run_dir / "run.h5").exists()
+    data = sum(f.stat().st_size for f in run_dir.iterdir() if f.suffix == ".h5")
+    assert data <= 45e6 * RUN_HOURS, data
+    w = open_recording(run_dir).window(0.0, 36.0, 300)
+    assert 300 <= len(w["t"]) <= 361 and w["t"][-1] <= 36.0
 
 
 def test_ghost_magnifies_the_attitude_error():
@@ -159,9 +177,9 @@ def test_viewer_poses_triads_and_ghosts(run_dir):
         server.stop()
 
 
-def test_plain_dataset_shows_the_truth_only(run_dir, tmp_path):
+def test_plain_dataset_shows_the_truth_only(dataset_run_dir, tmp_path):
     plain = tmp_path / "plain.h5"
-    shutil.copy(run_dir / "run.h5", plain)
+    shutil.copy(dataset_run_dir / "run.h5", plain)
     with h5py.File(plain, "a") as f:                               # a dataset as rotsins dataset writes it
         del f["nav"]
     rec = open_recording(plain)
@@ -177,7 +195,7 @@ def test_plain_dataset_shows_the_truth_only(run_dir, tmp_path):
         server.stop()
 
 
-def test_live_recording_is_the_run_being_simulated(run_dir):
+def test_live_recording_is_the_run_being_simulated(dataset_run_dir):
     rec, _ = live_recording(scenario.load("swing-four-position", hours=RUN_HOURS), seed=0)
     assert 0 < rec.duration < 36.0 or rec.store.done           # it shows the first chunk at once
     deadline = time.monotonic() + 60
@@ -185,7 +203,7 @@ def test_live_recording_is_the_run_being_simulated(run_dir):
         time.sleep(0.1)
     assert rec.store.done and rec.store.error is None
     assert rec.duration == pytest.approx(36.0) and rec.schemes == ("conventional", "improved")
-    with h5py.File(run_dir / "run.h5") as f:                   # rotsins run, same scenario and seed
+    with h5py.File(dataset_run_dir / "run.h5") as f:           # rotsins run, same scenario and seed
         for t in (0.0, 20.0, 36.0):
             i, e = int(t * 200), rec.epoch(t)
             np.testing.assert_array_equal(e.q_nb, f["truth/q_nb"][i])
@@ -218,8 +236,8 @@ def test_not_a_run_nor_a_dataset(tmp_path, capsys):
     assert "not a rotsins-mj dataset" in view_error(capsys, other)
 
 
-def test_corrupt_hdf5(run_dir, tmp_path, capsys):
-    data = (run_dir / "run.h5").read_bytes()
+def test_corrupt_hdf5(dataset_run_dir, tmp_path, capsys):
+    data = (dataset_run_dir / "run.h5").read_bytes()
     bad = tmp_path / "truncated.h5"
     bad.write_bytes(data[: len(data) // 2])
     line = view_error(capsys, bad)

@@ -52,6 +52,20 @@ ROOT_ATTRS = {"complete": bool, "schema_version": int, "scenario_name": str, "sc
               "rotsins_version": str, "mujoco_version": str}
 
 
+#: The playback file of a run directory (playback.h5): the truth that poses the model and each
+#: scheme's vehicle attitude, every ``playback_every``-th epoch (PLAYBACK_HZ at the IMU rates the
+#: scenarios use); path -> (trailing shape, units), rows M = N // every + 1; /nav/<scheme>/q_nb too.
+PLAYBACK_HZ = 20
+PLAYBACK_LAYOUT = {"time": ((), "s"), "truth/q_nb": ((4,), "1 (w, x, y, z)"), "truth/turntable_angle": ((), "rad"),
+                   "truth/mount": ((6,), "m, m, m, rad, rad, rad")}
+PLAYBACK_VERSION = 1
+
+
+def playback_every(imu_rate):
+    """Epochs between two playback rows: the IMU rate over PLAYBACK_HZ, at least 1."""
+    return max(1, round(imu_rate / PLAYBACK_HZ))
+
+
 def nav_fields(scheme):
     """The fields a scheme's /nav group holds: those the registered scheme outputs, or for a name
     this version does not register, the fields every scheme outputs."""

@@ -14,7 +14,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .dataset_format import LAYOUT, NAV_FIELDS, ROOT_ATTRS, SCHEMA_VERSION, nav_fields, rows
+from .dataset_format import (LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_VERSION, ROOT_ATTRS, SCHEMA_VERSION,
+                             nav_fields, rows)
 from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
 
@@ -124,24 +125,108 @@ def _scalar(v):
 
 def open_dataset(path):
     """Open and check a dataset file; returns a :class:`Dataset` (raises UserError if refused)."""
+    return _open(path, "dataset", "dataset file", _check, Dataset)
+
+
+def open_playback(path):
+    """Open and check a run's playback file; returns a :class:`Playback` (UserError if refused)."""
+    return _open(path, "playback file", "playback file", _check_playback, Playback)
+
+
+def is_playback(path):
+    """Whether an HDF5 file says it is a playback file (a readable file that says nothing is not)."""
+    try:
+        with h5py.File(path, "r") as f:
+            return _scalar(f.attrs.get("kind", "")) == "playback"
+    except OSError:
+        return False
+
+
+def _open(path, what, file_noun, check, make):
     p = Path(path)
     if p.name.endswith(".part"):
-        raise UserError(f"{p}: an incomplete dataset (still named .part: the run writing it has not finished)")
+        raise UserError(f"{p}: an incomplete {what} (still named .part: the run writing it has not finished)")
     if not p.is_file():
-        raise UserError(f"{p}: no such dataset file")
+        raise UserError(f"{p}: no such {file_noun}")
     try:
         f = h5py.File(p, "r")
     except OSError:
         raise UserError(f"{p}: not a readable HDF5 file (truncated or corrupt)") from None
     try:
-        _check(p, f)
+        check(p, f)
     except UserError:
         f.close()
         raise
     except (OSError, KeyError, ValueError) as exc:
         f.close()
-        raise UserError(f"{p}: unreadable dataset ({str(exc).splitlines()[0]})") from None
-    return Dataset(p, f)
+        raise UserError(f"{p}: unreadable {what} ({str(exc).splitlines()[0]})") from None
+    return make(p, f)
+
+
+@dataclass(frozen=True)
+class PlaybackTruthView:
+    """The truth at the M playback rows: q_nb (M, 4), turntable_angle (M,), mount (M, 6)."""
+
+    q_nb: h5py.Dataset
+    turntable_angle: h5py.Dataset
+    mount: h5py.Dataset
+
+
+@dataclass(frozen=True)
+class PlaybackNavView:
+    """A scheme's vehicle attitude q_nb (M, 4) at the playback rows."""
+
+    q_nb: h5py.Dataset
+
+
+class Playback:
+    """An open, checked playback file, read like a Dataset of M - 1 intervals at ``rate`` (the
+    playback rate, Hz): attrs, n, rate, time, truth (PlaybackTruthView), nav {scheme:
+    PlaybackNavView}."""
+
+    def __init__(self, path, f):
+        self.path, self.file = Path(path), f
+        self.attrs = {k: _scalar(v) for k, v in f.attrs.items()}
+        self.n = len(f["time"]) - 1
+        self.rate = self.attrs["playback_rate_hz"]
+        self.time = f["time"]
+        self.truth = PlaybackTruthView(**{k: f[f"truth/{k}"] for k in PlaybackTruthView.__dataclass_fields__})
+        self.nav = {name: PlaybackNavView(g["q_nb"]) for name, g in f.get("nav", {}).items()}
+
+    def close(self):
+        self.file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def _check_playback(p, f):
+    a = f.attrs
+    if _scalar(a.get("kind", "")) != "playback":
+        raise UserError(f"{p}: not a rotsins-mj playback file (no kind = 'playback' attribute)")
+    if int(a.get("playback_version", -1)) != PLAYBACK_VERSION:
+        raise UserError(f"{p}: playback_version {a.get('playback_version')}, this reader reads {PLAYBACK_VERSION} only")
+    if not bool(a.get("complete", False)):
+        raise UserError(f"{p}: an incomplete playback file (attribute complete is not True: the run that wrote it "
+                        f"was interrupted)")
+    for k in ("playback_rate_hz", "scenario_name", "scenario_toml", "errors_toml", "seed"):
+        if k not in a:
+            raise UserError(f"{p}: missing root attribute {k!r}")
+    expected = dict(PLAYBACK_LAYOUT)
+    expected.update({f"nav/{name}/q_nb": NAV_FIELDS["q_nb"] for name in f.get("nav", {})})
+    if "time" not in f:
+        raise UserError(f"{p}: missing dataset /time")
+    m = f["time"].shape[0]
+    for path, (shape, _) in expected.items():
+        ds = f.get(path)
+        if not isinstance(ds, h5py.Dataset):
+            raise UserError(f"{p}: missing dataset /{path}")
+        if ds.shape != (m,) + shape or ds.dtype != np.float64:
+            raise UserError(f"{p}: /{path} is {ds.dtype} {ds.shape}, expected float64 {(m,) + shape}")
 
 
 def _check(p, f):

@@ -3,12 +3,14 @@
     summary.json     the comparison (schema: rotsins_mj/io/summary.schema.json)
     report.md        the comparison table first, then the scenario, errors and figures
     *.png            attitude, velocity and position errors against time; the motion
-    run.h5           the dataset of the run (rotsins_mj.io) with /nav/<scheme>/
+    playback.h5      the truth and each scheme's vehicle attitude at the playback rate (20 Hz): what
+                     the viewer and the video show (rotsins_mj.io.playback)
+    run.h5           only with --dataset: the full-rate dataset (rotsins_mj.io) with /nav/<scheme>/
     evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 9): t_s, then
                      evaluation.track.TRACK_COLUMNS; /motion (K, 5): t_s, vehicle roll, pitch,
                      heading, turntable angle (rad), the motion window at its rate
     INCOMPLETE       present while the run is going and left if it is interrupted; the
-                     dataset is then still run.h5.part. Finished runs do not have it.
+                     files being written are then still NAME.part. Finished runs do not have it.
 """
 
 import json
@@ -20,8 +22,8 @@ from ..evaluation.track import TRACK_COLUMNS
 from ..refusal import UserError
 from .atomic import write_atomic
 
-SUMMARY, REPORT, DATASET, EVALUATION, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
-                                                   "INCOMPLETE")
+SUMMARY, REPORT, DATASET, EVALUATION, PLAYBACK, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
+                                                             "playback.h5", "INCOMPLETE")
 MOTION_COLUMNS = "t_s roll_rad pitch_rad heading_rad turntable_angle_rad"
 
 
@@ -41,7 +43,7 @@ class RunDir:
     """A finished run directory; opening checks that it is one (one-line UserError otherwise)."""
 
     def __init__(self, path, need=SUMMARY):
-        """``need``: the file that must be there (SUMMARY for a comparison, DATASET for the viewer)."""
+        """``need``: the file that must be there (SUMMARY for a comparison, PLAYBACK for the viewer)."""
         self.path = d = Path(path)
         if not d.is_dir():
             raise UserError(f"{d}: not a run directory")
@@ -51,10 +53,6 @@ class RunDir:
         if not (d / need).is_file():
             raise UserError(f"{d}: not a run directory (no {need} in it)" if need != SUMMARY else
                             f"{d}: no {SUMMARY}, not a finished run directory")
-
-    @property
-    def dataset(self):
-        return self.path / DATASET
 
     def summary(self):
         """summary.json as a dict, or None if there is none."""

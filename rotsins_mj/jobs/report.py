@@ -6,11 +6,11 @@ position in metres and the horizontal error in nautical miles), converted here w
 """
 
 import numpy as np
-import tomli_w
 
 from .. import units
 from ..io.atomic import write_atomic
 from ..nav.schemes import SCHEMES
+from ..sensors.error_models import SCHEMA
 
 #: (summary key, label, unit, SI -> unit divisor), in TRACK_COLUMNS order.
 FIELDS = (("roll_arcsec", "roll", "arcsec", units.ARCSEC),
@@ -28,7 +28,7 @@ def _block(values):
     return {k: (None if v != v else float(v) / s) for (k, _, _, s), v in zip(FIELDS, values)}
 
 
-def summary(scenario, seed, ideal, tracks, wall_s):
+def summary(scenario, seed, ideal, tracks, wall_s, off=()):
     """The run's summary.json content; NaN (a result unavailable at the end) becomes null.
 
     ``max_abs`` and ``final`` are the vehicle's errors: its attitude error holds the mount's
@@ -36,6 +36,7 @@ def summary(scenario, seed, ideal, tracks, wall_s):
     error of the frame the scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)
     against s Rz(-alpha)), the closure of the navigation proper."""
     return {"scenario": scenario.name, "hours": scenario.duration / units.HOUR, "seed": seed, "ideal": ideal,
+            "off": sorted(off),
             "wall_s": wall_s, "speed_x_real_time": scenario.duration / wall_s,
             "schemes": {name: {"max_abs": _block(t.max_abs), "final": _block(t.final),
                                "integrated_frame_max_arcsec": dict(zip(("phi_E", "phi_N", "phi_U"),
@@ -63,13 +64,18 @@ def table(summaries, block="max_abs", labels=None):
     return "\n".join(lines)
 
 
-def markdown(scenario, errors, summ, linear, figures):
-    """report.md: the comparison table first, then the linear model, the scenario and the figures."""
+def markdown(scenario, models, summ, linear, figures):
+    """report.md: the comparison table first, then the schemes, the linear model, the scenario, the
+    error parameters and the values drawn for this run, and the figures. ``models`` are the run's
+    pipeline.ErrorModels."""
     lin = {name: {"max_abs": linear_max(v)} for name, v in linear.items()}
     h = summ["hours"]
-    parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}",
+    off = f"; terms switched off: {', '.join(summ['off'])}" if summ.get("off") else ""
+    parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}{off}",
              "", "## Maximum absolute errors of the vehicle (the seed's Table 1)", "",
-             table([summ]), "", "## Final errors", "", table([summ], "final"), "",
+             table([summ]), "", "## The schemes", "",
+             *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
+             "", "## Final errors", "", table([summ], "final"), "",
              "## The linear error model's prediction (maximum absolute values)", "",
              "Constant biases, gyro scale factors, encoder offset and harmonics, initial errors; "
              "no noise (rotsins_mj.nav.linear).", "", table([{"schemes": lin}]), "",
@@ -78,11 +84,45 @@ def markdown(scenario, errors, summ, linear, figures):
              f"{scenario.height:g} m; IMU {scenario.imu_rate} Hz, physics {scenario.physics_rate} Hz; "
              f"initial errors (E, N, U) {', '.join(f'{e / units.ARCSEC:.1f}' for e in scenario.initial_error)} arcsec; "
              f"conventional scheme removes the {scenario.conventional_angle} rotation.", "",
-             "## Error parameters (as resolved, terms switched off zeroed)", "", "```toml",
-             tomli_w.dumps(errors).rstrip(), "```", "", "## Figures", ""]
+             "## Error parameters (as resolved, terms switched off zeroed)", "",
+             *parameter_table(models.resolved), "",
+             "## The errors drawn for this run (constant plus turn-on, per sensor axis)", "",
+             *drawn_table(models.sensors), "", "## Figures", ""]
     parts += [f"![{name}]({name}.png)" for name in figures]
     parts += ["", f"Wall time {summ['wall_s']:.0f} s, {summ['speed_x_real_time']:.0f} x real time.", ""]
     return "\n".join(parts)
+
+
+def parameter_table(errors):
+    """Markdown rows of a resolved [errors] table: one row per key, per-axis values inline, the
+    unit and meaning from the key's own documentation (sensors.error_models.SCHEMA)."""
+    rows = ["| key | value | meaning (unit) |", "| --- | --- | --- |"]
+    for group, keys in SCHEMA.items():
+        if not isinstance(keys, dict) or group not in errors:
+            continue
+        for key, spec in keys.items():
+            rows.append(f"| {group}.{key} | {_value(errors[group][key])} | {getattr(spec, 'doc', '') or '—'} |")
+    return rows
+
+
+def _value(v):
+    if isinstance(v, list) and v and isinstance(v[0], dict):
+        return "; ".join(", ".join(f"{k} {x:g}" for k, x in item.items()) for item in v)
+    if isinstance(v, list):
+        return ", ".join(f"{x:g}" for x in v) if v else "none"
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
+
+
+def drawn_table(sensors):
+    """Markdown rows of the fixed biases drawn for the run (constant plus the turn-on draw), per
+    axis of the IMU frame: gyro drifts in deg/h, accelerometer biases in micro-g."""
+    g, a = sensors.gyro, sensors.accel
+    rows = ["| sensor | x | y | z | of which the turn-on draw (x, y, z) |", "| --- | --- | --- | --- | --- |"]
+    for label, t, unit in (("gyro drift (deg/h)", g, units.DEG_PER_H), ("accelerometer bias (micro-g)", a, units.MICRO_G)):
+        total, turnon = t.bias_fixed / unit, (t.bias_fixed - t.spec.bias) / unit
+        rows.append(f"| {label} | " + " | ".join(f"{x:+.4g}" for x in total) + " | "
+                    + ", ".join(f"{x:+.4g}" for x in turnon) + " |")
+    return rows
 
 
 def axes_grid(n, title, width=9):

@@ -12,7 +12,10 @@ from pathlib import Path
 from ..evaluation.track import MotionWindow, SchemeTracks
 from ..io import run_dir
 from ..io.atomic import write_text_atomic
-from ..io.dataset_writer import DatasetWriter
+from ..io.dataset_format import playback_every
+from ..io.dataset_writer import DatasetWriter, dataset_bytes
+from ..io.playback import PlaybackWriter, playback_bytes
+from ..io.streamed_h5 import check_free
 from ..nav.linear import predict_track
 from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
@@ -40,31 +43,42 @@ class _Reached:
         self.t = (tr.i0 + len(tr) - 1) / self.rate
 
 
-def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers=1, compress=False):
+def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, workers=1, compress=False, off=(),
+        playback=True):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
-    chain); ``dataset`` False skips run.h5 (sweeps); ``workers`` > 1 runs the physics parallel
-    in time on that many threads (the same stream); ``compress`` stores run.h5 with gzip. On
-    any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what was
-    written.
+    chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
+    adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
+    playback.h5 (sweeps); ``workers`` > 1 runs the physics parallel in time on that many threads
+    (the same stream). On any exception, KeyboardInterrupt included, the directory keeps
+    INCOMPLETE and what was written.
     """
     if ideal:
         scenario = scenario.aligned()
+    schemes = tuple(SCHEMES)
+    off = "all" if ideal else tuple(off)
+    check_free(Path(out),
+               (dataset_bytes(scenario.n_epochs, schemes) if dataset and not compress else 0)
+               + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate)) if playback else 0))
     out = run_dir.prepare(out)
     marker = out / run_dir.INCOMPLETE
     marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
-    models = error_models(scenario, seed, "all" if ideal else ())
-    schemes = tuple(SCHEMES)
+    models = error_models(scenario, seed, off)
     tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
     motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
     reached = _Reached(scenario.imu_rate)
-    writer = (DatasetWriter(out / run_dir.DATASET, scenario, seed, models, schemes, keep_partial=True,
-                            compress=compress) if dataset else None)
     t0 = time.perf_counter()
     try:
-        with writer or contextlib.nullcontext():
-            chain = Chain([tracks, motion] + ([writer] if writer else []) + [reached], models.sensors,
+        with contextlib.ExitStack() as files:
+            writers = []
+            if playback:
+                writers.append(files.enter_context(PlaybackWriter(out / run_dir.PLAYBACK, scenario, seed, models.resolved,
+                                                                  schemes, keep_partial=True)))
+            if dataset:
+                writers.append(files.enter_context(DatasetWriter(out / run_dir.DATASET, scenario, seed, models, schemes,
+                                                                 keep_partial=True, compress=compress)))
+            chain = Chain([tracks, motion, *writers, reached], models.sensors,
                           Navigation(scenario, schemes))          # reached last: the time every output holds
             drive(ideal_chunks(scenario, models, workers, progress), chain)
     except BaseException as exc:
@@ -76,15 +90,15 @@ def run(scenario, out, seed=0, ideal=False, dataset=True, progress=True, workers
     linear = {name: predict_track(scenario, name, models.sensors, models.resolved["encoder"]) for name in schemes}
     series = {name: t.series() for name, t in tracks.items()}
     run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, motion.array())
-    summary = report.summary(scenario, seed, ideal, tracks, wall)
+    summary = report.summary(scenario, seed, ideal, tracks, wall, off=[] if ideal else list(off))
     figures = report.figures(out, scenario, series, linear, motion.array())
     write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
-    write_text_atomic(out / run_dir.REPORT, report.markdown(scenario, models.resolved, summary, linear, figures))
+    write_text_atomic(out / run_dir.REPORT, report.markdown(scenario, models, summary, linear, figures))
     marker.unlink()
     return summary
 
 
-def run_resolved(table, source, out, seed, dataset):
-    """A run of a resolved scenario table, for a worker process (a Scenario holds functions and
-    does not pickle): returns (summary, the worker's pid)."""
-    return run(from_dict(table, source=source), out, seed=seed, dataset=dataset, progress=False), os.getpid()
+def run_resolved(table, source, out, seed):
+    """A run of a resolved scenario table for a sweep's worker process (a Scenario holds functions
+    and does not pickle), without its playback file: returns (summary, the worker's pid)."""
+    return run(from_dict(table, source=source), out, seed=seed, playback=False, progress=False), os.getpid()

@@ -65,7 +65,7 @@ def sweep(sc, key, values, out, seed=0, jobs=None):
     jobs = jobs or min(len(points), multiprocessing.cpu_count())
     results = {}
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_resolved, p.resolved, p.source, out / f"{k:02d}-{str(v).replace('/', '_')}", seed, False): k
+        futures = {pool.submit(run_resolved, p.resolved, p.source, out / f"{k:02d}-{str(v).replace('/', '_')}", seed): k
                    for k, (p, v) in enumerate(zip(points, values))}
         try:
             for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}"):

@@ -27,7 +27,8 @@ from ..chunks import Increments, MeasuredChunk
 from .noise import GaussMarkov, RandomWalk, Stream
 from ..keys import Axes, Key, ListOf
 
-_MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6)
+_MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,
+                   doc="non-orthogonality and misalignment, off-diagonals xy, xz, yx, yz, zx, zy, arcsec")
 _TAU = Key(float, 3600.0, lo=0.0, lo_open=True, hi=1e7, doc="bias instability correlation time, s")
 
 GYRO = {
@@ -57,7 +58,8 @@ ACCEL = {
 ENCODER = {
     "offset_arcsec": Key(float, 0.0, lo=-3600.0, hi=3600.0, doc="constant offset, arcsec"),
     "harmonics": ListOf(table={"order": Key(int, lo=1, hi=64), "amplitude_arcsec": Key(float, lo=0.0, hi=3600.0),
-                               "phase_deg": Key(float, 0.0, lo=-360.0, hi=360.0)}, default=[], max_len=8),
+                               "phase_deg": Key(float, 0.0, lo=-360.0, hi=360.0)}, default=[], max_len=8,
+                        doc="harmonics A sin(k alpha + phase) of the rotor angle alpha: order k, amplitude arcsec, phase deg"),
     "noise_arcsec": Key(float, 0.0, lo=0.0, hi=3600.0, doc="white noise 1-sigma, arcsec"),
     "bits": Key(int, 0, lo=0, hi=32, doc="resolution in bits per revolution, 0 = none"),
     "latency_ms": Key(float, 0.0, lo=0.0, hi=100.0, doc="latency of the reading against the IMU epoch, ms"),
@@ -91,7 +93,8 @@ TERMS = {
 }
 
 SCHEMA = {"gyro": GYRO, "accel": ACCEL, "encoder": ENCODER, "turntable": TURNTABLE,
-          "off": ListOf(item=Key(str, choices=tuple(TERMS)), default=[], max_len=len(TERMS))}
+          "off": ListOf(item=Key(str, choices=tuple(TERMS)), default=[], max_len=len(TERMS),
+                        doc="error terms switched off")}
 
 
 def switched_off(resolved, off):

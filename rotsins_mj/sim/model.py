@@ -1,6 +1,7 @@
 """The MJCF model: loading, validation, and the names the rest of the package relies on.
 
-The physical parameters live in the MJCF file (``models/swing_table.xml``); this module only knows
+The physical parameters live in the MJCF file (``rotsins_mj/models/swing_table.xml``, linked from the
+source tree's ``models/``); this module only knows
 the names of the joints, actuators, bodies and sites that carry a meaning for navigation.
 """
 
@@ -14,7 +15,9 @@ from .. import earth
 from ..refusal import UserError
 from .disturbances import apply_wobble
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+# The MJCF ships inside the package (an installed wheel has it); the top-level models/ of the
+# source tree links to this folder.
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 DEFAULT_MODEL = MODELS_DIR / "swing_table.xml"
 
 GIMBAL_JOINTS = ("azimuth", "pitch", "roll")           # outer -> inner, about z, x, y

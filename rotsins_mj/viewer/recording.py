@@ -17,7 +17,8 @@ import numpy as np
 
 from ..io import open_dataset
 from ..evaluation.track import TRACK_COLUMNS
-from ..io.run_dir import DATASET, RunDir
+from ..io.dataset_reader import is_playback, open_playback
+from ..io.run_dir import PLAYBACK, RunDir
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
@@ -54,10 +55,12 @@ class RunInfo:
 
 
 class H5Store:
-    """Rows of a dataset file's truth and navigation arrays, read on request (h5py slices).
+    """Rows of a dataset's or a playback file's truth and navigation arrays, read on request
+    (h5py slices); a dataset gives every epoch, a playback file every playback row.
 
-    The file is opened and checked by the project's reader (``rotsins_mj.io.open_dataset``), which
-    refuses, in one line, anything that is not a finished dataset of the documented format.
+    The file is opened and checked by the project's reader (``rotsins_mj.io.open_dataset`` or
+    ``open_playback``), which refuses, in one line, anything that is not a finished file of the
+    documented format.
     """
 
     done = True                                      # a file does not grow (LiveStore's does)
@@ -65,7 +68,7 @@ class H5Store:
 
     def __init__(self, path):
         self.path = Path(path)
-        self.ds = open_dataset(self.path)
+        self.ds = open_playback(self.path) if is_playback(self.path) else open_dataset(self.path)
         self.rate = float(self.ds.rate)
         self.n = self.ds.n + 1
         self.schemes = tuple(s for s, v in self.ds.nav.items() if v.q_nb is not None)
@@ -172,7 +175,7 @@ class Recording:
         """Truth motion over [t0, t1] s at about ``points`` samples, read strided (a 24 h window
         touches each chunk once, never the whole arrays): dict of arrays t (s), roll, pitch, yaw
         (rad, the gimbal angles of C_nb = Rz(yaw) Rx(pitch) Ry(roll)), turntable angle (rad) and
-        rate (rad/s, the forward difference over one IMU interval at each sample)."""
+        rate (rad/s, the forward difference over one row of the store at each sample)."""
         i0, i1 = self.index(t0), self.index(t1) + 1
         step = max(1, (i1 - i0) // points)
         with self.store.lock:
@@ -197,8 +200,8 @@ def open_recording(path):
     path = Path(path)
     if not path.exists():
         raise UserError(f"{path}: no such run directory or dataset file")
-    run = RunDir(path, need=DATASET) if path.is_dir() else None
-    store = H5Store(run.dataset if run else path)
+    run = RunDir(path, need=PLAYBACK) if path.is_dir() else None
+    store = H5Store(run.path / PLAYBACK if run else path)
     info = store.info()
     if run is not None:
         info.summary = run.summary()
