@@ -11,7 +11,8 @@ show by how much; one before each run and one after the last):
   as the pipeline steps (physics.stage_timers_off), each block both ways from the same state in
   alternating order, so that the machine's drift hits both alike;
 - ``rotsins run`` in a fresh process on one core (physics, ideal IMU, errors, both schemes,
-  evaluation, dataset writing, report), and with --workers 2 (the physics parallel in time);
+  evaluation, the playback file, report: the main job as shipped, without --dataset), and with
+  --workers 2 (the physics parallel in time);
 - each run's ratio free of the drift: its wall time against the untimed baseline at the speed of
   the run's own rollout calls (timed inside it, so at the same moments), times the baselines'
   untimed / shipped (see _say_in_run); it differs from the bracketed ratio by how far the
@@ -147,7 +148,7 @@ def main():
     bases = [baseline(sc)]
     _say_baseline(bases[-1], steps)
     for workers in args.workers:
-        with tempfile.TemporaryDirectory() as tmp:          # a 24 h run.h5 is 11 GB: one at a time
+        with tempfile.TemporaryDirectory() as tmp:          # one run directory at a time
             wall, rss, stepping_s, stepping_steps = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
         bases.append(baseline(sc))
         _say_baseline(bases[-1], steps)

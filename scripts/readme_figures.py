@@ -38,7 +38,10 @@ def screenshot(run_dir, path):
             page.goto(url)
             page.wait_for_selector("canvas", timeout=30_000)
             page.locator("[role=slider]").first.wait_for(timeout=30_000)
+            page.get_by_label("jump to (s)").fill("3605")    # an hour in, the table swinging
+            page.get_by_role("button", name="Jump").click()
             time.sleep(8.0)                                  # the scene fades in
+            page.evaluate("document.querySelectorAll('[class*=Notification]').forEach(e => e.remove())")
             page.screenshot(path=str(path))
             b.close()
     finally:

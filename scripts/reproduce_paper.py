@@ -18,12 +18,12 @@ import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from rotsins_mj.jobs import report
 from rotsins_mj import scenario, units
 from rotsins_mj.io.run_dir import RunDir
+from rotsins_mj.pipeline import error_models
 from rotsins_mj.nav.linear import error_budget
 from rotsins_mj.jobs.run import run_resolved
 
@@ -89,9 +89,10 @@ WHY = """\
 def budget(name, run_dir):
     """The linear model's budget of the improved scheme for the run's own constant errors:
     Markdown rows of each term's maximum velocity and horizontal position error."""
-    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
-        g, a, M = (f[f"errors/{k}"][()] for k in ("gyro/bias_fixed", "accel/bias_fixed", "gyro/matrix"))
-    sc = scenario.load(name, hours=RunDir(run_dir).summary()["hours"])
+    summ = RunDir(run_dir).summary()
+    sc = scenario.load(name, hours=summ["hours"])
+X
+    g, a, M = sensors.gyro.bias_fixed, sensors.accel.bias_fixed, sensors.gyro.spec.matrix
     rows = [f"drifts drawn (deg/h): {', '.join(f'{x / units.DEG_PER_H:+.4f}' for x in g)}; accelerometer "
             f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", "",
             "| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
@@ -115,7 +116,7 @@ def main():
     dirs.update({k: Path(v) for k, v in (r.split("=", 1) for r in args.reuse)})
     todo = [n for n in RUNS if not (dirs[n] / "summary.json").exists()]
     with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(run_resolved, scenario.load(n, hours=args.hours).resolved, n, dirs[n], args.seed, True)
+        futures = [pool.submit(run_resolved, scenario.load(n, hours=args.hours).resolved, n, dirs[n], args.seed)
                    for n in todo]
         for n, f in zip(todo, futures):
             f.result()
