@@ -78,3 +78,10 @@ def test_a_file_size_limit_mid_run(tmp_path, command):
     line = _one_line(r)
     assert "File too large" in line and str(tmp_path) in line, line
     assert _left(tmp_path) == []
+
+
+def test_a_monte_carlo_batch_too_large_for_its_filesystem_is_refused_before_the_physics(small_fs):
+    line = _one_line(cli("dataset", "static-reversal", "--hours", "0.01", "--monte-carlo", "3",
+                         "--out", small_fs / "mc"))
+    assert "needs" in line and "MB free" in line and str(small_fs / "mc") in line, line
+    assert list(small_fs.iterdir()) == []

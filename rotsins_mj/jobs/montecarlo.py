@@ -36,7 +36,8 @@ from ..chunks import CHUNK_EPOCHS
 from ..evaluation.track import SchemePeaks
 from ..io import open_dataset
 from ..io.atomic import write_atomic, write_text_atomic
-from ..io.dataset_writer import DatasetWriter
+from ..io.dataset_writer import DatasetWriter, dataset_bytes
+from ..io.streamed_h5 import check_free
 from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
 from ..pipeline import Chain, drive, error_models, ideal_chunks
@@ -88,6 +89,9 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
         raise UserError(f"{out}: --out is a file; a Monte Carlo batch needs a directory")
     batch = Batch(scenario.to_toml(), int(base_seed), tuple(sorted(off)), bool(nav), bool(vary_physics))
     index = _load_index(out, batch)
+    done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
+    member = dataset_bytes(scenario.n_epochs, tuple(SCHEMES) if nav else ())
+    check_free(out, (n + (0 if vary_physics else 1)) * member - done_files)          # what is left to write
     pool = _DaskPool(scheduler, dask_workers) if scheduler or dask_workers else _LocalPool(workers or os.cpu_count())
     with pool:
         try:
