@@ -65,8 +65,6 @@ SCHEMA = {
     "nav": {
         "initial_level_arcsec": Key(float, 0.0, lo=-3600.0, hi=3600.0, doc="initial tilt error about east and north, arcsec"),
         "initial_heading_arcmin": Key(float, 0.0, lo=-600.0, hi=600.0, doc="initial heading error, arcmin"),
-        "conventional_angle": Key(str, "encoder", choices=("encoder", "commanded"),
-                                  doc="turntable angle the conventional scheme removes: measured or commanded"),
     },
 }
 
@@ -90,7 +88,6 @@ class Scenario:
     turntable_rate: float           # rad/s, the scheme's rotation rate (0 when parked)
     errors: dict                    # the validated [errors] table (engineering units)
     initial_error: tuple            # initial attitude error phi (E, N, U), rad, in the n-frame
-    conventional_angle: str         # "encoder" or "commanded"
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -164,7 +161,7 @@ def from_dict(table, source="<dict>"):
         swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
-        conventional_angle=r["nav"]["conventional_angle"], source=source, resolved=r,
+        source=source, resolved=r,
     )
 
 

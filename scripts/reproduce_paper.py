@@ -55,14 +55,14 @@ def claims(s):
 WHY = """\
 ## Where we differ, and why (from the error budget above)
 
-- **Improved against conventional.** Our conventional scheme resolves the increments with the
-  encoder's angle and removes the turntable's rotation with the same encoder's angle increments
-  (the seed's Fig. 1). Done so, it navigates the frame s Rz(-alpha_m) exactly: an encoder error
-  turns the frame it navigates but never enters the strapdown as a rate, so its velocity and
-  position equal the improved scheme's to the strapdown's rounding and the encoder error only
-  offsets the vehicle attitude, as in the improved scheme. The seed's Table 1 gap needs two
-  inconsistent angles, e.g. the *commanded* rotation removed while the measured angle resolves:
-  our `nav.conventional_angle = "commanded"` variant (README, "Navigation schemes").
+- **Improved against conventional.** The seed's conventional scheme resolves the increments with
+  the measured angle and removes the rotation the turntable is commanded to make (its section 3):
+  the difference between the two angles (the encoder's error, the servo's tracking lag, the rate
+  instability) enters the strapdown as a rate. The conventional-encoder scheme removes the
+  encoder's own rotation instead: it navigates the frame s Rz(-alpha_m) exactly, so its velocity
+  and position equal the improved scheme's but for the resolving's residual, and an encoder error
+  only offsets its vehicle attitude, as in the improved scheme (docs/internals.md, "Navigation
+  schemes").
 - **Position with rotation.** Rotation modulates the horizontal drifts (their term is small in the
   budget) but not the rotation-axis drift: a vertical drift eps_U makes the longitude error grow
   as eps_U tan(L) t, whatever the turntable does: 2.5 nmi in the day for 0.004 deg/h at 30 deg N

@@ -19,6 +19,7 @@ from rotsins_mj.io import open_dataset
 from rotsins_mj import scenario, units
 from rotsins_mj.jobs.montecarlo import INDEX, member_seed, run_batch, sha256
 from rotsins_mj.refusal import UserError
+from rotsins_mj.nav.schemes import SCHEMES
 from conftest import ROTSINS
 
 N, SEED = 3, 5
@@ -59,7 +60,7 @@ def test_members_share_one_truth_and_differ_in_errors(local):
         assert m["sha256"] == sha256(path)
         with open_dataset(path) as ds:
             assert ds.attrs["seed"] == m["seed"] and ds.attrs["mc_index"] == m["index"]
-            assert ds.attrs["mc_base_seed"] == SEED and set(ds.nav) == {"improved", "conventional"}
+            assert ds.attrs["mc_base_seed"] == SEED and set(ds.nav) == set(SCHEMES)
             for k, v in truth.items():
                 np.testing.assert_array_equal(getattr(ds.truth, k)[()], v, err_msg=k)
             np.testing.assert_array_equal(ds.imu_ideal.dvel[()], ideal)

@@ -19,6 +19,7 @@ from rotsins_mj import scenario, units
 from rotsins_mj.cli import main
 from rotsins_mj.earth import radii
 from rotsins_mj.jobs.run import run
+from rotsins_mj.nav.schemes import SCHEMES
 from conftest import cli
 
 SCHEMA = json.loads(resources.files("rotsins_mj").joinpath("io/summary.schema.json").read_text())
@@ -48,7 +49,7 @@ def test_run_writes_every_output(short_runs):
         report = (d / "report.md").read_text().splitlines()
         first_section = next(i for i, line in enumerate(report) if line.startswith("## "))
         assert "Maximum absolute errors" in report[first_section]
-        assert report[first_section + 2].startswith("| error | conventional | improved |")
+        assert report[first_section + 2].startswith("| error | " + " | ".join(SCHEMES) + " |")
         with h5py.File(d / "playback.h5") as f:
             assert f.attrs["complete"]
         if not full:

@@ -10,6 +10,7 @@ import re
 import numpy as np
 from rotsins_mj import scenario, units
 from rotsins_mj.evaluation.nav_error import nav_errors as errors
+from rotsins_mj.evaluation.nav_error import position_error
 from rotsins_mj.evaluation.track import RunningMax
 from rotsins_mj.sim.model import DEFAULT_MODEL
 from rotsins_mj.pipeline import error_models, stream
@@ -32,7 +33,7 @@ def _scenario(tmp_path, hours, rigid=False, **errors_):
 
 
 def _run(sc, off="all", seed=0):
-    acc = {k: RunningMax() for k in ("conventional", "improved", "improved_imu")}
+    acc = {k: RunningMax() for k in ("conventional", "conventional-encoder", "improved", "improved_imu")}
     mount_tilt = RunningMax()
     for step in stream(sc, error_models(sc, seed, off)):
         tr, outs = step.truth, step.nav
@@ -56,7 +57,7 @@ def _closes(a, attitude=True):
 
 def test_rigid_mount_perfect_encoder_both_schemes_close(tmp_path):
     acc, tilt = _run(_scenario(tmp_path, 0.5, rigid=True))
-    _closes(acc["conventional"])
+    _closes(acc["conventional-encoder"])
     _closes(acc["improved"])
     _closes(acc["improved_imu"])
     assert np.all(tilt.att < 1e-12)                   # rigid: the IMU is exactly Rz(alpha) off the case
@@ -67,10 +68,11 @@ def test_flexing_mount_reaches_only_the_vehicle_attitude(tmp_path):
     the mount's deflection (static sag, and the imbalance tilt that turns with the rotor: tens of
     arcsec). Neither scheme can see it: both vehicle attitudes err by exactly that deflection
     (to 0.01 arcsec), while the IMU attitude, velocity and position still close, in both schemes:
-    the conventional scheme integrates the frame s Rz(-alpha), which is a frame like any other."""
+    the conventional scheme on the encoder's angle integrates the frame s Rz(-alpha), which is a
+    frame like any other."""
     acc, tilt = _run(_scenario(tmp_path, 0.5))
     assert tilt.att[:2].max() > 20 * units.ARCSEC      # the mount really deflects
-    for name in ("conventional", "improved"):
+    for name in ("conventional-encoder", "improved"):
         np.testing.assert_allclose(acc[name].att, tilt.att, atol=0.01 * units.ARCSEC)
         _closes(acc[name], attitude=False)
     _closes(acc["improved_imu"])
@@ -96,14 +98,14 @@ def test_encoder_failure(tmp_path):
 
 
 def test_encoder_error_only_offsets_the_vehicle_attitude():
-    """The encoder used throughout (the default): a once-per-revolution encoder
+    """The encoder used throughout (the conventional-encoder scheme, and the improved one): a once-per-revolution encoder
     error of 10 arcsec, 1 arcmin and 10 arcmin, every other error off, on static-reversal. The
     improved scheme's position is bit-identical across the three and its vehicle heading error is
-    the encoder error (to 1 %). The conventional scheme's heading error is the encoder error too,
+    the encoder error (to 1 %). The conventional-encoder scheme's heading error is the encoder error too,
     and its velocity stays at closure level (< 1e-6 m/s), as its linear model says: resolving with
     a wrong angle and removing that same angle's rotation is exact navigation of another frame,
     s Rz(-alpha_m). (The seed's model predicts a degradation; it appears only when the two angles
-    disagree, see the commanded variant in nav/schemes/conventional.py.)"""
+    disagree: the seed's conventional scheme, nav/schemes/conventional.py.)"""
     from rotsins_mj.sensors.error_models import TERMS
     base = scenario.load("static-reversal", hours=0.1)
     lla = {}
@@ -111,16 +113,37 @@ def test_encoder_error_only_offsets_the_vehicle_attitude():
         tab = {**base.resolved, "nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}}
         tab["errors"] = {**base.resolved["errors"], "encoder": {"harmonics": [{"order": 1, "amplitude_arcsec": amp}]}}
         sc = scenario.from_dict(tab)
-        acc = {k: RunningMax() for k in ("conventional", "improved")}
+        acc = {k: RunningMax() for k in ("conventional-encoder", "improved")}
         rows = []
         for step in stream(sc, error_models(sc, 0, [t for t in TERMS if t != "encoder.harmonics"])):
             tr, outs = step.truth, step.nav
-            for name, o in outs.items():
+            for name in acc:
+                o = outs[name]
                 acc[name].add(errors(o.i0, o.q_nb, o.vel_enu, o.lla, tr, tr.q_nb))
             rows.append(outs["improved"].lla)
         lla[amp] = np.concatenate(rows)
-        for name in ("improved", "conventional"):
+        for name in ("improved", "conventional-encoder"):
             np.testing.assert_allclose(acc[name].att[2], amp * units.ARCSEC, rtol=0.01)
             assert acc[name].vel[:2].max() < 1e-6, (name, amp, acc[name].vel)
     np.testing.assert_array_equal(lla[10.0], lla[60.0])
     np.testing.assert_array_equal(lla[10.0], lla[600.0])
+
+
+def test_the_encoder_consistent_scheme_equals_the_improved_one_in_velocity_and_position(tmp_path):
+    """Every error on, the swing and the mount flexing: the conventional scheme on the encoder's
+    angle navigates s Rz(-alpha_m), a frame that differs from the IMU's by a rotation about the
+    IMU's own z axis, so its velocity and position are the improved scheme's, but for the
+    residual of its third-order resolving of the increments (measured over these 0.1 h: 1.1e-6
+    m/s and 13 micrometres, from the turntable's starts and stops under the swing). Bounds: ten
+    times that, 1e-5 m/s and 1e-4 m, twenty times below the closure bounds of the core pipeline.
+    The seed's conventional scheme, removing the commanded rotation, differs by orders more."""
+    sc = scenario.load("swing-four-position", hours=0.1)
+    out = {k: [] for k in ("conventional", "conventional-encoder", "improved")}
+    for step in stream(sc, error_models(sc, 4)):
+        for k in out:
+            out[k].append(np.hstack([step.nav[k].vel_enu, step.nav[k].lla]))
+    v = {k: np.concatenate(x) for k, x in out.items()}
+    d = v["conventional-encoder"] - v["improved"]
+    north, east = position_error(d[:, 3], d[:, 4], v["improved"][:, 3], v["improved"][:, 5])
+    assert np.abs(d[:, :2]).max() < 1e-5 and max(np.abs(north).max(), np.abs(east).max()) < 1e-4
+    assert np.abs(v["conventional"][:, :2] - v["improved"][:, :2]).max() > 1e-3

@@ -25,6 +25,7 @@ from rotsins_mj.viewer.scene import ModelScene
 from rotsins_mj import cli, scenario
 from rotsins_mj.viewer.app import Viewer, live_recording
 from rotsins_mj.viewer.recording import open_recording
+from rotsins_mj.nav.schemes import SCHEMES
 from conftest import ROTSINS, RUN_HOURS, rotsins
 
 TURNTABLE_RGB = (242, 140, 26)                # rotor_disc rgba 0.95 0.55 0.10 in the MJCF
@@ -62,9 +63,9 @@ def test_recording_reads_lazily_and_poses_the_model(run_dir, dataset_run_dir):
     """A run directory shows its playback file (every tenth epoch), a dataset file every epoch;
     both the recorded rows to the bit."""
     rec = open_recording(run_dir)
-    assert rec.schemes == ("conventional", "improved")
+    assert rec.schemes == tuple(SCHEMES)
     assert rec.duration == pytest.approx(36.0)
-    assert set(rec.info.evaluation) == {"conventional", "improved"}
+    assert set(rec.info.evaluation) == set(SCHEMES)
     assert rec.info.summary["scenario"] == "swing-four-position"
     rig = rig_of(rec.info, run_dir)
     poser = Poser(rig)
@@ -202,7 +203,7 @@ def test_live_recording_is_the_run_being_simulated(dataset_run_dir):
     while not rec.store.done and time.monotonic() < deadline:
         time.sleep(0.1)
     assert rec.store.done and rec.store.error is None
-    assert rec.duration == pytest.approx(36.0) and rec.schemes == ("conventional", "improved")
+    assert rec.duration == pytest.approx(36.0) and rec.schemes == tuple(SCHEMES)
     with h5py.File(dataset_run_dir / "run.h5") as f:           # rotsins run, same scenario and seed
         for t in (0.0, 20.0, 36.0):
             i, e = int(t * 200), rec.epoch(t)

@@ -82,8 +82,7 @@ def markdown(scenario, models, summ, linear, figures):
              "## Scenario", "", f"{scenario.description}", "",
              f"Site {scenario.latitude / units.DEG:.4f} deg N, {scenario.longitude / units.DEG:.4f} deg E, "
              f"{scenario.height:g} m; IMU {scenario.imu_rate} Hz, physics {scenario.physics_rate} Hz; "
-             f"initial errors (E, N, U) {', '.join(f'{e / units.ARCSEC:.1f}' for e in scenario.initial_error)} arcsec; "
-             f"conventional scheme removes the {scenario.conventional_angle} rotation.", "",
+             f"initial errors (E, N, U) {', '.join(f'{e / units.ARCSEC:.1f}' for e in scenario.initial_error)} arcsec.", "",
              "## Error parameters (as resolved, terms switched off zeroed)", "",
              *parameter_table(models.resolved), "",
              "## The errors drawn for this run (constant plus turn-on, per sensor axis)", "",

@@ -141,7 +141,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
     e_z = C_ns[:, :, 2]                                     # the turntable axis in n
-    if SCHEMES[scheme].removed_rotation(scenario) == "commanded":
+    if SCHEMES[scheme].removed_rotation == "commanded":
         D = d_alpha if mismatch is None else mismatch(tm)  # measured minus commanded angle
         eps_n = eps_n - D[:, None] * np.cross(w_ie_n, e_z)
         nab_n = nab_n - D[:, None] * np.cross(f_n, e_z)       # f_n: gravity and the lever arm's circle

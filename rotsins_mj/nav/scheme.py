@@ -16,7 +16,7 @@ A scheme is a class, one module of :mod:`rotsins_mj.nav.schemes` each, decorated
 - ``step(imu, encoder, height, vel_up)``: measured Increments over intervals, the encoder angles
   (rad) at their end epochs, and the vertical channel's height (m) and vertical velocity (m/s)
   there; returns a SchemeOutput of those epochs;
-- ``removed_rotation(scenario)``: which turntable rotation the scheme takes out of the gyro data,
+- ``removed_rotation``: which turntable rotation the scheme takes out of the gyro data,
   "encoder", "commanded" or None (the linear model's drivers depend on it).
 """
 
@@ -64,6 +64,7 @@ class Scheme:
     colour = "#000000"
     order = 0
     outputs = ("q_nb", "vel_enu", "lla")
+    removed_rotation = None
 
     def __init__(self, scenario):
         self.sc = scenario
@@ -71,10 +72,6 @@ class Scheme:
     @staticmethod
     def integrated_frame(out, truth):
         raise NotImplementedError
-
-    @staticmethod
-    def removed_rotation(scenario):
-        return None
 
     def start(self, i0, q_ns, vel_enu, lla, encoder):
         raise NotImplementedError

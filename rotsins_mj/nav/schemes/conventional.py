@@ -1,25 +1,27 @@
-"""The seed's conventional scheme (its Fig. 1): increments resolved in the vehicle frame, then
-strapdown in the vehicle frame.
+"""The seed's conventional scheme (its Fig. 1 and section 3): increments resolved in the vehicle
+frame, the turntable's rotation removed, then strapdown in the vehicle frame.
 
-The increments are resolved in the vehicle frame with the measured angle and the turntable's own
-rotation is removed with the encoder's angle increment, then the classical strapdown in the
-b-frame gives the vehicle attitude, velocity and position. Resolving an increment x (dtheta or
+The increments are resolved in the vehicle frame with the measured angle alpha_m, and the rotation
+the turntable is commanded to make is removed from the gyro data, as the seed's equation
+omega_ib^b = C_s^b(alpha~) omega_is^s - omega~_bs^b writes it: two separate error sources, the
+angle measurement error inside C_s^b and the rotation rate instability in omega~_bs (the rate the
+scheme assumes, the commanded one, against the rate the turntable really turns at). Then the
+classical strapdown in the b-frame gives the vehicle attitude, velocity and position.
+:mod:`rotsins_mj.nav.schemes.conventional_encoder` removes the encoder's rotation instead. Resolving an increment x (dtheta or
 dvel) is int Rz(a(t)) x'(t) dt; expanded about the interval's mean angle a_mid = (a_i + a_{i+1}) / 2
 with the rate x' and the angle a varying linearly and quadratically,
     x_b = Rz(a_mid) [x_k + K (da (x_k - x_{k-1}) - dda x_k) / 12 + K^2 da^2 x_k / 24],
     dtheta_b -= da e_z,   K = [e_z x],  da = a_{i+1} - a_i,  dda = a_{i+1} - 2 a_i + a_{i-1},
 which is exact to third order (rotating by a_mid alone leaves a second-order error that the
 swing and the turntable's motion rectify into a drift of about 0.02 arcsec per 6 min).
-``conventional_angle = "commanded"`` removes the commanded turntable rotation (the profile's
-angle increments) instead of the encoder's, while the data are still resolved with the encoder
-angle (a switch, off by default). The scheme cannot go on without an angle: from the first epoch
-without a reading its outputs are NaN (flagged invalid), and ``failed_at`` says when.
+The removed rotation is the profile's angle increments (``removed_rotation = "commanded"``).
+The scheme cannot go on without an angle: from the first epoch without a reading its outputs are
+NaN (flagged invalid), and ``failed_at`` says when.
 
-With the encoder for both (the default), resolving with a wrong angle and removing that same
-angle's rotation is exact navigation of the frame s Rz(-a_m): an encoder error that depends on
-time only (offset, harmonics, latency) offsets the vehicle attitude and nothing else. Only an
-inconsistency between the two angles (the commanded variant against the true rotation, a
-sampling too slow for the rotation) reaches velocity and position; nav/linear.py models it.
+The difference between the measured and the commanded angle, D = alpha_m - alpha_cmd (the
+encoder's error, the servo's tracking lag, the rate instability), is a rate error dD/dt about the
+turntable axis in the frame the scheme integrates: it reaches velocity and position, and
+nav/linear.py models it.
 
 Started in the frame it integrates: the IMU's estimated attitude turned by the measured angle,
 C_ns Rz(a_m)^T. What the encoder cannot see while moving (the mount flexing) the scheme takes for
@@ -76,6 +78,7 @@ class Conventional(Scheme):
                    "turntable's rotation removed, then strapdown in the vehicle frame")
     colour = "#ff7f0e"
     order = 1
+    removed_rotation = "commanded"
 
     def __init__(self, scenario):
         super().__init__(scenario)
@@ -86,13 +89,9 @@ class Conventional(Scheme):
         """The IMU turned back by the measured angle, s Rz(-alpha_m), against s Rz(-alpha)."""
         return out.q_nb, quat_mul(truth.q_ns, quat_about_z(-truth.turntable_angle))
 
-    @staticmethod
-    def removed_rotation(scenario):
-        return scenario.conventional_angle
-
     def _removed(self, i0, encoder):
         """The angles whose increments are removed as the turntable's rotation."""
-        if self.sc.conventional_angle == "commanded":
+        if self.removed_rotation == "commanded":
             return self.sc.turntable(np.arange(i0, i0 + len(encoder)) / self.sc.imu_rate)[0]
         return encoder
 
@@ -108,7 +107,7 @@ class Conventional(Scheme):
     def step(self, imu, encoder, height, vel_up):
         n = len(imu)
         a = np.concatenate([self.alpha, encoder])           # a_{i0-1} .. a_{i0+n}
-        removed = a[1:] if self.sc.conventional_angle != "commanded" else \
+        removed = a[1:] if self.removed_rotation == "encoder" else \
             np.concatenate([[self.removed], self._removed(imu.i0 + 1, encoder)])
         th, dv = np.empty((n, 3)), np.empty((n, 3))
         ok = 0 if self.failed_at is not None else \

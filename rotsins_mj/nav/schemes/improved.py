@@ -39,7 +39,7 @@ class Improved(Scheme):
     description = ("strapdown in the IMU frame on the raw increments; the measured turntable angle only "
                    "turns the IMU attitude into the vehicle attitude")
     colour = "#1f77b4"
-    order = 2
+    order = 3
     outputs = ("q_nb", "vel_enu", "lla", "q_ns")
 
     @staticmethod
