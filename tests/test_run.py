@@ -23,8 +23,8 @@ from rotsins_mj.nav.schemes import SCHEMES
 from conftest import cli
 
 SCHEMA = json.loads(resources.files("rotsins_mj").joinpath("io/summary.schema.json").read_text())
-RUN_FILES = {"summary.json", "report.md", "playback.h5", "evaluation.h5", "attitude.png", "velocity.png",
-             "position.png", "motion.png"}
+RUN_FILES = {"summary.json", "report.md", "playback.h5", "evaluation.h5", "attitude.png", "frame.png",
+             "velocity.png", "position.png", "motion.png"}
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +75,7 @@ def test_figures_label_their_axes(short_runs, tmp_path):
     evaluation, motion = read_evaluation(d / "evaluation.h5")
     sc = scenario.load("swing-four-position", hours=0.05)
     panels = figures(tmp_path, sc, {k: v[0] for k, v in evaluation.items()}, {k: v[1] for k, v in evaluation.items()}, motion)
-    assert set(panels) == {"attitude", "velocity", "position", "motion"}
+    assert set(panels) == {"attitude", "frame", "velocity", "position", "motion"}
     for name, ps in panels.items():
         for xlabel, ylabel, legend in ps:
             assert ylabel.endswith(")") and legend
@@ -207,3 +207,20 @@ def test_off_switches_terms_for_a_run_and_the_summary_records_them(tmp_path):
         r = cli("run", "swing-four-position", "--hours", 0.05, "--out", tmp_path / "bad", *bad)
         assert r.returncode == 2 and says in r.stderr.strip().splitlines()[-1], r.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_an_encoder_that_fails_stops_both_conventional_schemes_in_the_summary(tmp_path):
+    """The encoder stops at 30 s of a 72 s run: the improved scheme navigates to the end (its
+    position is still there), both conventional schemes stop at the first missing reading, and
+    the summary and the report say when."""
+    base = scenario.load("static-reversal", hours=0.02)
+    tab = {**base.resolved, "errors": {**base.resolved["errors"],
+                                       "encoder": {**base.resolved["errors"]["encoder"], "fail_after_s": 30.0}}}
+    summ = run(scenario.from_dict(tab), tmp_path / "fail", progress=False, playback=False)
+    at = {k: s["stopped_at_s"] for k, s in summ["schemes"].items()}
+    assert at["improved"] is None and summ["schemes"]["improved"]["final"]["pos_nmi"] is not None
+    for name in ("conventional", "conventional-encoder"):
+        assert at[name] == pytest.approx(30.0, abs=1.0 / 200) and summ["schemes"][name]["final"]["pos_nmi"] is None
+    report = (tmp_path / "fail" / "report.md").read_text()
+    assert "Navigation stopped (the encoder gave no reading): conventional at 30" in report
+    assert "improved navigated to the end" in report

@@ -17,9 +17,12 @@ from ..nav.schemes import SCHEMES
 from ..rotations import dcm_to_euler, euler_error_of, heading, qmul, quat_to_dcm, rotvec_of
 from .nav_error import nav_errors, position_error
 
-#: Columns of a vehicle error Track's rows (after the time column t_s), SI.
+#: Columns of a Track's rows (after the time column t_s), SI: the vehicle's errors, then the
+#: attitude error phi (E, N, U) of the frame the scheme integrates (the navigation's own, without
+#: the mount's deflection that lies between that frame and the vehicle).
 TRACK_COLUMNS = ("roll_rad", "pitch_rad", "heading_rad", "vel_east_mps", "vel_north_mps",
-                 "pos_north_m", "pos_east_m", "pos_h_m")
+                 "pos_north_m", "pos_east_m", "pos_h_m", "frame_phi_e_rad", "frame_phi_n_rad", "frame_phi_u_rad")
+VEHICLE_COLUMNS = 8                  # the first columns: the vehicle's errors
 
 
 class Track:
@@ -32,8 +35,12 @@ class Track:
         self.rate, self.every = rate, every
         self.max_abs = np.zeros(len(TRACK_COLUMNS))
         self.final = np.full(len(TRACK_COLUMNS), np.nan)
-        self.frame_max = np.zeros(3)
         self._rows = []
+
+    @property
+    def frame_max(self):
+        """The maximum absolute attitude error (E, N, U) of the integrated frame, rad."""
+        return self.max_abs[VEHICLE_COLUMNS:]
 
     def add(self, i0, q_nb, vel_enu, lla, truth, q_frame, q_frame_true):
         """Fold in results at epochs i0 .. against the Truth rows of the same epochs; q_frame is
@@ -42,7 +49,7 @@ class Track:
         sl = slice(i0 - truth.i0, i0 - truth.i0 + len(q_nb))
         rows = np.empty((len(q_nb), len(TRACK_COLUMNS)))
         _track_rows(q_nb, vel_enu, lla, truth.q_nb[sl], truth.vel_enu[sl], truth.lla[sl], q_frame,
-                    q_frame_true[sl], rows, self.max_abs, self.frame_max)
+                    q_frame_true[sl], rows, self.max_abs)
         self.final = rows[-1]
         first = -i0 % self.every                       # the rows of epochs that are multiples of every
         if first < len(rows):
@@ -51,15 +58,15 @@ class Track:
             self._rows.append(np.column_stack([idx / self.rate, rows[keep]]))
 
     def series(self):
-        """(M, 9) decimated rows: t_s, then TRACK_COLUMNS."""
+        """(M, 1 + len(TRACK_COLUMNS)) decimated rows: t_s, then TRACK_COLUMNS."""
         return np.concatenate(self._rows) if self._rows else np.empty((0, 1 + len(TRACK_COLUMNS)))
 
 
 @numba.njit(cache=True, nogil=True)
-def _track_rows(q_nb, vel, lla, q_nb_true, vel_true, lla_true, q_frame, q_frame_true, rows, max_abs, frame_max):
-    """Track.add's work in one pass: rows (n, 8) of TRACK_COLUMNS, and the running maxima of
-    their absolute values (max_abs) and of the integrated frame's attitude error (frame_max),
-    updated in place; NaN results give NaN rows, which the maxima skip."""
+def _track_rows(q_nb, vel, lla, q_nb_true, vel_true, lla_true, q_frame, q_frame_true, rows, max_abs):
+    """Track.add's work in one pass: rows (n, 11) of TRACK_COLUMNS, and the running maxima of
+    their absolute values (max_abs), updated in place; NaN results give NaN rows, which the maxima
+    skip."""
     for i in range(rows.shape[0]):
         rows[i, 0], rows[i, 1], rows[i, 2] = euler_error_of(q_nb[i, 0], q_nb[i, 1], q_nb[i, 2], q_nb[i, 3],
                                                           q_nb_true[i, 0], q_nb_true[i, 1], q_nb_true[i, 2], q_nb_true[i, 3])
@@ -67,15 +74,12 @@ def _track_rows(q_nb, vel, lla, q_nb_true, vel_true, lla_true, q_frame, q_frame_
         rows[i, 5], rows[i, 6] = position_error(lla[i, 0] - lla_true[i, 0], lla[i, 1] - lla_true[i, 1],
                                                 lla_true[i, 0], lla_true[i, 2])
         rows[i, 7] = np.hypot(rows[i, 5], rows[i, 6])
+        e, t = q_frame[i], q_frame_true[i]
+        w, x, y, z = qmul(t[0], t[1], t[2], t[3], e[0], -e[1], -e[2], -e[3])     # as attitude_error
+        rows[i, 8], rows[i, 9], rows[i, 10] = rotvec_of(w, x, y, z)
         for c in range(rows.shape[1]):
             if abs(rows[i, c]) > max_abs[c]:
                 max_abs[c] = abs(rows[i, c])
-        e, t = q_frame[i], q_frame_true[i]
-        w, x, y, z = qmul(t[0], t[1], t[2], t[3], e[0], -e[1], -e[2], -e[3])     # as attitude_error
-        phi = rotvec_of(w, x, y, z)
-        for c in range(3):
-            if abs(phi[c]) > frame_max[c]:
-                frame_max[c] = abs(phi[c])
 
 
 @dataclass
@@ -118,7 +122,7 @@ class SchemeTracks(dict):
         tr = step.truth
         for name, o in step.nav.items():
             if name in self:
-                q, q_true = SCHEMES[name].integrated_frame(o, tr)
+                q, q_true = SCHEMES[name].integrated_frame(o, tr, step.chunk.encoder)
                 self[name].add(o.i0, o.q_nb, o.vel_enu, o.lla, tr, q, q_true)
 
 
@@ -137,7 +141,8 @@ class SchemePeaks(dict):
         tr = step.truth
         for name, o in step.nav.items():
             if name in self:
-                q, q_true = (o.q_nb, tr.q_nb) if self.frame == "vehicle" else SCHEMES[name].integrated_frame(o, tr)
+                q, q_true = ((o.q_nb, tr.q_nb) if self.frame == "vehicle" else
+                             SCHEMES[name].integrated_frame(o, tr, step.chunk.encoder))
                 self[name].add(nav_errors(o.i0, q, o.vel_enu, o.lla, tr, q_true))
 
 

@@ -6,7 +6,7 @@
     playback.h5      the truth and each scheme's vehicle attitude at the playback rate (20 Hz): what
                      the viewer and the video show (rotsins_mj.io.playback)
     run.h5           only with --dataset: the full-rate dataset (rotsins_mj.io) with /nav/<scheme>/
-    evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 9): t_s, then
+    evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 12): t_s, then
                      evaluation.track.TRACK_COLUMNS; /motion (K, 5): t_s, vehicle roll, pitch,
                      heading, turntable angle (rad), the motion window at its rate
     INCOMPLETE       present while the run is going and left if it is interrupted; the
@@ -17,8 +17,9 @@ import json
 from pathlib import Path
 
 import h5py
+import numpy as np
 
-from ..evaluation.track import TRACK_COLUMNS
+from ..evaluation.track import TRACK_COLUMNS, VEHICLE_COLUMNS
 from ..refusal import UserError
 from .atomic import write_atomic
 
@@ -83,11 +84,17 @@ def write_evaluation(path, series, linear, motion):
 
 def read_evaluation(path, max_rows=None):
     """A run's evaluation.h5: ({scheme: (series, linear)}, motion), the series and predictions
-    (M, 9) with columns t_s + TRACK_COLUMNS, the motion (K, 5); with ``max_rows`` every array is
-    read strided to at most that many rows. A file that is not one is a one-line UserError."""
+    (M, 1 + len(TRACK_COLUMNS)) with columns t_s + TRACK_COLUMNS, the motion (K, 5); with
+    ``max_rows`` every array is read strided to at most that many rows. A file of a run made
+    before the integrated frame's columns were kept (the vehicle's columns only) reads with those
+    columns NaN. A file that is not one is a one-line UserError."""
     path = Path(path)
-    width = 1 + len(TRACK_COLUMNS)
-    take = lambda ds: ds[::max(1, -(-len(ds) // max_rows))] if max_rows else ds[()]
+    width, vehicle = 1 + len(TRACK_COLUMNS), 1 + VEHICLE_COLUMNS
+
+    def take(ds):
+        rows = ds[::max(1, -(-len(ds) // max_rows))] if max_rows else ds[()]
+        return rows if rows.shape[1] == width else np.pad(rows, ((0, 0), (0, width - vehicle)), constant_values=np.nan)
+
     try:
         with h5py.File(path, "r") as f:
             out = {}
@@ -95,7 +102,7 @@ def read_evaluation(path, max_rows=None):
                 if not isinstance(g, h5py.Group):
                     continue
                 for k in ("series", "linear"):
-                    if g[k].ndim != 2 or g[k].shape[1] != width:
+                    if g[k].ndim != 2 or g[k].shape[1] not in (width, vehicle):
                         raise UserError(f"{path}: /{scheme}/{k} has shape {g[k].shape}, expected (M, {width}) "
                                         f"with columns t_s {' '.join(TRACK_COLUMNS)}")
                 out[scheme] = (take(g["series"]), take(g["linear"]))

@@ -21,6 +21,12 @@ FIELDS = (("roll_arcsec", "roll", "arcsec", units.ARCSEC),
           ("pos_north_m", "north position", "m", 1.0),
           ("pos_east_m", "east position", "m", 1.0),
           ("pos_nmi", "horizontal position", "nmi", units.NMI))
+#: The integrated frame's attitude error, the columns after FIELDS' (plotted, not tabled: the
+#: summary has their maxima as integrated_frame_max_arcsec).
+FRAME_FIELDS = (("phi_E", "east tilt", "arcsec", units.ARCSEC),
+                ("phi_N", "north tilt", "arcsec", units.ARCSEC),
+                ("phi_U", "heading", "arcmin", units.ARCMIN))
+PLOT_FIELDS = FIELDS + FRAME_FIELDS
 ENVELOPE_BINS = 1000    # a figure's time axis is about 850 pixels wide (9 in at 110 dpi)
 
 
@@ -28,17 +34,19 @@ def _block(values):
     return {k: (None if v != v else float(v) / s) for (k, _, _, s), v in zip(FIELDS, values)}
 
 
-def summary(scenario, seed, ideal, tracks, wall_s, off=()):
+def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None):
     """The run's summary.json content; NaN (a result unavailable at the end) becomes null.
 
     ``max_abs`` and ``final`` are the vehicle's errors: its attitude error holds the mount's
     deflection, which no scheme sees. ``integrated_frame_max_arcsec`` is the maximum attitude
-    error of the frame the scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)
-    against s Rz(-alpha)), the closure of the navigation proper."""
+    error of the frame the scheme integrates (improved: the IMU; the conventional ones:
+    s Rz(-alpha_m), the IMU turned back by the measured angle), the navigation proper.
+    ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None."""
     return {"scenario": scenario.name, "hours": scenario.duration / units.HOUR, "seed": seed, "ideal": ideal,
             "off": sorted(off),
             "wall_s": wall_s, "speed_x_real_time": scenario.duration / wall_s,
             "schemes": {name: {"max_abs": _block(t.max_abs), "final": _block(t.final),
+                               "stopped_at_s": (stopped or {}).get(name),
                                "integrated_frame_max_arcsec": dict(zip(("phi_E", "phi_N", "phi_U"),
                                                                        (t.frame_max / units.ARCSEC).tolist()))}
                         for name, t in tracks.items()}}
@@ -73,7 +81,7 @@ def markdown(scenario, models, summ, linear, figures):
     off = f"; terms switched off: {', '.join(summ['off'])}" if summ.get("off") else ""
     parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}{off}",
              "", "## Maximum absolute errors of the vehicle (the seed's Table 1)", "",
-             table([summ]), "", "## The schemes", "",
+             table([summ]), "", *_stopped(summ), "## The schemes", "",
              *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
              "", "## Final errors", "", table([summ], "final"), "",
              "## The linear error model's prediction (maximum absolute values)", "",
@@ -90,6 +98,17 @@ def markdown(scenario, models, summ, linear, figures):
     parts += [f"![{name}]({name}.png)" for name in figures]
     parts += ["", f"Wall time {summ['wall_s']:.0f} s, {summ['speed_x_real_time']:.0f} x real time.", ""]
     return "\n".join(parts)
+
+
+def _stopped(summ):
+    """A line under the comparison table when a scheme could not navigate to the end."""
+    at = {k: s.get("stopped_at_s") for k, s in summ["schemes"].items()}
+    if all(v is None for v in at.values()):
+        return []
+    went = [k for k, v in at.items() if v is None]
+    return ["Navigation stopped (the encoder gave no reading): "
+            + ", ".join(f"{k} at {v:g} s" for k, v in at.items() if v is not None)
+            + (f"; {', '.join(went)} navigated to the end." if went else "."), ""]
 
 
 def parameter_table(errors):
@@ -151,12 +170,12 @@ def envelope(x, y, bins=ENVELOPE_BINS):
 
 
 def error_figure(path, title, series, linear, columns):
-    """Errors against time in hours, one panel per column (index into FIELDS), every curve
+    """Errors against time in hours, one panel per column (index into PLOT_FIELDS), every curve
     solid and its linear prediction dashed; ``series`` and ``linear`` (or None) map a curve's
-    name (a scheme's gets its colour) to (M, 9) rows."""
+    name (a scheme's gets its colour) to (M, 12) rows."""
     fig, axes = axes_grid(len(columns), title)
     for ax, j in zip(axes, columns):
-        _, label, unit, scale = FIELDS[j]
+        _, label, unit, scale = PLOT_FIELDS[j]
         for k, (name, s) in enumerate(series.items()):
             style = {"color": SCHEMES[name].colour if name in SCHEMES else f"C{k}"}
             ax.plot(*envelope(s[:, 0] / units.HOUR, s[:, 1 + j] / scale), lw=0.8, label=name, **style)
@@ -209,9 +228,14 @@ def motion_figure(path, motion):
 
 def figures(out, scenario, series, linear, motion):
     """Write the run's PNG figures into ``out``; return {name (without .png): its panels (see
-    save)}, in report order."""
+    save)}, in report order. The vehicle's attitude error (attitude.png) holds the shock
+    absorber's deflection, which no scheme sees (tens of arcsec under the swing); frame.png is the
+    navigation's own attitude error, where the Schuler oscillations and the linear model show."""
     title = f"{scenario.name}: vehicle"
-    return {"attitude": error_figure(out / "attitude.png", f"{title} attitude errors", series, linear, (1, 0, 2)),
+    return {"attitude": error_figure(out / "attitude.png", f"{title} attitude errors (the mount's deflection included)",
+                                     series, linear, (1, 0, 2)),
+            "frame": error_figure(out / "frame.png", f"{scenario.name}: attitude errors of the frame each scheme "
+                                  "integrates", series, linear, (8, 9, 10)),
             "velocity": error_figure(out / "velocity.png", f"{title} velocity errors", series, linear, (3, 4)),
             "position": error_figure(out / "position.png", f"{title} position errors", series, linear, (5, 6, 7)),
             "motion": motion_figure(out / "motion.png", motion)}

@@ -78,8 +78,9 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, worker
             if dataset:
                 writers.append(files.enter_context(DatasetWriter(out / run_dir.DATASET, scenario, seed, models, schemes,
                                                                  keep_partial=True, compress=compress)))
-            chain = Chain([tracks, motion, *writers, reached], models.sensors,
-                          Navigation(scenario, schemes))          # reached last: the time every output holds
+            navigation = Navigation(scenario, schemes)
+            chain = Chain([tracks, motion, *writers, reached], models.sensors, navigation)   # reached last: the
+            # time every output holds
             drive(ideal_chunks(scenario, models, workers, progress), chain)
     except BaseException as exc:
         what = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"failed ({type(exc).__name__})"
@@ -90,7 +91,8 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, worker
     linear = {name: predict_track(scenario, name, models.sensors, models.resolved["encoder"]) for name in schemes}
     series = {name: t.series() for name, t in tracks.items()}
     run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, motion.array())
-    summary = report.summary(scenario, seed, ideal, tracks, wall, off=[] if ideal else list(off))
+    stopped = {k: None if i is None else i / scenario.imu_rate for k, i in navigation.stopped_at().items()}
+    summary = report.summary(scenario, seed, ideal, tracks, wall, off=[] if ideal else list(off), stopped=stopped)
     figures = report.figures(out, scenario, series, linear, motion.array())
     write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
     write_text_atomic(out / run_dir.REPORT, report.markdown(scenario, models, summary, linear, figures))

@@ -154,7 +154,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
 
 
 def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), step=10.0):
-    """Which error causes what: {term: (K, 9) rows as predict_track's} with each term alone, the
+    """Which error causes what: {term: (K, 12) rows as predict_track's} with each term alone, the
     others zero: "initial" (the initial level and heading errors), "gyro x, y" (the drifts the
     turntable modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases),
     "gyro scale". SI inputs in the s-frame; no encoder error (it offsets the vehicle attitude only)."""
@@ -168,8 +168,9 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
 
 
 def predict_track(scenario, scheme, sensors, encoder, step=10.0):
-    """The linear model's vehicle errors as rows of an evaluation.track.Track: (K, 9), t_s then roll,
-    pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m). ``sensors`` are the run's
+    """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
+    vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
+    frame's phi (E, N, U, rad). ``sensors`` are the run's
     SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
     resolved [errors.encoder] table."""
     g = sensors.gyro
@@ -184,4 +185,4 @@ def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, step=10.
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
     q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true
-    return np.column_stack([res.t, euler_errors(q_est, q_true), res.dv, res.dpos, np.hypot(*res.dpos.T)])
+    return np.column_stack([res.t, euler_errors(q_est, q_true), res.dv, res.dpos, np.hypot(*res.dpos.T), res.phi])

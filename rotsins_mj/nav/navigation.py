@@ -32,6 +32,10 @@ class Navigation:
         self.vertical = vertical
         self.height = None
 
+    def stopped_at(self):
+        """{name: the epoch from which the scheme could not navigate, or None}."""
+        return {name: nav.failed_at for name, nav in self.navs.items()}
+
     def step(self, chunk):
         tr, outs, first = chunk.ideal.truth, {}, None
         j = 0

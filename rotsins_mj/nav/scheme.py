@@ -7,15 +7,17 @@ A scheme is a class, one module of :mod:`rotsins_mj.nav.schemes` each, decorated
   sentence for the report), ``colour`` (its curves and its ghost in the viewer), ``order`` (its
   column among the others);
 - ``outputs``: the SchemeOutput fields it fills (the dataset's /nav/<name>/ arrays);
-- the frame it integrates, through ``integrated_frame(out, truth)``: its own attitude of that
-  frame and the frame's truth, the navigation proper without what lies between that frame and
-  the vehicle (the mount's deflection);
+- the frame it integrates, through ``integrated_frame(out, truth, encoder)``: its own attitude
+  of that frame and the frame's truth at the Truth's epochs (``encoder``: the measured angles
+  there), the navigation proper without what lies between that frame and the vehicle (the
+  mount's deflection, the encoder's error);
 - how it is started: ``start(i0, q_ns, vel_enu, lla, encoder)`` takes the IMU's estimated state
   at epoch i0 from an initialiser (:mod:`rotsins_mj.nav.initial`) and the encoder's angle there,
   and sets up the scheme in the frame it integrates;
 - ``step(imu, encoder, height, vel_up)``: measured Increments over intervals, the encoder angles
   (rad) at their end epochs, and the vertical channel's height (m) and vertical velocity (m/s)
   there; returns a SchemeOutput of those epochs;
+- ``failed_at``: the epoch from which it could not navigate (its outputs NaN), or None;
 - ``removed_rotation``: which turntable rotation the scheme takes out of the gyro data,
   "encoder", "commanded" or None (the linear model's drivers depend on it).
 """
@@ -65,12 +67,13 @@ class Scheme:
     order = 0
     outputs = ("q_nb", "vel_enu", "lla")
     removed_rotation = None
+    failed_at = None                 # the epoch from which the scheme could not navigate, or None
 
     def __init__(self, scenario):
         self.sc = scenario
 
     @staticmethod
-    def integrated_frame(out, truth):
+    def integrated_frame(out, truth, encoder):
         raise NotImplementedError
 
     def start(self, i0, q_ns, vel_enu, lla, encoder):

@@ -80,14 +80,12 @@ class Conventional(Scheme):
     order = 1
     removed_rotation = "commanded"
 
-    def __init__(self, scenario):
-        super().__init__(scenario)
-        self.failed_at = None
-
     @staticmethod
-    def integrated_frame(out, truth):
-        """The IMU turned back by the measured angle, s Rz(-alpha_m), against s Rz(-alpha)."""
-        return out.q_nb, quat_mul(truth.q_ns, quat_about_z(-truth.turntable_angle))
+    def integrated_frame(out, truth, encoder):
+        """The IMU turned back by the measured angle: s Rz(-alpha_m), the frame the resolved
+        increments are in, and its truth (the true IMU turned back by the same measured angle;
+        NaN where the encoder gave no reading)."""
+        return out.q_nb, quat_mul(truth.q_ns, quat_about_z(-np.asarray(encoder, float)))
 
     def _removed(self, i0, encoder):
         """The angles whose increments are removed as the turntable's rotation."""

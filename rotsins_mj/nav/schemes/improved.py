@@ -43,7 +43,7 @@ class Improved(Scheme):
     outputs = ("q_nb", "vel_enu", "lla", "q_ns")
 
     @staticmethod
-    def integrated_frame(out, truth):
+    def integrated_frame(out, truth, encoder):
         """The IMU's attitude (q_ns) and its truth."""
         return out.q_ns, truth.q_ns
 
