@@ -91,7 +91,7 @@ def budget(name, run_dir):
     Markdown rows of each term's maximum velocity and horizontal position error."""
     summ = RunDir(run_dir).summary()
     sc = scenario.load(name, hours=summ["hours"])
-X
+    sensors = error_models(sc, summ["seed"], summ.get("off", [])).sensors    # the run's own draw: its seed
     g, a, M = sensors.gyro.bias_fixed, sensors.accel.bias_fixed, sensors.gyro.spec.matrix
     rows = [f"drifts drawn (deg/h): {', '.join(f'{x / units.DEG_PER_H:+.4f}' for x in g)}; accelerometer "
             f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", "",

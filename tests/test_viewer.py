@@ -110,6 +110,18 @@ def test_playback_is_every_tenth_epoch_of_the_dataset(run_dir, dataset_run_dir):
     assert 300 <= len(w["t"]) <= 361 and w["t"][-1] <= 36.0
 
 
+def test_a_run_directory_with_only_its_full_rate_dataset_shows_it(dataset_run_dir, tmp_path):
+    """A run directory written before runs had a playback file (run.h5, no playback.h5) shows
+    its dataset at the full rate."""
+    old = tmp_path / "old"
+    old.mkdir()
+    for f in dataset_run_dir.iterdir():
+        if f.name != "playback.h5":
+            shutil.copy(f, old / f.name)
+    rec = open_recording(old)
+    assert rec.store.rate == 200.0 and rec.schemes == tuple(SCHEMES) and rec.info.summary is not None
+
+
 def test_ghost_magnifies_the_attitude_error():
     q_true = rotvec_to_quat(np.array([0.1, -0.2, 0.3]))
     phi = np.array([2e-5, -1e-5, 3e-5])                 # rad, n-frame

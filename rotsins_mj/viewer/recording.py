@@ -18,7 +18,7 @@ import numpy as np
 from ..io import open_dataset
 from ..evaluation.track import TRACK_COLUMNS
 from ..io.dataset_reader import is_playback, open_playback
-from ..io.run_dir import PLAYBACK, RunDir
+from ..io.run_dir import DATASET, PLAYBACK, RunDir
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
@@ -190,9 +190,10 @@ class Recording:
 
 
 def open_recording(path):
-    """A run directory (run.h5, evaluation.h5, summary.json) or a dataset file -> Recording.
+    """A run directory (playback.h5, or run.h5 where it has no playback file; evaluation.h5,
+    summary.json) or a dataset or playback file -> Recording.
 
-    Raises UserError, one line naming the file: no such path, a directory without run.h5 or with
+    Raises UserError, one line naming the file: no such path, a directory without either or with
     the INCOMPLETE marker of an interrupted run, a file
     that is not HDF5 or is corrupt, a dataset without the truth the model is posed with, an
     unfinished run, a broken summary.json or evaluation.h5.
@@ -200,8 +201,12 @@ def open_recording(path):
     path = Path(path)
     if not path.exists():
         raise UserError(f"{path}: no such run directory or dataset file")
-    run = RunDir(path, need=PLAYBACK) if path.is_dir() else None
-    store = H5Store(run.path / PLAYBACK if run else path)
+    run = None
+    if path.is_dir():            # its playback file; a run written before there were any: its run.h5
+        full_only = (path / DATASET).is_file() and not (path / PLAYBACK).is_file()
+        run = RunDir(path, need=DATASET if full_only else PLAYBACK)
+        path = run.path / (DATASET if full_only else PLAYBACK)
+    store = H5Store(path)
     info = store.info()
     if run is not None:
         info.summary = run.summary()
