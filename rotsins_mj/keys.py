@@ -68,8 +68,8 @@ def _check_scalar(src, key, spec, value):
     if spec.choices and value not in spec.choices:
         fail(src, key, f"= {value!r} is not allowed: {spec.allowed()}")
     if spec.kind in (int, float):
-        if isinstance(value, float) and not math.isfinite(value):
-            fail(src, key, f"= {value!r} is not finite: allowed {spec.allowed()}")
+        if isinstance(value, float) and not math.isfinite(value) and not value == spec.default == math.inf:
+            fail(src, key, f"= {value!r} is not finite: allowed {spec.allowed()}")   # but a key whose default is inf
         below = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
         above = spec.hi is not None and value > spec.hi
         if below or above:

@@ -135,6 +135,10 @@ def from_dict(table, source="<dict>"):
     """Validate a parsed TOML table and build the :class:`Scenario`."""
     r = validate(source, SCHEMA, table)
     rates = r["rates"]
+    enc = r["errors"]["encoder"]["rate_hz"]
+    if enc > rates["imu_hz"] and enc != float("inf"):
+        fail(source, "errors.encoder.rate_hz", f"= {enc:g}: allowed (0, {rates['imu_hz']:g}] (rates.imu_hz), "
+                                               "or inf for a reading at every IMU epoch")
     if rates["physics_hz"] % rates["imu_hz"]:
         fail(source, "rates.physics_hz", f"= {rates['physics_hz']} must be a whole multiple of "
               f"rates.imu_hz = {rates['imu_hz']}")

@@ -83,6 +83,10 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
     ("unknown error term off", BASE + '[errors]\noff = ["gyro.noise"]\n', "'errors.off[0]' = 'gyro.noise' is not allowed"),
     ("axes of the wrong length", BASE + "[errors.gyro]\nscale_ppm = [1.0, 2.0]\n",
      "'errors.gyro.scale_ppm' must be a number or a list of 3 numbers"),
+    ("encoder rate not positive", BASE + "[errors.encoder]\nrate_hz = 0\n",
+     "'errors.encoder.rate_hz' = 0.0 is out of range: allowed (0, inf]"),
+    ("encoder rate above the IMU rate", BASE + "[errors.encoder]\nrate_hz = 500\n",
+     "'errors.encoder.rate_hz' = 500: allowed (0, 200] (rates.imu_hz), or inf"),
 ])
 def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
     broken = tmp_path / "broken.xml"

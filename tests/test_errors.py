@@ -207,3 +207,21 @@ def test_same_seed_same_bytes_and_terms_are_independent():
     assert a["dtheta"] != c["dtheta"] and a["dvel"] != c["dvel"]
     d = _run_bytes(sc, 42, off=["accel.vrw"])
     assert d["dtheta"] == a["dtheta"] and d["encoder"] == a["encoder"] and d["dvel"] != a["dvel"]
+
+
+def test_a_sampled_encoder_holds_its_latest_reading():
+    """The encoder sampled at 10 Hz from t = 0: at each IMU epoch the schemes get the latest
+    sample, the true angle at that sample's time (the spline through the epochs' truth at its
+    knots: to 1e-12 rad), constant between samples; a reading at every IMU epoch (rate_hz =
+    the IMU rate) is the default's to the bit."""
+    from rotsins_mj.sensors.error_models import Encoder
+    from rotsins_mj.scenario import SCHEMA as SC
+    base = {k: (v.default if hasattr(v, "default") else None) for k, v in SC["errors"]["encoder"].items()}
+    base["harmonics"] = []
+    t = np.arange(4000) / 200.0
+    angle = np.deg2rad(9.0) * t + 0.3 * np.sin(t)              # a rotor that turns, unevenly
+    held = Encoder({**base, "rate_hz": 10.0}, 0, 1 / 200).read(0, angle)
+    k = np.arange(4000) // 20 * 20                                 # the epoch of each reading's sample
+    np.testing.assert_allclose(held, angle[k], rtol=0, atol=1e-12)
+    every = Encoder({**base, "rate_hz": 200.0}, 0, 1 / 200).read(0, angle)
+    np.testing.assert_array_equal(every, Encoder(base, 0, 1 / 200).read(0, angle))

@@ -7,8 +7,11 @@ Gyro and accelerometer triads (s-frame, increments x over one IMU interval T):
     b = b_fixed + b_GM(t) + b_RW(t)   b_fixed = constant + turn-on (drawn once per run)
     w = white increment noise, std N_w sqrt(T) (angle / velocity random walk)
 
-Encoder (rotor angle at each IMU epoch): measured = true(t - latency) + offset
-+ sum_k A_k sin(k alpha + phi_k) + white noise, quantized to 2 pi / 2^bits.
+Encoder (rotor angle): sampled at ``rate_hz`` (from ``sample_offset_ms``; by default at every IMU
+epoch), measured = true(t_s - latency) + offset + sum_k A_k sin(k alpha + phi_k) + white noise
+(one draw per sample), quantized to 2 pi / 2^bits. At each IMU epoch the schemes get the latest
+sample (held): what a navigator has in real time, where interpolating to the epoch would need the
+sample after it.
 
 Errors that enter the physics (turntable rate instability, axis wobble) are in
 :mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.sensors.noise`), so a
@@ -17,6 +20,7 @@ are in engineering units; conversion is here, with :mod:`rotsins_mj.units`, once
 """
 
 import copy
+import math
 from dataclasses import dataclass
 
 import numba
@@ -63,6 +67,9 @@ ENCODER = {
     "noise_arcsec": Key(float, 0.0, lo=0.0, hi=3600.0, doc="white noise 1-sigma, arcsec"),
     "bits": Key(int, 0, lo=0, hi=32, doc="resolution in bits per revolution, 0 = none"),
     "latency_ms": Key(float, 0.0, lo=0.0, hi=100.0, doc="latency of the reading against the IMU epoch, ms"),
+    "rate_hz": Key(float, math.inf, lo=0.0, lo_open=True,
+                   doc="sampling rate of the angle, Hz, at most the IMU rate; inf = a reading at every IMU epoch"),
+    "sample_offset_ms": Key(float, 0.0, lo=0.0, hi=1000.0, doc="time of the first sample after t = 0, ms"),
     "fail_after_s": Key(float, -1.0, lo=-1.0, hi=1e7, doc="the encoder gives no reading after this time, s; -1 = never"),
 }
 TURNTABLE = {
@@ -87,7 +94,7 @@ TERMS = {
         "quantization": ["quantum_mmps"]}.items()},
     **{f"encoder.{t}": ("encoder", keys) for t, keys in {
         "offset": ["offset_arcsec"], "harmonics": ["harmonics"], "noise": ["noise_arcsec"],
-        "quantization": ["bits"], "latency": ["latency_ms"]}.items()},
+        "quantization": ["bits"], "latency": ["latency_ms"], "sampling": ["rate_hz", "sample_offset_ms"]}.items()},
     "turntable.rate_instability": ("turntable", ["rate_instability_dps"]),
     "turntable.wobble": ("turntable", ["wobble_arcsec"]),
 }
@@ -98,14 +105,16 @@ SCHEMA = {"gyro": GYRO, "accel": ACCEL, "encoder": ENCODER, "turntable": TURNTAB
 
 
 def switched_off(resolved, off):
-    """A copy of a resolved ``[errors]`` table with the named terms (or all, off="all") zeroed."""
+    """A copy of a resolved ``[errors]`` table with the named terms (or all, off="all") zeroed
+    (the encoder's sampling: a reading at every IMU epoch)."""
     r = copy.deepcopy(resolved)
     names = TERMS if off == "all" else list(off) + list(r.get("off", []))
     for name in names:
         group, keys = TERMS[name]
         for k in keys:
             v = r[group][k]
-            r[group][k] = [] if k == "harmonics" else ([0.0] * len(v) if isinstance(v, list) else type(v)(0))
+            r[group][k] = ([] if k == "harmonics" else math.inf if k == "rate_hz" else
+                           [0.0] * len(v) if isinstance(v, list) else type(v)(0))
     return r
 
 
@@ -205,6 +214,10 @@ class Encoder:
         self.noise = e["noise_arcsec"] * units.ARCSEC
         self.quantum = 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0
         self.lag = e["latency_ms"] * 1e-3 / period         # in IMU periods
+        self.period = period
+        self.sample = None if math.isinf(e["rate_hz"]) else (1.0 / e["rate_hz"], e["sample_offset_ms"] * 1e-3)
+        hold = 0.0 if self.sample is None else self.sample[0] / period
+        self.keep = int(np.ceil(self.lag + hold)) + 4      # epochs of history the oldest reading needs
         self.stream = Stream(seed, "encoder.noise", dim=1)
         self.fail_epoch = None if e["fail_after_s"] < 0 else int(np.ceil(e["fail_after_s"] / period))
         self.history = None                               # angles of the last epochs, for the latency
@@ -213,21 +226,27 @@ class Encoder:
         """Measured angle (rad) at epochs i0 .. for true angles ``angle`` (n,) at those epochs;
         NaN where the encoder has failed."""
         n = len(angle)
-        keep = int(np.ceil(self.lag)) + 4
+        keep = self.keep
         if self.history is None:                           # before t = 0 the rotor is at rest
             self.history = np.full(keep, angle[0])
         a = np.concatenate([self.history, angle])
         self.history = a[-keep:]
-        if self.lag > 0:
-            # imported here, not at the top: 0.5 s of start-up for a term most runs leave off
+        lag, draw = self.lag, np.arange(i0, i0 + n)        # draw: the index of each reading's noise
+        if self.sample is not None:                        # the latest sample, taken `age` before the epoch
+            dt, first = self.sample
+            j = np.floor((draw * self.period - first) / dt + 1e-9)
+            lag = lag + (draw * self.period - (first + j * dt)) / self.period
+            draw = (j + 1).astype(np.int64)                # j = -1: the rotor at rest before the first sample
+        if np.any(lag > 0):
+            # imported here, not at the top: 0.5 s of start-up for terms most runs leave off
             from scipy.interpolate import CubicSpline
             x = np.arange(len(a), dtype=float)
-            lagged = CubicSpline(x, a)(x[keep:] - self.lag)
+            lagged = CubicSpline(x, a)(x[keep:] - lag)
         else:
             lagged = angle
         m = lagged + self.offset
         if self.noise:                                     # switched off: nothing to draw
-            m = m + self.noise * self.stream.normal(i0, n)[:, 0]
+            m = m + self.noise * self.stream.normal(int(draw[0]), int(draw[-1] - draw[0]) + 1)[draw - draw[0], 0]
         for k, amp, ph in self.harmonics:
             m = m + amp * np.sin(k * lagged + ph)
         if self.quantum:
