@@ -73,7 +73,26 @@ class NavView:
     q_ns: h5py.Dataset | None
 
 
-class Dataset:
+class _OpenFile:
+    """An open, checked HDF5 file of the package's: its path, h5py file and root attributes
+    (Python scalars and strings); a context manager (or call ``close``)."""
+
+    def __init__(self, path, f):
+        self.path, self.file = Path(path), f
+        self.attrs = {k: _scalar(v) for k, v in f.attrs.items()}
+
+    def close(self):
+        self.file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+class Dataset(_OpenFile):
     """An open, checked dataset. Use as a context manager (or call ``close``).
 
     attrs : dict of the root attributes (Python scalars and strings).
@@ -83,8 +102,7 @@ class Dataset:
     """
 
     def __init__(self, path, f):
-        self.path, self.file = Path(path), f
-        self.attrs = {k: _scalar(v) for k, v in f.attrs.items()}
+        super().__init__(path, f)
         self.n = len(f["time"]) - 1
         self.rate = self.attrs["imu_rate_hz"]
         self.time = f["time"]
@@ -105,15 +123,6 @@ class Dataset:
             truth = Truth(e0, *(getattr(self.truth, k)[e0:j + 1] for k in TruthView.__dataclass_fields__))
             yield IdealChunk(Increments(i, self.imu_ideal.dtheta[i:j], self.imu_ideal.dvel[i:j]), truth)
 
-    def close(self):
-        self.file.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
 
 
 def _scalar(v):
@@ -179,29 +188,19 @@ class PlaybackNavView:
     q_nb: h5py.Dataset
 
 
-class Playback:
+class Playback(_OpenFile):
     """An open, checked playback file, read like a Dataset of M - 1 intervals at ``rate`` (the
     playback rate, Hz): attrs, n, rate, time, truth (PlaybackTruthView), nav {scheme:
     PlaybackNavView}."""
 
     def __init__(self, path, f):
-        self.path, self.file = Path(path), f
-        self.attrs = {k: _scalar(v) for k, v in f.attrs.items()}
+        super().__init__(path, f)
         self.n = len(f["time"]) - 1
         self.rate = self.attrs["playback_rate_hz"]
         self.time = f["time"]
         self.truth = PlaybackTruthView(**{k: f[f"truth/{k}"] for k in PlaybackTruthView.__dataclass_fields__})
         self.nav = {name: PlaybackNavView(g["q_nb"]) for name, g in f.get("nav", {}).items()}
 
-    def close(self):
-        self.file.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
 
 
 def _check_playback(p, f):
