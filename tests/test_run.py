@@ -163,16 +163,21 @@ def test_compare_and_its_bad_input(short_runs, tmp_path, capsys):
         assert says in err and len(err.strip().splitlines()) == 1
 
 
-def test_sweep_runs_in_parallel_and_shows_the_encoder_sensitivity(tmp_path, capsys):
-    """Three encoder errors on two worker processes. The improved scheme's velocity and position
-    never see the encoder (the same bytes for every value); its heading error grows with the
-    encoder's once-per-revolution error, to within the run's other heading errors."""
+def test_sweep_shows_the_encoder_sensitivity_on_one_physics_pass(tmp_path, capsys):
+    """Three encoder errors: a key that does not enter the physics is swept on one physics pass.
+    The improved scheme's velocity and position never see the encoder (the same bytes for every
+    value); its heading error grows with the encoder's once-per-revolution error, to within the
+    run's other heading errors; each value's summary is that of its own run, to the bit."""
     out = tmp_path / "sweep"
     key = "errors.encoder.harmonics.0.amplitude_arcsec"
     assert main(["sweep", "static-reversal", "--hours", "0.02", "--param", f"{key}=10,60,600",
                  "--jobs", "2", "--out", str(out)]) == 0
     res = json.loads((out / "sweep.json").read_text())
-    assert len(set(res["worker_pids"])) == 2
+    assert res["physics_passes"] == 1
+    alone = run(scenario.load("static-reversal", hours=0.02).updated(
+        {"errors": {"encoder": {"harmonics": [{"order": 1, "amplitude_arcsec": 60.0}]}}}), tmp_path / "alone",
+        progress=False, playback=False)
+    assert res["runs"][1]["schemes"] == alone["schemes"]
     imp = [r["schemes"]["improved"]["max_abs"] for r in res["runs"]]
     for k in ("vel_east_mps", "vel_north_mps", "pos_nmi"):
         assert imp[0][k] == imp[1][k] == imp[2][k]
@@ -181,6 +186,17 @@ def test_sweep_runs_in_parallel_and_shows_the_encoder_sensitivity(tmp_path, caps
     assert (out / "sweep.png").exists() and "| 600 |" in (out / "sweep.md").read_text()
     assert main(["sweep", "static-reversal", "--param", "errors.encoder.nosuch=1,2"]) == 2
     assert "no key 'nosuch' in errors.encoder (allowed: offset_arcsec" in capsys.readouterr().err
+
+
+def test_sweep_of_a_physics_key_runs_in_parallel(tmp_path):
+    """A key that enters the physics (the axis wobble) runs each value's physics, on two worker
+    processes, and the wobble reaches the vehicle attitude."""
+    out = tmp_path / "sweep"
+    assert main(["sweep", "static-reversal", "--hours", "0.01", "--param", "errors.turntable.wobble_arcsec=0,60",
+                 "--jobs", "2", "--out", str(out)]) == 0
+    res = json.loads((out / "sweep.json").read_text())
+    assert res["physics_passes"] == 2 and len(set(res["worker_pids"])) == 2
+    assert res["runs"][0]["schemes"]["improved"]["max_abs"] != res["runs"][1]["schemes"]["improved"]["max_abs"]
 
 
 @pytest.mark.slow

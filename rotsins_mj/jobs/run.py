@@ -5,6 +5,7 @@ and the evaluation, writing the run directory (its files: rotsins_mj.io.run_dir)
 import contextlib
 import json
 import os
+import sys
 import time
 from datetime import datetime
 from pathlib import Path
@@ -43,6 +44,75 @@ class _Reached:
         self.t = (tr.i0 + len(tr) - 1) / self.rate
 
 
+class RunOutputs:
+    """One run directory being written: its consumers and writers, fed by a Chain of the run's
+    sensors and navigation, and ``finish`` that writes the evaluation, summary, report and
+    figures. Use as a context manager (the writers' files); on an exception the directory keeps
+    INCOMPLETE and what was written. Several can share one physics pass (a sweep over keys that
+    do not enter the physics)."""
+
+    def __init__(self, scenario, out, seed, ideal, off, dataset=False, compress=False, playback=True):
+        self.sc, self.seed, self.ideal = scenario, seed, ideal
+        self.off = "all" if ideal else tuple(off)
+        self.schemes = schemes = tuple(SCHEMES)
+        check_free(Path(out),
+                   (dataset_bytes(scenario.n_epochs, schemes) if dataset and not compress else 0)
+                   + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate)) if playback else 0))
+        self.out = run_dir.prepare(out)
+        self.marker = self.out / run_dir.INCOMPLETE
+        self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
+        self.models = error_models(scenario, seed, self.off)
+        self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
+        self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
+        self.reached = _Reached(scenario.imu_rate)
+        self.navigation = Navigation(scenario, schemes)
+        self.files = contextlib.ExitStack()
+        self.writers = []
+        try:
+            if playback:
+                self.writers.append(self.files.enter_context(PlaybackWriter(
+                    self.out / run_dir.PLAYBACK, scenario, seed, self.models.resolved, schemes, keep_partial=True)))
+            if dataset:
+                self.writers.append(self.files.enter_context(DatasetWriter(
+                    self.out / run_dir.DATASET, scenario, seed, self.models, schemes, keep_partial=True,
+                    compress=compress)))
+        except BaseException:
+            self.__exit__(*sys.exc_info())
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.files.__exit__(exc_type, exc, tb)
+        finally:
+            if exc_type is not None:
+                what = "interrupted" if issubclass(exc_type, KeyboardInterrupt) else f"failed ({exc_type.__name__})"
+                self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
+                                       f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
+        return False
+
+    def chain(self):
+        """The Chain that feeds this run's consumers (the time reached last: what every output holds)."""
+        return Chain([self.tracks, self.motion, *self.writers, self.reached], self.models.sensors, self.navigation)
+
+    def finish(self, wall):
+        """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
+        sc, models, out = self.sc, self.models, self.out
+        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"]) for name in self.schemes}
+        series = {name: t.series() for name, t in self.tracks.items()}
+        run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array())
+        stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
+        summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
+                                 off=[] if self.ideal else list(self.off), stopped=stopped)
+        figures = report.figures(out, sc, series, linear, self.motion.array())
+        write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
+        write_text_atomic(out / run_dir.REPORT, report.markdown(sc, models, summary, linear, figures))
+        self.marker.unlink()
+        return summary
+
+
 def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, workers=1, compress=False, off=(),
         playback=True):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
@@ -50,54 +120,16 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, worker
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
     adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
-    playback.h5 (sweeps); ``workers`` > 1 runs the physics parallel in time on that many threads
-    (the same stream). On any exception, KeyboardInterrupt included, the directory keeps
-    INCOMPLETE and what was written.
+    playback.h5; ``workers`` > 1 runs the physics parallel in time on that many threads (the same
+    stream). On any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what
+    was written.
     """
     if ideal:
         scenario = scenario.aligned()
-    schemes = tuple(SCHEMES)
-    off = "all" if ideal else tuple(off)
-    check_free(Path(out),
-               (dataset_bytes(scenario.n_epochs, schemes) if dataset and not compress else 0)
-               + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate)) if playback else 0))
-    out = run_dir.prepare(out)
-    marker = out / run_dir.INCOMPLETE
-    marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
-    models = error_models(scenario, seed, off)
-    tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
-    motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
-    reached = _Reached(scenario.imu_rate)
     t0 = time.perf_counter()
-    try:
-        with contextlib.ExitStack() as files:
-            writers = []
-            if playback:
-                writers.append(files.enter_context(PlaybackWriter(out / run_dir.PLAYBACK, scenario, seed, models.resolved,
-                                                                  schemes, keep_partial=True)))
-            if dataset:
-                writers.append(files.enter_context(DatasetWriter(out / run_dir.DATASET, scenario, seed, models, schemes,
-                                                                 keep_partial=True, compress=compress)))
-            navigation = Navigation(scenario, schemes)
-            chain = Chain([tracks, motion, *writers, reached], models.sensors, navigation)   # reached last: the
-            # time every output holds
-            drive(ideal_chunks(scenario, models, workers, progress), chain)
-    except BaseException as exc:
-        what = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"failed ({type(exc).__name__})"
-        marker.write_text(f"run of {scenario.name} {what} at {reached.t / 3600:.3f} h of "
-                          f"{scenario.duration / 3600:g} h; the outputs here are partial\n")
-        raise
-    wall = time.perf_counter() - t0
-    linear = {name: predict_track(scenario, name, models.sensors, models.resolved["encoder"]) for name in schemes}
-    series = {name: t.series() for name, t in tracks.items()}
-    run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, motion.array())
-    stopped = {k: None if i is None else i / scenario.imu_rate for k, i in navigation.stopped_at().items()}
-    summary = report.summary(scenario, seed, ideal, tracks, wall, off=[] if ideal else list(off), stopped=stopped)
-    figures = report.figures(out, scenario, series, linear, motion.array())
-    write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
-    write_text_atomic(out / run_dir.REPORT, report.markdown(scenario, models, summary, linear, figures))
-    marker.unlink()
-    return summary
+    with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback) as r:
+        drive(ideal_chunks(scenario, r.models, workers, progress), r.chain())
+    return r.finish(time.perf_counter() - t0)
 
 
 def run_resolved(table, source, out, seed):

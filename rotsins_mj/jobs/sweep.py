@@ -1,9 +1,14 @@
-"""``rotsins sweep``: one scenario key over several values, the runs in parallel on the local cores,
-one table and one plot of the maximum errors of every scheme against the value."""
+"""``rotsins sweep``: one scenario key over several values, one table and one plot of the maximum
+errors of every scheme against the value. A key of the measurement errors or of the navigation
+simulates the physics once for all values; a key that enters the physics runs the values in
+parallel on the local cores."""
 
+import contextlib
 import copy
 import json
 import multiprocessing
+import os
+import time
 import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -12,7 +17,8 @@ from tqdm import tqdm
 
 from . import report
 from .. import scenario as scenario_mod
-from .run import run_resolved
+from ..pipeline import drive, error_models, ideal_chunks
+from .run import RunOutputs, run_resolved
 from ..io.atomic import write_text_atomic
 from ..nav.schemes import SCHEMES
 from ..refusal import UserError
@@ -56,31 +62,61 @@ def with_value(sc, key, value):
     return scenario_mod.from_dict(table, source=f"--param {key}={value}")
 
 
-def sweep(sc, key, values, out, seed=0, jobs=None):
-    """Run every value of ``key`` (each a run directory under ``out``) on ``jobs`` processes; write
-    sweep.json, sweep.md and sweep.png; return {value: summary} in the order of ``values``."""
+#: Keys that do not enter the physics: the measurement errors and the navigation's own settings.
+NAVIGATION_ONLY = ("errors.gyro.", "errors.accel.", "errors.encoder.", "nav.")
+
+
+def enters_physics(key):
+    """Whether a scenario key changes the simulated motion (and so needs the physics per value)."""
+    return not key.startswith(NAVIGATION_ONLY)
+
+
+def sweep(sc, key, values, out, seed=0, jobs=None, progress=True):
+    """Run every value of ``key`` (each a run directory under ``out``); write sweep.json, sweep.md
+    and sweep.png; return {value: summary} in the order of ``values``. A key that does not enter
+    the physics (NAVIGATION_ONLY) is swept on one physics pass that feeds every value's sensors,
+    schemes and outputs; any other key runs the values on ``jobs`` processes."""
     points = [with_value(sc, key, v) for v in values]        # validate every value before any physics
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = jobs or min(len(points), multiprocessing.cpu_count())
+    dirs = [out / f"{k:02d}-{str(v).replace('/', '_')}" for k, v in enumerate(values)]
+    if enters_physics(key):
+        summaries, pids = _in_processes(points, dirs, seed, jobs or min(len(points), multiprocessing.cpu_count()), key)
+        passes = len(points)
+    else:
+        summaries, pids, passes = _on_one_pass(sc, points, dirs, seed, progress), [os.getpid()] * len(points), 1
+    _write(out, sc, key, values, summaries, pids, passes)
+    return dict(zip(map(str, values), summaries))
+
+
+def _on_one_pass(sc, points, dirs, seed, progress):
+    """One physics pass of the base scenario (the key does not change it), every value a chain."""
+    t0 = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(points, dirs)]
+        drive(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.chain() for r in runs))
+    wall = time.perf_counter() - t0
+    return [r.finish(wall) for r in runs]
+
+
+def _in_processes(points, dirs, seed, jobs, key):
+    """Each value a whole run on its own process: (summaries, the workers' pids)."""
     results = {}
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_resolved, p.resolved, p.source, out / f"{k:02d}-{str(v).replace('/', '_')}", seed): k
-                   for k, (p, v) in enumerate(zip(points, values))}
+        futures = {pool.submit(run_resolved, p.resolved, p.source, d, seed): k for k, (p, d) in enumerate(zip(points, dirs))}
         try:
             for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}"):
                 results[futures[f]] = f.result()
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
-    summaries = [results[k][0] for k in range(len(values))]
-    _write(out, sc, key, values, summaries, [results[k][1] for k in range(len(values))])
-    return dict(zip(map(str, values), summaries))
+    return [results[k][0] for k in range(len(points))], [results[k][1] for k in range(len(points))]
 
 
-def _write(out, sc, key, values, summaries, pids):
+def _write(out, sc, key, values, summaries, pids, passes):
     write_text_atomic(out / "sweep.json", json.dumps({"scenario": sc.name, "key": key, "values": values,
-                                                "runs": summaries, "worker_pids": pids}, indent=1))
+                                                      "physics_passes": passes, "runs": summaries,
+                                                      "worker_pids": pids}, indent=1))
     fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
     schemes = list(summaries[0]["schemes"])
     head = [key] + [f"{name} {fields[f][0]} ({fields[f][1]})" for f in PLOTTED for name in schemes]
