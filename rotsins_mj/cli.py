@@ -190,14 +190,14 @@ def build_parser():
     s.add_argument("--compress", action="store_true", help=_COMPRESS)
     s.add_argument("--monte-carlo", type=_bounded("monte-carlo", 1, 100000, int), metavar="N",
                    help="a batch of N datasets sharing one truth, each with its own errors; --out is then a directory")
-    s.add_argument("--nav", action="store_true", help="batch: both schemes' navigation in every member, and a summary")
+    s.add_argument("--nav", action="store_true", help="batch: every scheme's navigation in every member, and a summary")
     s.add_argument("--vary-physics", action="store_true",
                    help="batch: run the physics per member (turntable rate instability drawn per member)")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="batch: run the members on this Dask scheduler")
     s.add_argument("--workers", type=_bounded("workers", 1, 1024, int), metavar="N",
                    help="batch: run the members on a local Dask cluster of N worker processes")
     s.set_defaults(func=_cmd_dataset)
-    s = sub.add_parser("run", help="the main job: physics, errors, both navigation schemes, report")
+    s = sub.add_parser("run", help="the main job: physics, errors, every navigation scheme, report")
     s.add_argument("scenario", nargs="?", default="swing-four-position",
                    help="built-in scenario name or TOML file (default swing-four-position, its full 24 h)")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
@@ -223,7 +223,8 @@ def build_parser():
                    help="dotted scenario key and values, e.g. errors.encoder.harmonics.0.amplitude_arcsec=10,60,600")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
     s.add_argument("--seed", type=int, default=0, help="seed of every run")
-    s.add_argument("--jobs", type=int, help="parallel runs (default: the number of cores)")
+    s.add_argument("--jobs", type=_bounded("jobs", 1, 256, int),
+                   help="parallel runs of a key that enters the physics (default: the number of cores)")
     s.add_argument("--out", help="output directory (default runs/sweep-<scenario>-<timestamp>)")
     s.set_defaults(func=_cmd_sweep)
     s = sub.add_parser("view", help="show a run in the browser (viser): model, playback, charts")

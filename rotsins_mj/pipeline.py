@@ -14,7 +14,7 @@ of one physics pass are several chains.
 """
 
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import Iterable, NamedTuple, Protocol
 
 from .chunks import CHUNK_EPOCHS, IdealChunk, MeasuredChunk
 from .nav.navigation import Navigation
@@ -84,7 +84,7 @@ class Chain:
     """Sensors (a SensorErrors, or None: ideal), navigation (a Navigation, or None) and the
     consumers of their Steps; ``add(ideal_chunk)`` runs one chunk through them."""
 
-    def __init__(self, consumers=(), sensors=None, navigation=None):
+    def __init__(self, consumers: Iterable[Consumer] = (), sensors=None, navigation=None):
         self.consumers, self.sensors, self.navigation = list(consumers), sensors, navigation
 
     def add(self, chunk):

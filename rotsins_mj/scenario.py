@@ -139,6 +139,10 @@ def from_dict(table, source="<dict>"):
     if enc > rates["imu_hz"] and enc != float("inf"):
         fail(source, "errors.encoder.rate_hz", f"= {enc:g}: allowed (0, {rates['imu_hz']:g}] (rates.imu_hz), "
                                                "or inf for a reading at every IMU epoch")
+    offset = r["errors"]["encoder"]["sample_offset_ms"]
+    if enc != float("inf") and offset >= 1e3 / enc:
+        fail(source, "errors.encoder.sample_offset_ms", f"= {offset:g}: allowed [0, {1e3 / enc:g}) (one sample period "
+                                                        "of errors.encoder.rate_hz)")
     if rates["physics_hz"] % rates["imu_hz"]:
         fail(source, "rates.physics_hz", f"= {rates['physics_hz']} must be a whole multiple of "
               f"rates.imu_hz = {rates['imu_hz']}")

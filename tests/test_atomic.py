@@ -12,12 +12,11 @@ def test_written_whole_then_renamed(tmp_path):
     assert part_path(tmp_path / "a.png", keep_suffix=True).name == "a.png.part.png"
 
 
-@pytest.mark.parametrize("keep", [False, True])
-def test_a_failed_write_leaves_no_final_file(tmp_path, keep):
+@pytest.mark.parametrize("suffix", [False, True])
+def test_a_failed_write_leaves_no_file(tmp_path, suffix):
     p = tmp_path / "run.h5"
     with pytest.raises(RuntimeError):
-        with atomic(p, keep_partial=keep) as tmp:
+        with atomic(p, keep_suffix=suffix) as tmp:
             tmp.write_text("half")
             raise RuntimeError("disk full")
-    assert not p.exists()
-    assert part_path(p).exists() == keep
+    assert not p.exists() and not part_path(p, suffix).exists() and list(tmp_path.iterdir()) == []

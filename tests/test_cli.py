@@ -87,6 +87,8 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
      "'errors.encoder.rate_hz' = 0.0 is out of range: allowed (0, inf]"),
     ("encoder rate above the IMU rate", BASE + "[errors.encoder]\nrate_hz = 500\n",
      "'errors.encoder.rate_hz' = 500: allowed (0, 200] (rates.imu_hz), or inf"),
+    ("encoder sample offset beyond a period", BASE + "[errors.encoder]\nrate_hz = 10\nsample_offset_ms = 100\n",
+     "'errors.encoder.sample_offset_ms' = 100: allowed [0, 100) (one sample period"),
 ])
 def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
     broken = tmp_path / "broken.xml"

@@ -24,7 +24,7 @@ def test_every_scheme_declares_what_the_stages_need():
 
 
 def test_unknown_and_duplicate_names_are_refused():
-    with pytest.raises(UserError, match=r"--scheme nope: not a navigation scheme \(allowed: "):
+    with pytest.raises(UserError, match=r"scheme 'nope': not a navigation scheme \(allowed: "):
         check_names(["improved", "nope"])
     with pytest.raises(ValueError, match="taken"):
         scheme_mod.register(type("Again", (Improved,), {"name": "improved"}))

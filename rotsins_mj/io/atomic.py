@@ -18,16 +18,15 @@ def part_path(path, keep_suffix=False):
 
 
 @contextmanager
-def atomic(path, keep_suffix=False, keep_partial=False):
+def atomic(path, keep_suffix=False):
     """Yield the temporary path to write; on success rename it to ``path``; on an exception
-    remove it (or with ``keep_partial`` leave it under its .part name) and re-raise."""
+    remove it and re-raise."""
     path = Path(path)
     tmp = part_path(path, keep_suffix)
     try:
         yield tmp
     except BaseException:
-        if not keep_partial:
-            tmp.unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     os.replace(tmp, path)
 

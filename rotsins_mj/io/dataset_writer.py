@@ -56,32 +56,36 @@ class DatasetWriter(StreamedH5):
     def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False, attrs=None, compress=False):
         n = scenario.n_epochs
         super().__init__(path, dataset_bytes(n, schemes), keep_partial, compress)
-        self.sc = scenario
-        self._written = 0
-        f = self.f
-        f.attrs.update(schema_version=SCHEMA_VERSION, **root_attrs(scenario, seed, models.resolved), **(attrs or {}))
-        self.time = self.array(f, "time", n + 1, 0)     # written with the truth: memory is not O(run)
-        g = f.create_group("imu_ideal")
-        self.imu = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
-        g = f.create_group("truth")
-        self.truth = {k: self.array(g, k, n + 1, w) for k, w in _TRUTH.items()}
-        g = f.create_group("imu")
-        self.meas = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
-        self.encoder = self.array(f.create_group("encoder"), "angle", n + 1, 0)
-        e = f.create_group("errors")
-        self.realized = {k: self.array(e, k, n, 3) for k in _PER_INTERVAL}
-        self.realized["encoder/error"] = self.array(e, "encoder/error", n + 1, 0)
-        for k, v in models.sensors.per_run().items():
-            e.create_dataset(k, data=v)
-        self.nav = {}
-        for name in schemes:
-            g = f.create_group(f"nav/{name}")
-            self.nav[name] = {k: self.array(g, k, n + 1, NAV_FIELDS[k][0][0])
-                             for k in nav_fields(name)}
-            for k, ds in self.nav[name].items():
-                ds.attrs["units"] = NAV_FIELDS[k][1]
-        for path, (_, _, units) in LAYOUT.items():
-            f[path].attrs["units"] = units
+        try:
+            self.sc = scenario
+            self._written = 0
+            f = self.f
+            f.attrs.update(schema_version=SCHEMA_VERSION, **root_attrs(scenario, seed, models.resolved), **(attrs or {}))
+            self.time = self.array(f, "time", n + 1, 0)     # written with the truth: memory is not O(run)
+            g = f.create_group("imu_ideal")
+            self.imu = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
+            g = f.create_group("truth")
+            self.truth = {k: self.array(g, k, n + 1, w) for k, w in _TRUTH.items()}
+            g = f.create_group("imu")
+            self.meas = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
+            self.encoder = self.array(f.create_group("encoder"), "angle", n + 1, 0)
+            e = f.create_group("errors")
+            self.realized = {k: self.array(e, k, n, 3) for k in _PER_INTERVAL}
+            self.realized["encoder/error"] = self.array(e, "encoder/error", n + 1, 0)
+            for k, v in models.sensors.per_run().items():
+                e.create_dataset(k, data=v)
+            self.nav = {}
+            for name in schemes:
+                g = f.create_group(f"nav/{name}")
+                self.nav[name] = {k: self.array(g, k, n + 1, NAV_FIELDS[k][0][0])
+                                 for k in nav_fields(name)}
+                for k, ds in self.nav[name].items():
+                    ds.attrs["units"] = NAV_FIELDS[k][1]
+            for path, (_, _, units) in LAYOUT.items():
+                f[path].attrs["units"] = units
+        except BaseException:
+            self._drop()
+            raise
 
     def write(self, chunk):
         ideal, tr = chunk.ideal.imu, chunk.ideal.truth

@@ -25,18 +25,22 @@ class PlaybackWriter(StreamedH5):
         self.every = playback_every(scenario.imu_rate)
         n = scenario.n_epochs
         super().__init__(path, playback_bytes(n, schemes, self.every), keep_partial)
-        rows = n // self.every + 1
-        self.f.attrs.update(kind="playback", playback_version=PLAYBACK_VERSION, schema_version=SCHEMA_VERSION,
-                            playback_rate_hz=scenario.imu_rate / self.every, playback_every=self.every,
-                            **root_attrs(scenario, seed, errors))
-        self.arrays = {}
-        for key, (shape, units) in PLAYBACK_LAYOUT.items():
-            self.arrays[key] = self.array(self.f, key, rows, shape[0] if shape else 0)
-            self.arrays[key].attrs["units"] = units
-        for s in schemes:
-            self.arrays[f"nav/{s}/q_nb"] = self.array(self.f, f"nav/{s}/q_nb", rows, 4)
-            self.arrays[f"nav/{s}/q_nb"].attrs["units"] = NAV_FIELDS["q_nb"][1]
-        self.rate = scenario.imu_rate
+        try:
+            rows = n // self.every + 1
+            self.f.attrs.update(kind="playback", playback_version=PLAYBACK_VERSION, schema_version=SCHEMA_VERSION,
+                                playback_rate_hz=scenario.imu_rate / self.every, playback_every=self.every,
+                                **root_attrs(scenario, seed, errors))
+            self.arrays = {}
+            for key, (shape, units) in PLAYBACK_LAYOUT.items():
+                self.arrays[key] = self.array(self.f, key, rows, shape[0] if shape else 0)
+                self.arrays[key].attrs["units"] = units
+            for s in schemes:
+                self.arrays[f"nav/{s}/q_nb"] = self.array(self.f, f"nav/{s}/q_nb", rows, 4)
+                self.arrays[f"nav/{s}/q_nb"].attrs["units"] = NAV_FIELDS["q_nb"][1]
+            self.rate = scenario.imu_rate
+        except BaseException:
+            self._drop()
+            raise
 
     def _keep(self, i0, cols):
         first = -i0 % self.every                      # the first kept epoch of these rows, relative

@@ -1,4 +1,5 @@
-"""A run directory, written by ``rotsins run`` and read by ``compare``, ``sweep`` and the viewer.
+"""A run directory, written by ``rotsins run`` (and per value by ``rotsins sweep``, without the
+playback file) and read by ``compare`` and the viewer.
 
     summary.json     the comparison (schema: rotsins_mj/io/summary.schema.json)
     report.md        the comparison table first, then the scenario, errors and figures
@@ -72,7 +73,7 @@ class RunDir:
 
 
 def write_evaluation(path, series, linear, motion):
-    """evaluation.h5: per scheme its series and linear prediction (M, 9), and the motion (K, 5)."""
+    """evaluation.h5: per scheme its series and linear prediction (M, 12), and the motion (K, 5)."""
     def write(tmp):
         with h5py.File(tmp, "w") as f:
             for name in series:

@@ -6,7 +6,7 @@
   instability, axis wobble) drawn from the base seed and every measurement error off; a dataset of
   the ordinary format whose /imu equals /imu_ideal.
 - ``DIR/member-NNNN.h5``: member i replays truth.h5's ideal stream chunk by chunk through its own
-  SensorErrors (seed :func:`member_seed` (base, i)) and, with ``nav``, both navigation schemes.
+  SensorErrors (seed :func:`member_seed` (base, i)) and, with ``nav``, every navigation scheme.
   With ``vary_physics`` there is no truth.h5: each member runs the physics with its own seed.
 - ``DIR/index.json``: the batch's parameters, and per member its file, seeds, sha256 and (with
   ``nav``) its maximum errors; rewritten (.part, renamed) after every member that finishes.

@@ -86,12 +86,18 @@ class RunOutputs:
     def __exit__(self, exc_type, exc, tb):
         try:
             self.files.__exit__(exc_type, exc, tb)
-        finally:
-            if exc_type is not None:
-                what = "interrupted" if issubclass(exc_type, KeyboardInterrupt) else f"failed ({exc_type.__name__})"
-                self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
-                                       f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
+        except BaseException as closing:             # a writer that could not finish its file
+            self._mark(type(closing))
+            raise
+        if exc_type is not None:
+            self._mark(exc_type)
         return False
+
+    def _mark(self, exc_type):
+        """INCOMPLETE says how and where the run stopped."""
+        what = "interrupted" if issubclass(exc_type, KeyboardInterrupt) else f"failed ({exc_type.__name__})"
+        self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
+                               f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
 
     def chain(self):
         """The Chain that feeds this run's consumers (the time reached last: what every output holds)."""
@@ -99,6 +105,13 @@ class RunOutputs:
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
+        try:
+            return self._finish(wall)
+        except BaseException as exc:
+            self._mark(type(exc))
+            raise
+
+    def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
         linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"]) for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}

@@ -81,7 +81,8 @@ def sweep(sc, key, values, out, seed=0, jobs=None, progress=True):
     out.mkdir(parents=True, exist_ok=True)
     dirs = [out / f"{k:02d}-{str(v).replace('/', '_')}" for k, v in enumerate(values)]
     if enters_physics(key):
-        summaries, pids = _in_processes(points, dirs, seed, jobs or min(len(points), multiprocessing.cpu_count()), key)
+        summaries, pids = _in_processes(points, dirs, seed, jobs or min(len(points), multiprocessing.cpu_count()), key,
+                                        progress)
         passes = len(points)
     else:
         summaries, pids, passes = _on_one_pass(sc, points, dirs, seed, progress), [os.getpid()] * len(points), 1
@@ -99,13 +100,14 @@ def _on_one_pass(sc, points, dirs, seed, progress):
     return [r.finish(wall) for r in runs]
 
 
-def _in_processes(points, dirs, seed, jobs, key):
+def _in_processes(points, dirs, seed, jobs, key, progress):
     """Each value a whole run on its own process: (summaries, the workers' pids)."""
     results = {}
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = {pool.submit(run_resolved, p.resolved, p.source, d, seed): k for k, (p, d) in enumerate(zip(points, dirs))}
         try:
-            for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}"):
+            for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}",
+                          disable=not progress):
                 results[futures[f]] = f.result()
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)

@@ -1,7 +1,8 @@
 """Initialisers: where every scheme's navigation starts.
 
-An initialiser gives the IMU's estimated state (attitude q_ns, velocity, position) at an epoch,
-from which each scheme sets itself up in the frame it integrates (Scheme.start).
+An initialiser gives the IMU's estimated state (attitude q_ns, velocity, position) at an epoch of
+the first chunk it is given, from which each scheme sets itself up in the frame it integrates
+(Scheme.start) and navigates on.
 """
 
 import numpy as np

@@ -10,6 +10,8 @@ ideal chain uses it).
 
 import numpy as np
 
+from ..chunks import Increments
+
 from .initial import FromTruth
 from .schemes import SCHEMES, check_names
 
@@ -37,18 +39,20 @@ class Navigation:
         return {name: nav.failed_at for name, nav in self.navs.items()}
 
     def step(self, chunk):
-        tr, outs, first = chunk.ideal.truth, {}, None
+        tr, outs, first, imu = chunk.ideal.truth, {}, None, chunk.imu
         j = 0
-        if self.height is None:
+        if self.height is None:                  # start at the initialiser's epoch, in this chunk
             i0, q_ns, vel, lla = self.initialiser.imu_state(tr)
             j = i0 + 1 - tr.i0
+            k = i0 - imu.i0
+            imu = Increments(i0, imu.dtheta[k:], imu.dvel[k:])
             self.height = lla[2]
             first = {name: nav.start(i0, q_ns, vel, lla, chunk.encoder[j - 1]) for name, nav in self.navs.items()}
         if self.vertical == "truth":
             height, vel_up = tr.lla[j:, 2], tr.vel_enu[j:, 2]
         else:
-            height, vel_up = np.full(len(chunk.imu), self.height), np.zeros(len(chunk.imu))
+            height, vel_up = np.full(len(imu), self.height), np.zeros(len(imu))
         for name, nav in self.navs.items():
-            out = nav.step(chunk.imu, chunk.encoder[j:], height, vel_up)
+            out = nav.step(imu, chunk.encoder[j:], height, vel_up)
             outs[name] = first[name].join(out) if first else out
         return outs

@@ -101,10 +101,10 @@ def registered():
     return dict(sorted(_REGISTRY.items(), key=lambda kv: (kv[1].order, kv[0])))
 
 
-def check_names(names, what="--scheme"):
+def check_names(names):
     """The names, each checked to be a registered scheme; an unknown one is a one-line UserError."""
     known = registered()
     for n in names:
         if n not in known:
-            raise UserError(f"{what} {n}: not a navigation scheme (allowed: {', '.join(known)})")
+            raise UserError(f"scheme {n!r}: not a navigation scheme (allowed: {', '.join(known)})")
     return tuple(names)

@@ -69,7 +69,7 @@ ENCODER = {
     "latency_ms": Key(float, 0.0, lo=0.0, hi=100.0, doc="latency of the reading against the IMU epoch, ms"),
     "rate_hz": Key(float, math.inf, lo=0.0, lo_open=True,
                    doc="sampling rate of the angle, Hz, at most the IMU rate; inf = a reading at every IMU epoch"),
-    "sample_offset_ms": Key(float, 0.0, lo=0.0, hi=1000.0, doc="time of the first sample after t = 0, ms"),
+    "sample_offset_ms": Key(float, 0.0, lo=0.0, hi=1000.0, doc="time of the first sample after t = 0, ms, less than one sample period"),
     "fail_after_s": Key(float, -1.0, lo=-1.0, hi=1e7, doc="the encoder gives no reading after this time, s; -1 = never"),
 }
 TURNTABLE = {

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from ..io import open_dataset
-from ..evaluation.track import TRACK_COLUMNS
 from ..io.dataset_reader import is_playback, open_playback
 from ..io.run_dir import DATASET, PLAYBACK, RunDir
 from ..rotations import dcm_to_euler, quat_to_dcm
@@ -24,8 +23,6 @@ from ..refusal import UserError
 
 #: The truth the model is posed with, key -> row width (0: scalar per epoch).
 TRUTH = {"truth/q_nb": 4, "truth/turntable_angle": 0, "truth/mount": 6}
-#: Columns of an evaluation series (evaluation.h5, /<scheme>/series), SI.
-EVAL_COLUMNS = ("t_s",) + TRACK_COLUMNS
 MAX_CHART_POINTS = 4000      # rows of a whole-run chart sent to the browser
 
 
@@ -44,7 +41,8 @@ class Epoch:
 @dataclass
 class RunInfo:
     """A run's small tables: name, seed, scenario and error TOML text, summary.json (or None), and
-    per scheme an evaluation series (M, 9) in EVAL_COLUMNS order, thinned to MAX_CHART_POINTS."""
+    per scheme an evaluation series (M, 12): t_s and evaluation.track.TRACK_COLUMNS, thinned to
+    MAX_CHART_POINTS."""
 
     name: str
     seed: int
@@ -121,6 +119,8 @@ class LiveStore:
             run(self)
         except UserError as exc:
             self.error = str(exc)
+        except Exception as exc:                           # noqa: BLE001  shown in the page, not lost
+            self.error = f"{type(exc).__name__}: {exc}"
         finally:
             self.done = True
 

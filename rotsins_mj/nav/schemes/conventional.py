@@ -95,6 +95,8 @@ class Conventional(Scheme):
 
     def start(self, i0, q_ns, vel_enu, lla, encoder):
         a0 = np.atleast_1d(encoder)
+        if not np.isfinite(a0[0]):
+            self.failed_at = i0                            # no reading to start from
         state = NavState.start(quat_mul(q_ns[None], quat_about_z(-a0))[0], vel_enu, lla)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
         self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: at rest before t = 0
