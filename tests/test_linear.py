@@ -83,13 +83,54 @@ def test_error_budget_terms_add_up_to_the_prediction():
     """The model is linear: the terms of the budget, each alone, sum to the prediction with all
     of them (velocity and position exactly, to rounding)."""
     from rotsins_mj import scenario
-    from rotsins_mj.nav.linear import error_budget, track
+    from rotsins_mj.nav.linear import NO_ENCODER_ERROR, error_budget, track
 
     sc = scenario.load("static-reversal", hours=6)
     g, a, k = EPS, NAB, np.array([1.2, 1.2, 1.2]) * units.PPM
     parts = error_budget(sc, "improved", g, a, k)
     assert set(parts) == {"initial", "gyro x, y", "gyro z", "accel", "gyro scale"}
-    whole = track(sc, "improved", g, a, k, {"offset_arcsec": 0.0, "harmonics": []}, 10.0)
+    whole = track(sc, "improved", g, a, k, NO_ENCODER_ERROR)
     total = sum(p[:, 4:8] for p in parts.values())
     np.testing.assert_allclose(total, whole[:, 4:8], rtol=0, atol=1e-9 * np.abs(whole[:, 4:8]).max())
     assert np.abs(parts["gyro z"][:, 6:8]).max() > np.abs(parts["gyro x, y"][:, 6:8]).max()   # rotation modulates x, y
+
+
+def test_seed_conventional_model_needs_the_turntable_lag():
+    """The seed's conventional scheme takes the turntable's rate instability (in the truth, not in
+    the encoder) for vehicle rotation: with the realized lag the model holds its integrated
+    frame's maxima within 1 % over 15 min (measured 0.02 %); the encoder's error alone misses the
+    heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
+    from rotsins_mj import scenario
+    from rotsins_mj.nav.linear import predict
+    from rotsins_mj.verify.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
+
+    sc = scenario.load("static-reversal", hours=0.25)
+    enc, rate = TURNTABLE_CASES["rate instability"]
+    case = sc.updated({"errors": {"encoder": enc, "turntable": {"rate_instability_dps": rate}}})
+    hist, models, lag = run(sc, progress=False, scs={"case": case}, off=TURNTABLE_OFF)
+    s, enc = models["case"].sensors, models["case"].resolved["encoder"]
+    for name, h in hist["case"].items():
+        with_lag = compare(h, predict(case, name, s.gyro.bias_fixed, s.accel.bias_fixed, encoder=enc, lag=lag)[0])
+        assert all(r["ratio"] == pytest.approx(1.0, abs=0.01) for r in with_lag.values()), (name, with_lag)
+    alone = compare(hist["case"]["conventional"], predict(case, "conventional", s.gyro.bias_fixed, s.accel.bias_fixed,
+                                                          encoder=enc)[0])
+    assert abs(alone["phi_U"]["ratio"] - 1.0) > 0.10, alone["phi_U"]
+
+
+@pytest.mark.slow
+def test_seed_conventional_model_holds_over_a_day():
+    """Issue 19, item 3: over 24 h of static-reversal with its constant biases and initial errors
+    (no noise, no scale factors), every maximum of every scheme (integrated frame's attitude,
+    velocity, position) within 10 % of the linear model for each turntable case: encoder offset
+    60 arcsec, a 60 arcsec harmonic at phase 0 and at 90 deg, a rate instability of 0.0002 deg/s,
+    and all together (the figures: scripts/compare_linear.py --turntable-cases)."""
+    from rotsins_mj import scenario
+    from rotsins_mj.verify.linear_check import turntable_cases
+
+    res = turntable_cases(scenario.load("static-reversal"), progress=False)
+    for case, schemes in res.items():
+        if case == "wall_s":
+            continue
+        for name, comps in schemes.items():
+            for comp, r in comps.items():
+                assert r["ratio"] == pytest.approx(1.0, abs=0.10), (case, name, comp, r)

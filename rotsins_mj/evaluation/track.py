@@ -6,6 +6,7 @@ chunk (the pipeline's ``add(step)`` interface), with memory bounded by what they
 - :class:`SchemePeaks`: per scheme a :class:`RunningMax` of the errors of the vehicle or of the
   integrated frame, with a decimated history (Monte Carlo members, closure, linear check).
 - :class:`MotionWindow`: the truth's vehicle attitude and turntable angle over the first window.
+- :class:`TurntableLag`: the turntable's true angle against its command, for the linear model.
 """
 
 from dataclasses import dataclass, field
@@ -168,3 +169,30 @@ class MotionWindow:
 
     def array(self):
         return np.concatenate(self.rows) if self.rows else np.empty((0, 5))
+
+
+class TurntableLag:
+    """The turntable's true angle minus the commanded one (rad) every ``every`` epochs: the servo's
+    tracking lag and the rate instability's angle, which the seed's conventional scheme takes for
+    rotation of the vehicle and which only the truth holds; a consumer. ``function()`` interpolates
+    it for nav.linear.predict's ``lag``."""
+
+    def __init__(self, scenario, every):
+        self.sc, self.every = scenario, every
+        self.t, self.lag = [], []
+
+    def add(self, step):
+        truth = step.truth
+        first = -truth.i0 % self.every
+        idx = np.arange(truth.i0 + first, truth.i0 + len(truth), self.every)
+        if len(idx):
+            t = idx / self.sc.imu_rate
+            self.t.append(t)
+            self.lag.append(truth.turntable_angle[idx - truth.i0] - self.sc.turntable(t)[0])
+
+    def function(self):
+        """lag(t) by linear interpolation between the samples, or None before any."""
+        if not self.t:
+            return None
+        t, lag = np.concatenate(self.t), np.concatenate(self.lag)
+        return lambda tq: np.interp(tq, t, lag)

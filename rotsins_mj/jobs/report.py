@@ -34,19 +34,22 @@ def _block(values):
     return {k: (None if v != v else float(v) / s) for (k, _, _, s), v in zip(FIELDS, values)}
 
 
-def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None):
+def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=None):
     """The run's summary.json content; NaN (a result unavailable at the end) becomes null.
 
     ``max_abs`` and ``final`` are the vehicle's errors: its attitude error holds the mount's
     deflection, which no scheme sees. ``integrated_frame_max_arcsec`` is the maximum attitude
     error of the frame the scheme integrates (improved: the IMU; the conventional ones:
     s Rz(-alpha_m), the IMU turned back by the measured angle), the navigation proper.
-    ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None."""
+    ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None.
+    ``linear_max_abs`` is the linear model's prediction of ``max_abs`` ({scheme: Track rows} in
+    ``linear``), from the run's constant errors over the whole run; None where not given."""
     return {"scenario": scenario.name, "hours": scenario.duration / units.HOUR, "seed": seed, "ideal": ideal,
             "off": sorted(off),
             "wall_s": wall_s, "speed_x_real_time": scenario.duration / wall_s,
             "schemes": {name: {"max_abs": _block(t.max_abs), "final": _block(t.final),
                                "stopped_at_s": (stopped or {}).get(name),
+                               "linear_max_abs": linear_max(linear[name]) if linear and name in linear else None,
                                "integrated_frame_max_arcsec": dict(zip(("phi_E", "phi_N", "phi_U"),
                                                                        (t.frame_max / units.ARCSEC).tolist()))}
                         for name, t in tracks.items()}}

@@ -13,13 +13,34 @@ accelerometer errors (measured minus true) resolved in n through the attitude of
 scheme integrates. The drivers of each scheme:
 
 - improved: eps^n = C_ns eps^s, nabla^n = C_ns nabla^s (the IMU's own errors, modulated by the
-  turntable), and the encoder error d_alpha only in the vehicle attitude output (heading).
-- conventional: the frame it integrates is s Rz(-alpha_m), so the same sensor errors, resolved
-  the same way; the encoder error d_alpha offsets only its vehicle attitude, exactly (resolving
-  with a wrong angle and removing that angle's rotation is navigation of another frame). With
-  the commanded rotation removed instead, the frame gains the z-rate error dD/dt,
-  D = alpha_m - alpha_cmd; substituting phi = phi' - D e_z^n turns that stiff driver into the
-  smooth ones eps' = eps^n - D (w_ie^n x e_z^n), nabla' = nabla^n - D (f^n x e_z^n).
+  turntable), and the encoder error e_m = alpha_m - alpha only in the vehicle attitude output
+  (heading).
+- conventional-encoder (the encoder's angle both resolves and is removed): the frame it
+  integrates is f = s Rz(-alpha_m), so the same sensor errors, resolved the same way; e_m offsets
+  only its vehicle attitude, exactly (resolving with a wrong angle and removing that angle's
+  rotation is navigation of another frame).
+- conventional (the seed's: resolved with alpha_m, the commanded rotation alpha_c removed): the
+  resolved gyro data are the rate of f plus dalpha_m/dt e_z, and removing dalpha_c/dt leaves the
+  rate error dD/dt about the turntable axis, D = alpha_m - alpha_c = e_m + (alpha - alpha_c):
+
+      dphi/dt = F(phi) - eps^n - dD/dt e_z^n,      F(phi) = -w_ie^n x phi + dw_in^n.
+
+  That driver is stiff (the encoder's harmonics turn at the turntable's rate, the servo's lag
+  spikes at every start and stop). With phi = phi' - D e_z^n, F(phi) = F(phi') + D w_ie^n x e_z^n
+  and d(D e_z^n)/dt = dD/dt e_z^n + D de_z^n/dt, so
+
+      dphi'/dt = F(phi') - eps',        eps'   = eps^n - D (w_ie^n x e_z^n + de_z^n/dt),
+      ddv/dt   = f^n x phi' + nabla' .., nabla' = nabla^n - D (f^n x e_z^n),
+
+  smooth drivers, from phi'(0) = phi(0) + D(0) e_z^n. D has two parts, and a model with the
+  first alone misses the second: the encoder's error e_m (offset, harmonics, and the age of its
+  reading, latency plus half a sample period on average, times the rate); and the turntable's
+  true angle against the command, alpha - alpha_c, the servo's tracking lag and the rate
+  instability's angle, which are in the truth and not in the encoder (a run records them:
+  evaluation.track.TurntableLag). A constant D is only a heading offset that the start absorbs;
+  what reaches velocity and position is D's variation: through w_ie^n x e_z^n (W cos L east on a
+  level table) D's mean over the run acts as an east gyro drift, and D(0) against that mean sets
+  a heading error, so a harmonic's phase at the start angle matters.
 
 Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
 """
@@ -36,6 +57,8 @@ from ..rotations import axis_rot, dcm_to_quat, euler_errors, euler_to_dcm, quat_
 from .schemes import SCHEMES
 
 E_Z = (0.0, 0.0, 1.0)
+#: An [errors.encoder] table without systematic error (for predict's ``encoder``).
+NO_ENCODER_ERROR = {"offset_arcsec": 0.0, "harmonics": [], "latency_ms": 0.0, "rate_hz": np.inf}
 
 
 @dataclass
@@ -94,25 +117,25 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
 
 
-def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, mismatch=None,
+def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
             attitude=None, lever_arm=None, step=10.0):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
     the base does not translate); sensor errors in the s-frame, SI: gyro_bias (rad/s),
-    accel_bias (m/s^2), gyro_scale (1). The encoder error is the offset and harmonics of
-    ``encoder`` (a resolved [errors.encoder] table; default the scenario's), its white noise and
-    quantization left out. ``mismatch`` (a function of time, rad) replaces the commanded
-    variant's D = alpha_m - alpha_cmd by a realized one, servo lag and rate instability included
-    (from a run's truth and encoder); by default D is the encoder error alone. ``attitude`` (a
-    function of time giving C_ns, (n, 3, 3)) replaces the nominal IMU attitude by a realized one:
-    the mount's sag and the rotor imbalance tilt the frame, and a tilted frame turns a wrong
-    angle into a horizontal specific-force error that a level one does not have. ``lever_arm``
-    (m, s-frame, default from the scenario's MJCF) is the accelerometers' offset from the turntable
-    axis: its centripetal and tangential accelerations are part of the specific force the schemes
-    resolve, and a wrong angle rectifies them. Returns (result, vehicle attitude phi): the result is the error of the frame the
-    scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)); the vehicle attitude
-    adds the encoder error d_alpha about the vehicle's z axis.
+    accel_bias (m/s^2), gyro_scale (1). ``encoder`` (a resolved [errors.encoder] table, default the
+    scenario's) gives the encoder's systematic error (encoder_error); its white noise and
+    quantization are left out. ``lag`` (a function of time, rad) is the turntable's true angle
+    minus the commanded one (the servo's tracking lag, the rate instability's angle) from a run's
+    truth (evaluation.track.TurntableLag); by default zero. ``attitude`` (a function of time giving
+    C_ns, (n, 3, 3)) replaces the nominal IMU attitude by a realized one: the mount's sag and the
+    rotor imbalance tilt the frame, and a tilted frame turns a wrong angle into a horizontal
+    specific-force error that a level one does not have. ``lever_arm`` (m, s-frame, default from
+    the scenario's MJCF) is the accelerometers' offset from the turntable axis: its centripetal and
+    tangential accelerations are part of the specific force the schemes resolve, and a wrong angle
+    rectifies them. Returns (result, vehicle attitude phi): the result is the error of the frame
+    the scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)); the vehicle attitude
+    adds the encoder error e_m about the turntable axis.
     """
 
     n = max(1, int(np.ceil(scenario.duration / step - 1e-9)))     # steps of at most ``step`` to the end
@@ -133,24 +156,35 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
     eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
     e = scenario.errors["encoder"] if encoder is None else encoder
-    d_alpha = np.full_like(alpha, e["offset_arcsec"] * units.ARCSEC)
-    for hm in e["harmonics"]:
-        k, amp, ph = hm["order"], hm["amplitude_arcsec"] * units.ARCSEC, hm["phase_deg"] * units.DEG
-        d_alpha += amp * np.sin(k * alpha + ph)
+    e_m = encoder_error(e, alpha, alpha_rate)
     phi0 = np.asarray(scenario.initial_error, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
     e_z = C_ns[:, :, 2]                                     # the turntable axis in n
     if SCHEMES[scheme].removed_rotation == "commanded":
-        D = d_alpha if mismatch is None else mismatch(tm)  # measured minus commanded angle
-        eps_n = eps_n - D[:, None] * np.cross(w_ie_n, e_z)
+        D = e_m if lag is None else e_m + lag(tm)            # measured minus commanded angle
+        de_z = np.gradient(e_z, tm, axis=0)                  # the axis turning with the swing
+        eps_n = eps_n - D[:, None] * (np.cross(w_ie_n, e_z) + de_z)
         nab_n = nab_n - D[:, None] * np.cross(f_n, e_z)       # f_n: gravity and the lever arm's circle
         res = propagate(t, eps_n, nab_n, lat, h, phi0 + D[0] * e_z[0])
         res.phi = res.phi - D[::2, None] * e_z[::2]
     else:
         res = propagate(t, eps_n, nab_n, lat, h, phi0)
-    vehicle = res.phi + d_alpha[::2, None] * e_z[::2]
+    vehicle = res.phi + e_m[::2, None] * e_z[::2]
     return res, vehicle
+
+
+def encoder_error(encoder, alpha, alpha_rate):
+    """The encoder's systematic error e_m = alpha_m - alpha (rad) at true angles alpha and rates
+    alpha_rate (rad, rad/s; arrays of one shape) for a resolved [errors.encoder] table: offset,
+    harmonics, and the reading's age (latency, plus half a sample period: the mean age of the
+    latest sample held) times the rate."""
+    age = encoder["latency_ms"] * 1e-3 + (0.0 if np.isinf(encoder["rate_hz"]) else 0.5 / encoder["rate_hz"])
+    e_m = encoder["offset_arcsec"] * units.ARCSEC - age * alpha_rate
+    for hm in encoder["harmonics"]:
+        k, amp, ph = hm["order"], hm["amplitude_arcsec"] * units.ARCSEC, hm["phase_deg"] * units.DEG
+        e_m = e_m + amp * np.sin(k * alpha + ph)
+    return e_m
 
 
 def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), step=10.0):
@@ -163,25 +197,24 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
     terms = {"initial": (scenario, zero, zero, zero), "gyro x, y": (aligned, g * [1, 1, 0], zero, zero),
              "gyro z": (aligned, g * [0, 0, 1], zero, zero), "accel": (aligned, zero, accel_bias, zero),
              "gyro scale": (aligned, zero, zero, gyro_scale)}
-    none = {"offset_arcsec": 0.0, "harmonics": []}
-    return {name: track(sc, scheme, gb, ab, gs, none, step) for name, (sc, gb, ab, gs) in terms.items()}
+    return {name: track(sc, scheme, gb, ab, gs, NO_ENCODER_ERROR, step=step) for name, (sc, gb, ab, gs) in terms.items()}
 
 
-def predict_track(scenario, scheme, sensors, encoder, step=10.0):
+def predict_track(scenario, scheme, sensors, encoder, lag=None, step=10.0):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
     frame's phi (E, N, U, rad). ``sensors`` are the run's
     SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
-    resolved [errors.encoder] table."""
+    resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle (see predict)."""
     g = sensors.gyro
     return track(scenario, scheme, g.bias_fixed, sensors.accel.bias_fixed, np.diag(g.spec.matrix) - 1.0,
-                  encoder, step)
+                 encoder, lag, step)
 
 
-def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, step=10.0):
+def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, step=10.0):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` a resolved
     [errors.encoder] table) as rows of an evaluation.track.Track (see predict_track)."""
-    res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, step=step)
+    res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, step=step)
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
     q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true

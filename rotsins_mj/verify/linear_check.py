@@ -11,6 +11,12 @@ driver with its own sensors and navigation:
 
 Every variant starts with the scenario's initial errors.
 
+:func:`turntable_cases` checks the seed's conventional scheme (the commanded rotation removed)
+against its model with the angle's and the turntable's own errors, case by case (TURNTABLE_CASES:
+an encoder offset, a once-per-revolution harmonic at two phases, a rate instability, all
+together), on the scenario's constant biases; the linear model takes the turntable's realized
+lag from the truth (evaluation.track.TurntableLag), what the servo and the rate instability made.
+
 Attitude is compared for the frame each scheme integrates (Scheme.integrated_frame), so the
 mount's deflection, which the linear model does not carry, is not counted.
 """
@@ -19,7 +25,7 @@ import time
 
 import numpy as np
 
-from ..evaluation.track import SchemePeaks
+from ..evaluation.track import SchemePeaks, TurntableLag
 from ..nav.linear import predict
 from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
@@ -28,6 +34,8 @@ from ..sim.sequential import ideal_stream
 
 NOISE_AND_SCALE = ["gyro.arw", "accel.vrw", "gyro.scale", "accel.scale", "gyro.quantization",
                    "accel.quantization", "encoder.harmonics", "encoder.noise", "turntable.rate_instability"]
+#: What turntable_cases switch off: the sensors' noise and scale factors, the encoder's noise.
+TURNTABLE_OFF = [t for t in NOISE_AND_SCALE if t.startswith(("gyro.", "accel."))] + ["encoder.noise"]
 COMPONENTS = ["phi_E", "phi_N", "phi_U", "v_E", "v_N", "d_N", "d_E"]
 
 
@@ -40,16 +48,21 @@ def variants(sc):
             "initial": with_errors([0.0] * 3, [0.0] * 3)}
 
 
-def run(sc, every_s=10.0, progress=True):
-    """One physics pass; per variant and scheme, rows (t, phi(3), v_E, v_N, d_N, d_E) every ``every_s``."""
-    scs = variants(sc)
-    models = {v: error_models(s, 0, NOISE_AND_SCALE) for v, s in scs.items()}
+def run(sc, every_s=10.0, progress=True, scs=None, off=NOISE_AND_SCALE):
+    """One physics pass (the physics of the first variant); per variant and scheme, rows
+    (t, phi(3), v_E, v_N, d_N, d_E) every ``every_s``. Returns (rows, the variants' ErrorModels,
+    the turntable's lag function). ``scs``: {variant: scenario}, default variants(sc)."""
+    scs = variants(sc) if scs is None else scs
+    models = {v: error_models(s, 0, off) for v, s in scs.items()}
     peaks = {v: SchemePeaks(SCHEMES, frame="integrated", every=int(every_s * sc.imu_rate)) for v in scs}
-    base = models["biases"]
-    drive(ideal_stream(sc, base.rig, progress=progress, drive=base.drive),
-          *(Chain([peaks[v]], models[v].sensors, Navigation(s)) for v, s in scs.items()))
+    lag = TurntableLag(sc, every=sc.imu_rate)
+    first = next(iter(scs))
+    base = models[first]
+    drive(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
+          *(Chain([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, Navigation(s))
+            for v, s in scs.items()))
     hist = {v: {name: _rows(p.series(), sc.imu_rate) for name, p in ps.items()} for v, ps in peaks.items()}
-    return hist, models
+    return hist, models, lag.function()
 
 
 def _rows(series, rate):
@@ -82,11 +95,42 @@ def parked(sc):
 def check(sc, every_s=10.0, progress=True):
     """One case: {"wall_s", variant: {scheme: compare(...)}} for the scenario ``sc``."""
     t0 = time.perf_counter()
-    hist, models = run(sc, every_s, progress)
-    case = {"wall_s": time.perf_counter() - t0}
+    hist, models, lag = run(sc, every_s, progress)
+    return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
+
+
+def _compared(sc, hist, models, lag):
+    """{variant: {scheme: compare(...)}} of the rows ``hist`` against each variant's prediction."""
+    out = {}
     for v, hv in hist.items():
         g, a = models[v].sensors.gyro.bias_fixed, models[v].sensors.accel.bias_fixed
-        case[v] = {name: compare(h, predict(sc, name, g, a, encoder=models[v].resolved["encoder"])[0])
-                   for name, h in hv.items()}
-    return case
+        out[v] = {name: compare(h, predict(sc, name, g, a, encoder=models[v].resolved["encoder"], lag=lag)[0])
+                  for name, h in hv.items()}
+    return out
+
+
+def _encoder(offset=0.0, phases=()):
+    return {"offset_arcsec": offset, "harmonics": [{"order": 1, "amplitude_arcsec": 60.0, "phase_deg": p} for p in phases]}
+
+
+#: The cases of the seed's conventional scheme's check: (the [errors] changes, the turntable's
+#: rate instability in deg/s, a physics setting): an encoder offset of 60 arcsec, a 60 arcsec
+#: once-per-revolution harmonic at phase 0 and at 90 deg, a rate instability of 0.0002 deg/s, and
+#: all of them together (the two harmonics add to one of 85 arcsec at 45 deg).
+TURNTABLE_CASES = {"offset": (_encoder(60.0), 0.0), "harmonic 0 deg": (_encoder(0.0, [0.0]), 0.0),
+                   "harmonic 90 deg": (_encoder(0.0, [90.0]), 0.0), "rate instability": (_encoder(), 0.0002),
+                   "all": (_encoder(60.0, [0.0, 90.0]), 0.0002)}
+
+
+def turntable_cases(sc, every_s=10.0, progress=True):
+    """The TURNTABLE_CASES on ``sc`` (its constant biases and initial errors; no noise, no scale
+    factors): one physics pass per rate instability; {"wall_s", case: {scheme: compare(...)}}."""
+    t0 = time.perf_counter()
+    out = {}
+    for rate in sorted({r for _, r in TURNTABLE_CASES.values()}):
+        scs = {name: sc.updated({"errors": {"encoder": enc, "turntable": {"rate_instability_dps": r}}})
+               for name, (enc, r) in TURNTABLE_CASES.items() if r == rate}
+        hist, models, lag = run(sc, every_s, progress, scs, TURNTABLE_OFF)
+        out.update(_compared(sc, hist, models, lag))
+    return {"wall_s": time.perf_counter() - t0, **{name: out[name] for name in TURNTABLE_CASES}}
 
