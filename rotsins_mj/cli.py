@@ -18,8 +18,17 @@ def _cmd_scenarios(args):
         print(f"{name:22s} {s.description}")
 
 
-def _cmd_dataset(args):
+def _load(args):
+    """The scenario of a command: its name or file, --hours, and --schemes (nav.schemes)."""
     from . import scenario
+    sc = scenario.load(args.scenario, hours=args.hours)
+    if getattr(args, "schemes", None) is not None:
+        names = [n.strip() for n in args.schemes.split(",") if n.strip()]
+        sc = sc.updated({"nav": {"schemes": names}}, source=f"--schemes {args.schemes}")
+    return sc
+
+
+def _cmd_dataset(args):
     from .io.dataset_writer import DatasetWriter, check_writable
     from .pipeline import Chain, drive, error_models, ideal_chunks
 
@@ -27,7 +36,9 @@ def _cmd_dataset(args):
         for flag in ("nav", "vary_physics", "scheduler", "workers"):
             if getattr(args, flag):
                 raise UserError(f"--{flag.replace('_', '-')} applies to a batch only: add --monte-carlo N")
-    sc = scenario.load(args.scenario, hours=args.hours)
+    if args.schemes is not None and not args.nav:
+        raise UserError("--schemes applies to a batch with --nav (a single dataset records no navigation)")
+    sc = _load(args)
     if args.monte_carlo is not None:
         return _monte_carlo(sc, args)
     check_writable(args.out)
@@ -41,13 +52,12 @@ def _cmd_dataset(args):
 
 
 def _cmd_run(args):
-    from . import scenario
     from .jobs import report
     from .jobs.run import default_dir, run
 
     if args.compress and not args.dataset:
         raise UserError("--compress applies to the full-rate dataset: add --dataset")
-    sc = scenario.load(args.scenario, hours=args.hours)
+    sc = _load(args)
     out = args.out or default_dir(sc.name)
     try:
         summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
@@ -73,14 +83,13 @@ def _cmd_compare(args):
 def _cmd_sweep(args):
     from datetime import datetime
 
-    from . import scenario
     from .jobs.sweep import parse_param, sweep
 
-    sc = scenario.load(args.scenario, hours=args.hours)
-    key, values = parse_param(args.param)
+    sc = _load(args)
+    params = [parse_param(p) for p in args.param]
     out = args.out or f"runs/sweep-{sc.name}-{datetime.now():%Y%m%d-%H%M%S}"
-    sweep(sc, key, values, out, seed=args.seed, jobs=args.jobs)
-    print(f"wrote {out}: sweep.md, sweep.json, sweep.png and one run directory per value")
+    sweep(sc, params, out, seed=args.seed, jobs=args.jobs)
+    print(f"wrote {out}: sweep.md, sweep.json, a sweep-KEY.png per key and one run directory per value")
 
 
 def _cmd_view(args):
@@ -172,6 +181,10 @@ def _error_term(text):
     return text
 
 
+_SCHEMES_HELP = ("the navigation schemes to run, registered names comma-separated (default every one; the "
+                 "scenario key nav.schemes)")
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="rotsins", description="Rotation-modulated RLG SINS simulated with MuJoCo.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -191,6 +204,7 @@ def build_parser():
     s.add_argument("--monte-carlo", type=_bounded("monte-carlo", 1, 100000, int), metavar="N",
                    help="a batch of N datasets sharing one truth, each with its own errors; --out is then a directory")
     s.add_argument("--nav", action="store_true", help="batch: every scheme's navigation in every member, and a summary")
+    s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
     s.add_argument("--vary-physics", action="store_true",
                    help="batch: run the physics per member (turntable rate instability drawn per member)")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="batch: run the members on this Dask scheduler")
@@ -212,20 +226,23 @@ def build_parser():
                    help="physics threads, parallel in time (default 1; the stream is the same)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)
+    s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
     s.set_defaults(func=_cmd_run)
     s = sub.add_parser("compare", help="finished runs side by side: table and figures")
     s.add_argument("runs", nargs="+", help="run directories")
     s.add_argument("--out", help="output directory (default runs/compare-<timestamp>)")
     s.set_defaults(func=_cmd_compare)
-    s = sub.add_parser("sweep", help="runs over the values of one scenario key, in parallel")
+    s = sub.add_parser("sweep", help="runs over the values of scenario keys, each key alone, in parallel")
     s.add_argument("scenario", help="built-in scenario name or TOML file")
-    s.add_argument("--param", required=True, metavar="KEY=V1,V2,...",
-                   help="dotted scenario key and values, e.g. errors.encoder.harmonics.0.amplitude_arcsec=10,60,600")
+    s.add_argument("--param", required=True, action="append", metavar="KEY=V1,V2,...",
+                   help="dotted scenario key and values, e.g. errors.encoder.harmonics.0.amplitude_arcsec=10,60,600; "
+                        "repeat for more keys, each swept alone")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
     s.add_argument("--seed", type=int, default=0, help="seed of every run")
     s.add_argument("--jobs", type=_bounded("jobs", 1, 256, int),
                    help="parallel runs of a key that enters the physics (default: the number of cores)")
     s.add_argument("--out", help="output directory (default runs/sweep-<scenario>-<timestamp>)")
+    s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
     s.set_defaults(func=_cmd_sweep)
     s = sub.add_parser("view", help="show a run in the browser (viser): model, playback, charts")
     s.add_argument("source", help="run directory or dataset file; with --live, a scenario name or TOML file")

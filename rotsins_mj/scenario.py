@@ -19,6 +19,7 @@ from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR
 from .sim.profiles import Sinusoid, SwingProfile, TurntableSchedule
 from .keys import Key, ListOf, fail, validate
+from .nav.schemes import SCHEMES
 from .refusal import UserError
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -65,6 +66,8 @@ SCHEMA = {
     "nav": {
         "initial_level_arcsec": Key(float, 0.0, lo=-3600.0, hi=3600.0, doc="initial tilt error about east and north, arcsec"),
         "initial_heading_arcmin": Key(float, 0.0, lo=-600.0, hi=600.0, doc="initial heading error, arcmin"),
+        "schemes": ListOf(item=Key(str), default=[], doc="the navigation schemes to run, by registered name "
+                                                          "(rotsins_mj.nav.schemes); empty: every one"),
     },
 }
 
@@ -88,6 +91,7 @@ class Scenario:
     turntable_rate: float           # rad/s, the scheme's rotation rate (0 when parked)
     errors: dict                    # the validated [errors] table (engineering units)
     initial_error: tuple            # initial attitude error phi (E, N, U), rad, in the n-frame
+    schemes: tuple                  # the navigation schemes to run, registered names in column order
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -101,9 +105,10 @@ class Scenario:
         """Number of IMU intervals N (the dataset has N + 1 epochs)."""
         return int(round(self.duration * self.imu_rate))
 
-    def updated(self, changes):
+    def updated(self, changes, source=None):
         """The scenario with the nested table ``changes`` merged into its resolved one, validated
-        again, e.g. ``updated({"turntable": {"scheme": "parked"}})``."""
+        again (an error names ``source``, default the scenario's), e.g.
+        ``updated({"turntable": {"scheme": "parked"}})``."""
         def merge(table, new):
             for k, v in new.items():
                 if isinstance(v, dict) and isinstance(table.get(k), dict):
@@ -112,7 +117,7 @@ class Scenario:
                     table[k] = v
         t = copy.deepcopy(self.resolved)
         merge(t, changes)
-        return from_dict(t, source=self.source)
+        return from_dict(t, source=source or self.source)
 
     def aligned(self):
         """The same scenario with perfect initial alignment (the initial errors zero)."""
@@ -169,8 +174,18 @@ def from_dict(table, source="<dict>"):
         swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
-        source=source, resolved=r,
+        schemes=_schemes(source, r["nav"]["schemes"]), source=source, resolved=r,
     )
+
+
+def _schemes(source, names):
+    """The schemes a scenario runs, in the registry's column order: every one for an empty list."""
+    for n in names:
+        if n not in SCHEMES:
+            fail(source, "nav.schemes", f"= {n!r} is not a navigation scheme: allowed {', '.join(SCHEMES)}")
+    if len(set(names)) < len(names):
+        fail(source, "nav.schemes", f"= {names!r} names a scheme twice")
+    return tuple(n for n in SCHEMES if n in names or not names)
 
 
 def builtin_names():

@@ -33,7 +33,7 @@ def main():
         run(sc, Path(tmp) / "one", progress=False, playback=False)
         one = time.perf_counter() - t0
         t0 = time.perf_counter()
-        sweep(sc, key, values, Path(tmp) / "sweep", progress=False)
+        sweep(sc, [(key, values)], Path(tmp) / "sweep", progress=False)
         many = time.perf_counter() - t0
     print(f"one run of {a.hours:g} h: {one:.1f} s; sweep of {len(values)} values of {key}: {many:.1f} s = "
           f"{many / one:.2f} x the run (bound 1.5 x)")

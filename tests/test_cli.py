@@ -89,6 +89,8 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
      "'errors.encoder.rate_hz' = 500: allowed (0, 200] (rates.imu_hz), or inf"),
     ("encoder sample offset beyond a period", BASE + "[errors.encoder]\nrate_hz = 10\nsample_offset_ms = 100\n",
      "'errors.encoder.sample_offset_ms' = 100: allowed [0, 100) (one sample period"),
+    ("unknown scheme", BASE + '[nav]\nschemes = ["improved", "classic"]\n',
+     "'nav.schemes' = 'classic' is not a navigation scheme: allowed conventional, conventional-encoder, improved"),
 ])
 def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
     broken = tmp_path / "broken.xml"
@@ -114,6 +116,18 @@ def test_unwritable_output_is_one_line_and_no_file(tmp_path, where):
     assert len(lines) == 1 and ("cannot write" in lines[0] or "is a directory" in lines[0]), r.stderr
     assert str(out) in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+@pytest.mark.parametrize("command", [["run", "static-reversal"], ["sweep", "static-reversal", "--param",
+                                                                  "errors.encoder.offset_arcsec=1,2"],
+                                     ["dataset", "static-reversal", "--monte-carlo", "2", "--nav"]])
+def test_an_unknown_scheme_in_an_option_is_one_line_and_no_output(tmp_path, command):
+    out = tmp_path / "out"
+    r = cli(*command, "--hours", 0.001, "--schemes", "improved,classic", "--out", out)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "--schemes improved,classic: key 'nav.schemes' = 'classic' is not a navigation scheme: allowed " \
+           "conventional, conventional-encoder, improved" in r.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_off_flag_takes_only_known_terms():

@@ -46,6 +46,10 @@ def test_run_writes_every_output(short_runs):
         summ = json.loads((d / "summary.json").read_text())
         jsonschema.validate(summ, SCHEMA)
         assert summ["scenario"] == name and summ["hours"] == pytest.approx(0.05)
+        lin = {k: v["linear_max_abs"] for k, v in summ["schemes"].items()}
+        assert all(lin[k].keys() == summ["schemes"][k]["max_abs"].keys() for k in lin)
+        for k in ("vel_east_mps", "vel_north_mps", "pos_north_m", "pos_east_m", "pos_nmi"):
+            assert lin["conventional-encoder"][k] == pytest.approx(lin["improved"][k], rel=1e-12)
         report = (d / "report.md").read_text().splitlines()
         first_section = next(i for i, line in enumerate(report) if line.startswith("## "))
         assert "Maximum absolute errors" in report[first_section]
@@ -173,7 +177,8 @@ def test_sweep_shows_the_encoder_sensitivity_on_one_physics_pass(tmp_path, capsy
     assert main(["sweep", "static-reversal", "--hours", "0.02", "--param", f"{key}=10,60,600",
                  "--jobs", "2", "--out", str(out)]) == 0
     res = json.loads((out / "sweep.json").read_text())
-    assert res["physics_passes"] == 1
+    assert res["physics_passes"] == 1 and [p["key"] for p in res["params"]] == [key]
+    res = res["params"][0]
     alone = run(scenario.load("static-reversal", hours=0.02).updated(
         {"errors": {"encoder": {"harmonics": [{"order": 1, "amplitude_arcsec": 60.0}]}}}), tmp_path / "alone",
         progress=False, playback=False)
@@ -183,7 +188,7 @@ def test_sweep_shows_the_encoder_sensitivity_on_one_physics_pass(tmp_path, capsy
         assert imp[0][k] == imp[1][k] == imp[2][k]
     heading = np.array([m["heading_arcmin"] for m in imp])
     assert heading[2] - heading[0] == pytest.approx((600 - 10) / 60, rel=0.1)
-    assert (out / "sweep.png").exists() and "| 600 |" in (out / "sweep.md").read_text()
+    assert (out / f"sweep-{key}.png").exists() and "| 600 |" in (out / "sweep.md").read_text()
     assert main(["sweep", "static-reversal", "--param", "errors.encoder.nosuch=1,2"]) == 2
     assert "no key 'nosuch' in errors.encoder (allowed: offset_arcsec" in capsys.readouterr().err
 
@@ -195,8 +200,34 @@ def test_sweep_of_a_physics_key_runs_in_parallel(tmp_path):
     assert main(["sweep", "static-reversal", "--hours", "0.01", "--param", "errors.turntable.wobble_arcsec=0,60",
                  "--jobs", "2", "--out", str(out)]) == 0
     res = json.loads((out / "sweep.json").read_text())
-    assert res["physics_passes"] == 2 and len(set(res["worker_pids"])) == 2
-    assert res["runs"][0]["schemes"]["improved"]["max_abs"] != res["runs"][1]["schemes"]["improved"]["max_abs"]
+    assert res["physics_passes"] == 2 and len(set(res["params"][0]["worker_pids"])) == 2
+    runs = res["params"][0]["runs"]
+    assert runs[0]["schemes"]["improved"]["max_abs"] != runs[1]["schemes"]["improved"]["max_abs"]
+
+
+def test_sweep_of_several_keys_shares_the_physics(tmp_path):
+    """Two encoder keys and a physics key, each alone: the encoder keys' values ride on one pass
+    (the scenario's own value of a key, here offset 0, runs once for both keys), the wobble's
+    value on its own; each key gets its table and figure, and a value's summary is its own run's."""
+    out = tmp_path / "sweep"
+    assert main(["sweep", "static-reversal", "--hours", "0.005", "--param", "errors.encoder.offset_arcsec=0,60",
+                 "--param", "errors.encoder.latency_ms=0,10", "--param", "errors.turntable.wobble_arcsec=60",
+                 "--jobs", "2", "--out", str(out)]) == 0
+    res = json.loads((out / "sweep.json").read_text())
+    assert res["physics_passes"] == 2
+    assert len([d for d in out.iterdir() if d.is_dir()]) == 4                # 0 of both keys is one run
+    offset, latency, wobble = res["params"]
+    assert offset["runs"][0] == latency["runs"][0]
+    assert len(set(offset["worker_pids"] + wobble["worker_pids"])) == 2      # the two passes in parallel
+    imp = lambda p, k: p["runs"][k]["schemes"]["improved"]["max_abs"]
+    conv = lambda p, k: p["runs"][k]["schemes"]["conventional"]["max_abs"]
+    assert imp(latency, 1)["pos_nmi"] == imp(latency, 0)["pos_nmi"]          # the improved scheme: angle-free
+    assert conv(latency, 1)["pos_nmi"] != conv(latency, 0)["pos_nmi"]        # the seed's conventional: not
+    md = (out / "sweep.md").read_text()
+    for key in ("errors.encoder.offset_arcsec", "errors.encoder.latency_ms", "errors.turntable.wobble_arcsec"):
+        assert f"## {key}" in md and (out / f"sweep-{key}.png").exists()
+    assert main(["sweep", "static-reversal", "--param", "errors.encoder.offset_arcsec=1", "--param",
+                 "errors.encoder.offset_arcsec=2", "--out", str(tmp_path / "twice")]) == 2
 
 
 @pytest.mark.slow
@@ -204,6 +235,18 @@ def test_sweep_of_a_physics_key_runs_in_parallel(tmp_path):
 def test_two_hour_runs_validate(name, tmp_path):
     assert main(["run", name, "--hours", "2", "--out", str(tmp_path / name), "--quiet"]) == 0
     jsonschema.validate(json.loads((tmp_path / name / "summary.json").read_text()), SCHEMA)
+
+
+def test_schemes_option_runs_only_those(tmp_path):
+    """--schemes names the schemes of a run: its summary, report and playback hold those alone."""
+    out = tmp_path / "two"
+    assert main(["run", "static-reversal", "--hours", "0.002", "--schemes", "improved,conventional", "--out",
+                 str(out), "--quiet"]) == 0
+    summ = json.loads((out / "summary.json").read_text())
+    assert list(summ["schemes"]) == ["conventional", "improved"]            # the registry's column order
+    assert "| error | conventional | improved |" in (out / "report.md").read_text()
+    with h5py.File(out / "playback.h5") as f:
+        assert sorted(f["nav"]) == ["conventional", "improved"]
 
 
 def test_off_switches_terms_for_a_run_and_the_summary_records_them(tmp_path):

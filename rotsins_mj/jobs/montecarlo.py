@@ -39,7 +39,6 @@ from ..io.atomic import write_atomic, write_text_atomic
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.streamed_h5 import check_free
 from ..nav.navigation import Navigation
-from ..nav.schemes import SCHEMES
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
@@ -90,7 +89,7 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
     batch = Batch(scenario.to_toml(), int(base_seed), tuple(sorted(off)), bool(nav), bool(vary_physics))
     index = _load_index(out, batch)
     done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
-    member = dataset_bytes(scenario.n_epochs, tuple(SCHEMES) if nav else ())
+    member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else ())
     check_free(out, (n + (0 if vary_physics else 1)) * member - done_files)          # what is left to write
     pool = _DaskPool(scheduler, dask_workers) if scheduler or dask_workers else _LocalPool(workers or os.cpu_count())
     with pool:
@@ -146,7 +145,7 @@ def make_truth(scenario, batch, path):
 
 def make_member(scenario, batch, job):
     """Write one member file; returns its index entry (file, seeds, sha256, maxima with nav)."""
-    schemes = tuple(SCHEMES) if batch.nav else ()
+    schemes = scenario.schemes if batch.nav else ()
     attrs = {"mc_index": job.index, "mc_base_seed": batch.base_seed, "physics_seed": job.physics_seed}
     models = error_models(scenario, job.seed, list(batch.off))      # the physics' part unused with a truth
     peaks = SchemePeaks(schemes)

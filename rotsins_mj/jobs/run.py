@@ -10,7 +10,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from ..evaluation.track import MotionWindow, SchemeTracks
+from ..evaluation.track import MotionWindow, SchemeTracks, TurntableLag
 from ..io import run_dir
 from ..io.atomic import write_text_atomic
 from ..io.dataset_format import playback_every
@@ -19,7 +19,6 @@ from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..nav.linear import predict_track
 from ..nav.navigation import Navigation
-from ..nav.schemes import SCHEMES
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..scenario import from_dict
 from . import report
@@ -54,7 +53,7 @@ class RunOutputs:
     def __init__(self, scenario, out, seed, ideal, off, dataset=False, compress=False, playback=True):
         self.sc, self.seed, self.ideal = scenario, seed, ideal
         self.off = "all" if ideal else tuple(off)
-        self.schemes = schemes = tuple(SCHEMES)
+        self.schemes = schemes = scenario.schemes
         check_free(Path(out),
                    (dataset_bytes(scenario.n_epochs, schemes) if dataset and not compress else 0)
                    + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate)) if playback else 0))
@@ -64,6 +63,7 @@ class RunOutputs:
         self.models = error_models(scenario, seed, self.off)
         self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
         self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
+        self.lag = TurntableLag(scenario, every=scenario.imu_rate)
         self.reached = _Reached(scenario.imu_rate)
         self.navigation = Navigation(scenario, schemes)
         self.files = contextlib.ExitStack()
@@ -101,7 +101,8 @@ class RunOutputs:
 
     def chain(self):
         """The Chain that feeds this run's consumers (the time reached last: what every output holds)."""
-        return Chain([self.tracks, self.motion, *self.writers, self.reached], self.models.sensors, self.navigation)
+        return Chain([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
+                     self.navigation)
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
@@ -113,12 +114,13 @@ class RunOutputs:
 
     def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
-        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"]) for name in self.schemes}
+        lag = self.lag.function()
+        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag) for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}
         run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array())
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
-                                 off=[] if self.ideal else list(self.off), stopped=stopped)
+                                 off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear)
         figures = report.figures(out, sc, series, linear, self.motion.array())
         write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
         write_text_atomic(out / run_dir.REPORT, report.markdown(sc, models, summary, linear, figures))
@@ -145,7 +147,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, worker
     return r.finish(time.perf_counter() - t0)
 
 
-def run_resolved(table, source, out, seed):
+def run_resolved(table, source, out, seed, progress=False):
     """A run of a resolved scenario table for a sweep's worker process (a Scenario holds functions
     and does not pickle), without its playback file: returns (summary, the worker's pid)."""
-    return run(from_dict(table, source=source), out, seed=seed, playback=False, progress=False), os.getpid()
+    return run(from_dict(table, source=source), out, seed=seed, playback=False, progress=progress), os.getpid()

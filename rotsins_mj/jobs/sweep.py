@@ -1,7 +1,9 @@
-"""``rotsins sweep``: one scenario key over several values, one table and one plot of the maximum
-errors of every scheme against the value. A key of the measurement errors or of the navigation
-simulates the physics once for all values; a key that enters the physics runs the values in
-parallel on the local cores."""
+"""``rotsins sweep``: scenario keys over several values, each key swept alone from the scenario
+(a one-at-a-time sensitivity study); per key one table and one plot of the maximum errors of every
+scheme against the value. Every value of a key of the measurement errors or of the navigation
+rides on one physics pass of the scenario, all such keys together; a value of a key that enters
+the physics runs its own pass; the passes run in parallel on the local cores. A value that leaves
+the scenario as it is (the scenario's own value) is run once for every key that has it."""
 
 import contextlib
 import copy
@@ -71,83 +73,144 @@ def enters_physics(key):
     return not key.startswith(NAVIGATION_ONLY)
 
 
-def sweep(sc, key, values, out, seed=0, jobs=None, progress=True):
-    """Run every value of ``key`` (each a run directory under ``out``); write sweep.json, sweep.md
-    and sweep.png; return {value: summary} in the order of ``values``. A key that does not enter
-    the physics (NAVIGATION_ONLY) is swept on one physics pass that feeds every value's sensors,
-    schemes and outputs; any other key runs the values on ``jobs`` processes."""
-    points = [with_value(sc, key, v) for v in values]        # validate every value before any physics
+def sweep(sc, params, out, seed=0, jobs=None, progress=True):
+    """Sweep each (key, values) of ``params`` alone from ``sc``, every distinct scenario a run
+    directory under ``out``; write sweep.json, sweep.md and one sweep-<key>.png per key; return
+    {key: [summary per value]}. The points of keys that do not enter the physics (NAVIGATION_ONLY)
+    share one physics pass of ``sc`` that feeds every point's sensors, schemes and outputs; every
+    other point is a pass of its own; the passes run on ``jobs`` processes (one pass alone runs
+    here)."""
+    keys = [key for key, _ in params]
+    for key in keys:
+        if keys.count(key) > 1:
+            raise UserError(f"--param {key}: given twice (sweep each key once)")
+    points = {}                                   # distinct scenario -> (scenario, run directory, physics)
+    where = []                                    # per key, the points of its values
     out = Path(out)
+    for i, (key, values) in enumerate(params):     # validate every value before any physics
+        scs = [with_value(sc, key, v) for v in values]
+        where.append([])
+        for k, (v, p) in enumerate(zip(values, scs)):
+            ident = json.dumps(p.resolved, sort_keys=True, default=str)
+            if ident not in points:
+                points[ident] = (p, out / f"{i:02d}-{k:02d}-{_label(key, v)}", enters_physics(key))
+            where[-1].append(ident)
     out.mkdir(parents=True, exist_ok=True)
-    dirs = [out / f"{k:02d}-{str(v).replace('/', '_')}" for k, v in enumerate(values)]
-    if enters_physics(key):
-        summaries, pids = _in_processes(points, dirs, seed, jobs or min(len(points), multiprocessing.cpu_count()), key,
-                                        progress)
-        passes = len(points)
-    else:
-        summaries, pids, passes = _on_one_pass(sc, points, dirs, seed, progress), [os.getpid()] * len(points), 1
-    _write(out, sc, key, values, summaries, pids, passes)
-    return dict(zip(map(str, values), summaries))
+    shared = [i for i, (_, _, phys) in points.items() if not phys]
+    own = [i for i, (_, _, phys) in points.items() if phys]
+    passes = [shared] * bool(shared) + [[i] for i in own]
+    results = _passes(sc, passes, points, seed, jobs, progress)
+    summaries = {key: [results[i][0] for i in idents] for (key, _), idents in zip(params, where)}
+    pids = {key: [results[i][1] for i in idents] for (key, _), idents in zip(params, where)}
+    _write(out, sc, params, summaries, pids, len(passes))
+    return summaries
 
 
-def _on_one_pass(sc, points, dirs, seed, progress):
-    """One physics pass of the base scenario (the key does not change it), every value a chain."""
-    t0 = time.perf_counter()
-    with contextlib.ExitStack() as stack:
-        runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(points, dirs)]
-        drive(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.chain() for r in runs))
-    wall = time.perf_counter() - t0
-    return [r.finish(wall) for r in runs]
+def _label(key, value):
+    """A run directory's name for a key's value: the key's last part and the value."""
+    return f"{key.split('.')[-1]}={value}".replace("/", "_")
 
 
-def _in_processes(points, dirs, seed, jobs, key, progress):
-    """Each value a whole run on its own process: (summaries, the workers' pids)."""
-    results = {}
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_resolved, p.resolved, p.source, d, seed): k for k, (p, d) in enumerate(zip(points, dirs))}
+def _passes(sc, passes, points, seed, jobs, progress):
+    """Run the passes (each a list of point identities; a shared pass has the navigation-only
+    points): {identity: (summary, pid)}."""
+    def job(idents):
+        if points[idents[0]][2]:                    # a physics point: its own scenario's pass
+            p, d, _ = points[idents[0]]
+            return run_resolved, (p.resolved, p.source, d, seed)
+        return _one_pass, (sc.resolved, sc.source, [(points[i][0].resolved, points[i][0].source) for i in idents],
+                           [points[i][1] for i in idents], seed)
+    if len(passes) == 1:
+        fn, args = job(passes[0])
+        return _results(passes[0], fn(*args, progress=progress))
+    results, futures = {}, {}
+    with ProcessPoolExecutor(min(jobs or multiprocessing.cpu_count(), len(passes)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        for idents in passes:
+            fn, args = job(idents)
+            futures[pool.submit(fn, *args)] = idents
         try:
-            for f in tqdm(as_completed(futures), total=len(futures), unit="run", desc=f"sweep {key}",
+            for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep",
                           disable=not progress):
-                results[futures[f]] = f.result()
+                results.update(_results(futures[f], f.result()))
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
-    return [results[k][0] for k in range(len(points))], [results[k][1] for k in range(len(points))]
+    return results
 
 
-def _write(out, sc, key, values, summaries, pids, passes):
-    write_text_atomic(out / "sweep.json", json.dumps({"scenario": sc.name, "key": key, "values": values,
-                                                      "physics_passes": passes, "runs": summaries,
-                                                      "worker_pids": pids}, indent=1))
+def _results(idents, res):
+    """{identity: (summary, pid)} of one pass's result: run_resolved's (summary, pid) or
+    _one_pass's ([summaries], pid)."""
+    summaries, pid = res
+    if isinstance(summaries, dict):
+        summaries = [summaries]
+    return {i: (s, pid) for i, s in zip(idents, summaries)}
+
+
+def _one_pass(table, source, point_tables, dirs, seed, progress=False):
+    """One physics pass of the scenario ``table``, every point (its own resolved table, which
+    differs from it only in keys that do not enter the physics) a chain: ([summaries], pid)."""
+    sc = scenario_mod.from_dict(table, source=source)
+    pts = [scenario_mod.from_dict(t, source=s) for t, s in point_tables]
+    t0 = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(pts, dirs)]
+        drive(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.chain() for r in runs))
+    wall = time.perf_counter() - t0
+    return [r.finish(wall) for r in runs], os.getpid()
+
+
+def _write(out, sc, params, summaries, pids, passes):
+    """sweep.json (every run's summary), sweep.md (a table per key) and a sweep-<key>.png per key."""
+    write_text_atomic(out / "sweep.json", json.dumps({
+        "scenario": sc.name, "hours": sc.duration / 3600, "physics_passes": passes,
+        "params": [{"key": key, "values": values, "runs": summaries[key], "worker_pids": pids[key]}
+                   for key, values in params]}, indent=1))
     fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
+    md = [f"# Sweep of {sc.name} ({sc.duration / 3600:g} h): maximum absolute errors, each key alone", "",
+          f"{passes} physics pass{'es' if passes > 1 else ''}.", ""]
+    for key, values in params:
+        table = _table(key, values, summaries[key], fields)
+        print(table)
+        md += [f"## {key}", "", table, "", f"![{key}]({figure_name(key)})", ""]
+        _plot(out / figure_name(key), key, values, summaries[key], fields)
+    write_text_atomic(out / "sweep.md", "\n".join(md))
+
+
+def figure_name(key):
+    """The file of a key's figure in a sweep's directory."""
+    return f"sweep-{key}.png"
+
+
+def _table(key, values, summaries, fields):
     schemes = list(summaries[0]["schemes"])
     head = [key] + [f"{name} {fields[f][0]} ({fields[f][1]})" for f in PLOTTED for name in schemes]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for v, s in zip(values, summaries):
-        cells = [f"{s['schemes'][name]['max_abs'][f]:.4g}" for f in PLOTTED for name in schemes]
+        cells = ["—" if s["schemes"][name]["max_abs"][f] is None else f"{s['schemes'][name]['max_abs'][f]:.4g}"
+                 for f in PLOTTED for name in schemes]
         lines.append(f"| {v} | " + " | ".join(cells) + " |")
-    table = "\n".join(lines)
-    print(table)
-    write_text_atomic(out / "sweep.md", f"# Sweep of {key} on {sc.name} ({sc.duration / 3600:g} h): maximum absolute "
-                                  f"errors\n\n{table}\n\n![sweep](sweep.png)\n")
-    _plot(out / "sweep.png", key, values, summaries, fields)
+    return "\n".join(lines)
 
 
 def _plot(path, key, values, summaries, fields):
-    import matplotlib
-    matplotlib.use("Agg")
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     x = values if numeric else list(range(len(values)))
-    fig, axes = report.axes_grid(len(PLOTTED), "Maximum errors against the swept parameter", width=7)
+    fig, axes = report.axes_grid(len(PLOTTED), f"Maximum errors against {key}", width=7)
     for ax, f in zip(axes, PLOTTED):
         for name in summaries[0]["schemes"]:
-            ax.plot(x, [s["schemes"][name]["max_abs"][f] for s in summaries], "o-", label=name,
-                    color=SCHEMES[name].colour)
+            y = [s["schemes"][name]["max_abs"][f] for s in summaries]
+            ax.plot(x, [float("nan") if v is None else v for v in y], "o-", label=name, color=SCHEMES[name].colour)
         ax.set_ylabel(f"max {fields[f][0]}\n({fields[f][1]})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    if numeric and min(values) > 0 and max(values) / min(values) >= 10:
-        axes[-1].set_xscale("log")
+    positive = [v for v in values if numeric and v > 0]
+    if numeric and min(values) >= 0 and len(positive) > 1 and max(positive) / min(positive) >= 10:
+        if min(values) == 0:
+            axes[-1].set_xscale("symlog", linthresh=min(positive))
+        else:
+            axes[-1].set_xscale("log")
     if not numeric:
         axes[-1].set_xticks(x, [str(v) for v in values])
     axes[-1].set_xlabel(f"{key} (as in the scenario file)")

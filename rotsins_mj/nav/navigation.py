@@ -26,7 +26,7 @@ class Navigation:
     """
 
     def __init__(self, scenario, schemes=None, initialiser=None, vertical="held"):
-        names = tuple(SCHEMES) if schemes is None else check_names(schemes)
+        names = scenario.schemes if schemes is None else check_names(schemes)
         if vertical not in VERTICAL:
             raise ValueError(f"vertical = {vertical!r}: allowed {VERTICAL}")
         self.navs = {name: SCHEMES[name](scenario) for name in names}

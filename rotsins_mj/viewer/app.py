@@ -20,7 +20,6 @@ import viser
 
 from ..sim.model import MOUNT_JOINTS, TURNTABLE_JOINT
 from ..nav.navigation import Navigation
-from ..nav.schemes import SCHEMES
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..refusal import UserError
 from .panels import Panels
@@ -178,7 +177,7 @@ class Viewer:
 def live_recording(scenario, seed):
     """A Recording of ``scenario`` simulated and navigated now, in a background thread."""
     models = error_models(scenario, seed)
-    schemes = tuple(SCHEMES)
+    schemes = scenario.schemes
 
     def run(store):
         drive(ideal_chunks(scenario, models), Chain([store], models.sensors, Navigation(scenario, schemes)))
