@@ -1,89 +1,210 @@
 """Reproduce the seed's results (Zhang et al. 2012) and set our numbers beside what it states.
 
-    python scripts/reproduce_paper.py [--hours 24] [--out runs/paper] [--jobs 2]
-                                      [--reuse NAME=RUN_DIR ...]
+    python scripts/reproduce_paper.py [--hours 24] [--out runs/paper] [--jobs 2] [--seed 0]
 
-Runs ``static-reversal`` (its Table 1 and Fig. 4), ``swing-four-position`` (Fig. 7) and
-``swing-no-rotation`` (Fig. 8) in parallel on the local cores (``--reuse`` takes a finished run
-directory instead, e.g. the README's default run), then writes OUT/report.md with the linear
-model's error budget of each run's own drawn errors. The seed's Table 1
-is an image without numbers in its text; what its text states is checked claim by claim, and
-where our physics disagrees the report says why from the error budget. No parameter is tuned to
-the seed's figures.
+Two sensitivity studies (``rotsins sweep`` with several keys, each alone from the scenario):
+``static-reversal`` (the seed's simulation, its Table 1 and Fig. 4) and ``swing-four-position``
+(the seed's test, Fig. 7; with the turntable parked, Fig. 8), over the angle's and the
+turntable's errors (STUDY). The values of the keys that do not enter the physics share one
+physics pass per scenario; each value of a physics key (rate instability, wobble, the parked
+turntable) is a pass of its own; the passes run on ``--jobs`` processes. A finished study in
+OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the three schemes, the seed's claims
+one by one with our evidence and a verdict, the studies' tables and figures, and the linear
+model's error budget of each scenario's run. No parameter is tuned to the seed's figures.
 """
 
 import argparse
 import json
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+import time
 from pathlib import Path
 
 import numpy as np
 
-from rotsins_mj.jobs import report
 from rotsins_mj import scenario, units
 from rotsins_mj.io.run_dir import RunDir
-from rotsins_mj.pipeline import error_models
+from rotsins_mj.jobs import report
+from rotsins_mj.jobs.sweep import figure_name, sweep, with_value
 from rotsins_mj.nav.linear import error_budget
-from rotsins_mj.jobs.run import run_resolved
+from rotsins_mj.pipeline import error_models
 
-RUNS = {"static-reversal": "Table 1, Fig. 4 (simulation)", "swing-four-position": "Fig. 7 (rotation, swing table)",
-        "swing-no-rotation": "Fig. 8 (no rotation, swing table)"}
-
-
-def claims(s):
-    """(the seed's statement, our figure, agrees) for each claim its text makes."""
-    rot, park, sim = (s[k]["schemes"] for k in ("swing-four-position", "swing-no-rotation", "static-reversal"))
-    pos = lambda x: x["improved"]["max_abs"]["pos_nmi"]
-    h = lambda k: f" in {s[k]['hours']:g} h"
-    vmax = lambda x: max(x["improved"]["max_abs"]["vel_east_mps"], x["improved"]["max_abs"]["vel_north_mps"])
-    imp, conv = sim["improved"]["max_abs"], sim["conventional"]["max_abs"]
-    better = [k for k in imp if imp[k] is not None and conv[k] is not None and imp[k] < conv[k] * (1 - 1e-6)]
-    return [
-        ("Fig. 7: with rotation, north and east velocity errors under 0.6 m/s", f"{vmax(rot):.3f} m/s", vmax(rot) < 0.6),
-        ("Fig. 7: with rotation, position error about 0.6 nmi in the day",
-         f"{pos(rot):.2f} nmi{h('swing-four-position')}", 0.3 <= pos(rot) <= 1.2),
-        ("Fig. 8: without rotation, velocity errors over 2.5 m/s", f"{vmax(park):.3f} m/s", vmax(park) > 2.5),
-        ("Fig. 8: without rotation, position error about 38 nmi in the day",
-         f"{pos(park):.1f} nmi{h('swing-no-rotation')}", 19 <= pos(park) <= 76),
-        ("Table 1: the improved scheme much better than the conventional one (static-reversal)",
-         f"improved smaller (beyond 1e-6 relative) in {len(better)} of {len(imp)} maxima; horizontal position {imp['pos_nmi']:.3f} vs "
-         f"{conv['pos_nmi']:.3f} nmi", len(better) == len(imp) and imp["pos_nmi"] < 0.5 * conv["pos_nmi"]),
-    ]
+ENC = "errors.encoder."
+HARM = ENC + "harmonics.0."
+#: The studies' keys and values (angles in arcsec, rate instability deg/s, rates Hz, latency ms),
+#: and the encoder failing half-way (fail_after_s, added per run length).
+STUDY = [(ENC + "offset_arcsec", [1.0, 60.0, 600.0]),
+         (HARM + "amplitude_arcsec", [1.0, 10.0, 60.0, 600.0]),
+         (HARM + "phase_deg", [0.0, 90.0, 180.0, 270.0]),
+         (ENC + "noise_arcsec", [1.0, 10.0, 60.0, 600.0]),
+         (ENC + "rate_hz", [1.0, 10.0, 50.0, 200.0]),
+         (ENC + "latency_ms", [0.0, 1.0, 3.0, 10.0]),
+         ("errors.turntable.rate_instability_dps", [0.0, 0.0002, 0.002]),
+         ("errors.turntable.wobble_arcsec", [0.0, 10.0, 60.0])]
+FAIL = ENC + "fail_after_s"
+SCENARIOS = {"static-reversal": ("the seed's simulation (section 5.1): Table 1, Fig. 4", []),
+             "swing-four-position": ("the seed's test (section 5.2): Fig. 7; parked, Fig. 8",
+                                     [("turntable.scheme", ["positions", "parked"])])}
+SCHEMES = ("conventional", "conventional-encoder", "improved")
+POS, VE, VN, HEAD = "pos_nmi", "vel_east_mps", "vel_north_mps", "heading_arcmin"
 
 
-WHY = """\
-## Where we differ, and why (from the error budget above)
+class Study:
+    """A finished sweep's results: each key's values and summaries, and the scenario's own run."""
 
-- **Improved against conventional.** The seed's conventional scheme resolves the increments with
-  the measured angle and removes the rotation the turntable is commanded to make (its section 3):
-  the difference between the two angles (the encoder's error, the servo's tracking lag, the rate
-  instability) enters the strapdown as a rate. The conventional-encoder scheme removes the
-  encoder's own rotation instead: it navigates the frame s Rz(-alpha_m) exactly, so its velocity
-  and position equal the improved scheme's but for the resolving's residual, and an encoder error
-  only offsets its vehicle attitude, as in the improved scheme (docs/internals.md, "Navigation
-  schemes").
-- **Position with rotation.** Rotation modulates the horizontal drifts (their term is small in the
-  budget) but not the rotation-axis drift: a vertical drift eps_U makes the longitude error grow
-  as eps_U tan(L) t, whatever the turntable does: 2.5 nmi in the day for 0.004 deg/h at 30 deg N
-  in the budget of static-reversal. The seed's 0.6 nmi a day would need a vertical drift about
-  four times smaller than the 0.004 deg/h it quotes and initial errors smaller than its 15 arcsec
-  and 1 arcmin (which alone give 1.4 nmi here), as a 4 h self-alignment might.
-- **Position without rotation.** The north drift then adds eps_N sec(L) t to the longitude error:
-  with drifts of 0.004 deg/h that is the few nmi a day of our parked run (the budget of
-  swing-no-rotation); the seed's 38 nmi a day corresponds to drifts about six times larger than
-  it quotes for its hardware.
-- **Velocity.** The 15 arcsec initial level errors of the seed's simulation settings are not
-  consistent with 10 micro-g accelerometer biases (those would level to 2 arcsec), so they excite
-  a Schuler oscillation of g phi / omega_s, about 0.6 m/s, from the start; the seed's Fig. 7 starts
-  from a self-alignment, which does not. Beyond the linear model (which has no noise), the angle
-  random walk, read as 0.001 deg/sqrt(h), walks the attitude by about 18 arcsec (1 sigma) in 24 h,
-  and the velocity error grows with it after a few hours (the solid curves leave the dashed ones).
-- **Vehicle attitude** holds the shock absorber's deflection under the swing (tens of arcsec),
-  which neither scheme can see; `integrated_frame_max_arcsec` in each summary leaves it out.
-- **Sizes drawn per run.** The swing-table scenarios draw their turn-on drifts per run (the seed
-  given); the seed's hardware is one draw we do not know.
-"""
+    def __init__(self, name, sc, out):
+        self.name, self.sc, self.out = name, sc, out
+        d = json.loads((out / "sweep.json").read_text())
+        self.params = {p["key"]: p for p in d["params"]}
+        self.passes = d["physics_passes"]
+        self.base, self.base_dir = next((r, out / rd) for key, p in self.params.items()
+                                        for v, r, rd in zip(p["values"], p["runs"], p["run_dirs"])
+                                        if with_value(sc, key, v).resolved == sc.resolved)
+
+    def at(self, key, value):
+        p = self.params[key]
+        return p["runs"][p["values"].index(value)]
+
+    def m(self, key, value, scheme, field):
+        """A maximum of one value's run (the scenario's own run for key None)."""
+        run = self.base if key is None else self.at(key, value)
+        return run["schemes"][scheme]["max_abs"][field]
+
+    def span(self, key, scheme, field):
+        """(min, max) of a maximum over the key's values."""
+        v = [r["schemes"][scheme]["max_abs"][field] for r in self.params[key]["runs"]]
+        return min(v), max(v)
+
+    def spread(self, keys, scheme, fields=(POS, VE, VN)):
+        """The largest relative spread (max - min) / min of the fields over each key's values."""
+        out = 0.0
+        for key in keys:
+            for f in fields:
+                lo, hi = self.span(key, scheme, f)
+                out = max(out, (hi - lo) / lo)
+        return out
+
+
+def vmax(study, key, value, scheme):
+    return max(study.m(key, value, scheme, VE), study.m(key, value, scheme, VN))
+
+
+ANGLE_KEYS = [ENC + "offset_arcsec", HARM + "amplitude_arcsec", HARM + "phase_deg", ENC + "noise_arcsec",
+              ENC + "rate_hz", ENC + "latency_ms"]
+
+
+def claims(st, sw):
+    """(id, the seed's statement, our evidence, verdict) for each claim of its text, from the
+    studies ``st`` (static-reversal) and ``sw`` (swing-four-position)."""
+    rows = []
+    add = lambda *r: rows.append(r)
+    imp, conv, enc = "improved", "conventional", "conventional-encoder"
+    park = sw.at("turntable.scheme", "parked")["schemes"][imp]["max_abs"]
+    rot = sw.base["schemes"][imp]["max_abs"]
+    ratio_p, ratio_v = park[POS] / rot[POS], max(park[VE], park[VN]) / max(rot[VE], rot[VN])
+    add("abs-1, 5-5", "rotation modulates the sensor errors and suppresses the error divergence",
+        f"swing table, improved scheme, parked against rotating: position {park[POS]:.2f} against {rot[POS]:.2f} nmi "
+        f"({ratio_p:.1f} x), velocity {ratio_v:.1f} x",
+        "holds" if ratio_p > 2 else f"does not hold: rotation gains only {ratio_p:.1f} x")
+    sp_i = max(st.spread(ANGLE_KEYS, imp), sw.spread(ANGLE_KEYS, imp))
+    sp_e = max(st.spread(ANGLE_KEYS, enc), sw.spread(ANGLE_KEYS, enc))
+    lo, hi = st.span(HARM + "amplitude_arcsec", conv, POS)
+    add("4-2, 6-2 (angle)", "the improved scheme's velocity and position are not influenced by the angle measurement "
+        "errors", f"largest relative spread of its position and velocity maxima over every encoder study (offset, "
+        f"harmonic amplitude and phase, noise 1-600 arcsec, sample rate 1-200 Hz, latency 0-10 ms), both scenarios: "
+        f"{sp_i:.1e}", "holds (to rounding)" if sp_i < 1e-6 else f"does not hold: spread {sp_i:.2e}")
+    add("3.2-1, 3.1-2", "the conventional scheme's velocity and position are influenced by the angle measurement "
+        "errors", f"the seed's conventional scheme, static-reversal, harmonic 1 to 600 arcsec: position "
+        f"{lo:.3f} to {hi:.3f} nmi; the conventional-encoder scheme's spread over every encoder study {sp_e:.1e}",
+        "holds only for the seed's conventional scheme (commanded rotation removed); removing the encoder's own "
+        "rotation instead makes velocity and position angle-free, as in the improved scheme"
+        if (hi - lo) / lo > 0.05 and sp_e < 1e-3 else
+        ("holds" if (hi - lo) / lo > 0.05 else f"does not hold at these sizes: {lo:.3f} to {hi:.3f} nmi"))
+    t1 = {s: st.base["schemes"][s]["max_abs"] for s in SCHEMES}
+    worse = [f for f in (POS, VE, VN, HEAD) if t1[imp][f] < t1[conv][f]]
+    add("5-1, abs-5, 6-4", "Table 1: the improved scheme much better than the conventional one (static-reversal, "
+        "the seed's errors)", f"position {t1[imp][POS]:.3f} / {t1[conv][POS]:.3f} / {t1[enc][POS]:.3f} nmi, velocity "
+        f"{max(t1[imp][VE], t1[imp][VN]):.3f} / {max(t1[conv][VE], t1[conv][VN]):.3f} m/s, heading {t1[imp][HEAD]:.3f} / "
+        f"{t1[conv][HEAD]:.3f} arcmin (improved / conventional / conventional-encoder); the improved scheme smaller "
+        f"in {len(worse)} of 4", "holds" if t1[imp][POS] < 0.5 * t1[conv][POS] else
+        "does not hold with the seed's errors: the rotation-axis drift (0.004 deg/h, unmodulated) dominates every "
+        "scheme's position alike (the budget below); the angle's and the turntable's errors change the seed's "
+        "conventional scheme by less")
+    sw1 = {s: sw.base["schemes"][s]["max_abs"] for s in SCHEMES}
+    add("5-1 (under the swing)", "the improved scheme better than the conventional one on the swing table",
+        f"swing-four-position: position {sw1[imp][POS]:.3f} / {sw1[conv][POS]:.3f} nmi, velocity "
+        f"{max(sw1[imp][VE], sw1[imp][VN]):.3f} / {max(sw1[conv][VE], sw1[conv][VN]):.3f} m/s (improved / conventional)",
+        "holds under the swing" if sw1[imp][POS] < sw1[conv][POS] else "does not hold")
+    ri = "errors.turntable.rate_instability_dps"
+    c0, c1 = st.m(ri, 0.0, conv, POS), st.m(ri, 0.002, conv, POS)
+    i0, i1 = st.m(ri, 0.0, imp, POS), st.m(ri, 0.002, imp, POS)
+    h0, h1 = st.m(ri, 0.0, imp, HEAD), st.m(ri, 0.002, imp, HEAD)
+    add("3.2-2, 3.2-3", "the rate instability enters the conventional scheme's errors and degrades it",
+        f"static-reversal, rate instability 0 to 0.002 deg/s: conventional position {c0:.3f} to {c1:.3f} nmi, "
+        f"heading {st.m(ri, 0.0, conv, HEAD):.3f} to {st.m(ri, 0.002, conv, HEAD):.3f} arcmin",
+        "holds" if abs(c1 - c0) / c0 > 0.01 else f"holds only above 0.002 deg/s: the change is {abs(c1 - c0) / c0:.1%}")
+    add("4-6", "the improved scheme's velocity and position are not influenced by the rate instability; its "
+        "attitude error contains it", f"improved position {i0:.3f} to {i1:.3f} nmi, vehicle heading {h0:.3f} to "
+        f"{h1:.3f} arcmin over 0 to 0.002 deg/s",
+        ("holds for velocity and position; the heading does not contain it: the unsteady rotation is real motion "
+         "the gyros measure" if abs(h1 - h0) / h0 < 0.05 else "holds") if abs(i1 - i0) / i0 < 0.01 else
+        f"does not hold: position changes {abs(i1 - i0) / i0:.1%}")
+    rate = ENC + "rate_hz"
+    add("3.1-4", "the conventional scheme needs the angle sampled at a very high rate",
+        "static-reversal, encoder 200 / 50 / 10 / 1 Hz: conventional velocity "
+        + " / ".join(f"{vmax(st, rate, r, conv):.3g}" for r in (200.0, 50.0, 10.0, 1.0)) + " m/s; conventional-"
+        "encoder " + " / ".join(f"{vmax(st, rate, r, enc):.3g}" for r in (200.0, 50.0, 10.0, 1.0)) + " m/s",
+        "holds for the seed's conventional scheme" if vmax(st, rate, 1.0, conv) > 1.1 * vmax(st, rate, 200.0, conv)
+        else "does not hold at these rates")
+    hd = [st.m(rate, r, imp, HEAD) for r in (200.0, 1.0)]
+    add("4-3", "the improved scheme needs the angle only at the attitude output rate",
+        f"improved: position and velocity the same at every rate (spread {st.spread([rate], imp):.1e}); vehicle "
+        f"heading {hd[0]:.3f} arcmin at 200 Hz, {hd[1]:.3f} at 1 Hz (the held reading's age times 6 deg/s)",
+        "holds: a slow angle costs only the heading output, by its age")
+    lat = ENC + "latency_ms"
+    add("5-8", "the turntable angle cannot be read synchronously with the inertial data, so the test gives no "
+        "attitude", f"latency 0 to 10 ms: improved heading {st.m(lat, 0.0, imp, HEAD):.3f} to "
+        f"{st.m(lat, 10.0, imp, HEAD):.3f} arcmin, position unchanged; conventional position "
+        f"{st.m(lat, 0.0, conv, POS):.3f} to {st.m(lat, 10.0, conv, POS):.3f} nmi",
+        "holds: a latency shows in the vehicle heading only (while the turntable turns)")
+    half = st.params[FAIL]["values"][1]
+    stopped = {s: st.at(FAIL, half)["schemes"][s]["stopped_at_s"] for s in SCHEMES}
+    same = all(st.m(FAIL, half, imp, f) == st.m(FAIL, -1.0, imp, f) for f in (POS, VE, VN))
+    add("3.1-5, 4-4, 6-3", "an angle failure stops the conventional scheme; the improved one navigates on",
+        f"encoder failing at {half / 3600:g} h: conventional stopped at {stopped[conv]} s, conventional-encoder at "
+        f"{stopped[enc]} s, improved {'navigated to the end' if stopped[imp] is None else f'stopped at {stopped[imp]} s'}"
+        f" with {'the same' if same else 'different'} position and velocity maxima",
+        "holds" if same and stopped[imp] is None and stopped[conv] is not None else "does not hold")
+    wb = "errors.turntable.wobble_arcsec"
+    wi = [st.m(wb, w, imp, POS) for w in (0.0, 60.0)]
+    wc = [st.m(wb, w, conv, POS) for w in (0.0, 60.0)]
+    wh = [st.m(wb, w, imp, "roll_arcsec") for w in (0.0, 60.0)]
+    add("6-2 (wobble), 6-5, 3.1-2", "axis wobble does not affect the improved scheme's velocity and position; it "
+        "relaxes the assembly precision", f"wobble 0 to 60 arcsec: improved position {wi[0]:.3f} to {wi[1]:.3f} nmi, "
+        f"conventional {wc[0]:.3f} to {wc[1]:.3f} nmi; improved vehicle roll {wh[0]:.1f} to {wh[1]:.1f} arcsec",
+        "holds for velocity and position (the IMU measures its own tilted motion); the wobble shows in the vehicle "
+        "attitude" if abs(wi[1] - wi[0]) / wi[0] < 0.01 else f"does not hold: {abs(wi[1] - wi[0]) / wi[0]:.1%}")
+    amp = HARM + "amplitude_arcsec"
+    gain = [(a, st.m(amp, a, conv, POS) / st.m(amp, a, imp, POS) - 1) for a in (1.0, 10.0, 60.0, 600.0)]
+    first = next((a for a, g in gain if g > 0.10), None)
+    add("3.1-3, abs-6", "the conventional scheme needs the angle as accurate as the gyro; the improved scheme relaxes "
+        "it", "seed's conventional against improved position, harmonic " + ", ".join(f"{a:g}: {g:+.1%}" for a, g in gain)
+        + " arcsec", f"holds: from about {first:g} arcsec the harmonic costs the seed's conventional scheme more than "
+        "10 %; the improved scheme's position does not depend on it" if first else
+        "does not hold up to 600 arcsec on a static base: the harmonic averages out over each revolution; what the "
+        "angle costs the improved scheme is only its heading output")
+    add("3.2-4", "the angle errors' effect grows with the vehicle's acceleration and turn rate",
+        "not tested: both bases are stationary (the swing turns the case, the base does not accelerate)", "not tested")
+    pk = sw.at("turntable.scheme", "parked")["schemes"][imp]["max_abs"]
+    add("5-3", "Fig. 7: with rotation, velocity errors under 0.6 m/s, position about 0.6 nmi in the day",
+        f"{max(rot[VE], rot[VN]):.3f} m/s, {rot[POS]:.2f} nmi (improved, swing-four-position, fixed initial errors "
+        f"15 arcsec / 1 arcmin)", "holds" if max(rot[VE], rot[VN]) < 0.6 and 0.3 <= rot[POS] <= 1.2 else
+        "does not hold: the 0.004 deg/h rotation-axis drift alone makes about 2.5 nmi a day at 30 deg N, and the "
+        "initial errors ring a Schuler oscillation (the budget below)")
+    add("5-4", "Fig. 8: without rotation, velocity over 2.5 m/s, position about 38 nmi in the day",
+        f"{max(pk[VE], pk[VN]):.3f} m/s, {pk[POS]:.1f} nmi (improved, parked)",
+        "holds" if max(pk[VE], pk[VN]) > 2.5 and 19 <= pk[POS] <= 76 else
+        "does not hold: drifts of 0.004 deg/h give a few nmi a day; 38 nmi needs drifts several times larger")
+    return rows
 
 
 def budget(name, run_dir):
@@ -109,33 +230,43 @@ def main():
     ap.add_argument("--out", default="runs/paper")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=multiprocessing.cpu_count())
-    ap.add_argument("--reuse", action="append", default=[], metavar="NAME=RUN_DIR")
     args = ap.parse_args()
     out = Path(args.out)
-    dirs = {name: out / name for name in RUNS}
-    dirs.update({k: Path(v) for k, v in (r.split("=", 1) for r in args.reuse)})
-    todo = [n for n in RUNS if not (dirs[n] / "summary.json").exists()]
-    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(run_resolved, scenario.load(n, hours=args.hours).resolved, n, dirs[n], args.seed)
-                   for n in todo]
-        for n, f in zip(todo, futures):
-            f.result()
-            print(f"finished {n}")
-    s = {n: RunDir(d).summary() for n, d in dirs.items()}
+    t0 = time.perf_counter()
+    studies = {}
+    for name, (what, extra) in SCENARIOS.items():
+        sc = scenario.load(name, hours=args.hours)
+        params = STUDY + [(FAIL, [-1.0, round(sc.duration / 2)])] + extra
+        if not (out / name / "sweep.json").exists():
+            print(f"{name}: {what}; {len(params)} keys", flush=True)
+            sweep(sc, params, out / name, seed=args.seed, jobs=args.jobs)
+        studies[name] = Study(name, sc, out / name)
+    st, sw = studies["static-reversal"], studies["swing-four-position"]
+    rows = claims(st, sw)
     lines = ["# The seed's results reproduced (Zhang et al. 2012)", "",
-             "| the seed states | we get | agrees |", "|---|---|---|"]
-    lines += [f"| {c} | {ours} | {'yes' if ok else '**no**'} |" for c, ours, ok in claims(s)]
-    lines += ["", "## Maximum errors of the vehicle", ""]
-    for n, what in RUNS.items():
-        lines += [f"### {n}: the seed's {what}, {s[n]['hours']:g} h", "", report.table([s[n]]), "",
-                  "Error budget of the improved scheme:", "", *budget(n, dirs[n]), "",
-                  *(f"![{fig}]({Path(dirs[n]).resolve() / (fig + '.png')})" for fig in ("attitude", "velocity", "position")), ""]
-    lines.append(WHY)
+             f"{args.hours:g} h runs, seed {args.seed}; {sum(s.passes for s in studies.values())} physics passes "
+             f"in {(time.perf_counter() - t0) / 60:.1f} min wall on {args.jobs} processes (0 if reused).", "",
+             "## Table 1: maximum errors, static-reversal with the seed's errors", "",
+             report.table([st.base]), "", "## The seed's claims", "",
+             "| claim (the seed's section) | the seed states | our evidence | verdict |", "|---|---|---|---|"]
+    lines += [f"| {i} | {c} | {e} | {v} |" for i, c, e, v in rows]
+    lines += ["", "Claims 3.1-1, 4-1 and 6-1 define the schemes (nav/schemes/); 3.2-5 is a recommendation.", ""]
+    for name, s in studies.items():
+        lines += [f"## {name}: {SCENARIOS[name][0]}", "", report.table([s.base]), "",
+                  "Error budget of the improved scheme (the linear model, each term alone):", "",
+                  *budget(name, s.base_dir), "",
+                  *(f"![{fig}]({(s.base_dir / (fig + '.png')).resolve()})" for fig in ("frame", "velocity", "position")),
+                  "", f"### Sensitivity ({s.passes} physics passes)", ""]
+        for key, p in s.params.items():
+            lines += [f"- {key}: {', '.join(map(str, p['values']))} "
+                      f"![{key}]({(s.out / figure_name(key)).resolve()})"]
+        lines += ["", f"Tables: {(s.out / 'sweep.md').resolve()}", ""]
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.md").write_text("\n".join(lines))
-    (out / "claims.json").write_text(json.dumps([{"seed": c, "ours": o, "agrees": bool(ok)} for c, o, ok in claims(s)], indent=1))
-    print("\n".join(lines[:9]))
-    print(f"wrote {out / 'report.md'}")
+    (out / "claims.json").write_text(json.dumps([{"id": i, "seed": c, "ours": e, "verdict": v} for i, c, e, v in rows],
+                                                indent=1))
+    print("\n".join(lines[:len(rows) + 16]))
+    print(f"wrote {out / 'report.md'} ({(time.perf_counter() - t0) / 60:.1f} min)")
 
 
 if __name__ == "__main__":

@@ -102,7 +102,8 @@ def sweep(sc, params, out, seed=0, jobs=None, progress=True):
     results = _passes(sc, passes, points, seed, jobs, progress)
     summaries = {key: [results[i][0] for i in idents] for (key, _), idents in zip(params, where)}
     pids = {key: [results[i][1] for i in idents] for (key, _), idents in zip(params, where)}
-    _write(out, sc, params, summaries, pids, len(passes))
+    dirs = {key: [points[i][1].name for i in idents] for (key, _), idents in zip(params, where)}
+    _write(out, sc, params, summaries, pids, dirs, len(passes))
     return summaries
 
 
@@ -161,11 +162,12 @@ def _one_pass(table, source, point_tables, dirs, seed, progress=False):
     return [r.finish(wall) for r in runs], os.getpid()
 
 
-def _write(out, sc, params, summaries, pids, passes):
-    """sweep.json (every run's summary), sweep.md (a table per key) and a sweep-<key>.png per key."""
+def _write(out, sc, params, summaries, pids, dirs, passes):
+    """sweep.json (every run's summary and directory), sweep.md (a table per key) and a
+    sweep-<key>.png per key."""
     write_text_atomic(out / "sweep.json", json.dumps({
         "scenario": sc.name, "hours": sc.duration / 3600, "physics_passes": passes,
-        "params": [{"key": key, "values": values, "runs": summaries[key], "worker_pids": pids[key]}
+        "params": [{"key": key, "values": values, "runs": summaries[key], "run_dirs": dirs[key], "worker_pids": pids[key]}
                    for key, values in params]}, indent=1))
     fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
     md = [f"# Sweep of {sc.name} ({sc.duration / 3600:g} h): maximum absolute errors, each key alone", "",
