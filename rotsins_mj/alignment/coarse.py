@@ -1,0 +1,160 @@
+"""Coarse alignment on a still or swinging base by the inertial-frame method.
+
+After Qin, Yan, Gu et al. (2005, coarse alignment on a rocking base) and PSINS's ``alnI0``
+(gravity's apparent motion in inertial space). Let s0 and n0 be the IMU frame and the
+local-level frame at the start epoch, both frozen in inertial space. Then
+
+    C_ns(t) = C_n,n0(t) C_n0,s0 C_s0,s(t)
+
+with C_s0,s(t) the IMU's attitude relative to its own start, from the gyros alone (any motion:
+swing, turntable); C_n0,n(t) the Earth's turn of a still site's local-level frame, Omega t about
+the Earth's axis u = (0, cos L, sin L) (in n0); and C_n0,s0 the constant unknown.
+
+The specific force integrated into the two frozen frames,
+
+    V_m(t) = int_0^t C_s0,s f^s dtau           (measured: the increments, rotation and sculling
+                                                 terms as the strapdown's)
+    V_a(t) = int_0^t C_n0,n f^n dtau,  f^n = (0, 0, g):  V_a = [t I + (1 - cos Wt)/W K
+                                                        + (t - sin(Wt)/W) K^2] f^n,  K = [u x]
+
+are related by C_n0,s0 V_m = V_a + C_n0,n(t) dv^n(t) - dv^n(0) + O(Omega |dr|), dv^n and dr the
+site's velocity and displacement relative to the Earth (the swing's: bounded, zero mean; normal
+gravity holds the Earth's centripetal term). Integrated once more (the trapezoidal rule on both
+sides, so that the rule's error cancels) to P_m, P_a:
+
+    C_n0,s0 P_m(t) = P_a(t) - dv^n(0) t - dr(0) + dr(t),
+
+the unknown start of the swing is a polynomial of degree 1 in t. It is projected out by least
+squares, leaving the swing's displacement dr(t) (centimetres) against P_a's growth, g t^2 / 2
+vertically (the level) and g Omega cos L t^3 / 6 east (the heading: 180 m at 120 s). Minimizing
+sum_k |P_a'(t_k) - C P_m'(t_k)|^2 over the rotations C (the primes: the projected vectors at
+every epoch) is Wahba's problem, solved by the SVD of B = sum_k P_a'(t_k) P_m'(t_k)^T; the
+projection makes B = S_am - S_a G^-1 S_m^T from running sums (S_am = sum P_a P_m^T,
+S_a = sum P_a [1, t], S_m likewise, G = sum [1, t]^T [1, t]): memory flat, any length.
+
+Sensor errors: a constant accelerometer bias adds nabla t^2 / 2 to P_m, the shape of gravity's:
+level errors nabla_h / g. A gyro drift eps turns C_s0,s by eps t: P_m gains
+(eps x f) t^3 / 6, whose component along Earth rate's (east) is a heading error
+eps_E / (Omega cos L) and whose other (north) has no matching shape: it tilts by about eps_N t / 2
+at the end of a window of t (0.6 arcsec for 0.004 deg/h over 300 s).
+"""
+
+import numba
+import numpy as np
+
+from .. import earth
+from ..nav.strapdown import _cross, _qrot, _rv2q
+from ..rotations import axis_rot, qmul, quat_to_dcm, dcm_to_quat, skew
+from .checks import require_positive, require_latitude
+
+
+class CoarseAlignment:
+    """Streaming coarse alignment of a still or swinging IMU (see the module docstring).
+
+    Parameters
+    ----------
+    lat, h : the site's latitude (rad) and height (m).
+    period : the IMU interval T (s).
+    i0 : the start epoch (the epoch before the first interval fed).
+    """
+
+    def __init__(self, lat, h, period, i0=0):
+        require_latitude("lat", lat)
+        require_positive("period", period)
+        self.lat, self.h, self.period = float(lat), float(h), float(period)
+        self.i0 = self.i = int(i0)
+        self._u = np.array([0.0, np.cos(self.lat), np.sin(self.lat)])     # Earth's axis in n
+        self._K = skew(self._u)
+        self._f_n = np.array([0.0, 0.0, earth.gravity(self.lat, self.h)])
+        self._q = np.array([1.0, 0.0, 0.0, 0.0])                          # q_s0,s
+        self._dth_prev, self._dv_prev = np.zeros(3), np.zeros(3)
+        self._v_m, self._v_a = np.zeros(3), np.zeros(3)                   # V_m, V_a at the last epoch
+        self._p_m, self._p_a = np.zeros(3), np.zeros(3)                   # P_m, P_a at the last epoch
+        self._S_am = np.zeros((3, 3))
+        self._S_a, self._S_m = np.zeros((3, 2)), np.zeros((3, 2))
+        self._G = np.zeros((2, 2))
+
+    def add(self, dtheta, dvel):
+        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in s, of the next n intervals."""
+        n = len(dtheta)
+        if n == 0:
+            return
+        v_m, v_m0 = np.empty((n, 3)), self._v_m.copy()
+        _inertial(np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float),
+                  self._q, self._dth_prev, self._dv_prev, self._v_m, v_m)
+        t = (self.i + 1 + np.arange(n) - self.i0) * self.period
+        v_a = self._v_analytic(t)
+        p_m = self._trapezoid(self._p_m, v_m0, v_m)
+        p_a = self._trapezoid(self._p_a, self._v_a, v_a)
+        basis = np.stack([np.ones(n), t], -1)
+        self._S_am += p_a.T @ p_m
+        self._S_a += p_a.T @ basis
+        self._S_m += p_m.T @ basis
+        self._G += basis.T @ basis
+        self._v_a, self._p_m, self._p_a = v_a[-1], p_m[-1], p_a[-1]
+        self.i += n
+
+    def _v_analytic(self, t):
+        """V_a (n, 3) at times t (n,) from the start (s), in n0: the closed form of the docstring,
+        1 - cos as 2 sin^2 to keep its digits."""
+        w = earth.OMEGA_IE
+        K = self._K
+        a = (2.0 * np.sin(0.5 * w * t) ** 2 / w)[:, None, None]
+        b = (t - np.sin(w * t) / w)[:, None, None]
+        M = t[:, None, None] * np.eye(3) + a * K + b * (K @ K)
+        return M @ self._f_n
+
+    def _trapezoid(self, p0, v0, v):
+        """P at the epochs of v (n, 3): P0 plus the trapezoidal integral of V from v0 (3,) on."""
+        prev = np.vstack([v0, v[:-1]])
+        return p0 + np.cumsum(0.5 * self.period * (prev + v), axis=0)
+
+    def C_n0s0(self):
+        """The least-squares C_n0,s0 (3, 3) from the epochs fed so far (Wahba by SVD, Markley 1988);
+        needs epochs spanning two directions of P' (a few seconds)."""
+        B = self._S_am - self._S_a @ np.linalg.solve(self._G, self._S_m.T)
+        U, _, Vt = np.linalg.svd(B)
+        d = np.sign(np.linalg.det(U) * np.linalg.det(Vt))
+        return U @ np.diag([1.0, 1.0, d]) @ Vt
+
+    def q_ns(self):
+        """The estimated q_ns (4,), w-first, at the last epoch fed (self.i)."""
+        t = (self.i - self.i0) * self.period
+        C_nn0 = axis_rot(self._u, -earth.OMEGA_IE * t)
+        return dcm_to_quat(C_nn0 @ self.C_n0s0() @ quat_to_dcm(self._q))
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})
+def _inertial(dtheta, dvel, q, dth_p, dv_p, v, out_v):
+    """Integrate q_s0,s and V_m over the intervals of dtheta, dvel (n, 3), the strapdown's
+    single-sample coning and sculling with the previous interval's increments (dth_p, dv_p):
+        V_m += C_s0,s (dvel + 1/2 dtheta x dvel + 1/12 (dth_p x dvel + dv_p x dtheta))
+        q   <- q * q(dtheta + 1/12 dth_p x dtheta)
+    q (4,), dth_p, dv_p, v (3,) are updated in place; V_m after each interval into out_v (n, 3)."""
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    tpx, tpy, tpz = dth_p[0], dth_p[1], dth_p[2]
+    upx, upy, upz = dv_p[0], dv_p[1], dv_p[2]
+    vx, vy, vz = v[0], v[1], v[2]
+    for k in range(dtheta.shape[0]):
+        tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
+        ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
+        c1 = _cross(tx, ty, tz, ux, uy, uz)
+        c2 = _cross(tpx, tpy, tpz, ux, uy, uz)
+        c3 = _cross(upx, upy, upz, tx, ty, tz)
+        nx, ny, nz = _qrot(qw, qx, qy, qz,
+                           ux + 0.5 * c1[0] + (c2[0] + c3[0]) * (1.0 / 12.0),
+                           uy + 0.5 * c1[1] + (c2[1] + c3[1]) * (1.0 / 12.0),
+                           uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0))
+        vx, vy, vz = vx + nx, vy + ny, vz + nz
+        cp = _cross(tpx, tpy, tpz, tx, ty, tz)
+        b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))
+        q1 = qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
+        inv = 1.0 / np.sqrt(q1[0] ** 2 + q1[1] ** 2 + q1[2] ** 2 + q1[3] ** 2)
+        qw, qx, qy, qz = q1[0] * inv, q1[1] * inv, q1[2] * inv, q1[3] * inv
+        tpx, tpy, tpz = tx, ty, tz
+        upx, upy, upz = ux, uy, uz
+        out_v[k, 0], out_v[k, 1], out_v[k, 2] = vx, vy, vz
+    q[0], q[1], q[2], q[3] = qw, qx, qy, qz
+    dth_p[0], dth_p[1], dth_p[2] = tpx, tpy, tpz
+    dv_p[0], dv_p[1], dv_p[2] = upx, upy, upz
+    v[0], v[1], v[2] = vx, vy, vz

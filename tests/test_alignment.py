@@ -1,0 +1,190 @@
+"""Self-alignment (rotsins_mj.alignment) on exact analytic streams (verify.synthetic), no physics.
+
+The static limits. The error equations (nav/linear.py; phi by C_est = (I - [phi x]) C_true, eps
+and nabla measured minus true, in n; w_ie^n = (0, W cos L, W sin L), f^n = (0, 0, g)):
+
+    dphi/dt = -w_ie^n x phi - eps^n,        ddv/dt = f^n x phi + nabla^n - 2 w_ie^n x dv.
+
+Aligned on a still base every rate is zero; with f^n x phi = (-g phi_N, g phi_E, 0) and
+(w_ie^n x phi)_E = W cos L phi_U - W sin L phi_N:
+
+    ddv_E/dt  = -g phi_N + nabla_E = 0                        =>  phi_N =  nabla_E / g
+    ddv_N/dt  =  g phi_E + nabla_N = 0                        =>  phi_E = -nabla_N / g
+    dphi_E/dt = -W cos L phi_U + W sin L phi_N - eps_E = 0    =>  phi_U = -eps_E / (W cos L) + tan L phi_N
+
+So a north bias tilts the estimate about east against its sign, an east bias about north with
+it, and a positive east drift turns it by -eps_E / (W cos L) about up (the heading, clockwise
+from north, reads phi_U: low, west of the truth), plus the east bias's tan L nabla_E / g (1.2
+arcsec here). These states are what zero velocity cannot see (phi, nabla_h, eps tied as above);
+the filter ends where that set is nearest its prior (zero drift and bias) in the prior's metric.
+For phi_N and phi_U that is the limit itself (the prior of phi, 10 arcmin and 1 deg, against
+10 micro-g / g and 0.004 deg/h / (W cos L): 1e-4 and 1e-7 relative); phi_E is pulled as well by
+eps_N = -W sin L phi_E and eps_U = W cos L phi_E along that set:
+
+    phi_E = [-g nabla_N / s_a^2 + W (cos L eps_U - sin L eps_N) / s_g^2] / [g^2 / s_a^2 + W^2 / s_g^2],
+
+5.3 % from -nabla_N / g for these biases and priors (s_a = 10 micro-g, s_g = 0.004 deg/h): the
+10 % asked holds. eps_U itself is seen only slowly (through phi_U's ramp); with the stream's
+noise figures (none: ARW = VRW = 0 in the filter) the hour learns it; with the seed's
+0.001 deg/sqrt(h) it does not, and the heading stays 10 % off the limit after 1 h.
+"""
+
+import numpy as np
+import pytest
+
+from rotsins_mj import earth, units
+from rotsins_mj.alignment import STATES, CoarseAlignment, FineAlignment
+from rotsins_mj.refusal import UserError
+from rotsins_mj.rotations import attitude_error, quat_to_dcm
+from rotsins_mj.sim.profiles import TurntableSchedule
+from rotsins_mj.verify.synthetic import Rolling, indexing_attitude, indexing_increments
+
+LAT, LON, H, T = np.deg2rad(30.0), 1.9, 0.0, 0.005
+EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
+NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
+FILTER = dict(arw=0.0, vrw=0.0, vel_noise=1e-3, gyro_sigma=0.004 * units.DEG_PER_H, accel_sigma=10.0 * units.MICRO_G)
+COARSE_S, HOUR, CHUNK = 120.0, 3600.0, 4000
+PARKED = TurntableSchedule((0.0,))
+FOUR_POSITIONS = TurntableSchedule(tuple(np.deg2rad([0.0, 180.0, 270.0, 90.0])), np.deg2rad(9.0), np.deg2rad(10.0), 300.0)
+
+
+def static_limits(C_ns, lat=LAT, h=H):
+    """The static limits (phi_E, phi_N, phi_U) (rad) of the module docstring for the biases
+    EPS, NAB resolved through C_ns (3, 3)."""
+    eps_n, nab_n, g = C_ns @ EPS, C_ns @ NAB, earth.gravity(lat, h)
+    return np.array([-nab_n[1] / g, nab_n[0] / g,
+                     -eps_n[0] / (earth.OMEGA_IE * np.cos(lat)) + np.tan(lat) * nab_n[0] / g])
+
+
+def align(increments, seconds, lla=(LAT, LON, H), lever_arm_s=None, **settings):
+    """Coarse alignment over COARSE_S, then fine to ``seconds``, on ``increments(i0, n)`` fed in
+    chunks of CHUNK: (coarse q_ns at its end, FineResult, the innovations (m, 2) m/s)."""
+    n_coarse, n = round(COARSE_S / T), round(seconds / T)
+    coarse = CoarseAlignment(lla[0], lla[2], T)
+    coarse.add(*increments(0, n_coarse))
+    fine = FineAlignment(coarse.q_ns(), lla, T, i0=n_coarse, **{**FILTER, **settings})
+    tracks = [fine.add(*increments(i, min(CHUNK, n - i)), lever_arm_s) for i in range(n_coarse, n, CHUNK)]
+    return coarse.q_ns(), fine.result(), np.concatenate([t.innovation for t in tracks])
+
+
+def indexing(schedule):
+    """The level IMU on the still base turned by ``schedule``, with the biases EPS, NAB."""
+    return lambda i0, n: indexing_increments(i0, n, T, LAT, H, schedule, EPS, NAB)
+
+
+def within_coarse_budget(phi, C_ns):
+    """The coarse alignment's budget (test_coarse_alignment_on_a_static_base) for the attitude
+    error phi (3,) (rad) with the biases resolved through C_ns (3, 3)."""
+    lim = static_limits(C_ns)
+    lim[2] = -(C_ns @ EPS)[0] / (earth.OMEGA_IE * np.cos(LAT))
+    budget = np.array([0.3, 0.3 + abs((C_ns @ EPS)[1]) * COARSE_S / 2.0 / units.ARCSEC, 5.0]) * units.ARCSEC
+    return np.all(np.abs(phi - lim) <= budget)
+
+
+def within_limits(phi, limits, rel=0.10, floor=0.2 * units.ARCSEC):
+    """|phi - limits| within rel of each limit or ``floor``, the larger."""
+    return np.all(np.abs(phi - limits) <= np.maximum(rel * np.abs(limits), floor))
+
+
+def test_parked_alignment_reaches_the_static_limits():
+    """Parked heading north (C_ns = I), 1 h: the three final attitude errors within 10 % (or 0.2
+    arcsec) of the limits of the module docstring (measured 5.3 %, 0.02 %, 0.04 %), and every
+    state's error within 3 of the filter's own sigma (its covariance is consistent)."""
+    _, res, _ = align(indexing(PARKED), HOUR)
+    phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], PARKED)[0])
+    assert within_limits(phi, static_limits(np.eye(3))), (phi / units.ARCSEC, static_limits(np.eye(3)) / units.ARCSEC)
+    errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
+    assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
+
+
+def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
+    """Indexing through 0, 180, 270, 90 deg (9 deg/s, 10 deg/s^2, 300 s dwell), 1 h: the east
+    drift of each position differs (eps_E = cos a eps_x - sin a eps_y), so the horizontal drifts
+    and biases part from the attitude and the heading error falls at least 3 x below the parked
+    limit (63.3 arcsec; measured 4e-4 arcsec), the horizontal drifts within 20 % of their true
+    values (measured 0.01 %), the errors within 3 sigma."""
+    _, res, _ = align(indexing(FOUR_POSITIONS), HOUR)
+    phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
+    assert abs(phi[2]) <= abs(static_limits(np.eye(3))[2]) / 3.0, phi / units.ARCSEC
+    np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=0.20)
+    errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
+    assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
+
+
+def test_coarse_alignment_on_a_static_base():
+    """Coarse alignment alone, 120 s, parked heading north with the biases. Budget (coarse.py's
+    docstring): level nabla_h / g, with the north drift's tilt eps_N t / 2 (0.24 arcsec at 120 s)
+    about north; heading -eps_E / (W cos L) (63.3 arcsec), with the tilts' and the north drift's
+    couplings (of order tan L nabla_E / g, 1.2 arcsec): level within 0.3 arcsec of its limits plus
+    eps_N t / 2, heading within 5 arcsec (measured 0.001, 0.24, 1.5 arcsec off); an exact stream
+    without biases aligns to 1e-6 arcsec."""
+    n = round(COARSE_S / T)
+    coarse = CoarseAlignment(LAT, H, T)
+    for i in range(0, n, CHUNK):
+        coarse.add(*indexing(PARKED)(i, min(CHUNK, n - i)))
+    phi = attitude_error(coarse.q_ns(), indexing_attitude([n * T], PARKED)[0])
+    assert within_coarse_budget(phi, np.eye(3)), (phi - static_limits(np.eye(3))) / units.ARCSEC
+    exact = CoarseAlignment(LAT, H, T)
+    exact.add(*indexing_increments(0, n, T, LAT, H, PARKED))
+    assert np.abs(attitude_error(exact.q_ns(), indexing_attitude([n * T], PARKED)[0])).max() < 1e-6 * units.ARCSEC
+
+
+ROLL = Rolling((LAT, LON, H), np.deg2rad(6.0), 10.0, (0.05, 0.02, 0.12), phase=0.3)
+
+
+@pytest.fixture(scope="module")
+def rolling_stream():
+    """The roll's exact increments over the hour with the biases, (dtheta, dvel) (n, 3) each,
+    made chunk by chunk (the quadrature's work arrays stay small)."""
+    n = round(HOUR / T)
+    parts = [ROLL.increments(i, min(CHUNK, n - i), T) for i in range(0, n, CHUNK)]
+    return (np.concatenate([p[0] for p in parts]) + EPS * T, np.concatenate([p[1] for p in parts]) + NAB * T)
+
+
+@pytest.mark.parametrize("measured", ["imu-site", "pivot"])
+def test_alignment_under_a_roll_about_a_still_pivot(rolling_stream, measured):
+    """A roll of 6 deg / 10 s about a still pivot, the IMU site 0.13 m from it (rolling at up to
+    8.6 mm/s), parked, biases as above, 1 h, exact increments (6-node Gauss-Legendre of the
+    analytic motion). Measured either (a) the IMU site's zero velocity, the swing as noise
+    (vel_noise 1 cm/s), or (b) the pivot's through the lever arm (1 mm/s). The limits are the
+    static ones of the mean attitude (the roll's 0.1 Hz part of nabla^n moves the velocity by
+    nabla theta / w ~ 1e-5 m/s: no tilt). Coarse under the roll: the site's displacement (1.4 cm)
+    against P_a's horizontal growth (180 m at 120 s) bounds the swing's part by 16 arcsec; the
+    least squares over 12 periods of a sinusoid leaves 0.005 arcsec of it (measured without
+    biases), so the static coarse budget holds (measured 0.002, 0.24, 1.5 arcsec off). Fine: within 10 % (0.2 arcsec) of the limits, either measurement
+    (measured 5.4 % at most, both). The pivot's measured velocity over the second half holds only
+    what the lever arm does not explain: the z bias rolled into the horizontal,
+    nabla_z theta / w = 1.6e-5 m/s (measured 1.3e-5), under 5e-5 m/s; the site's is its swing,
+    over 5 mm/s (measured 7.6 mm/s)."""
+    dtheta, dvel = rolling_stream
+    q0, _, lla0 = ROLL.truth(np.array([COARSE_S]))
+    settings = dict(vel_noise=1e-2) if measured == "imu-site" else dict(lever_arm_s=np.array(ROLL.lever_arm_s))
+    q_coarse, res, innovation = align(lambda i0, n: (dtheta[i0:i0 + n], dvel[i0:i0 + n]), HOUR, lla=lla0[0],
+                                      **settings)
+    swing = np.abs(innovation[len(innovation) // 2:]).max()
+    assert swing < 5e-5 if measured == "pivot" else swing > 5e-3, swing
+    C_mean = quat_to_dcm(ROLL.truth(np.arange(0.0, HOUR, 0.5))[0]).mean(0)
+    lim = static_limits(C_mean)
+    phi_coarse = attitude_error(q_coarse, q0[0])
+    assert within_coarse_budget(phi_coarse, C_mean), (phi_coarse - lim) / units.ARCSEC
+    phi = attitude_error(res.q_ns, ROLL.truth(np.array([res.i * T]))[0][0])
+    assert within_limits(phi, lim), (phi / units.ARCSEC, lim / units.ARCSEC)
+
+
+@pytest.mark.parametrize("key, value", [("arw", -1e-7), ("vrw", -1.0), ("vel_noise", 0.0), ("gyro_sigma", -1.0),
+                                        ("update_s", 0.0), ("update_s", -1.0), ("period", 0.0)])
+def test_bad_settings_are_refused_in_one_line(key, value):
+    """A negative noise figure or a non-positive duration: a UserError, one line naming the key."""
+    settings = {**FILTER, "update_s": 1.0, "period": T, key: value}
+    period = settings.pop("period")
+    with pytest.raises(UserError) as exc:
+        FineAlignment((1.0, 0.0, 0.0, 0.0), (LAT, LON, H), period, **settings)
+    assert f"'{key}'" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_coarse_refuses_a_bad_period_and_a_pole():
+    """The coarse alignment's own settings: a non-positive period, a latitude at the pole (no
+    horizontal Earth rate to find north by)."""
+    for lat, period, key in ((LAT, -T, "period"), (0.5 * np.pi, T, "lat")):
+        with pytest.raises(UserError, match=f"'{key}'"):
+            CoarseAlignment(lat, H, period)
