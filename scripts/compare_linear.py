@@ -3,18 +3,21 @@ the rotation factor and what remains of it; the comparison itself is rotsins_mj.
 
     python scripts/compare_linear.py [--scenario static-reversal] [--hours 24]
                                      [--turntable rotating|parked|both] [--json OUT]
+    python scripts/compare_linear.py --turntable-cases [--hours 24] [--json OUT]
 
 Prints, per case, scheme and error component of the ``biases`` variant, the maximum of the
 nonlinear and linear curves, their ratio and the time of each peak; then the improved scheme's
 horizontal position error rotating against parked, nonlinear and linear, and what the z-drift and
-the initial errors alone give.
+the initial errors alone give. With ``--turntable-cases``: the same per case of
+linear_check.TURNTABLE_CASES (the angle's and the turntable's errors, each alone and together),
+the seed's conventional scheme first.
 """
 
 import argparse
 import json
 
 from rotsins_mj import scenario, units
-from rotsins_mj.verify.linear_check import COMPONENTS, check, parked
+from rotsins_mj.verify.linear_check import COMPONENTS, check, parked, turntable_cases
 
 
 def print_case(label, name, res):
@@ -31,9 +34,23 @@ def main():
     ap.add_argument("--scenario", default="static-reversal")
     ap.add_argument("--hours", type=float, default=24.0)
     ap.add_argument("--turntable", choices=["rotating", "parked", "both"], default="both")
+    ap.add_argument("--turntable-cases", action="store_true")
     ap.add_argument("--json")
     args = ap.parse_args()
     sc0 = scenario.load(args.scenario, hours=args.hours)
+    if args.turntable_cases:
+        res = turntable_cases(sc0)
+        print(f"{sc0.name}, {args.hours:g} h, turntable cases: {res['wall_s']:.0f} s")
+        for case, schemes in res.items():
+            if case != "wall_s":
+                for name, r in schemes.items():
+                    print_case(case[:8], name, r)
+                worst = max(abs(r["ratio"] - 1) for rs in schemes.values() for r in rs.values())
+                print(f"  {case}: largest deviation of any maximum from the linear model {worst:.2%}")
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(res, f, indent=1)
+        return
     labels = ["rotating", "parked"] if args.turntable == "both" else [args.turntable]
     out = {"scenario": sc0.name, "hours": args.hours, "cases": {}}
     for label in labels:
