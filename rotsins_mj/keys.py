@@ -54,6 +54,15 @@ class Axes:
     doc: str = ""
 
 
+@dataclass(frozen=True)
+class OptionalTable:
+    """A table that is absent from the resolved tree unless the file gives it; when given, its
+    keys are validated (and defaulted) by ``schema``."""
+
+    schema: dict
+    doc: str = ""
+
+
 def fail(src, key, msg):
     raise UserError(f"{src}: key '{key}' {msg}")
 
@@ -90,6 +99,10 @@ def validate(src, schema, table, prefix=""):
         present = key in table
         if isinstance(spec, dict):
             out[key] = validate(src, spec, table.get(key, {}), name + ".")
+            continue
+        if isinstance(spec, OptionalTable):
+            if present:
+                out[key] = validate(src, spec.schema, table[key], name + ".")
             continue
         if not present:
             if spec.default is REQUIRED:

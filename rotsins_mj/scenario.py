@@ -18,7 +18,7 @@ from .sensors import error_models as errors
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR
 from .sim.profiles import Sinusoid, SwingProfile, TurntableSchedule
-from .keys import Key, ListOf, fail, validate
+from .keys import Key, ListOf, OptionalTable, fail, validate
 from .nav.schemes import SCHEMES
 from .refusal import UserError
 
@@ -63,6 +63,21 @@ SCHEMA = {
         "dwell_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="dwell at each angle, s"),
     },
     "errors": errors.SCHEMA,
+    "alignment": OptionalTable({
+        "duration_h": Key(float, 4.0, lo=0.0, hi=48.0, lo_open=True, doc="self-alignment before the navigation, h"),
+        "coarse_s": Key(float, 300.0, lo=0.0, hi=172800.0, lo_open=True, doc="of it, the coarse alignment, s"),
+        "coarse": Key(str, "inertial-frame", choices=("inertial-frame",), doc="coarse alignment method"),
+        "fine": Key(str, "kalman", choices=("kalman",), doc="fine alignment method"),
+        "velocity": Key(str, "pivot", choices=("pivot", "imu"),
+                        doc="the still point whose zero velocity the filter measures: the swing table's centre "
+                            "(through the lever arm to the IMU) or the IMU itself (the swing as noise)"),
+        "velocity_noise_mps": Key(float, 0.0, lo=0.0, hi=10.0,
+                                  doc="1-sigma of that measurement, m/s; 0: from the motion (alignment.initialiser)"),
+        "update_s": Key(float, 1.0, lo=0.0, hi=60.0, lo_open=True, doc="the filter's update interval, s"),
+        "feedback": Key(bool, True, doc="the estimated gyro drifts and accelerometer biases compensated in the "
+                                        "navigation's increments"),
+    }, doc="self-alignment on the still or swinging base (absent: the navigation starts from the truth with the "
+           "[nav] initial errors)"),
     "nav": {
         "initial_level_arcsec": Key(float, 0.0, lo=-3600.0, hi=3600.0, doc="initial tilt error about east and north, arcsec"),
         "initial_heading_arcmin": Key(float, 0.0, lo=-600.0, hi=600.0, doc="initial heading error, arcmin"),
@@ -78,7 +93,7 @@ class Scenario:
 
     name: str
     description: str
-    duration: float                 # s
+    duration: float                 # s, simulated: the alignment (if any), then the navigation
     latitude: float                 # rad
     longitude: float                # rad
     height: float                   # m
@@ -92,6 +107,8 @@ class Scenario:
     errors: dict                    # the validated [errors] table (engineering units)
     initial_error: tuple            # initial attitude error phi (E, N, U), rad, in the n-frame
     schemes: tuple                  # the navigation schemes to run, registered names in column order
+    alignment: dict | None          # the resolved [alignment] table, None without one
+    nav_start: float                # s, when the navigation starts (the alignment's end; 0 without one)
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -151,6 +168,11 @@ def from_dict(table, source="<dict>"):
     if rates["physics_hz"] % rates["imu_hz"]:
         fail(source, "rates.physics_hz", f"= {rates['physics_hz']} must be a whole multiple of "
               f"rates.imu_hz = {rates['imu_hz']}")
+    al = r.get("alignment")
+    nav_start = 0.0 if al is None else al["duration_h"] * units.HOUR
+    if al is not None and al["coarse_s"] >= nav_start:
+        fail(source, "alignment.coarse_s", f"= {al['coarse_s']:g}: allowed (0, {nav_start:g}) (shorter than "
+                                           "alignment.duration_h, which the fine alignment completes)")
     sw = r["swing"]
     swing = {
         axis: SwingProfile(tuple(Sinusoid(c["amplitude_deg"] * units.DEG, c["period_s"],
@@ -167,14 +189,14 @@ def from_dict(table, source="<dict>"):
         angles = tuple(a * units.DEG for a in tt["angles_deg"])
         schedule = TurntableSchedule(angles, rate, accel, tt["dwell_s"])
     return Scenario(
-        name=r["name"], description=r["description"], duration=r["duration_h"] * units.HOUR,
+        name=r["name"], description=r["description"], duration=nav_start + r["duration_h"] * units.HOUR,
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=_model_path(source, r["physics"]["model"]), settle=r["physics"]["settle_s"],
         swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
-        schemes=_schemes(source, r["nav"]["schemes"]), source=source, resolved=r,
+        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
     )
 
 

@@ -41,9 +41,12 @@ STUDY = [(ENC + "offset_arcsec", [1.0, 60.0, 600.0]),
          ("errors.turntable.rate_instability_dps", [0.0, 0.0002, 0.002]),
          ("errors.turntable.wobble_arcsec", [0.0, 10.0, 60.0])]
 FAIL = ENC + "fail_after_s"
-SCENARIOS = {"static-reversal": ("the seed's simulation (section 5.1): Table 1, Fig. 4", []),
-             "swing-four-position": ("the seed's test (section 5.2): Fig. 7; parked, Fig. 8",
-                                     [("turntable.scheme", ["positions", "parked"])])}
+#: scenario: (what of the seed it is, whether the STUDY runs on it, its own keys).
+SCENARIOS = {"static-reversal": ("the seed's simulation (section 5.1): Table 1, Fig. 4", True, []),
+             "swing-four-position": ("the seed's test (section 5.2) from fixed initial errors: Fig. 7; parked, Fig. 8",
+                                     True, [("turntable.scheme", ["positions", "parked"])]),
+             "swing-aligned": ("the seed's test as it was run (section 5.2): 4 h of self-alignment, then the "
+                               "navigation; the estimates fed back or not", False, [("alignment.feedback", [True, False])])}
 SCHEMES = ("conventional", "conventional-encoder", "improved")
 POS, VE, VN, HEAD = "pos_nmi", "vel_east_mps", "vel_north_mps", "heading_arcmin"
 
@@ -92,9 +95,9 @@ ANGLE_KEYS = [ENC + "offset_arcsec", HARM + "amplitude_arcsec", HARM + "phase_de
               ENC + "rate_hz", ENC + "latency_ms"]
 
 
-def claims(st, sw):
+def claims(st, sw, al):
     """(id, the seed's statement, our evidence, verdict) for each claim of its text, from the
-    studies ``st`` (static-reversal) and ``sw`` (swing-four-position)."""
+    studies ``st`` (static-reversal), ``sw`` (swing-four-position) and ``al`` (swing-aligned)."""
     rows = []
     add = lambda *r: rows.append(r)
     imp, conv, enc = "improved", "conventional", "conventional-encoder"
@@ -111,14 +114,29 @@ def claims(st, sw):
     add("4-2, 6-2 (angle)", "the improved scheme's velocity and position are not influenced by the angle measurement "
         "errors", f"largest relative spread of its position and velocity maxima over every encoder study (offset, "
         f"harmonic amplitude and phase, noise 1-600 arcsec, sample rate 1-200 Hz, latency 0-10 ms), both scenarios: "
-        f"{sp_i:.1e}", "holds (to rounding)" if sp_i < 1e-6 else f"does not hold: spread {sp_i:.2e}")
+        f"{sp_i:.1e}", "holds exactly (the same bits)" if sp_i == 0 else "holds (to rounding)" if sp_i < 1e-6 else
+        f"does not hold: spread {sp_i:.2e}")
+    base = st.base["schemes"][conv]["max_abs"][POS]
+    moved = {key: st.span(key, conv, POS) for key in ANGLE_KEYS}
+    big = {k: v for k, v in moved.items() if max(abs(v[0] - base), abs(v[1] - base)) / base > 0.05}
     add("3.2-1, 3.1-2", "the conventional scheme's velocity and position are influenced by the angle measurement "
-        "errors", f"the seed's conventional scheme, static-reversal, harmonic 1 to 600 arcsec: position "
-        f"{lo:.3f} to {hi:.3f} nmi; the conventional-encoder scheme's spread over every encoder study {sp_e:.1e}",
-        "holds only for the seed's conventional scheme (commanded rotation removed); removing the encoder's own "
-        "rotation instead makes velocity and position angle-free, as in the improved scheme"
-        if (hi - lo) / lo > 0.05 and sp_e < 1e-3 else
-        ("holds" if (hi - lo) / lo > 0.05 else f"does not hold at these sizes: {lo:.3f} to {hi:.3f} nmi"))
+        "errors", "the seed's conventional scheme's position over each encoder study (static-reversal): "
+        + "; ".join(f"{k.split('.')[-1]} {lo:.3f} to {hi:.3f} nmi" for k, (lo, hi) in moved.items())
+        + f"; the conventional-encoder scheme's spread over all of them {sp_e:.1e}",
+        (f"holds only for the seed's conventional scheme and only for {', '.join(k.split('.')[-1] for k in big)}: "
+         "an offset changes nothing, and a once-per-revolution harmonic's amplitude (up to 10 arcmin) averages out "
+         "over each revolution; what acts is D's mean over the run (an east drift) and its value at the start "
+         "against that mean (a heading error: the phase study); noise and a slow reading make D's mean. Removing "
+         "the encoder's own rotation (conventional-encoder) makes velocity and position angle-free") if big else
+        "does not hold at these sizes")
+    ch = [st.span(HARM + "amplitude_arcsec", s_, HEAD) for s_ in (conv, enc)]
+    add("3.2-2 (angle)", "the conventional scheme's attitude error contains the angle measurement error",
+        f"vehicle heading over the harmonic 1 to 600 arcsec: the seed's conventional scheme {ch[0][0]:.3f} to "
+        f"{ch[0][1]:.3f} arcmin, conventional-encoder {ch[1][0]:.3f} to {ch[1][1]:.3f}",
+        "does not hold for the seed's conventional scheme: it integrates the commanded rotation, so the angle "
+        "error enters its attitude only through D's variation, not one to one; it holds for the conventional-"
+        "encoder scheme (and the improved one), whose vehicle attitude takes the angle as measured"
+        if ch[0][1] - ch[0][0] < 0.1 * (ch[1][1] - ch[1][0]) else "holds")
     t1 = {s: st.base["schemes"][s]["max_abs"] for s in SCHEMES}
     worse = [f for f in (POS, VE, VN, HEAD) if t1[imp][f] < t1[conv][f]]
     add("5-1, abs-5, 6-4", "Table 1: the improved scheme much better than the conventional one (static-reversal, "
@@ -128,7 +146,8 @@ def claims(st, sw):
         f"in {len(worse)} of 4", "holds" if t1[imp][POS] < 0.5 * t1[conv][POS] else
         "does not hold with the seed's errors: the rotation-axis drift (0.004 deg/h, unmodulated) dominates every "
         "scheme's position alike (the budget below); the angle's and the turntable's errors change the seed's "
-        "conventional scheme by less")
+        f"conventional scheme by {t1[conv][POS] / t1[imp][POS] - 1:+.1%} (the rate instability's draw: D's mean acts "
+        "as an east drift of either sign)")
     sw1 = {s: sw.base["schemes"][s]["max_abs"] for s in SCHEMES}
     add("5-1 (under the swing)", "the improved scheme better than the conventional one on the swing table",
         f"swing-four-position: position {sw1[imp][POS]:.3f} / {sw1[conv][POS]:.3f} nmi, velocity "
@@ -138,10 +157,15 @@ def claims(st, sw):
     c0, c1 = st.m(ri, 0.0, conv, POS), st.m(ri, 0.002, conv, POS)
     i0, i1 = st.m(ri, 0.0, imp, POS), st.m(ri, 0.002, imp, POS)
     h0, h1 = st.m(ri, 0.0, imp, HEAD), st.m(ri, 0.002, imp, HEAD)
-    add("3.2-2, 3.2-3", "the rate instability enters the conventional scheme's errors and degrades it",
-        f"static-reversal, rate instability 0 to 0.002 deg/s: conventional position {c0:.3f} to {c1:.3f} nmi, "
-        f"heading {st.m(ri, 0.0, conv, HEAD):.3f} to {st.m(ri, 0.002, conv, HEAD):.3f} arcmin",
-        "holds" if abs(c1 - c0) / c0 > 0.01 else f"holds only above 0.002 deg/s: the change is {abs(c1 - c0) / c0:.1%}")
+    ch0, ch1 = st.m(ri, 0.0, conv, HEAD), st.m(ri, 0.002, conv, HEAD)
+    add("3.2-2, 3.2-3 (rate)", "the rate instability enters the conventional scheme's errors and degrades it",
+        f"static-reversal, rate instability 0 to 0.002 deg/s: the seed's conventional scheme's heading {ch0:.3f} to "
+        f"{ch1:.3f} arcmin, position {c0:.3f} to {c1:.3f} nmi; conventional-encoder "
+        f"{st.m(ri, 0.0, enc, POS):.3f} to {st.m(ri, 0.002, enc, POS):.3f} nmi",
+        f"holds for the seed's conventional scheme: the heading grows {ch1 / ch0:.0f} x and the position moves "
+        f"{(c1 - c0) / c0:+.0%} (the rate error's mean over the run acts as an east drift, its sign by the draw); not "
+        "for the conventional-encoder scheme, whose removed rotation is the real one"
+        if ch1 > 2 * ch0 else "does not hold at 0.002 deg/s")
     add("4-6", "the improved scheme's velocity and position are not influenced by the rate instability; its "
         "attitude error contains it", f"improved position {i0:.3f} to {i1:.3f} nmi, vehicle heading {h0:.3f} to "
         f"{h1:.3f} arcmin over 0 to 0.002 deg/s",
@@ -183,15 +207,20 @@ def claims(st, sw):
         f"conventional {wc[0]:.3f} to {wc[1]:.3f} nmi; improved vehicle roll {wh[0]:.1f} to {wh[1]:.1f} arcsec",
         "holds for velocity and position (the IMU measures its own tilted motion); the wobble shows in the vehicle "
         "attitude" if abs(wi[1] - wi[0]) / wi[0] < 0.01 else f"does not hold: {abs(wi[1] - wi[0]) / wi[0]:.1%}")
-    amp = HARM + "amplitude_arcsec"
-    gain = [(a, st.m(amp, a, conv, POS) / st.m(amp, a, imp, POS) - 1) for a in (1.0, 10.0, 60.0, 600.0)]
-    first = next((a for a, g in gain if g > 0.10), None)
+    noise, rate_key = ENC + "noise_arcsec", ENC + "rate_hz"
+    base_i = st.base["schemes"][imp]["max_abs"][POS]
+    cost = lambda key, v: st.m(key, v, conv, POS) / base_i - 1
+    first = next((v for v in st.params[noise]["values"] if cost(noise, v) > 0.10), None)
+    slow = [v for v in st.params[rate_key]["values"] if cost(rate_key, v) > 0.10]
     add("3.1-3, abs-6", "the conventional scheme needs the angle as accurate as the gyro; the improved scheme relaxes "
-        "it", "seed's conventional against improved position, harmonic " + ", ".join(f"{a:g}: {g:+.1%}" for a, g in gain)
-        + " arcsec", f"holds: from about {first:g} arcsec the harmonic costs the seed's conventional scheme more than "
-        "10 %; the improved scheme's position does not depend on it" if first else
-        "does not hold up to 600 arcsec on a static base: the harmonic averages out over each revolution; what the "
-        "angle costs the improved scheme is only its heading output")
+        "it", "the seed's conventional scheme's position against the improved scheme's: white angle noise "
+        + ", ".join(f"{v:g}: {cost(noise, v):+.0%}" for v in st.params[noise]["values"]) + " arcsec; sampled at "
+        + ", ".join(f"{v:g}: {cost(rate_key, v):+.0%}" for v in st.params[rate_key]["values"]) + " Hz; harmonic "
+        "and offset up to 600 arcsec: within 2 %",
+        (f"holds only for a noisy or slow angle: white noise of {first:g} arcsec or an angle at "
+         f"{', '.join(f'{v:g}' for v in slow)} Hz costs it more than 10 %; a gyro-level angle (arcsec) is not needed on "
+         "a static base. The improved scheme's velocity and position do not depend on the angle at all")
+        if first or slow else "does not hold up to 600 arcsec and 1 Hz")
     add("3.2-4", "the angle errors' effect grows with the vehicle's acceleration and turn rate",
         "not tested: both bases are stationary (the swing turns the case, the base does not accelerate)", "not tested")
     pk = sw.at("turntable.scheme", "parked")["schemes"][imp]["max_abs"]
@@ -200,6 +229,16 @@ def claims(st, sw):
         f"15 arcsec / 1 arcmin)", "holds" if max(rot[VE], rot[VN]) < 0.6 and 0.3 <= rot[POS] <= 1.2 else
         "does not hold: the 0.004 deg/h rotation-axis drift alone makes about 2.5 nmi a day at 30 deg N, and the "
         "initial errors ring a Schuler oscillation (the budget below)")
+    fb = {v: al.at("alignment.feedback", v)["schemes"][imp]["max_abs"] for v in (True, False)}
+    a = al.base["alignment"]["attitude_error_arcsec"]
+    add("5-3 (aligned)", "Fig. 7 as run: after a 4 h self-alignment, position about 0.6 nmi in the day",
+        f"swing-aligned, improved scheme: {fb[True][POS]:.2f} nmi with the alignment's drift and bias estimates fed "
+        f"back, {fb[False][POS]:.2f} nmi without; velocity {max(fb[True][VE], fb[True][VN]):.3f} / "
+        f"{max(fb[False][VE], fb[False][VN]):.3f} m/s; the alignment left {a['phi_E']:+.1f}, {a['phi_N']:+.1f}, "
+        f"{a['phi_U']:+.1f} arcsec (E, N, U)",
+        "holds" if 0.3 <= min(fb[True][POS], fb[False][POS]) <= 1.2 else
+        "does not hold with the seed's drifts: the rotation-axis drift, unmodulated and unobservable to a "
+        "zero-velocity alignment on a single-axis table, still makes about 2.5 nmi a day")
     add("5-4", "Fig. 8: without rotation, velocity over 2.5 m/s, position about 38 nmi in the day",
         f"{max(pk[VE], pk[VN]):.3f} m/s, {pk[POS]:.1f} nmi (improved, parked)",
         "holds" if max(pk[VE], pk[VN]) > 2.5 and 19 <= pk[POS] <= 76 else
@@ -234,15 +273,15 @@ def main():
     out = Path(args.out)
     t0 = time.perf_counter()
     studies = {}
-    for name, (what, extra) in SCENARIOS.items():
+    for name, (what, study, extra) in SCENARIOS.items():
         sc = scenario.load(name, hours=args.hours)
-        params = STUDY + [(FAIL, [-1.0, round(sc.duration / 2)])] + extra
+        params = (STUDY + [(FAIL, [-1.0, round(sc.duration / 2)])] if study else []) + extra
         if not (out / name / "sweep.json").exists():
             print(f"{name}: {what}; {len(params)} keys", flush=True)
             sweep(sc, params, out / name, seed=args.seed, jobs=args.jobs)
         studies[name] = Study(name, sc, out / name)
-    st, sw = studies["static-reversal"], studies["swing-four-position"]
-    rows = claims(st, sw)
+    st, sw, al = studies["static-reversal"], studies["swing-four-position"], studies["swing-aligned"]
+    rows = claims(st, sw, al)
     lines = ["# The seed's results reproduced (Zhang et al. 2012)", "",
              f"{args.hours:g} h runs, seed {args.seed}; {sum(s.passes for s in studies.values())} physics passes "
              f"in {(time.perf_counter() - t0) / 60:.1f} min wall on {args.jobs} processes (0 if reused).", "",

@@ -188,3 +188,42 @@ def test_coarse_refuses_a_bad_period_and_a_pole():
     for lat, period, key in ((LAT, -T, "period"), (0.5 * np.pi, T, "lat")):
         with pytest.raises(UserError, match=f"'{key}'"):
             CoarseAlignment(lat, H, period)
+
+
+# --- The alignment in the pipeline, on the physics (rotsins_mj.verify.alignment_check) ---------------
+
+def test_physics_static_parked_alignment_reaches_the_static_limits():
+    """Issue 20: static base, turntable parked, constant biases, no noise, 1 h alignment in the
+    physics: each final attitude error within 10 % (or 0.2 arcsec, the larger) of its static limit
+    (the mount's sag is part of the truth the error is taken against; measured: the note)."""
+    from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
+    init, C_ns = aligned(constant_only("static-reversal", {"scheme": "parked"}))
+    phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
+    assert np.all(np.abs(phi - lim) <= np.maximum(0.10 * np.abs(lim), 0.2 * units.ARCSEC)), (phi / units.ARCSEC,
+                                                                                            lim / units.ARCSEC)
+
+
+@pytest.mark.slow
+def test_physics_four_position_alignment_beats_the_parked_heading_and_finds_the_drifts():
+    """The same with the turntable indexing through the seed's four positions: the heading error
+    at the end at least 3 x below the parked limit, the horizontal drifts within 20 %."""
+    from rotsins_mj.verify.alignment_check import EPS, FOUR_POSITIONS, aligned, constant_only, static_limits
+    init, _ = aligned(constant_only("static-reversal", FOUR_POSITIONS))
+    parked = static_limits(np.eye(3))[2]                 # parked at 0 deg: the IMU's axes along E, N, U
+    assert abs(init.rows()[-1, 3]) * 3 <= abs(parked), (init.rows()[-1, 1:4] / units.ARCSEC, parked / units.ARCSEC)
+    np.testing.assert_allclose(init.result.gyro_bias[:2], EPS[:2], rtol=0.20)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("velocity", ["pivot", "imu"])
+def test_physics_alignment_under_the_swing_converges(velocity):
+    """Under the swing of swing-four-position, turntable parked, 1 h: the final errors within
+    2 x the static limits (of the attitude at the end; at least 0.25 arcsec), for both
+    measurements (the swing table's centre through the lever arm; the IMU itself, the swing as
+    noise). The swing tilts the IMU through several attitudes, which makes part of the horizontal
+    biases observable: the level errors may end below the static limit (measured: the note)."""
+    from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
+    init, C_ns = aligned(constant_only("swing-four-position", {"scheme": "parked"}, velocity=velocity))
+    phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
+    assert np.all(np.abs(phi) <= 2.0 * np.maximum(np.abs(lim), 0.25 * units.ARCSEC)), (phi / units.ARCSEC,
+                                                                                      lim / units.ARCSEC)

@@ -89,6 +89,14 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
      "'errors.encoder.rate_hz' = 500: allowed (0, 200] (rates.imu_hz), or inf"),
     ("encoder sample offset beyond a period", BASE + "[errors.encoder]\nrate_hz = 10\nsample_offset_ms = 100\n",
      "'errors.encoder.sample_offset_ms' = 100: allowed [0, 100) (one sample period"),
+    ("alignment's coarse phase longer than the whole", BASE + "[alignment]\nduration_h = 0.01\ncoarse_s = 300\n",
+     "'alignment.coarse_s' = 300: allowed (0, 36) (shorter than alignment.duration_h"),
+    ("zero alignment time", BASE + "[alignment]\nduration_h = 0\n",
+     "'alignment.duration_h' = 0.0 is out of range: allowed (0, 48]"),
+    ("negative alignment noise", BASE + "[alignment]\nvelocity_noise_mps = -0.1\n",
+     "'alignment.velocity_noise_mps' = -0.1 is out of range: allowed [0, 10]"),
+    ("unknown alignment method", BASE + '[alignment]\ncoarse = "analytic"\n',
+     "'alignment.coarse' = 'analytic' is not allowed: one of 'inertial-frame'"),
     ("unknown scheme", BASE + '[nav]\nschemes = ["improved", "classic"]\n',
      "'nav.schemes' = 'classic' is not a navigation scheme: allowed conventional, conventional-encoder, improved"),
 ])
@@ -137,14 +145,14 @@ def test_off_flag_takes_only_known_terms():
 
 def test_unknown_scenario_name_lists_the_builtins():
     r = cli("dataset", "swing-four-positions", "--out", "x.h5")
-    assert r.returncode == 2 and "built-in: static-reversal, swing-four-position, swing-no-rotation" in r.stderr
+    assert r.returncode == 2 and "built-in: static-reversal, swing-aligned, swing-four-position, swing-no-rotation" in r.stderr
 
 
 def test_scenarios_lists_builtins():
     r = cli("scenarios")
     assert r.returncode == 0
     names = [line.split()[0] for line in r.stdout.splitlines()]
-    assert names == ["static-reversal", "swing-four-position", "swing-no-rotation"]
+    assert names == ["static-reversal", "swing-aligned", "swing-four-position", "swing-no-rotation"]
 
 
 def _peak_rss_mb(tmp_path, hours):

@@ -34,7 +34,7 @@ def _block(values):
     return {k: (None if v != v else float(v) / s) for (k, _, _, s), v in zip(FIELDS, values)}
 
 
-def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=None):
+def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=None, alignment=None):
     """The run's summary.json content; NaN (a result unavailable at the end) becomes null.
 
     ``max_abs`` and ``final`` are the vehicle's errors: its attitude error holds the mount's
@@ -43,8 +43,11 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
     s Rz(-alpha_m), the IMU turned back by the measured angle), the navigation proper.
     ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None.
     ``linear_max_abs`` is the linear model's prediction of ``max_abs`` ({scheme: Track rows} in
-    ``linear``), from the run's constant errors over the whole run; None where not given."""
-    return {"scenario": scenario.name, "hours": scenario.duration / units.HOUR, "seed": seed, "ideal": ideal,
+    ``linear``), from the run's constant errors over the whole run; None where not given.
+    ``alignment`` (the Aligned initialiser and the run's SensorErrors) adds the self-alignment's
+    outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment."""
+    out = {"scenario": scenario.name, "hours": (scenario.duration - scenario.nav_start) / units.HOUR, "seed": seed,
+           "ideal": ideal,
             "off": sorted(off),
             "wall_s": wall_s, "speed_x_real_time": scenario.duration / wall_s,
             "schemes": {name: {"max_abs": _block(t.max_abs), "final": _block(t.final),
@@ -53,6 +56,24 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
                                "integrated_frame_max_arcsec": dict(zip(("phi_E", "phi_N", "phi_U"),
                                                                        (t.frame_max / units.ARCSEC).tolist()))}
                         for name, t in tracks.items()}}
+    if alignment is not None:
+        out["alignment"] = alignment_summary(scenario, *alignment)
+    return out
+
+
+def alignment_summary(scenario, init, sensors):
+    """The self-alignment's outcome: the IMU's attitude error at its end (arcsec, E, N, U in n;
+    every scheme starts from it, turned into the frame it integrates by the measured angle, which
+    leaves the error in n as it is), the filter's 1-sigma there, and the estimated gyro drifts
+    (deg/h) and accelerometer biases (micro-g) against the drawn ones (s-frame)."""
+    rows, r, al = init.rows(), init.result, scenario.alignment
+    enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (np.asarray(v) / units.ARCSEC).tolist()))
+    est = lambda e, d, sig, unit: {"estimated": (np.asarray(e) / unit).tolist(), "drawn": (np.asarray(d) / unit).tolist(),
+                                   "sigma": (np.asarray(sig) / unit).tolist()}
+    return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
+            "feedback": al["feedback"], "attitude_error_arcsec": enu(rows[-1, 1:4]), "sigma_arcsec": enu(r.sigma[:3]),
+            "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
+            "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
 
 
 def linear_max(linear):
@@ -84,7 +105,7 @@ def markdown(scenario, models, summ, linear, figures):
     off = f"; terms switched off: {', '.join(summ['off'])}" if summ.get("off") else ""
     parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}{off}",
              "", "## Maximum absolute errors of the vehicle (the seed's Table 1)", "",
-             table([summ]), "", *_stopped(summ), "## The schemes", "",
+             table([summ]), "", *_stopped(summ), *_alignment(summ), "## The schemes", "",
              *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
              "", "## Final errors", "", table([summ], "final"), "",
              "## The linear error model's prediction (maximum absolute values)", "",
@@ -101,6 +122,26 @@ def markdown(scenario, models, summ, linear, figures):
     parts += [f"![{name}]({name}.png)" for name in figures]
     parts += ["", f"Wall time {summ['wall_s']:.0f} s, {summ['speed_x_real_time']:.0f} x real time.", ""]
     return "\n".join(parts)
+
+
+def _alignment(summ):
+    """The self-alignment's section: where it left the attitude, and what it estimated."""
+    a = summ.get("alignment")
+    if a is None:
+        return []
+    e, sig = a["attitude_error_arcsec"], a["sigma_arcsec"]
+    row = lambda name, d, unit: (f"| {name} ({unit}) | " + ", ".join(f"{x:+.4g}" for x in d["estimated"]) + " | "
+                                 + ", ".join(f"{x:+.4g}" for x in d["drawn"]) + " | "
+                                 + ", ".join(f"{x:.2g}" for x in d["sigma"]) + " |")
+    return ["## Self-alignment", "",
+            f"{a['duration_h']:g} h before the navigation ({a['coarse_s']:g} s coarse, inertial-frame; then a Kalman "
+            f"filter on the zero velocity of the {'swing table centre' if a['velocity'] == 'pivot' else 'IMU'}); "
+            f"the estimated drifts and biases {'compensated' if a['feedback'] else 'not compensated'} in the "
+            "navigation. Attitude error at its end (E, N, U): "
+            + ", ".join(f"{e[k]:+.3f}" for k in e) + " arcsec (filter 1-sigma "
+            + ", ".join(f"{sig[k]:.3f}" for k in sig) + "); every scheme starts from it.", "",
+            "| s axes x, y, z | estimated | drawn | filter 1-sigma |", "|---|---|---|---|",
+            row("gyro drift", a["gyro_drift_dph"], "deg/h"), row("accelerometer bias", a["accel_bias_ug"], "micro-g"), ""]
 
 
 def _stopped(summ):
@@ -229,16 +270,44 @@ def motion_figure(path, motion):
     return save(fig, path)
 
 
-def figures(out, scenario, series, linear, motion):
+def figures(out, scenario, series, linear, motion, alignment=None):
     """Write the run's PNG figures into ``out``; return {name (without .png): its panels (see
     save)}, in report order. The vehicle's attitude error (attitude.png) holds the shock
     absorber's deflection, which no scheme sees (tens of arcsec under the swing); frame.png is the
-    navigation's own attitude error, where the Schuler oscillations and the linear model show."""
+    navigation's own attitude error, where the Schuler oscillations and the linear model show.
+    ``alignment`` (the Aligned initialiser, the run's SensorErrors) adds alignment.png first."""
     title = f"{scenario.name}: vehicle"
-    return {"attitude": error_figure(out / "attitude.png", f"{title} attitude errors (the mount's deflection included)",
+    first = {} if alignment is None else {"alignment": alignment_figure(out / "alignment.png", scenario, *alignment)}
+    return {**first, "attitude": error_figure(out / "attitude.png", f"{title} attitude errors (the mount's deflection included)",
                                      series, linear, (1, 0, 2)),
             "frame": error_figure(out / "frame.png", f"{scenario.name}: attitude errors of the frame each scheme "
                                   "integrates", series, linear, (8, 9, 10)),
             "velocity": error_figure(out / "velocity.png", f"{title} velocity errors", series, linear, (3, 4)),
             "position": error_figure(out / "position.png", f"{title} position errors", series, linear, (5, 6, 7)),
             "motion": motion_figure(out / "motion.png", motion)}
+
+
+def alignment_figure(path, scenario, init, sensors):
+    """The self-alignment's attitude error (E, N, U) against time with the filter's 3-sigma, and
+    its gyro drift and accelerometer bias estimates against the drawn values (s axes)."""
+    rows = init.rows()
+    t = rows[:, 0] / units.HOUR
+    fig, axes = axes_grid(5, f"{scenario.name}: self-alignment ({scenario.alignment['velocity']} velocity measured)")
+    for ax, j, label in zip(axes[:3], range(3), ("east tilt", "north tilt", "heading")):
+        sig = 3.0 * rows[:, 10 + j] / units.ARCSEC
+        ax.plot(t, rows[:, 1 + j] / units.ARCSEC, color="k", lw=0.8, label="error")
+        ax.fill_between(t, -sig, sig, color="0.85", label="filter 3-sigma")
+        ax.set_ylabel(f"{label}\n(arcsec)")
+        late = slice(len(t) // 10, None)                     # the coarse start's sigma would flatten the rest
+        ax.set_ylim(np.array([-1.5, 1.5]) * max(np.abs(rows[late, 1 + j]).max() / units.ARCSEC, sig[late].max(), 1e-3))
+    for ax, cols, drawn, unit, label in ((axes[3], slice(4, 7), sensors.gyro.bias_fixed, units.DEG_PER_H, "gyro drift\n(deg/h)"),
+                                         (axes[4], slice(7, 10), sensors.accel.bias_fixed, units.MICRO_G, "accel bias\n(micro-g)")):
+        for k, c in enumerate("xyz"):
+            line, = ax.plot(t, rows[:, cols][:, k] / unit, lw=0.8, label=f"{c} estimated")
+            ax.axhline(drawn[k] / unit, color=line.get_color(), ls="--", lw=0.8, label=f"{c} drawn")
+        ax.set_ylabel(label)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time (h)")
+    return save(fig, path)

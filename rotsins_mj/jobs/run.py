@@ -114,14 +114,19 @@ class RunOutputs:
 
     def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
-        lag = self.lag.function()
-        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag) for name in self.schemes}
+        lag, init = self.lag.function(), self.navigation.initialiser
+        start = {} if sc.alignment is None else {"phi0": init.rows()[-1, 1:4],
+                                                  "compensated": (init.gyro_bias, init.accel_bias)}
+        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag, **start)
+                  for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}
         run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array())
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
-                                 off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear)
-        figures = report.figures(out, sc, series, linear, self.motion.array())
+                                 off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear,
+                                 alignment=None if sc.alignment is None else (init, models.sensors))
+        figures = report.figures(out, sc, series, linear, self.motion.array(),
+                                 alignment=None if sc.alignment is None else (init, models.sensors))
         write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
         write_text_atomic(out / run_dir.REPORT, report.markdown(sc, models, summary, linear, figures))
         self.marker.unlink()

@@ -118,7 +118,7 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
 
 
 def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
-            attitude=None, lever_arm=None, step=10.0):
+            attitude=None, lever_arm=None, phi0=None, step=10.0):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
@@ -133,14 +133,17 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     specific-force error that a level one does not have. ``lever_arm`` (m, s-frame, default from
     the scenario's MJCF) is the accelerometers' offset from the turntable axis: its centripetal and
     tangential accelerations are part of the specific force the schemes resolve, and a wrong angle
-    rectifies them. Returns (result, vehicle attitude phi): the result is the error of the frame
+    rectifies them. ``phi0`` (rad, n-frame) is the attitude error at the navigation's start
+    (scenario.nav_start: after a self-alignment, what it left; default the scenario's initial
+    errors). Returns (result, vehicle attitude phi) from the navigation's start to the end: the result is the error of the frame
     the scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)); the vehicle attitude
     adds the encoder error e_m about the turntable axis.
     """
 
-    n = max(1, int(np.ceil(scenario.duration / step - 1e-9)))     # steps of at most ``step`` to the end
-    t = np.arange(n + 1) * (scenario.duration / n)
-    tm = np.arange(2 * n + 1) * (0.5 * scenario.duration / n)
+    t0, span = scenario.nav_start, scenario.duration - scenario.nav_start
+    n = max(1, int(np.ceil(span / step - 1e-9)))                  # steps of at most ``step`` to the end
+    t = t0 + np.arange(n + 1) * (span / n)
+    tm = t0 + np.arange(2 * n + 1) * (0.5 * span / n)
     lat, h = scenario.latitude, scenario.height
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
@@ -157,7 +160,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
     e = scenario.errors["encoder"] if encoder is None else encoder
     e_m = encoder_error(e, alpha, alpha_rate)
-    phi0 = np.asarray(scenario.initial_error, float)
+    phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
     e_z = C_ns[:, :, 2]                                     # the turntable axis in n
@@ -200,21 +203,25 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
     return {name: track(sc, scheme, gb, ab, gs, NO_ENCODER_ERROR, step=step) for name, (sc, gb, ab, gs) in terms.items()}
 
 
-def predict_track(scenario, scheme, sensors, encoder, lag=None, step=10.0):
+def predict_track(scenario, scheme, sensors, encoder, lag=None, phi0=None, compensated=None, step=10.0):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
     frame's phi (E, N, U, rad). ``sensors`` are the run's
     SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
-    resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle (see predict)."""
+    resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle, ``phi0`` the
+    attitude error at the start (see predict); ``compensated`` (gyro drift, accelerometer bias; s,
+    SI) what the navigation takes out of the increments (a self-alignment's estimates)."""
     g = sensors.gyro
-    return track(scenario, scheme, g.bias_fixed, sensors.accel.bias_fixed, np.diag(g.spec.matrix) - 1.0,
-                 encoder, lag, step)
+    dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
+    return track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da, np.diag(g.spec.matrix) - 1.0,
+                 encoder, lag, phi0, step)
 
 
-def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, step=10.0):
+def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` a resolved
     [errors.encoder] table) as rows of an evaluation.track.Track (see predict_track)."""
-    res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, step=step)
+    res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
+                           step=step)
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
     q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true

@@ -51,6 +51,13 @@ class SchemeOutput:
     def __len__(self):
         return len(self.q_nb)
 
+    @classmethod
+    def unavailable(cls, i0, n, outputs):
+        """NaN results at epochs i0 .. i0 + n - 1 for a scheme of ``outputs`` (not navigating yet,
+        or no longer)."""
+        nan = lambda w: np.full((n, w), np.nan)
+        return cls(i0, nan(4), nan(4) if "q_ns" in outputs else None, nan(3), nan(3))
+
     def join(self, later):
         """This output followed by ``later``'s epochs."""
         cat = lambda a, b: None if a is None else np.concatenate([a, b])

@@ -139,6 +139,18 @@ def lever_arm(rig):
     return r - (r @ u) * u
 
 
+def pivot_arm(rig):
+    """The IMU site's offset from the swing table's centre (where the gimbal axes meet, the roll
+    hinge's anchor), m, in the s-frame with the model at rest: the still point a self-alignment
+    measures. It is fixed in s, as its part off the turntable axis turns with the rotor (the
+    mount's deflection aside)."""
+    m = rig.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "roll")
+    return d.site_xmat[rig.site_imu].reshape(3, 3).T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
+
+
 def open_rig(scenario, errors=None):
     """The scenario's MJCF model with gravity set to WGS-84 normal gravity at its site, and the
     axis wobble of ``errors`` (a resolved [errors] table) built into it."""

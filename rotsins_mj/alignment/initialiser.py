@@ -1,0 +1,106 @@
+"""The alignment as the navigation's initialiser: coarse, then fine alignment over the scenario's
+``[alignment]`` time on the measured increments, while the swing table swings and the turntable
+follows its schedule; every scheme then starts at the alignment's last epoch from what it found.
+
+The filter is set up the way a test engineer would from the data sheet, not from the draw:
+
+- process noise: the scenario's gyro angle random walk and accelerometer velocity random walk;
+- prior 1-sigma of the drift and bias: the largest of the data sheet's constant, turn-on and
+  instability figures per triad (at least 1e-4 deg/h and 0.1 micro-g, so that an ideal data sheet
+  still leaves the filter something to estimate);
+- the measurement: zero velocity of the swing table's centre through the lever arm to the IMU
+  site (``velocity = "pivot"``, sim.model.pivot_arm, fixed in the s-frame), or of the IMU site
+  itself (``"imu"``, the swing's velocity of the site then being noise); its 1-sigma
+  ``velocity_noise_mps``, or when 0: 1 mm/s for the pivot (the mount's flexing) and, for the IMU
+  site, the RMS of the swing's velocity there (the sum of each axis's amplitude times frequency,
+  times the arm, over sqrt 2), at least 1 mm/s.
+"""
+
+import numpy as np
+
+from .. import units
+from ..rotations import attitude_error
+from ..sim.model import load_rig, pivot_arm
+from .coarse import CoarseAlignment
+from .fine import STATES, FineAlignment
+
+PIVOT_NOISE = 1e-3                   # m/s, the mount's flexing against the swing table's centre
+FLOOR_GYRO, FLOOR_ACCEL = 1e-4 * units.DEG_PER_H, 0.1 * units.MICRO_G
+
+
+def _prior(spec, keys, unit, floor):
+    """The largest data-sheet figure of ``keys`` (per axis or scalar) in SI, at least ``floor``."""
+    return max(floor, *(float(np.max(np.abs(spec[k]))) * unit for k in keys))
+
+
+def velocity_noise(scenario, arm):
+    """The measurement's 1-sigma (m/s) of the module docstring."""
+    al = scenario.alignment
+    if al["velocity_noise_mps"] > 0:
+        return al["velocity_noise_mps"]
+    if al["velocity"] == "pivot":
+        return PIVOT_NOISE
+    rate = sum(c.amplitude * 2 * np.pi / c.period for prof in scenario.swing.values() for c in prof.components)
+    return max(PIVOT_NOISE, rate * np.linalg.norm(arm) / np.sqrt(2.0))
+
+
+class Aligned:
+    """An initialiser that aligns (see the module docstring). ``imu_state(chunk)`` returns None
+    until the alignment's end epoch is in the chunk, then (epoch, q_ns, vel_enu, lla) there;
+    ``gyro_bias``, ``accel_bias`` (s-frame, SI) are what the navigation compensates (zero without
+    feedback); ``rows()`` is its history for the evaluation."""
+
+    def __init__(self, scenario):
+        al, e = scenario.alignment, scenario.errors
+        self.sc, self.period = scenario, 1.0 / scenario.imu_rate
+        self.end = round(scenario.nav_start * scenario.imu_rate)          # the navigation's first epoch
+        self.coarse_end = round(al["coarse_s"] * scenario.imu_rate)
+        self.coarse = CoarseAlignment(scenario.latitude, scenario.height, self.period)
+        self.fine = None
+        arm = pivot_arm(load_rig(scenario.model_path))
+        self.arm = arm if al["velocity"] == "pivot" else None
+        self.settings = dict(
+            arw=e["gyro"]["arw_dpsh"] * units.DEG / 60.0, vrw=e["accel"]["vrw_ug_per_sqrthz"] * units.MICRO_G,
+            vel_noise=velocity_noise(scenario, arm), update_s=al["update_s"],
+            gyro_sigma=_prior(e["gyro"], ("bias_dph", "turnon_dph", "instability_dph"), units.DEG_PER_H, FLOOR_GYRO),
+            accel_sigma=_prior(e["accel"], ("bias_ug", "turnon_ug", "instability_ug"), units.MICRO_G, FLOOR_ACCEL))
+        self.feedback = al["feedback"]
+        self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
+        self.result = None
+        self._rows = []
+
+    def imu_state(self, chunk):
+        imu, truth = chunk.imu, chunk.ideal.truth
+        if self.result is not None:
+            raise RuntimeError("the alignment has ended; the navigation started from it")
+        k = imu.i0                                  # the first interval of the chunk
+        n = min(len(imu), self.end - k)             # the intervals before the navigation's start
+        c = max(0, min(n, self.coarse_end - k))
+        if c:
+            self.coarse.add(imu.dtheta[:c], imu.dvel[:c])
+        if self.fine is None and k + c == self.coarse_end:
+            lla = truth.lla[0]                      # the site is surveyed: the alignment knows it
+            self.fine = FineAlignment(self.coarse.q_ns(), (lla[0], lla[1], self.sc.height), self.period,
+                                      i0=self.coarse_end, **self.settings)
+        if n > c:
+            track = self.fine.add(imu.dtheta[c:n], imu.dvel[c:n], self.arm)
+            self._record(track, truth)
+        if k + n < self.end:
+            return None
+        r = self.result = self.fine.result()
+        if self.feedback:
+            self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
+        return self.end, r.q_ns, r.vel_enu, r.lla
+
+    def _record(self, track, truth):
+        """Keep each update's estimate beside the truth of its epoch."""
+        if not len(track):
+            return
+        q_true = truth.q_ns[track.i - truth.i0]
+        self._rows.append(np.column_stack([track.i * self.period, attitude_error(track.q_ns, q_true),
+                                           track.gyro_bias, track.accel_bias, track.sigma]))
+
+    def rows(self):
+        """(K, 1 + 3 + 3 + 3 + 11): t_s, the attitude error phi (E, N, U; rad) against the truth,
+        the estimated gyro drift and accelerometer bias (s, SI), the 1-sigma of STATES."""
+        return np.concatenate(self._rows) if self._rows else np.empty((0, 10 + len(STATES)))
