@@ -84,6 +84,7 @@ class Panels:
     def __init__(self, server, recording):
         gui = server.gui
         rec = recording
+        self.nav_start = rec.info.nav_start                  # before it, the self-alignment
         with gui.add_folder("Playback"):
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
             self.time = gui.add_slider("time (s)", min=0.0, max=max(rec.duration, 1e-3),
@@ -141,7 +142,8 @@ class Panels:
     def show_readout(self, epoch, mount_gain):
         m = epoch.mount
         self.readout.content = (
-            f"**t = {clock(epoch.t)}** ({epoch.t:.2f} s)  \n"
+            f"**t = {clock(epoch.t)}** ({epoch.t:.2f} s)"
+            f"{f', self-alignment (navigation from {clock(self.nav_start)})' if epoch.t < self.nav_start else ''}  \n"
             f"turntable {np.rad2deg(epoch.turntable):.3f} deg  \n"
             f"mount deflection {m[0] * 1e6:.1f}, {m[1] * 1e6:.1f}, {m[2] * 1e6:.1f} um; "
             f"{m[3] / units.ARCSEC:.1f}, {m[4] / units.ARCSEC:.1f}, {m[5] / units.ARCSEC:.1f} arcsec "
@@ -151,7 +153,9 @@ class Panels:
 def run_markdown(rec):
     """The run's scenario, error parameters and summary table as markdown."""
     i = rec.info
-    lines = [f"**{i.name}**, {rec.duration / 3600:.4g} h, seed {i.seed}", ""]
+    lines = [f"**{i.name}**, {rec.duration / 3600:.4g} h, seed {i.seed}"
+             + (f"; self-alignment for the first {i.nav_start / 3600:g} h, the schemes navigate after it"
+                if i.nav_start else ""), ""]
     s = i.summary
     if s and "schemes" in s:
         keys = list(dict.fromkeys(k for v in s["schemes"].values() for part in ("max_abs", "final")

@@ -10,6 +10,7 @@ Units: SI (s, rad, m); quaternions w-first, q_nb rotates the vehicle frame b to 
 """
 
 import threading
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +51,12 @@ class RunInfo:
     errors_toml: str
     summary: dict | None = None
     evaluation: dict = field(default_factory=dict)
+
+    @property
+    def nav_start(self):
+        """When the navigation starts (s): the end of the scenario's self-alignment, 0 without one."""
+        alignment = tomllib.loads(self.scenario_toml).get("alignment") if self.scenario_toml else None
+        return 0.0 if alignment is None else alignment["duration_h"] * 3600.0
 
 
 class H5Store:
