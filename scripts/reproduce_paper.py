@@ -263,10 +263,18 @@ def budget(name, run_dir):
     sensors = error_models(sc, summ["seed"], summ.get("off", [])).sensors    # the run's own draw: its seed
     g, a, M = sensors.gyro.bias_fixed, sensors.accel.bias_fixed, sensors.gyro.spec.matrix
     rows = [f"drifts drawn (deg/h): {', '.join(f'{x / units.DEG_PER_H:+.4f}' for x in g)}; accelerometer "
-            f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", "",
-            "| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
-            "|---|---|---|---|"]
-    for term, tr in error_budget(sc, "improved", g, a, np.diag(M) - 1.0).items():
+            f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", ""]
+    phi0, al = None, summ.get("alignment")
+    if al is not None:                          # what remains after the alignment: its error, the residuals
+        phi0 = np.array([al["attitude_error_arcsec"][k] for k in ("phi_E", "phi_N", "phi_U")]) * units.ARCSEC
+        if al["feedback"]:
+            g = g - np.array(al["gyro_drift_dph"]["estimated"]) * units.DEG_PER_H
+            a = a - np.array(al["accel_bias_ug"]["estimated"]) * units.MICRO_G
+        rows += [f"after the alignment (its attitude error as 'initial'; the drifts and biases less its estimates"
+                 f"{'' if al['feedback'] else ': not fed back, so all of them'}):", ""]
+    rows += ["| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
+             "|---|---|---|---|"]
+    for term, tr in error_budget(sc, "improved", g, a, np.diag(M) - 1.0, phi0=phi0).items():
         m = np.abs(tr[:, 1:]).max(0)
         rows.append(f"| {term} | {m[3]:.3f} | {m[4]:.3f} | {m[7] / units.NMI:.3f} |")
     return rows

@@ -190,17 +190,21 @@ def encoder_error(encoder, alpha, alpha_rate):
     return e_m
 
 
-def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), step=10.0):
+def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), phi0=None, step=10.0):
     """Which error causes what: {term: (K, 12) rows as predict_track's} with each term alone, the
-    others zero: "initial" (the initial level and heading errors), "gyro x, y" (the drifts the
-    turntable modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases),
-    "gyro scale". SI inputs in the s-frame; no encoder error (it offsets the vehicle attitude only)."""
-    zero, aligned = np.zeros(3), scenario.aligned()
+    others zero: "initial" (the attitude error at the navigation's start: ``phi0``, what a
+    self-alignment left, or the scenario's initial errors), "gyro x, y" (the drifts the turntable
+    modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases), "gyro
+    scale". SI inputs in the s-frame (after an alignment that fed back its estimates: what
+    remains of the drifts and biases); no encoder error (it offsets the vehicle attitude only)."""
+    zero = np.zeros(3)
     g = np.asarray(gyro_bias, float)
-    terms = {"initial": (scenario, zero, zero, zero), "gyro x, y": (aligned, g * [1, 1, 0], zero, zero),
-             "gyro z": (aligned, g * [0, 0, 1], zero, zero), "accel": (aligned, zero, accel_bias, zero),
-             "gyro scale": (aligned, zero, zero, gyro_scale)}
-    return {name: track(sc, scheme, gb, ab, gs, NO_ENCODER_ERROR, step=step) for name, (sc, gb, ab, gs) in terms.items()}
+    phi0 = scenario.initial_error if phi0 is None else phi0
+    terms = {"initial": (phi0, zero, zero, zero), "gyro x, y": (zero, g * [1, 1, 0], zero, zero),
+             "gyro z": (zero, g * [0, 0, 1], zero, zero), "accel": (zero, zero, accel_bias, zero),
+             "gyro scale": (zero, zero, zero, gyro_scale)}
+    return {name: track(scenario, scheme, gb, ab, gs, NO_ENCODER_ERROR, phi0=p0, step=step)
+            for name, (p0, gb, ab, gs) in terms.items()}
 
 
 def predict_track(scenario, scheme, sensors, encoder, lag=None, phi0=None, compensated=None, step=10.0):
