@@ -74,7 +74,11 @@ def main():
         print(f"{name:12s} {n / 1e6:6.2f} M updates ({args.hours:g} h at {RATE_HZ} Hz) in {wall:6.1f} s: "
               f"{rates[name] / 1e6:5.2f} M updates/s")
     m = int(args.pyins_hours * 3600 * RATE_HZ)
-    wall = run_pyins(dth[:m], dv[:m])
+    try:
+        wall = run_pyins(dth[:m], dv[:m])
+    except ImportError as exc:
+        print(f"(the peer figure needs pyins and pandas: pip install python-ins pandas; {exc})")
+        return
     py = m / wall
     print(f"{'pyins':12s} {m / 1e6:6.2f} M updates ({args.pyins_hours:g} h) in {wall:6.1f} s: {py / 1e6:5.2f} M updates/s")
     for name, r in rates.items():

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from .. import earth
-from ..nav.strapdown import _cross, _qrot, _rv2q
+from ..nav.strapdown import _cross, _qrot, _rv2q, _sculled
 from ..rotations import axis_rot, qmul, quat_to_dcm, dcm_to_quat, skew
 from .checks import require_positive, require_latitude
 
@@ -138,13 +138,8 @@ def _inertial(dtheta, dvel, q, dth_p, dv_p, v, out_v):
     for k in range(dtheta.shape[0]):
         tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
         ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
-        c1 = _cross(tx, ty, tz, ux, uy, uz)
-        c2 = _cross(tpx, tpy, tpz, ux, uy, uz)
-        c3 = _cross(upx, upy, upz, tx, ty, tz)
-        nx, ny, nz = _qrot(qw, qx, qy, qz,
-                           ux + 0.5 * c1[0] + (c2[0] + c3[0]) * (1.0 / 12.0),
-                           uy + 0.5 * c1[1] + (c2[1] + c3[1]) * (1.0 / 12.0),
-                           uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0))
+        bx, by, bz = _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz)
+        nx, ny, nz = _qrot(qw, qx, qy, qz, bx, by, bz)
         vx, vy, vz = vx + nx, vy + ny, vz + nz
         cp = _cross(tpx, tpy, tpz, tx, ty, tz)
         b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))

@@ -144,6 +144,18 @@ def _earth(sl, cl, h, ve, vn):
     return r_m, r_n, w_in, wie_n, wie_u
 
 
+@numba.njit(cache=True, inline="always")
+def _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz):
+    """The velocity increment dvel (u) in the frame at the interval's start, with the rotation
+    and sculling terms of the increments t (dtheta) and the previous interval's tp, up:
+    u + 1/2 t x u + 1/12 (tp x u + up x t)."""
+    c1 = _cross(tx, ty, tz, ux, uy, uz)
+    c2 = _cross(tpx, tpy, tpz, ux, uy, uz)
+    c3 = _cross(upx, upy, upz, tx, ty, tz)
+    return (ux + 0.5 * c1[0] + (c2[0] + c3[0]) * (1.0 / 12.0), uy + 0.5 * c1[1] + (c2[1] + c3[1]) * (1.0 / 12.0),
+            uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0))
+
+
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
 def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
@@ -164,12 +176,7 @@ def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p,
         r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, vme, vmn)
         ze, zn, zu = we * T, wn * T, wu * T
         # velocity increment in the navigated frame: rotation and sculling
-        c1 = _cross(tx, ty, tz, ux, uy, uz)
-        c2 = _cross(tpx, tpy, tpz, ux, uy, uz)
-        c3 = _cross(upx, upy, upz, tx, ty, tz)
-        bx = ux + 0.5 * c1[0] + (c2[0] + c3[0]) * (1.0 / 12.0)
-        by = uy + 0.5 * c1[1] + (c2[1] + c3[1]) * (1.0 / 12.0)
-        bz = uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0)
+        bx, by, bz = _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz)
         nx, ny, nz = _qrot(qw, qx, qy, qz, bx, by, bz)
         cz = _cross(ze, zn, zu, nx, ny, nz)
         nx, ny = nx - 0.5 * cz[0], ny - 0.5 * cz[1]
