@@ -283,3 +283,24 @@ def test_an_encoder_that_fails_stops_both_conventional_schemes_in_the_summary(tm
     report = (tmp_path / "fail" / "report.md").read_text()
     assert "Navigation stopped (the encoder gave no reading): conventional at 30" in report
     assert "improved navigated to the end" in report
+
+
+def test_a_run_with_a_self_alignment_navigates_from_its_end(tmp_path):
+    """An [alignment] table: the physics covers the alignment and the navigation; every output
+    holds the navigation from the alignment's last epoch (NaN before); the summary's alignment
+    block validates, each scheme starts from the IMU's alignment error, and hours is the
+    navigation's time."""
+    sc = scenario.load("static-reversal", hours=0.01).updated(
+        {"alignment": {"duration_h": 0.05, "coarse_s": 60.0}, "turntable": {"scheme": "parked"}})
+    out = tmp_path / "aligned"
+    summ = run(sc, out, progress=False)
+    jsonschema.validate(summ, SCHEMA)
+    assert summ["hours"] == pytest.approx(0.01) and sc.duration == pytest.approx(0.06 * 3600)
+    a = summ["alignment"]
+    for name in SCHEMES:
+        for k, v in a["attitude_error_arcsec"].items():
+            assert a["schemes_start_arcsec"][name][k] == pytest.approx(v, abs=1e-9)
+    assert (out / "alignment.png").exists() and "## Self-alignment" in (out / "report.md").read_text()
+    with h5py.File(out / "playback.h5") as f:
+        t, q = f["time"][:], f["nav/improved/q_nb"][:]
+    assert np.isnan(q[t < sc.nav_start]).all() and np.isfinite(q[t >= sc.nav_start]).all()

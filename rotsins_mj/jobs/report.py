@@ -57,21 +57,24 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
                                                                        (t.frame_max / units.ARCSEC).tolist()))}
                         for name, t in tracks.items()}}
     if alignment is not None:
-        out["alignment"] = alignment_summary(scenario, *alignment)
+        out["alignment"] = alignment_summary(scenario, *alignment, tracks)
     return out
 
 
-def alignment_summary(scenario, init, sensors):
-    """The self-alignment's outcome: the IMU's attitude error at its end (arcsec, E, N, U in n;
-    every scheme starts from it, turned into the frame it integrates by the measured angle, which
-    leaves the error in n as it is), the filter's 1-sigma there, and the estimated gyro drifts
-    (deg/h) and accelerometer biases (micro-g) against the drawn ones (s-frame)."""
+def alignment_summary(scenario, init, sensors, tracks):
+    """The self-alignment's outcome: the IMU's attitude error at its end (arcsec, E, N, U in n),
+    the filter's 1-sigma there, per scheme the attitude error of the frame it integrates at its
+    first navigated epoch (each is started from the IMU's, turned into its frame by the measured
+    angle), and the estimated gyro drifts (deg/h) and accelerometer biases (micro-g) against the
+    drawn ones (s-frame)."""
     rows, r, al = init.rows(), init.result, scenario.alignment
     enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (np.asarray(v) / units.ARCSEC).tolist()))
+    start = {name: enu(t.first_frame_error()) for name, t in tracks.items()}
     est = lambda e, d, sig, unit: {"estimated": (np.asarray(e) / unit).tolist(), "drawn": (np.asarray(d) / unit).tolist(),
                                    "sigma": (np.asarray(sig) / unit).tolist()}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
             "feedback": al["feedback"], "attitude_error_arcsec": enu(rows[-1, 1:4]), "sigma_arcsec": enu(r.sigma[:3]),
+            "schemes_start_arcsec": start,
             "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
             "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
 
