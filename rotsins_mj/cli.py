@@ -192,7 +192,7 @@ def build_parser():
     s.set_defaults(func=_cmd_scenarios)
     s = sub.add_parser("dataset", help="simulate a scenario and write its truth and ideal IMU data to HDF5")
     s.add_argument("scenario", help="built-in scenario name or TOML file")
-    s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
+    s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
     s.add_argument("--out", required=True,
                    help="output HDF5 file (written as FILE.part, renamed when complete); with --monte-carlo a directory")
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw (recorded in the file)")
@@ -214,7 +214,7 @@ def build_parser():
     s = sub.add_parser("run", help="the main job: physics, errors, every navigation scheme, report")
     s.add_argument("scenario", nargs="?", default="swing-four-position",
                    help="built-in scenario name or TOML file (default swing-four-position, its full 24 h)")
-    s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
+    s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
@@ -237,7 +237,7 @@ def build_parser():
     s.add_argument("--param", required=True, action="append", metavar="KEY=V1,V2,...",
                    help="dotted scenario key and values, e.g. errors.encoder.harmonics.0.amplitude_arcsec=10,60,600; "
                         "repeat for more keys, each swept alone")
-    s.add_argument("--hours", type=_positive_hours, help="override the scenario's duration")
+    s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
     s.add_argument("--seed", type=int, default=0, help="seed of every run")
     s.add_argument("--jobs", type=_bounded("jobs", 1, 256, int),
                    help="parallel runs of a key that enters the physics (default: the number of cores)")
@@ -249,7 +249,7 @@ def build_parser():
     s.add_argument("--port", type=_port, help="port to serve on (default: a free one; an error if taken)")
     s.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
     s.add_argument("--live", action="store_true", help="simulate and navigate the scenario while showing it")
-    s.add_argument("--hours", type=_positive_hours, help="with --live: override the scenario's duration")
+    s.add_argument("--hours", type=_positive_hours, help="with --live: override the scenario's navigation time (duration_h)")
     s.add_argument("--seed", type=int, default=0, help="with --live: seed of every random draw")
     s.set_defaults(func=_cmd_view)
     s = sub.add_parser("render", help="render a run or scenario to MP4 or GIF with MuJoCo's offscreen renderer")

@@ -65,7 +65,7 @@ SCHEMA = {
     "errors": errors.SCHEMA,
     "alignment": OptionalTable({
         "duration_h": Key(float, 4.0, lo=0.0, hi=48.0, lo_open=True, doc="self-alignment before the navigation, h"),
-        "coarse_s": Key(float, 300.0, lo=0.0, hi=172800.0, lo_open=True, doc="of it, the coarse alignment, s"),
+        "coarse_s": Key(float, 300.0, lo=10.0, hi=172800.0, doc="of it, the coarse alignment, s"),
         "coarse": Key(str, "inertial-frame", choices=("inertial-frame",), doc="coarse alignment method"),
         "fine": Key(str, "kalman", choices=("kalman",), doc="fine alignment method"),
         "velocity": Key(str, "pivot", choices=("pivot", "imu"),
@@ -137,8 +137,12 @@ class Scenario:
         return from_dict(t, source=source or self.source)
 
     def aligned(self):
-        """The same scenario with perfect initial alignment (the initial errors zero)."""
-        return self.updated({"nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}})
+        """The same scenario perfectly aligned: the navigation starts from the truth (the initial
+        errors zero, no self-alignment)."""
+        t = copy.deepcopy(self.resolved)
+        t.pop("alignment", None)
+        t["nav"].update(initial_level_arcsec=0.0, initial_heading_arcmin=0.0)
+        return from_dict(t, source=self.source)
 
     def to_toml(self):
         return tomli_w.dumps(self.resolved)
@@ -170,9 +174,10 @@ def from_dict(table, source="<dict>"):
               f"rates.imu_hz = {rates['imu_hz']}")
     al = r.get("alignment")
     nav_start = 0.0 if al is None else al["duration_h"] * units.HOUR
-    if al is not None and al["coarse_s"] >= nav_start:
-        fail(source, "alignment.coarse_s", f"= {al['coarse_s']:g}: allowed (0, {nav_start:g}) (shorter than "
-                                           "alignment.duration_h, which the fine alignment completes)")
+    if al is not None and al["coarse_s"] + al["update_s"] > nav_start:
+        fail(source, "alignment.coarse_s", f"= {al['coarse_s']:g}: allowed [10, {nav_start - al['update_s']:g}] (the "
+                                           "rest of alignment.duration_h, at least one alignment.update_s, is the "
+                                           "fine alignment's)")
     sw = r["swing"]
     swing = {
         axis: SwingProfile(tuple(Sinusoid(c["amplitude_deg"] * units.DEG, c["period_s"],

@@ -90,7 +90,7 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
     ("encoder sample offset beyond a period", BASE + "[errors.encoder]\nrate_hz = 10\nsample_offset_ms = 100\n",
      "'errors.encoder.sample_offset_ms' = 100: allowed [0, 100) (one sample period"),
     ("alignment's coarse phase longer than the whole", BASE + "[alignment]\nduration_h = 0.01\ncoarse_s = 300\n",
-     "'alignment.coarse_s' = 300: allowed (0, 36) (shorter than alignment.duration_h"),
+     "'alignment.coarse_s' = 300: allowed [10, 35] (the rest of alignment.duration_h"),
     ("zero alignment time", BASE + "[alignment]\nduration_h = 0\n",
      "'alignment.duration_h' = 0.0 is out of range: allowed (0, 48]"),
     ("negative alignment noise", BASE + "[alignment]\nvelocity_noise_mps = -0.1\n",

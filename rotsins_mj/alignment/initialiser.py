@@ -48,7 +48,8 @@ class Aligned:
     """An initialiser that aligns (see the module docstring). ``imu_state(chunk)`` returns None
     until the alignment's end epoch is in the chunk, then (epoch, q_ns, vel_enu, lla) there;
     ``gyro_bias``, ``accel_bias`` (s-frame, SI) are what the navigation compensates (zero without
-    feedback); ``rows()`` is its history for the evaluation."""
+    feedback); ``end_error`` its attitude error there (for the evaluation, like ``rows()``, its
+    history)."""
 
     def __init__(self, scenario):
         al, e = scenario.alignment, scenario.errors
@@ -67,6 +68,7 @@ class Aligned:
         self.feedback = al["feedback"]
         self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
         self.result = None
+        self.end_error = None                 # phi (E, N, U; rad) against the truth at the end epoch
         self._rows = []
 
     def imu_state(self, chunk):
@@ -79,15 +81,15 @@ class Aligned:
         if c:
             self.coarse.add(imu.dtheta[:c], imu.dvel[:c])
         if self.fine is None and k + c == self.coarse_end:
-            lla = truth.lla[0]                      # the site is surveyed: the alignment knows it
-            self.fine = FineAlignment(self.coarse.q_ns(), (lla[0], lla[1], self.sc.height), self.period,
-                                      i0=self.coarse_end, **self.settings)
+            lla = truth.lla[0]                      # the IMU site is surveyed: the alignment knows it
+            self.fine = FineAlignment(self.coarse.q_ns(), lla, self.period, i0=self.coarse_end, **self.settings)
         if n > c:
             track = self.fine.add(imu.dtheta[c:n], imu.dvel[c:n], self.arm)
             self._record(track, truth)
         if k + n < self.end:
             return None
         r = self.result = self.fine.result()
+        self.end_error = attitude_error(r.q_ns, truth.q_ns[self.end - truth.i0])
         if self.feedback:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
         return self.end, r.q_ns, r.vel_enu, r.lla

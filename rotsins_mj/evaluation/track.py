@@ -57,8 +57,9 @@ class Track:
         _track_rows(q_nb, vel_enu, lla, truth.q_nb[sl], truth.vel_enu[sl], truth.lla[sl], q_frame,
                     q_frame_true[sl], rows, self.max_abs)
         self.final = rows[-1]
-        if self.first is None and np.isfinite(rows[:, 0]).any():
-            self.first = rows[np.argmax(np.isfinite(rows[:, 0]))].copy()
+        ok = np.isfinite(rows[:, VEHICLE_COLUMNS])         # the integrated frame has a result
+        if self.first is None and ok.any():
+            self.first = rows[np.argmax(ok)].copy()
         first = -i0 % self.every                       # the rows of epochs that are multiples of every
         if first < len(rows):
             keep = slice(first, None, self.every)

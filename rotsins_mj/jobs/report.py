@@ -43,7 +43,7 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
     s Rz(-alpha_m), the IMU turned back by the measured angle), the navigation proper.
     ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None.
     ``linear_max_abs`` is the linear model's prediction of ``max_abs`` ({scheme: Track rows} in
-    ``linear``), from the run's constant errors over the whole run; None where not given.
+    ``linear``), from the run's constant errors, from the navigation's start; None where not given.
     ``alignment`` (the Aligned initialiser and the run's SensorErrors) adds the self-alignment's
     outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment."""
     out = {"scenario": scenario.name, "hours": (scenario.duration - scenario.nav_start) / units.HOUR, "seed": seed,
@@ -67,13 +67,13 @@ def alignment_summary(scenario, init, sensors, tracks):
     first navigated epoch (each is started from the IMU's, turned into its frame by the measured
     angle), and the estimated gyro drifts (deg/h) and accelerometer biases (micro-g) against the
     drawn ones (s-frame)."""
-    rows, r, al = init.rows(), init.result, scenario.alignment
-    enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (np.asarray(v) / units.ARCSEC).tolist()))
-    start = {name: enu(t.first_frame_error()) for name, t in tracks.items()}
+    r, al = init.result, scenario.alignment
+    enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (None if x != x else x for x in (np.asarray(v) / units.ARCSEC).tolist())))
+    start = {name: enu(t.first_frame_error()) for name, t in tracks.items()}   # None: it never navigated
     est = lambda e, d, sig, unit: {"estimated": (np.asarray(e) / unit).tolist(), "drawn": (np.asarray(d) / unit).tolist(),
                                    "sigma": (np.asarray(sig) / unit).tolist()}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
-            "feedback": al["feedback"], "attitude_error_arcsec": enu(rows[-1, 1:4]), "sigma_arcsec": enu(r.sigma[:3]),
+            "feedback": al["feedback"], "attitude_error_arcsec": enu(init.end_error), "sigma_arcsec": enu(r.sigma[:3]),
             "schemes_start_arcsec": start,
             "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
             "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
@@ -112,12 +112,15 @@ def markdown(scenario, models, summ, linear, figures):
              *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
              "", "## Final errors", "", table([summ], "final"), "",
              "## The linear error model's prediction (maximum absolute values)", "",
-             "Constant biases, gyro scale factors, encoder offset and harmonics, initial errors; "
-             "no noise (rotsins_mj.nav.linear).", "", table([{"schemes": lin}]), "",
+             "Constant biases (less what a self-alignment fed back), gyro scale factors, the encoder's offset, "
+             "harmonics, latency and sampling, the turntable's realized lag, the attitude error at the navigation's "
+             "start; no noise (rotsins_mj.nav.linear).", "", table([{"schemes": lin}]), "",
              "## Scenario", "", f"{scenario.description}", "",
              f"Site {scenario.latitude / units.DEG:.4f} deg N, {scenario.longitude / units.DEG:.4f} deg E, "
              f"{scenario.height:g} m; IMU {scenario.imu_rate} Hz, physics {scenario.physics_rate} Hz; "
-             f"initial errors (E, N, U) {', '.join(f'{e / units.ARCSEC:.1f}' for e in scenario.initial_error)} arcsec.", "",
+             + (f"the navigation starts from a {scenario.nav_start / 3600:g} h self-alignment (above)." if scenario.alignment
+              else f"initial errors (E, N, U) {', '.join(f'{e / units.ARCSEC:.1f}' for e in scenario.initial_error)} arcsec."),
+             "",
              "## Error parameters (as resolved, terms switched off zeroed)", "",
              *parameter_table(models.resolved), "",
              "## The errors drawn for this run (constant plus turn-on, per sensor axis)", "",

@@ -115,7 +115,7 @@ class RunOutputs:
     def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
         lag, init = self.lag.function(), self.navigation.initialiser
-        start = {} if sc.alignment is None else {"phi0": init.rows()[-1, 1:4],
+        start = {} if sc.alignment is None else {"phi0": init.end_error,
                                                   "compensated": (init.gyro_bias, init.accel_bias)}
         linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag, **start)
                   for name in self.schemes}

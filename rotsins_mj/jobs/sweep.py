@@ -93,8 +93,9 @@ def sweep(sc, params, out, seed=0, jobs=None, progress=True):
         where.append([])
         for k, (v, p) in enumerate(zip(values, scs)):
             ident = json.dumps(p.resolved, sort_keys=True, default=str)
-            if ident not in points:
-                points[ident] = (p, out / f"{i:02d}-{k:02d}-{_label(key, v)}", enters_physics(key))
+            if ident not in points:                 # a value that changes the simulated time needs its own physics
+                own = enters_physics(key) or p.n_epochs != sc.n_epochs
+                points[ident] = (p, out / f"{i:02d}-{k:02d}-{_label(key, v)}", own)
             where[-1].append(ident)
     out.mkdir(parents=True, exist_ok=True)
     shared = [i for i, (_, _, phys) in points.items() if not phys]
@@ -167,11 +168,11 @@ def _write(out, sc, params, summaries, pids, dirs, passes):
     """sweep.json (every run's summary and directory), sweep.md (a table per key) and a
     sweep-<key>.png per key."""
     write_text_atomic(out / "sweep.json", json.dumps({
-        "scenario": sc.name, "hours": sc.duration / 3600, "physics_passes": passes,
+        "scenario": sc.name, "hours": (sc.duration - sc.nav_start) / 3600, "physics_passes": passes,
         "params": [{"key": key, "values": values, "runs": summaries[key], "run_dirs": dirs[key], "worker_pids": pids[key]}
                    for key, values in params]}, indent=1))
     fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
-    md = [f"# Sweep of {sc.name} ({sc.duration / 3600:g} h): maximum absolute errors, each key alone", "",
+    md = [f"# Sweep of {sc.name} ({(sc.duration - sc.nav_start) / 3600:g} h): maximum absolute errors, each key alone", "",
           f"{passes} physics pass{'es' if passes > 1 else ''}.", ""]
     for key, values in params:
         table = _table(key, values, summaries[key], fields)

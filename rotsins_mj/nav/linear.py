@@ -140,6 +140,9 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     adds the encoder error e_m about the turntable axis.
     """
 
+    periods = [c.period for prof in scenario.swing.values() for c in prof.components]
+    if periods:                            # the drivers turn with the swing: sample it 20 times a period
+        step = min(step, min(periods) / 10.0)
     t0, span = scenario.nav_start, scenario.duration - scenario.nav_start
     n = max(1, int(np.ceil(span / step - 1e-9)))                  # steps of at most ``step`` to the end
     t = t0 + np.arange(n + 1) * (span / n)
@@ -159,7 +162,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
     eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
     e = scenario.errors["encoder"] if encoder is None else encoder
-    e_m = encoder_error(e, alpha, alpha_rate)
+    e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)
     phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
@@ -177,12 +180,23 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     return res, vehicle
 
 
-def encoder_error(encoder, alpha, alpha_rate):
+def hold_age(encoder, period):
+    """The mean age (s) of the latest encoder sample held at the IMU epochs (``period`` apart):
+    ((i T - offset) mod dt) over the epochs i, as sensors.error_models.Encoder reads it; 0 for a
+    reading at every epoch. Averaged over enough epochs to cover the two rates' common period."""
+    if np.isinf(encoder["rate_hz"]):
+        return 0.0
+    dt, first = 1.0 / encoder["rate_hz"], encoder["sample_offset_ms"] * 1e-3
+    i = np.arange(max(1000, int(np.ceil(100 * dt / period))))
+    return float(np.mean(i * period - (first + np.floor((i * period - first) / dt + 1e-9) * dt)))
+
+
+def encoder_error(encoder, alpha, alpha_rate, period):
     """The encoder's systematic error e_m = alpha_m - alpha (rad) at true angles alpha and rates
     alpha_rate (rad, rad/s; arrays of one shape) for a resolved [errors.encoder] table: offset,
-    harmonics, and the reading's age (latency, plus half a sample period: the mean age of the
-    latest sample held) times the rate."""
-    age = encoder["latency_ms"] * 1e-3 + (0.0 if np.isinf(encoder["rate_hz"]) else 0.5 / encoder["rate_hz"])
+    harmonics, and the reading's age (latency, plus the held sample's mean age at IMU epochs
+    ``period`` apart, hold_age) times the rate."""
+    age = encoder["latency_ms"] * 1e-3 + hold_age(encoder, period)
     e_m = encoder["offset_arcsec"] * units.ARCSEC - age * alpha_rate
     for hm in encoder["harmonics"]:
         k, amp, ph = hm["order"], hm["amplitude_arcsec"] * units.ARCSEC, hm["phase_deg"] * units.DEG
@@ -226,6 +240,8 @@ def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None
     [errors.encoder] table) as rows of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
                            step=step)
+    keep = slice(None, None, max(1, round(step / (res.t[1] - res.t[0]))))     # rows every ``step`` (a swing's finer)
+    res, vehicle = LinearResult(res.t[keep], res.phi[keep], res.dv[keep], res.dpos[keep]), vehicle[keep]
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
     q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true

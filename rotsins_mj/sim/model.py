@@ -147,7 +147,7 @@ def pivot_arm(rig):
     m = rig.model
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
-    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "roll")
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, GIMBAL_JOINTS[-1])    # load_rig checked it is there
     return d.site_xmat[rig.site_imu].reshape(3, 3).T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
 
 

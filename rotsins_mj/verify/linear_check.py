@@ -21,6 +21,7 @@ Attitude is compared for the frame each scheme integrates (Scheme.integrated_fra
 mount's deflection, which the linear model does not carry, is not counted.
 """
 
+import copy
 import time
 
 import numpy as np
@@ -30,6 +31,7 @@ from ..nav.linear import predict
 from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
 from ..pipeline import Chain, drive, error_models
+from ..scenario import from_dict
 from ..sim.sequential import ideal_stream
 
 NOISE_AND_SCALE = ["gyro.arw", "accel.vrw", "gyro.scale", "accel.scale", "gyro.quantization",
@@ -37,6 +39,13 @@ NOISE_AND_SCALE = ["gyro.arw", "accel.vrw", "gyro.scale", "accel.scale", "gyro.q
 #: What turntable_cases switch off: the sensors' noise and scale factors, the encoder's noise.
 TURNTABLE_OFF = [t for t in NOISE_AND_SCALE if t.startswith(("gyro.", "accel."))] + ["encoder.noise"]
 COMPONENTS = ["phi_E", "phi_N", "phi_U", "v_E", "v_N", "d_N", "d_E"]
+
+
+def _from_initial_errors(sc):
+    """The scenario started from its [nav] initial errors, a self-alignment taken out."""
+    table = copy.deepcopy(sc.resolved)
+    table.pop("alignment", None)
+    return from_dict(table, source=sc.source)
 
 
 def variants(sc):
@@ -51,8 +60,10 @@ def variants(sc):
 def run(sc, every_s=10.0, progress=True, scs=None, off=NOISE_AND_SCALE):
     """One physics pass (the physics of the first variant); per variant and scheme, rows
     (t, phi(3), v_E, v_N, d_N, d_E) every ``every_s``. Returns (rows, the variants' ErrorModels,
-    the turntable's lag function). ``scs``: {variant: scenario}, default variants(sc)."""
-    scs = variants(sc) if scs is None else scs
+    the turntable's lag function). ``scs``: {variant: scenario}, default variants(sc). The
+    scenarios start from their initial errors: a self-alignment is taken out."""
+    sc = _from_initial_errors(sc)
+    scs = variants(sc) if scs is None else {k: _from_initial_errors(v) for k, v in scs.items()}
     models = {v: error_models(s, 0, off) for v, s in scs.items()}
     peaks = {v: SchemePeaks(SCHEMES, frame="integrated", every=int(every_s * sc.imu_rate)) for v in scs}
     lag = TurntableLag(sc, every=sc.imu_rate)

@@ -99,7 +99,7 @@ class Conventional(Scheme):
             self.failed_at = i0                            # no reading to start from
         state = NavState.start(quat_mul(q_ns[None], quat_about_z(-a0))[0], vel_enu, lla)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
-        self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: at rest before t = 0
+        self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: the angle taken as held before the start
         self.removed = self._removed(i0, a0)[0]
         self.prev = (np.zeros(3), np.zeros(3))             # previous dtheta_s, dvel_s
         return SchemeOutput(i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
