@@ -192,6 +192,7 @@ def test_coarse_refuses_a_bad_period_and_a_pole():
 
 # --- The alignment in the pipeline, on the physics (rotsins_mj.verify.alignment_check) ---------------
 
+@pytest.mark.slow
 def test_physics_static_parked_alignment_reaches_the_static_limits():
     """Issue 20: static base, turntable parked, constant biases, no noise, 1 h alignment in the
     physics: each final attitude error within 10 % (or 0.2 arcsec, the larger) of its static limit
