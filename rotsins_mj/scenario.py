@@ -17,7 +17,7 @@ import tomli_w
 from .sensors import error_models as errors
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR
-from .sim.profiles import Sinusoid, SwingProfile, TurntableSchedule
+from .sim.profiles import TURNTABLE_AXES, Sinusoid, Step, SwingProfile, TurntableSchedule
 from .keys import Key, ListOf, OptionalTable, fail, validate
 from .nav.schemes import SCHEMES
 from .refusal import UserError
@@ -53,7 +53,8 @@ SCHEMA = {
         "roll": ListOf(table=_SINUSOID, default=[], max_len=8),
     },
     "turntable": {
-        "scheme": Key(str, "parked", choices=("parked", "reversal", "positions"), doc="rotation scheme"),
+        "scheme": Key(str, "parked", choices=("parked", "reversal", "positions", "steps"),
+                      doc="rotation scheme: the shorthands parked, reversal, positions, or the steps below"),
         "angle_deg": Key(float, 0.0, lo=-360.0, hi=360.0, doc="parked angle, deg"),
         "span_deg": Key(float, 360.0, lo=1.0, hi=3600.0, doc="reversal: rotate 0 -> span -> 0, deg"),
         "angles_deg": ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0, 180.0, 270.0, 90.0],
@@ -61,6 +62,14 @@ SCHEMA = {
         "rate_dps": Key(float, 6.0, lo=0.0, hi=360.0, lo_open=True, doc="rotation rate, deg/s"),
         "accel_dps2": Key(float, 10.0, lo=0.0, hi=3600.0, lo_open=True, doc="peak angular acceleration, deg/s^2"),
         "dwell_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="dwell at each angle, s"),
+        "steps": ListOf(table={
+            "axis": Key(str, "z", choices=TURNTABLE_AXES, doc="the axis the step turns"),
+            "angle_deg": Key(float, lo=-3600.0, hi=3600.0, doc="the turn, signed, deg (not 0)"),
+            "rate_dps": Key(float, lo=0.0, hi=360.0, lo_open=True, doc="its rate at most, deg/s"),
+            "accel_dps2": Key(float, 10.0, lo=0.0, hi=3600.0, lo_open=True, doc="its peak acceleration, deg/s^2"),
+            "dwell_before_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="rest before it, s"),
+            "dwell_after_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="rest after it, s"),
+        }, default=[], max_len=256, doc="scheme = 'steps': the steps of one cycle, from angle_deg, repeated for the run"),
     },
     "errors": errors.SCHEMA,
     "alignment": OptionalTable({
@@ -184,25 +193,36 @@ def from_dict(table, source="<dict>"):
                                           c["phase_deg"] * units.DEG) for c in sw[axis]), sw["ramp_s"])
         for axis in ("azimuth", "pitch", "roll")
     }
-    tt = r["turntable"]
-    rate, accel = tt["rate_dps"] * units.DEG, tt["accel_dps2"] * units.DEG
-    if tt["scheme"] == "parked":
-        schedule, rate = TurntableSchedule((tt["angle_deg"] * units.DEG,)), 0.0
-    elif tt["scheme"] == "reversal":
-        schedule = TurntableSchedule((0.0, tt["span_deg"] * units.DEG), rate, accel, tt["dwell_s"])
-    else:
-        angles = tuple(a * units.DEG for a in tt["angles_deg"])
-        schedule = TurntableSchedule(angles, rate, accel, tt["dwell_s"])
+    schedule = _schedule(source, r["turntable"])
     return Scenario(
         name=r["name"], description=r["description"], duration=nav_start + r["duration_h"] * units.HOUR,
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=_model_path(source, r["physics"]["model"]), settle=r["physics"]["settle_s"],
-        swing=swing, turntable=schedule, turntable_rate=rate, errors=r["errors"],
+        swing=swing, turntable=schedule, turntable_rate=schedule.rate, errors=r["errors"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
         schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
     )
+
+
+def _schedule(source, tt):
+    """The turntable's schedule of a resolved [turntable] table: a shorthand or its steps."""
+    rate, accel = tt["rate_dps"] * units.DEG, tt["accel_dps2"] * units.DEG
+    if tt["scheme"] == "parked":
+        return TurntableSchedule.visiting((tt["angle_deg"] * units.DEG,))
+    if tt["scheme"] == "reversal":
+        return TurntableSchedule.visiting((0.0, tt["span_deg"] * units.DEG), rate, accel, tt["dwell_s"])
+    if tt["scheme"] == "positions":
+        return TurntableSchedule.visiting(tuple(a * units.DEG for a in tt["angles_deg"]), rate, accel, tt["dwell_s"])
+    if not tt["steps"]:
+        fail(source, "turntable.steps", "is empty: scheme = 'steps' needs at least one [[turntable.steps]]")
+    for i, st in enumerate(tt["steps"]):
+        if st["angle_deg"] == 0.0:
+            fail(source, f"turntable.steps[{i}].angle_deg", "= 0: a step turns (allowed [-3600, 0) or (0, 3600])")
+    return TurntableSchedule(tt["angle_deg"] * units.DEG, tuple(
+        Step(st["angle_deg"] * units.DEG, st["rate_dps"] * units.DEG, st["accel_dps2"] * units.DEG,
+             st["dwell_before_s"], st["dwell_after_s"], st["axis"]) for st in tt["steps"]))
 
 
 def _schemes(source, names):

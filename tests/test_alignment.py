@@ -44,8 +44,8 @@ EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
 NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
 FILTER = dict(arw=0.0, vrw=0.0, vel_noise=1e-3, gyro_sigma=0.004 * units.DEG_PER_H, accel_sigma=10.0 * units.MICRO_G)
 COARSE_S, HOUR, CHUNK = 120.0, 3600.0, 4000
-PARKED = TurntableSchedule((0.0,))
-FOUR_POSITIONS = TurntableSchedule(tuple(np.deg2rad([0.0, 180.0, 270.0, 90.0])), np.deg2rad(9.0), np.deg2rad(10.0), 300.0)
+PARKED = TurntableSchedule.visiting((0.0,))
+FOUR_POSITIONS = TurntableSchedule.visiting(tuple(np.deg2rad([0.0, 180.0, 270.0, 90.0])), np.deg2rad(9.0), np.deg2rad(10.0), 300.0)
 
 
 def static_limits(C_ns, lat=LAT, h=H):

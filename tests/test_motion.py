@@ -2,6 +2,7 @@
 against the direct one, and the turntable schedule against its own definition."""
 
 import numpy as np
+import pytest
 
 from rotsins_mj import scenario
 from rotsins_mj.sim.profiles import ANCHOR
@@ -60,3 +61,30 @@ def test_turntable_schedule_moves_rest_to_rest_within_its_limits():
     a, r = tt(np.array([np.nextafter(tt.cycle, 0.0)]))
     np.testing.assert_allclose(a, 0.0, atol=1e-9)
     np.testing.assert_allclose(r, 0.0, atol=1e-9)
+
+
+def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
+    """The positions shorthand and the same cycle written as [[turntable.steps]] give the same
+    reference to the bit; a step schedule with a net turn per cycle (two +360 deg turns, one with
+    a dwell after it) accumulates it cycle after cycle, and its rate is the angle's derivative."""
+    deg = np.pi / 180.0
+    sc = scenario.load("swing-four-position")
+    angles = sc.resolved["turntable"]["angles_deg"]
+    steps = [{"angle_deg": b - a, "rate_dps": 9.0, "accel_dps2": 10.0, "dwell_before_s": 300.0}
+             for a, b in zip(angles, angles[1:] + angles[:1])]
+    as_steps = sc.updated({"turntable": {"scheme": "steps", "angle_deg": angles[0], "steps": steps}})
+    t = np.linspace(0.0, 3 * sc.turntable.cycle, 200001)
+    for got, want in zip(as_steps.turntable(t), sc.turntable(t)):
+        np.testing.assert_array_equal(got, want)
+    assert as_steps.turntable_rate == sc.turntable_rate
+    spin = sc.updated({"turntable": {"scheme": "steps", "angle_deg": 10.0, "steps": [
+        {"angle_deg": 360.0, "rate_dps": 6.0}, {"angle_deg": 360.0, "rate_dps": 12.0, "dwell_after_s": 20.0}]}})
+    tt = spin.turntable
+    assert tt.net == pytest.approx(720.0 * deg)
+    a, r = tt(np.array([0.0, tt.cycle, 5 * tt.cycle, 5 * tt.cycle + 1e-3]))
+    np.testing.assert_allclose(a[:3], (10.0 + 720.0 * np.array([0, 1, 5])) * deg, rtol=0, atol=1e-9)
+    h = 1e-3
+    t = np.arange(0.0, 2 * tt.cycle, h)
+    angle, rate = tt(t)
+    np.testing.assert_allclose(np.gradient(angle, h)[1:-1], rate[1:-1], atol=1e-7)
+    assert np.abs(rate).max() <= 12.0 * deg * (1 + 1e-12)

@@ -138,17 +138,20 @@ def _move_at(tau, peak, ramp, cruise):
 
 
 @numba.njit(cache=True, nogil=True)
-def _schedule(t, segments, cycle, angle, rate):
+def _schedule(t, segments, cycle, net, angle, rate):
     """TurntableSchedule at times t (s) into angle, rate; rows of ``segments`` (start, duration,
-    angle at the start, distance, peak, ramp, cruise), a dwell having distance 0."""
+    angle at the start, distance, peak, ramp, cruise), a dwell having distance 0; each whole
+    cycle before t adds the cycle's ``net`` rotation (rad)."""
     j = 0
     for i in range(t.shape[0]):
         tc = t[i] % cycle
+        k = round((t[i] - tc) / cycle)                  # the whole cycles before t
         if not (segments[j, 0] <= tc < segments[j, 0] + segments[j, 1]):    # consecutive times: the same one mostly
             j = 0
             while j < segments.shape[0] - 1 and tc >= segments[j, 0] + segments[j, 1]:
                 j += 1
         start, _, a, dist, peak, ramp, cruise = segments[j]
+        a = a + k * net
         if dist == 0.0:
             angle[i], rate[i] = a, 0.0
         else:
@@ -157,35 +160,67 @@ def _schedule(t, segments, cycle, angle, rate):
             angle[i], rate[i] = a + sign * da, sign * r
 
 
+#: The turntable axes a schedule's steps can turn: the single-axis model's rotor, about the IMU's z.
+TURNTABLE_AXES = ("z",)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a turntable schedule: a rest-to-rest turn of ``angle`` (rad, signed) about
+    ``axis`` at most ``rate`` (rad/s) with raised-cosine rate ramps of peak acceleration ``accel``
+    (rad/s^2), after a dwell of ``before`` and followed by one of ``after`` (s)."""
+
+    angle: float
+    rate: float
+    accel: float
+    before: float = 0.0
+    after: float = 0.0
+    axis: str = "z"
+
+
 @dataclass(frozen=True)
 class TurntableSchedule:
-    """A periodic turntable schedule: dwell at each angle, then move to the next, and repeat.
-
-    ``angles`` (rad) are visited in order and the last returns to the first; moves go by the plain
-    difference of consecutive angles, so [0, 180, 270, 90] deg moves +180, +90, -180, -90 and a
-    cycle has no net rotation. ``parked`` is a single angle; ``reversal`` is [0, span] with no dwell.
-    Moves are rest to rest at most ``rate`` (rad/s) with raised-cosine rate ramps of peak
-    acceleration ``accel`` (rad/s^2).
+    """A periodic turntable schedule: its steps in order from the ``start`` angle (rad), repeated
+    for the run (like PSINS's rotation tables). A cycle's net rotation (the sum of its steps'
+    angles) accumulates: a single step of 360 deg with no dwell is a unidirectional rotation that
+    stops once a turn (a continuous one would be a cruise that never ends). No steps: parked at
+    ``start``. :meth:`visiting` builds the shorthands of the scenario file (parked, reversal,
+    positions) as steps.
     """
 
-    angles: tuple[float, ...]
-    rate: float = 0.0
-    accel: float = 0.0
-    dwell: float = 0.0
+    start: float
+    steps: tuple[Step, ...] = ()
+
+    @classmethod
+    def visiting(cls, angles, rate=0.0, accel=0.0, dwell=0.0):
+        """Dwell at each of ``angles`` (rad) in turn, then move to the next, the last returning to
+        the first: moves by the plain difference of consecutive angles, so [0, 180, 270, 90] deg
+        moves +180, +90, -180, -90 and a cycle has no net rotation. One angle is parked there;
+        the reversal is [0, span] with no dwell."""
+        n = len(angles)
+        steps = tuple(Step(angles[(i + 1) % n] - angles[i], rate, accel, before=dwell) for i in range(n if n > 1 else 0))
+        return cls(angles[0], steps)
+
+    @property
+    def rate(self):
+        """The fastest step's rate (rad/s; 0 parked): the scheme's rotation rate."""
+        return max((st.rate for st in self.steps), default=0.0)
 
     def __post_init__(self):
-        segs, t = [], 0.0
-        n = len(self.angles)
-        for i in range(n if n > 1 else 0):
-            a, b = self.angles[i], self.angles[(i + 1) % n]
-            if self.dwell > 0:
-                segs.append((t, self.dwell, a, 0.0, 0.0, 0.0, 0.0))
-                t += self.dwell
-            peak, ramp, cruise = _move_shape(b - a, self.rate, self.accel)
-            segs.append((t, 2.0 * ramp + cruise, a, b - a, peak, ramp, cruise))
-            t += 2.0 * ramp + cruise
+        segs, t, a = [], 0.0, self.start
+        for st in self.steps:
+            if st.before > 0:
+                segs.append((t, st.before, a, 0.0, 0.0, 0.0, 0.0))
+                t += st.before
+            peak, ramp, cruise = _move_shape(st.angle, st.rate, st.accel)
+            segs.append((t, 2.0 * ramp + cruise, a, st.angle, peak, ramp, cruise))
+            t, a = t + 2.0 * ramp + cruise, a + st.angle
+            if st.after > 0:
+                segs.append((t, st.after, a, 0.0, 0.0, 0.0, 0.0))
+                t += st.after
         object.__setattr__(self, "_segments", np.array(segs, dtype=float).reshape(len(segs), 7))
         object.__setattr__(self, "cycle", t)
+        object.__setattr__(self, "net", a - self.start)
 
     def __call__(self, t):
         """Reference (angle, rate) at times t (s)."""
@@ -201,6 +236,6 @@ class TurntableSchedule:
 
     def _into(self, t, angle, rate):
         if len(self._segments) == 0:
-            angle[:], rate[:] = self.angles[0], 0.0
+            angle[:], rate[:] = self.start, 0.0
         else:
-            _schedule(t, self._segments, self.cycle, angle, rate)
+            _schedule(t, self._segments, self.cycle, self.net, angle, rate)
