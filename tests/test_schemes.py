@@ -8,6 +8,7 @@ half an hour). The vehicle attitude is compared with the INS case's.
 import re
 
 import numpy as np
+import pytest
 from rotsins_mj import scenario, units
 from rotsins_mj.evaluation.nav_error import nav_errors as errors
 from rotsins_mj.evaluation.nav_error import position_error
@@ -147,3 +148,34 @@ def test_the_encoder_consistent_scheme_equals_the_improved_one_in_velocity_and_p
     north, east = position_error(d[:, 3], d[:, 4], v["improved"][:, 3], v["improved"][:, 5])
     assert np.abs(d[:, :2]).max() < 1e-5 and max(np.abs(north).max(), np.abs(east).max()) < 1e-4
     assert np.abs(v["conventional"][:, :2] - v["improved"][:, :2]).max() > 1e-3
+
+
+def _rotation_axis_heading(turntable, hours=0.1):
+    """The improved scheme's IMU heading error (rad, phi_U) at the end of ``hours`` of the still
+    table with a 10 ppm scale-factor error on the rotation-axis gyro alone, and the turntable's
+    turn over that time (rad)."""
+    from rotsins_mj.rotations import attitude_error
+    sc = scenario.load("static-reversal", hours=hours).aligned().updated(
+        {"turntable": turntable, "errors": {"gyro": {"scale_ppm": [0.0, 0.0, 10.0]}}})
+    models = error_models(sc, 0, [t for t in ("gyro.bias", "gyro.arw", "accel.bias", "accel.vrw", "accel.scale",
+                                              "encoder.harmonics", "turntable.rate_instability")])
+    for step in stream(sc, models, ["improved"]):
+        last = step
+    o, tr = last.nav["improved"], last.truth
+    turned = sc.turntable(np.array([sc.duration]))[0][0] - sc.turntable(np.zeros(1))[0][0]
+    return attitude_error(o.q_ns[-1], tr.q_ns[-1])[2], turned
+
+
+def test_rotation_axis_scale_factor_is_a_heading_drift_that_the_reversal_cancels():
+    """Issue 21: a unidirectional rotation (one step of 3600 deg at 6 deg/s, repeated) with a
+    10 ppm scale factor on the rotation axis's gyro turns the IMU's estimate by the scale factor
+    times the angle turned: |phi_U| = 10e-6 x (6 deg/s x 360 s), 78 arcsec, within 5 % (the Earth
+    rate's coupling over 6 min is 1e-4 of it; measured 0.03 %). The reversal turns back: its error
+    follows the net angle (within 5 % or 0.1 arcsec; measured 1.15 against 1.12 arcsec at 31 deg),
+    bounded by the scale factor times its span (13 arcsec), so it cancels what the spin accumulates."""
+    sf = 10e-6
+    spin, turned = _rotation_axis_heading({"scheme": "steps", "steps": [{"angle_deg": 3600.0, "rate_dps": 6.0}]})
+    assert abs(spin) == pytest.approx(sf * abs(turned), rel=0.05), (spin / units.ARCSEC, turned)
+    back, net = _rotation_axis_heading({"scheme": "reversal", "span_deg": 360.0, "rate_dps": 6.0})
+    assert abs(abs(back) - sf * abs(net)) <= max(0.05 * sf * abs(net), 0.1 * units.ARCSEC), (back / units.ARCSEC, net)
+    assert abs(back) < sf * 2 * np.pi < 0.2 * abs(spin)
