@@ -115,6 +115,7 @@ class RunOutputs:
     def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
         lag, init = self.lag.function(), self.navigation.initialiser
+        aligned = None if sc.alignment is None else (init, models.sensors)
         start = {} if sc.alignment is None else {"phi0": init.end_error,
                                                   "compensated": (init.gyro_bias, init.accel_bias)}
         linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag, **start)
@@ -124,9 +125,9 @@ class RunOutputs:
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
                                  off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear,
-                                 alignment=None if sc.alignment is None else (init, models.sensors))
+                                 alignment=aligned)
         figures = report.figures(out, sc, series, linear, self.motion.array(),
-                                 alignment=None if sc.alignment is None else (init, models.sensors))
+                                 alignment=aligned)
         write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
         write_text_atomic(out / run_dir.REPORT, report.markdown(sc, models, summary, linear, figures))
         self.marker.unlink()

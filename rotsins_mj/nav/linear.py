@@ -53,6 +53,7 @@ import numpy as np
 from .. import units
 from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
+from ..sensors.error_models import held_sample
 from ..rotations import axis_rot, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
 from .schemes import SCHEMES
 
@@ -182,13 +183,13 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
 
 def hold_age(encoder, period):
     """The mean age (s) of the latest encoder sample held at the IMU epochs (``period`` apart):
-    ((i T - offset) mod dt) over the epochs i, as sensors.error_models.Encoder reads it; 0 for a
-    reading at every epoch. Averaged over enough epochs to cover the two rates' common period."""
+    sensors.error_models.held_sample, as the encoder reads it; 0 for a reading at every epoch.
+    Averaged over enough epochs to cover the two rates' common period."""
     if np.isinf(encoder["rate_hz"]):
         return 0.0
-    dt, first = 1.0 / encoder["rate_hz"], encoder["sample_offset_ms"] * 1e-3
-    i = np.arange(max(1000, int(np.ceil(100 * dt / period))))
-    return float(np.mean(i * period - (first + np.floor((i * period - first) / dt + 1e-9) * dt)))
+    dt = 1.0 / encoder["rate_hz"]
+    epochs = np.arange(max(1000, int(np.ceil(100 * dt / period))))
+    return float(np.mean(held_sample(epochs, period, dt, encoder["sample_offset_ms"] * 1e-3)[1]))
 
 
 def encoder_error(encoder, alpha, alpha_rate, period):

@@ -204,6 +204,14 @@ def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
             residual[i] = residual[i] + total[i] - pulses[i] * quantum
 
 
+def held_sample(epochs, period, dt, first):
+    """The latest encoder sample at IMU epochs (``period`` apart; samples every ``dt`` from
+    ``first``, s): (its index j, -1 before the first sample; its age at the epoch, s)."""
+    t = np.asarray(epochs) * period
+    j = np.floor((t - first) / dt + 1e-9)
+    return j, t - (first + j * dt)
+
+
 class Encoder:
     """Streaming encoder model: the rotor angle as read at each IMU epoch."""
 
@@ -233,9 +241,8 @@ class Encoder:
         self.history = a[-keep:]
         lag, draw = self.lag, np.arange(i0, i0 + n)        # draw: the index of each reading's noise
         if self.sample is not None:                        # the latest sample, taken `age` before the epoch
-            dt, first = self.sample
-            j = np.floor((draw * self.period - first) / dt + 1e-9)
-            lag = lag + (draw * self.period - (first + j * dt)) / self.period
+            j, age = held_sample(draw, self.period, *self.sample)
+            lag = lag + age / self.period
             draw = (j + 1).astype(np.int64)                # j = -1: the rotor at rest before the first sample
         if np.any(lag > 0):
             # imported here, not at the top: 0.5 s of start-up for terms most runs leave off
