@@ -21,7 +21,7 @@ def _cmd_scenarios(args):
 def _load(args):
     """The scenario of a command: its name or file, --hours, and --schemes (nav.schemes)."""
     from . import scenario
-    sc = scenario.load(args.scenario, hours=args.hours)
+    sc = scenario.load(args.scenario, hours=args.hours, alignment_hours=args.alignment_hours)
     if getattr(args, "schemes", None) is not None:
         names = [n.strip() for n in args.schemes.split(",") if n.strip()]
         sc = sc.updated({"nav": {"schemes": names}}, source=f"--schemes {args.schemes}")
@@ -97,8 +97,8 @@ def _cmd_view(args):
         from .viewer.recording import open_recording
         open_recording(args.source)
     from .viewer.app import serve
-    serve(args.source, host=args.host, port=args.port, live=args.live, hours=args.hours, seed=args.seed,
-          out=lambda line: print(line, flush=True))
+    serve(args.source, host=args.host, port=args.port, live=args.live, hours=args.hours,
+          alignment_hours=args.alignment_hours, seed=args.seed, out=lambda line: print(line, flush=True))
 
 
 def _cmd_render(args):
@@ -163,6 +163,23 @@ def _positive_hours(text):
     return h
 
 
+def _alignment_hours(text):
+    """--alignment-hours: 0 (no self-alignment) or within the schema's range for alignment.duration_h."""
+    from .scenario import SCHEMA
+    spec = SCHEMA["alignment"].schema["duration_h"]
+    try:
+        h = float(text)
+    except ValueError:
+        h = -1.0
+    if not (h == 0.0 or spec.lo < h <= spec.hi):
+        raise argparse.ArgumentTypeError(f"--alignment-hours = {text}: allowed 0 (none) or {spec.allowed()}")
+    return h
+
+
+_ALIGNMENT_HELP = ("override the self-alignment's time before the navigation (alignment.duration_h); 0: none, "
+                   "the navigation starts from the truth with the scenario's [nav] initial errors")
+
+
 def _workers(text):
     import os
     try:
@@ -193,6 +210,7 @@ def build_parser():
     s = sub.add_parser("dataset", help="simulate a scenario and write its truth and ideal IMU data to HDF5")
     s.add_argument("scenario", help="built-in scenario name or TOML file")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
+    s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help=_ALIGNMENT_HELP)
     s.add_argument("--out", required=True,
                    help="output HDF5 file (written as FILE.part, renamed when complete); with --monte-carlo a directory")
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw (recorded in the file)")
@@ -215,6 +233,7 @@ def build_parser():
     s.add_argument("scenario", nargs="?", default="swing-four-position",
                    help="built-in scenario name or TOML file (default swing-four-position, its full 24 h)")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
+    s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help=_ALIGNMENT_HELP)
     s.add_argument("--seed", type=int, default=0, help="seed of every random draw")
     s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
@@ -238,6 +257,7 @@ def build_parser():
                    help="dotted scenario key and values, e.g. errors.encoder.harmonics.0.amplitude_arcsec=10,60,600; "
                         "repeat for more keys, each swept alone")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
+    s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help=_ALIGNMENT_HELP)
     s.add_argument("--seed", type=int, default=0, help="seed of every run")
     s.add_argument("--jobs", type=_bounded("jobs", 1, 256, int),
                    help="parallel runs of a key that enters the physics (default: the number of cores)")
@@ -250,6 +270,7 @@ def build_parser():
     s.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
     s.add_argument("--live", action="store_true", help="simulate and navigate the scenario while showing it")
     s.add_argument("--hours", type=_positive_hours, help="with --live: override the scenario's navigation time (duration_h)")
+    s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help="with --live: " + _ALIGNMENT_HELP)
     s.add_argument("--seed", type=int, default=0, help="with --live: seed of every random draw")
     s.set_defaults(func=_cmd_view)
     s = sub.add_parser("render", help="render a run or scenario to MP4 or GIF with MuJoCo's offscreen renderer")

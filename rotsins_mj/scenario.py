@@ -239,8 +239,11 @@ def builtin_names():
     return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
 
 
-def load(name_or_path, hours=None):
-    """Load a built-in scenario by name or a TOML file by path; ``hours`` overrides duration_h."""
+def load(name_or_path, hours=None, alignment_hours=None):
+    """Load a built-in scenario by name or a TOML file by path; ``hours`` overrides duration_h (the
+    navigation's time), ``alignment_hours`` the self-alignment's alignment.duration_h: 0 drops the
+    [alignment] table (the navigation starts from the truth with the [nav] initial errors), a
+    positive value adds one with its defaults if the scenario has none."""
     p = Path(name_or_path)
     if not p.suffix and (BUILTIN_DIR / f"{name_or_path}.toml").is_file():
         p = BUILTIN_DIR / f"{name_or_path}.toml"
@@ -253,4 +256,8 @@ def load(name_or_path, hours=None):
         raise UserError(f"{p}: not valid TOML: {exc}") from None
     if hours is not None:
         table["duration_h"] = hours
+    if alignment_hours == 0:
+        table.pop("alignment", None)
+    elif alignment_hours is not None:
+        table.setdefault("alignment", {})["duration_h"] = alignment_hours
     return from_dict(table, source=str(p))

@@ -54,7 +54,7 @@ def _ds(g, name, n, width):
 
 def synthesize(out, hours):
     """Write the run directory ``out`` for swing-four-position over ``hours``."""
-    sc = scenario.load("swing-four-position", hours=hours)
+    sc = scenario.load("swing-four-position", hours=hours, alignment_hours=0)
     models = error_models(sc, 0)
     n = sc.n_epochs + 1
     out.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,7 @@ from conftest import cli, rotsins
 
 def test_dataset_half_hour(tmp_path):
     out = tmp_path / "run.h5"
-    r = rotsins("dataset", "swing-four-position", "--hours", 0.5, "--out", out, "--seed", 7, "--quiet")
+    r = rotsins("dataset", "swing-four-position", "--hours", 0.5, "--alignment-hours", 0, "--out", out, "--seed", 7, "--quiet")
     assert r.returncode == 0, r.stderr
     assert not (tmp_path / "run.h5.part").exists()
     n = 1800 * 200
@@ -127,7 +127,7 @@ def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
 def test_unwritable_output_is_one_line_and_no_file(tmp_path, where):
     (tmp_path / "a_file").write_text("a regular file cannot hold an output file")
     out = tmp_path / where
-    r = cli("dataset", "swing-four-position", "--hours", 0.01, "--out", out, "--quiet")
+    r = cli("dataset", "swing-four-position", "--hours", 0.01, "--alignment-hours", 0, "--out", out, "--quiet")
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and ("cannot write" in lines[0] or "is a directory" in lines[0]), r.stderr
@@ -147,6 +147,21 @@ def test_an_unknown_scheme_in_an_option_is_one_line_and_no_output(tmp_path, comm
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("value, needle", [
+    ("-1", "--alignment-hours = -1: allowed 0 (none) or (0, 48]"),
+    ("49", "--alignment-hours = 49: allowed 0 (none) or (0, 48]"),
+    ("0.02", "'alignment.coarse_s' = 300: allowed [10, 71] (the rest of alignment.duration_h"),
+])
+def test_a_bad_alignment_time_is_one_line_and_no_output(tmp_path, value, needle):
+    """--alignment-hours outside 0 or the key's range (argparse's usage, then the line), or too
+    short for the scenario's coarse phase (swing-four-position's 300 s in 72 s; the one line):
+    exit 2, nothing written, no traceback."""
+    out = tmp_path / "out"
+    r = cli("run", "swing-four-position", "--hours", 0.001, "--alignment-hours", value, "--out", out, "--quiet")
+    assert r.returncode == 2 and needle in r.stderr.strip().splitlines()[-1] and "Traceback" not in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_off_flag_takes_only_known_terms():
     r = cli("dataset", "swing-four-position", "--off", "gyro.noise", "--out", "x.h5")
     assert r.returncode == 2 and "--off gyro.noise: not an error term" in r.stderr
@@ -154,20 +169,20 @@ def test_off_flag_takes_only_known_terms():
 
 def test_unknown_scenario_name_lists_the_builtins():
     r = cli("dataset", "swing-four-positions", "--out", "x.h5")
-    assert r.returncode == 2 and "built-in: static-continuous, static-reversal, swing-aligned, swing-continuous, swing-four-position, swing-no-rotation" in r.stderr
+    assert r.returncode == 2 and "built-in: static-continuous, static-reversal, swing-continuous, swing-four-position, swing-no-rotation" in r.stderr
 
 
 def test_scenarios_lists_builtins():
     r = cli("scenarios")
     assert r.returncode == 0
     names = [line.split()[0] for line in r.stdout.splitlines()]
-    assert names == ["static-continuous", "static-reversal", "swing-aligned", "swing-continuous", "swing-four-position", "swing-no-rotation"]
+    assert names == ["static-continuous", "static-reversal", "swing-continuous", "swing-four-position", "swing-no-rotation"]
 
 
 def _peak_rss_mb(tmp_path, hours):
     code = ("import resource, sys; from rotsins_mj.cli import main; r = main(sys.argv[1:]); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0); sys.exit(r)")
-    r = subprocess.run([sys.executable, "-c", code, "dataset", "swing-four-position", "--hours", str(hours),
+    r = subprocess.run([sys.executable, "-c", code, "dataset", "swing-four-position", "--hours", str(hours), "--alignment-hours", "0",
                         "--out", str(tmp_path / f"m{hours}.h5"), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return float(r.stdout.strip().splitlines()[-1])

@@ -17,7 +17,7 @@ from rotsins_mj.verify.closure import run_closure
 
 
 def test_closure_one_hour():
-    acc = run_closure(scenario.load("swing-four-position", hours=1.0))
+    acc = run_closure(scenario.load("swing-four-position", hours=1.0, alignment_hours=0))
     assert np.all(acc.att < 0.01 * units.ARCSEC), acc.att / units.ARCSEC
     assert np.all(acc.vel[:2] < 2e-4), acc.vel
     assert acc.pos_h < 0.2, acc.pos_h
@@ -25,7 +25,7 @@ def test_closure_one_hour():
 
 @pytest.mark.slow
 def test_closure_24_hours_bounded():
-    acc = run_closure(scenario.load("swing-four-position", hours=24.0))
+    acc = run_closure(scenario.load("swing-four-position", hours=24.0, alignment_hours=0))
     assert np.all(acc.att < 0.02 * units.ARCSEC), acc.att / units.ARCSEC
     assert np.all(acc.vel[:2] < 2e-4), acc.vel
     assert acc.pos_h < 0.5, acc.pos_h

@@ -302,7 +302,7 @@ def test_format_alone_recomputes_the_closure(tmp_path, hours, bounds):
     (attitude and velocity linear, position quadratic): 0.001 arcsec, 2e-5 m/s, 2 mm. Measured
     over 6 min: 1.3e-5 arcsec, 9.4e-7 m/s, 1.5e-5 m."""
     out = tmp_path / "swing.h5"
-    r = subprocess.run(ROTSINS + ["dataset", "swing-four-position", "--hours", str(hours), "--ideal", "--out",
+    r = subprocess.run(ROTSINS + ["dataset", "swing-four-position", "--hours", str(hours), "--alignment-hours", "0", "--ideal", "--out",
                                   str(out), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     att, vel, pos = _independent_closure(out)

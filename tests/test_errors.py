@@ -201,7 +201,7 @@ def _run_bytes(sc, seed, off=()):
 def test_same_seed_same_bytes_and_terms_are_independent():
     """Seeds: one seed, identical bytes; another seed, other bytes; switching the
     accelerometer noise off leaves the gyro stream and the encoder bit-identical."""
-    sc = scenario.load("swing-four-position", hours=0.003)
+    sc = scenario.load("swing-four-position", hours=0.003, alignment_hours=0)
     a, b, c = _run_bytes(sc, 42), _run_bytes(sc, 42), _run_bytes(sc, 43)
     assert a == b
     assert a["dtheta"] != c["dtheta"] and a["dvel"] != c["dvel"]

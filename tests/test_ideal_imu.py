@@ -116,7 +116,7 @@ def test_stream_is_independent_of_chunking(chunk):
     """The windowed splines agree with one another to rounding: the chunk size is invisible.
     Budget: the spline solve rounds at eps |q| ~ 2e-16 rad, seen in an increment as about
     eps |q| T / dt ~ 1e-15 rad (1e-13 m/s for the velocity increments)."""
-    sc = scenario.load("swing-four-position", hours=0.01)
+    sc = scenario.load("swing-four-position", hours=0.01, alignment_hours=0)
     ref, _ = _collect(sc, chunk=1000)
     got, _ = _collect(sc, chunk=chunk)
     np.testing.assert_allclose(got["dtheta"], ref["dtheta"], rtol=0, atol=1e-15)
@@ -152,6 +152,7 @@ def test_quadrature_against_composite_gauss_legendre():
     2e-4 m/s (1e-6 m/s) in sum and a tenth of that per interval."""
     table = tomllib.loads(open(scenario.load("swing-four-position").source).read())
     table["duration_h"] = 0.008
+    table.pop("alignment")
     table["turntable"]["dwell_s"] = 5.0                      # 90 deg turns from t = 5 s
     sc = scenario.from_dict(table)
     rig = open_rig(sc)

@@ -19,7 +19,7 @@ def test_anchored_recurrence_is_the_profile_and_a_function_of_the_step():
     the amplitude (6 deg = 0.1 rad here: 1e-14 rad); the direct evaluation rounds w t by
     eps w t, 1e-13 rad at t = 3000 s. Bound 2e-13 rad and rad/s at 3000 s. A block started
     anywhere gives the very bits of the block that covers it (parallel segments rely on it)."""
-    sc = scenario.load("swing-four-position")
+    sc = scenario.load("swing-four-position", alignment_hours=0)
     rate = sc.physics_rate
     for axis in ("roll", "pitch", "azimuth"):
         p = sc.swing[axis]
@@ -40,7 +40,7 @@ def test_turntable_schedule_moves_rest_to_rest_within_its_limits():
     derivative (central differences at 1 ms: truncation h^2 |a'| / 6 ~ 1e-8 rad/s), never above
     the limit, continuous, and its change never above the acceleration limit. A time at the
     very end of a cycle (rounding of t mod cycle) still lies in the last move."""
-    sc = scenario.load("swing-four-position")
+    sc = scenario.load("swing-four-position", alignment_hours=0)
     tt = sc.turntable
     deg = np.pi / 180.0
     h = 1e-3
@@ -68,7 +68,7 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
     reference to the bit; a step schedule with a net turn per cycle (two +360 deg turns, one with
     a dwell after it) accumulates it cycle after cycle, and its rate is the angle's derivative."""
     deg = np.pi / 180.0
-    sc = scenario.load("swing-four-position")
+    sc = scenario.load("swing-four-position", alignment_hours=0)
     angles = sc.resolved["turntable"]["angles_deg"]
     steps = [{"angle_deg": b - a, "rate_dps": 9.0, "accel_dps2": 10.0, "dwell_before_s": 300.0}
              for a, b in zip(angles, angles[1:] + angles[:1])]

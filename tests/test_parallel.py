@@ -37,7 +37,7 @@ def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
     only random input), cut in two 10 min segments run on two threads. The drive's state is
     handed to the second segment from a lead walked from step 0, so its perturbation is the
     sequential run's to the bit."""
-    sc = scenario.load("swing-four-position", hours=20 / 60)
+    sc = scenario.load("swing-four-position", hours=20 / 60, alignment_hours=0)
     assert sc.errors["turntable"]["rate_instability_dps"] > 0
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
@@ -55,7 +55,7 @@ def test_a_warm_up_that_does_not_converge_is_reported_and_run_sequentially(capfd
     """Segments warmed up for 0.1 s (the mount's decay time) begin near rest on a moving
     reference: their first knots are not the run's. The stream says so and falls back to sequential physics: the same stream,
     to the bit, from the first segment that failed."""
-    sc = scenario.load("swing-four-position", hours=0.1)
+    sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
     par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=120, warmup_s=0.1))
@@ -70,7 +70,7 @@ def test_drive_fast_forward_from_its_memory_equals_the_full_run():
     from step 0: after 40 time constants of the slowest filter (the 100 s angle leak) the start
     has fallen to e^-40 = 4e-18 of the state, below its rounding. Compared at 8e6 steps (twice
     the memory), where the turntable is moving, with the full iteration from step 0."""
-    sc = scenario.load("swing-four-position", hours=3.0)
+    sc = scenario.load("swing-four-position", hours=3.0, alignment_hours=0)
     k = 8_000_000
     fast, full = error_models(sc, 5).drive, error_models(sc, 5).drive
     assert k > fast.memory_steps

@@ -26,7 +26,7 @@ def _settled(rig, timers_off):
 
 
 def test_stage_timers_off_leave_the_physics_and_restore_the_callback():
-    rig = open_rig(scenario.load("swing-four-position", hours=0.01))
+    rig = open_rig(scenario.load("swing-four-position", hours=0.01, alignment_hours=0))
     before = mujoco.get_mjcb_time()
     timed, untimed = _settled(rig, False), _settled(rig, True)
     assert mujoco.get_mjcb_time() is before
@@ -69,7 +69,7 @@ def _rollout(rig, sc, k0, n):
 
 
 def test_skipped_collision_and_constraint_stages_leave_the_physics():
-    sc = scenario.load("swing-four-position", hours=0.1)
+    sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
     skipped, full = open_rig(sc), open_rig(sc)
     assert skipped.model.opt.disableflags & D.mjDSBL_CONTACT and skipped.model.opt.disableflags & D.mjDSBL_CONSTRAINT
     full.model.opt.disableflags &= ~(D.mjDSBL_CONTACT | D.mjDSBL_CONSTRAINT)

@@ -27,7 +27,7 @@ class Recorder:
 
 @pytest.fixture(scope="module")
 def sc():
-    return scenario.load("swing-four-position", hours=0.004)
+    return scenario.load("swing-four-position", hours=0.004, alignment_hours=0)
 
 
 @pytest.fixture(scope="module")

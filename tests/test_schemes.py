@@ -24,6 +24,7 @@ def _scenario(tmp_path, hours, rigid=False, **errors_):
     import tomllib
     tab = tomllib.loads(open(SWING).read())
     tab["duration_h"] = hours
+    tab.pop("alignment")                                    # from the truth, no initial error
     tab["nav"] = {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}
     tab["errors"] = errors_
     if rigid:
@@ -138,7 +139,7 @@ def test_the_encoder_consistent_scheme_equals_the_improved_one_in_velocity_and_p
     m/s and 13 micrometres, from the turntable's starts and stops under the swing). Bounds: ten
     times that, 1e-5 m/s and 1e-4 m, twenty times below the closure bounds of the core pipeline.
     The seed's conventional scheme, removing the commanded rotation, differs by orders more."""
-    sc = scenario.load("swing-four-position", hours=0.1)
+    sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
     out = {k: [] for k in ("conventional", "conventional-encoder", "improved")}
     for step in stream(sc, error_models(sc, 4)):
         for k in out:

@@ -192,13 +192,13 @@ def live_recording(scenario, seed):
     return Recording(store, info), models.rig
 
 
-def serve(source, host="127.0.0.1", port=None, live=False, hours=None, seed=0, out=print):
+def serve(source, host="127.0.0.1", port=None, live=False, hours=None, alignment_hours=None, seed=0, out=print):
     """Open ``source`` (a run directory or dataset file; with ``live`` a scenario, simulated and
     navigated now), start the server, print its URL with ``out`` and play until interrupted.
     Bad input fails before the server starts."""
     if live:
         from .. import scenario
-        sc = scenario.load(source, hours=hours)
+        sc = scenario.load(source, hours=hours, alignment_hours=alignment_hours)
         server = start_server(host, port)
         recording, rig = live_recording(sc, seed)
     else:

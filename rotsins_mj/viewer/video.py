@@ -46,7 +46,7 @@ def _simulated(name, start, seconds, fps):
     from ..sim.model import open_rig
     from ..sim.sequential import ideal_stream
 
-    sc = scenario.load(name, hours=(start + seconds) / 3600.0)
+    sc = scenario.load(name, hours=(start + seconds) / 3600.0, alignment_hours=0)   # the motion from 0 alone
     rig = open_rig(sc)
     want = np.round((start + np.arange(round(seconds * fps)) / fps) * sc.imu_rate).astype(int)
     epochs = []
