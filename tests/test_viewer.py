@@ -19,7 +19,7 @@ import pytest
 import viser
 
 from rotsins_mj.rotations import attitude_error, rotvec_to_quat, quat_mul
-from rotsins_mj.viewer.panels import with_now
+from rotsins_mj.viewer.panels import with_lines
 from rotsins_mj.viewer.pose import Poser, magnified, rig_of
 from rotsins_mj.viewer.scene import ModelScene
 from rotsins_mj import cli, scenario
@@ -130,15 +130,18 @@ def test_ghost_magnifies_the_attitude_error():
     np.testing.assert_allclose(attitude_error(magnified(q_est, q_true, 1000.0), q_true), 1000 * phi, rtol=1e-6)
 
 
-def test_now_line_is_inserted_at_the_playback_time():
+def test_lines_are_inserted_at_their_times():
+    """The navigation's start (6.5 s) and the playback time (3.5 s, before it): each line rises to
+    the data's top at its own time only, the series interpolated there."""
     x = np.linspace(0.0, 10.0, 11)
     y = x ** 2
-    x2, y2, now = with_now(x, [y], 3.5)
-    assert np.all(np.diff(x2) >= 0) and len(x2) == 14
-    k = int(np.searchsorted(x, 3.5))
-    np.testing.assert_array_equal(x2[k:k + 3], 3.5)
-    np.testing.assert_allclose(y2[k:k + 3], np.interp(3.5, x, y))
-    assert now[k + 1] == y.max() and np.all(np.delete(now, k + 1) == y.min())
+    x2, y2, start, now = with_lines(x, [y], [6.5, 3.5])
+    assert np.all(np.diff(x2) >= 0) and len(x2) == 17
+    for t, line in ((3.5, now), (6.5, start)):
+        k = int(np.searchsorted(x2, t))
+        np.testing.assert_array_equal(x2[k:k + 3], t)
+        np.testing.assert_allclose(y2[k:k + 3], np.interp(t, x, y))
+        assert line[k + 1] == y.max() and np.all(np.delete(line, k + 1) == y.min())
 
 
 MJCF_ALL_GEOMS = """<mujoco><asset><mesh name="tet" vertex="0 0 0 1 0 0 0 1 0 0 0 1"/></asset>
@@ -190,6 +193,24 @@ def test_viewer_poses_triads_and_ghosts(run_dir):
         server.stop()
 
 
+def test_charts_mark_where_the_navigation_starts_after_an_alignment(aligned_run):
+    """After a self-alignment every chart gets a "navigation starts" line at its end (the
+    alignment's phase left of it; the motion charts' window holds it at t = 0 too, at its edge)."""
+    sc, out, _ = aligned_run
+    rec = open_recording(out)
+    assert rec.info.nav_start == pytest.approx(sc.nav_start)
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        v = Viewer(server, rec, rig_of(rec.info, out))
+        v.show()
+        for chart in v.p.errors:
+            x, line = chart.handle.data[0], chart.handle.data[-2]          # the last: the now line
+            assert chart.handle.series[-2]["label"] == "navigation starts"
+            assert x[np.argmax(line)] == pytest.approx(sc.nav_start)
+    finally:
+        server.stop()
+
+
 def test_plain_dataset_shows_the_truth_only(dataset_run_dir, tmp_path):
     plain = tmp_path / "plain.h5"
     shutil.copy(dataset_run_dir / "run.h5", plain)
@@ -209,7 +230,7 @@ def test_plain_dataset_shows_the_truth_only(dataset_run_dir, tmp_path):
 
 
 def test_live_recording_is_the_run_being_simulated(dataset_run_dir):
-    rec, _ = live_recording(scenario.load("swing-four-position", hours=RUN_HOURS), seed=0)
+    rec, _ = live_recording(scenario.load("swing-four-position", hours=RUN_HOURS, alignment_hours=0), seed=0)
     assert 0 < rec.duration < 36.0 or rec.store.done           # it shows the first chunk at once
     deadline = time.monotonic() + 60
     while not rec.store.done and time.monotonic() < deadline:

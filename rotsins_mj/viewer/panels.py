@@ -1,6 +1,7 @@
 """The viewer's GUI: playback controls, view settings, uPlot charts and the run's information.
 
-Charts carry a vertical "now" line at the playback time (see :func:`with_now`). Truth motion is
+Charts carry a vertical "now" line at the playback time and, after a self-alignment, one where
+the navigation starts, the alignment's phase left of it (see :func:`with_lines`). Truth motion is
 charted over a window around the playback time (2 min to the whole run), read from the recording
 on demand at about WINDOW_POINTS samples; navigation errors over the whole run from the (thinned)
 evaluation series. Engineering units (deg, arcsec, arcmin) are applied here, at the edge, through
@@ -37,31 +38,42 @@ def clock(t):
     return f"{int(h)}:{int(m):02d}:{s:05.2f}"
 
 
-def with_now(x, ys, t):
-    """Chart data with a vertical line at x = t: (x', *ys', now), three points inserted at t.
+def with_lines(x, ys, times):
+    """Chart data with a vertical line at each x = t of ``times``: (x', *ys', *lines), three
+    points inserted at each t.
 
-    The "now" series runs along the bottom of the data range and rises to its top at t (uPlot
-    draws no gaps in the float arrays viser sends), the other series are interpolated at t.
+    A line series runs along the bottom of the data range and rises to its top at its t (uPlot
+    draws no gaps in the float arrays viser sends), the other series are interpolated at each t.
     """
-    k = int(np.searchsorted(x, t))
-    x2 = np.insert(x, k, [t, t, t])
-    ys2 = [np.insert(y, k, [np.interp(t, x, y)] * 3) for y in ys]
     finite = np.concatenate([y[np.isfinite(y)] for y in ys] + [np.zeros(1)])
-    now = np.full(len(x2), finite.min())
-    now[k + 1] = finite.max()
-    return (x2, *ys2, now)
+    x2, ys2, peaks = np.asarray(x, float), list(ys), []
+    for t in times:
+        k = int(np.searchsorted(x2, t))
+        ys2 = [np.insert(y, k, [np.interp(t, x2, y)] * 3) for y in ys2]
+        x2 = np.insert(x2, k, [t, t, t])
+        peaks = [p + 3 if p >= k else p for p in peaks] + [k + 1]
+    lines = []
+    for p in peaks:
+        line = np.full(len(x2), finite.min())
+        line[p] = finite.max()
+        lines.append(line)
+    return (x2, *ys2, *lines)
 
 
 class Chart:
     """A uPlot chart of y series over x (s) with the "now" line; ``show(x, ys, t)`` sets its data,
     ``move(t)`` moves the line only, and only once it has moved a pixel or so (1/500 of the x
-    span): a whole-run chart is a few hundred kB, not to be sent 25 times a second."""
+    span): a whole-run chart is a few hundred kB, not to be sent 25 times a second.
+    ``nav_start`` (s, > 0 after a self-alignment) adds a fixed line there, where it lies within
+    the data's x range."""
 
-    def __init__(self, gui, title, labels, colours, x_label="t (s)"):
+    def __init__(self, gui, title, labels, colours, x_label="t (s)", nav_start=0.0):
+        self.nav_start = nav_start
+        marks = (up.Series(label="navigation starts", stroke="#000000", width=1.0, dash=[4, 4]),) if nav_start else ()
         series = (up.Series(label=x_label),
                   *(up.Series(label=lab, stroke=c, width=1.5) for lab, c in zip(labels, colours)),
-                  up.Series(label="now", stroke="#888888", width=1.0))
-        self.n = len(labels)
+                  *marks, up.Series(label="now", stroke="#888888", width=1.0))
+        self.n = len(labels) + len(marks)
         self.handle = gui.add_uplot(data=(np.zeros(2),) * (self.n + 2), series=series, title=title,
                                     scales={"x": up.Scale(time=False)}, aspect=1.6,
                                     legend=up.Legend(show=True))
@@ -69,7 +81,10 @@ class Chart:
 
     def show(self, x, ys, t):
         self.x, self.ys, self.t = x, ys, t
-        self.handle.data = with_now(x, ys, t)
+        mark = []
+        if self.nav_start:                    # within the range, else parked at its left edge
+            mark = [self.nav_start if len(x) and x[0] <= self.nav_start <= x[-1] else (x[0] if len(x) else 0.0)]
+        self.handle.data = with_lines(x, ys, [*mark, t])
 
     def move(self, t):
         if self.x is None or not len(self.x):
@@ -101,8 +116,10 @@ class Panels:
             self.ghosts = gui.add_checkbox("ghosts", initial_value=bool(rec.schemes))
         with gui.add_folder("Truth motion"):
             self.window_len = gui.add_dropdown("chart window", tuple(WINDOWS), initial_value="2 min")
-            self.swing = Chart(gui, "swing table (deg)", ("roll", "pitch", "yaw"), _AXIS_COLOURS)
-            self.turn = Chart(gui, "turntable", ("angle (deg)", "rate (deg/s)"), _AXIS_COLOURS[2:])
+            self.swing = Chart(gui, "swing table (deg)", ("roll", "pitch", "yaw"), _AXIS_COLOURS,
+                               nav_start=self.nav_start)
+            self.turn = Chart(gui, "turntable", ("angle (deg)", "rate (deg/s)"), _AXIS_COLOURS[2:],
+                              nav_start=self.nav_start)
         self.errors = []
         ev = rec.info.evaluation
         if ev:
@@ -111,7 +128,7 @@ class Panels:
                     labels = [f"{s} {lab}" for s in ev for _, _, lab in cols]
                     colours = [_shade(SCHEMES[s].colour if s in SCHEMES else "#888888", j)
                                for s in ev for j in range(len(cols))]
-                    chart = Chart(gui, title, labels, colours)
+                    chart = Chart(gui, title, labels, colours, nav_start=self.nav_start)
                     ys = [ev[s][:, c] / scale for s in ev for c, scale, _ in cols]
                     chart.show(ev[next(iter(ev))][:, 0], ys, 0.0)
                     self.errors.append(chart)
