@@ -51,7 +51,8 @@ class Truth:
 
 @dataclass
 class Increments:
-    """IMU increments over intervals i0 .. i0 + n - 1, in the s-frame.
+    """IMU increments over intervals i0 .. i0 + n - 1, in the s-frame (or, resolved by a
+    navigation scheme, in the frame it integrates).
 
     dtheta : (n, 3) rad, integral of the angular rate of s relative to inertial space.
     dvel : (n, 3) m/s, integral of the specific force (an integrating accelerometer's output).
@@ -63,6 +64,10 @@ class Increments:
 
     def __len__(self):
         return len(self.dtheta)
+
+    def since(self, i):
+        """The intervals from epoch ``i`` on."""
+        return Increments(i, self.dtheta[i - self.i0:], self.dvel[i - self.i0:])
 
 
 @dataclass

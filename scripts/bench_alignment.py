@@ -1,26 +1,27 @@
 """The self-alignment's cost against the physics of the same time, measured in one run.
 
-    python scripts/bench_alignment.py [--hours 1] [--scenario swing-aligned]
+    python scripts/bench_alignment.py [--hours 1] [--scenario swing-four-position]
 
 Simulates ``--hours`` of the scenario's alignment (physics, ideal IMU, the sensors' errors: the
-stream the alignment sees), timed, keeping the measured chunks; then feeds them to the Aligned
-initialiser (coarse, then the Kalman filter), timed alone. Prints both wall times, their ratio
-(bound: the filter at most 10 % of the physics), the filter's samples per second, and the memory
-its history keeps per hour (what grows with the alignment's length: one row per update).
+stream the alignment sees), timed, keeping the measured chunks; then feeds them to the navigation
+stage, every scheme aligning on its own resolved increments (coarse, then the Kalman filter), timed
+alone. Prints both wall times, their ratio (bound: the alignment at most 10 % of the physics), the
+samples per second, and the memory the alignments' histories keep per hour (what grows with the
+alignment's length: one row per update).
 """
 
 import argparse
 import time
 
 from rotsins_mj import scenario
-from rotsins_mj.alignment.initialiser import Aligned
+from rotsins_mj.nav.navigation import Navigation
 from rotsins_mj.pipeline import error_models, ideal_chunks
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=1.0)
-    ap.add_argument("--scenario", default="swing-aligned")
+    ap.add_argument("--scenario", default="swing-four-position")
     a = ap.parse_args()
     sc = scenario.load(a.scenario, hours=0.001)
     sc = sc.updated({"alignment": {"duration_h": a.hours, "coarse_s": min(300.0, a.hours * 1800)}})
@@ -28,18 +29,20 @@ def main():
     t0 = time.perf_counter()
     chunks = [models.sensors.measure(c) for c in ideal_chunks(sc, models)]
     physics = time.perf_counter() - t0
-    init = Aligned(sc)
-    Aligned(sc).imu_state(chunks[0])                     # compiled kernels, caches
+    Navigation(sc).step(chunks[0])                     # compiled kernels, caches
+    nav = Navigation(sc)
+    end = round(sc.nav_start * sc.imu_rate)
     t0 = time.perf_counter()
     for c in chunks:
-        if init.imu_state(c) is not None:
+        nav.step(c)
+        if c.imu.i0 + len(c.imu) >= end:
             break
     fil = time.perf_counter() - t0
-    n = round(sc.nav_start * sc.imu_rate)
-    rows = init.rows()
-    print(f"{sc.name}, {a.hours:g} h of alignment: physics and sensors {physics:.1f} s, alignment {fil:.2f} s = "
-          f"{fil / physics:.1%} of it (bound 10 %); {n / fil / 1e6:.2f} M samples/s; its history "
-          f"{rows.nbytes / a.hours / 1e6:.2f} MB per hour ({len(rows)} updates)")
+    rows = sum(init.rows().nbytes for init in nav.initialisers.values())
+    print(f"{sc.name}, {a.hours:g} h of alignment, {len(nav.navs)} schemes each aligning on its own increments: "
+          f"physics and sensors {physics:.1f} s, the navigation stage through the alignment {fil:.2f} s = "
+          f"{fil / physics:.1%} of it (bound 10 %); {end * len(nav.navs) / fil / 1e6:.2f} M scheme-samples/s; "
+          f"the histories {rows / a.hours / 1e6:.2f} MB per hour")
 
 
 if __name__ == "__main__":

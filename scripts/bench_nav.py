@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from rotsins_mj import scenario
+from rotsins_mj.rotations import quat_mul
 from rotsins_mj.nav.schemes import SCHEMES
 from rotsins_mj.chunks import Increments
 from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
@@ -34,11 +35,15 @@ def stream(hours):
 def run_scheme(name, dth, dv, angle):
     sc = scenario.load("static-reversal")
     nav = SCHEMES[name](sc)
-    nav.start(0, spin_attitude(np.zeros(1), SPIN)[0], np.zeros(3), np.array([LAT, LON, H]), 0.0)
+    nav.reset(0, 0.0)
+    q_sx = nav.frame_of_imu(np.zeros(1))
+    q_ns = spin_attitude(np.zeros(1), SPIN)
+    nav.start(0, (q_ns if q_sx is None else quat_mul(q_ns, q_sx))[0], np.zeros(3), np.array([LAT, LON, H]), 0.0)
     t0 = time.perf_counter()
     for i in range(0, len(dth), CHUNK):
         n = len(dth[i:i + CHUNK])                 # the vertical channel held, as Navigation holds it
-        nav.step(Increments(i, dth[i:i + CHUNK], dv[i:i + CHUNK]), angle[i:i + CHUNK], np.full(n, H), np.zeros(n))
+        a = angle[i:i + CHUNK]
+        nav.step(nav.resolve(Increments(i, dth[i:i + CHUNK], dv[i:i + CHUNK]), a), a, np.full(n, H), np.zeros(n))
     return time.perf_counter() - t0
 
 

@@ -4,8 +4,10 @@
 
 Two sensitivity studies (``rotsins sweep`` with several keys, each alone from the scenario):
 ``static-reversal`` (the seed's simulation, its Table 1 and Fig. 4) and ``swing-four-position``
-(the seed's test, Fig. 7; with the turntable parked, Fig. 8), over the angle's and the
-turntable's errors (STUDY). The values of the keys that do not enter the physics share one
+from the fixed initial errors of the seed's simulation (the seed's test, Fig. 7; with the
+turntable parked, Fig. 8), over the angle's and the turntable's errors (STUDY); then
+``swing-four-position`` as the seed's test was run (its 4 h self-alignment first), the
+alignment's estimates fed back or not. The values of the keys that do not enter the physics share one
 physics pass per scenario; each value of a physics key (rate instability, wobble, the parked
 turntable) is a pass of its own; the passes run on ``--jobs`` processes. A finished study in
 OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the three schemes, the seed's claims
@@ -41,14 +43,23 @@ STUDY = [(ENC + "offset_arcsec", [1.0, 60.0, 600.0]),
          ("errors.turntable.rate_instability_dps", [0.0, 0.0002, 0.002]),
          ("errors.turntable.wobble_arcsec", [0.0, 10.0, 60.0])]
 FAIL = ENC + "fail_after_s"
-#: scenario: (what of the seed it is, whether the STUDY runs on it, its own keys).
-SCENARIOS = {"static-reversal": ("the seed's simulation (section 5.1): Table 1, Fig. 4", True, []),
-             "swing-four-position": ("the seed's test (section 5.2) from fixed initial errors: Fig. 7; parked, Fig. 8",
-                                     True, [("turntable.scheme", ["positions", "parked"])]),
-             "swing-aligned": ("the seed's test as it was run (section 5.2): 4 h of self-alignment, then the "
-                               "navigation; the estimates fed back or not", False, [("alignment.feedback", [True, False])])}
+#: study (its directory): (the scenario, its alignment_hours (None: its own), what of the seed it is,
+#: whether the STUDY runs on it, its own keys).
+SCENARIOS = {"static-reversal": ("static-reversal", None, "the seed's simulation (section 5.1): Table 1, Fig. 4",
+                                 True, []),
+             "swing-fixed-start": ("swing-four-position", 0, "the seed's test (section 5.2) from the fixed initial "
+                                   "errors of its simulation: Fig. 7; parked, Fig. 8", True,
+                                   [("turntable.scheme", ["positions", "parked"])]),
+             "swing-aligned": ("swing-four-position", None, "the seed's test as it was run (section 5.2): 4 h of "
+                               "self-alignment, then the navigation; the estimates fed back or not", False,
+                               [("alignment.feedback", [True, False])])}
 SCHEMES = ("conventional", "conventional-encoder", "improved")
 POS, VE, VN, HEAD = "pos_nmi", "vel_east_mps", "vel_north_mps", "heading_arcmin"
+
+
+def _physics(sc):
+    """The resolved table without its labels (a finished study stays valid when they are reworded)."""
+    return {k: v for k, v in sc.resolved.items() if k not in ("name", "description")}
 
 
 class Study:
@@ -61,7 +72,7 @@ class Study:
         self.passes = d["physics_passes"]
         self.base, self.base_dir = next((r, out / rd) for key, p in self.params.items()
                                         for v, r, rd in zip(p["values"], p["runs"], p["run_dirs"])
-                                        if with_value(sc, key, v).resolved == sc.resolved)
+                                        if _physics(with_value(sc, key, v)) == _physics(sc))
 
     def at(self, key, value):
         p = self.params[key]
@@ -97,7 +108,8 @@ ANGLE_KEYS = [ENC + "offset_arcsec", HARM + "amplitude_arcsec", HARM + "phase_de
 
 def claims(st, sw, al):
     """(id, the seed's statement, our evidence, verdict) for each claim of its text, from the
-    studies ``st`` (static-reversal), ``sw`` (swing-four-position) and ``al`` (swing-aligned)."""
+    studies ``st`` (static-reversal), ``sw`` (swing-four-position from fixed initial errors) and ``al``
+    (swing-four-position after its self-alignment)."""
     rows = []
     add = lambda *r: rows.append(r)
     imp, conv, enc = "improved", "conventional", "conventional-encoder"
@@ -237,9 +249,10 @@ def claims(st, sw, al):
         "does not hold: the 0.004 deg/h rotation-axis drift alone makes about 2.5 nmi a day at 30 deg N, and the "
         "initial errors ring a Schuler oscillation (the budget below)")
     fb = {v: al.at("alignment.feedback", v)["schemes"][imp]["max_abs"] for v in (True, False)}
-    a, g = al.base["alignment"]["attitude_error_arcsec"], al.base["alignment"]["gyro_drift_dph"]
+    mine = al.base["alignment"]["schemes"][imp]
+    a, g = mine["attitude_error_arcsec"], mine["gyro_drift_dph"]
     add("5-3 (aligned)", "Fig. 7 as run: after a 4 h self-alignment, position about 0.6 nmi in the day",
-        f"swing-aligned, improved scheme: {fb[True][POS]:.2f} nmi with the alignment's drift and bias estimates fed "
+        f"swing-four-position after its alignment, improved scheme: {fb[True][POS]:.2f} nmi with the alignment's drift and bias estimates fed "
         f"back, {fb[False][POS]:.2f} nmi without; velocity {max(fb[True][VE], fb[True][VN]):.3f} / "
         f"{max(fb[False][VE], fb[False][VN]):.3f} m/s; the alignment left {a['phi_E']:+.1f}, {a['phi_N']:+.1f}, "
         f"{a['phi_U']:+.1f} arcsec (E, N, U)",
@@ -255,21 +268,22 @@ def claims(st, sw, al):
     return rows
 
 
-def budget(name, run_dir):
+def budget(sc, run_dir):
     """The linear model's budget of the improved scheme for the run's own constant errors:
     Markdown rows of each term's maximum velocity and horizontal position error."""
     summ = RunDir(run_dir).summary()
-    sc = scenario.load(name, hours=summ["hours"])
+    sc = sc.updated({"duration_h": summ["hours"]})
     sensors = error_models(sc, summ["seed"], summ.get("off", [])).sensors    # the run's own draw: its seed
     g, a, M = sensors.gyro.bias_fixed, sensors.accel.bias_fixed, sensors.gyro.spec.matrix
     rows = [f"drifts drawn (deg/h): {', '.join(f'{x / units.DEG_PER_H:+.4f}' for x in g)}; accelerometer "
             f"biases (micro-g): {', '.join(f'{x / units.MICRO_G:+.1f}' for x in a)}", ""]
     phi0, al = None, summ.get("alignment")
     if al is not None:                          # what remains after the alignment: its error, the residuals
-        phi0 = np.array([al["attitude_error_arcsec"][k] for k in ("phi_E", "phi_N", "phi_U")]) * units.ARCSEC
+        mine = al["schemes"]["improved"]        # in the IMU frame, the frame of the drawn errors
+        phi0 = np.array([mine["attitude_error_arcsec"][k] for k in ("phi_E", "phi_N", "phi_U")]) * units.ARCSEC
         if al["feedback"]:
-            g = g - np.array(al["gyro_drift_dph"]["estimated"]) * units.DEG_PER_H
-            a = a - np.array(al["accel_bias_ug"]["estimated"]) * units.MICRO_G
+            g = g - np.array(mine["gyro_drift_dph"]["estimated"]) * units.DEG_PER_H
+            a = a - np.array(mine["accel_bias_ug"]["estimated"]) * units.MICRO_G
         rows += [f"after the alignment (its attitude error as 'initial'; the drifts and biases less its estimates"
                  f"{'' if al['feedback'] else ': not fed back, so all of them'}):", ""]
     rows += ["| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
@@ -290,14 +304,14 @@ def main():
     out = Path(args.out)
     t0 = time.perf_counter()
     studies = {}
-    for name, (what, study, extra) in SCENARIOS.items():
-        sc = scenario.load(name, hours=args.hours)
+    for name, (scenario_name, alignment_hours, what, study, extra) in SCENARIOS.items():
+        sc = scenario.load(scenario_name, hours=args.hours, alignment_hours=alignment_hours)
         params = (STUDY + [(FAIL, [-1.0, round(sc.duration / 2)])] if study else []) + extra
         if not (out / name / "sweep.json").exists():
             print(f"{name}: {what}; {len(params)} keys", flush=True)
             sweep(sc, params, out / name, seed=args.seed, jobs=args.jobs)
         studies[name] = Study(name, sc, out / name)
-    st, sw, al = studies["static-reversal"], studies["swing-four-position"], studies["swing-aligned"]
+    st, sw, al = studies["static-reversal"], studies["swing-fixed-start"], studies["swing-aligned"]
     rows = claims(st, sw, al)
     lines = ["# The seed's results reproduced (Zhang et al. 2012)", "",
              f"{args.hours:g} h runs, seed {args.seed}; {sum(s.passes for s in studies.values())} physics passes "
@@ -308,9 +322,9 @@ def main():
     lines += [f"| {i} | {c} | {e} | {v} |" for i, c, e, v in rows]
     lines += ["", "Claims 3.1-1, 4-1 and 6-1 define the schemes (nav/schemes/); 3.2-5 is a recommendation.", ""]
     for name, s in studies.items():
-        lines += [f"## {name}: {SCENARIOS[name][0]}", "", report.table([s.base]), "",
+        lines += [f"## {name}: {SCENARIOS[name][2]}", "", report.table([s.base]), "",
                   "Error budget of the improved scheme (the linear model, each term alone):", "",
-                  *budget(name, s.base_dir), "",
+                  *budget(s.sc, s.base_dir), "",
                   *(f"![{fig}]({(s.base_dir / (fig + '.png')).resolve()})" for fig in ("frame", "velocity", "position")),
                   "", f"### Sensitivity ({s.passes} physics passes)", ""]
         for key, p in s.params.items():

@@ -56,7 +56,7 @@ def rig():
 
 def _run_dir(tmp_path_factory, *flags):
     out = tmp_path_factory.mktemp("run") / "run"
-    r = cli("run", "swing-four-position", "--hours", RUN_HOURS, "--out", out, "--quiet", *flags)
+    r = cli("run", "swing-four-position", "--hours", RUN_HOURS, "--alignment-hours", 0, "--out", out, "--quiet", *flags)
     assert r.returncode == 0, r.stderr
     return out
 
@@ -75,9 +75,21 @@ def dataset_run_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def aligned_run(tmp_path_factory):
+    """(scenario, run directory, summary) of a run with a self-alignment: static-reversal with the
+    turntable parked, 0.05 h of alignment (60 s coarse), then 0.01 h of navigation."""
+    from rotsins_mj import scenario
+    from rotsins_mj.jobs.run import run
+    sc = scenario.load("static-reversal", hours=0.01).updated(
+        {"alignment": {"duration_h": 0.05, "coarse_s": 60.0}, "turntable": {"scheme": "parked"}})
+    out = tmp_path_factory.mktemp("aligned") / "run"
+    return sc, out, run(sc, out, progress=False)
+
+
+@pytest.fixture(scope="session")
 def short_dataset(tmp_path_factory):
     """A dataset of swing-four-position, DATASET_HOURS long, seed 0, every error on."""
     out = tmp_path_factory.mktemp("dataset") / "short.h5"
-    r = cli("dataset", "swing-four-position", "--hours", DATASET_HOURS, "--out", out, "--quiet")
+    r = cli("dataset", "swing-four-position", "--hours", DATASET_HOURS, "--alignment-hours", 0, "--out", out, "--quiet")
     assert r.returncode == 0, r.stderr
     return out

@@ -35,7 +35,7 @@ import pytest
 from rotsins_mj import earth, units
 from rotsins_mj.alignment import STATES, CoarseAlignment, FineAlignment
 from rotsins_mj.refusal import UserError
-from rotsins_mj.rotations import attitude_error, quat_to_dcm
+from rotsins_mj.rotations import attitude_error, quat_about_z, quat_mul, quat_to_dcm
 from rotsins_mj.sim.profiles import TurntableSchedule
 from rotsins_mj.verify.synthetic import Rolling, indexing_attitude, indexing_increments
 
@@ -109,6 +109,57 @@ def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
     np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=0.20)
     errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
     assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
+
+
+def _in_vehicle_frame(schedule, seconds):
+    """The indexing stream of ``indexing(schedule)`` resolved into x = s Rz(-alpha) as the
+    conventional-encoder scheme resolves it: (increments(i0, n) in x, alpha at epochs (N + 1,))."""
+    from rotsins_mj import scenario
+    from rotsins_mj.chunks import Increments
+    from rotsins_mj.nav.schemes import SCHEMES
+    n = round(seconds / T)
+    dtheta, dvel = indexing(schedule)(0, n)
+    alpha = schedule(np.arange(n + 1) * T)[0]
+    nav = SCHEMES["conventional-encoder"](scenario.load("static-reversal", hours=0.001))
+    nav.reset(0, alpha[0])
+    inc = nav.resolve(Increments(0, dtheta, dvel), alpha[1:])
+    return (lambda i0, k: (inc.dtheta[i0:i0 + k], inc.dvel[i0:i0 + k])), alpha
+
+
+def test_alignment_in_a_turning_frame_equals_the_imu_frames():
+    """Aligned on the increments resolved into the vehicle frame x = s Rz(-alpha) (a conventional
+    scheme's; here C_nx = I, the IMU's turn undone), the drift and bias kept as states in s and
+    turned into x by the angle (C_xs): the
+    same alignment as in s, turned by the angle (20 min of the four-position indexing: the
+    horizontal drifts within 1e-6 deg/h, the level within 1e-3 arcsec, the heading within what
+    that drift means to it, 1e-6 deg/h / (W cos L) = 0.017 arcsec, and the vertical drift, seen
+    only through the heading's ramp, within 1e-5 deg/h; measured 2e-7 and 4e-6 deg/h, 3e-5 and
+    0.003 arcsec, the resolving's residual). With the states fixed in x instead
+    (C_xs left out), each turn flips the horizontal accelerometer biases in x, which the filter
+    reads as heading: over 100 arcsec off (measured 2500)."""
+    seconds = 1200.0
+    increments, alpha = _in_vehicle_frame(FOUR_POSITIONS, seconds)
+    _, res_s, _ = align(indexing(FOUR_POSITIONS), seconds)
+    n_coarse, n = round(COARSE_S / T), round(seconds / T)
+    C_xs = np.swapaxes(quat_to_dcm(quat_about_z(-alpha)), -1, -2)              # Rz(alpha)
+    results = {}
+    for turned in (True, False):
+        coarse = CoarseAlignment(LAT, H, T)
+        coarse.add(*increments(0, n_coarse))
+        fine = FineAlignment(coarse.q_ns(), (LAT, LON, H), T, i0=n_coarse, **FILTER)
+        for i in range(n_coarse, n, CHUNK):
+            k = min(CHUNK, n - i)
+            fine.add(*increments(i, k), C_xs=C_xs[i + 1:i + k + 1] if turned else None)
+        results[turned] = fine.result()
+    q_x = quat_mul(res_s.q_ns, quat_about_z(-alpha[res_s.i]))
+    drift = 1e-6 * units.DEG_PER_H                       # the heading is the east drift over W cos L
+    bound = np.array([1e-3 * units.ARCSEC, 1e-3 * units.ARCSEC, drift / (earth.OMEGA_IE * np.cos(LAT))])
+    diff = attitude_error(results[True].q_ns, q_x)
+    assert np.all(np.abs(diff) < bound), diff / units.ARCSEC
+    off = np.abs(results[True].gyro_bias - res_s.gyro_bias)
+    assert np.all(off < drift * np.array([1.0, 1.0, 10.0])), off / units.DEG_PER_H
+    fixed = attitude_error(results[False].q_ns, np.array([1.0, 0.0, 0.0, 0.0]))   # x's truth: level, north
+    assert abs(fixed[2]) > 100 * units.ARCSEC, fixed / units.ARCSEC
 
 
 def test_coarse_alignment_on_a_static_base():
@@ -199,6 +250,7 @@ def test_physics_static_parked_alignment_reaches_the_static_limits():
     (the mount's sag is part of the truth the error is taken against; measured: the note)."""
     from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
     init, C_ns = aligned(constant_only("static-reversal", {"scheme": "parked"}))
+    init = init["improved"]
     phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
     assert np.all(np.abs(phi - lim) <= np.maximum(0.10 * np.abs(lim), 0.2 * units.ARCSEC)), (phi / units.ARCSEC,
                                                                                             lim / units.ARCSEC)
@@ -207,12 +259,15 @@ def test_physics_static_parked_alignment_reaches_the_static_limits():
 @pytest.mark.slow
 def test_physics_four_position_alignment_beats_the_parked_heading_and_finds_the_drifts():
     """The same with the turntable indexing through the seed's four positions: the heading error
-    at the end at least 3 x below the parked limit, the horizontal drifts within 20 %."""
+    at the end at least 3 x below the parked limit, the horizontal drifts within 20 %, for every
+    scheme aligning on its own increments in the frame it integrates (the conventional ones on
+    those resolved with the measured angle, the drifts turned into that frame by it)."""
     from rotsins_mj.verify.alignment_check import EPS, FOUR_POSITIONS, aligned, constant_only, static_limits
-    init, _ = aligned(constant_only("static-reversal", FOUR_POSITIONS))
+    inits, _ = aligned(constant_only("static-reversal", FOUR_POSITIONS), ("improved", "conventional", "conventional-encoder"))
     parked = static_limits(np.eye(3))[2]                 # parked at 0 deg: the IMU's axes along E, N, U
-    assert abs(init.rows()[-1, 3]) * 3 <= abs(parked), (init.rows()[-1, 1:4] / units.ARCSEC, parked / units.ARCSEC)
-    np.testing.assert_allclose(init.result.gyro_bias[:2], EPS[:2], rtol=0.20)
+    for name, init in inits.items():
+        assert abs(init.rows()[-1, 3]) * 3 <= abs(parked), (name, init.rows()[-1, 1:4] / units.ARCSEC)
+        np.testing.assert_allclose(init.result.gyro_bias[:2], EPS[:2], rtol=0.20, err_msg=name)
 
 
 @pytest.mark.slow
@@ -225,6 +280,7 @@ def test_physics_alignment_under_the_swing_converges(velocity):
     biases observable: the level errors may end below the static limit (measured: the note)."""
     from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
     init, C_ns = aligned(constant_only("swing-four-position", {"scheme": "parked"}, velocity=velocity))
+    init = init["improved"]
     phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
     assert np.all(np.abs(phi) <= 2.0 * np.maximum(np.abs(lim), 0.25 * units.ARCSEC)), (phi / units.ARCSEC,
                                                                                       lim / units.ARCSEC)

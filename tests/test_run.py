@@ -33,7 +33,7 @@ def short_runs(tmp_path_factory):
     (--dataset), and static-reversal as a run writes by default."""
     base = tmp_path_factory.mktemp("runs")
     dirs = {}
-    for name, flags in (("swing-four-position", ["--dataset"]), ("static-reversal", [])):
+    for name, flags in (("swing-four-position", ["--dataset", "--alignment-hours", "0"]), ("static-reversal", [])):
         dirs[name] = base / name
         assert main(["run", name, "--hours", "0.05", "--out", str(dirs[name]), "--quiet", *flags]) == 0
     return dirs
@@ -77,7 +77,7 @@ def test_figures_label_their_axes(short_runs, tmp_path):
     from rotsins_mj.io.run_dir import read_evaluation
     d = short_runs["swing-four-position"]
     evaluation, motion = read_evaluation(d / "evaluation.h5")
-    sc = scenario.load("swing-four-position", hours=0.05)
+    sc = scenario.load("swing-four-position", hours=0.05, alignment_hours=0)
     panels = figures(tmp_path, sc, {k: v[0] for k, v in evaluation.items()}, {k: v[1] for k, v in evaluation.items()}, motion)
     assert set(panels) == {"attitude", "frame", "velocity", "position", "motion"}
     for name, ps in panels.items():
@@ -111,7 +111,7 @@ def test_ideal_run_closes_in_the_summary(tmp_path):
     """--ideal: no sensor error and perfect alignment; the improved scheme's integrated frame,
     velocity and position then close to the core pipeline's bounds (0.01 arcsec, 2e-4 m/s,
     0.2 m), while the vehicle attitude error is the mount's deflection, which no scheme sees."""
-    sc = scenario.load("swing-four-position", hours=0.1)
+    sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
     summ = run(sc, tmp_path / "ideal", ideal=True, dataset=True, progress=False)
     imp = summ["schemes"]["improved"]
     assert max(imp["integrated_frame_max_arcsec"].values()) < 0.01
@@ -251,7 +251,7 @@ def test_schemes_option_runs_only_those(tmp_path):
 
 def test_off_switches_terms_for_a_run_and_the_summary_records_them(tmp_path):
     out = tmp_path / "off"
-    r = cli("run", "swing-four-position", "--hours", 0.05, "--off", "gyro.arw", "--off", "accel.vrw", "--out", out,
+    r = cli("run", "swing-four-position", "--hours", 0.05, "--alignment-hours", 0, "--off", "gyro.arw", "--off", "accel.vrw", "--out", out,
             "--quiet")
     assert r.returncode == 0, r.stderr
     summ = json.loads((out / "summary.json").read_text())
@@ -263,7 +263,7 @@ def test_off_switches_terms_for_a_run_and_the_summary_records_them(tmp_path):
     assert "## The errors drawn for this run" in report and "| gyro drift (deg/h) |" in report
     for bad, says in ((["--off", "gyro.noise"], "--off gyro.noise: not an error term"),
                       (["--compress"], "--compress applies to the full-rate dataset: add --dataset")):
-        r = cli("run", "swing-four-position", "--hours", 0.05, "--out", tmp_path / "bad", *bad)
+        r = cli("run", "swing-four-position", "--hours", 0.05, "--alignment-hours", 0, "--out", tmp_path / "bad", *bad)
         assert r.returncode == 2 and says in r.stderr.strip().splitlines()[-1], r.stderr
     assert not (tmp_path / "bad").exists()
 
@@ -285,21 +285,21 @@ def test_an_encoder_that_fails_stops_both_conventional_schemes_in_the_summary(tm
     assert "improved navigated to the end" in report
 
 
-def test_a_run_with_a_self_alignment_navigates_from_its_end(tmp_path):
+def test_a_run_with_a_self_alignment_navigates_from_its_end(aligned_run):
     """An [alignment] table: the physics covers the alignment and the navigation; every output
     holds the navigation from the alignment's last epoch (NaN before); the summary's alignment
-    block validates, each scheme starts from the IMU's alignment error, and hours is the
-    navigation's time."""
-    sc = scenario.load("static-reversal", hours=0.01).updated(
-        {"alignment": {"duration_h": 0.05, "coarse_s": 60.0}, "turntable": {"scheme": "parked"}})
-    out = tmp_path / "aligned"
-    summ = run(sc, out, progress=False)
+    block validates with one alignment per scheme, each in its frame, and hours is the
+    navigation's time. The turntable parked, the schemes' frames differ from the IMU's by a fixed
+    turn about the vertical axis, which the filter (its priors and noise the same on both
+    horizontal axes) carries through: their alignments agree."""
+    sc, out, summ = aligned_run
     jsonschema.validate(summ, SCHEMA)
     assert summ["hours"] == pytest.approx(0.01) and sc.duration == pytest.approx(0.06 * 3600)
-    a = summ["alignment"]
+    a = summ["alignment"]["schemes"]
+    assert a.keys() == set(SCHEMES) and a["conventional"]["frame"] != a["improved"]["frame"]
     for name in SCHEMES:
-        for k, v in a["attitude_error_arcsec"].items():
-            assert a["schemes_start_arcsec"][name][k] == pytest.approx(v, abs=1e-9)
+        for k, v in a["improved"]["attitude_error_arcsec"].items():
+            assert a[name]["attitude_error_arcsec"][k] == pytest.approx(v, abs=1e-3), name
     assert (out / "alignment.png").exists() and "## Self-alignment" in (out / "report.md").read_text()
     with h5py.File(out / "playback.h5") as f:
         t, q = f["time"][:], f["nav/improved/q_nb"][:]

@@ -25,15 +25,24 @@ C_ns in dt times A^2), shapes the gain only, never the strapdown's own integrati
 Q_d = (Phi Q Phi^T + Q) dt / 2. The turntable and the swing enter only through these sums: per
 IMU sample the strapdown and the sums, per update a few 11 x 11 products.
 
+The increments may be in a frame x other than the IMU's s (a conventional scheme's vehicle frame,
+its increments resolved with the measured angle): then ``C_xs`` at every epoch (from the measured
+angle) turns the drift and bias, which stay states in s (the sensors' axes, where they are
+constant), into x, for the compensation (dtheta_x -= C_xs eps T) and the transition
+(int C_ns dt = T sum C_nx C_xs). States of the drift and bias fixed in x instead would not hold
+under an indexing turntable: there each turn flips the IMU's horizontal accelerometer biases in x,
+20 micro-g in 20 s, which the gyrocompassing filter reads as a tilt rate of Omega cos L phi_U, a
+heading error of thousands of arcsec.
+
 Measurement at the end of each interval, the horizontal velocity of a point known to be still:
 
-    (a) lever_arm_s None: the IMU site itself, z = v_EN; the swing's velocity of the site is then
+    (a) lever_arm None: the IMU site itself, z = v_EN; the swing's velocity of the site is then
         measurement noise (``vel_noise`` should cover it);
-    (b) lever_arm_s r^s (m, s-frame, from the still point to the IMU site):
-        z = (v - C_ns (w_ns^s x r^s))_EN,  w_ns^s = w_is^s - C_sn w_ie^n,
-        w_is^s(t_k) = (3 dtheta_k - dtheta_(k-1)) / (2 T)   (the rate extrapolated to the epoch)
-        exact when r is fixed in s, as it is for a still point on the turntable's axis (r's part
-        fixed in b then lies along the axis, which the turntable's turn leaves alone);
+    (b) lever_arm r^s (m, s-frame, from the still point to the IMU site), and its rate of change
+        in s, dr^s/dt (``lever_arm_rate``; zero for r fixed in s, as it is in the IMU frame for a
+        still point on the turntable's axis, whose part fixed in b lies along the axis):
+        z = (v - C_ns (w_ns^s x r^s + dr^s/dt))_EN,  w_ns^s = w_is^s - C_sn w_ie^n,
+        w_is^s(t_k) = (3 dtheta_k - dtheta_(k-1)) / (2 T)   (the rate extrapolated to the epoch);
         H = [0 I2 0], R = vel_noise^2 I2. The term [phi x] C_ns (w x r) (1e-6 m/s for 1e-4 rad
         and 1 cm/s) is left out of H.
 
@@ -151,40 +160,47 @@ class FineAlignment:
         self._dv_n = np.zeros(3)                    # int f^n dt
         self._since = 0                             # samples since the last update
 
-    def add(self, dtheta, dvel, lever_arm_s=None):
-        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in s, of the next n intervals;
-        lever_arm_s: None (measure the IMU site's velocity), or (3,), or (n, 3) one per epoch at the
-        intervals' ends (m, s-frame, from the still point to the IMU site). Returns the FineTrack
-        of the updates among those epochs."""
+    def add(self, dtheta, dvel, lever_arm=None, lever_arm_rate=None, C_xs=None):
+        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in x (default s), of the next
+        n intervals; lever_arm: None (measure the IMU site's velocity), or (3,), or (n, 3) one per
+        epoch at the intervals' ends (m, in x, from the still point to the IMU site);
+        lever_arm_rate its rate of change in x likewise (m/s; None: fixed in x); C_xs (n, 3, 3) at
+        the intervals' ends (None: x is s). Returns the FineTrack of the updates among those
+        epochs."""
         dtheta, dvel = np.asarray(dtheta, float), np.asarray(dvel, float)
         n = len(dtheta)
-        lever = None if lever_arm_s is None else np.broadcast_to(np.asarray(lever_arm_s, float), (n, 3))
+        lever = None if lever_arm is None else np.broadcast_to(np.asarray(lever_arm, float), (n, 3))
+        rate = None if lever_arm_rate is None else np.broadcast_to(np.asarray(lever_arm_rate, float), (n, 3))
+        turn = _IDENTITY if C_xs is None else np.ascontiguousarray(C_xs, float)
         rows, start = [], 0
         while start < n:
             stop = min(n, start + self.m - self._since)
-            self._integrate(dtheta[start:stop], dvel[start:stop])
+            self._integrate(dtheta[start:stop], dvel[start:stop], turn if C_xs is None else turn[start:stop])
             start = stop
             if self._since == self.m:
-                rows.append(self._update(None if lever is None else lever[stop - 1]))
+                rows.append(self._update(None if lever is None else lever[stop - 1],
+                                         None if rate is None else rate[stop - 1]))
                 self._reset_sums()
         return _track(rows)
 
-    def _integrate(self, dtheta, dvel):
-        """Compensate the increments, run the strapdown over them, add to the interval's sums."""
-        dth = dtheta - self.gyro_bias * self.period
-        dv = dvel - self.accel_bias * self.period
+    def _integrate(self, dtheta, dvel, C_xs):
+        """Compensate the increments (the drift and bias turned into x by C_xs, (n, 3, 3) or
+        (1, 3, 3) for every epoch), run the strapdown over them, add to the interval's sums."""
+        dth = dtheta - (C_xs @ self.gyro_bias) * self.period
+        dv = dvel - (C_xs @ self.accel_bias) * self.period
         n = len(dth)
         q_start = self.nav.state.q.copy()
         out = self.nav.step(dth, dv, np.full(n, self.h), np.zeros(n))
-        _interval_sums(q_start, out.q, dv, self.period, self._int_C, self._dv_n, self._C_end)
+        _interval_sums(q_start, out.q, dv, C_xs, self.period, self._int_C, self._dv_n, self._C_end)
         self._dth_last = np.concatenate([self._dth_last, dth[-2:]])[-2:]
         self._since += n
 
-    def _update(self, lever_s):
+    def _update(self, lever_s, lever_rate_s):
         """Propagate P over the interval, update it with the velocity measurement (lever arm
-        lever_s (3,) or None), feed the estimate back; the update's row of the track."""
+        lever_s (3,) or None, its rate lever_rate_s (3,) or None), feed the estimate back; the
+        update's row of the track."""
         self._propagate()
-        z = self._measurement(lever_s)
+        z = self._measurement(lever_s, lever_rate_s)
         S = self.P[_DV, _DV] + self.R
         K = np.linalg.solve(S, self.P[_DV, :]).T                         # P H^T S^-1, (11, 2)
         IKH = np.eye(11)
@@ -206,15 +222,16 @@ class FineAlignment:
         Phi = np.eye(11) + A + 0.5 * A @ A
         self.P = Phi @ self.P @ Phi.T + 0.5 * dt * (Phi @ self.q_c @ Phi.T + self.q_c)
 
-    def _measurement(self, lever_s):
+    def _measurement(self, lever_s, lever_rate_s):
         """z (2,): the strapdown's E, N velocity at the epoch, less the lever arm's
-        C_ns (w_ns^s x r^s) if lever_s (3,) is given."""
+        C_ns (w_ns^s x r^s + dr^s/dt) if lever_s (3,) is given."""
         s = self.nav.state
         z = s.vel[:2].copy()
         if lever_s is not None:
             C_ns = self._C_end
             w_ns = (3.0 * self._dth_last[1] - self._dth_last[0]) / (2.0 * self.period) - self._w_ie @ C_ns
-            z -= (C_ns @ (w_ns[_YZX] * lever_s[_ZXY] - w_ns[_ZXY] * lever_s[_YZX]))[:2]
+            rel = w_ns[_YZX] * lever_s[_ZXY] - w_ns[_ZXY] * lever_s[_YZX]
+            z -= (C_ns @ (rel if lever_rate_s is None else rel + lever_rate_s))[:2]
         return z
 
     def _feed_back(self, x):
@@ -243,11 +260,16 @@ def _track(rows):
     return FineTrack(np.array(cols[0]), *(np.array(c) for c in cols[1:]))
 
 
+_IDENTITY = np.eye(3)[None]
+
+
 @numba.njit(cache=True, nogil=True)
-def _interval_sums(q0, q, dvel, T, int_C, dv_n, C_end):
-    """Add the sums of the transition over intervals with end attitudes q (n, 4) and start q0 (4,):
-    T sum_k C(q_k) to int_C (3, 3), sum_k C(q_(k-1)) dvel_k (dvel (n, 3); q_(-1) = q0) to dv_n
-    (3,); the last C(q_k) into C_end (3, 3)."""
+def _interval_sums(q0, q, dvel, C_xs, T, int_C, dv_n, C_end):
+    """Add the sums of the transition over intervals with end attitudes q (n, 4) of x and start
+    q0 (4,): T sum_k C(q_k) C_xs_k to int_C (3, 3) (C_xs (n, 3, 3), or (1, 3, 3) for every k),
+    sum_k C(q_(k-1)) dvel_k (dvel (n, 3); q_(-1) = q0) to dv_n (3,); the last C(q_k) into
+    C_end (3, 3)."""
+    every = C_xs.shape[0] == 1
     pw, px, py, pz = q0[0], q0[1], q0[2], q0[3]
     for k in range(q.shape[0]):
         e = _qrot(pw, px, py, pz, dvel[k, 0], dvel[k, 1], dvel[k, 2])
@@ -258,7 +280,8 @@ def _interval_sums(q0, q, dvel, T, int_C, dv_n, C_end):
         C_end[0, 0], C_end[0, 1], C_end[0, 2] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
         C_end[1, 0], C_end[1, 1], C_end[1, 2] = 2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
         C_end[2, 0], C_end[2, 1], C_end[2, 2] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+        M = C_xs[0] if every else C_xs[k]
         for i in range(3):
             for j in range(3):
-                int_C[i, j] += T * C_end[i, j]
+                int_C[i, j] += T * (C_end[i, 0] * M[0, j] + C_end[i, 1] * M[1, j] + C_end[i, 2] * M[2, j])
         pw, px, py, pz = w, x, y, z

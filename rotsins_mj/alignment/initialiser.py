@@ -1,6 +1,9 @@
-"""The alignment as the navigation's initialiser: coarse, then fine alignment over the scenario's
-``[alignment]`` time on the measured increments, while the swing table swings and the turntable
-follows its schedule; every scheme then starts at the alignment's last epoch from what it found.
+"""The alignment as a scheme's initialiser: coarse, then fine alignment over the scenario's
+``[alignment]`` time on the scheme's own increments (the raw ones for a scheme integrating the
+IMU frame, the resolved ones for a conventional scheme's vehicle frame), while the swing table
+swings and the turntable follows its schedule; the scheme then starts at the alignment's last
+epoch from what it found, in the frame it integrates. Each scheme aligns alone, as a system
+built on it would.
 
 The filter is set up the way a test engineer would from the data sheet, not from the draw:
 
@@ -10,7 +13,10 @@ The filter is set up the way a test engineer would from the data sheet, not from
   still leaves the filter something to estimate);
 - the measurement: zero velocity of the swing table's centre through the lever arm to the IMU
   site (``velocity = "pivot"``, sim.model.pivot_arm, fixed in the s-frame), or of the IMU site
-  itself (``"imu"``, the swing's velocity of the site then being noise); its 1-sigma
+  itself (``"imu"``, the swing's velocity of the site then being noise); in a frame x other than
+  the IMU's, the arm r^x = C_xs r^s turns with the measured angle and its rate dr^x/dt (from the
+  angles' differences) enters the measurement, and the drift and bias, states in s, are turned
+  into x by the measured angle (alignment.fine); its 1-sigma
   ``velocity_noise_mps``, or when 0: 1 mm/s for the pivot (the mount's flexing) and, for the IMU
   site, the RMS of the swing's velocity there (the sum of each axis's amplitude times frequency,
   times the arm, over sqrt 2), at least 1 mm/s.
@@ -19,7 +25,7 @@ The filter is set up the way a test engineer would from the data sheet, not from
 import numpy as np
 
 from .. import units
-from ..rotations import attitude_error
+from ..rotations import attitude_error, quat_mul, quat_to_dcm
 from ..sim.model import load_rig, pivot_arm
 from .coarse import CoarseAlignment
 from .fine import STATES, FineAlignment
@@ -45,11 +51,11 @@ def velocity_noise(scenario, arm):
 
 
 class Aligned:
-    """An initialiser that aligns (see the module docstring). ``imu_state(chunk)`` returns None
-    until the alignment's end epoch is in the chunk, then (epoch, q_ns, vel_enu, lla) there;
-    ``gyro_bias``, ``accel_bias`` (s-frame, SI) are what the navigation compensates (zero without
-    feedback); ``end_error`` its attitude error there (for the evaluation, like ``rows()``, its
-    history)."""
+    """An initialiser that aligns (see the module docstring and nav.initial). ``state(chunk, inc,
+    q_sx)`` returns None until the alignment's end epoch is in the chunk, then (epoch, q_nx,
+    vel_enu, lla) there; ``gyro_bias``, ``accel_bias`` (the IMU's axes s, SI) are what the
+    navigation compensates (zero without feedback); ``end_error`` the attitude error of frame x
+    there against its truth (for the evaluation, like ``rows()``, its history)."""
 
     def __init__(self, scenario):
         al, e = scenario.alignment, scenario.errors
@@ -59,7 +65,7 @@ class Aligned:
         self.coarse = CoarseAlignment(scenario.latitude, scenario.height, self.period)
         self.fine = None
         arm = pivot_arm(load_rig(scenario.model_path))
-        self.arm = arm if al["velocity"] == "pivot" else None
+        self.arm = arm if al["velocity"] == "pivot" else None          # r^s
         self.settings = dict(
             arw=e["gyro"]["arw_dpsh"] * units.DEG / 60.0, vrw=e["accel"]["vrw_ug_per_sqrthz"] * units.MICRO_G,
             vel_noise=velocity_noise(scenario, arm), update_s=al["update_s"],
@@ -68,41 +74,59 @@ class Aligned:
         self.feedback = al["feedback"]
         self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
         self.result = None
-        self.end_error = None                 # phi (E, N, U; rad) against the truth at the end epoch
+        self.end_error = None                 # phi (E, N, U; rad) against the frame's truth at the end epoch
         self._rows = []
 
-    def imu_state(self, chunk):
-        imu, truth = chunk.imu, chunk.ideal.truth
+    def state(self, chunk, inc, q_sx):
+        truth = chunk.ideal.truth
         if self.result is not None:
             raise RuntimeError("the alignment has ended; the navigation started from it")
-        k = imu.i0                                  # the first interval of the chunk
-        n = min(len(imu), self.end - k)             # the intervals before the navigation's start
+        k = inc.i0                                  # the first interval of the chunk
+        n = min(len(inc), self.end - k)             # the intervals before the navigation's start
         c = max(0, min(n, self.coarse_end - k))
         if c:
-            self.coarse.add(imu.dtheta[:c], imu.dvel[:c])
+            self.coarse.add(inc.dtheta[:c], inc.dvel[:c])
         if self.fine is None and k + c == self.coarse_end:
             lla = truth.lla[0]                      # the IMU site is surveyed: the alignment knows it
             self.fine = FineAlignment(self.coarse.q_ns(), lla, self.period, i0=self.coarse_end, **self.settings)
         if n > c:
-            track = self.fine.add(imu.dtheta[c:n], imu.dvel[c:n], self.arm)
-            self._record(track, truth)
+            ends = np.arange(k + c + 1, k + n + 1) - truth.i0           # the intervals' end epochs, rows of truth
+            C_xs = None if q_sx is None else np.swapaxes(quat_to_dcm(q_sx[ends]), -1, -2)
+            arm, rate = self._lever_arm(q_sx, ends)
+            track = self.fine.add(inc.dtheta[c:n], inc.dvel[c:n], arm, rate, C_xs)
+            self._record(track, truth, q_sx)
         if k + n < self.end:
             return None
         r = self.result = self.fine.result()
-        self.end_error = attitude_error(r.q_ns, truth.q_ns[self.end - truth.i0])
+        self.end_error = attitude_error(r.q_ns, _frame(truth.q_ns, q_sx, self.end - truth.i0))
         if self.feedback:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
         return self.end, r.q_ns, r.vel_enu, r.lla
 
-    def _record(self, track, truth):
+    def _lever_arm(self, q_sx, rows):
+        """The arm r^x (n, 3) at the truth rows ``rows`` and its rate dr^x/dt (n, 3), or None for
+        the arm fixed in s (or no arm)."""
+        if self.arm is None or q_sx is None:
+            return self.arm, None
+        r_x = np.einsum("nji,j->ni", quat_to_dcm(q_sx), self.arm)        # C_xs r^s, C_xs = C_sx^T
+        rate = np.gradient(r_x, self.period, axis=0) if len(r_x) > 1 else np.zeros_like(r_x)
+        return r_x[rows], rate[rows]
+
+    def _record(self, track, truth, q_sx):
         """Keep each update's estimate beside the truth of its epoch."""
         if not len(track):
             return
-        q_true = truth.q_ns[track.i - truth.i0]
+        q_true = _frame(truth.q_ns, q_sx, track.i - truth.i0)
         self._rows.append(np.column_stack([track.i * self.period, attitude_error(track.q_ns, q_true),
                                            track.gyro_bias, track.accel_bias, track.sigma]))
 
     def rows(self):
-        """(K, 1 + 3 + 3 + 3 + 11): t_s, the attitude error phi (E, N, U; rad) against the truth,
-        the estimated gyro drift and accelerometer bias (s, SI), the 1-sigma of STATES."""
+        """(K, 1 + 3 + 3 + 3 + 11): t_s, the attitude error phi (E, N, U; rad) of the frame against
+        its truth, the estimated gyro drift and accelerometer bias (s, SI), the 1-sigma of
+        STATES."""
         return np.concatenate(self._rows) if self._rows else np.empty((0, 10 + len(STATES)))
+
+
+def _frame(q_ns, q_sx, rows):
+    """The frame x's true attitude at the truth rows: q_ns q_sx (the measured angle's turn)."""
+    return q_ns[rows] if q_sx is None else quat_mul(q_ns[rows], q_sx[rows])

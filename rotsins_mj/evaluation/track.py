@@ -36,12 +36,7 @@ class Track:
         self.rate, self.every = rate, every
         self.max_abs = np.zeros(len(TRACK_COLUMNS))
         self.final = np.full(len(TRACK_COLUMNS), np.nan)
-        self.first = None                    # the first row with a result (after an alignment: its start)
         self._rows = []
-
-    def first_frame_error(self):
-        """The integrated frame's attitude error phi (E, N, U; rad) at the first epoch with a result."""
-        return np.full(3, np.nan) if self.first is None else self.first[VEHICLE_COLUMNS:]
 
     @property
     def frame_max(self):
@@ -57,9 +52,6 @@ class Track:
         _track_rows(q_nb, vel_enu, lla, truth.q_nb[sl], truth.vel_enu[sl], truth.lla[sl], q_frame,
                     q_frame_true[sl], rows, self.max_abs)
         self.final = rows[-1]
-        ok = np.isfinite(rows[:, VEHICLE_COLUMNS])         # the integrated frame has a result
-        if self.first is None and ok.any():
-            self.first = rows[np.argmax(ok)].copy()
         first = -i0 % self.every                       # the rows of epochs that are multiples of every
         if first < len(rows):
             keep = slice(first, None, self.every)

@@ -44,8 +44,8 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
     ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None.
     ``linear_max_abs`` is the linear model's prediction of ``max_abs`` ({scheme: Track rows} in
     ``linear``), from the run's constant errors, from the navigation's start; None where not given.
-    ``alignment`` (the Aligned initialiser and the run's SensorErrors) adds the self-alignment's
-    outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment."""
+    ``alignment`` ({scheme: its Aligned initialiser}, the run's SensorErrors) adds the
+    self-alignment's outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment."""
     out = {"scenario": scenario.name, "hours": (scenario.duration - scenario.nav_start) / units.HOUR, "seed": seed,
            "ideal": ideal,
             "off": sorted(off),
@@ -57,26 +57,32 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
                                                                        (t.frame_max / units.ARCSEC).tolist()))}
                         for name, t in tracks.items()}}
     if alignment is not None:
-        out["alignment"] = alignment_summary(scenario, *alignment, tracks)
+        out["alignment"] = alignment_summary(scenario, *alignment)
     return out
 
 
-def alignment_summary(scenario, init, sensors, tracks):
-    """The self-alignment's outcome: the IMU's attitude error at its end (arcsec, E, N, U in n),
-    the filter's 1-sigma there, per scheme the attitude error of the frame it integrates at its
-    first navigated epoch (each is started from the IMU's, turned into its frame by the measured
-    angle), and the estimated gyro drifts (deg/h) and accelerometer biases (micro-g) against the
-    drawn ones (s-frame)."""
-    r, al = init.result, scenario.alignment
-    enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (None if x != x else x for x in (np.asarray(v) / units.ARCSEC).tolist())))
-    start = {name: enu(t.first_frame_error()) for name, t in tracks.items()}   # None: it never navigated
-    est = lambda e, d, sig, unit: {"estimated": (np.asarray(e) / unit).tolist(), "drawn": (np.asarray(d) / unit).tolist(),
-                                   "sigma": (np.asarray(sig) / unit).tolist()}
+def alignment_summary(scenario, inits, sensors):
+    """The self-alignment's outcome per scheme ({name: its Aligned initialiser}), each aligned on
+    its own increments: the attitude error of the frame it integrates at the end (arcsec, E, N, U
+    in n; where it starts), the filter's 1-sigma there, and the estimated gyro drifts (deg/h) and
+    accelerometer biases (micro-g) against the drawn ones, in the IMU's axes (s); None for a
+    scheme whose alignment never finished."""
+    al = scenario.alignment
+    enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (np.asarray(v) / units.ARCSEC).tolist()))
+
+    def est(e, d, sig, unit):
+        return {"estimated": (np.asarray(e) / unit).tolist(), "drawn": (np.asarray(d) / unit).tolist(),
+                "sigma": (np.asarray(sig) / unit).tolist()}
+
+    def one(name, init):
+        r = init.result
+        if r is None:
+            return None
+        return {"frame": SCHEMES[name].frame, "attitude_error_arcsec": enu(init.end_error), "sigma_arcsec": enu(r.sigma[:3]),
+                "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
+                "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
-            "feedback": al["feedback"], "attitude_error_arcsec": enu(init.end_error), "sigma_arcsec": enu(r.sigma[:3]),
-            "schemes_start_arcsec": start,
-            "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
-            "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
+            "feedback": al["feedback"], "schemes": {name: one(name, init) for name, init in inits.items()}}
 
 
 def linear_max(linear):
@@ -131,23 +137,28 @@ def markdown(scenario, models, summ, linear, figures):
 
 
 def _alignment(summ):
-    """The self-alignment's section: where it left the attitude, and what it estimated."""
+    """The self-alignment's section: per scheme, where it left the attitude and what it estimated."""
     a = summ.get("alignment")
     if a is None:
         return []
-    e, sig = a["attitude_error_arcsec"], a["sigma_arcsec"]
-    row = lambda name, d, unit: (f"| {name} ({unit}) | " + ", ".join(f"{x:+.4g}" for x in d["estimated"]) + " | "
-                                 + ", ".join(f"{x:+.4g}" for x in d["drawn"]) + " | "
-                                 + ", ".join(f"{x:.2g}" for x in d["sigma"]) + " |")
-    return ["## Self-alignment", "",
-            f"{a['duration_h']:g} h before the navigation ({a['coarse_s']:g} s coarse, inertial-frame; then a Kalman "
-            f"filter on the zero velocity of the {'swing table centre' if a['velocity'] == 'pivot' else 'IMU'}); "
-            f"the estimated drifts and biases {'compensated' if a['feedback'] else 'not compensated'} in the "
-            "navigation. Attitude error at its end (E, N, U): "
-            + ", ".join(f"{e[k]:+.3f}" for k in e) + " arcsec (filter 1-sigma "
-            + ", ".join(f"{sig[k]:.3f}" for k in sig) + "); every scheme starts from it.", "",
-            "| s axes x, y, z | estimated | drawn | filter 1-sigma |", "|---|---|---|---|",
-            row("gyro drift", a["gyro_drift_dph"], "deg/h"), row("accelerometer bias", a["accel_bias_ug"], "micro-g"), ""]
+    trio = lambda v, f: ", ".join(format(x, f) for x in v)
+    lines = ["## Self-alignment", "",
+             f"{a['duration_h']:g} h before the navigation ({a['coarse_s']:g} s coarse, inertial-frame; then a Kalman "
+             f"filter on the zero velocity of the {'swing table centre' if a['velocity'] == 'pivot' else 'IMU'}), "
+             "each scheme aligning on its own increments in the frame it integrates, and starting from what it "
+             f"found; the estimated drifts and biases (in the IMU's axes, turned into the scheme's frame by the "
+             f"measured angle) {'compensated' if a['feedback'] else 'not compensated'} in its navigation.", "",
+             "| scheme (frame) | attitude error E, N, U (arcsec) | filter 1-sigma (arcsec) | gyro drift x, y, z "
+             "estimated / drawn (deg/h) | accelerometer bias estimated / drawn (micro-g) |", "|---|---|---|---|---|"]
+    for name, s in a["schemes"].items():
+        if s is None:
+            lines.append(f"| {name} | did not finish (its encoder failed) | | | |")
+            continue
+        e, sig, g, b = s["attitude_error_arcsec"], s["sigma_arcsec"], s["gyro_drift_dph"], s["accel_bias_ug"]
+        lines.append(f"| {name} ({s['frame']}) | {trio(e.values(), '+.3f')} | {trio(sig.values(), '.3f')} | "
+                     f"{trio(g['estimated'], '+.4f')} / {trio(g['drawn'], '+.4f')} | "
+                     f"{trio(b['estimated'], '+.2f')} / {trio(b['drawn'], '+.2f')} |")
+    return lines + [""]
 
 
 def _stopped(summ):
@@ -281,9 +292,10 @@ def figures(out, scenario, series, linear, motion, alignment=None):
     save)}, in report order. The vehicle's attitude error (attitude.png) holds the shock
     absorber's deflection, which no scheme sees (tens of arcsec under the swing); frame.png is the
     navigation's own attitude error, where the Schuler oscillations and the linear model show.
-    ``alignment`` (the Aligned initialiser, the run's SensorErrors) adds alignment.png first."""
+    ``alignment`` ({scheme: its Aligned initialiser}, the run's SensorErrors) adds alignment.png first."""
     title = f"{scenario.name}: vehicle"
-    first = {} if alignment is None else {"alignment": alignment_figure(out / "alignment.png", scenario, *alignment)}
+    aligned = alignment is not None and any(len(init.rows()) for init in alignment[0].values())
+    first = {"alignment": alignment_figure(out / "alignment.png", scenario, *alignment)} if aligned else {}
     return {**first, "attitude": error_figure(out / "attitude.png", f"{title} attitude errors (the mount's deflection included)",
                                      series, linear, (1, 0, 2)),
             "frame": error_figure(out / "frame.png", f"{scenario.name}: attitude errors of the frame each scheme "
@@ -293,23 +305,34 @@ def figures(out, scenario, series, linear, motion, alignment=None):
             "motion": motion_figure(out / "motion.png", motion)}
 
 
-def alignment_figure(path, scenario, init, sensors):
-    """The self-alignment's attitude error (E, N, U) against time with the filter's 3-sigma, and
-    its gyro drift and accelerometer bias estimates against the drawn values (s axes)."""
-    rows = init.rows()
-    t = rows[:, 0] / units.HOUR
+def alignment_figure(path, scenario, inits, sensors):
+    """Each scheme's self-alignment ({name: its Aligned initialiser}, on its own increments): the
+    attitude error (E, N, U) of its frame against time, with the filter's 3-sigma (the band: the
+    reference scheme's, the first integrating the IMU frame; dotted: the others'), and the
+    reference scheme's gyro drift and accelerometer bias estimates against the drawn values."""
+    rows = {name: init.rows() for name, init in inits.items() if len(init.rows())}
+    ref = next((n for n in rows if SCHEMES[n].frame_of_imu(np.zeros(1)) is None), next(iter(rows)))
     fig, axes = axes_grid(5, f"{scenario.name}: self-alignment ({scenario.alignment['velocity']} velocity measured)")
     for ax, j, label in zip(axes[:3], range(3), ("east tilt", "north tilt", "heading")):
-        sig = 3.0 * rows[:, 10 + j] / units.ARCSEC
-        ax.plot(t, rows[:, 1 + j] / units.ARCSEC, color="k", lw=0.8, label="error")
-        ax.fill_between(t, -sig, sig, color="0.85", label="filter 3-sigma")
+        top = 1e-3
+        for name, r in rows.items():
+            t, sig = r[:, 0] / units.HOUR, 3.0 * r[:, 10 + j] / units.ARCSEC
+            colour = SCHEMES[name].colour
+            ax.plot(t, r[:, 1 + j] / units.ARCSEC, color=colour, lw=0.8, label=f"{name} error")
+            if name == ref:
+                ax.fill_between(t, -sig, sig, color="0.85", label=f"{name} filter 3-sigma")
+            else:
+                ax.plot(t, sig, color=colour, ls=":", lw=0.6)
+                ax.plot(t, -sig, color=colour, ls=":", lw=0.6)
+            late = slice(len(t) // 10, None)                 # the coarse start's sigma would flatten the rest
+            top = max(top, np.abs(r[late, 1 + j]).max() / units.ARCSEC, sig[late].max())
         ax.set_ylabel(f"{label}\n(arcsec)")
-        late = slice(len(t) // 10, None)                     # the coarse start's sigma would flatten the rest
-        ax.set_ylim(np.array([-1.5, 1.5]) * max(np.abs(rows[late, 1 + j]).max() / units.ARCSEC, sig[late].max(), 1e-3))
+        ax.set_ylim(-1.5 * top, 1.5 * top)
+    r, t = rows[ref], rows[ref][:, 0] / units.HOUR
     for ax, cols, drawn, unit, label in ((axes[3], slice(4, 7), sensors.gyro.bias_fixed, units.DEG_PER_H, "gyro drift\n(deg/h)"),
                                          (axes[4], slice(7, 10), sensors.accel.bias_fixed, units.MICRO_G, "accel bias\n(micro-g)")):
         for k, c in enumerate("xyz"):
-            line, = ax.plot(t, rows[:, cols][:, k] / unit, lw=0.8, label=f"{c} estimated")
+            line, = ax.plot(t, r[:, cols][:, k] / unit, lw=0.8, label=f"{c} estimated ({ref})")
             ax.axhline(drawn[k] / unit, color=line.get_color(), ls="--", lw=0.8, label=f"{c} drawn")
         ax.set_ylabel(label)
     for ax in axes:

@@ -114,11 +114,12 @@ class RunOutputs:
 
     def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
-        lag, init = self.lag.function(), self.navigation.initialiser
-        aligned = None if sc.alignment is None else (init, models.sensors)
-        start = {} if sc.alignment is None else {"phi0": init.end_error,
-                                                  "compensated": (init.gyro_bias, init.accel_bias)}
-        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag, **start)
+        lag, inits = self.lag.function(), self.navigation.initialisers
+        aligned = None if sc.alignment is None else (inits, models.sensors)
+        start = lambda init: {} if init.result is None else {"phi0": init.end_error,
+                                                               "compensated": (init.gyro_bias, init.accel_bias)}
+        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag,
+                                      **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}
         run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array())

@@ -229,7 +229,8 @@ def predict_track(scenario, scheme, sensors, encoder, lag=None, phi0=None, compe
     SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
     resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle, ``phi0`` the
     attitude error at the start (see predict); ``compensated`` (gyro drift, accelerometer bias; s,
-    SI) what the navigation takes out of the increments (a self-alignment's estimates)."""
+    SI) what the navigation takes out of the increments (a self-alignment's estimates, each
+    scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle)."""
     g = sensors.gyro
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
     return track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da, np.diag(g.spec.matrix) - 1.0,

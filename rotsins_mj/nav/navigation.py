@@ -1,21 +1,23 @@
 """The navigation stage: the registered schemes run side by side over the measured stream.
 
-Every scheme is started from the same initialiser (default: with an ``[alignment]`` table the
-self-alignment, :class:`rotsins_mj.alignment.initialiser.Aligned`, whose estimated drifts and
-biases are then compensated in every scheme's increments; without one the truth at epoch 0 with
-the scenario's initial attitude error, :class:`rotsins_mj.nav.initial.FromTruth`); before it has
-given a state (the alignment's time) the schemes' outputs are NaN. Every scheme is given the
-same vertical channel: ``vertical="held"`` holds the height at its initial value and the
-vertical velocity at zero (marine practice: the free-inertial vertical channel diverges);
-``"truth"`` sets both from the truth every epoch (the role a height aid plays; the closure of the
-ideal chain uses it).
+Every scheme has its own initialiser (default: with an ``[alignment]`` table the self-alignment,
+:class:`rotsins_mj.alignment.initialiser.Aligned`, on the scheme's own resolved increments, its
+estimated drifts and biases (the IMU's axes) then compensated in them, turned into the scheme's
+frame by the measured angle at each interval's end (the angle turns by at most rate x T within an
+interval: a few 1e-4 of the compensated bias); without one the truth at epoch 0 with the
+scenario's initial attitude error, :class:`rotsins_mj.nav.initial.FromTruth`, in the frame the
+scheme integrates); before it has given a state (the alignment's time) the scheme's outputs are
+NaN. Every scheme is given the same vertical channel: ``vertical="held"`` holds the height at its
+initial value and the vertical velocity at zero (marine practice: the free-inertial vertical
+channel diverges); ``"truth"`` sets both from the truth every epoch (the role a height aid plays;
+the closure of the ideal chain uses it).
 """
 
 import numpy as np
 
-from ..chunks import Increments
-
 from ..alignment.initialiser import Aligned
+from ..chunks import Increments
+from ..rotations import quat_to_dcm
 from .initial import FromTruth
 from .scheme import SchemeOutput
 from .schemes import SCHEMES, check_names
@@ -23,58 +25,80 @@ from .schemes import SCHEMES, check_names
 VERTICAL = ("held", "truth")
 
 
+def default_initialiser(scenario):
+    """A new initialiser for one scheme of ``scenario`` (the module docstring)."""
+    return FromTruth(scenario.initial_error) if scenario.alignment is None else Aligned(scenario)
+
+
 class Navigation:
     """Schemes as one streaming step over MeasuredChunks in order.
 
     ``step`` returns {name: SchemeOutput}; the first chunk's outputs start at its truth's first
     epoch (the initial state), later ones at the epoch after their first interval.
+    ``initialiser(scenario)`` makes each scheme's initialiser (default default_initialiser);
+    ``initialisers`` holds them by scheme name.
     """
 
-    def __init__(self, scenario, schemes=None, initialiser=None, vertical="held"):
+    def __init__(self, scenario, schemes=None, initialiser=default_initialiser, vertical="held"):
         names = scenario.schemes if schemes is None else check_names(schemes)
         if vertical not in VERTICAL:
             raise ValueError(f"vertical = {vertical!r}: allowed {VERTICAL}")
         self.navs = {name: SCHEMES[name](scenario) for name in names}
-        if initialiser is None:
-            initialiser = FromTruth(scenario.initial_error) if scenario.alignment is None else Aligned(scenario)
-        self.initialiser = initialiser
+        self.initialisers = {name: initialiser(scenario) for name in names}
         self.period = 1.0 / scenario.imu_rate
         self.vertical = vertical
-        self.height = None
+        self.height = {}                          # per scheme, once started: the height it holds
 
     def stopped_at(self):
         """{name: the epoch from which the scheme could not navigate, or None}."""
         return {name: nav.failed_at for name, nav in self.navs.items()}
 
     def step(self, chunk):
-        tr, imu = chunk.ideal.truth, chunk.imu
-        pre = {}
-        if self.height is None:                  # start at the initialiser's epoch, once it has one
-            state = self.initialiser.imu_state(chunk)
-            if state is None:
-                return {name: SchemeOutput.unavailable(tr.i0, len(tr), nav.outputs) for name, nav in self.navs.items()}
-            i0, q_ns, vel, lla = state
-            j = i0 + 1 - tr.i0
-            imu = Increments(i0, imu.dtheta[i0 - imu.i0:], imu.dvel[i0 - imu.i0:])
-            self.height = lla[2]
-            pre = {name: SchemeOutput.unavailable(tr.i0, j - 1, nav.outputs).join(
-                       nav.start(i0, q_ns, vel, lla, chunk.encoder[j - 1])) for name, nav in self.navs.items()}
-        else:
-            j = 0
-        imu = self._compensated(imu)
-        if self.vertical == "truth":
-            height, vel_up = tr.lla[j:, 2], tr.vel_enu[j:, 2]
-        else:
-            height, vel_up = np.full(len(imu), self.height), np.zeros(len(imu))
+        tr, imu, enc = chunk.ideal.truth, chunk.imu, chunk.encoder
+        ends = enc[imu.i0 + 1 - tr.i0:]                # the angles at the intervals' ends
         outs = {}
         for name, nav in self.navs.items():
-            out = nav.step(imu, chunk.encoder[j:], height, vel_up) if len(imu) else None
-            outs[name] = (pre[name].join(out) if out is not None else pre[name]) if pre else out
+            if tr.i0 == imu.i0:                        # the first chunk: the stream begins
+                nav.reset(tr.i0, enc[0])
+            outs[name] = self._advance(name, nav, chunk, nav.resolve(imu, ends))
         return outs
 
-    def _compensated(self, imu):
-        """The increments less the drifts and biases the initialiser estimated (if it did)."""
-        g, a = self.initialiser.gyro_bias, self.initialiser.accel_bias
+    def _advance(self, name, nav, chunk, inc):
+        """The scheme's outputs at the chunk's truth epochs from its resolved increments ``inc``:
+        started by its initialiser once that has a state, then navigating."""
+        tr, enc = chunk.ideal.truth, chunk.encoder
+        pre = None
+        if name not in self.height:
+            init = self.initialisers[name]
+            state = init.state(chunk, inc, nav.frame_of_imu(enc))
+            if state is None:
+                return SchemeOutput.unavailable(tr.i0, len(tr), nav.outputs)
+            i0, q_nx, vel, lla = state
+            j = i0 - tr.i0                             # the start epoch's row of the truth
+            self.height[name] = lla[2]
+            pre = SchemeOutput.unavailable(tr.i0, j, nav.outputs).join(nav.start(i0, q_nx, vel, lla, enc[j]))
+            inc = inc.since(min(i0, inc.i0 + len(inc)))
+        else:
+            j = inc.i0 - tr.i0                         # the first interval's start (-1 past the first chunk)
+        n = len(tr) - 1 - j                            # the intervals of the chunk from there
+        if not n:
+            return pre
+        if self.vertical == "truth":
+            height, vel_up = tr.lla[j + 1:, 2], tr.vel_enu[j + 1:, 2]
+        else:
+            height, vel_up = np.full(n, self.height[name]), np.zeros(n)
+        out = nav.step(self._compensated(name, inc, enc[j + 1:]), enc[j + 1:], height, vel_up)
+        return out if pre is None else pre.join(out)
+
+    def _compensated(self, name, inc, encoder):
+        """The increments less the drifts and biases the scheme's initialiser estimated (if it
+        did), turned into the scheme's frame at the angles ``encoder`` of the intervals' ends."""
+        init, nav = self.initialisers[name], self.navs[name]
+        g, a = init.gyro_bias, init.accel_bias
         if not (np.any(g) or np.any(a)):
-            return imu
-        return Increments(imu.i0, imu.dtheta - g * self.period, imu.dvel - a * self.period)
+            return inc
+        q_sx = nav.frame_of_imu(encoder[:len(inc)])
+        if q_sx is not None:                           # C_xs b, C_xs = C_sx^T
+            C_sx = quat_to_dcm(q_sx)
+            g, a = np.einsum("nji,j->ni", C_sx, g), np.einsum("nji,j->ni", C_sx, a)
+        return Increments(inc.i0, inc.dtheta - g * self.period, inc.dvel - a * self.period)

@@ -70,19 +70,21 @@ class _EndAttitude:
 
 
 def aligned(sc, schemes=("improved",)):
-    """Simulate ``sc`` through its alignment and beyond: (the Aligned initialiser, the truth's
-    C_ns (3, 3) at the alignment's end)."""
+    """Simulate ``sc`` through its alignment and beyond: ({scheme: its Aligned initialiser}, the
+    truth's C_ns (3, 3) at the alignment's end)."""
     end = _EndAttitude(round(sc.nav_start * sc.imu_rate))
     nav = Navigation(sc, schemes)
     models = error_models(sc, 0)
     drive(ideal_chunks(sc, models), Chain([end], models.sensors, nav))
-    return nav.initialiser, end.C_ns
+    return nav.initialisers, end.C_ns
 
 
-def check(cases=CASES, hours=1.0):
-    """{case: (final phi (3,), its static limit (3,), the estimated gyro drift (3,)), SI}."""
+def check(cases=CASES, hours=1.0, schemes=("improved", "conventional-encoder", "conventional")):
+    """{case: {scheme: (the final phi of the frame it integrates (3,), the static limit (3,), the
+    estimated gyro drift (3,)), SI}}, each scheme aligned on its own increments (one physics pass
+    per case)."""
     out = {}
     for case, (name, turntable, settings) in cases.items():
-        init, C_ns = aligned(constant_only(name, turntable, hours, **settings))
-        out[case] = (init.rows()[-1, 1:4], static_limits(C_ns), init.result.gyro_bias)
+        inits, C_ns = aligned(constant_only(name, turntable, hours, **settings), schemes)
+        out[case] = {s: (init.rows()[-1, 1:4], static_limits(C_ns), init.result.gyro_bias) for s, init in inits.items()}
     return out

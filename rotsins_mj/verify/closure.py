@@ -21,6 +21,6 @@ def run_closure(scenario, progress=False, every=200):
     """Stream the scenario through physics, ideal IMU and a strapdown; return the RunningMax of
     the IMU frame's errors (history every ``every`` epochs)."""
     peaks = SchemePeaks([SCHEME], frame="integrated", every=every)
-    nav = Navigation(scenario, [SCHEME], initialiser=FromTruth((0.0, 0.0, 0.0)), vertical="truth")
+    nav = Navigation(scenario, [SCHEME], initialiser=lambda sc: FromTruth((0.0, 0.0, 0.0)), vertical="truth")
     drive(ideal_stream(scenario, progress=progress), Chain([peaks], navigation=nav))
     return peaks[SCHEME]

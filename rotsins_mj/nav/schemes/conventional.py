@@ -23,9 +23,11 @@ encoder's error, the servo's tracking lag, the rate instability), is a rate erro
 turntable axis in the frame the scheme integrates: it reaches velocity and position, and
 nav/linear.py models it.
 
-Started in the frame it integrates: the IMU's estimated attitude turned by the measured angle,
-C_ns Rz(a_m)^T. What the encoder cannot see while moving (the mount flexing) the scheme takes for
-vehicle motion.
+Started in the frame it integrates, s Rz(-alpha_m): from the truth, the IMU's attitude turned by
+the measured angle, C_ns Rz(a_m)^T; after a self-alignment, what the alignment found on the
+resolved increments themselves (in that frame the IMU's horizontal drifts and biases turn with the
+turntable, and the alignment sees the rate error dD/dt). What the encoder cannot see while moving
+(the mount flexing) the scheme takes for vehicle motion.
 
 Lever arm: like every scheme it navigates the IMU sensor site (where the accelerometers measure),
 and the truth velocity and position are the site's. The site circles the turntable axis at
@@ -35,7 +37,8 @@ and the truth velocity and position are the site's. The site circles the turntab
 import numba
 import numpy as np
 
-from ...rotations import ANGLE_SUM_RUN, quat_about_z, quat_mul, sincos_next
+from ...chunks import Increments
+from ...rotations import ANGLE_SUM_RUN, quat_about_z, sincos_next
 from ..scheme import Scheme, SchemeOutput, register
 from ..strapdown import NavState, Strapdown
 
@@ -78,14 +81,17 @@ class Conventional(Scheme):
                    "turntable's rotation removed, then strapdown in the vehicle frame")
     colour = "#ff7f0e"
     order = 1
+    frame = "s Rz(-alpha_m) (the vehicle, by the measured angle)"
     removed_rotation = "commanded"
 
+    alpha = None                     # the angles a_{i-1}, a_i before the next interval resolved
+
     @staticmethod
-    def integrated_frame(out, truth, encoder):
+    def frame_of_imu(encoder):
         """The IMU turned back by the measured angle: s Rz(-alpha_m), the frame the resolved
-        increments are in, and its truth (the true IMU turned back by the same measured angle;
-        NaN where the encoder gave no reading)."""
-        return out.q_nb, quat_mul(truth.q_ns, quat_about_z(-np.asarray(encoder, float)))
+        increments are in (its truth: the true IMU turned back by the same measured angle; NaN
+        where the encoder gave no reading)."""
+        return quat_about_z(-np.asarray(encoder, float))
 
     def _removed(self, i0, encoder):
         """The angles whose increments are removed as the turntable's rotation."""
@@ -93,35 +99,46 @@ class Conventional(Scheme):
             return self.sc.turntable(np.arange(i0, i0 + len(encoder)) / self.sc.imu_rate)[0]
         return encoder
 
-    def start(self, i0, q_ns, vel_enu, lla, encoder):
-        a0 = np.atleast_1d(encoder)
-        if not np.isfinite(a0[0]):
+    def reset(self, i0, encoder):
+        """The stream begins at epoch i0 with the measured angle ``encoder`` there (taken as held
+        before it)."""
+        a0 = float(encoder)
+        if not np.isfinite(a0):
             self.failed_at = i0                            # no reading to start from
-        state = NavState.start(quat_mul(q_ns[None], quat_about_z(-a0))[0], vel_enu, lla)
-        self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
-        self.alpha = np.array([a0[0], a0[0]])              # a_{i-1}, a_i: the angle taken as held before the start
-        self.removed = self._removed(i0, a0)[0]
+        self.alpha = np.array([a0, a0])
+        self.removed = self._removed(i0, [a0])[0]
         self.prev = (np.zeros(3), np.zeros(3))             # previous dtheta_s, dvel_s
-        return SchemeOutput(i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
 
-    def step(self, imu, encoder, height, vel_up):
+    def resolve(self, imu, encoder):
+        """The increments in s Rz(-alpha_m), the rotation removed (module docstring); up to the
+        first interval whose end has no angle reading (``failed_at`` then says where)."""
         n = len(imu)
+        if self.failed_at is not None or not n:
+            return Increments(imu.i0, imu.dtheta[:0], imu.dvel[:0])
         a = np.concatenate([self.alpha, encoder])           # a_{i0-1} .. a_{i0+n}
         removed = a[1:] if self.removed_rotation == "encoder" else \
             np.concatenate([[self.removed], self._removed(imu.i0 + 1, encoder)])
         th, dv = np.empty((n, 3)), np.empty((n, 3))
-        ok = 0 if self.failed_at is not None else \
-            _to_vehicle(imu.dtheta, imu.dvel, self.prev[0], self.prev[1], a, removed, th, dv)
-        if ok < n and self.failed_at is None:
+        ok = _to_vehicle(imu.dtheta, imu.dvel, self.prev[0], self.prev[1], a, removed, th, dv)
+        if ok < n:
             self.failed_at = imu.i0 + 1 + ok
         if ok:
-            r = self.sd.step(th[:ok], dv[:ok], height[:ok], vel_up[:ok])
-            self.alpha = a[ok:ok + 2]
-            self.removed = removed[ok]
+            self.alpha, self.removed = a[ok:ok + 2], removed[ok]
             self.prev = (imu.dtheta[ok - 1], imu.dvel[ok - 1])
+        return Increments(imu.i0, th[:ok], dv[:ok])
+
+    def start(self, i0, q_nx, vel_enu, lla, encoder):
+        state = NavState.start(q_nx, vel_enu, lla)
+        self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
+        return SchemeOutput(i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
+
+    def step(self, inc, encoder, height, vel_up):
+        n, ok = len(encoder), len(inc)
+        if ok:
+            r = self.sd.step(inc.dtheta, inc.dvel, height[:ok], vel_up[:ok])
             if ok == n:
                 return SchemeOutput(r.i0, r.q, None, r.vel_enu, r.lla)
-        out = SchemeOutput(imu.i0 + 1, np.full((n, 4), np.nan), None, np.full((n, 3), np.nan), np.full((n, 3), np.nan))
+        out = SchemeOutput.unavailable(inc.i0 + 1, n, self.outputs)
         if ok:
             out.q_nb[:ok], out.vel_enu[:ok], out.lla[:ok] = r.q, r.vel_enu, r.lla
         self.sd.i += n - ok                                     # the epochs go on, unnavigated

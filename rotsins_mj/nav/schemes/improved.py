@@ -6,8 +6,8 @@ attitude, C_nb = C_ns C_sb(alpha_m), C_sb = Rz(alpha_m)^T. Velocity and position
 encoder. Where the encoder gives no reading (NaN), the vehicle attitude is reported unavailable
 (NaN) and the rest goes on.
 
-Started in the frame it integrates: the IMU's attitude as the initialiser estimates it, so a
-static offset of the IMU from the turntable's nominal frame (the mount's sag, an axis wobble) is
+Started in the frame it integrates: the IMU's attitude as its initialiser estimates it (a
+self-alignment on the raw increments), so a static offset of the IMU from the turntable's nominal frame (the mount's sag, an axis wobble) is
 absorbed at the start and stays visible only in the vehicle attitude compared with the case.
 """
 
@@ -42,19 +42,14 @@ class Improved(Scheme):
     order = 3
     outputs = ("q_nb", "vel_enu", "lla", "q_ns")
 
-    @staticmethod
-    def integrated_frame(out, truth, encoder):
-        """The IMU's attitude (q_ns) and its truth."""
-        return out.q_ns, truth.q_ns
-
-    def start(self, i0, q_ns, vel_enu, lla, encoder):
-        state = NavState.start(q_ns, vel_enu, lla)
+    def start(self, i0, q_nx, vel_enu, lla, encoder):
+        state = NavState.start(q_nx, vel_enu, lla)
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
         q = state.q[None].copy()                # the strapdown updates its state in place
         return SchemeOutput(i0, _turn_back_z(q, np.atleast_1d(float(encoder))), q,
                             state.vel[None].copy(), state.lla[None].copy())
 
-    def step(self, imu, encoder, height, vel_up):
-        out = self.sd.step(imu.dtheta, imu.dvel, height, vel_up)
+    def step(self, inc, encoder, height, vel_up):
+        out = self.sd.step(inc.dtheta, inc.dvel, height, vel_up)
         return SchemeOutput(out.i0, _turn_back_z(out.q, np.ascontiguousarray(encoder, float)), out.q,
                             out.vel_enu, out.lla)
