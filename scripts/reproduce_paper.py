@@ -249,13 +249,19 @@ def claims(st, sw, al):
         "does not hold: the 0.004 deg/h rotation-axis drift alone makes about 2.5 nmi a day at 30 deg N, and the "
         "initial errors ring a Schuler oscillation (the budget below)")
     fb = {v: al.at("alignment.feedback", v)["schemes"][imp]["max_abs"] for v in (True, False)}
-    mine = al.base["alignment"]["schemes"][imp]
+    cfb = {v: al.at("alignment.feedback", v)["schemes"][conv]["max_abs"] for v in (True, False)}
+    mine, theirs = al.base["alignment"]["schemes"][imp], al.base["alignment"]["schemes"][conv]
     a, g = mine["attitude_error_arcsec"], mine["gyro_drift_dph"]
+    ca, cg = theirs["attitude_error_arcsec"], theirs["gyro_drift_dph"]
     add("5-3 (aligned)", "Fig. 7 as run: after a 4 h self-alignment, position about 0.6 nmi in the day",
         f"swing-four-position after its alignment, improved scheme: {fb[True][POS]:.2f} nmi with the alignment's drift and bias estimates fed "
         f"back, {fb[False][POS]:.2f} nmi without; velocity {max(fb[True][VE], fb[True][VN]):.3f} / "
         f"{max(fb[False][VE], fb[False][VN]):.3f} m/s; the alignment left {a['phi_E']:+.1f}, {a['phi_N']:+.1f}, "
-        f"{a['phi_U']:+.1f} arcsec (E, N, U)",
+        f"{a['phi_U']:+.1f} arcsec (E, N, U). The seed's conventional scheme, aligned on the increments it "
+        f"resolves: {cfb[True][POS]:.2f} / {cfb[False][POS]:.2f} nmi, {max(cfb[True][VE], cfb[True][VN]):.2f} m/s; "
+        f"its alignment left {ca['phi_E']:+.1f}, {ca['phi_N']:+.1f}, {ca['phi_U']:+.1f} arcsec and found drifts "
+        + ", ".join(f"{x:+.4f}" for x in cg["estimated"]) + " deg/h (its data carry the angle's and the servo's "
+        "errors as rates)",
         (f"holds to a factor {fb[True][POS] / 0.6:.1f}, and only with the estimates fed back: the alignment under "
          f"the swing and the indexing also estimates the rotation-axis drift ({g['estimated'][2]:.4f} of a drawn "
          f"{g['drawn'][2]:.4f} deg/h), which rotation cannot modulate and which makes {fb[False][POS]:.1f} nmi "
@@ -288,7 +294,7 @@ def budget(sc, run_dir):
                  f"{'' if al['feedback'] else ': not fed back, so all of them'}):", ""]
     rows += ["| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
              "|---|---|---|---|"]
-    for term, tr in error_budget(sc, "improved", g, a, np.diag(M) - 1.0, phi0=phi0).items():
+    for term, tr in error_budget(sc, "improved", g, a, M - np.eye(3), phi0=phi0).items():
         m = np.abs(tr[:, 1:]).max(0)
         rows.append(f"| {term} | {m[3]:.3f} | {m[4]:.3f} | {m[7] / units.NMI:.3f} |")
     return rows

@@ -134,3 +134,20 @@ def test_seed_conventional_model_holds_over_a_day():
         for name, comps in schemes.items():
             for comp, r in comps.items():
                 assert r["ratio"] == pytest.approx(1.0, abs=0.10), (case, name, comp, r)
+
+
+@pytest.mark.slow
+def test_gyro_matrix_terms_follow_the_model():
+    """The gyro triad's error matrix in the physics against the linear model (its M - I driving
+    eps = (M - I) w_is), 2 h of static-four-position with its biases and initial errors: the
+    rotation axis's scale factor (10 ppm) and the horizontal gyros misaligned toward it (10 arcsec),
+    which sense the rotation rate while the turntable turns. Budget as for the biases: every
+    maximum of the improved and conventional-encoder schemes within 5 %."""
+    from rotsins_mj import scenario
+    from rotsins_mj.verify.linear_check import COMPONENTS, GYRO_MATRIX_CASES, gyro_matrix_cases
+
+    res = gyro_matrix_cases(scenario.load("static-four-position", hours=2.0), progress=False)
+    for case in GYRO_MATRIX_CASES:
+        for name in ("conventional-encoder", "improved"):
+            for comp in COMPONENTS:
+                assert res[case][name][comp]["ratio"] == pytest.approx(1.0, abs=0.05), (case, name, comp)

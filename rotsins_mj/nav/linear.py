@@ -118,13 +118,17 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
 
 
+TURN_STEP = np.deg2rad(2.0)                 # rad turned per step at most (midpoint rule: 1e-4 relative)
+
+
 def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
             attitude=None, lever_arm=None, phi0=None, step=10.0):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
     the base does not translate); sensor errors in the s-frame, SI: gyro_bias (rad/s),
-    accel_bias (m/s^2), gyro_scale (1). ``encoder`` (a resolved [errors.encoder] table, default the
+    accel_bias (m/s^2), gyro_scale (1: the scale factors (3,), or the gyro triad's error matrix
+    M - I (3, 3), scale factors on the diagonal and misalignments off it). ``encoder`` (a resolved [errors.encoder] table, default the
     scenario's) gives the encoder's systematic error (encoder_error); its white noise and
     quantization are left out. ``lag`` (a function of time, rad) is the turntable's true angle
     minus the commanded one (the servo's tracking lag, the rate instability's angle) from a run's
@@ -144,6 +148,8 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     periods = [c.period for prof in scenario.swing.values() for c in prof.components]
     if periods:                            # the drivers turn with the swing: sample it 20 times a period
         step = min(step, min(periods) / 10.0)
+    if scenario.turntable_rate > 0:        # and with the turntable: a drift it turns (a misaligned gyro's
+        step = min(step, TURN_STEP / scenario.turntable_rate)       # share of the rate) every 2 deg
     t0, span = scenario.nav_start, scenario.duration - scenario.nav_start
     n = max(1, int(np.ceil(span / step - 1e-9)))                  # steps of at most ``step`` to the end
     t = t0 + np.arange(n + 1) * (span / n)
@@ -161,7 +167,8 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     f_s = -(alpha_rate**2)[:, None] * r_s + alpha_acc[:, None] * np.cross(E_Z, r_s)
     f_n = np.array([0.0, 0.0, gravity(lat, h)]) + (C_nb @ axis_rot(E_Z, alpha) @ f_s[..., None])[..., 0]
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
-    eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
+    M = np.asarray(gyro_scale, float)
+    eps_s = np.asarray(gyro_bias) + (w_is_s @ M.T if M.ndim == 2 else M * w_is_s)
     e = scenario.errors["encoder"] if encoder is None else encoder
     e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)
     phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
@@ -210,14 +217,19 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
     others zero: "initial" (the attitude error at the navigation's start: ``phi0``, what a
     self-alignment left, or the scenario's initial errors), "gyro x, y" (the drifts the turntable
     modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases), "gyro
-    scale". SI inputs in the s-frame (after an alignment that fed back its estimates: what
-    remains of the drifts and biases); no encoder error (it offsets the vehicle attitude only)."""
+    scale" and, for a gyro error matrix ``gyro_scale`` (3, 3) with off-diagonals, "gyro
+    misalignment" (a horizontal gyro tilted toward the rotation axis sees the rotation rate). SI
+    inputs in the s-frame (after an alignment that fed back its estimates: what remains of the
+    drifts and biases); no encoder error (it offsets the vehicle attitude only)."""
     zero = np.zeros(3)
     g = np.asarray(gyro_bias, float)
+    M = np.asarray(gyro_scale, float)
     phi0 = scenario.initial_error if phi0 is None else phi0
     terms = {"initial": (phi0, zero, zero, zero), "gyro x, y": (zero, g * [1, 1, 0], zero, zero),
              "gyro z": (zero, g * [0, 0, 1], zero, zero), "accel": (zero, zero, accel_bias, zero),
-             "gyro scale": (zero, zero, zero, gyro_scale)}
+             "gyro scale": (zero, zero, zero, np.diag(M) if M.ndim == 2 else M)}
+    if M.ndim == 2 and np.any(M - np.diag(np.diag(M))):
+        terms["gyro misalignment"] = (zero, zero, zero, M - np.diag(np.diag(M)))
     return {name: track(scenario, scheme, gb, ab, gs, NO_ENCODER_ERROR, phi0=p0, step=step)
             for name, (p0, gb, ab, gs) in terms.items()}
 
@@ -225,15 +237,15 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
 def predict_track(scenario, scheme, sensors, encoder, lag=None, phi0=None, compensated=None, step=10.0):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
-    frame's phi (E, N, U, rad). ``sensors`` are the run's
-    SensorErrors (their constant biases and gyro scale factors drive the model), ``encoder`` the
-    resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle, ``phi0`` the
+    frame's phi (E, N, U, rad). ``sensors`` are the run's SensorErrors (their constant biases and
+    the gyro triad's error matrix, scale factors and misalignments, drive the model), ``encoder``
+    the resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle, ``phi0`` the
     attitude error at the start (see predict); ``compensated`` (gyro drift, accelerometer bias; s,
     SI) what the navigation takes out of the increments (a self-alignment's estimates, each
     scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle)."""
     g = sensors.gyro
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
-    return track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da, np.diag(g.spec.matrix) - 1.0,
+    return track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da, g.spec.matrix - np.eye(3),
                  encoder, lag, phi0, step)
 
 
@@ -242,7 +254,8 @@ def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None
     [errors.encoder] table) as rows of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
                            step=step)
-    keep = slice(None, None, max(1, round(step / (res.t[1] - res.t[0]))))     # rows every ``step`` (a swing's finer)
+    every = max(1, round(step / (res.t[1] - res.t[0])))             # rows every ``step`` (a swing's finer)
+    keep = np.unique(np.r_[np.arange(0, len(res.t), every), len(res.t) - 1])      # and the last
     res, vehicle = LinearResult(res.t[keep], res.phi[keep], res.dv[keep], res.dpos[keep]), vehicle[keep]
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))

@@ -114,8 +114,9 @@ def _compared(sc, hist, models, lag):
     """{variant: {scheme: compare(...)}} of the rows ``hist`` against each variant's prediction."""
     out = {}
     for v, hv in hist.items():
-        g, a = models[v].sensors.gyro.bias_fixed, models[v].sensors.accel.bias_fixed
-        out[v] = {name: compare(h, predict(sc, name, g, a, encoder=models[v].resolved["encoder"], lag=lag)[0])
+        gyro = models[v].sensors.gyro
+        g, a, M = gyro.bias_fixed, models[v].sensors.accel.bias_fixed, gyro.spec.matrix - np.eye(3)
+        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].resolved["encoder"], lag=lag)[0])
                   for name, h in hv.items()}
     return out
 
@@ -145,3 +146,17 @@ def turntable_cases(sc, every_s=10.0, progress=True):
         out.update(_compared(sc, hist, models, lag))
     return {"wall_s": time.perf_counter() - t0, **{name: out[name] for name in TURNTABLE_CASES}}
 
+
+#: The gyro triad's error matrix cases: the rotation axis's scale factor (10 ppm), and the
+#: horizontal gyros misaligned toward it (10 arcsec each, xz and yz), which sense the rotation rate.
+GYRO_MATRIX_CASES = {"z scale factor": {"scale_ppm": [0.0, 0.0, 10.0]},
+                     "x, y toward z": {"misalignment_arcsec": [0.0, 10.0, 0.0, 10.0, 0.0, 0.0]}}
+
+
+def gyro_matrix_cases(sc, every_s=10.0, progress=True):
+    """The GYRO_MATRIX_CASES on ``sc`` (its constant biases and initial errors, no noise): one
+    physics pass; {"wall_s", case: {scheme: compare(...)}}."""
+    t0 = time.perf_counter()
+    scs = {name: sc.updated({"errors": {"gyro": change}}) for name, change in GYRO_MATRIX_CASES.items()}
+    hist, models, lag = run(sc, every_s, progress, scs, [t for t in NOISE_AND_SCALE if t != "gyro.scale"])
+    return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
