@@ -47,7 +47,7 @@ INDEX = "index.json"
 TRUTH = "truth.h5"
 RETRIES = 2                                         # extra attempts of a failing member
 _SENSOR_TERMS = tuple(t for t in TERMS if not t.startswith("turntable."))
-_METRICS = {"level_arcsec": "max level (tilt) error, arcsec", "heading_arcsec": "max heading error, arcsec",
+METRICS = {"level_arcsec": "max level (tilt) error, arcsec", "heading_arcsec": "max heading error, arcsec",
             "vel_mps": "max horizontal velocity error, m/s", "pos_m": "max horizontal position error, m"}
 
 
@@ -159,11 +159,14 @@ def make_member(scenario, batch, job):
     entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
              "sha256": sha256(job.path)}
     if schemes:
-        entry["maxima"] = {s: {"level_arcsec": float(p.att[:2].max() / units.ARCSEC),
-                               "heading_arcsec": float(p.att[2] / units.ARCSEC),
-                               "vel_mps": float(p.vel[:2].max()), "pos_m": float(p.pos_h)}
-                           for s, p in peaks.items()}
+        entry["maxima"] = maxima(peaks)
     return entry
+
+
+def maxima(peaks):
+    """{scheme: {metric of METRICS: value}} of a SchemePeaks."""
+    return {s: {"level_arcsec": float(p.att[:2].max() / units.ARCSEC), "heading_arcsec": float(p.att[2] / units.ARCSEC),
+                "vel_mps": float(p.vel[:2].max()), "pos_m": float(p.pos_h)} for s, p in peaks.items()}
 
 
 def sha256(path):
@@ -306,16 +309,16 @@ def write_summary(out, members, n):
     stats = {}
     for s in schemes:
         stats[s] = {}
-        for m in _METRICS:
+        for m in METRICS:
             x = np.array([e["maxima"][s][m] for e in members])
             stats[s][m] = {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
                            "p95": float(np.percentile(x, 95)), "values": x.tolist()}
-    write_text_atomic(out / "summary.json", json.dumps({"members": len(members), "of": n, "metrics": _METRICS,
+    write_text_atomic(out / "summary.json", json.dumps({"members": len(members), "of": n, "metrics": METRICS,
                                                   "schemes": stats}, indent=1) + "\n")
     lines = [f"# Monte Carlo summary: maximum errors over {len(members)} of {n} members", "",
              "| scheme | metric | mean | std | 95th percentile |", "| --- | --- | --- | --- | --- |"]
     for s in schemes:
-        for m, label in _METRICS.items():
+        for m, label in METRICS.items():
             st = stats[s][m]
             lines.append(f"| {s} | {label} | {st['mean']:.4g} | {st['std']:.4g} | {st['p95']:.4g} |")
     write_text_atomic(out / "summary.md", "\n".join(lines) + "\n")
@@ -327,8 +330,8 @@ def _plot(path, stats, schemes):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(_METRICS), figsize=(4 * len(_METRICS), 3.6))
-    for ax, (m, label) in zip(axes, _METRICS.items()):
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(4 * len(METRICS), 3.6))
+    for ax, (m, label) in zip(axes, METRICS.items()):
         for k, s in enumerate(schemes):
             st = stats[s][m]
             x = np.full(len(st["values"]), k) + np.linspace(-0.15, 0.15, len(st["values"]))

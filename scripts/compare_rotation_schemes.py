@@ -1,0 +1,35 @@
+"""Rotation schemes compared on the physical swing table: every built-in rotation schedule, on the
+still base and under the swing, with the same sensor draws (rotsins_mj.jobs.rotation_study).
+
+    python scripts/compare_rotation_schemes.py [--hours 24] [--draws 20] [--jobs 2] [--seed 0]
+                                               [--out runs/rotation-schemes] [--entries LABEL ...]
+
+Writes OUT/rotation-schemes.md (the table), .png (the figure) and .json (every draw's maxima, the
+linear model's prediction of draw 0 and its error budget), and prints the table and the wall time.
+"""
+
+import argparse
+import os
+import time
+
+from rotsins_mj.jobs.rotation_study import STUDY, run_study
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hours", type=float, default=24.0)
+    ap.add_argument("--draws", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count())
+    ap.add_argument("--out", default="runs/rotation-schemes")
+    ap.add_argument("--entries", nargs="+", choices=list(STUDY), default=list(STUDY), metavar="LABEL")
+    a = ap.parse_args()
+    t0 = time.perf_counter()
+    run_study(a.out, a.entries, a.hours, a.draws, a.seed, a.jobs, report=lambda line: print(line, flush=True))
+    print(open(os.path.join(a.out, "rotation-schemes.md")).read())
+    print(f"{len(a.entries)} schedules, {a.draws} draws each, {a.hours:g} h: {(time.perf_counter() - t0) / 60:.1f} min "
+          f"wall on {a.jobs} processes")
+
+
+if __name__ == "__main__":
+    main()
