@@ -41,7 +41,8 @@ def main():
     rows = sum(init.rows().nbytes for init in nav.initialisers.values())
     print(f"{sc.name}, {a.hours:g} h of alignment, {len(nav.navs)} schemes each aligning on its own increments: "
           f"physics and sensors {physics:.1f} s, the navigation stage through the alignment {fil:.2f} s = "
-          f"{fil / physics:.1%} of it (bound 10 %); {end * len(nav.navs) / fil / 1e6:.2f} M scheme-samples/s; "
+          f"{fil / physics:.1%} of it, {fil / physics / len(nav.navs):.1%} per scheme's filter (bound 10 % for one); "
+          f"{end * len(nav.navs) / fil / 1e6:.2f} M scheme-samples/s; "
           f"the histories {rows / a.hours / 1e6:.2f} MB per hour")
 
 

@@ -201,9 +201,10 @@ class FineAlignment:
         update's row of the track."""
         self._propagate()
         z = self._measurement(lever_s, lever_rate_s)
-        S = self.P[_DV, _DV] + self.R
-        K = np.linalg.solve(S, self.P[_DV, :]).T                         # P H^T S^-1, (11, 2)
-        IKH = np.eye(11)
+        (a, b), (c, d) = self.P[_DV, _DV] + self.R
+        S_inv = np.array([[d, -b], [-c, a]]) / (a * d - b * c)
+        K = self.P[:, _DV] @ S_inv                                       # P H^T S^-1, (11, 2)
+        IKH = _EYE11.copy()
         IKH[:, _DV] -= K
         self.P = IKH @ self.P @ IKH.T + K @ self.R @ K.T                  # Joseph: stays positive
         self.P = 0.5 * (self.P + self.P.T)
@@ -219,7 +220,7 @@ class FineAlignment:
         A[_PHI, _EPS] = -self._int_C
         A[_DV, _PHI] = [[0.0, -f[2], f[1]], [f[2], 0.0, -f[0]]]          # [int f^n dt x], E and N rows
         A[_DV, _NAB] = self._int_C[:2]
-        Phi = np.eye(11) + A + 0.5 * A @ A
+        Phi = _EYE11 + A + 0.5 * A @ A
         self.P = Phi @ self.P @ Phi.T + 0.5 * dt * (Phi @ self.q_c @ Phi.T + self.q_c)
 
     def _measurement(self, lever_s, lever_rate_s):
@@ -261,6 +262,7 @@ def _track(rows):
 
 
 _IDENTITY = np.eye(3)[None]
+_EYE11 = np.eye(11)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -92,7 +92,7 @@ class Aligned:
         if n > c:
             ends = np.arange(k + c + 1, k + n + 1) - truth.i0           # the intervals' end epochs, rows of truth
             C_xs = None if q_sx is None else np.swapaxes(quat_to_dcm(q_sx[ends]), -1, -2)
-            arm, rate = self._lever_arm(q_sx, ends)
+            arm, rate = self._lever_arm(C_xs)
             track = self.fine.add(inc.dtheta[c:n], inc.dvel[c:n], arm, rate, C_xs)
             self._record(track, truth, q_sx)
         if k + n < self.end:
@@ -103,14 +103,14 @@ class Aligned:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
         return self.end, r.q_ns, r.vel_enu, r.lla
 
-    def _lever_arm(self, q_sx, rows):
-        """The arm r^x (n, 3) at the truth rows ``rows`` and its rate dr^x/dt (n, 3), or None for
-        the arm fixed in s (or no arm)."""
-        if self.arm is None or q_sx is None:
+    def _lever_arm(self, C_xs):
+        """The arm r^x = C_xs r^s (n, 3) at the epochs of C_xs (n, 3, 3) and its rate dr^x/dt
+        (n, 3), or (r^s, None) for the arm fixed in s (C_xs None), (None, None) for no arm."""
+        if self.arm is None or C_xs is None:
             return self.arm, None
-        r_x = np.einsum("nji,j->ni", quat_to_dcm(q_sx), self.arm)        # C_xs r^s, C_xs = C_sx^T
+        r_x = C_xs @ self.arm
         rate = np.gradient(r_x, self.period, axis=0) if len(r_x) > 1 else np.zeros_like(r_x)
-        return r_x[rows], rate[rows]
+        return r_x, rate
 
     def _record(self, track, truth, q_sx):
         """Keep each update's estimate beside the truth of its epoch."""
