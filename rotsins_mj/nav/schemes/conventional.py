@@ -84,7 +84,6 @@ class Conventional(Scheme):
     frame = "s Rz(-alpha_m) (the vehicle, by the measured angle)"
     removed_rotation = "commanded"
 
-    alpha = None                     # the angles a_{i-1}, a_i before the next interval resolved
 
     @staticmethod
     def frame_of_imu(encoder):
