@@ -1,0 +1,1 @@
+../rotsins_mj/models/dual_axis.xml
