@@ -16,7 +16,8 @@ CHUNK_EPOCHS = 4000          # IMU intervals per chunk: 20 s at 200 Hz, about 30
 @dataclass
 class KnotBlock:
     """MuJoCo joint positions at consecutive physics knots k0 .. k0 + n - 1: qpos (n, nq), and the
-    turntable drive's commanded angle perturbation (rate instability) at the same knots, drive (n,)."""
+    turntable drive's commanded angle perturbation (rate instability) of each of the k turntable
+    axes at the same knots, drive (n, k)."""
 
     k0: int
     qpos: np.ndarray
@@ -31,9 +32,11 @@ class Truth:
         at the IMU's position.
     vel_enu : (n, 3) m/s, velocity relative to the Earth in ENU.
     lla : (n, 3) latitude (rad), longitude (rad), ellipsoidal height (m).
-    turntable_angle : (n,) rad, rotor joint angle (rotor relative to stator).
+    turntable_angle : (n, k) rad, the joint angle of each of the k turntable axes ``axes`` (each
+        rotor relative to the frame carrying it; k = 1 for the single-axis model).
     mount : (n, 6) shock-absorber deflection, 3 slides (m) then 3 hinges (rad), in the case frame.
-    drive : (n,) rad, the turntable drive's commanded angle perturbation (rate instability).
+    drive : (n, k) rad, each turntable drive's commanded angle perturbation (rate instability).
+    axes : the k turntable axes' names, outer to inner (sim.model.Rig.turntable_axes), e.g. ("z", "x").
     """
 
     i0: int
@@ -44,6 +47,7 @@ class Truth:
     turntable_angle: np.ndarray
     mount: np.ndarray
     drive: np.ndarray
+    axes: tuple
 
     def __len__(self):
         return len(self.q_ns)
@@ -81,8 +85,9 @@ class IdealChunk:
 
 @dataclass
 class MeasuredChunk:
-    """An IdealChunk with its measurements: the measured increments, the encoder angle (rad) at
-    the truth's epochs, and the realized error terms (name -> array, per interval or per epoch)."""
+    """An IdealChunk with its measurements: the measured increments, the encoder angles (n, k) rad
+    at the truth's epochs (one column per turntable axis, as Truth.turntable_angle), and the
+    realized error terms (name -> array, per interval or per epoch)."""
 
     ideal: IdealChunk
     imu: Increments

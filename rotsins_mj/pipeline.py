@@ -41,7 +41,7 @@ def error_models(scenario, seed, off=()):
     """Build a run's ErrorModels; ``off`` names terms to switch off (sensors.error_models.TERMS),
     or is "all"."""
     resolved = switched_off(scenario.errors, off)
-    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate),
+    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate, scenario.turntable.axes),
                        turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed)
 
 
@@ -76,7 +76,7 @@ class Consumer(Protocol):
 
 def unmeasured(chunk: IdealChunk):
     """An IdealChunk as a MeasuredChunk with no errors: the ideal increments, the true turntable
-    angle as the encoder's reading."""
+    angles (n, k) as the encoders' readings."""
     return MeasuredChunk(chunk, chunk.imu, chunk.truth.turntable_angle, {})
 
 

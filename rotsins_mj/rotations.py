@@ -163,11 +163,59 @@ def rotvec_of(w, x, y, z):
     return k * x, k * y, k * z
 
 
-def quat_about_z(angle):
-    """Quaternion (w-first) of a rotation by ``angle`` (rad) about z, i.e. of Rz(angle); vectorized."""
+#: A frame's own axes by name, as the turntable's axes are named (sim.model): index into (x, y, z).
+AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
+
+
+def quat_about(axis, angle):
+    """Quaternion (w-first) of a rotation by ``angle`` (rad, any shape) about the frame's own
+    ``axis`` ("x", "y" or "z"), i.e. of Rx, Ry or Rz(angle); shape angle.shape + (4,)."""
     half = 0.5 * np.asarray(angle, float)
     z = np.zeros_like(half)
-    return np.stack([np.cos(half), z, z, np.sin(half)], -1)
+    parts = [z, z, z]
+    parts[AXIS_INDEX[axis]] = np.sin(half)
+    return np.stack([np.cos(half), *parts], -1)
+
+
+def quat_about_z(angle):
+    """Quaternion (w-first) of a rotation by ``angle`` (rad) about z, i.e. of Rz(angle); vectorized."""
+    return quat_about("z", angle)
+
+
+def quat_sb(angles, axes):
+    """q_sb (n, 4), w-first, of the turntable's axes ``axes`` (names, outer to inner along the
+    kinematic chain, each about its rotor's own axis) at the angles (n, k) rad: C_bs =
+    R_1(alpha_1) .. R_k(alpha_k) (the nominal chain: no mount, no wobble), so q_sb = q_k(-alpha_k)
+    .. q_1(-alpha_1). One axis z: quat_about_z(-alpha) to the bit."""
+    angles = np.asarray(angles, float)
+    q = quat_about(axes[-1], -angles[..., -1])
+    for j in range(len(axes) - 2, -1, -1):
+        q = quat_mul(q, quat_about(axes[j], -angles[..., j]))
+    return q
+
+
+def axes_in_s(angles, axes):
+    """Each turntable axis in the IMU frame at the angles (n, k): (n, k, 3), axis j's unit vector
+    w_j = (R_{j+1}(alpha_{j+1}) .. R_k(alpha_k))^T u_j (the inner rotations turn the outer axes;
+    the innermost is its own coordinate axis u_k, exactly)."""
+    angles = np.asarray(angles, float)
+    n, k = angles.shape[:-1], len(axes)
+    w = np.empty(n + (k, 3))
+    T = np.broadcast_to(np.eye(3), n + (3, 3))               # R_{j+1} .. R_k
+    for j in range(k - 1, -1, -1):
+        w[..., j, :] = T[..., AXIS_INDEX[axes[j]], :]         # T^T u_j: a row of T
+        T = axis_rot(np.eye(3)[AXIS_INDEX[axes[j]]], angles[..., j]) @ T
+    return w
+
+
+def dcm_bs(angles, axes):
+    """C_bs (n, 3, 3) of the turntable's axes at the angles (n, k) (see quat_sb): the product
+    R_1(alpha_1) .. R_k(alpha_k), left to right; one axis: axis_rot of it to the bit."""
+    angles = np.asarray(angles, float)
+    C = axis_rot(np.eye(3)[AXIS_INDEX[axes[0]]], angles[..., 0])
+    for j in range(1, len(axes)):
+        C = C @ axis_rot(np.eye(3)[AXIS_INDEX[axes[j]]], angles[..., j])
+    return C
 
 
 def axis_rot(axis, angle):

@@ -16,8 +16,8 @@ import tomli_w
 
 from .sensors import error_models as errors
 from . import units
-from .sim.model import DEFAULT_MODEL, MODELS_DIR
-from .sim.profiles import TURNTABLE_AXES, Sinusoid, Step, SwingProfile, TurntableSchedule
+from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
+from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
 from .keys import Key, ListOf, OptionalTable, fail, validate
 from .nav.schemes import SCHEMES
 from .refusal import UserError
@@ -43,7 +43,8 @@ SCHEMA = {
         "physics_hz": Key(int, 1000, lo=100, hi=20000, doc="MuJoCo step rate, Hz (a multiple of imu_hz)"),
     },
     "physics": {
-        "model": Key(str, DEFAULT_MODEL.name, doc="MJCF file, relative to the package's models/ or absolute"),
+        "model": Key(str, DEFAULT_MODEL.name, doc="MJCF file, relative to the package's models/ or absolute, or a built-in "
+                                                  "model's name (swing_table: the single-axis turntable; dual_axis: two axes)"),
         "settle_s": Key(float, 5.0, lo=0.5, hi=600.0, doc="hold time before t = 0 for the mount to settle, s"),
     },
     "swing": {
@@ -55,7 +56,8 @@ SCHEMA = {
     "turntable": {
         "scheme": Key(str, "parked", choices=("parked", "reversal", "positions", "steps"),
                       doc="rotation scheme: the shorthands parked, reversal, positions, or the steps below"),
-        "angle_deg": Key(float, 0.0, lo=-360.0, hi=360.0, doc="parked angle, deg"),
+        "angle_deg": Key(float, 0.0, lo=-360.0, hi=360.0, doc="parked angle, and the steps' start, of the outer axis "
+                                                                 "(z on the built-in models), deg; any other axis starts at 0"),
         "span_deg": Key(float, 360.0, lo=1.0, hi=3600.0, doc="reversal: rotate 0 -> span -> 0, deg"),
         "angles_deg": ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0, 180.0, 270.0, 90.0],
                              min_len=2),
@@ -63,7 +65,8 @@ SCHEMA = {
         "accel_dps2": Key(float, 10.0, lo=0.0, hi=3600.0, lo_open=True, doc="peak angular acceleration, deg/s^2"),
         "dwell_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="dwell at each angle, s"),
         "steps": ListOf(table={
-            "axis": Key(str, "z", choices=TURNTABLE_AXES, doc="the axis the step turns"),
+            "axis": Key(str, "z", doc="the axis the step turns, one of the model's turntable axes (swing_table: z; "
+                                      "dual_axis: z, the vehicle's yaw axis, and x, the inner axis on the outer rotor)"),
             "angle_deg": Key(float, lo=-3600.0, hi=3600.0, doc="the turn, signed, deg (not 0)"),
             "rate_dps": Key(float, lo=0.0, hi=360.0, lo_open=True, doc="its rate at most, deg/s"),
             "accel_dps2": Key(float, 10.0, lo=0.0, hi=3600.0, lo_open=True, doc="its peak acceleration, deg/s^2"),
@@ -158,11 +161,16 @@ class Scenario:
 
 
 def _model_path(src, name):
+    """The MJCF file of [physics] model: a path (relative to the package's models/, or absolute)
+    or a built-in model's name (the stem of a file there)."""
     p = Path(name)
     if not p.is_absolute():
         p = MODELS_DIR / p
+    if not p.is_file() and not p.suffix and p.with_suffix(".xml").is_file():
+        p = p.with_suffix(".xml")
     if not p.is_file():
-        fail(src, "physics.model", f"= {name!r}: MJCF model file not found at {p}")
+        builtin = ", ".join(sorted(m.stem for m in MODELS_DIR.glob("*.xml")))
+        fail(src, "physics.model", f"= {name!r}: MJCF model file not found at {p} (built-in: {builtin})")
     return p
 
 
@@ -193,12 +201,13 @@ def from_dict(table, source="<dict>"):
                                           c["phase_deg"] * units.DEG) for c in sw[axis]), sw["ramp_s"])
         for axis in ("azimuth", "pitch", "roll")
     }
-    schedule = _schedule(source, r["turntable"])
+    model = _model_path(source, r["physics"]["model"])
+    schedule = _schedule(source, r["turntable"], load_rig(model).turntable_axes)
     return Scenario(
         name=r["name"], description=r["description"], duration=nav_start + r["duration_h"] * units.HOUR,
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
-        model_path=_model_path(source, r["physics"]["model"]), settle=r["physics"]["settle_s"],
+        model_path=model, settle=r["physics"]["settle_s"],
         swing=swing, turntable=schedule, turntable_rate=schedule.rate, errors=r["errors"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
@@ -206,23 +215,30 @@ def from_dict(table, source="<dict>"):
     )
 
 
-def _schedule(source, tt):
-    """The turntable's schedule of a resolved [turntable] table: a shorthand or its steps."""
+def _schedule(source, tt, axes):
+    """The turntable's schedule of a resolved [turntable] table for a model of turntable ``axes``
+    (sim.model.Rig.turntable_axes): a shorthand (about z) or its steps, each about one of ``axes``."""
     rate, accel = tt["rate_dps"] * units.DEG, tt["accel_dps2"] * units.DEG
+    if tt["scheme"] != "steps" and axes[0] != "z":
+        fail(source, "turntable.scheme", f"= {tt['scheme']!r}: the shorthands turn the z axis, first of the model's; "
+                                         f"its axes are {', '.join(axes)} (allowed: 'steps')")
     if tt["scheme"] == "parked":
-        return TurntableSchedule.visiting((tt["angle_deg"] * units.DEG,))
+        return TurntableSchedule.visiting((tt["angle_deg"] * units.DEG,), axes=axes)
     if tt["scheme"] == "reversal":
-        return TurntableSchedule.visiting((0.0, tt["span_deg"] * units.DEG), rate, accel, tt["dwell_s"])
+        return TurntableSchedule.visiting((0.0, tt["span_deg"] * units.DEG), rate, accel, tt["dwell_s"], axes)
     if tt["scheme"] == "positions":
-        return TurntableSchedule.visiting(tuple(a * units.DEG for a in tt["angles_deg"]), rate, accel, tt["dwell_s"])
+        return TurntableSchedule.visiting(tuple(a * units.DEG for a in tt["angles_deg"]), rate, accel, tt["dwell_s"], axes)
     if not tt["steps"]:
         fail(source, "turntable.steps", "is empty: scheme = 'steps' needs at least one [[turntable.steps]]")
     for i, st in enumerate(tt["steps"]):
         if st["angle_deg"] == 0.0:
             fail(source, f"turntable.steps[{i}].angle_deg", "= 0: a step turns (allowed [-3600, 0) or (0, 3600])")
+        if st["axis"] not in axes:
+            fail(source, f"turntable.steps[{i}].axis", f"= {st['axis']!r} is not allowed: one of "
+                                                       f"{', '.join(repr(a) for a in axes)} (the model's turntable axes)")
     return TurntableSchedule(tt["angle_deg"] * units.DEG, tuple(
         Step(st["angle_deg"] * units.DEG, st["rate_dps"] * units.DEG, st["accel_dps2"] * units.DEG,
-             st["dwell_before_s"], st["dwell_after_s"], st["axis"]) for st in tt["steps"]))
+             st["dwell_before_s"], st["dwell_after_s"], st["axis"]) for st in tt["steps"]), axes)
 
 
 def _schemes(source, names):

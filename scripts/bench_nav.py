@@ -28,17 +28,17 @@ CHUNK = 4000
 def stream(hours):
     n = int(hours * 3600 * RATE_HZ)
     dth, dv = spinning_increments(0, n, 1.0 / RATE_HZ, LAT, H, SPIN)
-    angle = SPIN * np.arange(1, n + 1) / RATE_HZ
+    angle = SPIN * np.arange(1, n + 1)[:, None] / RATE_HZ          # (n, 1): the single z axis
     return dth, dv, angle
 
 
 def run_scheme(name, dth, dv, angle):
     sc = scenario.load("static-reversal")
     nav = SCHEMES[name](sc)
-    nav.reset(0, 0.0)
-    q_sx = nav.frame_of_imu(np.zeros(1))
+    nav.reset(0, np.zeros(1))
+    q_sx = nav.frame_of_imu(np.zeros((1, 1)), sc.turntable.axes)
     q_ns = spin_attitude(np.zeros(1), SPIN)
-    nav.start(0, (q_ns if q_sx is None else quat_mul(q_ns, q_sx))[0], np.zeros(3), np.array([LAT, LON, H]), 0.0)
+    nav.start(0, (q_ns if q_sx is None else quat_mul(q_ns, q_sx))[0], np.zeros(3), np.array([LAT, LON, H]), np.zeros(1))
     t0 = time.perf_counter()
     for i in range(0, len(dth), CHUNK):
         n = len(dth[i:i + CHUNK])                 # the vertical channel held, as Navigation holds it

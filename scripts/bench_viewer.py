@@ -35,7 +35,7 @@ import numpy as np
 import tomli_w
 
 from rotsins_mj import scenario
-from rotsins_mj.io.dataset_format import LAYOUT
+from rotsins_mj.io.dataset_format import LAYOUT, SCHEMA_VERSION, shape
 from rotsins_mj.pipeline import error_models
 from rotsins_mj.rotations import dcm_to_quat, euler_to_dcm, quat_about_z, quat_mul, rotvec_to_quat
 from rotsins_mj.units import ARCSEC
@@ -47,8 +47,8 @@ COLUMNS = "t_s roll_rad pitch_rad heading_rad vel_east_mps vel_north_mps pos_nor
 
 
 def _ds(g, name, n, width):
-    shape = (n,) if width == 0 else (n, width)
-    return g.create_dataset(name, shape=shape, dtype="f8", chunks=(ROWS_PER_CHUNK,) + shape[1:],
+    rows = (n,) if width == 0 else (n, width)
+    return g.create_dataset(name, shape=rows, dtype="f8", chunks=(ROWS_PER_CHUNK,) + rows[1:],
                             compression="gzip", compression_opts=1, shuffle=True)
 
 
@@ -59,19 +59,21 @@ def synthesize(out, hours):
     n = sc.n_epochs + 1
     out.mkdir(parents=True, exist_ok=True)
     with h5py.File(out / "run.h5.part", "w") as f:
-        f.attrs.update(complete=True, schema_version=1, scenario_toml=sc.to_toml(), scenario_name=sc.name,
+        f.attrs.update(complete=True, schema_version=SCHEMA_VERSION, scenario_toml=sc.to_toml(), scenario_name=sc.name,
                        seed=0, imu_rate_hz=float(sc.imu_rate), physics_rate_hz=float(sc.physics_rate),
                        latitude_rad=sc.latitude, longitude_rad=sc.longitude, height_m=sc.height,
-                       rotsins_version="bench", mujoco_version="bench", errors_toml=tomli_w.dumps(models.resolved))
-        for path, (kind, shape, _) in LAYOUT.items():
+                       rotsins_version="bench", mujoco_version="bench", errors_toml=tomli_w.dumps(models.resolved),
+                       turntable_axes="z")
+        for path, (kind, trailing, _) in LAYOUT.items():
             if path.split("/")[0] in ("imu", "imu_ideal", "encoder", "errors"):
-                rows_ = shape if kind == "run" else (n - (kind == "interval"),) + shape
+                width = shape(trailing, 1)
+                rows_ = width if kind == "run" else (n - (kind == "interval"),) + width
                 f.create_dataset(path, shape=rows_, dtype="f8", chunks=None if kind == "run" else
-                                 (ROWS_PER_CHUNK,) + shape, compression=None if kind == "run" else "gzip")
+                                 (ROWS_PER_CHUNK,) + width, compression=None if kind == "run" else "gzip")
         time_ds = f.create_dataset("time", shape=(n,), dtype="f8", chunks=(ROWS_PER_CHUNK,), compression="gzip",
                                    compression_opts=1)
         truth = {k: _ds(f, f"truth/{k}", n, w) for k, w in
-                 {"q_ns": 4, "q_nb": 4, "vel_enu": 3, "lla": 3, "turntable_angle": 0, "mount": 6, "drive": 0}.items()}
+                 {"q_ns": 4, "q_nb": 4, "vel_enu": 3, "lla": 3, "turntable_angle": 1, "mount": 6, "drive": 1}.items()}
         nav = {s: {k: _ds(f, f"nav/{s}/{k}", n, w) for k, w in
                    {"q_nb": 4, "vel_enu": 3, "lla": 3, **({"q_ns": 4} if s == "improved" else {})}.items()}
                for s in SCHEMES}
@@ -80,14 +82,14 @@ def synthesize(out, hours):
             t = i / sc.imu_rate
             roll, pitch, yaw = (sc.swing[a](t)[0] for a in ("roll", "pitch", "azimuth"))
             q_nb = dcm_to_quat(euler_to_dcm(roll, pitch, yaw))
-            angle = sc.turntable(t)[0]
-            q_ns = quat_mul(q_nb, quat_about_z(angle))
+            angle = sc.turntable(t)[0]                              # (n, 1): the z axis
+            q_ns = quat_mul(q_nb, quat_about_z(angle[:, 0]))
             mount = np.stack([2e-6 * np.sin(0.7 * t + k) for k in range(6)], -1) + [0, 0, -2.4e-4, 0, 0, 0]
             lla = np.tile([sc.latitude, sc.longitude, sc.height], (len(i), 1))
             rows = slice(i[0], i[-1] + 1)
             time_ds[rows] = i / sc.imu_rate
             for k, v in {"q_ns": q_ns, "q_nb": q_nb, "vel_enu": np.zeros((len(i), 3)), "lla": lla,
-                         "turntable_angle": angle, "mount": mount, "drive": np.zeros(len(i))}.items():
+                         "turntable_angle": angle, "mount": mount, "drive": np.zeros((len(i), 1))}.items():
                 truth[k][rows] = v
             for j, s in enumerate(SCHEMES):
                 err = rotvec_to_quat(np.stack([np.full(len(i), (5.0 + j) * ARCSEC), -3.0 * ARCSEC * np.sin(t / 5000.0),

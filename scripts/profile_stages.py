@@ -35,7 +35,7 @@ from rotsins_mj.sim import disturbances, ideal_imu, physics, profiles
 STAGES = [  # (owner, attribute, label)
     (rollout, "rollout", "rollout"), (physics, "controls", "controls"), (physics, "_check", "divergence check"),
     (disturbances.TurntableDrive, "perturb", "drive"), (profiles.SwingProfile, "at_steps", "swing"),
-    (profiles.TurntableSchedule, "at_steps", "turntable schedule"), (ideal_imu.IdealImu, "_chunk", "imu._chunk"),
+    (profiles.AxisSchedule, "at_steps", "turntable schedule"), (ideal_imu.IdealImu, "_chunk", "imu._chunk"),
     (ideal_imu, "_kernel", "imu kernel"), (ideal_imu.spline, "second_derivatives", "spline"),
     (sensor_errors.SensorErrors, "measure", "measure"), (sensor_errors.Triad, "apply", "triads"),
     (sensor_errors.Encoder, "read", "encoder"),

@@ -119,7 +119,7 @@ def _in_vehicle_frame(schedule, seconds):
     from rotsins_mj.nav.schemes import SCHEMES
     n = round(seconds / T)
     dtheta, dvel = indexing(schedule)(0, n)
-    alpha = schedule(np.arange(n + 1) * T)[0]
+    alpha = schedule(np.arange(n + 1) * T)[0]                 # (N + 1, 1): the axis z
     nav = SCHEMES["conventional-encoder"](scenario.load("static-reversal", hours=0.001))
     nav.reset(0, alpha[0])
     inc = nav.resolve(Increments(0, dtheta, dvel), alpha[1:])
@@ -141,7 +141,7 @@ def test_alignment_in_a_turning_frame_equals_the_imu_frames():
     increments, alpha = _in_vehicle_frame(FOUR_POSITIONS, seconds)
     _, res_s, _ = align(indexing(FOUR_POSITIONS), seconds)
     n_coarse, n = round(COARSE_S / T), round(seconds / T)
-    C_xs = np.swapaxes(quat_to_dcm(quat_about_z(-alpha)), -1, -2)              # Rz(alpha)
+    C_xs = np.swapaxes(quat_to_dcm(quat_about_z(-alpha[:, 0])), -1, -2)        # Rz(alpha)
     results = {}
     for turned in (True, False):
         coarse = CoarseAlignment(LAT, H, T)
@@ -151,7 +151,7 @@ def test_alignment_in_a_turning_frame_equals_the_imu_frames():
             k = min(CHUNK, n - i)
             fine.add(*increments(i, k), C_xs=C_xs[i + 1:i + k + 1] if turned else None)
         results[turned] = fine.result()
-    q_x = quat_mul(res_s.q_ns, quat_about_z(-alpha[res_s.i]))
+    q_x = quat_mul(res_s.q_ns, quat_about_z(-alpha[res_s.i, 0]))
     drift = 1e-6 * units.DEG_PER_H                       # the heading is the east drift over W cos L
     bound = np.array([1e-3 * units.ARCSEC, 1e-3 * units.ARCSEC, drift / (earth.OMEGA_IE * np.cos(LAT))])
     diff = attitude_error(results[True].q_ns, q_x)

@@ -32,7 +32,7 @@ def test_dataset_half_hour(tmp_path):
         assert f["imu_ideal/dtheta"].shape == (n, 3) and f["imu_ideal/dvel"].shape == (n, 3)
         for k, w in (("q_ns", 4), ("q_nb", 4), ("vel_enu", 3), ("lla", 3)):
             assert f["truth/" + k].shape == (n + 1, w)
-        assert f["truth/turntable_angle"].shape == (n + 1,)
+        assert f["truth/turntable_angle"].shape == (n + 1, 1)         # one column: the single axis z
         q = f["truth/q_ns"][::1000]
         np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-14)
         a = f.attrs
@@ -40,7 +40,7 @@ def test_dataset_half_hour(tmp_path):
         np.testing.assert_allclose([a["latitude_rad"], a["longitude_rad"]], np.deg2rad([30.0, 110.0]))
         assert "duration_h = 0.5" in a["scenario_toml"] and a["rotsins_version"] and a["mujoco_version"]
         # the turntable really visits the four positions, the swing really swings
-        ang = np.rad2deg(f["truth/turntable_angle"][::200])
+        ang = np.rad2deg(f["truth/turntable_angle"][::200, 0])
         for target in (0.0, 180.0, 270.0, 90.0):
             assert np.abs(ang - target).min() < 0.01
         assert np.ptp(f["imu_ideal/dvel"][:, 0]) > 1e-3

@@ -143,10 +143,10 @@ def _refused(path, *words):
 
 def test_bad_files_are_refused_in_one_line(written, tmp_path):
     src = written[0]
-    p = _copy(src, tmp_path / "v2.h5")
+    p = _copy(src, tmp_path / "v3.h5")
     with h5py.File(p, "r+") as f:
-        f.attrs["schema_version"] = 2
-    _refused(p, "schema_version 2", "reads schema_version 1")
+        f.attrs["schema_version"] = 3
+    _refused(p, "schema_version 3", "reads schema_version 1, 2")
     p = _copy(src, tmp_path / "nogroup.h5")
     with h5py.File(p, "r+") as f:
         del f["truth/mount"]

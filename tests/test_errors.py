@@ -173,7 +173,7 @@ def test_rate_instability_enters_the_physics():
     lag = dev - drive
     assert np.std(drive) > 1e-4                               # about 0.01 deg of angle wander
     assert np.std(lag - lag.mean()) < 0.02 * np.std(drive)
-    rate_dev = np.diff(tr["turntable_angle"] - nominal)[steady[1:]] * sc.imu_rate
+    rate_dev = np.diff(tr["turntable_angle"] - nominal, axis=0)[steady[1:]] * sc.imu_rate
     np.testing.assert_allclose(np.std(rate_dev), np.deg2rad(0.002), rtol=0.3)
 
 

@@ -87,7 +87,7 @@ def test_csv_headers_carry_units_and_values_read_back(ten_min, tmp_path):
     np.testing.assert_array_equal(truth[:, col["t [s]"]], d["time"])
     np.testing.assert_array_equal(truth[:, col["lat [rad]"]], d["truth/lla"][:, 0])
     np.testing.assert_array_equal(truth[:, col["vel_n [m/s]"]], d["truth/vel_enu"][:, 1])
-    np.testing.assert_array_equal(truth[:, col["encoder_angle [rad]"]], d["encoder/angle"])
+    np.testing.assert_array_equal(truth[:, col["encoder_angle [rad]"]], d["encoder/angle"][:, 0])
     imu = np.loadtxt(tmp_path / "imu.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(imu[:, 1:4], d["imu/dtheta"])
     np.testing.assert_array_equal(imu[:, 4:7], d["imu/dvel"])

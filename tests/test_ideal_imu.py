@@ -57,7 +57,7 @@ def _spin(model_path):
     imu, tr = _collect(sc)
     T = 1.0 / sc.imu_rate
     sl = slice(60 * sc.imu_rate, 170 * sc.imu_rate)       # steady spin, start transient decayed
-    rate = np.diff(tr["turntable_angle"])[sl] / T
+    rate = np.diff(tr["turntable_angle"][:, 0])[sl] / T
 
     def mean_over_interval(vec_n):
         """s-frame components of an n-frame vector field, averaged over each interval (the mean of

@@ -45,7 +45,7 @@ def test_turntable_schedule_moves_rest_to_rest_within_its_limits():
     deg = np.pi / 180.0
     h = 1e-3
     t = np.arange(0.0, 2 * tt.cycle, h)
-    angle, rate = tt(t)
+    angle, rate = (x[:, 0] for x in tt(t))                 # the single axis z
     assert np.isfinite(angle).all() and np.isfinite(rate).all()
     np.testing.assert_allclose(np.gradient(angle, h)[1:-1], rate[1:-1], atol=1e-7)
     assert np.abs(rate).max() <= 9.0 * deg * (1 + 1e-12)
@@ -82,9 +82,9 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
     tt = spin.turntable
     assert tt.net == pytest.approx(720.0 * deg)
     a, r = tt(np.array([0.0, tt.cycle, 5 * tt.cycle, 5 * tt.cycle + 1e-3]))
-    np.testing.assert_allclose(a[:3], (10.0 + 720.0 * np.array([0, 1, 5])) * deg, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a[:3, 0], (10.0 + 720.0 * np.array([0, 1, 5])) * deg, rtol=0, atol=1e-9)
     h = 1e-3
     t = np.arange(0.0, 2 * tt.cycle, h)
-    angle, rate = tt(t)
+    angle, rate = (x[:, 0] for x in tt(t))
     np.testing.assert_allclose(np.gradient(angle, h)[1:-1], rate[1:-1], atol=1e-7)
     assert np.abs(rate).max() <= 12.0 * deg * (1 + 1e-12)

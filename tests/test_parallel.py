@@ -79,6 +79,6 @@ def test_drive_fast_forward_from_its_memory_equals_the_full_run():
     for k0 in range(0, k, block):
         steps = np.arange(k0, min(k, k0 + block))
         full.perturb(k0, sc.turntable(steps / sc.physics_rate)[1])
-    assert np.abs(full.angle).max() > 0 and np.abs(full.gm.x).max() > 0
+    assert np.abs(full.angle).max() > 0 and np.abs(full.gm[0].x).max() > 0
     np.testing.assert_allclose(fast.angle, full.angle, rtol=1e-15, atol=0)
-    np.testing.assert_allclose(fast.gm.x, full.gm.x, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(fast.gm[0].x, full.gm[0].x, rtol=1e-15, atol=0)

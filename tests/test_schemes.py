@@ -45,7 +45,7 @@ def _run(sc, off="all", seed=0):
         acc["improved_imu"].add(errors(o.i0, o.q_ns, o.vel_enu, o.lla, tr, tr.q_ns))
         # what no scheme can see with a perfect encoder: the IMU's attitude to the case beyond Rz(alpha)
         j = o.i0 - tr.i0
-        nominal = quat_mul(tr.q_ns[j:], quat_about_z(-tr.turntable_angle[j:]))
+        nominal = quat_mul(tr.q_ns[j:], quat_about_z(-tr.turntable_angle[j:, 0]))
         mount_tilt.add(errors(o.i0, nominal, o.vel_enu, o.lla, tr, tr.q_nb))
     return acc, mount_tilt
 
@@ -163,7 +163,7 @@ def _rotation_axis_heading(turntable, hours=0.1):
     for step in stream(sc, models, ["improved"]):
         last = step
     o, tr = last.nav["improved"], last.truth
-    turned = sc.turntable(np.array([sc.duration]))[0][0] - sc.turntable(np.zeros(1))[0][0]
+    turned = sc.turntable(np.array([sc.duration]))[0][0, 0] - sc.turntable(np.zeros(1))[0][0, 0]
     return attitude_error(o.q_ns[-1], tr.q_ns[-1])[2], turned
 
 

@@ -5,8 +5,8 @@ chunk (the pipeline's ``add(step)`` interface), with memory bounded by what they
   rows every ``every`` epochs) and the integrated frame's attitude maxima; the run's evaluation.
 - :class:`SchemePeaks`: per scheme a :class:`RunningMax` of the errors of the vehicle or of the
   integrated frame, with a decimated history (Monte Carlo members, closure, linear check).
-- :class:`MotionWindow`: the truth's vehicle attitude and turntable angle over the first window.
-- :class:`TurntableLag`: the turntable's true angle against its command, for the linear model.
+- :class:`MotionWindow`: the truth's vehicle attitude and turntable angles over the first window.
+- :class:`TurntableLag`: the turntable's true angles against their command, for the linear model.
 """
 
 from dataclasses import dataclass, field
@@ -148,14 +148,15 @@ class SchemePeaks(dict):
 
 
 class MotionWindow:
-    """The truth's vehicle attitude and turntable angle over the first ``window_s`` seconds,
-    decimated to ``rate_hz``; a consumer. ``array()``: (K, 5) rows t_s, roll, pitch, heading,
-    turntable angle (rad)."""
+    """The truth's vehicle attitude and turntable angles over the first ``window_s`` seconds,
+    decimated to ``rate_hz``; a consumer. ``array()``: (K, 4 + k) rows t_s, roll, pitch, heading,
+    then the k turntable axes' angles (rad)."""
 
     def __init__(self, scenario, window_s, rate_hz):
         self.every = max(1, round(scenario.imu_rate / rate_hz))
         self.end = round(min(window_s, scenario.duration) * scenario.imu_rate)
         self.rate = scenario.imu_rate
+        self.width = 4 + len(scenario.turntable.axes)
         self.rows = []
 
     def add(self, step):
@@ -168,14 +169,14 @@ class MotionWindow:
                                               truth.turntable_angle[keep]]))
 
     def array(self):
-        return np.concatenate(self.rows) if self.rows else np.empty((0, 5))
+        return np.concatenate(self.rows) if self.rows else np.empty((0, self.width))
 
 
 class TurntableLag:
-    """The turntable's true angle minus the commanded one (rad) every ``every`` epochs: the servo's
-    tracking lag and the rate instability's angle, which the seed's conventional scheme takes for
-    rotation of the vehicle and which only the truth holds; a consumer. ``function()`` interpolates
-    it for nav.linear.predict's ``lag``."""
+    """The turntable's true angles minus the commanded ones (rad, each axis) every ``every``
+    epochs: the servo's tracking lag and the rate instability's angle, which the seed's
+    conventional scheme takes for rotation of the vehicle and which only the truth holds; a
+    consumer. ``function()`` interpolates it for nav.linear.predict's ``lag``."""
 
     def __init__(self, scenario, every):
         self.sc, self.every = scenario, every
@@ -191,8 +192,9 @@ class TurntableLag:
             self.lag.append(truth.turntable_angle[idx - truth.i0] - self.sc.turntable(t)[0])
 
     def function(self):
-        """lag(t) by linear interpolation between the samples, or None before any."""
+        """lag(t) (t.shape + (k,)) by linear interpolation between the samples of each axis, or
+        None before any."""
         if not self.t:
             return None
         t, lag = np.concatenate(self.t), np.concatenate(self.lag)
-        return lambda tq: np.interp(tq, t, lag)
+        return lambda tq: np.stack([np.interp(tq, t, lag[:, j]) for j in range(lag.shape[1])], -1)

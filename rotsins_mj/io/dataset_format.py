@@ -1,15 +1,21 @@
-"""The dataset format (schema_version 1) as data: every array's rows, shape and units, and the
+"""The dataset format (schema_version 2) as data: every array's rows, shape and units, and the
 root attributes. The writer (:mod:`rotsins_mj.io.dataset_writer`) stamps the units from here and the reader
 (:mod:`rotsins_mj.io.dataset_reader`) checks a file against it; docs/dataset-format.md is its prose.
 
 Rows: "interval" arrays have N rows (row k covers [time[k], time[k+1]]), "epoch" arrays N + 1
-(row i at time[i]), "run" arrays a fixed shape (one value for the whole run).
+(row i at time[i]), "run" arrays a fixed shape (one value for the whole run). A trailing width
+AXES is the number k of turntable axes (the root attribute ``turntable_axes`` names them): the
+turntable's arrays have one column per axis.
 """
 
 from ..nav.scheme import FIELDS, Scheme
 from ..nav.schemes import SCHEMES
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Versions the reader reads: 1 is a single-axis file of before, its turntable arrays 1-D and no
+#: turntable_axes attribute, read as one column of the axis z (k = 1).
+READS = (1, 2)
+AXES = "k"                   # a trailing width: one column per turntable axis
 
 #: path -> (rows, trailing shape, units)
 LAYOUT = {
@@ -18,14 +24,14 @@ LAYOUT = {
     "imu_ideal/dvel": ("interval", (3,), "m/s"),
     "imu/dtheta": ("interval", (3,), "rad"),
     "imu/dvel": ("interval", (3,), "m/s"),
-    "encoder/angle": ("epoch", (), "rad"),
+    "encoder/angle": ("epoch", (AXES,), "rad"),
     "truth/q_ns": ("epoch", (4,), "1 (w, x, y, z)"),
     "truth/q_nb": ("epoch", (4,), "1 (w, x, y, z)"),
     "truth/vel_enu": ("epoch", (3,), "m/s"),
     "truth/lla": ("epoch", (3,), "rad, rad, m"),
-    "truth/turntable_angle": ("epoch", (), "rad"),
+    "truth/turntable_angle": ("epoch", (AXES,), "rad"),
     "truth/mount": ("epoch", (6,), "m, m, m, rad, rad, rad"),
-    "truth/drive": ("epoch", (), "rad"),
+    "truth/drive": ("epoch", (AXES,), "rad"),
     "errors/gyro/bias": ("interval", (3,), "rad/s"),
     "errors/gyro/white": ("interval", (3,), "rad"),
     "errors/gyro/quantization": ("interval", (3,), "rad"),
@@ -38,27 +44,42 @@ LAYOUT = {
     "errors/accel/matrix": ("run", (3, 3), "1"),
     "errors/accel/scale_asym": ("run", (3,), "1"),
     "errors/accel/bias_fixed": ("run", (3,), "m/s^2"),
-    "errors/encoder/error": ("epoch", (), "rad"),
+    "errors/encoder/error": ("epoch", (AXES,), "rad"),
 }
 
 #: /nav/<scheme>/<field> -> (trailing shape, units), all "epoch" rows: the fields a scheme can
 #: output (nav.scheme.FIELDS); each scheme's group holds those its registration declares.
 NAV_FIELDS = FIELDS
 
-#: Root attributes every complete file carries, and their Python types.
+#: Root attributes every complete file carries, and their Python types (turntable_axes: the axes'
+#: names outer to inner, space-separated, e.g. "z" or "z x"; not in a schema_version 1 file).
 ROOT_ATTRS = {"complete": bool, "schema_version": int, "scenario_name": str, "scenario_toml": str,
               "errors_toml": str, "seed": int, "imu_rate_hz": float, "physics_rate_hz": float,
               "latitude_rad": float, "longitude_rad": float, "height_m": float,
-              "rotsins_version": str, "mujoco_version": str}
+              "rotsins_version": str, "mujoco_version": str, "turntable_axes": str}
 
 
 #: The playback file of a run directory (playback.h5): the truth that poses the model and each
 #: scheme's vehicle attitude, every ``playback_every``-th epoch (PLAYBACK_HZ at the IMU rates the
 #: scenarios use); path -> (trailing shape, units), rows M = N // every + 1; /nav/<scheme>/q_nb too.
 PLAYBACK_HZ = 20
-PLAYBACK_LAYOUT = {"time": ((), "s"), "truth/q_nb": ((4,), "1 (w, x, y, z)"), "truth/turntable_angle": ((), "rad"),
+PLAYBACK_LAYOUT = {"time": ((), "s"), "truth/q_nb": ((4,), "1 (w, x, y, z)"), "truth/turntable_angle": ((AXES,), "rad"),
                    "truth/mount": ((6,), "m, m, m, rad, rad, rad")}
-PLAYBACK_VERSION = 1
+PLAYBACK_VERSION = 2
+#: Playback versions the reader reads: 1, single-axis, its turntable_angle 1-D (read as k = 1).
+PLAYBACK_READS = (1, 2)
+
+
+def shape(trailing, k):
+    """A trailing shape with AXES made the number k of turntable axes; k None: the layout of
+    schema_version 1, where those arrays have no such width (1-D)."""
+    return tuple(k if w == AXES else w for w in trailing if w != AXES or k is not None)
+
+
+def axes_of(attrs):
+    """The turntable axes' names (outer to inner) of a file's root attributes: turntable_axes, or
+    ("z",) for a file of before it (schema_version 1)."""
+    return tuple(str(attrs["turntable_axes"]).split()) if "turntable_axes" in attrs else ("z",)
 
 
 def playback_every(imu_rate):

@@ -4,8 +4,10 @@
 The views hold h5py datasets, not arrays: nothing is read until sliced (``ds.imu.dtheta[i:j]``),
 so a 24 h file opens in milliseconds and streams in constant memory. A file that is not a
 finished dataset of this schema is refused with a one-line UserError: still named .part, or
-``complete`` not True (the run was interrupted), not HDF5 or truncated, another schema_version,
-a missing attribute, group or array, or an array of the wrong shape or type.
+``complete`` not True (the run was interrupted), not HDF5 or truncated, a schema_version it does
+not read, a missing attribute, group or array, or an array of the wrong shape or type. A file of
+schema_version 1 (single-axis, its turntable arrays 1-D) reads as one of one axis z: its views
+give those arrays as one column (N + 1, 1), as a file of today holds them.
 """
 
 from dataclasses import dataclass
@@ -14,10 +16,33 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .dataset_format import (LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_VERSION, ROOT_ATTRS, SCHEMA_VERSION,
-                             nav_fields, rows)
+from .dataset_format import (LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_READS, READS, ROOT_ATTRS, axes_of,
+                             nav_fields, rows, shape)
 from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
+
+
+class OneColumn:
+    """A 1-D dataset of a file of before several turntable axes, read as one column: slices give
+    what the dataset's rows give, each row a (1,) column (h5py-like: shape, dtype, len, slicing)."""
+
+    def __init__(self, ds):
+        self.ds = ds
+        self.shape, self.dtype, self.ndim = ds.shape + (1,), ds.dtype, 2
+
+    def __len__(self):
+        return len(self.ds)
+
+    def __getitem__(self, idx):
+        idx = idx if isinstance(idx, tuple) else (idx,)
+        rows = np.asarray(self.ds[idx[0] if idx else ()])[..., None]
+        return rows[(Ellipsis,) + idx[1:]] if len(idx) > 1 else rows
+
+
+def _turntable_array(f, path, version):
+    """The array at ``path`` of an open file: as stored, or as OneColumn where a version-1 file
+    stores one of the turntable's arrays 1-D."""
+    return OneColumn(f[path]) if version == 1 and f[path].ndim == 1 else f[path]
 
 
 @dataclass(frozen=True)
@@ -30,7 +55,8 @@ class IncrementsView:
 
 @dataclass(frozen=True)
 class TruthView:
-    """Truth at the N + 1 epochs, at the IMU sensor site (see :class:`rotsins_mj.chunks.Truth`)."""
+    """Truth at the N + 1 epochs, at the IMU sensor site (see :class:`rotsins_mj.chunks.Truth`):
+    turntable_angle and drive (N + 1, k)."""
 
     q_ns: h5py.Dataset
     q_nb: h5py.Dataset
@@ -56,7 +82,7 @@ class TriadErrorsView:
 
 @dataclass(frozen=True)
 class ErrorsView:
-    """Realized errors: gyro and accel triads, encoder_error (N + 1,) rad, measured minus true."""
+    """Realized errors: gyro and accel triads, encoder_error (N + 1, k) rad, measured minus true."""
 
     gyro: TriadErrorsView
     accel: TriadErrorsView
@@ -96,22 +122,25 @@ class Dataset(_OpenFile):
     """An open, checked dataset. Use as a context manager (or call ``close``).
 
     attrs : dict of the root attributes (Python scalars and strings).
-    n : number of IMU intervals N; rate : IMU rate (Hz).
-    time, encoder_angle : (N + 1,) datasets; imu, imu_ideal : IncrementsView; truth : TruthView;
-    errors : ErrorsView; nav : {scheme: NavView} (empty when no navigation was written).
+    n : number of IMU intervals N; rate : IMU rate (Hz); version : its schema_version.
+    axes : the turntable axes' names, outer to inner (k of them).
+    time : (N + 1,), encoder_angle : (N + 1, k) datasets; imu, imu_ideal : IncrementsView; truth :
+    TruthView; errors : ErrorsView; nav : {scheme: NavView} (empty when no navigation was written).
     """
 
     def __init__(self, path, f):
         super().__init__(path, f)
         self.n = len(f["time"]) - 1
         self.rate = self.attrs["imu_rate_hz"]
+        self.version, self.axes = int(self.attrs["schema_version"]), axes_of(self.attrs)
+        at = lambda path: _turntable_array(f, path, self.version)
         self.time = f["time"]
-        self.encoder_angle = f["encoder/angle"]
+        self.encoder_angle = at("encoder/angle")
         self.imu = IncrementsView(f["imu/dtheta"], f["imu/dvel"])
         self.imu_ideal = IncrementsView(f["imu_ideal/dtheta"], f["imu_ideal/dvel"])
-        self.truth = TruthView(**{k: f[f"truth/{k}"] for k in TruthView.__dataclass_fields__})
+        self.truth = TruthView(**{k: at(f"truth/{k}") for k in TruthView.__dataclass_fields__})
         triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in TriadErrorsView.__dataclass_fields__})
-        self.errors = ErrorsView(triad("gyro"), triad("accel"), f["errors/encoder/error"])
+        self.errors = ErrorsView(triad("gyro"), triad("accel"), at("errors/encoder/error"))
         self.nav = {name: NavView(**{k: g.get(k) for k in NAV_FIELDS}) for name, g in f.get("nav", {}).items()}
 
     def ideal_chunks(self, chunk):
@@ -120,7 +149,8 @@ class Dataset(_OpenFile):
         for i in range(0, self.n, chunk):
             j = min(i + chunk, self.n)
             e0 = 0 if i == 0 else i + 1
-            truth = Truth(e0, *(getattr(self.truth, k)[e0:j + 1] for k in TruthView.__dataclass_fields__))
+            truth = Truth(e0, *(getattr(self.truth, k)[e0:j + 1] for k in TruthView.__dataclass_fields__),
+                          axes=self.axes)
             yield IdealChunk(Increments(i, self.imu_ideal.dtheta[i:j], self.imu_ideal.dvel[i:j]), truth)
 
 
@@ -174,7 +204,7 @@ def _open(path, what, file_noun, check, make):
 
 @dataclass(frozen=True)
 class PlaybackTruthView:
-    """The truth at the M playback rows: q_nb (M, 4), turntable_angle (M,), mount (M, 6)."""
+    """The truth at the M playback rows: q_nb (M, 4), turntable_angle (M, k), mount (M, 6)."""
 
     q_nb: h5py.Dataset
     turntable_angle: h5py.Dataset
@@ -190,15 +220,18 @@ class PlaybackNavView:
 
 class Playback(_OpenFile):
     """An open, checked playback file, read like a Dataset of M - 1 intervals at ``rate`` (the
-    playback rate, Hz): attrs, n, rate, time, truth (PlaybackTruthView), nav {scheme:
-    PlaybackNavView}."""
+    playback rate, Hz): attrs, n, rate, axes, time, truth (PlaybackTruthView), nav {scheme:
+    PlaybackNavView}; a playback_version 1 file reads as one of one axis z, like a dataset's."""
 
     def __init__(self, path, f):
         super().__init__(path, f)
         self.n = len(f["time"]) - 1
         self.rate = self.attrs["playback_rate_hz"]
+        self.axes = axes_of(self.attrs)
+        version = int(self.attrs["playback_version"])
         self.time = f["time"]
-        self.truth = PlaybackTruthView(**{k: f[f"truth/{k}"] for k in PlaybackTruthView.__dataclass_fields__})
+        self.truth = PlaybackTruthView(**{k: _turntable_array(f, f"truth/{k}", version)
+                                          for k in PlaybackTruthView.__dataclass_fields__})
         self.nav = {name: PlaybackNavView(g["q_nb"]) for name, g in f.get("nav", {}).items()}
 
 
@@ -207,8 +240,10 @@ def _check_playback(p, f):
     a = f.attrs
     if _scalar(a.get("kind", "")) != "playback":
         raise UserError(f"{p}: not a rotsins-mj playback file (no kind = 'playback' attribute)")
-    if int(a.get("playback_version", -1)) != PLAYBACK_VERSION:
-        raise UserError(f"{p}: playback_version {a.get('playback_version')}, this reader reads {PLAYBACK_VERSION} only")
+    version = int(a.get("playback_version", -1))
+    if version not in PLAYBACK_READS:
+        raise UserError(f"{p}: playback_version {a.get('playback_version')}, this reader reads "
+                        f"{', '.join(map(str, PLAYBACK_READS))} only")
     if not bool(a.get("complete", False)):
         raise UserError(f"{p}: an incomplete playback file (attribute complete is not True: the run that wrote it "
                         f"was interrupted)")
@@ -219,41 +254,57 @@ def _check_playback(p, f):
     expected.update({f"nav/{name}/q_nb": NAV_FIELDS["q_nb"] for name in f.get("nav", {})})
     if "time" not in f:
         raise UserError(f"{p}: missing dataset /time")
-    m = f["time"].shape[0]
-    for path, (shape, _) in expected.items():
+    m, k = f["time"].shape[0], _axes_count(p, a, version)
+    for path, (trailing, _) in expected.items():
         ds = f.get(path)
         if not isinstance(ds, h5py.Dataset):
             raise UserError(f"{p}: missing dataset /{path}")
-        if ds.shape != (m,) + shape or ds.dtype != np.float64:
-            raise UserError(f"{p}: /{path} is {ds.dtype} {ds.shape}, expected float64 {(m,) + shape}")
+        want = (m,) + shape(trailing, k)
+        if ds.shape != want or ds.dtype != np.float64:
+            raise UserError(f"{p}: /{path} is {ds.dtype} {ds.shape}, expected float64 {want}")
+
+
+def _axes_count(p, attrs, version):
+    """The width of the turntable's arrays in a file of this version: the number of its
+    turntable_axes, or none for a version-1 file (its arrays 1-D); a UserError if it names none."""
+    if version == 1:
+        return None
+    k = len(axes_of(attrs))
+    if not k:
+        raise UserError(f"{p}: root attribute 'turntable_axes' names no axis (allowed: the axes' names, e.g. 'z x')")
+    return k
 
 
 def _check(p, f):
     a = f.attrs
     if "schema_version" not in a:
         raise UserError(f"{p}: not a rotsins-mj dataset (no schema_version attribute)")
-    if int(a["schema_version"]) != SCHEMA_VERSION:
-        raise UserError(f"{p}: schema_version {int(a['schema_version'])}, this reader reads schema_version "
-                        f"{SCHEMA_VERSION} only")
+    version = int(a["schema_version"])
+    if version not in READS:
+        raise UserError(f"{p}: schema_version {version}, this reader reads schema_version "
+                        f"{', '.join(map(str, READS))} only")
     if not bool(a.get("complete", False)):
         raise UserError(f"{p}: an incomplete dataset (attribute complete is not True: the run that wrote it "
                         f"was interrupted)")
     for k, t in ROOT_ATTRS.items():
+        if k == "turntable_axes" and version == 1:
+            continue                                   # before several axes: the axis z
         if k not in a:
             raise UserError(f"{p}: missing root attribute {k!r}")
         if not isinstance(_scalar(a[k]), t if t is not float else (float, int)):
             raise UserError(f"{p}: root attribute {k!r} = {_scalar(a[k])!r} is not of type {t.__name__}")
+    axes = _axes_count(p, a, version)
     expected = dict(LAYOUT)
     for name in f.get("nav", {}):
         expected.update({f"nav/{name}/{k}": ("epoch",) + NAV_FIELDS[k] for k in nav_fields(name)})
     if "time" not in f:
         raise UserError(f"{p}: missing dataset /time")
     n = f["time"].shape[0] - 1
-    for path, (kind, shape, _) in expected.items():
+    for path, (kind, trailing, _) in expected.items():
         ds = f.get(path)
         if not isinstance(ds, h5py.Dataset):
             raise UserError(f"{p}: missing dataset /{path}")
-        want = shape if kind == "run" else (rows(kind, n),) + shape
+        want = shape(trailing, axes) if kind == "run" else (rows(kind, n),) + shape(trailing, axes)
         if ds.shape != want or ds.dtype != np.float64:
             raise UserError(f"{p}: /{path} is {ds.dtype} {ds.shape}, expected float64 {want} "
                             f"(N = {n} intervals from /time)")

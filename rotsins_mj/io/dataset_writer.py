@@ -15,7 +15,7 @@ import tomli_w
 
 from .. import __version__
 from ..refusal import UserError
-from .dataset_format import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields, rows
+from .dataset_format import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields, rows, shape
 from .streamed_h5 import StreamedH5
 
 # Uncompressed (the default) the arrays are contiguous: a streamed write is one plain write into
@@ -31,15 +31,22 @@ from .streamed_h5 import StreamedH5
 # later write several times slower on a small machine (docs/performance.md).
 _DROP_EVERY = 100
 _DROP = getattr(os, "posix_fadvise", None)         # Linux; elsewhere the cache is left to the system
-_TRUTH = {k[6:]: (shape or (0,))[0] for k, (_, shape, _) in LAYOUT.items() if k.startswith("truth/")}
+_TRUTH = [k[6:] for k in LAYOUT if k.startswith("truth/")]
 _PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
 
 
-def dataset_bytes(n, schemes=()):
-    """The data of a dataset of n intervals with the /nav groups of ``schemes``, bytes."""
-    values = sum((1 if kind == "run" else rows(kind, n)) * int(np.prod(shape)) for kind, shape, _ in LAYOUT.values())
-    values += sum((n + 1) * NAV_FIELDS[k][0][0] for s in schemes for k in nav_fields(s))
+def dataset_bytes(n, schemes, k):
+    """The data of a dataset of n intervals with the /nav groups of ``schemes`` for a turntable of
+    k axes, bytes."""
+    values = sum((1 if kind == "run" else rows(kind, n)) * int(np.prod(shape(trailing, k)))
+                 for kind, trailing, _ in LAYOUT.values())
+    values += sum((n + 1) * NAV_FIELDS[f][0][0] for s in schemes for f in nav_fields(s))
     return 8 * values
+
+
+def width(path, k):
+    """The row width of LAYOUT's array ``path`` for k turntable axes (0: one value per row)."""
+    return (shape(LAYOUT[path][1], k) or (0,))[0]
 
 
 class DatasetWriter(StreamedH5):
@@ -54,8 +61,8 @@ class DatasetWriter(StreamedH5):
     """
 
     def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False, attrs=None, compress=False):
-        n = scenario.n_epochs
-        super().__init__(path, dataset_bytes(n, schemes), keep_partial, compress)
+        n, k = scenario.n_epochs, len(scenario.turntable.axes)
+        super().__init__(path, dataset_bytes(n, schemes, k), keep_partial, compress)
         try:
             self.sc = scenario
             self._written = 0
@@ -65,22 +72,22 @@ class DatasetWriter(StreamedH5):
             g = f.create_group("imu_ideal")
             self.imu = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
             g = f.create_group("truth")
-            self.truth = {k: self.array(g, k, n + 1, w) for k, w in _TRUTH.items()}
+            self.truth = {name: self.array(g, name, n + 1, width(f"truth/{name}", k)) for name in _TRUTH}
             g = f.create_group("imu")
             self.meas = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
-            self.encoder = self.array(f.create_group("encoder"), "angle", n + 1, 0)
+            self.encoder = self.array(f.create_group("encoder"), "angle", n + 1, k)
             e = f.create_group("errors")
-            self.realized = {k: self.array(e, k, n, 3) for k in _PER_INTERVAL}
-            self.realized["encoder/error"] = self.array(e, "encoder/error", n + 1, 0)
-            for k, v in models.sensors.per_run().items():
-                e.create_dataset(k, data=v)
+            self.realized = {name: self.array(e, name, n, 3) for name in _PER_INTERVAL}
+            self.realized["encoder/error"] = self.array(e, "encoder/error", n + 1, k)
+            for name, v in models.sensors.per_run().items():
+                e.create_dataset(name, data=v)
             self.nav = {}
             for name in schemes:
                 g = f.create_group(f"nav/{name}")
-                self.nav[name] = {k: self.array(g, k, n + 1, NAV_FIELDS[k][0][0])
-                                 for k in nav_fields(name)}
-                for k, ds in self.nav[name].items():
-                    ds.attrs["units"] = NAV_FIELDS[k][1]
+                self.nav[name] = {fld: self.array(g, fld, n + 1, NAV_FIELDS[fld][0][0])
+                                  for fld in nav_fields(name)}
+                for fld, ds in self.nav[name].items():
+                    ds.attrs["units"] = NAV_FIELDS[fld][1]
             for path, (_, _, units) in LAYOUT.items():
                 f[path].attrs["units"] = units
         except BaseException:
@@ -131,8 +138,10 @@ def check_writable(path):
 
 def root_attrs(scenario, seed, errors):
     """The root attributes every output of a run carries (dataset_format.ROOT_ATTRS but
-    ``complete`` and ``schema_version``): the scenario, the errors as resolved, the seed."""
+    ``complete`` and ``schema_version``): the scenario, the errors as resolved, the seed, the
+    turntable's axes."""
     return dict(scenario_toml=scenario.to_toml(), scenario_name=scenario.name, seed=-1 if seed is None else int(seed),
                 imu_rate_hz=scenario.imu_rate, physics_rate_hz=scenario.physics_rate,
                 latitude_rad=scenario.latitude, longitude_rad=scenario.longitude, height_m=scenario.height,
-                rotsins_version=__version__, mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(errors))
+                rotsins_version=__version__, mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(errors),
+                turntable_axes=" ".join(scenario.turntable.axes))

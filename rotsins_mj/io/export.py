@@ -3,7 +3,7 @@
 Formats (docs/export.md says every column, unit and frame mapping):
 
 - ``csv``: imu.csv, imu_ideal.csv, errors.csv (per interval), truth.csv (per epoch, with the
-  encoder), nav_<scheme>.csv when navigation was written, metadata.json (root attributes and the
+  encoder; the turntable's arrays a column per axis), nav_<scheme>.csv when navigation was written, metadata.json (root attributes and the
   per-run errors). Headers carry the units, ``name [unit]``; our frames (ENU, x right / y forward /
   z up) unchanged.
 - ``kf-gins``: imu.txt in KF-GINS's IMU text format (time, then angular and velocity increments,
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .dataset_reader import open_dataset
-from .dataset_format import LAYOUT, NAV_FIELDS
+from .dataset_format import AXES, LAYOUT, NAV_FIELDS
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
@@ -88,14 +88,16 @@ class _Out:
 
 # -- csv ------------------------------------------------------------------------------------------
 
-def _columns(path, width, units):
+def _columns(path, width, units, axes):
     """Unit-bearing column headers of one array: ``truth/vel_enu`` -> 'vel_e [m/s]', ...;
-    errors/<sensor>/<term> -> '<sensor>_<term>_x [unit]', encoder/angle -> 'encoder_angle [rad]'."""
+    errors/<sensor>/<term> -> '<sensor>_<term>_x [unit]', encoder/angle -> 'encoder_angle [rad]';
+    a turntable array of several ``axes`` a column per axis, 'encoder_angle_z [rad]', ..."""
     parts = path.split("/")
     leaf = parts[-1]
     name = {"errors": "_".join(parts[1:]), "encoder": "encoder_angle"}.get(parts[0], leaf)
     name = {"vel_enu": "vel"}.get(leaf, name)
-    comps = _NAMED.get(leaf, _COMPONENTS[width])
+    per_axis = path in LAYOUT and LAYOUT[path][1] == (AXES,) and width > 1
+    comps = axes if per_axis else _NAMED.get(leaf, _COMPONENTS[width])
     us = units.split(" (")[0].split(", ")
     us = us if len(us) == width else us * width
     if leaf == "lla":
@@ -108,7 +110,7 @@ def _write_csv(ds, file, kind, paths, units):
     widths = [1 if a.ndim == 1 else a.shape[1] for a in arrays]
     header = ["t_end [s]" if kind == "interval" else "t [s]"]
     for p, w in zip(paths, widths):
-        header += _columns(p, w, units[p])
+        header += _columns(p, w, units[p], ds.axes)
     n = arrays[0].shape[0]
     with _Out(file) as fh:
         fh.write(",".join(header) + "\n")

@@ -6,14 +6,14 @@ small without the full-rate dataset (run.h5, on request). Read with
 
 import numpy as np
 
-from .dataset_format import NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_VERSION, SCHEMA_VERSION, playback_every
+from .dataset_format import NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_VERSION, SCHEMA_VERSION, playback_every, shape
 from .dataset_writer import root_attrs
 from .streamed_h5 import StreamedH5
 
 
-def playback_bytes(n, schemes, every):
-    """The data of the playback file of a run of n intervals, bytes."""
-    width = sum(int(np.prod(s)) for s, _ in PLAYBACK_LAYOUT.values()) + 4 * len(schemes)
+def playback_bytes(n, schemes, every, k):
+    """The data of the playback file of a run of n intervals with k turntable axes, bytes."""
+    width = sum(int(np.prod(shape(s, k))) for s, _ in PLAYBACK_LAYOUT.values()) + 4 * len(schemes)
     return 8 * (n // every + 1) * width
 
 
@@ -23,16 +23,16 @@ class PlaybackWriter(StreamedH5):
 
     def __init__(self, path, scenario, seed, errors, schemes, keep_partial=False):
         self.every = playback_every(scenario.imu_rate)
-        n = scenario.n_epochs
-        super().__init__(path, playback_bytes(n, schemes, self.every), keep_partial)
+        n, k = scenario.n_epochs, len(scenario.turntable.axes)
+        super().__init__(path, playback_bytes(n, schemes, self.every, k), keep_partial)
         try:
             rows = n // self.every + 1
             self.f.attrs.update(kind="playback", playback_version=PLAYBACK_VERSION, schema_version=SCHEMA_VERSION,
                                 playback_rate_hz=scenario.imu_rate / self.every, playback_every=self.every,
                                 **root_attrs(scenario, seed, errors))
             self.arrays = {}
-            for key, (shape, units) in PLAYBACK_LAYOUT.items():
-                self.arrays[key] = self.array(self.f, key, rows, shape[0] if shape else 0)
+            for key, (trailing, units) in PLAYBACK_LAYOUT.items():
+                self.arrays[key] = self.array(self.f, key, rows, (shape(trailing, k) or (0,))[0])
                 self.arrays[key].attrs["units"] = units
             for s in schemes:
                 self.arrays[f"nav/{s}/q_nb"] = self.array(self.f, f"nav/{s}/q_nb", rows, 4)

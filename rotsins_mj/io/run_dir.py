@@ -8,8 +8,8 @@ playback file) and read by ``compare`` and the viewer.
                      the viewer and the video show (rotsins_mj.io.playback)
     run.h5           only with --dataset: the full-rate dataset (rotsins_mj.io) with /nav/<scheme>/
     evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 12): t_s, then
-                     evaluation.track.TRACK_COLUMNS; /motion (K, 5): t_s, vehicle roll, pitch,
-                     heading, turntable angle (rad), the motion window at its rate
+                     evaluation.track.TRACK_COLUMNS; /motion (K, 4 + k): t_s, vehicle roll, pitch,
+                     heading, the k turntable axes' angles (rad), the motion window at its rate
     INCOMPLETE       present while the run is going and left if it is interrupted; the
                      files being written are then still NAME.part. Finished runs do not have it.
 """
@@ -26,7 +26,13 @@ from .atomic import write_atomic
 
 SUMMARY, REPORT, DATASET, EVALUATION, PLAYBACK, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
                                                              "playback.h5", "INCOMPLETE")
-MOTION_COLUMNS = "t_s roll_rad pitch_rad heading_rad turntable_angle_rad"
+
+
+def motion_columns(axes):
+    """evaluation.h5's /motion columns for a turntable of ``axes``: one axis's angle is
+    turntable_angle_rad, several are turntable_<axis>_rad each."""
+    turn = ["turntable_angle_rad"] if len(axes) == 1 else [f"turntable_{a}_rad" for a in axes]
+    return " ".join(["t_s", "roll_rad", "pitch_rad", "heading_rad", *turn])
 
 
 def prepare(out):
@@ -72,28 +78,32 @@ class RunDir:
         return read_evaluation(p, max_rows) if p.is_file() else ({}, None)
 
 
-def write_evaluation(path, series, linear, motion):
-    """evaluation.h5: per scheme its series and linear prediction (M, 12), and the motion (K, 5)."""
+def write_evaluation(path, series, linear, motion, axes):
+    """evaluation.h5: per scheme its series and linear prediction (M, 12), and the motion (K, 4 + k)
+    of a turntable of ``axes``."""
     def write(tmp):
         with h5py.File(tmp, "w") as f:
             for name in series:
                 for k, v in (("series", series[name]), ("linear", linear[name])):
                     f.create_dataset(f"{name}/{k}", data=v).attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
-            f.create_dataset("motion", data=motion).attrs["columns"] = MOTION_COLUMNS
+            f.create_dataset("motion", data=motion).attrs["columns"] = motion_columns(axes)
     write_atomic(path, write)
 
 
 def read_evaluation(path, max_rows=None):
     """A run's evaluation.h5: ({scheme: (series, linear)}, motion), the series and predictions
-    (M, 1 + len(TRACK_COLUMNS)) with columns t_s + TRACK_COLUMNS, the motion (K, 5); with
+    (M, 1 + len(TRACK_COLUMNS)) with columns t_s + TRACK_COLUMNS, the motion (K, 4 + k); with
     ``max_rows`` every array is read strided to at most that many rows. A file of a run made
     before the integrated frame's columns were kept (the vehicle's columns only) reads with those
     columns NaN. A file that is not one is a one-line UserError."""
     path = Path(path)
     width, vehicle = 1 + len(TRACK_COLUMNS), 1 + VEHICLE_COLUMNS
 
+    def strided(ds):
+        return ds[::max(1, -(-len(ds) // max_rows))] if max_rows else ds[()]
+
     def take(ds):
-        rows = ds[::max(1, -(-len(ds) // max_rows))] if max_rows else ds[()]
+        rows = strided(ds)
         return rows if rows.shape[1] == width else np.pad(rows, ((0, 0), (0, width - vehicle)), constant_values=np.nan)
 
     try:
@@ -107,7 +117,7 @@ def read_evaluation(path, max_rows=None):
                         raise UserError(f"{path}: /{scheme}/{k} has shape {g[k].shape}, expected (M, {width}) "
                                         f"with columns t_s {' '.join(TRACK_COLUMNS)}")
                 out[scheme] = (take(g["series"]), take(g["linear"]))
-            return out, take(f["motion"])
+            return out, strided(f["motion"])
     except (OSError, KeyError) as exc:
         raise UserError(f"{path}: not a readable run evaluation ({str(exc).splitlines()[0]})") from None
 

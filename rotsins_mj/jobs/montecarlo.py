@@ -89,7 +89,7 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
     batch = Batch(scenario.to_toml(), int(base_seed), tuple(sorted(off)), bool(nav), bool(vary_physics))
     index = _load_index(out, batch)
     done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
-    member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else ())
+    member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else (), len(scenario.turntable.axes))
     check_free(out, (n + (0 if vary_physics else 1)) * member - done_files)          # what is left to write
     pool = _DaskPool(scheduler, dask_workers) if scheduler or dask_workers else _LocalPool(workers or os.cpu_count())
     with pool:

@@ -78,7 +78,7 @@ def alignment_summary(scenario, inits, sensors):
         r = init.result
         if r is None:
             return None
-        return {"frame": SCHEMES[name].frame, "attitude_error_arcsec": enu(init.end_error), "sigma_arcsec": enu(r.sigma[:3]),
+        return {"frame": SCHEMES[name].frame(scenario.turntable.axes), "attitude_error_arcsec": enu(init.end_error), "sigma_arcsec": enu(r.sigma[:3]),
                 "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
                 "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
@@ -270,15 +270,18 @@ def save(fig, path):
     return panels
 
 
-def motion_figure(path, motion):
-    """The truth's swing angles and the turntable angle over the motion window."""
+def motion_figure(path, motion, names):
+    """The truth's swing angles and the turntable angles (of the axes ``names``) over the motion window."""
     fig, axes = axes_grid(2, "Truth motion")
     t = motion[:, 0]
     hd = np.angle(np.exp(1j * (motion[:, 3] - motion[0, 3])))
     for y, lab in ((motion[:, 1], "roll"), (motion[:, 2], "pitch"), (hd, "heading change")):
         axes[0].plot(t, y / units.DEG, lw=0.8, label=lab)
     axes[0].set_ylabel("swing table (deg)")
-    axes[1].plot(t, np.unwrap(motion[:, 4]) / units.DEG, color="tab:green", lw=1.0, label="turntable angle")
+    k = motion.shape[1] - 4
+    for j, colour in zip(range(k), ("tab:green", "tab:purple", "tab:brown")):
+        axes[1].plot(t, np.unwrap(motion[:, 4 + j]) / units.DEG, color=colour, lw=1.0,
+                     label="turntable angle" if k == 1 else f"turntable angle {names[j]}")
     axes[1].set_ylabel("turntable angle (deg)")
     for ax in axes:
         ax.grid(alpha=0.3)
@@ -302,7 +305,7 @@ def figures(out, scenario, series, linear, motion, alignment=None):
                                   "integrates", series, linear, (8, 9, 10)),
             "velocity": error_figure(out / "velocity.png", f"{title} velocity errors", series, linear, (3, 4)),
             "position": error_figure(out / "position.png", f"{title} position errors", series, linear, (5, 6, 7)),
-            "motion": motion_figure(out / "motion.png", motion)}
+            "motion": motion_figure(out / "motion.png", motion, scenario.turntable.axes)}
 
 
 def alignment_figure(path, scenario, inits, sensors):
@@ -311,7 +314,8 @@ def alignment_figure(path, scenario, inits, sensors):
     reference scheme's, the first integrating the IMU frame; dotted: the others'), and the
     reference scheme's gyro drift and accelerometer bias estimates against the drawn values."""
     rows = {name: init.rows() for name, init in inits.items() if len(init.rows())}
-    ref = next((n for n in rows if SCHEMES[n].frame_of_imu(np.zeros(1)) is None), next(iter(rows)))
+    tt = scenario.turntable.axes
+    ref = next((n for n in rows if SCHEMES[n].frame_of_imu(np.zeros((1, len(tt))), tt) is None), next(iter(rows)))
     fig, axes = axes_grid(5, f"{scenario.name}: self-alignment ({scenario.alignment['velocity']} velocity measured)")
     for ax, j, label in zip(axes[:3], range(3), ("east tilt", "north tilt", "heading")):
         top = 1e-3

@@ -55,8 +55,9 @@ class RunOutputs:
         self.off = "all" if ideal else tuple(off)
         self.schemes = schemes = scenario.schemes
         check_free(Path(out),
-                   (dataset_bytes(scenario.n_epochs, schemes) if dataset and not compress else 0)
-                   + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate)) if playback else 0))
+                   (dataset_bytes(scenario.n_epochs, schemes, len(scenario.turntable.axes)) if dataset and not compress else 0)
+                   + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate),
+                                     len(scenario.turntable.axes)) if playback else 0))
         self.out = run_dir.prepare(out)
         self.marker = self.out / run_dir.INCOMPLETE
         self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
@@ -122,7 +123,7 @@ class RunOutputs:
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}
-        run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array())
+        run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array(), sc.turntable.axes)
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
                                  off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear,

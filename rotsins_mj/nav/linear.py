@@ -42,6 +42,23 @@ scheme integrates. The drivers of each scheme:
   level table) D's mean over the run acts as an east gyro drift, and D(0) against that mean sets
   a heading error, so a harmonic's phase at the start angle matters.
 
+Several axes (C_bs = R_1(alpha_1) .. R_k(alpha_k), each axis j in s w_j(t) = rotations.axes_in_s,
+in n a_j^n = C_ns w_j; one axis: w = e_z, a^n = e_z^n). The frame a scheme integrates by the
+measured angles differs from the one by the commanded angles by the small rotation
+delta^n = sum_j D_j a_j^n, and the rate error the commanded removal leaves is, in n,
+C_ns d(delta^s)/dt, delta^s = sum_j D_j w_j (the difference of the chain's rates at two sets
+of angles, w_bs(alpha_m) - w_bs(alpha_c) = d(delta^b)/dt + delta^b x w_bs^b, turned into n;
+one axis: dD/dt e_z^n). With phi = phi' - delta^n, d(delta^n)/dt - C_ns d(delta^s)/dt =
+w_ns^n x delta^n, so
+
+      eps'   = eps^n - sum_j D_j (w_ie^n x a_j^n + (dC_ns/dt) w_j),   nabla' = nabla^n - f^n x delta^n,
+
+from phi'(0) = phi(0) + delta^n(0) ((dC_ns/dt) w_j = w_ns^n x a_j^n: the axis carried by the IMU's
+own turning; for the innermost axis de_j^n/dt). The vehicle attitude adds sum_j e_m,j a_j^n.
+The lever arm's specific force, f^s = dw/dt x r + w x (w x r), w = w_bs^s = sum_j dalpha_j/dt
+w_j, r the site's offset from where the axes meet (sim.model.lever_arm), is rectified by a
+wrong angle like gravity.
+
 Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
 """
 
@@ -54,10 +71,9 @@ from .. import units
 from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
 from ..sensors.error_models import held_sample
-from ..rotations import axis_rot, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
+from ..rotations import axes_in_s, dcm_bs, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
 from .schemes import SCHEMES
 
-E_Z = (0.0, 0.0, 1.0)
 #: An [errors.encoder] table without systematic error (for predict's ``encoder``).
 NO_ENCODER_ERROR = {"offset_arcsec": 0.0, "harmonics": [], "latency_ms": 0.0, "rate_hz": np.inf}
 
@@ -134,11 +150,12 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     specific-force error that a level one does not have. ``lever_arm`` (m, s-frame, default from
     the scenario's MJCF) is the accelerometers' offset from the turntable axis: its centripetal and
     tangential accelerations are part of the specific force the schemes resolve, and a wrong angle
-    rectifies them. ``phi0`` (rad, n-frame) is the attitude error at the navigation's start
+    rectifies them (with several axes: from where they meet). ``phi0`` (rad, n-frame) is the attitude error at the navigation's start
     (scenario.nav_start: after a self-alignment, what it left; default the scenario's initial
     errors). Returns (result, vehicle attitude phi) from the navigation's start to the end: the result is the error of the frame
-    the scheme integrates (improved: the IMU; conventional: s Rz(-alpha_m)); the vehicle attitude
-    adds the encoder error e_m about the turntable axis.
+    the scheme integrates (improved: the IMU; conventional: s C_sb(alpha_m), one axis s Rz(-alpha_m));
+    the vehicle attitude adds the encoder errors e_m about the turntable's axes. Every axis of the
+    scenario's schedule drives C_ns(t); ``lag`` gives (n, k), one column per axis.
     """
 
     periods = [c.period for prof in scenario.swing.values() for c in prof.components]
@@ -151,34 +168,52 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     lat, h = scenario.latitude, scenario.height
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
-    alpha, alpha_rate = scenario.turntable(tm)
-    C_ns = C_nb @ axis_rot(E_Z, alpha) if attitude is None else attitude(tm)
+    axes = scenario.turntable.axes
+    alpha, alpha_rate = scenario.turntable(tm)                   # (m, k)
+    C_nominal = C_nb @ dcm_bs(alpha, axes)
+    C_ns = C_nominal if attitude is None else attitude(tm)
     w_ie_n = np.array([0.0, OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)])
     if lever_arm is None:
         lever_arm = model_lever_arm(load_rig(scenario.model_path))
-    r_s = np.asarray(lever_arm, float)
-    alpha_acc = np.gradient(alpha_rate, tm)
-    f_s = -(alpha_rate**2)[:, None] * r_s + alpha_acc[:, None] * np.cross(E_Z, r_s)
-    f_n = np.array([0.0, 0.0, gravity(lat, h)]) + (C_nb @ axis_rot(E_Z, alpha) @ f_s[..., None])[..., 0]
-    w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + alpha_rate[:, None] * np.array([0.0, 0.0, 1.0])
+    w_s = axes_in_s(alpha, axes)                                  # (m, k, 3) each axis in s
+    omega = _weighted(alpha_rate, w_s)                            # w_bs^s
+    f_s = _circling(omega, np.gradient(omega, tm, axis=0), np.asarray(lever_arm, float))
+    f_n = np.array([0.0, 0.0, gravity(lat, h)]) + (C_nominal @ f_s[..., None])[..., 0]
+    w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + omega
     eps_s = np.asarray(gyro_bias) + np.asarray(gyro_scale) * w_is_s
     e = scenario.errors["encoder"] if encoder is None else encoder
-    e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)
+    e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)     # (m, k)
     phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
-    e_z = C_ns[:, :, 2]                                     # the turntable axis in n
+    a_n = np.einsum("mab,mjb->mja", C_ns, w_s)                    # (m, k, 3) each axis in n
     if SCHEMES[scheme].removed_rotation == "commanded":
-        D = e_m if lag is None else e_m + lag(tm)            # measured minus commanded angle
-        de_z = np.gradient(e_z, tm, axis=0)                  # the axis turning with the swing
-        eps_n = eps_n - D[:, None] * (np.cross(w_ie_n, e_z) + de_z)
-        nab_n = nab_n - D[:, None] * np.cross(f_n, e_z)       # f_n: gravity and the lever arm's circle
-        res = propagate(t, eps_n, nab_n, lat, h, phi0 + D[0] * e_z[0])
-        res.phi = res.phi - D[::2, None] * e_z[::2]
+        D = e_m if lag is None else e_m + lag(tm)                 # measured minus commanded angles
+        carried = np.einsum("mab,mjb->mja", np.gradient(C_ns, tm, axis=0), w_s)   # (dC_ns/dt) w_j
+        eps_n = eps_n - _weighted(D, np.cross(w_ie_n, a_n) + carried)
+        delta = _weighted(D, a_n)                                 # delta^n
+        nab_n = nab_n - _weighted(D, np.cross(f_n[:, None], a_n))  # f_n: gravity and the lever arm's circle
+        res = propagate(t, eps_n, nab_n, lat, h, phi0 + delta[0])
+        res.phi = res.phi - delta[::2]
     else:
         res = propagate(t, eps_n, nab_n, lat, h, phi0)
-    vehicle = res.phi + e_m[::2, None] * e_z[::2]
+    vehicle = res.phi + _weighted(e_m, a_n)[::2]
     return res, vehicle
+
+
+def _weighted(x, v):
+    """sum_j x_j v_j over the turntable's axes: x (m, k), v (m, k, 3) -> (m, 3)."""
+    out = x[:, 0, None] * v[:, 0]
+    for j in range(1, x.shape[1]):
+        out = out + x[:, j, None] * v[:, j]
+    return out
+
+
+def _circling(w, dw, r):
+    """The specific force (m, 3) of a point at r (3,) fixed in s about the axes' meeting point
+    as s turns at w (m, 3) with derivative dw (both in s): dw x r + w x (w x r), the second as
+    w (w . r) - |w|^2 r (one axis: the centripetal -rate^2 r and the tangential accel e_z x r)."""
+    return np.cross(dw, r) + w * (w @ r)[:, None] - (w * w).sum(-1)[:, None] * r
 
 
 def hold_age(encoder, period):

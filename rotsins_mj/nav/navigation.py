@@ -70,7 +70,7 @@ class Navigation:
         pre = None
         if name not in self.height:
             init = self.initialisers[name]
-            state = init.state(chunk, inc, nav.frame_of_imu(enc))
+            state = init.state(chunk, inc, nav.frame_of_imu(enc, nav.axes))
             if state is None:
                 return SchemeOutput.unavailable(tr.i0, len(tr), nav.outputs)
             i0, q_nx, vel, lla = state
@@ -92,12 +92,12 @@ class Navigation:
 
     def _compensated(self, name, inc, encoder):
         """The increments less the drifts and biases the scheme's initialiser estimated (if it
-        did), turned into the scheme's frame at the angles ``encoder`` of the intervals' ends."""
+        did), turned into the scheme's frame at the angles ``encoder`` (n, k) of the intervals' ends."""
         init, nav = self.initialisers[name], self.navs[name]
         g, a = init.gyro_bias, init.accel_bias
         if not (np.any(g) or np.any(a)):
             return inc
-        q_sx = nav.frame_of_imu(encoder[:len(inc)])
+        q_sx = nav.frame_of_imu(encoder[:len(inc)], nav.axes)
         if q_sx is not None:                           # C_xs b, C_xs = C_sx^T
             C_sx = quat_to_dcm(q_sx)
             g, a = np.einsum("nji,j->ni", C_sx, g), np.einsum("nji,j->ni", C_sx, a)

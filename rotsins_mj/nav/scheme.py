@@ -7,21 +7,22 @@ A scheme is a class, one module of :mod:`rotsins_mj.nav.schemes` each, decorated
   sentence for the report), ``colour`` (its curves and its ghost in the viewer), ``order`` (its
   column among the others);
 - ``outputs``: the SchemeOutput fields it fills (the dataset's /nav/<name>/ arrays);
-- the frame x it integrates, through ``frame_of_imu(encoder)``: its attitude q_sx against the
-  IMU frame s at epochs with the measured angles ``encoder`` (rad), C_nx = C_ns C_sx, or None
-  for the IMU frame itself; ``integrated_frame(out, truth, encoder)`` then gives its own attitude
-  of that frame and the frame's truth (the true IMU turned by q_sx) at the Truth's epochs: the
+- the frame x it integrates, through ``frame_of_imu(encoder, axes)``: its attitude q_sx against
+  the IMU frame s at epochs with the measured angles ``encoder`` (n, k) rad of the turntable's
+  axes ``axes`` (their names, outer to inner: the model's), C_nx = C_ns C_sx, or None for the IMU
+  frame itself; ``integrated_frame(out, truth, encoder)`` then gives its own attitude of that
+  frame and the frame's truth (the true IMU turned by q_sx) at the Truth's epochs: the
   navigation proper without what lies between that frame and the vehicle (the mount's
-  deflection, the encoder's error); ``frame`` names it in words;
-- ``reset(i0, encoder)`` where the stream begins (epoch, measured angle), then
+  deflection, the encoder's error); ``frame(axes)`` names it in words;
+- ``reset(i0, encoder)`` where the stream begins (epoch, measured angles (k,)), then
   ``resolve(imu, encoder)``: the measured Increments (s) resolved into the frame it integrates,
-  given the encoder angles at the intervals' end epochs (stateful: called on every interval in
-  order; shorter than ``imu`` from the first interval it cannot resolve);
+  given the encoder angles (n, k) at the intervals' end epochs (stateful: called on every
+  interval in order; shorter than ``imu`` from the first interval it cannot resolve);
 - how it is started: ``start(i0, q_nx, vel_enu, lla, encoder)`` takes its frame's estimated state
   at epoch i0 from its initialiser (:mod:`rotsins_mj.nav.initial`; a self-alignment runs on the
   resolved increments, so in the frame the scheme integrates) and the encoder's angle there;
 - ``step(inc, encoder, height, vel_up)``: its resolved Increments over intervals, the encoder
-  angles (rad) at their end epochs, and the vertical channel's height (m) and vertical velocity
+  angles (n, k) rad at their end epochs, and the vertical channel's height (m) and vertical velocity
   (m/s) there; returns a SchemeOutput of those epochs (NaN beyond ``inc``'s);
 - ``failed_at``: the epoch from which it could not navigate (its outputs NaN), or None;
 - ``removed_rotation``: which turntable rotation the scheme takes out of the gyro data,
@@ -80,29 +81,36 @@ class Scheme:
     colour = "#000000"
     order = 0
     outputs = ("q_nb", "vel_enu", "lla")
-    frame = "s (the IMU)"            # the frame it integrates, in words (frame_of_imu)
     removed_rotation = None
     failed_at = None                 # the epoch from which the scheme could not navigate, or None
 
     def __init__(self, scenario):
         self.sc = scenario
+        self.axes = scenario.turntable.axes           # the turntable's axes, outer to inner
 
     @staticmethod
-    def frame_of_imu(encoder):
-        """q_sx (n, 4) at the measured angles ``encoder`` (n,), or None: the IMU frame itself."""
+    def frame(axes):
+        """The frame it integrates in words (frame_of_imu), for a turntable of ``axes``."""
+        return "s (the IMU)"
+
+    @staticmethod
+    def frame_of_imu(encoder, axes):
+        """q_sx (n, 4) at the measured angles ``encoder`` (n, k) of the turntable ``axes``, or None:
+        the IMU frame itself."""
         return None
 
     @classmethod
     def integrated_frame(cls, out, truth, encoder):
         """(its attitude of the frame it integrates, that frame's truth), each (n, 4), at the
-        Truth's epochs; ``encoder`` the measured angles there (NaN where there was no reading)."""
-        q_sx = cls.frame_of_imu(np.asarray(encoder, float))
+        Truth's epochs; ``encoder`` (n, k) the measured angles there (NaN where there was no
+        reading) of the Truth's turntable axes."""
+        q_sx = cls.frame_of_imu(np.asarray(encoder, float), truth.axes)
         if q_sx is None:
             return out.q_ns, truth.q_ns
         return out.q_nb, quat_mul(truth.q_ns, q_sx)
 
     def reset(self, i0, encoder):
-        """The stream begins at epoch i0, the measured angle there ``encoder`` (rad)."""
+        """The stream begins at epoch i0, the measured angles there ``encoder`` (k,) rad."""
 
     def resolve(self, imu, encoder):
         """The increments in the frame integrated: the IMU's own."""

@@ -11,7 +11,12 @@ Encoder (rotor angle): sampled at ``rate_hz`` (from ``sample_offset_ms``; by def
 epoch), measured = true(t_s - latency) + offset + sum_k A_k sin(k alpha + phi_k) + white noise
 (one draw per sample), quantized to 2 pi / 2^bits. At each IMU epoch the schemes get the latest
 sample (held): what a navigator has in real time, where interpolating to the epoch would need the
-sample after it.
+sample after it. A turntable of several axes has one encoder per axis, all of the one
+``[errors.encoder]`` data sheet (the systematic terms of each axis's own angle), each drawing its
+own noise (sensors.noise.axis_term: the outer axis the single-axis turntable's draws). Per-axis
+tables are not offered: the encoders of a dual-axis table are one part, and a study of one
+axis's encoder alone is a sweep of a model with the other axis parked; a sweep key per axis
+would double the [errors] schema and its switches for a case no study needs yet.
 
 Errors that enter the physics (turntable rate instability, axis wobble) are in
 :mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.sensors.noise`), so a
@@ -28,7 +33,7 @@ import numpy as np
 
 from .. import units
 from ..chunks import Increments, MeasuredChunk
-from .noise import GaussMarkov, RandomWalk, Stream
+from .noise import GaussMarkov, RandomWalk, Stream, axis_term
 from ..keys import Axes, Key, ListOf
 
 _MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,
@@ -213,9 +218,10 @@ def held_sample(epochs, period, dt, first):
 
 
 class Encoder:
-    """Streaming encoder model: the rotor angle as read at each IMU epoch."""
+    """Streaming encoder model of one turntable axis: its rotor angle as read at each IMU epoch;
+    ``term`` names its noise stream."""
 
-    def __init__(self, e, seed, period):
+    def __init__(self, e, seed, period, term="encoder.noise"):
         self.offset = e["offset_arcsec"] * units.ARCSEC
         self.harmonics = [(h["order"], h["amplitude_arcsec"] * units.ARCSEC, h["phase_deg"] * units.DEG)
                           for h in e["harmonics"]]
@@ -226,12 +232,12 @@ class Encoder:
         self.sample = None if math.isinf(e["rate_hz"]) else (1.0 / e["rate_hz"], e["sample_offset_ms"] * 1e-3)
         hold = 0.0 if self.sample is None else self.sample[0] / period
         self.keep = int(np.ceil(self.lag + hold)) + 4      # epochs of history the oldest reading needs
-        self.stream = Stream(seed, "encoder.noise", dim=1)
+        self.stream = Stream(seed, term, dim=1)
         self.fail_epoch = None if e["fail_after_s"] < 0 else int(np.ceil(e["fail_after_s"] / period))
         self.history = None                               # angles of the last epochs, for the latency
 
     def read(self, i0, angle):
-        """Measured angle (rad) at epochs i0 .. for true angles ``angle`` (n,) at those epochs;
+        """Measured angle (n,) rad at epochs i0 .. for true angles ``angle`` (n,) at those epochs;
         NaN where the encoder has failed."""
         n = len(angle)
         keep = self.keep
@@ -264,15 +270,17 @@ class Encoder:
 
 
 class SensorErrors:
-    """All measurement errors of a run: gyro and accelerometer triads and the encoder.
+    """All measurement errors of a run: gyro and accelerometer triads and an encoder on each of
+    the turntable's ``axes`` (names, outer to inner).
 
     ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`).
     """
 
-    def __init__(self, resolved, seed, period):
+    def __init__(self, resolved, seed, period, axes=("z",)):
         self.gyro = Triad(TriadSpec.gyro(resolved["gyro"]), "gyro", seed, period)
         self.accel = Triad(TriadSpec.accel(resolved["accel"]), "accel", seed, period)
-        self.encoder = Encoder(resolved["encoder"], seed, period)
+        self.encoders = [Encoder(resolved["encoder"], seed, period, axis_term("encoder.noise", axes, j))
+                         for j in range(len(axes))]
 
     def per_run(self):
         """The errors fixed for the whole run, for the dataset: name -> array (SI)."""
@@ -284,10 +292,12 @@ class SensorErrors:
         return out
 
     def measure(self, chunk):
-        """One IdealChunk -> its MeasuredChunk, the realized terms recorded."""
+        """One IdealChunk -> its MeasuredChunk, the realized terms recorded (the encoders' reading and
+        error (n, k), a column per turntable axis)."""
         dtheta, gyro = self.gyro.apply(chunk.imu.i0, chunk.imu.dtheta)
         dvel, accel = self.accel.apply(chunk.imu.i0, chunk.imu.dvel)
-        encoder = self.encoder.read(chunk.truth.i0, chunk.truth.turntable_angle)
+        angle = chunk.truth.turntable_angle
+        encoder = np.stack([enc.read(chunk.truth.i0, angle[:, j]) for j, enc in enumerate(self.encoders)], -1)
         realized = {f"gyro/{k}": v for k, v in gyro.items()}
         realized.update({f"accel/{k}": v for k, v in accel.items()})
         realized["encoder/error"] = encoder - chunk.truth.turntable_angle

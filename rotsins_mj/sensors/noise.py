@@ -41,6 +41,13 @@ class Stream:
         return out
 
 
+def axis_term(term, axes, j):
+    """The stream name of error term ``term`` on turntable axis j of ``axes`` (names, outer to
+    inner): the term itself on the outer axis, so that it draws what the single-axis turntable
+    draws, and "<term>.<axis>" on each other axis, an independent stream."""
+    return term if j == 0 else f"{term}.{axes[j]}"
+
+
 class GaussMarkov:
     """First-order Gauss-Markov process x_{k+1} = a x_k + sigma sqrt(1 - a^2) w_k, a = exp(-T/tau),
     started stationary (x_0 ~ N(0, sigma^2)); streamed with its filter state carried over."""

@@ -1,81 +1,104 @@
-"""Errors that enter the physics, so that the truth carries them.
+"""Errors that enter the physics, so that the truth carries them; on every turntable axis, each
+axis drawing its own realization from the one [errors.turntable] table (a dual-axis table's two
+drives are alike: one data sheet, independent noise).
 
 - Turntable rate instability: a Gauss-Markov rate noise (1-sigma ``rate_instability_dps``,
-  correlation time ``rate_instability_tau_s``), present while the turntable rotates (scaled by
-  |commanded rate| / scheme rate, so a dwell or a parked turntable holds still), added to the
-  drive's command. Its angle is the noise integrated through the outer position loop's leak
+  correlation time ``rate_instability_tau_s``), present while the axis rotates (scaled by
+  |commanded rate| / the axis's scheme rate, so a dwell or a parked axis holds still), added to
+  the drive's command. Its angle is the noise integrated through the outer position loop's leak
   (time constant ``hold_tau_s``): d(angle)/dt = noise - angle / hold, so a turntable run on its
   encoder does not wander without bound. The servo follows, and the truth angle carries it.
-- Axis wobble: the IMU sits tilted on the rotor by ``wobble_arcsec`` about a horizontal rotor axis
-  at ``wobble_phase_deg``, so the tilt turns with the rotor; the IMU really tilts.
+  The outer axis draws from the stream of the single-axis turntable, each other axis from its
+  own (sensors.noise.axis_term).
+- Axis wobble: the body each axis carries sits tilted on its rotor by ``wobble_arcsec`` about an
+  axis perpendicular to the rotor's at ``wobble_phase_deg`` (from the next axis in x, y, z order:
+  for z from x towards y, for x from y towards z), so the tilt turns with the rotor; the IMU really
+  tilts.
 """
 
 import numpy as np
 
 from .. import units
-from ..sensors.noise import GaussMarkov, Stream, first_order
-from ..rotations import quat_mul, rotvec_to_quat
+from ..sensors.noise import GaussMarkov, Stream, axis_term, first_order
+from ..rotations import AXIS_INDEX, quat_mul, rotvec_to_quat
 
 
 MEMORY = 40.0       # time constants after which the drive's state has forgotten its start: e^-40 = 4e-18
 
 
 def turntable_drive(scenario, errors, seed):
-    """The TurntableDrive of a resolved [errors] table's turntable errors, for the scenario's rates."""
-    return TurntableDrive(errors["turntable"], seed, scenario.physics_rate, scenario.turntable_rate)
+    """The TurntableDrive of a resolved [errors] table's turntable errors, for the scenario's rates
+    and turntable axes."""
+    tt = scenario.turntable
+    return TurntableDrive(errors["turntable"], seed, scenario.physics_rate,
+                          [tt.axis(j).rate for j in range(len(tt.axes))], tt.axes)
 
 
 class TurntableDrive:
-    """Streaming rate-instability command perturbation, a function of the physics step index."""
+    """Streaming rate-instability command perturbation of k turntable axes, a function of the
+    physics step index; ``scheme_rate`` (k,) each axis's fastest step (rad/s), ``axes`` their names."""
 
-    def __init__(self, turntable, seed, physics_rate, scheme_rate):
+    def __init__(self, turntable, seed, physics_rate, scheme_rate, axes=("z",)):
         dt = 1.0 / physics_rate
         self.dt = dt
         self.hold = turntable["hold_tau_s"]
         self.memory_steps = int(np.ceil(MEMORY * max(self.hold, turntable["rate_instability_tau_s"]) / dt))
-        self.scheme_rate = scheme_rate
+        self.scheme_rate = np.asarray(scheme_rate, float)
         sigma = turntable["rate_instability_dps"] * units.DEG
-        self.active = sigma > 0 and scheme_rate > 0
-        self.gm = GaussMarkov(Stream(seed, "turntable.rate_instability", dim=1), sigma,
-                              turntable["rate_instability_tau_s"], dt)
-        self.angle = np.zeros(1)
+        self.on = [sigma > 0 and r > 0 for r in self.scheme_rate]          # per axis
+        self.active = any(self.on)
+        self.gm = [GaussMarkov(Stream(seed, axis_term("turntable.rate_instability", axes, j), dim=1), sigma,
+                               turntable["rate_instability_tau_s"], dt) for j in range(len(axes))]
+        self.angle = np.zeros((1, len(axes)))
         self.step = 0           # the physics step the state is at: where the next perturb continues
 
     def rest(self, step):
         """Set the state (noise and angle) to zero at ``step``: a fast-forward that starts
         memory_steps before its target from rest reaches the state of a run from step 0 to
         e^-MEMORY of its size."""
-        self.gm.x = np.zeros(1)
-        self.angle = np.zeros(1)
+        for gm in self.gm:
+            gm.x = np.zeros(1)
+        self.angle = np.zeros_like(self.angle)
         self.step = step
 
     def state(self):
-        """(step, noise, angle), copies: for another drive of the same run to resume from."""
-        return self.step, None if self.gm.x is None else self.gm.x.copy(), self.angle.copy()
+        """(step, noise per axis, angle), copies: for another drive of the same run to resume from."""
+        return self.step, [None if gm.x is None else gm.x.copy() for gm in self.gm], self.angle.copy()
 
     def resume(self, state):
         """Continue from a state another drive of the same run (seed, configuration) was in."""
-        self.step, x, angle = state
-        self.gm.x, self.angle = None if x is None else x.copy(), angle.copy()
+        self.step, xs, angle = state
+        for gm, x in zip(self.gm, xs):
+            gm.x = None if x is None else x.copy()
+        self.angle = angle.copy()
 
     def perturb(self, k0, rate_ref):
-        """(d_angle, d_rate) in rad, rad/s to add to the commands of steps k0 .. k0 + n - 1."""
-        n = len(rate_ref)
+        """(d_angle, d_rate) (n, k) in rad, rad/s to add to the commands of steps k0 .. k0 + n - 1,
+        for the commanded rates ``rate_ref`` (n, k)."""
+        n, k = rate_ref.shape
         self.step = k0 + n
-        if not self.active:
-            return np.zeros(n), np.zeros(n)
-        noise = self.gm.next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref) / self.scheme_rate, 1.0)
-        angle, self.angle = first_order(self.dt * noise[:, None], 1.0 - self.dt / self.hold, self.angle)
-        angle = angle[:, 0]
-        return angle, noise - angle / self.hold
+        d_angle, d_rate = np.zeros((n, k)), np.zeros((n, k))
+        for j in range(k):
+            if self.on[j]:
+                noise = self.gm[j].next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref[:, j]) / self.scheme_rate[j], 1.0)
+                angle, self.angle[:, j] = first_order(self.dt * noise[:, None], 1.0 - self.dt / self.hold,
+                                                      self.angle[:, j])
+                d_angle[:, j], d_rate[:, j] = angle[:, 0], noise - angle[:, 0] / self.hold
+        return d_angle, d_rate
 
 
 def apply_wobble(rig, turntable):
-    """Tilt the IMU body on the rotor by the configured wobble (modifies the model in place)."""
+    """Tilt the body each turntable axis carries on its rotor by the configured wobble (modifies
+    the model in place): the body after the axis's rotor on the chain to the IMU, the IMU's own for
+    the innermost axis."""
     tilt = turntable["wobble_arcsec"] * units.ARCSEC
     if tilt == 0.0:
         return
     phase = turntable["wobble_phase_deg"] * units.DEG
-    body = rig.model.site_bodyid[rig.site_imu]
-    q = quat_mul(rig.model.body_quat[body], rotvec_to_quat(tilt * np.array([np.cos(phase), np.sin(phase), 0.0])))
-    rig.model.body_quat[body] = q / np.linalg.norm(q)
+    m = rig.model
+    carried = [m.jnt_bodyid[j] for j in rig.jnt_turntable[1:]] + [m.site_bodyid[rig.site_imu]]
+    for name, body in zip(rig.turntable_axes, carried):
+        i, about = AXIS_INDEX[name], np.zeros(3)
+        about[(i + 1) % 3], about[(i + 2) % 3] = np.cos(phase), np.sin(phase)     # perpendicular, right-handed
+        tilted = quat_mul(m.body_quat[body], rotvec_to_quat(tilt * about))
+        m.body_quat[body] = tilted / np.linalg.norm(tilted)

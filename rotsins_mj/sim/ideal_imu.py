@@ -95,7 +95,7 @@ class IdealImu:
 
     def _chunk(self, i0, n, y, drive):
         """IdealChunk of intervals i0 .. i0 + n - 1 from the knots y (joint positions) and the
-        drive's perturbation on them, MARGIN knots either side."""
+        drive's perturbation (knots, k) on them, MARGIN knots either side."""
         sub, dt, M = self.sub, self.dt, MARGIN
         m = spline.second_derivatives(y, dt)
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
@@ -109,8 +109,8 @@ class IdealImu:
         knots = M + np.arange(first, n + 1) * sub
         qk = y[knots]
         truth = Truth(i0=i0 + first, q_ns=q_ns[first:], q_nb=q_nb[first:], vel_enu=vel[first:], lla=lla[first:],
-                      turntable_angle=qk[:, self.rig.qadr_turntable].copy(), mount=self._mount(qk),
-                      drive=drive[knots])
+                      turntable_angle=qk[:, self.rig.qadr_turntable], mount=self._mount(qk),
+                      drive=drive[knots], axes=self.rig.turntable_axes)
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
 
     def _mount(self, qpos):

@@ -22,23 +22,30 @@ DEFAULT_MODEL = MODELS_DIR / "swing_table.xml"
 
 GIMBAL_JOINTS = ("azimuth", "pitch", "roll")           # outer -> inner, about z, x, y
 MOUNT_JOINTS = ("mount_x", "mount_y", "mount_z", "mount_rx", "mount_ry", "mount_rz")
-TURNTABLE_JOINT = "turntable"
-SERVO_JOINTS = GIMBAL_JOINTS + (TURNTABLE_JOINT,)       # each has "<joint>_pos" and "<joint>_vel"
 VEHICLE_BODY = "case"
 IMU_SITE = "imu"
-ENCODER_SENSOR = "encoder"
 
 
 @dataclass(frozen=True)
 class Rig:
     """A loaded model with the indices the pipeline needs.
 
+    The turntable's axes are the model's own: the hinges on the chain from the vehicle body to
+    the IMU site other than the mount's, outer to inner (:func:`turntable_joints`). Each is named
+    by its axis in its own body ("x", "y" or "z"; the bodies of that chain are not rotated at zero
+    angles, so C_bs = R_1(alpha_1) .. R_k(alpha_k), rotations.dcm_bs), is driven by a servo of
+    actuators "<joint>_pos" and "<joint>_vel" like the gimbals, and read by a jointpos sensor (its
+    encoder). Adding an axis is a change of the MJCF only.
+
     Attributes
     ----------
     model : the MjModel (gravity already set for the scenario's site).
-    qadr_gimbal, qadr_mount, qadr_turntable : qpos addresses of those joints (qadr_mount is
-        empty for a rigid mount).
-    act_pos, act_vel : actuator ids of the position and rate loops, in SERVO_JOINTS order.
+    qadr_gimbal, qadr_mount : qpos addresses of those joints (qadr_mount is empty for a rigid mount).
+    turntable_axes : the k axes' names, outer to inner, e.g. ("z",) or ("z", "x").
+    jnt_turntable, qadr_turntable, sensor_encoder : (k,) their joint ids, qpos addresses and
+        encoder sensor ids.
+    act_pos, act_vel : (3 + k,) actuator ids of the position and rate loops, the gimbals in
+        GIMBAL_JOINTS order, then the turntable axes.
     body_vehicle, site_imu : ids of the vehicle body (b-frame) and the IMU site (s-frame).
     """
 
@@ -46,7 +53,10 @@ class Rig:
     model: mujoco.MjModel
     qadr_gimbal: np.ndarray
     qadr_mount: np.ndarray
-    qadr_turntable: int
+    turntable_axes: tuple
+    jnt_turntable: np.ndarray
+    qadr_turntable: np.ndarray
+    sensor_encoder: np.ndarray
     act_pos: np.ndarray
     act_vel: np.ndarray
     body_vehicle: int
@@ -65,8 +75,9 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
     """Load and check an MJCF model; ``gravity`` (m/s^2, > 0) overrides the model's gravity.
 
     Raises UserError naming the file for a missing file, an MJCF that does not compile, a missing
-    joint/actuator/body/site, or a joint of the wrong type. The mount joints are optional: a model
-    without them has a rigid mount (the platform welded to the case).
+    joint/actuator/body/site/encoder, a joint of the wrong type, or a turntable axis that is not
+    one of its body's axes (turntable_joints). The mount joints are optional: a model without them
+    has a rigid mount (the platform welded to the case).
     """
     path = Path(path)
     if not path.is_file():
@@ -79,12 +90,16 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
     J, A = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
     rigid = all(mujoco.mj_name2id(model, J, n) < 0 for n in MOUNT_JOINTS)
     mount = () if rigid else MOUNT_JOINTS
-    want_type = {n: mujoco.mjtJoint.mjJNT_HINGE for n in SERVO_JOINTS + mount[3:]}
+    want_type = {n: mujoco.mjtJoint.mjJNT_HINGE for n in GIMBAL_JOINTS + mount[3:]}
     want_type.update({n: mujoco.mjtJoint.mjJNT_SLIDE for n in mount[:3]})
     for name, jtype in want_type.items():
         if model.jnt_type[_id(model, J, name, path)] != jtype:
             raise UserError(f"{path}: joint '{name}' must be of type {jtype.name.removeprefix('mjJNT_').lower()}")
     qadr = {n: int(model.jnt_qposadr[_id(model, J, n, path)]) for n in want_type}
+    vehicle = _id(model, mujoco.mjtObj.mjOBJ_BODY, VEHICLE_BODY, path)
+    site = _id(model, mujoco.mjtObj.mjOBJ_SITE, IMU_SITE, path)
+    axes, joints = turntable_joints(model, vehicle, site, path)
+    servos = list(GIMBAL_JOINTS) + [model.joint(j).name for j in joints]
     if gravity is not None:
         model.opt.gravity[:] = (0.0, 0.0, -float(gravity))
     skip_empty_stages(model)
@@ -93,12 +108,59 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         model=model,
         qadr_gimbal=np.array([qadr[n] for n in GIMBAL_JOINTS]),
         qadr_mount=np.array([qadr[n] for n in mount], dtype=int),
-        qadr_turntable=qadr[TURNTABLE_JOINT],
-        act_pos=np.array([_id(model, A, f"{n}_pos", path) for n in SERVO_JOINTS]),
-        act_vel=np.array([_id(model, A, f"{n}_vel", path) for n in SERVO_JOINTS]),
-        body_vehicle=_id(model, mujoco.mjtObj.mjOBJ_BODY, VEHICLE_BODY, path),
-        site_imu=_id(model, mujoco.mjtObj.mjOBJ_SITE, IMU_SITE, path),
+        turntable_axes=axes,
+        jnt_turntable=np.array(joints),
+        qadr_turntable=model.jnt_qposadr[joints].astype(int),
+        sensor_encoder=np.array([_encoder(model, j, path) for j in joints]),
+        act_pos=np.array([_id(model, A, f"{n}_pos", path) for n in servos]),
+        act_vel=np.array([_id(model, A, f"{n}_vel", path) for n in servos]),
+        body_vehicle=vehicle,
+        site_imu=site,
     )
+
+
+def turntable_joints(model, vehicle, site, path):
+    """The turntable's axes of a model: (their names, their joint ids), outer to inner, the
+    hinges on the chain from body ``vehicle`` to site ``site`` other than the mount's (see Rig);
+    a UserError naming ``path`` if there is none, if one is not a hinge about its body's x, y or
+    z, if two share a name, or if a body of that chain is rotated against the vehicle."""
+    chain, b = [], model.site_bodyid[site]
+    while b != vehicle:
+        if b == 0:
+            raise UserError(f"{path}: the site '{IMU_SITE}' is not carried by the body '{VEHICLE_BODY}'")
+        chain.append(b)
+        b = model.body_parentid[b]
+    for b in chain:
+        if not np.array_equal(model.body_quat[b], [1.0, 0.0, 0.0, 0.0]):
+            raise UserError(f"{path}: body '{model.body(b).name}' is rotated against '{VEHICLE_BODY}' at zero angles "
+                            "(allowed: no rotation from the case to the IMU, so that the turntable's axes are the case's)")
+    if not np.array_equal(model.site_quat[site], [1.0, 0.0, 0.0, 0.0]):
+        raise UserError(f"{path}: site '{IMU_SITE}' is rotated against its body (allowed: none, the s-frame is the IMU body's)")
+    joints = [j for b in reversed(chain) for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+              if model.joint(j).name not in MOUNT_JOINTS]
+    if not joints:
+        raise UserError(f"{path}: no turntable: no hinge between the body '{VEHICLE_BODY}' and the site '{IMU_SITE}' "
+                        "but the mount's")
+    axes = []
+    for j in joints:
+        name, u = model.joint(j).name, model.jnt_axis[j]
+        hits = np.flatnonzero(u == 1.0)
+        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or len(hits) != 1 or np.count_nonzero(u) != 1:
+            raise UserError(f"{path}: turntable joint '{name}' must be a hinge about its body's x, y or z axis "
+                            f"(axis=\"1 0 0\", \"0 1 0\" or \"0 0 1\")")
+        axes.append("xyz"[hits[0]])
+    if len(set(axes)) < len(axes):
+        raise UserError(f"{path}: turntable axes {', '.join(axes)}: two turn about the same axis name")
+    return tuple(axes), joints
+
+
+def _encoder(model, joint, path):
+    """The id of the jointpos sensor reading ``joint`` (its encoder)."""
+    for i in range(model.nsensor):
+        if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_JOINTPOS and model.sensor_objid[i] == joint:
+            return i
+    raise UserError(f"{path}: no jointpos sensor on turntable joint '{model.joint(joint).name}' (its encoder; "
+                    "rotsins needs it)")
 
 
 def skip_empty_stages(model):
@@ -126,17 +188,37 @@ def skip_empty_stages(model):
     return skipped
 
 
+def _at_rest(rig):
+    """The model's MjData at its reference pose (every joint at zero)."""
+    d = mujoco.MjData(rig.model)
+    mujoco.mj_kinematics(rig.model, d)
+    return d
+
+
+def _centre(rig, d):
+    """Where the turntable's axes meet (world, at rest ``d``): the innermost axis's point nearest
+    the one outside it; with one axis, None."""
+    if len(rig.jnt_turntable) == 1:
+        return None
+    j, o = rig.jnt_turntable[-1], rig.jnt_turntable[-2]
+    u, w, dp = d.xaxis[j], d.xaxis[o], d.xanchor[o] - d.xanchor[j]
+    return d.xanchor[j] + u * (dp @ u - (dp @ w) * (w @ u)) / (1.0 - (w @ u) ** 2)
+
+
 def lever_arm(rig):
-    """The IMU site's offset from the turntable axis (m), in the rotor frame at zero angle (s axes),
-    with its axial part removed: what circles the axis as the turntable turns."""
-    m = rig.model
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, TURNTABLE_JOINT)
-    rotor = m.jnt_bodyid[j]
-    r = d.xmat[rotor].reshape(3, 3).T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
-    u = m.jnt_axis[j]
-    return r - (r @ u) * u
+    """The IMU site's offset (m) from the turntable's centre, in the innermost rotor's frame at
+    zero angles (the s axes), what turns about the axes: with one axis, from that axis with its
+    axial part removed (what circles it); with more, from where the axes meet (the point of the
+    innermost axis nearest the one outside it, the point the chain turns the site about)."""
+    m, d = rig.model, _at_rest(rig)
+    j = rig.jnt_turntable[-1]
+    R = d.xmat[m.jnt_bodyid[j]].reshape(3, 3)
+    centre = _centre(rig, d)
+    if centre is None:
+        r = R.T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
+        u = m.jnt_axis[j]
+        return r - (r @ u) * u
+    return R.T @ (d.site_xpos[rig.site_imu] - centre)
 
 
 def pivot_arm(rig):
@@ -144,9 +226,7 @@ def pivot_arm(rig):
     hinge's anchor), m, in the s-frame with the model at rest: the still point a self-alignment
     measures. It is fixed in s, as its part off the turntable axis turns with the rotor (the
     mount's deflection aside)."""
-    m = rig.model
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
+    m, d = rig.model, _at_rest(rig)
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, GIMBAL_JOINTS[-1])    # load_rig checked it is there
     return d.site_xmat[rig.site_imu].reshape(3, 3).T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
 

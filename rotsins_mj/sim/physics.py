@@ -74,7 +74,7 @@ def stage_timers_off():
 
 def controls(scenario, rig, k0, n, drive=None):
     """Servo commands for the physics steps k0 .. k0 + n - 1: ctrl (n, nu), and the drive's angle
-    perturbation (n,) that went into the turntable command.
+    perturbation (n, k) that went into the k turntable axes' commands.
 
     Step k runs from knot k to knot k + 1 with the references of t_k = k / physics_rate, written
     by the profiles straight into ctrl's columns; ``drive`` (a TurntableDrive) adds the
@@ -83,13 +83,14 @@ def controls(scenario, rig, k0, n, drive=None):
     ctrl = np.zeros((n, rig.model.nu))
     for i, axis in enumerate(("azimuth", "pitch", "roll")):
         scenario.swing[axis].at_steps(k0, n, scenario.physics_rate, ctrl[:, rig.act_pos[i]], ctrl[:, rig.act_vel[i]])
-    angle, rate = ctrl[:, rig.act_pos[3]], ctrl[:, rig.act_vel[3]]
-    scenario.turntable.at_steps(k0, n, scenario.physics_rate, angle, rate)
-    d_angle = np.zeros(n)
+    pos, vel = rig.act_pos[3:], rig.act_vel[3:]
+    for j in range(len(pos)):
+        scenario.turntable.axis(j).at_steps(k0, n, scenario.physics_rate, ctrl[:, pos[j]], ctrl[:, vel[j]])
+    d_angle = np.zeros((n, len(pos)))
     if drive is not None:
-        d_angle, d_rate = drive.perturb(k0, rate)
-        angle += d_angle
-        rate += d_rate
+        d_angle, d_rate = drive.perturb(k0, ctrl[:, vel])
+        ctrl[:, pos] += d_angle
+        ctrl[:, vel] += d_rate
     return ctrl, d_angle
 
 
@@ -160,7 +161,8 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
     if start == 0:
         k = 0
         data = settle(rig, controls(scenario, rig, 0, 1)[0][0], scenario.settle)
-        yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0), np.zeros(margin + 1))
+        yield KnotBlock(-margin, np.repeat(data.qpos[None], margin + 1, axis=0),
+                        np.zeros((margin + 1, len(rig.qadr_turntable))))
     else:
         k = warmup_start(scenario, start, warmup_s)
         if start - k <= margin:
@@ -209,4 +211,4 @@ def fast_forward(scenario, drive, k, block=1 << 16):
         drive.rest(start)
     for k0 in range(start, k, block):
         steps = np.arange(k0, min(k, k0 + block))
-        drive.perturb(k0, scenario.turntable(steps / scenario.physics_rate)[1])
+        drive.perturb(k0, scenario.turntable(steps / scenario.physics_rate)[1])     # (n, k) rates

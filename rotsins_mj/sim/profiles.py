@@ -160,15 +160,12 @@ def _schedule(t, segments, cycle, net, angle, rate):
             angle[i], rate[i] = a + sign * da, sign * r
 
 
-#: The turntable axes a schedule's steps can turn: the single-axis model's rotor, about the IMU's z.
-TURNTABLE_AXES = ("z",)
-
-
 @dataclass(frozen=True)
 class Step:
     """One step of a turntable schedule: a rest-to-rest turn of ``angle`` (rad, signed) about
-    ``axis`` at most ``rate`` (rad/s) with raised-cosine rate ramps of peak acceleration ``accel``
-    (rad/s^2), after a dwell of ``before`` and followed by one of ``after`` (s)."""
+    ``axis`` (a name of the model's turntable axes) at most ``rate`` (rad/s) with raised-cosine rate
+    ramps of peak acceleration ``accel`` (rad/s^2), after a dwell of ``before`` and followed by one
+    of ``after`` (s); the other axes hold meanwhile."""
 
     angle: float
     rate: float
@@ -178,52 +175,18 @@ class Step:
     axis: str = "z"
 
 
-@dataclass(frozen=True)
-class TurntableSchedule:
-    """A periodic turntable schedule: its steps in order from the ``start`` angle (rad), repeated
-    for the run (like PSINS's rotation tables). A cycle's net rotation (the sum of its steps'
-    angles) accumulates: a single step of 360 deg with no dwell is a unidirectional rotation that
-    stops once a turn (a continuous one would be a cruise that never ends). No steps: parked at
-    ``start``. :meth:`visiting` builds the shorthands of the scenario file (parked, reversal,
-    positions) as steps.
-    """
+class AxisSchedule:
+    """One axis's part of a TurntableSchedule: its angle (rad) and rate (rad/s) against time,
+    from its segments (rows of start, duration, angle at the start, distance, peak rate, ramp,
+    cruise; a dwell has distance 0; none: parked at ``start``) in a cycle of ``cycle`` s whose
+    ``net`` turn (rad) accumulates; ``rate`` is its fastest step's (0 parked)."""
 
-    start: float
-    steps: tuple[Step, ...] = ()
-
-    @classmethod
-    def visiting(cls, angles, rate=0.0, accel=0.0, dwell=0.0):
-        """Dwell at each of ``angles`` (rad) in turn, then move to the next, the last returning to
-        the first: moves by the plain difference of consecutive angles, so [0, 180, 270, 90] deg
-        moves +180, +90, -180, -90 and a cycle has no net rotation. One angle is parked there;
-        the reversal is [0, span] with no dwell."""
-        n = len(angles)
-        steps = tuple(Step(angles[(i + 1) % n] - angles[i], rate, accel, before=dwell) for i in range(n if n > 1 else 0))
-        return cls(angles[0], steps)
-
-    @property
-    def rate(self):
-        """The fastest step's rate (rad/s; 0 parked): the scheme's rotation rate."""
-        return max((st.rate for st in self.steps), default=0.0)
-
-    def __post_init__(self):
-        segs, t, a = [], 0.0, self.start
-        for st in self.steps:
-            if st.before > 0:
-                segs.append((t, st.before, a, 0.0, 0.0, 0.0, 0.0))
-                t += st.before
-            peak, ramp, cruise = _move_shape(st.angle, st.rate, st.accel)
-            segs.append((t, 2.0 * ramp + cruise, a, st.angle, peak, ramp, cruise))
-            t, a = t + 2.0 * ramp + cruise, a + st.angle
-            if st.after > 0:
-                segs.append((t, st.after, a, 0.0, 0.0, 0.0, 0.0))
-                t += st.after
-        object.__setattr__(self, "_segments", np.array(segs, dtype=float).reshape(len(segs), 7))
-        object.__setattr__(self, "cycle", t)
-        object.__setattr__(self, "net", a - self.start)
+    def __init__(self, start, segments, cycle, net, rate):
+        self.start, self.cycle, self.net, self.rate = start, cycle, net, rate
+        self._segments = np.array(segments, dtype=float).reshape(len(segments), 7)
 
     def __call__(self, t):
-        """Reference (angle, rate) at times t (s)."""
+        """Reference (angle, rate) at times t (s), each of t's shape."""
         t = np.asarray(t, float)
         angle, rate = np.empty_like(t), np.empty_like(t)
         self._into(t.ravel(), angle.reshape(-1), rate.reshape(-1))
@@ -239,3 +202,78 @@ class TurntableSchedule:
             angle[:], rate[:] = self.start, 0.0
         else:
             _schedule(t, self._segments, self.cycle, self.net, angle, rate)
+
+
+@dataclass(frozen=True)
+class TurntableSchedule:
+    """A periodic turntable schedule: its steps in order from the ``start`` angle (rad) of the
+    first axis (the others start at 0), repeated for the run (like PSINS's rotation tables), for a
+    turntable of ``axes`` (names, outer to inner: the model's, sim.model.Rig.turntable_axes). A
+    step turns its axis while the others hold. Each axis's net rotation over a cycle (the sum of
+    its steps' angles) accumulates: a single step of 360 deg with no dwell is a unidirectional
+    rotation that stops once a turn (a continuous one would be a cruise that never ends). No
+    steps: parked at ``start``. :meth:`visiting` builds the shorthands of the scenario file
+    (parked, reversal, positions) as steps about z; ``axis(j)`` is axis j's AxisSchedule.
+    """
+
+    start: float
+    steps: tuple[Step, ...] = ()
+    axes: tuple[str, ...] = ("z",)
+
+    @classmethod
+    def visiting(cls, angles, rate=0.0, accel=0.0, dwell=0.0, axes=("z",)):
+        """Dwell at each of ``angles`` (rad) of the z axis in turn, then move to the next, the last
+        returning to the first: moves by the plain difference of consecutive angles, so [0, 180,
+        270, 90] deg moves +180, +90, -180, -90 and a cycle has no net rotation. One angle is
+        parked there; the reversal is [0, span] with no dwell. ``axes`` the turntable's (the first
+        z: the shorthands' axis starts at angles[0])."""
+        n = len(angles)
+        steps = tuple(Step(angles[(i + 1) % n] - angles[i], rate, accel, before=dwell) for i in range(n if n > 1 else 0))
+        return cls(angles[0], steps, axes)
+
+    @property
+    def rate(self):
+        """The fastest step's rate (rad/s; 0 parked): the scheme's rotation rate."""
+        return max((st.rate for st in self.steps), default=0.0)
+
+    def __post_init__(self):
+        unknown = [st.axis for st in self.steps if st.axis not in self.axes]
+        if unknown:
+            raise ValueError(f"a step about axis {unknown[0]!r}: the turntable's axes are {self.axes}")
+        object.__setattr__(self, "_axes", tuple(self._axis(a, self.start if j == 0 else 0.0)
+                                                for j, a in enumerate(self.axes)))
+        object.__setattr__(self, "cycle", self._axes[0].cycle)
+        object.__setattr__(self, "net", np.array([ax.net for ax in self._axes]))       # (k,) rad per cycle
+
+    def _axis(self, name, start):
+        """The AxisSchedule of axis ``name`` from ``start``: each step a dwell, a move and a dwell
+        if it turns this axis, one dwell of its whole time if it turns another."""
+        segs, t, a = [], 0.0, start
+        for st in self.steps:
+            peak, ramp, cruise = _move_shape(st.angle, st.rate, st.accel)
+            if st.axis != name:                         # the slot's end summed as the moving axis sums it
+                end = t + st.before if st.before > 0 else t
+                end = end + 2.0 * ramp + cruise
+                end = end + st.after if st.after > 0 else end
+                segs.append((t, end - t, a, 0.0, 0.0, 0.0, 0.0))
+                t = end
+                continue
+            if st.before > 0:
+                segs.append((t, st.before, a, 0.0, 0.0, 0.0, 0.0))
+                t += st.before
+            segs.append((t, 2.0 * ramp + cruise, a, st.angle, peak, ramp, cruise))
+            t, a = t + 2.0 * ramp + cruise, a + st.angle
+            if st.after > 0:
+                segs.append((t, st.after, a, 0.0, 0.0, 0.0, 0.0))
+                t += st.after
+        mine = [st.rate for st in self.steps if st.axis == name]
+        return AxisSchedule(start, segs if mine else [], t, a - start, max(mine, default=0.0))
+
+    def axis(self, j):
+        """Axis j's AxisSchedule (j in the order of ``axes``)."""
+        return self._axes[j]
+
+    def __call__(self, t):
+        """Reference (angle, rate) at times t (s), each of shape t.shape + (k,): axis j in column j."""
+        refs = [ax(t) for ax in self._axes]
+        return np.stack([r[0] for r in refs], -1), np.stack([r[1] for r in refs], -1)

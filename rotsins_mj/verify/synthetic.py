@@ -70,10 +70,10 @@ def indexing_increments(i0, n, period, lat, h, schedule, gyro_bias=(0.0, 0.0, 0.
     W_N jerk T^4 / 5! < 1e-15 rad, a few times per move.
     """
     w_n, w_u = earth.OMEGA_IE * np.cos(lat), earth.OMEGA_IE * np.sin(lat)
-    alpha = schedule(_nodes(i0, n, period))[0]
+    alpha = _about_z(schedule, _nodes(i0, n, period))
     rate = np.stack([w_n * np.sin(alpha), w_n * np.cos(alpha), np.zeros_like(alpha)], -1)
     dtheta = _integrate(rate, period)
-    ends = schedule((i0 + np.arange(n + 1)) * period)[0]
+    ends = _about_z(schedule, (i0 + np.arange(n + 1)) * period)
     dtheta[:, 2] = w_u * period + np.diff(ends)
     dvel = np.zeros((n, 3))
     dvel[:, 2] = earth.gravity(lat, h) * period
@@ -82,7 +82,14 @@ def indexing_increments(i0, n, period, lat, h, schedule, gyro_bias=(0.0, 0.0, 0.
 
 def indexing_attitude(t, schedule):
     """q_ns (w-first), (n, 4), of the indexing IMU of :func:`indexing_increments` at times t (s)."""
-    return quat_about_z(schedule(np.asarray(t, float))[0])
+    return quat_about_z(_about_z(schedule, np.asarray(t, float)))
+
+
+def _about_z(schedule, t):
+    """The angle (t's shape) of a single-axis schedule about z at times t (s)."""
+    if schedule.axes != ("z",):
+        raise ValueError(f"a schedule of axes {schedule.axes}: the indexing IMU turns about z alone")
+    return schedule(t)[0][..., 0]
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,11 @@ import numpy as np
 import tomli_w
 import viser
 
-from ..sim.model import MOUNT_JOINTS, TURNTABLE_JOINT
+from ..sim.model import MOUNT_JOINTS
 from ..nav.navigation import Navigation
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..refusal import UserError
-from .panels import Panels
+from .panels import Panels, turntable_text
 from .pose import Poser, rig_of
 from .scene import Ghost, ModelScene, Triad, add_enu_axes
 from .recording import LiveStore, Recording, RunInfo, open_recording
@@ -83,7 +83,7 @@ class Viewer:
         self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, side)
                        for name, side in zip(recording.schemes, (-1, 1, 2, -2))}
         m = rig.model
-        self.rotor = m.jnt_bodyid[m.joint(TURNTABLE_JOINT).id]
+        self.rotor = m.jnt_bodyid[rig.jnt_turntable[0]]                  # the outer rotor carries the label
         self.platform = m.jnt_bodyid[m.joint(MOUNT_JOINTS[0]).id] if len(rig.qadr_mount) else self.rotor
         self.turntable_label = sc.add_label("/turntable_label", "")
         self.mount_label = sc.add_label("/mount_label", "")
@@ -138,7 +138,7 @@ class Viewer:
             for name, g in self.ghosts.items():
                 g.set(case, e.q_nb, e.nav[name], gain_g, shown=p.ghosts.value)
             self.turntable_label.position = d.xpos[self.rotor] + [-0.45, -0.1, 0.0]
-            self.turntable_label.text = f"turntable {np.rad2deg(e.turntable):.2f} deg"
+            self.turntable_label.text = f"turntable {turntable_text(e.turntable, rig.turntable_axes, 2)}"
             self.mount_label.position = d.xpos[self.platform] + [0.45, -0.1, -0.05]
             self.mount_label.text = f"mount deflection from t = 0 drawn x{gain_m:g}"
             if p.time.value != round(e.t, 6):

@@ -100,6 +100,7 @@ class Panels:
         gui = server.gui
         rec = recording
         self.nav_start = rec.info.nav_start                  # before it, the self-alignment
+        self.axes = rec.axes
         with gui.add_folder("Playback"):
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
             self.time = gui.add_slider("time (s)", min=0.0, max=max(rec.duration, 1e-3),
@@ -118,7 +119,7 @@ class Panels:
             self.window_len = gui.add_dropdown("chart window", tuple(WINDOWS), initial_value="2 min")
             self.swing = Chart(gui, "swing table (deg)", ("roll", "pitch", "yaw"), _AXIS_COLOURS,
                                nav_start=self.nav_start)
-            self.turn = Chart(gui, "turntable", ("angle (deg)", "rate (deg/s)"), _AXIS_COLOURS[2:],
+            self.turn = Chart(gui, "turntable", _turn_labels(rec.axes), (_AXIS_COLOURS * 2)[2:2 + 2 * len(rec.axes)],
                               nav_start=self.nav_start)
         self.errors = []
         ev = rec.info.evaluation
@@ -147,7 +148,7 @@ class Panels:
             w = rec.window(t0, t0 + width, WINDOW_POINTS)
             self.shown = (width, t0, end)
             self.swing.show(w["t"], [w["roll"] / units.DEG, w["pitch"] / units.DEG, w["yaw"] / units.DEG], t)
-            self.turn.show(w["t"], [w["turntable"] / units.DEG, w["rate"] / units.DEG], t)
+            self.turn.show(w["t"], [*(w["turntable"].T / units.DEG), *(w["rate"].T / units.DEG)], t)
         else:
             self.swing.move(t)
             self.turn.move(t)
@@ -161,10 +162,25 @@ class Panels:
         self.readout.content = (
             f"**t = {clock(epoch.t)}** ({epoch.t:.2f} s)"
             f"{f', self-alignment (navigation from {clock(self.nav_start)})' if epoch.t < self.nav_start else ''}  \n"
-            f"turntable {np.rad2deg(epoch.turntable):.3f} deg  \n"
+            f"turntable {turntable_text(epoch.turntable, self.axes, 3)}  \n"
             f"mount deflection {m[0] * 1e6:.1f}, {m[1] * 1e6:.1f}, {m[2] * 1e6:.1f} um; "
             f"{m[3] / units.ARCSEC:.1f}, {m[4] / units.ARCSEC:.1f}, {m[5] / units.ARCSEC:.1f} arcsec "
             f"(its change since t = 0 drawn x{mount_gain:g})")
+
+
+def _turn_labels(axes):
+    """The turntable chart's series: each axis's angle, then each axis's rate."""
+    if len(axes) == 1:
+        return ("angle (deg)", "rate (deg/s)")
+    return (*(f"{a} angle (deg)" for a in axes), *(f"{a} rate (deg/s)" for a in axes))
+
+
+def turntable_text(angles, axes, digits):
+    """The turntable's angles (k,) rad as text in deg: '12.000 deg', or 'z 12.000, x 3.000 deg'."""
+    deg = np.rad2deg(np.asarray(angles, float))
+    if len(axes) == 1:
+        return f"{deg[0]:.{digits}f} deg"
+    return ", ".join(f"{a} {d:.{digits}f}" for a, d in zip(axes, deg)) + " deg"
 
 
 def run_markdown(rec):

@@ -1,9 +1,10 @@
 """Truth epoch -> joint positions -> world pose of every body of the MJCF model.
 
-The truth records the vehicle attitude q_nb, the turntable angle and the mount deflection; the
+The truth records the vehicle attitude q_nb, the turntable angles and the mount deflection; the
 model's joints are the three gimbals (C_nb = Rz(azimuth) Rx(pitch) Ry(roll), the chain of
-models/swing_table.xml), the six mount joints and the turntable hinge. Setting qpos and calling
-``mujoco.mj_kinematics`` poses every body and site exactly as the physics had them.
+models/swing_table.xml), the six mount joints and the turntable's hinges (one per axis, each
+rotor shown turning). Setting qpos and calling ``mujoco.mj_kinematics`` poses every body and site
+exactly as the physics had them.
 
 The viewer draws in the MuJoCo world frame, the local-level ENU frame at the world origin; q_nb is
 recorded against ENU at the IMU, which is a few metres away at most (1e-6 rad: invisible).
@@ -46,8 +47,8 @@ class Poser:
         self.data = mujoco.MjData(rig.model)
 
     def qpos(self, q_nb, turntable, mount, mount_gain=1.0, mount_ref=0.0):
-        """Joint positions (nq,) for vehicle attitude q_nb (4,), turntable angle (rad), mount (6,)
-        m and rad, drawn at mount_ref + mount_gain (mount - mount_ref)."""
+        """Joint positions (nq,) for vehicle attitude q_nb (4,), turntable angles (k,) rad, mount
+        (6,) m and rad, drawn at mount_ref + mount_gain (mount - mount_ref)."""
         roll, pitch, yaw = dcm_to_euler(quat_to_dcm(np.asarray(q_nb, float)))
         q = self.model.qpos0.copy()
         q[self.rig.qadr_gimbal] = (yaw, pitch, roll)

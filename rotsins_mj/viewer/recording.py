@@ -22,15 +22,15 @@ from ..io.run_dir import DATASET, PLAYBACK, RunDir
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
-#: The truth the model is posed with, key -> row width (0: scalar per epoch).
-TRUTH = {"truth/q_nb": 4, "truth/turntable_angle": 0, "truth/mount": 6}
+#: The truth the model is posed with.
+TRUTH = ("truth/q_nb", "truth/turntable_angle", "truth/mount")
 MAX_CHART_POINTS = 4000      # rows of a whole-run chart sent to the browser
 
 
 @dataclass
 class Epoch:
-    """One epoch: t (s), vehicle attitude q_nb (4,), turntable angle (rad), mount (6,) m/rad, and
-    each scheme's estimated q_nb (NaN where the scheme has none)."""
+    """One epoch: t (s), vehicle attitude q_nb (4,), turntable angles (k,) rad, mount (6,) m/rad,
+    and each scheme's estimated q_nb (NaN where the scheme has none)."""
 
     t: float
     q_nb: np.ndarray
@@ -74,6 +74,7 @@ class H5Store:
     def __init__(self, path):
         self.path = Path(path)
         self.ds = open_playback(self.path) if is_playback(self.path) else open_dataset(self.path)
+        self.axes = self.ds.axes                     # the turntable's, outer to inner
         self.rate = float(self.ds.rate)
         self.n = self.ds.n + 1
         self.schemes = tuple(s for s, v in self.ds.nav.items() if v.q_nb is not None)
@@ -110,10 +111,12 @@ class LiveStore:
     def __init__(self, scenario, run, schemes, keep):
         self.rate = scenario.imu_rate / keep
         self.keep = keep
+        self.axes = scenario.turntable.axes
         total = scenario.n_epochs // keep + 1
         self.schemes = tuple(schemes)
-        widths = {**TRUTH, **{f"nav/{s}/q_nb": 4 for s in self.schemes}}
-        self.arrays = {k: np.empty((total,) if w == 0 else (total, w)) for k, w in widths.items()}
+        widths = {"truth/q_nb": 4, "truth/turntable_angle": len(self.axes), "truth/mount": 6,
+                  **{f"nav/{s}/q_nb": 4 for s in self.schemes}}
+        self.arrays = {k: np.empty((total, w)) for k, w in widths.items()}
         self.n = 0
         self.error = None
         self.done = False
@@ -161,6 +164,11 @@ class Recording:
         return self.store.schemes
 
     @property
+    def axes(self):
+        """The turntable's axes, outer to inner."""
+        return self.store.axes
+
+    @property
     def duration(self):
         """Time of the last epoch available, s."""
         return max(self.store.n - 1, 0) / self.store.rate
@@ -175,14 +183,13 @@ class Recording:
         with self.store.lock:
             row = {k: self.store.rows(k, i, i + 1)[0] for k in TRUTH}
             nav = {s: self.store.rows(f"nav/{s}/q_nb", i, i + 1)[0] for s in self.schemes}
-        return Epoch(i / self.store.rate, row["truth/q_nb"], float(row["truth/turntable_angle"]),
-                     row["truth/mount"], nav)
+        return Epoch(i / self.store.rate, row["truth/q_nb"], row["truth/turntable_angle"], row["truth/mount"], nav)
 
     def window(self, t0, t1, points):
         """Truth motion over [t0, t1] s at about ``points`` samples, read strided (a 24 h window
         touches each chunk once, never the whole arrays): dict of arrays t (s), roll, pitch, yaw
-        (rad, the gimbal angles of C_nb = Rz(yaw) Rx(pitch) Ry(roll)), turntable angle (rad) and
-        rate (rad/s, the forward difference over one row of the store at each sample)."""
+        (rad, the gimbal angles of C_nb = Rz(yaw) Rx(pitch) Ry(roll)), turntable angles (m, k) rad
+        and rates (m, k) rad/s (the forward difference over one row of the store at each sample)."""
         i0, i1 = self.index(t0), self.index(t1) + 1
         step = max(1, (i1 - i0) // points)
         with self.store.lock:

@@ -54,7 +54,7 @@ def _simulated(name, start, seconds, fps):
         tr = chunk.truth
         for i in want[(want >= tr.i0) & (want < tr.i0 + len(tr))]:
             j = i - tr.i0
-            epochs.append(Epoch(i / sc.imu_rate, tr.q_nb[j], float(tr.turntable_angle[j]), tr.mount[j], {}))
+            epochs.append(Epoch(i / sc.imu_rate, tr.q_nb[j], tr.turntable_angle[j], tr.mount[j], {}))
     return rig, epochs
 
 
