@@ -99,6 +99,11 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
      "'alignment.coarse' = 'analytic' is not allowed: one of 'inertial-frame'"),
     ("a step about an unknown axis", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ axis = "w", angle_deg = 90, rate_dps = 6 }]\n',
      "'turntable.steps[0].axis' = 'w' is not allowed: one of 'z'"),
+    ("a step about the inner axis on the single-axis model", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ axis = "x", angle_deg = 90, rate_dps = 6 }]\n',
+     "'turntable.steps[0].axis' = 'x' is not allowed: one of 'z'"),
+    ("a step about an axis the dual-axis model lacks", BASE + '[physics]\nmodel = "dual_axis"\n[turntable]\nscheme = "steps"\n'
+     'steps = [{ axis = "x", angle_deg = 90, rate_dps = 6 }, { axis = "y", angle_deg = 90, rate_dps = 6 }]\n',
+     "'turntable.steps[1].axis' = 'y' is not allowed: one of 'z', 'x'"),
     ("a step at zero rate", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ angle_deg = 90, rate_dps = 0 }]\n',
      "'turntable.steps[0].rate_dps' = 0.0 is out of range: allowed (0, 360]"),
     ("a step that does not turn", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ angle_deg = 0, rate_dps = 6 }]\n',
@@ -165,6 +170,29 @@ def test_a_bad_alignment_time_is_one_line_and_no_output(tmp_path, value, needle)
 def test_off_flag_takes_only_known_terms():
     r = cli("dataset", "swing-four-position", "--off", "gyro.noise", "--out", "x.h5")
     assert r.returncode == 2 and "--off gyro.noise: not an error term" in r.stderr
+
+
+@pytest.mark.parametrize("change, needle", [
+    (('name="turntable_inner" type="hinge" axis="1 0 0"', 'name="turntable_inner" type="hinge" axis="1 1 0"'),
+     "turntable joint 'turntable_inner' must be a hinge about its body's x, y or z axis"),
+    (('<body name="inner_rotor" pos="0 0 0.07">', '<body name="inner_rotor" pos="0 0 0.07" euler="0 0 0.1">'),
+     "body 'inner_rotor' is rotated against 'case' at zero angles"),
+    (('<jointpos name="encoder_inner" joint="turntable_inner"/>', ''), "no jointpos sensor on turntable joint 'turntable_inner'"),
+    (('<velocity name="turntable_inner_vel"', '<velocity name="turntable_inner_rate"'), "no actuator named 'turntable_inner_vel'"),
+])
+def test_a_model_whose_turntable_axes_cannot_be_named_is_one_line(tmp_path, change, needle):
+    """The turntable's axes are read from the MJCF (the hinges between the case and the IMU, each
+    about its body's own x, y or z, servo-driven and read by an encoder): a model that breaks that
+    is refused when the scenario is read, in one line naming the model file."""
+    from rotsins_mj.sim.model import MODELS_DIR
+    text = (MODELS_DIR / "dual_axis.xml").read_text()
+    model = tmp_path / "bent.xml"
+    assert change[0] in text
+    model.write_text(text.replace(*change))
+    p = _bad(tmp_path, BASE + f'[physics]\nmodel = "{model}"\n')
+    r = cli("dataset", p, "--out", tmp_path / "out.h5", "--quiet")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and needle in lines[0] and str(model) in lines[0], r.stderr
 
 
 def test_unknown_scenario_name_lists_the_builtins():

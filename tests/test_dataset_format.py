@@ -170,6 +170,71 @@ def test_bad_files_are_refused_in_one_line(written, tmp_path):
     _refused(p, "not a readable HDF5 file")
 
 
+TURNTABLE_ARRAYS = ("encoder/angle", "truth/turntable_angle", "truth/drive", "errors/encoder/error")
+
+
+def _as_schema_1(src, dst):
+    """A copy of a single-axis file of today as schema_version 1 wrote it: the turntable's arrays
+    1-D, no turntable_axes attribute."""
+    shutil.copyfile(src, dst)
+    with h5py.File(dst, "r+") as f:
+        f.attrs["schema_version"] = 1
+        del f.attrs["turntable_axes"]
+        for path in TURNTABLE_ARRAYS:
+            data, units = f[path][:, 0], f[path].attrs["units"]
+            del f[path]
+            f.create_dataset(path, data=data).attrs["units"] = units
+    return dst
+
+
+def test_a_schema_1_file_reads_as_one_axis(written, tmp_path):
+    """A dataset of before several turntable axes (schema_version 1: single-axis, the turntable's
+    arrays 1-D) still opens, as a file of the one axis z: each of those arrays one column, to the
+    bit the file of today's, in its views, its replayed stream and its CSV export (the same
+    bytes)."""
+    from rotsins_mj.io.export import export
+    path = written[0]
+    old = _as_schema_1(path, tmp_path / "v1.h5")
+    with open_dataset(path) as new, open_dataset(old) as ds:
+        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 2, ("z",))
+        views = lambda d: (d.encoder_angle, d.truth.turntable_angle, d.truth.drive, d.errors.encoder_error)
+        for got, want in zip(views(ds), views(new)):
+            assert got.shape == want.shape == (new.n + 1, 1) and len(got) == len(want)
+            np.testing.assert_array_equal(_bits(got[:]), _bits(want[:]))
+            np.testing.assert_array_equal(_bits(got[5:900:7, 0]), _bits(want[5:900:7, 0]))
+        for a, b in zip(ds.ideal_chunks(5000), new.ideal_chunks(5000)):
+            assert a.truth.axes == b.truth.axes == ("z",)
+            np.testing.assert_array_equal(_bits(a.truth.turntable_angle), _bits(b.truth.turntable_angle))
+    export(old, "csv", tmp_path / "v1")
+    export(path, "csv", tmp_path / "v2")
+    assert (tmp_path / "v1" / "truth.csv").read_bytes() == (tmp_path / "v2" / "truth.csv").read_bytes()
+
+
+def test_a_dual_axis_file_has_a_column_per_axis(tmp_path):
+    """The dual-axis model's dataset: turntable_axes "z x", the turntable's arrays (N + 1, 2), the
+    outer axis in column 0; the encoder relation holds per column; the CSV export names each
+    column by its axis."""
+    from rotsins_mj.io.export import export
+    from rotsins_mj.verify.dual_axis import dual_axis
+    sc = dual_axis(scenario.load("static-reversal", hours=0.002), dwell_s=1.0)
+    models = error_models(sc, 5)
+    path = tmp_path / "dual.h5"
+    with DatasetWriter(path, sc, 5, models) as w:
+        for c in (s.chunk for s in stream(sc, models, schemes=())):
+            w.write(c)
+    with open_dataset(path) as ds:
+        assert ds.axes == ("z", "x") and ds.attrs["turntable_axes"] == "z x"
+        for arr in (ds.encoder_angle, ds.truth.turntable_angle, ds.truth.drive, ds.errors.encoder_error):
+            assert arr.shape == (ds.n + 1, 2)
+        a = ds.truth.turntable_angle[:]
+        assert np.ptp(a[:, 0]) > 0.01 and np.ptp(a[:, 1]) < 1e-3          # the first step turns z
+        np.testing.assert_allclose(ds.encoder_angle[:], a + ds.errors.encoder_error[:], rtol=0, atol=1e-15)
+    export(path, "csv", tmp_path / "csv")
+    header = (tmp_path / "csv" / "truth.csv").read_text().splitlines()[0].split(",")
+    for name in ("turntable_angle", "drive", "encoder_angle", "encoder_error"):
+        assert [h for h in header if h.startswith(name)] == [f"{name}_z [rad]", f"{name}_x [rad]"], header
+
+
 def test_killed_run_is_never_taken_for_complete(tmp_path):
     """SIGKILL a real `rotsins dataset` midway: no file under the final name, and the .part left
     behind (or a copy of it renamed to look finished) is refused as incomplete or unreadable."""

@@ -225,3 +225,37 @@ def test_a_sampled_encoder_holds_its_latest_reading():
     np.testing.assert_allclose(held, angle[k], rtol=0, atol=1e-12)
     every = Encoder({**base, "rate_hz": 200.0}, 0, 1 / 200).read(0, angle)
     np.testing.assert_array_equal(every, Encoder(base, 0, 1 / 200).read(0, angle))
+
+
+def test_every_turntable_axis_draws_its_own_errors():
+    """On the dual-axis model each axis has its own encoder and drive, of the one [errors.encoder]
+    and [errors.turntable] data sheet: the outer axis draws what the single-axis turntable draws
+    (the same streams, to the bit), the inner axis other draws (the correlation of the two axes'
+    encoder noise, and of their rate noise, below 5 sigma of independent draws: 5 / sqrt(n), and
+    of the n / 10 independent samples of a noise correlated over 10 steps) of the same spread
+    (within 5 %); a parked axis holds still."""
+    from rotsins_mj.chunks import IdealChunk, Increments, Truth
+    from rotsins_mj.sensors.error_models import SensorErrors
+    from rotsins_mj.sim.disturbances import TurntableDrive
+    e = validate("test", ENCODER, {"noise_arcsec": 5.0, "harmonics": [{"order": 1, "amplitude_arcsec": 20.0}]})
+    n = 20_000
+    angle = np.column_stack([np.linspace(0.0, 6.0, n), np.linspace(1.0, -2.0, n)])
+    zero = np.zeros((n, 3))
+    truth = Truth(0, zero, zero, zero, zero, angle, np.zeros((n, 6)), np.zeros((n, 2)), ("z", "x"))
+    chunk = IdealChunk(Increments(0, zero[1:], zero[1:]), truth)
+    errs = {"gyro": validate("t", GYRO, {}), "accel": validate("t", ACCEL, {}), "encoder": e}
+    both = SensorErrors(errs, 3, 0.005, ("z", "x")).measure(chunk)
+    assert both.encoder.shape == both.realized["encoder/error"].shape == (n, 2)
+    one = Encoder(e, 3, 0.005).read(0, angle[:, 0])
+    np.testing.assert_array_equal(both.encoder[:, 0], one)
+    noise = both.realized["encoder/error"] - 20.0 * units.ARCSEC * np.sin(angle)
+    assert abs(np.corrcoef(noise.T)[0, 1]) < 5.0 / np.sqrt(n)
+    np.testing.assert_allclose(noise.std(0), 5.0 * units.ARCSEC, rtol=0.05)
+    tt = {"rate_instability_dps": 0.01, "rate_instability_tau_s": 0.01, "hold_tau_s": 100.0}   # n / 10 independent
+    rate = np.full((n, 2), np.deg2rad(6.0))
+    d_both = TurntableDrive(tt, 3, 1000, [rate[0, 0]] * 2, ("z", "x")).perturb(0, rate)
+    d_one = TurntableDrive(tt, 3, 1000, [rate[0, 0]], ("z",)).perturb(0, rate[:, :1])
+    np.testing.assert_array_equal(d_both[0][:, :1], d_one[0])
+    assert np.all(np.std(d_both[1], 0) > 0) and abs(np.corrcoef(d_both[1].T)[0, 1]) < 5.0 / np.sqrt(n / 10)
+    parked = TurntableDrive(tt, 3, 1000, [rate[0, 0], 0.0], ("z", "x")).perturb(0, rate * [1, 0])
+    assert parked[0][:, 0].any() and not parked[0][:, 1].any() and not parked[1][:, 1].any()

@@ -88,3 +88,29 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
     angle, rate = (x[:, 0] for x in tt(t))
     np.testing.assert_allclose(np.gradient(angle, h)[1:-1], rate[1:-1], atol=1e-7)
     assert np.abs(rate).max() <= 12.0 * deg * (1 + 1e-12)
+
+
+def test_a_step_turns_its_axis_while_the_others_hold():
+    """On the dual-axis model (axes z, x) a schedule gives every axis's commanded angle and rate,
+    a column each: during a step about x the z column holds its angle at rate 0 and vice versa,
+    each axis accumulates its own net turn, and the shorthands turn z alone (x parked at 0)."""
+    from rotsins_mj.verify.dual_axis import dual_axis
+    deg = np.pi / 180.0
+    sc = dual_axis(scenario.load("swing-four-position", alignment_hours=0), dwell_s=20.0)
+    tt = sc.turntable
+    assert tt.axes == ("z", "x") and sc.turntable_rate == 9.0 * deg
+    h = 1e-2
+    t = np.arange(0.0, 2 * tt.cycle, h)
+    angle, rate = tt(t)
+    assert angle.shape == rate.shape == (len(t), 2)
+    moving = np.abs(rate) > 0
+    assert moving[:, 0].any() and moving[:, 1].any() and not (moving[:, 0] & moving[:, 1]).any()
+    for j in range(2):
+        np.testing.assert_allclose(np.gradient(angle[:, j], h)[1:-1], rate[1:-1, j], atol=1e-5)
+        held = ~moving[:, j]
+        assert np.all(np.diff(angle[:, j])[held[1:] & held[:-1]] == 0.0)      # rest is rest, exactly
+    np.testing.assert_array_equal(tt.net, [0.0, 0.0])                          # each cycle returns
+    np.testing.assert_allclose(angle[np.argmin(np.abs(t - 0.5 * tt.cycle))], [180 * deg, 180 * deg], atol=1e-12)
+    parked = sc.updated({"turntable": {"scheme": "positions"}}).turntable
+    a, r = parked(t)
+    assert parked.axes == ("z", "x") and np.ptp(a[:, 0]) > 0 and not a[:, 1].any() and not r[:, 1].any()

@@ -180,3 +180,85 @@ def test_rotation_axis_scale_factor_is_a_heading_drift_that_the_reversal_cancels
     back, net = _rotation_axis_heading({"scheme": "reversal", "span_deg": 360.0, "rate_dps": 6.0})
     assert abs(abs(back) - sf * abs(net)) <= max(0.05 * sf * abs(net), 0.1 * units.ARCSEC), (back / units.ARCSEC, net)
     assert abs(back) < sf * 2 * np.pi < 0.2 * abs(spin)
+
+
+def test_on_the_dual_axis_model_the_encoder_consistent_scheme_equals_the_improved_one():
+    """The same on the dual-axis model, both axes indexing with 10 s dwells (every axis turned
+    within the 72 s), every error on: the conventional scheme on the encoders' angles navigates
+    s C_sb(alpha_m), so velocity and position are the improved scheme's but for the residual of
+    resolving through the moving chain (measured 8.6e-7 m/s and 5 micrometres: the turntable's
+    starts and stops under the swing, as on one axis); bounds those of one axis, 1e-5 m/s and
+    1e-4 m. The seed's conventional scheme, removing the commanded rotation of both axes,
+    differs by orders more (measured 0.02 m/s)."""
+    from rotsins_mj.verify.dual_axis import dual_axis
+    sc = dual_axis(scenario.load("swing-four-position", hours=0.02, alignment_hours=0), dwell_s=10.0)
+    assert sc.turntable.axes == ("z", "x")
+    out = {k: [] for k in ("conventional", "conventional-encoder", "improved")}
+    for step in stream(sc, error_models(sc, 4)):
+        for k in out:
+            out[k].append(np.hstack([step.nav[k].vel_enu, step.nav[k].lla]))
+    v = {k: np.concatenate(x) for k, x in out.items()}
+    d = v["conventional-encoder"] - v["improved"]
+    north, east = position_error(d[:, 3], d[:, 4], v["improved"][:, 3], v["improved"][:, 5])
+    assert np.abs(d[:, :2]).max() < 1e-5 and max(np.abs(north).max(), np.abs(east).max()) < 1e-4
+    assert np.abs(v["conventional"][:, :2] - v["improved"][:, :2]).max() > 1e-3
+
+
+def _resolved_exactly(axes, T, n=200):
+    """A smooth turn of every axis of ``axes`` (angle 0.3 sin(1.1 t + j) + 0.8 (j + 1) t) and a
+    smooth rate x'(t) in s: the increments x_k = int x' over each interval (k = -1 .. n - 1), the
+    angles at the epochs (n + 2, k), and by 8-node Gauss-Legendre per interval the exact
+    int C_bs x' dt and int w_bs^b dt (n, 3) each."""
+    from rotsins_mj.rotations import axes_in_s, dcm_bs
+    k = len(axes)
+    angle = lambda t: np.stack([0.3 * np.sin(1.1 * t + j) + 0.8 * (j + 1) * t for j in range(k)], -1)
+    rate = lambda t: np.stack([0.33 * np.cos(1.1 * t + j) + 0.8 * (j + 1) for j in range(k)], -1)
+    xdot = lambda t: np.stack([np.sin(0.7 * t), np.cos(0.5 * t), 9.8 + 0.3 * np.sin(0.9 * t)], -1)
+    nodes, weights = np.polynomial.legendre.leggauss(8)
+    tq = (np.arange(-1, n)[:, None] + 0.5 * (nodes + 1.0)) * T            # (n + 1, 8)
+    w = 0.5 * T * weights
+    x = np.einsum("q,nqb->nb", w, xdot(tq))
+    C = dcm_bs(angle(tq[1:]), axes)
+    exact = np.einsum("q,nqab,nqb->na", w, C, xdot(tq[1:]))
+    turn = np.einsum("q,nqj,nqab,nqjb->na", w, rate(tq[1:]), C, axes_in_s(angle(tq[1:]), axes))
+    return x, angle(np.arange(-1, n + 1) * T), exact, turn
+
+
+@pytest.mark.parametrize("axes", [("z",), ("z", "x"), ("x", "y", "z")])
+def test_resolving_through_the_chain_is_third_order(axes):
+    """nav.resolving's expansion about each interval's middle: on a smooth turn of every axis at
+    about 1 rad/s with a rate of g, its error per interval (the resolved dvel against the exact
+    integral, and the removed rotation dvel - dtheta for equal increments against int w_bs^b)
+    falls 16 times when T halves (O(T^4), third order kept; measured 15.9-16.0), within 12 to 20
+    times, and is below 2e-6 m/s on the increments of 0.4 m/s of T = 0.04 s (measured 5e-7 and
+    6e-7 for two and three axes; a term of second order left out would be 1e-3)."""
+    from rotsins_mj.nav.resolving import to_vehicle
+    errors = []
+    for T in (0.04, 0.02):
+        x, angle, exact, turn = _resolved_exactly(axes, T)
+        th, dv, ok = to_vehicle(x[1:], x[1:], x[0], x[0], angle, angle, axes)
+        assert ok == len(x) - 1
+        errors.append((np.abs(dv - exact).max(), np.abs(dv - th - turn).max()))
+    (res0, rot0), (res1, rot1) = errors
+    assert res0 < 2e-6 and 12.0 < res0 / res1 < 20.0, errors
+    if len(axes) == 1:                                     # about one axis the rotation is exact
+        assert rot0 < 1e-14, rot0
+    else:
+        assert rot0 < 2e-6 and 12.0 < rot0 / rot1 < 20.0, errors
+
+
+def test_the_chain_kernel_reproduces_the_one_axis_fast_path():
+    """For the single axis z the conventional schemes take the fast path (bit for bit the
+    single-axis scheme's); the kernel of any chain gives the same to rounding (2e-16 relative),
+    measured and commanded angles differing."""
+    from rotsins_mj.nav.resolving import _to_vehicle_chain, to_vehicle
+    rng = np.random.default_rng(0)
+    n = 1000
+    dtheta, dvel = rng.normal(size=(n, 3)) * 1e-3, rng.normal(size=(n, 3)) * 0.05
+    a = np.cumsum(rng.normal(size=(n + 2, 1)) * 1e-3, 0)
+    removed = a + 1e-4 * rng.normal(size=a.shape)
+    th, dv, ok = to_vehicle(dtheta, dvel, dtheta[0], dvel[0], a, removed, ("z",))
+    th_c, dv_c = np.empty((n, 3)), np.empty((n, 3))
+    assert _to_vehicle_chain(dtheta, dvel, dtheta[0], dvel[0], a, removed, np.array([2]), False, th_c, dv_c) == ok == n
+    np.testing.assert_allclose(th_c, th, rtol=0, atol=2e-16 * np.abs(th).max())
+    np.testing.assert_allclose(dv_c, dv, rtol=0, atol=2e-16 * np.abs(dv).max())

@@ -193,6 +193,68 @@ def test_viewer_poses_triads_and_ghosts(run_dir):
         server.stop()
 
 
+@pytest.fixture(scope="module")
+def dual_run(tmp_path_factory):
+    """A run directory of the dual-axis model under the swing, 18 s, its axes indexing fast
+    (90 deg/s, 1 s dwells) so that both turn through 180 deg and back."""
+    from rotsins_mj.jobs.run import run
+    from rotsins_mj.verify.dual_axis import dual_axis
+    sc = dual_axis(scenario.load("swing-four-position", hours=0.005, alignment_hours=0), dwell_s=1.0,
+                   rate_dps=90.0, accel_dps2=360.0)
+    out = tmp_path_factory.mktemp("dual") / "run"
+    run(sc, out, progress=False)
+    return out
+
+
+def test_the_dual_axis_model_shows_both_rotors_turning(dual_run):
+    """Posed from the recorded truth, each rotor of the dual-axis model turns against what carries
+    it by its own axis's angle (the outer about the stator's z, the inner about the outer rotor's
+    x: to rounding); the truth-motion window charts both axes (angle and rate each) through their
+    turns; the label and the readout name each axis."""
+    from rotsins_mj.rotations import axis_rot
+    rec = open_recording(dual_run)
+    rig = rig_of(rec.info, dual_run)
+    assert rec.axes == rig.turntable_axes == ("z", "x")
+    poser = Poser(rig)
+    outer, inner = (rig.model.jnt_bodyid[j] for j in rig.jnt_turntable)
+    stator = rig.model.body_parentid[outer]
+    for t in (3.0, 8.0, 16.0):
+        e = rec.epoch(t)
+        R = {b: poser.pose(e).xmat[b].reshape(3, 3) for b in (stator, outer, inner)}
+        np.testing.assert_allclose(R[stator].T @ R[outer], axis_rot([0, 0, 1], e.turntable[0]), atol=1e-12)
+        np.testing.assert_allclose(R[outer].T @ R[inner], axis_rot([1, 0, 0], e.turntable[1]), atol=1e-12)
+    w = rec.window(0.0, 18.0, 300)
+    assert w["turntable"].shape == w["rate"].shape == (len(w["t"]), 2)
+    assert np.all(np.ptp(w["turntable"], 0) > 3.1) and np.all(np.abs(w["rate"]).max(0) > np.deg2rad(80.0))
+    server = viser.ViserServer(host="127.0.0.1", port=_free_port(), verbose=False)
+    try:
+        v = Viewer(server, rec, rig)
+        v.t = 8.0
+        v.show()
+        assert re.search(r"turntable z -?\d+\.\d\d, x -?\d+\.\d\d deg", v.turntable_label.text), v.turntable_label.text
+        assert re.search(r"turntable z -?\d+\.\d{3}, x -?\d+\.\d{3} deg", v.p.readout.content)
+    finally:
+        server.stop()
+
+
+def test_a_playback_file_of_before_several_axes_plays_as_one_axis(run_dir, tmp_path):
+    """A playback file of version 1 (single-axis: truth/turntable_angle 1-D, no turntable_axes)
+    plays as one of the axis z: its epochs and windows are today's file's, to the bit."""
+    old = tmp_path / "playback.h5"
+    shutil.copyfile(run_dir / "playback.h5", old)
+    with h5py.File(old, "r+") as f:
+        f.attrs["playback_version"] = 1
+        del f.attrs["turntable_axes"]
+        angle = f["truth/turntable_angle"][:, 0]
+        del f["truth/turntable_angle"]
+        f.create_dataset("truth/turntable_angle", data=angle)
+    then, now = open_recording(old), open_recording(run_dir / "playback.h5")
+    assert then.axes == now.axes == ("z",)
+    np.testing.assert_array_equal(then.epoch(20.0).turntable, now.epoch(20.0).turntable)
+    for key in ("turntable", "rate"):
+        np.testing.assert_array_equal(then.window(0.0, 36.0, 100)[key], now.window(0.0, 36.0, 100)[key])
+
+
 def test_charts_mark_where_the_navigation_starts_after_an_alignment(aligned_run):
     """After a self-alignment every chart gets a "navigation starts" line at its end (the
     alignment's phase left of it; the motion charts' window holds it at t = 0 too, at its edge)."""
