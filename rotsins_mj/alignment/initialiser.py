@@ -12,11 +12,13 @@ The filter is set up the way a test engineer would from the data sheet, not from
   instability figures per triad (at least 1e-4 deg/h and 0.1 micro-g, so that an ideal data sheet
   still leaves the filter something to estimate);
 - the measurement: zero velocity of the swing table's centre through the lever arm to the IMU
-  site (``velocity = "pivot"``, sim.model.pivot_arm, fixed in the s-frame), or of the IMU site
+  site (``velocity = "pivot"``, sim.model.pivot_arm: fixed in the s-frame with one turntable axis
+  through the table's centre; with inner axes its part sim.model.pivot_turning turns in s with
+  them, r^s = r_0 + C_sb(alpha_m) c_b - c_b at the measured angles), or of the IMU site
   itself (``"imu"``, the swing's velocity of the site then being noise); in a frame x other than
-  the IMU's, the arm r^x = C_xs r^s turns with the measured angle and its rate dr^x/dt (from the
-  angles' differences) enters the measurement, and the drift and bias, states in s, are turned
-  into x by the measured angle (alignment.fine); its 1-sigma
+  the IMU's, the arm r^x = C_xs r^s turns with the measured angles, and where the arm turns its
+  rate dr^x/dt (from the angles' differences) enters the measurement; the drift and bias, states
+  in s, are turned into x by the measured angles (alignment.fine); its 1-sigma
   ``velocity_noise_mps``, or when 0: 1 mm/s for the pivot (the mount's flexing) and, for the IMU
   site, the RMS of the swing's velocity there (the sum of each axis's amplitude times frequency,
   times the arm, over sqrt 2), at least 1 mm/s.
@@ -25,8 +27,8 @@ The filter is set up the way a test engineer would from the data sheet, not from
 import numpy as np
 
 from .. import units
-from ..rotations import attitude_error, quat_mul, quat_to_dcm
-from ..sim.model import load_rig, pivot_arm
+from ..rotations import attitude_error, quat_mul, quat_sb, quat_to_dcm
+from ..sim.model import load_rig, pivot_arm, pivot_turning
 from .coarse import CoarseAlignment
 from .fine import STATES, FineAlignment
 
@@ -64,8 +66,9 @@ class Aligned:
         self.coarse_end = round(al["coarse_s"] * scenario.imu_rate)
         self.coarse = CoarseAlignment(scenario.latitude, scenario.height, self.period)
         self.fine = None
-        arm = pivot_arm(load_rig(scenario.model_path))
-        self.arm = arm if al["velocity"] == "pivot" else None          # r^s
+        rig = load_rig(scenario.model_path)
+        arm, self.turning = pivot_arm(rig), pivot_turning(rig)
+        self.arm = arm if al["velocity"] == "pivot" else None          # r^s at rest
         self.settings = dict(
             arw=e["gyro"]["arw_dpsh"] * units.DEG / 60.0, vrw=e["accel"]["vrw_ug_per_sqrthz"] * units.MICRO_G,
             vel_noise=velocity_noise(scenario, arm), update_s=al["update_s"],
@@ -92,7 +95,7 @@ class Aligned:
         if n > c:
             ends = np.arange(k + c + 1, k + n + 1) - truth.i0           # the intervals' end epochs, rows of truth
             C_xs = None if q_sx is None else np.swapaxes(quat_to_dcm(q_sx[ends]), -1, -2)
-            arm, rate = self._lever_arm(q_sx, ends)
+            arm, rate = self._lever_arm(q_sx, ends, chunk.encoder)
             track = self.fine.add(inc.dtheta[c:n], inc.dvel[c:n], arm, rate, C_xs)
             self._record(track, truth, q_sx)
         if k + n < self.end:
@@ -103,12 +106,18 @@ class Aligned:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
         return self.end, r.q_ns, r.vel_enu, r.lla
 
-    def _lever_arm(self, q_sx, rows):
-        """The arm r^x (n, 3) at the truth rows ``rows`` and its rate dr^x/dt (n, 3), or None for
-        the arm fixed in s (or no arm)."""
-        if self.arm is None or q_sx is None:
+    def _lever_arm(self, q_sx, rows, encoder):
+        """The arm r^x (n, 3) at the truth rows ``rows`` and its rate dr^x/dt (n, 3), or the arm
+        (3,) and None where it is fixed in the frame (or no arm); ``encoder`` (the chunk's
+        measured angles, (m, k)) turns its part that turns with inner turntable axes."""
+        if self.arm is None or (q_sx is None and not self.turning.any()):
             return self.arm, None
-        r_x = np.einsum("nji,j->ni", quat_to_dcm(q_sx), self.arm)        # C_xs r^s, C_xs = C_sx^T
+        if not self.turning.any():
+            r_x = np.einsum("nji,j->ni", quat_to_dcm(q_sx), self.arm)    # C_xs r^s, C_xs = C_sx^T
+        else:                                                           # r^s = r_0 + C_sb c_b - c_b
+            r_x = self.arm + quat_to_dcm(quat_sb(encoder, self.sc.turntable.axes)) @ self.turning - self.turning
+            if q_sx is not None:
+                r_x = np.einsum("nji,nj->ni", quat_to_dcm(q_sx), r_x)
         rate = np.gradient(r_x, self.period, axis=0) if len(r_x) > 1 else np.zeros_like(r_x)
         return r_x[rows], rate[rows]
 

@@ -224,11 +224,28 @@ def lever_arm(rig):
 def pivot_arm(rig):
     """The IMU site's offset from the swing table's centre (where the gimbal axes meet, the roll
     hinge's anchor), m, in the s-frame with the model at rest: the still point a self-alignment
-    measures. It is fixed in s, as its part off the turntable axis turns with the rotor (the
-    mount's deflection aside)."""
+    measures. With one axis through the table's centre it is fixed in s, as its part off the axis
+    turns with the rotor (the mount's deflection aside); the part that turns with inner axes is
+    pivot_turning's."""
     m, d = rig.model, _at_rest(rig)
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, GIMBAL_JOINTS[-1])    # load_rig checked it is there
     return d.site_xmat[rig.site_imu].reshape(3, 3).T @ (d.site_xpos[rig.site_imu] - d.xanchor[j])
+
+
+def pivot_turning(rig):
+    """c_b (3,), m, in the vehicle's axes: where the turntable's axes meet, from the outer axis's
+    point nearest the swing table's centre. The pivot arm (pivot_arm) at the turntable's angles
+    alpha is then r_s = pivot_arm + C_sb(alpha) c_b - c_b: c_b lies along the outer axis and
+    turns in s with the inner ones only; with one axis it is zero (the arm fixed in s)."""
+    m, d = rig.model, _at_rest(rig)
+    centre = _centre(rig, d)
+    if centre is None:
+        return np.zeros(3)
+    j1 = rig.jnt_turntable[0]
+    u, a = d.xaxis[j1], d.xanchor[j1]
+    pivot = d.xanchor[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, GIMBAL_JOINTS[-1])]
+    foot = a + ((pivot - a) @ u) * u
+    return d.xmat[rig.body_vehicle].reshape(3, 3).T @ (centre - foot)
 
 
 def open_rig(scenario, errors=None):
