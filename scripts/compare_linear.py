@@ -1,22 +1,24 @@
 """Nonlinear (physics, both schemes) against the linear error model: the error curves overlay, and
 the rotation factor and what remains of it; the comparison itself is rotsins_mj.verify.linear_check.
 
-    python scripts/compare_linear.py [--scenario static-reversal] [--hours 24]
+    python scripts/compare_linear.py [--scenario static-reversal] [--hours 24] [--dual-axis]
                                      [--turntable rotating|parked|both] [--json OUT]
-    python scripts/compare_linear.py --turntable-cases [--hours 24] [--json OUT]
+    python scripts/compare_linear.py --turntable-cases [--hours 24] [--dual-axis] [--json OUT]
 
 Prints, per case, scheme and error component of the ``biases`` variant, the maximum of the
 nonlinear and linear curves, their ratio and the time of each peak; then the improved scheme's
 horizontal position error rotating against parked, nonlinear and linear, and what the z-drift and
 the initial errors alone give. With ``--turntable-cases``: the same per case of
 linear_check.TURNTABLE_CASES (the angle's and the turntable's errors, each alone and together),
-the seed's conventional scheme first.
+the seed's conventional scheme first. ``--dual-axis`` puts the scenario on the dual-axis model
+and its schedule turning both axes (rotsins_mj.verify.dual_axis).
 """
 
 import argparse
 import json
 
 from rotsins_mj import scenario, units
+from rotsins_mj.verify.dual_axis import dual_axis
 from rotsins_mj.verify.linear_check import COMPONENTS, check, parked, turntable_cases
 
 
@@ -35,9 +37,12 @@ def main():
     ap.add_argument("--hours", type=float, default=24.0)
     ap.add_argument("--turntable", choices=["rotating", "parked", "both"], default="both")
     ap.add_argument("--turntable-cases", action="store_true")
+    ap.add_argument("--dual-axis", action="store_true", help="the dual-axis model, both axes turning")
     ap.add_argument("--json")
     args = ap.parse_args()
     sc0 = scenario.load(args.scenario, hours=args.hours)
+    if args.dual_axis:
+        sc0 = dual_axis(sc0)
     if args.turntable_cases:
         res = turntable_cases(sc0)
         print(f"{sc0.name}, {args.hours:g} h, turntable cases: {res['wall_s']:.0f} s")

@@ -134,3 +134,26 @@ def test_seed_conventional_model_holds_over_a_day():
         for name, comps in schemes.items():
             for comp, r in comps.items():
                 assert r["ratio"] == pytest.approx(1.0, abs=0.10), (case, name, comp, r)
+
+
+@pytest.mark.slow
+def test_the_linear_model_holds_on_the_dual_axis_model():
+    """The dual-axis model, static-reversal's site, constant biases and initial errors, both axes
+    indexing (verify.dual_axis), 2 h: every scheme's maxima (integrated frame's attitude,
+    velocity, position) within 3 % of the linear model in each turntable case of the seed's
+    conventional scheme, its axes' encoder offset, harmonics and rate instability (measured:
+    0.01 % but for the encoder offset, 1.7 % in the north velocity and position). Budget: the
+    model is first order; with the offset of 60 arcsec on both axes the seed's scheme reaches
+    18 m/s east and a heading error of 970 arcsec, whose product, 0.08 m/s, is 2.3 % of its 3.7
+    m/s north. The model steps at most 2 deg of a turn here (sampled every 10 s, 10 % short)."""
+    from rotsins_mj import scenario
+    from rotsins_mj.verify.dual_axis import dual_axis
+    from rotsins_mj.verify.linear_check import turntable_cases
+
+    res = turntable_cases(dual_axis(scenario.load("static-reversal", hours=2.0)), progress=False)
+    for case, schemes in res.items():
+        if case == "wall_s":
+            continue
+        for name, comps in schemes.items():
+            for comp, r in comps.items():
+                assert r["ratio"] == pytest.approx(1.0, abs=0.03), (case, name, comp, r)

@@ -57,7 +57,12 @@ from phi'(0) = phi(0) + delta^n(0) ((dC_ns/dt) w_j = w_ns^n x a_j^n: the axis ca
 own turning; for the innermost axis de_j^n/dt). The vehicle attitude adds sum_j e_m,j a_j^n.
 The lever arm's specific force, f^s = dw/dt x r + w x (w x r), w = w_bs^s = sum_j dalpha_j/dt
 w_j, r the site's offset from where the axes meet (sim.model.lever_arm), is rectified by a
-wrong angle like gravity.
+wrong angle like gravity. With several axes a turn moves gravity and the other axes in s, and the
+drivers with them (one axis leaves its own axis, and on a level base gravity, in place): the model
+steps at most TURN_STEP of a turn there (sampled every 10 s on a still base, the conventional
+scheme's errors from an encoder offset came out 10 % short; docs/validation.md). Checked against
+the physics on the dual-axis model by tests/test_linear.py (slow) and scripts/compare_linear.py
+--dual-axis.
 
 Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
 """
@@ -134,6 +139,9 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
 
 
+TURN_STEP = np.deg2rad(2.0)       # rad an axis turns per step at most, on a turntable of several axes
+
+
 def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
             attitude=None, lever_arm=None, phi0=None, step=10.0):
     """The linear model's error history of a scenario, without physics.
@@ -161,6 +169,8 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     periods = [c.period for prof in scenario.swing.values() for c in prof.components]
     if periods:                            # the drivers turn with the swing: sample it 20 times a period
         step = min(step, min(periods) / 10.0)
+    if len(scenario.turntable.axes) > 1 and scenario.turntable_rate > 0:
+        step = min(step, TURN_STEP / scenario.turntable_rate)     # each turn moves gravity and the other axes in s
     t0, span = scenario.nav_start, scenario.duration - scenario.nav_start
     n = max(1, int(np.ceil(span / step - 1e-9)))                  # steps of at most ``step`` to the end
     t = t0 + np.arange(n + 1) * (span / n)
