@@ -294,7 +294,7 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
     same alignment in two frames: every estimate within a tenth of the filter's own sigma of the
     other's (measured: a hundredth or less), and each within 3 sigma of the truth (measured
     1.7). The pivot's arm turns in s with the inner axis (its part from the outer axis to where
-    the axes meet, 9 cm): held fixed, the vertical accelerometer bias came out 113 micro-g off,
+    the axes meet, 9 cm): held fixed, the vertical accelerometer bias came out 112 micro-g off,
     43 sigma."""
     from rotsins_mj.pipeline import Chain, drive, error_models, ideal_chunks
     from rotsins_mj.nav.navigation import Navigation
