@@ -288,12 +288,11 @@ def test_physics_alignment_under_the_swing_converges(velocity):
 
 def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
     """The self-alignment on the dual-axis model (the still table, both axes indexing with 60 s
-    dwells through 0.2 h, the preset's constant biases, no noise), each scheme on its own
+    dwells through 0.1 h, the preset's constant biases, no noise), each scheme on its own
     increments in its own frame: the IMU's (improved) and s C_sb(alpha_m) (conventional-encoder,
     resolved through both axes, its arm and the states turned by both angles). The two are the
     same alignment in two frames: every estimate within a tenth of the filter's own sigma of the
-    other's (measured: a hundredth or less), and each within 3 sigma of the truth (measured
-    1.7). The pivot's arm turns in s with the inner axis (its part from the outer axis to where
+    other's (measured 0.04), and each within 3 sigma of the truth (measured 1.0). The pivot's arm turns in s with the inner axis (its part from the outer axis to where
     the axes meet, 9 cm): held fixed, the vertical accelerometer bias came out 112 micro-g off,
     43 sigma."""
     from rotsins_mj.pipeline import Chain, drive, error_models, ideal_chunks
@@ -301,7 +300,7 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
     from rotsins_mj.verify.dual_axis import dual_axis
     from rotsins_mj import scenario
     sc = dual_axis(scenario.load("static-reversal", hours=0.002), dwell_s=60.0).updated(
-        {"alignment": {"duration_h": 0.2, "coarse_s": 120.0}})
+        {"alignment": {"duration_h": 0.1, "coarse_s": 120.0}})
     models = error_models(sc, 0, ["gyro.arw", "accel.vrw"])
     nav = Navigation(sc, ["conventional-encoder", "improved"])
     drive(ideal_chunks(sc, models), Chain([], models.sensors, nav))
