@@ -140,6 +140,13 @@ def test_the_encoder_consistent_scheme_equals_the_improved_one_in_velocity_and_p
     times that, 1e-5 m/s and 1e-4 m, twenty times below the closure bounds of the core pipeline.
     The seed's conventional scheme, removing the commanded rotation, differs by orders more."""
     sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
+    _encoder_consistent(sc)
+
+
+def _encoder_consistent(sc):
+    """Every error on (seed 4): the conventional-encoder scheme's velocity and position within
+    1e-5 m/s and 1e-4 m of the improved scheme's, the seed's conventional scheme over 1e-3 m/s
+    from it."""
     out = {k: [] for k in ("conventional", "conventional-encoder", "improved")}
     for step in stream(sc, error_models(sc, 4)):
         for k in out:
@@ -193,15 +200,7 @@ def test_on_the_dual_axis_model_the_encoder_consistent_scheme_equals_the_improve
     from rotsins_mj.verify.dual_axis import dual_axis
     sc = dual_axis(scenario.load("swing-four-position", hours=0.02, alignment_hours=0), dwell_s=10.0)
     assert sc.turntable.axes == ("z", "x")
-    out = {k: [] for k in ("conventional", "conventional-encoder", "improved")}
-    for step in stream(sc, error_models(sc, 4)):
-        for k in out:
-            out[k].append(np.hstack([step.nav[k].vel_enu, step.nav[k].lla]))
-    v = {k: np.concatenate(x) for k, x in out.items()}
-    d = v["conventional-encoder"] - v["improved"]
-    north, east = position_error(d[:, 3], d[:, 4], v["improved"][:, 3], v["improved"][:, 5])
-    assert np.abs(d[:, :2]).max() < 1e-5 and max(np.abs(north).max(), np.abs(east).max()) < 1e-4
-    assert np.abs(v["conventional"][:, :2] - v["improved"][:, :2]).max() > 1e-3
+    _encoder_consistent(sc)
 
 
 def _resolved_exactly(axes, T, n=200):
