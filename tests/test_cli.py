@@ -197,15 +197,16 @@ def test_a_model_whose_turntable_axes_cannot_be_named_is_one_line(tmp_path, chan
 
 def test_unknown_scenario_name_lists_the_builtins():
     r = cli("dataset", "swing-four-positions", "--out", "x.h5")
-    assert r.returncode == 2 and "built-in: static-continuous, static-eight-position, static-four-position, static-reversal, swing-continuous, swing-eight-position, swing-four-position, swing-no-rotation" in r.stderr
+    assert r.returncode == 2 and "built-in: static-continuous, static-eight-position, static-four-position, static-reversal, static-sixteen-position, swing-continuous, swing-eight-position, swing-four-position, swing-no-rotation, swing-sixteen-position" in r.stderr
 
 
 def test_scenarios_lists_builtins():
     r = cli("scenarios")
     assert r.returncode == 0
     names = [line.split()[0] for line in r.stdout.splitlines()]
-    assert names == ["static-continuous", "static-eight-position", "static-four-position", "static-reversal", "swing-continuous",
-                     "swing-eight-position", "swing-four-position", "swing-no-rotation"]
+    assert names == ["static-continuous", "static-eight-position", "static-four-position", "static-reversal",
+                     "static-sixteen-position", "swing-continuous", "swing-eight-position", "swing-four-position",
+                     "swing-no-rotation", "swing-sixteen-position"]
 
 
 def _peak_rss_mb(tmp_path, hours):

@@ -92,17 +92,18 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
 
 @pytest.mark.parametrize("name, mean_deg, tol_deg", [("static-four-position", 135.0, 1e-3),
                                                      ("static-eight-position", 0.0, 1e-6),
-                                                     ("swing-eight-position", 0.0, 1e-6)])
+                                                     ("swing-eight-position", 0.0, 1e-6),
+                                                     ("static-sixteen-position", 0.0, 1e-6)])
 def test_the_mean_angle_turned_over_a_cycle(name, mean_deg, tol_deg):
     """What the eight-position cycle is derived for (docs/internals.md, "Rotation schemes"): the
     angle turned since the start, averaged over one cycle, is zero (the rotation axis's scale
     factor then leaves no mean heading error); the seed's four positions leave 135 deg, their
     dwells' mean (their turns, of 180 and 90 deg, take not quite 2:1 of the time: 5e-4 deg off).
     Budget for the eight positions' zero: the mirrored turns cancel exactly, the average over 10 ms
-    samples of a 42 min cycle to 1e-6 deg."""
+    samples of a 42 min cycle to 1e-6 deg; the dual-axis sixteen positions' likewise on both axes."""
     sc = scenario.load(name, alignment_hours=0)
     angle, _ = sc.turntable(np.arange(0.0, sc.turntable.cycle, 0.01))
-    assert np.degrees(angle[:, 0].mean()) == pytest.approx(mean_deg, abs=tol_deg)
+    np.testing.assert_allclose(np.degrees(angle.mean(0)), mean_deg, atol=tol_deg)       # every axis
     np.testing.assert_allclose(sc.turntable(np.array([sc.turntable.cycle]))[0][0], sc.turntable(np.zeros(1))[0][0], atol=1e-12)
 
 
