@@ -174,3 +174,22 @@ def test_the_linear_model_holds_on_the_dual_axis_model():
         for name, comps in schemes.items():
             for comp, r in comps.items():
                 assert r["ratio"] == pytest.approx(1.0, abs=0.03), (case, name, comp, r)
+
+
+@pytest.mark.slow
+def test_sixteen_positions_beat_four_and_each_follows_its_model():
+    """Issue 21's acceptance on the still base, the seed's constant biases (0.004 deg/h, 10 micro-g
+    on every axis), no noise, no initial error, 24 h: the dual-axis sixteen positions' maximum
+    horizontal position error below a third of the single-axis four positions' (the rotation
+    axis's drift, which one axis cannot turn away, is turned on two), and every scheme's maximum
+    within 10 % of its linear model."""
+    from rotsins_mj import scenario
+    from rotsins_mj.verify.linear_check import seed_biases_case
+
+    res = {name: seed_biases_case(scenario.load(name, alignment_hours=0), progress=False)
+           for name in ("static-four-position", "static-sixteen-position")}
+    assert res["static-sixteen-position"]["improved"]["d_H"]["max_nonlinear"] < \
+        res["static-four-position"]["improved"]["d_H"]["max_nonlinear"] / 3.0
+    for name, r in res.items():
+        for scheme in ("improved", "conventional-encoder", "conventional"):
+            assert r[scheme]["d_H"]["ratio"] == pytest.approx(1.0, abs=0.10), (name, scheme, r[scheme]["d_H"])

@@ -37,10 +37,12 @@ STUDY = {"still, parked": ("static-four-position", PARKED),
          "still, four-position": ("static-four-position", {}),
          "still, eight-position": ("static-eight-position", {}),
          "still, continuous": ("static-continuous", {}),
+         "still, dual-axis sixteen-position": ("static-sixteen-position", {}),
          "swing, parked": ("swing-no-rotation", {}),
          "swing, four-position": ("swing-four-position", {}),
          "swing, eight-position": ("swing-eight-position", {}),
-         "swing, continuous": ("swing-continuous", {})}
+         "swing, continuous": ("swing-continuous", {}),
+         "swing, dual-axis sixteen-position": ("swing-sixteen-position", {})}
 SCHEMES = ("improved",)
 OUT = "rotation-schemes"
 

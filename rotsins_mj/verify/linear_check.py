@@ -160,3 +160,18 @@ def gyro_matrix_cases(sc, every_s=10.0, progress=True):
     scs = {name: sc.updated({"errors": {"gyro": change}}) for name, change in GYRO_MATRIX_CASES.items()}
     hist, models, lag = run(sc, every_s, progress, scs, [t for t in NOISE_AND_SCALE if t != "gyro.scale"])
     return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
+
+
+#: The seed's constant biases on every axis (the rotation schemes' acceptance), nothing else.
+SEED_BIASES = {"errors": {"gyro": {"bias_dph": [0.004] * 3, "turnon_dph": 0.0},
+                          "accel": {"bias_ug": [10.0] * 3, "turnon_ug": 0.0}},
+               "nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}}
+
+
+def seed_biases_case(sc, every_s=10.0, progress=True):
+    """``sc`` with SEED_BIASES only (no noise, scale factors, encoder or turntable errors, no
+    initial error): {"wall_s", scheme: compare(...)} of one physics pass."""
+    t0 = time.perf_counter()
+    case = sc.updated(SEED_BIASES)
+    hist, models, lag = run(case, every_s, progress, {"biases": case})
+    return {"wall_s": time.perf_counter() - t0, **_compared(case, hist, models, lag)["biases"]}
