@@ -128,12 +128,7 @@ def test_seed_conventional_model_holds_over_a_day():
     from rotsins_mj.verify.linear_check import turntable_cases
 
     res = turntable_cases(scenario.load("static-reversal"), progress=False)
-    for case, schemes in res.items():
-        if case == "wall_s":
-            continue
-        for name, comps in schemes.items():
-            for comp, r in comps.items():
-                assert r["ratio"] == pytest.approx(1.0, abs=0.10), (case, name, comp, r)
+    _every_ratio_within(res, 0.10)
 
 
 @pytest.mark.slow
@@ -168,12 +163,7 @@ def test_the_linear_model_holds_on_the_dual_axis_model():
     from rotsins_mj.verify.linear_check import turntable_cases
 
     res = turntable_cases(dual_axis(scenario.load("static-reversal", hours=2.0)), progress=False)
-    for case, schemes in res.items():
-        if case == "wall_s":
-            continue
-        for name, comps in schemes.items():
-            for comp, r in comps.items():
-                assert r["ratio"] == pytest.approx(1.0, abs=0.03), (case, name, comp, r)
+    _every_ratio_within(res, 0.03)
 
 
 @pytest.mark.slow
@@ -193,3 +183,14 @@ def test_sixteen_positions_beat_four_and_each_follows_its_model():
     for name, r in res.items():
         for scheme in ("improved", "conventional-encoder", "conventional"):
             assert r[scheme]["d_H"]["ratio"] == pytest.approx(1.0, abs=0.10), (name, scheme, r[scheme]["d_H"])
+
+
+def _every_ratio_within(res, tol):
+    """Every case's, scheme's and component's physics-to-model ratio of a turntable_cases result
+    within ``tol`` of 1."""
+    for case, schemes in res.items():
+        if case == "wall_s":
+            continue
+        for name, comps in schemes.items():
+            for comp, r in comps.items():
+                assert r["ratio"] == pytest.approx(1.0, abs=tol), (case, name, comp, r)
