@@ -45,6 +45,14 @@ def gravity(lat, h):
     return g0 * (1.0 - 2.0 / A * (1.0 + F + _M - 2.0 * F * s2) * h + 3.0 / A**2 * h * h)
 
 
+def schuler_period(lat, h):
+    """The Schuler period (s), 2 pi sqrt(R / g) with R the Gaussian mean radius sqrt(R_M R_N) plus
+    ``h``: the period of the horizontal error loop of a navigation on the Earth (84.4 min at 30 deg).
+    A drift modulated near this period drives the loop near resonance."""
+    r_m, r_n = radii(lat)
+    return 2.0 * np.pi * np.sqrt((np.sqrt(r_m * r_n) + h) / gravity(lat, h))
+
+
 def omega_ie_n(lat):
     """Earth rate in ENU (rad/s), shape (..., 3)."""
     lat = np.asarray(lat, dtype=float)

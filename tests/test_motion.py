@@ -4,7 +4,7 @@ against the direct one, and the turntable schedule against its own definition.""
 import numpy as np
 import pytest
 
-from rotsins_mj import scenario
+from rotsins_mj import earth, scenario
 from rotsins_mj.sim.profiles import ANCHOR
 
 
@@ -105,6 +105,17 @@ def test_the_mean_angle_turned_over_a_cycle(name, mean_deg, tol_deg):
     angle, _ = sc.turntable(np.arange(0.0, sc.turntable.cycle, 0.01))
     np.testing.assert_allclose(np.degrees(angle.mean(0)), mean_deg, atol=tol_deg)       # every axis
     np.testing.assert_allclose(sc.turntable(np.array([sc.turntable.cycle]))[0][0], sc.turntable(np.zeros(1))[0][0], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", [n for n in scenario.builtin_names() if n != "swing-no-rotation"])
+def test_a_rotation_cycle_lies_well_below_the_schuler_period(name):
+    """The drifts an indexing cycle modulates drive the Schuler loop at the cycle's frequency and
+    its harmonics: a cycle near the Schuler period (84.4 min) rings it near resonance (the sixteen
+    positions with 300 s dwells, 85.7 min: 0.34 nmi and 0.75 m/s a day from the seed's biases,
+    against 0.006 nmi and 0.02 m/s at 21.7 min; scripts/dwell_sweep.py). Every built-in cycle is
+    at most 0.6 of it, so the lowest frequency it drives is 1.67 times the Schuler frequency."""
+    sc = scenario.load(name, alignment_hours=0)
+    assert sc.turntable.cycle <= 0.6 * earth.schuler_period(sc.latitude, sc.height)
 
 
 def test_a_step_turns_its_axis_while_the_others_hold():
