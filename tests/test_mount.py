@@ -1,9 +1,9 @@
 """Free decay of the shock absorber shows the documented modes.
 
-The design values are the custom numerics of the MJCF file (from the linearization,
-scripts/mount_modes.py). Here the full nonlinear model, servos holding the swing table, is
-released from a small mount deflection and its response identified by the matrix pencil method.
-Tolerance: 5 %. Budget: the deflection (tens of micrometres, sub-milliradian) keeps the
+On each shipped model (single-axis and dual-axis turntable), the design values are the custom
+numerics of its MJCF file (from the linearization, scripts/mount_modes.py). Here the full
+nonlinear model, servos holding the swing table, is released from a small mount deflection and
+its response identified by the matrix pencil method. Tolerance: 5 %. Budget: the deflection (tens of micrometres, sub-milliradian) keeps the
 geometric nonlinearity below 1e-3 relative, and the identification of noise-free data is exact
 to far below that, so a miss means the model and its documentation disagree.
 """
@@ -11,8 +11,18 @@ to far below that, so a miss means the model and its documentation disagree.
 import mujoco
 import numpy as np
 
-from rotsins_mj.verify.mount_modes import design_modes, identify_modes, linear_modes
+import pytest
+
+from rotsins_mj import earth
+from rotsins_mj.sim.model import MODELS_DIR, load_rig
 from rotsins_mj.sim.physics import settle
+from rotsins_mj.verify.mount_modes import design_modes, identify_modes, linear_modes
+
+
+@pytest.fixture(scope="module", params=["swing_table", "dual_axis"])
+def rig(request):
+    """Each shipped model (the single-axis turntable, the dual-axis one) at 30 deg latitude."""
+    return load_rig(MODELS_DIR / f"{request.param}.xml", gravity=earth.gravity(np.deg2rad(30.0), 0.0))
 
 
 def _free_decay(rig, deflection, seconds=0.4):
@@ -30,9 +40,13 @@ def _free_decay(rig, deflection, seconds=0.4):
 
 
 def test_design_modes_are_in_the_marine_isolator_band(rig):
+    """Six modes of 10-100 Hz, damped 0.05-0.2 of critical by the isolator; a mode that shares a
+    fifth or more of its motion with a turntable servo (mount participation below 0.9; damping
+    ratio 0.8) takes some of that servo's damping too, up to a quarter of critical."""
     f, zeta = design_modes(rig.model)
+    part = linear_modes(rig)[2]
     assert len(f) == 6 and np.all((f > 10) & (f < 100)), f
-    assert np.all((zeta > 0.05) & (zeta < 0.2)), zeta
+    assert np.all((zeta > 0.05) & (zeta < np.where(part >= 0.9, 0.2, 0.25))), (zeta, part)
 
 
 def test_free_decay_shows_documented_modes(rig):

@@ -1,0 +1,68 @@
+"""How an indexing schedule's dwell sets its cycle against the Schuler period, by the linear model
+(no physics): the scenario's steps with every dwell set to each value, the seed's constant biases
+alone (0.004 deg/h, 10 micro-g on every axis; verify.linear_check.SEED_BIASES), no initial error,
+the improved scheme.
+
+    python scripts/dwell_sweep.py [--scenario static-sixteen-position] [--hours 24]
+                                  [--dwell-s 30 60 100 150 200 250 280 300 350 400 500]
+
+Prints a markdown table: dwell, cycle, cycle over the Schuler period, the maximum horizontal
+position error and the maximum east and north velocity errors.
+"""
+
+import argparse
+import sys
+
+import numpy as np
+from tqdm import tqdm
+
+from rotsins_mj import scenario, units
+from rotsins_mj.earth import schuler_period
+from rotsins_mj.nav.linear import predict
+from rotsins_mj.refusal import UserError
+from rotsins_mj.verify.linear_check import SEED_BIASES
+
+
+def sweep(sc, dwells):
+    """[(dwell, cycle, max horizontal position, max |v_E|, max |v_N|)], SI, for ``sc`` (a scenario
+    whose turntable runs "steps") with every step's dwell after set to each of ``dwells``."""
+    sc = sc.updated(SEED_BIASES)
+    gyro = np.asarray(sc.errors["gyro"]["bias_dph"], float) * units.DEG_PER_H
+    accel = np.asarray(sc.errors["accel"]["bias_ug"], float) * units.MICRO_G
+    steps = sc.resolved["turntable"]["steps"]
+    rows = []
+    for dwell in tqdm(dwells, unit="dwell"):
+        case = sc.updated({"turntable": {"steps": [dict(s, dwell_before_s=0.0, dwell_after_s=dwell) for s in steps]}})
+        res, _ = predict(case, "improved", gyro, accel)
+        rows.append((dwell, case.turntable.cycle, np.hypot(*res.dpos.T).max(), *np.abs(res.dv).max(0)))
+    return rows
+
+
+def _refuse(line):
+    """A user's mistake: one line on stderr, exit status 2."""
+    print(line, file=sys.stderr)
+    sys.exit(2)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scenario", default="static-sixteen-position")
+    ap.add_argument("--hours", type=float, default=24.0)
+    ap.add_argument("--dwell-s", type=float, nargs="+", default=[30, 60, 100, 150, 200, 250, 280, 300, 350, 400, 500])
+    a = ap.parse_args()
+    try:
+        sc = scenario.load(a.scenario, hours=a.hours, alignment_hours=0)
+    except UserError as e:
+        _refuse(str(e))
+    if sc.resolved["turntable"]["scheme"] != "steps":
+        _refuse(f"{sc.source}: 'turntable.scheme' = {sc.resolved['turntable']['scheme']!r}: allowed 'steps'")
+    t_s = schuler_period(sc.latitude, sc.height)
+    print(f"{a.scenario}, {a.hours:g} h, the seed's constant biases, improved scheme; Schuler period {t_s / 60:.1f} min\n")
+    print("| dwell (s) | cycle (min) | cycle / Schuler | max horizontal position (nmi) | max velocity E, N (m/s) |")
+    print("|---|---|---|---|---|")
+    for dwell, cycle, d_h, v_e, v_n in sweep(sc, a.dwell_s):
+        print(f"| {dwell:g} | {cycle / 60:.1f} | {cycle / t_s:.2f} | {d_h / units.NMI:.4f} | {v_e:.3f}, {v_n:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
