@@ -3,9 +3,10 @@
 On each shipped model (single-axis and dual-axis turntable), the design values are the custom
 numerics of its MJCF file (from the linearization, scripts/mount_modes.py). Here the full
 nonlinear model, servos holding the swing table, is released from a small mount deflection and
-its response identified by the matrix pencil method. Tolerance: 5 %. Budget: the deflection (tens of micrometres, sub-milliradian) keeps the
-geometric nonlinearity below 1e-3 relative, and the identification of noise-free data is exact
-to far below that, so a miss means the model and its documentation disagree.
+its response identified by the matrix pencil method. Tolerance: 5 %. Budget: the deflection
+(tens of micrometres, sub-milliradian) keeps the geometric nonlinearity below 1e-3 relative, and
+the identification of noise-free data is exact to far below that, so a miss means the model and
+its documentation disagree.
 """
 
 import mujoco
