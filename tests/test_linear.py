@@ -187,7 +187,8 @@ def test_sixteen_positions_beat_four_and_each_follows_its_model():
     on every axis), no noise, no initial error, 24 h: the dual-axis sixteen positions' maximum
     horizontal position error below a third of the single-axis four positions' (the rotation
     axis's drift, which one axis cannot turn away, is turned on two), and every scheme's maximum
-    within 10 % of its linear model."""
+    within 10 % of its linear model (measured: 11.4 m against 4.6 km, every ratio within 2.3 %;
+    the physics of the two takes about 5 and 15 min)."""
     from rotsins_mj import scenario
     from rotsins_mj.verify.linear_check import seed_biases_case
 
