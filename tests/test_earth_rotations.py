@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from rotsins_mj import earth, rotations as rot
+from rotsins_mj import earth, rotations as rot, units
+from rotsins_mj.nav.linear import propagate
 
 
 def test_normal_gravity_published_values():
@@ -112,3 +113,20 @@ def test_sincos_by_angle_sums_stays_on_libm():
     ok = np.isfinite(x)
     err = np.abs(out[ok] - np.column_stack([np.sin(x), np.cos(x)])[ok]).max()
     assert 0 < err < 1e-14, err
+
+
+def test_the_free_oscillation_has_the_schuler_period():
+    """earth.schuler_period against the linear error model (nav.linear): a 15 arcsec tilt about
+    east and nothing else, 6 h at 30 deg, the north velocity error oscillates with its period.
+    Budget: the Foucault coupling (Earth rate sin L, 3 % of the Schuler rate) splits the
+    frequency by its square, 1e-3 relative, and the crossings are interpolated on a 10 s grid;
+    bound 0.2 % (measured 0.1 %)."""
+    lat = np.deg2rad(30.0)
+    t = np.arange(0.0, 6 * 3600.0 + 1, 10.0)
+    zero = np.zeros((2 * len(t) - 1, 3))
+    v_n = propagate(t, zero, zero, lat, 0.0, (15 * units.ARCSEC, 0.0, 0.0)).dv[:, 1]
+    k = np.flatnonzero(np.sign(v_n[1:]) * np.sign(v_n[:-1]) < 0)
+    crossings = t[k] + 10.0 * v_n[k] / (v_n[k] - v_n[k + 1])
+    period = 2 * (crossings[-1] - crossings[0]) / (len(crossings) - 1)
+    assert len(crossings) >= 6
+    np.testing.assert_allclose(period, earth.schuler_period(lat, 0.0), rtol=2e-3)

@@ -49,21 +49,6 @@ def test_linear_model_overlays_the_strapdown(rate_dps):
         assert abs(rows[np.argmax(np.abs(got)), 0] - rows[np.argmax(np.abs(want)), 0]) <= 600.0
 
 
-def test_the_free_oscillation_has_the_schuler_period():
-    """A 15 arcsec tilt about east and nothing else, 6 h: the north velocity error oscillates with
-    earth.schuler_period (84.4 min). Budget: the Foucault coupling (Earth rate sin L, 3 % of the
-    Schuler rate) splits the frequency by its square, 1e-3 relative, and the crossings are
-    interpolated on a 10 s grid; bound 0.2 % (measured 0.1 %)."""
-    t = np.arange(0.0, 6 * 3600.0 + 1, 10.0)
-    zero = np.zeros((2 * len(t) - 1, 3))
-    v_n = propagate(t, zero, zero, LAT, H, (15 * units.ARCSEC, 0.0, 0.0)).dv[:, 1]
-    k = np.flatnonzero(np.sign(v_n[1:]) * np.sign(v_n[:-1]) < 0)
-    crossings = t[k] + 10.0 * v_n[k] / (v_n[k] - v_n[k + 1])
-    period = 2 * (crossings[-1] - crossings[0]) / (len(crossings) - 1)
-    assert len(crossings) >= 6
-    np.testing.assert_allclose(period, earth.schuler_period(LAT, H), rtol=2e-3)
-
-
 @pytest.mark.slow
 def test_physics_overlays_the_linear_model_and_the_rotation_factor():
     """Physics against the linear model on 24 h (two passes, about 35 min each on a free core): the
