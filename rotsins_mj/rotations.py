@@ -23,13 +23,6 @@ def skew(v):
                      np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
 
 
-def vee(m):
-    """Inverse of skew for the antisymmetric part of m, shape (..., 3)."""
-    return 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2],
-                           m[..., 0, 2] - m[..., 2, 0],
-                           m[..., 1, 0] - m[..., 0, 1]], -1)
-
-
 def quat_mul(p, q):
     """Hamilton product p * q (w-first)."""
     return np.stack(qmul(*np.moveaxis(np.asarray(p, float), -1, 0), *np.moveaxis(np.asarray(q, float), -1, 0)), -1)
