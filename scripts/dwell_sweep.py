@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from rotsins_mj import scenario, units
 from rotsins_mj.earth import schuler_period
+from rotsins_mj.keys import fail
 from rotsins_mj.nav.linear import predict
 from rotsins_mj.refusal import UserError
 from rotsins_mj.verify.linear_check import SEED_BIASES
@@ -38,12 +39,6 @@ def sweep(sc, dwells):
     return rows
 
 
-def _refuse(line):
-    """A user's mistake: one line on stderr, exit status 2."""
-    print(line, file=sys.stderr)
-    sys.exit(2)
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenario", default="static-sixteen-position")
@@ -52,10 +47,11 @@ def main():
     a = ap.parse_args()
     try:
         sc = scenario.load(a.scenario, hours=a.hours, alignment_hours=0)
-    except UserError as e:
-        _refuse(str(e))
-    if sc.resolved["turntable"]["scheme"] != "steps":
-        _refuse(f"{sc.source}: 'turntable.scheme' = {sc.resolved['turntable']['scheme']!r}: allowed 'steps'")
+        if sc.resolved["turntable"]["scheme"] != "steps":
+            fail(sc.source, "turntable.scheme", f"= {sc.resolved['turntable']['scheme']!r}: allowed 'steps' (a sweep sets each step's dwell)")
+    except UserError as e:                 # a user's mistake: one line, exit status 2
+        print(e, file=sys.stderr)
+        sys.exit(2)
     t_s = schuler_period(sc.latitude, sc.height)
     print(f"{a.scenario}, {a.hours:g} h, the seed's constant biases, improved scheme; Schuler period {t_s / 60:.1f} min\n")
     print("| dwell (s) | cycle (min) | cycle / Schuler | max horizontal position (nmi) | max velocity E, N (m/s) |")
