@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from rotsins_mj import earth
-from rotsins_mj.sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
+from rotsins_mj.sim.model import MODELS_DIR, load_rig
 from rotsins_mj.sim.physics import settle
 from rotsins_mj.verify.mount_modes import design_modes, identify_modes, linear_modes
 
@@ -39,11 +39,13 @@ def _free_decay(rig, deflection, seconds=0.4):
     return y
 
 
-def test_design_modes_are_in_the_marine_isolator_band():
-    """The single-axis model's six modes: 10-100 Hz, damped 0.05-0.2 of critical. (The dual-axis
-    model's fifth mode, 53 Hz, moves its inner axis's servo by a quarter and is damped 0.203: its
-    dampers are not yet retuned for that, so this test stays on the single-axis model.)"""
-    f, zeta = design_modes(load_rig(DEFAULT_MODEL).model)
+def test_design_modes_are_in_the_marine_isolator_band(rig):
+    """Each model's six documented modes: 10-100 Hz, damped 0.05-0.2 of critical. The modes that
+    move a turntable's servo take part of their damping from it (servo damping ratio 0.8): on the
+    dual-axis model the twist mixes with the rocking about the inner axis, and its isolator's twist
+    damper is sized for that (the MJCF header), leaving the top mode at 0.186 as on the single-axis
+    model. That the stored values are the model's is the linearization test below."""
+    f, zeta = design_modes(rig.model)
     assert len(f) == 6 and np.all((f > 10) & (f < 100)), f
     assert np.all((zeta > 0.05) & (zeta < 0.2)), zeta
 

@@ -2,9 +2,10 @@
   rotsins-mj: three-axis swing table carrying a dual-axis rotation-modulated RLG INS.
 
   The single-axis model (swing_table.xml; read its header for the frames, the units, the swing
-  table and the shock absorber, which are the same here to the last number) with its turntable
-  replaced by two axes: the IMU turns about the vehicle's yaw axis and about an axis
-  perpendicular to it, so that every gyro and accelerometer axis can be modulated.
+  table and the shock absorber, which are the same here to the last number but for the
+  isolator's twist damper, below) with its turntable replaced by two axes: the IMU turns about
+  the vehicle's yaw axis and about an axis perpendicular to it, so that every gyro and
+  accelerometer axis can be modulated.
 
   Kinematic chain from the case (outer to inner):
     case -> platform       the SHOCK ABSORBER, as in swing_table.xml
@@ -36,15 +37,25 @@
   axis's inertia changes by 5 % as the inner one turns (the IMU block's is not round).
 
   Coupled modes of the mount with the swing table held by its servos (scripts/mount_modes.py
-  --model on this file), stored in the custom numerics below (modes 2, 4
-  and 5 share a fifth to a quarter of their motion with the inner axis's servo):
-    mode  freq (Hz)  damping ratio  mount participation
-     1     18.98      0.089          1.00
-     2     21.07      0.084          0.81
-     3     31.53      0.099          1.00
-     4     50.59      0.187          0.79
-     5     53.12      0.203          0.77
-     6     59.03      0.132          1.00
+  --model on this file), stored in the custom numerics below and checked against free decay and
+  the isolator band (10-100 Hz, damping 0.05-0.2 of critical) by tests/test_mount.py:
+    mode  freq (Hz)  damping ratio  mount participation  character
+     1     18.98      0.089          1.00                x sway with rocking about y
+     2     21.07      0.084          0.81                rocking about x with y sway, inner servo
+     3     31.53      0.099          1.00                vertical bounce
+     4     51.07      0.177          0.79                twist about z with rocking about x, both servos
+     5     52.87      0.186          0.78                the same, the other phase
+     6     59.03      0.132          1.00                rocking about y with x sway
+  The servos damp the modes they move: the outer one the twist, as in the single-axis model, and
+  the inner one (about x) the rocking about x. Modes 4 and 5 mix the two (about 2 Hz apart here,
+  3.6 Hz in the single-axis model), so each takes a share of both servos' damping; with the
+  single-axis twist damper (6 N m s/rad) mode 5 was damped 0.203, outside the band. The twist
+  damper mount_rz is the one retuned: it is the isolator's (the servos' 0.8 is the turntables'
+  tracking design, shared with the single-axis model), it moves only modes 4 and 5 (the others to
+  4 digits), and it acts most on mode 5 (at 6: -0.0062 in zeta_5 for a 10 % cut, against -0.0035
+  for mount_rx and -0.0029 for mount_y, both of which also take mode 2 towards the band's floor).
+  Sized so that mode 5 is damped as the single-axis model's twist mode, 0.186:
+  zeta_5(c_rz) = 0.1848, 0.1860, 0.1872 at 4.3, 4.4, 4.5 N m s/rad, so c_rz = 4.4.
   Rerun scripts/mount_modes.py --model models/dual_axis.xml --write after changing any mass,
   stiffness, damping or gain.
 -->
@@ -109,7 +120,7 @@
                 <joint name="mount_z" type="slide" axis="0 0 1" stiffness="6.0e5" damping="600"/>
                 <joint name="mount_rx" type="hinge" axis="1 0 0" stiffness="1.0e4" damping="8"/>
                 <joint name="mount_ry" type="hinge" axis="0 1 0" stiffness="1.7e4" damping="10"/>
-                <joint name="mount_rz" type="hinge" axis="0 0 1" stiffness="1.0e4" damping="6"/>
+                <joint name="mount_rz" type="hinge" axis="0 0 1" stiffness="1.0e4" damping="4.4"/>
                 <inertial pos="0.01 0 0.01" mass="4.0" diaginertia="0.030 0.030 0.055"/>
                 <geom name="mount_plate" type="box" pos="0 0 0" size="0.16 0.16 0.012" rgba="0.70 0.70 0.72 1"/>
                 <geom name="isolator_1" type="cylinder" pos="0.15 0.15 -0.02" size="0.02 0.012" rgba="0.1 0.1 0.1 1"/>
@@ -176,7 +187,7 @@
   </sensor>
 
   <custom>
-    <numeric name="mount_mode_hz" data="18.9771 21.0698 31.5290 50.5918 53.1210 59.0253"/>
-    <numeric name="mount_mode_zeta" data="0.0891 0.0836 0.0987 0.1867 0.2033 0.1325"/>
+    <numeric name="mount_mode_hz" data="18.9771 21.0695 31.5290 51.0677 52.8730 59.0253"/>
+    <numeric name="mount_mode_zeta" data="0.0891 0.0836 0.0987 0.1773 0.1860 0.1325"/>
   </custom>
 </mujoco>
