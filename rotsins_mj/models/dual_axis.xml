@@ -8,7 +8,7 @@
   accelerometer axis can be modulated.
 
   Kinematic chain from the case (outer to inner):
-    case -> platform       the SHOCK ABSORBER, as in swing_table.xml
+    case -> platform       the SHOCK ABSORBER, as in swing_table.xml but for its twist damper
          -> stator         rigid on the platform
          -> rotor          hinge "turntable" about the platform's z axis (the OUTER axis, the
                            vehicle's yaw axis), servo-driven, read by the sensor "encoder"
