@@ -30,7 +30,7 @@ def _load(args):
 
 def _cmd_dataset(args):
     from .io.dataset_writer import DatasetWriter, check_writable
-    from .pipeline import Chain, drive, error_models, ideal_chunks
+    from .pipeline import Pipeline, feed, error_models, ideal_chunks
 
     if args.monte_carlo is None:
         for flag in ("nav", "vary_physics", "scheduler", "workers"):
@@ -45,7 +45,7 @@ def _cmd_dataset(args):
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
     with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
-        drive(ideal_chunks(sc, models, progress=not args.quiet), Chain([w], models.sensors))
+        feed(ideal_chunks(sc, models, progress=not args.quiet), Pipeline([w], models.sensors))
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "
           f"{sc.imu_rate} Hz, {wall:.1f} s wall ({sc.duration / wall:.0f}x real time)")

@@ -1,16 +1,16 @@
 """The streaming driver: a producer of chunks, the sensors, the navigation schemes, and the
 consumers attached to them, over the run's chunks in order.
 
-    producer -> IdealChunk -> sensors -> MeasuredChunk -> navigation -> Step -> consumers
+    producer -> IdealChunk -> sensors -> MeasuredChunk -> navigation -> NavigatedChunk -> consumers
 
 A producer yields IdealChunks: the physics (:func:`ideal_chunks`, sequential or parallel in
-time) or a stored truth (a dataset's ``ideal_chunks``). A :class:`Chain` measures each chunk
+time) or a stored truth (a dataset's ``ideal_chunks``). A :class:`Pipeline` measures each chunk
 through a run's SensorErrors (or passes the ideal increments through as measured, with the true
 turntable angle as the encoder's), navigates it with a :class:`~rotsins_mj.nav.navigation.Navigation`
-(or not), and hands the :class:`Step` to each of its consumers. A consumer is any object with
-``add(step)``: the evaluation's tracks and peaks, the motion window, the dataset writer, a job's
-own bookkeeping. :func:`drive` feeds one producer to one or more chains: several error variants
-of one physics pass are several chains.
+(or not), and hands the :class:`NavigatedChunk` to each of its consumers. A consumer is any object with
+``add(navigated)``: the evaluation's tracks and peaks, the motion window, the dataset writer, a job's
+own bookkeeping. :func:`feed` gives one producer to one or more pipelines: several error variants
+of one physics pass are several pipelines.
 """
 
 from dataclasses import dataclass
@@ -56,7 +56,7 @@ def ideal_chunks(scenario, models, workers=1, progress=False, chunk=CHUNK_EPOCHS
 
 
 @dataclass
-class Step:
+class NavigatedChunk:
     """What the consumers get for one chunk: the measured chunk (its ``ideal`` inside) and each
     scheme's output, {name: SchemeOutput} (empty when nothing navigates)."""
 
@@ -71,7 +71,7 @@ class Step:
 class Consumer(Protocol):
     """The one interface of everything attached to the stream."""
 
-    def add(self, step: Step) -> None: ...
+    def add(self, navigated: NavigatedChunk) -> None: ...
 
 
 def unmeasured(chunk: IdealChunk):
@@ -80,34 +80,33 @@ def unmeasured(chunk: IdealChunk):
     return MeasuredChunk(chunk, chunk.imu, chunk.truth.turntable_angle, {})
 
 
-class Chain:
+class Pipeline:
     """Sensors (a SensorErrors, or None: ideal), navigation (a Navigation, or None) and the
-    consumers of their Steps; ``add(ideal_chunk)`` runs one chunk through them."""
+    consumers of their NavigatedChunks; ``add(ideal_chunk)`` runs one chunk through them."""
 
     def __init__(self, consumers: Iterable[Consumer] = (), sensors=None, navigation=None):
         self.consumers, self.sensors, self.navigation = list(consumers), sensors, navigation
 
     def add(self, chunk):
         measured = self.sensors.measure(chunk) if self.sensors is not None else unmeasured(chunk)
-        step = Step(measured, self.navigation.step(measured) if self.navigation is not None else {})
+        navigated = NavigatedChunk(measured, self.navigation.step(measured) if self.navigation is not None else {})
         for c in self.consumers:
-            c.add(step)
-        return step
+            c.add(navigated)
+        return navigated
 
 
-def drive(producer, *chains):
-    """Feed every IdealChunk of ``producer`` to each chain in turn."""
+def feed(producer, *pipelines):
+    """Feed every IdealChunk of ``producer`` to each pipeline in turn."""
     for chunk in producer:
-        for chain in chains:
-            chain.add(chunk)
-
+        for pipeline in pipelines:
+            pipeline.add(chunk)
 
 
 def stream(scenario, models, schemes=None, workers=1, progress=False, chunk=CHUNK_EPOCHS):
-    """The run's Steps as a generator, for code that pulls the chunks itself (a user's own filter,
+    """The run's NavigatedChunks as a generator, for code that pulls the chunks itself (a user's own filter,
     a test): the physics, the sensors of ``models`` and a Navigation of ``schemes`` (default
     every registered one; () for none)."""
     nav = None if schemes == () else Navigation(scenario, schemes)
-    chain = Chain(sensors=models.sensors, navigation=nav)
+    pipeline = Pipeline(sensors=models.sensors, navigation=nav)
     for c in ideal_chunks(scenario, models, workers, progress, chunk):
-        yield chain.add(c)
+        yield pipeline.add(c)

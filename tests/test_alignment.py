@@ -295,7 +295,7 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
     other's (measured 0.04), and each within 3 sigma of the truth (measured 1.0). The pivot's arm turns in s with the inner axis (its part from the outer axis to where
     the axes meet, 9 cm): held fixed, the vertical accelerometer bias came out 112 micro-g off,
     43 sigma."""
-    from rotsins_mj.pipeline import Chain, drive, error_models, ideal_chunks
+    from rotsins_mj.pipeline import Pipeline, feed, error_models, ideal_chunks
     from rotsins_mj.nav.navigation import Navigation
     from rotsins_mj.verify.dual_axis import dual_axis
     from rotsins_mj import scenario
@@ -303,7 +303,7 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
         {"alignment": {"duration_h": 0.1, "coarse_s": 120.0}})
     models = error_models(sc, 0, ["gyro.arw", "accel.vrw"])
     nav = Navigation(sc, ["conventional-encoder", "improved"])
-    drive(ideal_chunks(sc, models), Chain([], models.sensors, nav))
+    feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav))
     drawn = np.concatenate([np.zeros(3), models.sensors.gyro.bias_fixed, models.sensors.accel.bias_fixed])
     found = {}
     for name, init in nav.initialisers.items():

@@ -10,7 +10,7 @@ from rotsins_mj.io import open_dataset
 from rotsins_mj.io.dataset_writer import DatasetWriter
 from rotsins_mj.nav.navigation import Navigation
 from rotsins_mj.nav.schemes import SCHEMES
-from rotsins_mj.pipeline import Chain, drive, error_models, ideal_chunks, stream
+from rotsins_mj.pipeline import Pipeline, feed, error_models, ideal_chunks, stream
 
 CHUNK = 700                     # several chunks in a short run, none of the default size
 
@@ -21,8 +21,8 @@ class Recorder:
     def __init__(self):
         self.steps = []
 
-    def add(self, step):
-        self.steps.append(step)
+    def add(self, navigated):
+        self.steps.append(navigated)
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +42,9 @@ def _nav(steps, name, field):
 
 def test_consumers_get_every_step_in_order(sc, chunks):
     a, b = Recorder(), Recorder()
-    drive(iter(chunks), Chain([a, b], error_models(sc, 3).sensors, Navigation(sc)))
+    feed(iter(chunks), Pipeline([a, b], error_models(sc, 3).sensors, Navigation(sc)))
     assert [s.truth.i0 for s in a.steps] == [c.truth.i0 for c in chunks]
-    assert all(x is y for x, y in zip(a.steps, b.steps))          # one Step, handed to each consumer
+    assert all(x is y for x, y in zip(a.steps, b.steps))          # one NavigatedChunk, handed to each consumer
     assert all(set(s.nav) == set(SCHEMES) for s in a.steps)
     for name in SCHEMES:                                           # one output row per epoch 0 .. N
         assert len(_nav(a.steps, name, "lla")) == sc.n_epochs + 1
@@ -55,7 +55,7 @@ def test_chains_on_one_pass_equal_separate_passes(sc, chunks):
     """Two error variants on one producer give, bit for bit, what each gives alone."""
     seeds = (3, 4)
     together = [Recorder() for _ in seeds]
-    drive(iter(chunks), *(Chain([r], error_models(sc, s).sensors, Navigation(sc)) for r, s in zip(together, seeds)))
+    feed(iter(chunks), *(Pipeline([r], error_models(sc, s).sensors, Navigation(sc)) for r, s in zip(together, seeds)))
     for r, s in zip(together, seeds):
         alone = list(stream(sc, error_models(sc, s), chunk=CHUNK))
         for name in SCHEMES:
@@ -70,11 +70,11 @@ def test_a_stored_truth_replays_as_the_physics(sc, chunks, tmp_path):
     models = error_models(sc, 3)
     path = tmp_path / "truth.h5"
     with DatasetWriter(path, sc, 3, models) as w:
-        drive(iter(chunks), Chain([w], models.sensors))
+        feed(iter(chunks), Pipeline([w], models.sensors))
     live, replayed = Recorder(), Recorder()
-    drive(iter(chunks), Chain([live], error_models(sc, 3).sensors, Navigation(sc)))
+    feed(iter(chunks), Pipeline([live], error_models(sc, 3).sensors, Navigation(sc)))
     with open_dataset(path) as ds:
-        drive(ds.ideal_chunks(CHUNK), Chain([replayed], error_models(sc, 3).sensors, Navigation(sc)))
+        feed(ds.ideal_chunks(CHUNK), Pipeline([replayed], error_models(sc, 3).sensors, Navigation(sc)))
     for name in SCHEMES:
         np.testing.assert_array_equal(_nav(replayed.steps, name, "lla"), _nav(live.steps, name, "lla"))
         np.testing.assert_array_equal(_nav(replayed.steps, name, "q_nb"), _nav(live.steps, name, "q_nb"))
@@ -82,7 +82,7 @@ def test_a_stored_truth_replays_as_the_physics(sc, chunks, tmp_path):
 
 def test_without_sensors_the_measured_stream_is_the_ideal_one(sc, chunks):
     r = Recorder()
-    drive(iter(chunks[:2]), Chain([r]))
+    feed(iter(chunks[:2]), Pipeline([r]))
     for s, c in zip(r.steps, chunks):
         assert s.chunk.imu is c.imu and s.nav == {}
         np.testing.assert_array_equal(s.chunk.encoder, c.truth.turntable_angle)

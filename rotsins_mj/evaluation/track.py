@@ -119,11 +119,11 @@ class SchemeTracks(dict):
     def __init__(self, schemes, rate, every):
         super().__init__({name: Track(rate, every) for name in schemes})
 
-    def add(self, step):
-        tr = step.truth
-        for name, o in step.nav.items():
+    def add(self, navigated):
+        tr = navigated.truth
+        for name, o in navigated.nav.items():
             if name in self:
-                q, q_true = SCHEMES[name].integrated_frame(o, tr, step.chunk.encoder)
+                q, q_true = SCHEMES[name].integrated_frame(o, tr, navigated.chunk.encoder)
                 self[name].add(o.i0, o.q_nb, o.vel_enu, o.lla, tr, q, q_true)
 
 
@@ -138,12 +138,12 @@ class SchemePeaks(dict):
         super().__init__({name: RunningMax(every=every) for name in schemes})
         self.frame = frame
 
-    def add(self, step):
-        tr = step.truth
-        for name, o in step.nav.items():
+    def add(self, navigated):
+        tr = navigated.truth
+        for name, o in navigated.nav.items():
             if name in self:
                 q, q_true = ((o.q_nb, tr.q_nb) if self.frame == "vehicle" else
-                             SCHEMES[name].integrated_frame(o, tr, step.chunk.encoder))
+                             SCHEMES[name].integrated_frame(o, tr, navigated.chunk.encoder))
                 self[name].add(nav_errors(o.i0, q, o.vel_enu, o.lla, tr, q_true))
 
 
@@ -159,8 +159,8 @@ class MotionWindow:
         self.width = 4 + len(scenario.turntable.axes)
         self.rows = []
 
-    def add(self, step):
-        truth = step.truth
+    def add(self, navigated):
+        truth = navigated.truth
         idx = np.arange(truth.i0, truth.i0 + len(truth.q_nb))
         keep = (idx % self.every == 0) & (idx <= self.end)
         if keep.any():
@@ -182,8 +182,8 @@ class TurntableLag:
         self.sc, self.every = scenario, every
         self.t, self.lag = [], []
 
-    def add(self, step):
-        truth = step.truth
+    def add(self, navigated):
+        truth = navigated.truth
         first = -truth.i0 % self.every
         idx = np.arange(truth.i0 + first, truth.i0 + len(truth), self.every)
         if len(idx):

@@ -116,10 +116,10 @@ class DatasetWriter(StreamedH5):
             for k, ds in self.nav.get(name, {}).items():
                 self.put(ds, o.i0, getattr(o, k))
 
-    def add(self, step):
-        """The pipeline's consumer interface: one Step's measured chunk and navigation."""
-        self.write(step.chunk)
-        self.write_nav(step.nav)
+    def add(self, navigated):
+        """The pipeline's consumer interface: one NavigatedChunk's measured chunk and navigation."""
+        self.write(navigated.chunk)
+        self.write_nav(navigated.nav)
 
 
 def check_writable(path):

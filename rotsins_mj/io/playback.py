@@ -50,11 +50,11 @@ class PlaybackWriter(StreamedH5):
             if len(kept):
                 self.put(self.arrays[key], j, kept)
 
-    def add(self, step):
-        tr = step.truth
+    def add(self, navigated):
+        tr = navigated.truth
         self._keep(tr.i0, {"time": np.arange(tr.i0, tr.i0 + len(tr), dtype=np.int64) / self.rate,
                            "truth/q_nb": tr.q_nb, "truth/turntable_angle": tr.turntable_angle,
                            "truth/mount": tr.mount})
-        for s, o in step.nav.items():
+        for s, o in navigated.nav.items():
             if f"nav/{s}/q_nb" in self.arrays:
                 self._keep(o.i0, {f"nav/{s}/q_nb": o.q_nb})

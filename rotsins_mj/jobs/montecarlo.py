@@ -39,7 +39,7 @@ from ..io.atomic import write_atomic, write_text_atomic
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.streamed_h5 import check_free
 from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
 
@@ -139,7 +139,7 @@ def make_truth(scenario, batch, path):
     models = error_models(scenario, batch.base_seed, list(batch.off) + list(_SENSOR_TERMS))
     attrs = {"mc_base_seed": batch.base_seed, "physics_seed": batch.base_seed}
     with DatasetWriter(path, scenario, batch.base_seed, models, attrs=attrs) as w:
-        drive(ideal_chunks(scenario, models), Chain([w], models.sensors))
+        feed(ideal_chunks(scenario, models), Pipeline([w], models.sensors))
     return {"file": Path(path).name, "sha256": sha256(path), "physics_seed": batch.base_seed}
 
 
@@ -155,7 +155,7 @@ def make_member(scenario, batch, job):
         else:
             producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
         w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))
-        drive(producer, Chain([w, peaks], models.sensors, Navigation(scenario, schemes) if schemes else None))
+        feed(producer, Pipeline([w, peaks], models.sensors, Navigation(scenario, schemes) if schemes else None))
     entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
              "sha256": sha256(job.path)}
     if schemes:

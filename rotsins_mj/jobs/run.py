@@ -19,7 +19,7 @@ from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..nav.linear import predict_track
 from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..scenario import from_dict
 from . import report
 
@@ -38,13 +38,13 @@ class _Reached:
     def __init__(self, rate):
         self.rate, self.t = rate, 0.0
 
-    def add(self, step):
-        tr = step.truth
+    def add(self, navigated):
+        tr = navigated.truth
         self.t = (tr.i0 + len(tr) - 1) / self.rate
 
 
 class RunOutputs:
-    """One run directory being written: its consumers and writers, fed by a Chain of the run's
+    """One run directory being written: its consumers and writers, fed by a Pipeline of the run's
     sensors and navigation, and ``finish`` that writes the evaluation, summary, report and
     figures. Use as a context manager (the writers' files); on an exception the directory keeps
     INCOMPLETE and what was written. Several can share one physics pass (a sweep over keys that
@@ -100,10 +100,10 @@ class RunOutputs:
         self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
                                f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
 
-    def chain(self):
-        """The Chain that feeds this run's consumers (the time reached last: what every output holds)."""
-        return Chain([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
-                     self.navigation)
+    def pipeline(self):
+        """The Pipeline that feeds this run's consumers (the time reached last: what every output holds)."""
+        return Pipeline([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
+                        self.navigation)
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
@@ -151,7 +151,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, worker
         scenario = scenario.aligned()
     t0 = time.perf_counter()
     with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback) as r:
-        drive(ideal_chunks(scenario, r.models, workers, progress), r.chain())
+        feed(ideal_chunks(scenario, r.models, workers, progress), r.pipeline())
     return r.finish(time.perf_counter() - t0)
 
 

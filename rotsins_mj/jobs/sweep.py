@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from . import report
 from .. import scenario as scenario_mod
-from ..pipeline import drive, error_models, ideal_chunks
+from ..pipeline import feed, error_models, ideal_chunks
 from .run import RunOutputs, run_resolved
 from ..io.atomic import write_text_atomic
 from ..nav.schemes import SCHEMES
@@ -153,13 +153,13 @@ def _results(idents, res):
 
 def _one_pass(table, source, point_tables, dirs, seed, progress=False):
     """One physics pass of the scenario ``table``, every point (its own resolved table, which
-    differs from it only in keys that do not enter the physics) a chain: ([summaries], pid)."""
+    differs from it only in keys that do not enter the physics) a pipeline: ([summaries], pid)."""
     sc = scenario_mod.from_dict(table, source=source)
     pts = [scenario_mod.from_dict(t, source=s) for t, s in point_tables]
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(pts, dirs)]
-        drive(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.chain() for r in runs))
+        feed(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.pipeline() for r in runs))
     wall = time.perf_counter() - t0
     return [r.finish(wall) for r in runs], os.getpid()
 

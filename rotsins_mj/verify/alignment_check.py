@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import earth, units
 from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..rotations import quat_to_dcm
 from ..scenario import load
 
@@ -63,8 +63,8 @@ class _EndAttitude:
     def __init__(self, epoch):
         self.epoch, self.C_ns = epoch, None
 
-    def add(self, step):
-        tr = step.truth
+    def add(self, navigated):
+        tr = navigated.truth
         if tr.i0 <= self.epoch < tr.i0 + len(tr):
             self.C_ns = quat_to_dcm(tr.q_ns[self.epoch - tr.i0])
 
@@ -75,7 +75,7 @@ def aligned(sc, schemes=("improved",)):
     end = _EndAttitude(round(sc.nav_start * sc.imu_rate))
     nav = Navigation(sc, schemes)
     models = error_models(sc, 0)
-    drive(ideal_chunks(sc, models), Chain([end], models.sensors, nav))
+    feed(ideal_chunks(sc, models), Pipeline([end], models.sensors, nav))
     return nav.initialisers, end.C_ns
 
 

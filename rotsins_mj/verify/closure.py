@@ -11,7 +11,7 @@ inconsistency.
 from ..evaluation.track import SchemePeaks
 from ..nav.initial import FromTruth
 from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive
+from ..pipeline import Pipeline, feed
 from ..sim.sequential import ideal_stream
 
 SCHEME = "improved"
@@ -22,5 +22,5 @@ def run_closure(scenario, progress=False, every=200):
     the IMU frame's errors (history every ``every`` epochs)."""
     peaks = SchemePeaks([SCHEME], frame="integrated", every=every)
     nav = Navigation(scenario, [SCHEME], initialiser=lambda sc: FromTruth((0.0, 0.0, 0.0)), vertical="truth")
-    drive(ideal_stream(scenario, progress=progress), Chain([peaks], navigation=nav))
+    feed(ideal_stream(scenario, progress=progress), Pipeline([peaks], navigation=nav))
     return peaks[SCHEME]

@@ -2,7 +2,7 @@
 with only constant biases and the initial errors (no noise, no scale factors, no rate
 instability).
 
-Each turntable case is one physics pass feeding several error variants, each a chain of the
+Each turntable case is one physics pass feeding several error variants, each a pipeline of the
 driver with its own sensors and navigation:
 
 - ``biases``: the scenario's gyro and accelerometer biases;
@@ -30,7 +30,7 @@ from ..evaluation.track import SchemePeaks, TurntableLag
 from ..nav.linear import predict
 from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
-from ..pipeline import Chain, drive, error_models
+from ..pipeline import Pipeline, feed, error_models
 from ..scenario import from_dict
 from ..sim.sequential import ideal_stream
 
@@ -69,8 +69,8 @@ def run(sc, every_s=10.0, progress=True, scs=None, off=NOISE_AND_SCALE):
     lag = TurntableLag(sc, every=sc.imu_rate)
     first = next(iter(scs))
     base = models[first]
-    drive(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
-          *(Chain([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, Navigation(s))
+    feed(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
+          *(Pipeline([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, Navigation(s))
             for v, s in scs.items()))
     hist = {v: {name: _rows(p.series(), sc.imu_rate) for name, p in ps.items()} for v, ps in peaks.items()}
     return hist, models, lag.function()

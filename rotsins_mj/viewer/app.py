@@ -20,7 +20,7 @@ import viser
 
 from ..sim.model import MOUNT_JOINTS
 from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..refusal import UserError
 from .panels import Panels, turntable_text
 from .pose import Poser, rig_of
@@ -180,7 +180,7 @@ def live_recording(scenario, seed):
     schemes = scenario.schemes
 
     def run(store):
-        drive(ideal_chunks(scenario, models), Chain([store], models.sensors, Navigation(scenario, schemes)))
+        feed(ideal_chunks(scenario, models), Pipeline([store], models.sensors, Navigation(scenario, schemes)))
 
     store = LiveStore(scenario, run, schemes, LIVE_KEEP)
     info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),

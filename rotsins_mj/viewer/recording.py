@@ -134,12 +134,12 @@ class LiveStore:
         finally:
             self.done = True
 
-    def add(self, step):
-        tr = step.truth
+    def add(self, navigated):
+        tr = navigated.truth
         self._put(tr.i0, {"truth/q_nb": tr.q_nb, "truth/turntable_angle": tr.turntable_angle,
                           "truth/mount": tr.mount})
         for s in self.schemes:
-            self._put(step.nav[s].i0, {f"nav/{s}/q_nb": step.nav[s].q_nb})
+            self._put(navigated.nav[s].i0, {f"nav/{s}/q_nb": navigated.nav[s].q_nb})
         self.n = (tr.i0 + len(tr) - 1) // self.keep + 1
 
     def _put(self, i0, cols):
