@@ -24,7 +24,7 @@ from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..refusal import UserError
 from .panels import Panels, turntable_text
 from .pose import Poser, rig_of
-from .scene import Ghost, ModelScene, Triad, add_enu_axes
+from .scene import FrameAxes, Ghost, ModelScene, add_enu_axes
 from .recording import LiveStore, Recording, RunInfo, open_recording
 
 FRAME_S = 0.04              # wall time between frames, s
@@ -78,8 +78,8 @@ class Viewer:
         server.initial_camera.look_at = (0.35, 0.0, 0.9)
         self.model = ModelScene(sc, rig.model)
         add_enu_axes(sc)
-        self.b = Triad(sc, "/triad_b", "b (vehicle)", 0.35)
-        self.s = Triad(sc, "/triad_s", "s (IMU)", 0.2)
+        self.b = FrameAxes(sc, "/triad_b", "b (vehicle)", 0.35)
+        self.s = FrameAxes(sc, "/triad_s", "s (IMU)", 0.2)
         self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, side)
                        for name, side in zip(recording.schemes, (-1, 1, 2, -2))}
         m = rig.model

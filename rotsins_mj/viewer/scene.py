@@ -115,7 +115,7 @@ def add_enu_axes(scene, length=0.5):
     scene.add_label("/north/label", "north", position=(0.0, y1 + 0.05, z))
 
 
-class Triad:
+class FrameAxes:
     """A labelled coordinate frame (x red, y green, z blue) that follows a pose."""
 
     def __init__(self, scene, name, label, length):
