@@ -5,6 +5,7 @@ An unknown key, a wrong type or an out-of-range value raises
 """
 
 import math
+import sys
 from dataclasses import dataclass
 
 from .refusal import UserError
@@ -63,6 +64,37 @@ class OptionalTable:
     doc: str = ""
 
 
+@dataclass(frozen=True)
+class Renamed:
+    """A key renamed ``new`` (a key of the same table): a file giving the old name is read as if
+    it gave the new one, for one version, with one line on stderr saying so (once per file and
+    key); giving both is a refusal."""
+
+    new: str
+    doc: str = ""
+
+
+_NOTED = set()              # (file, old key) whose renaming has been said
+
+
+def _renamed(src, schema, table, prefix):
+    """``table`` with each old name of ``schema``'s Renamed keys given as its new name."""
+    old = [k for k in table if isinstance(schema.get(k), Renamed)]
+    if not old:
+        return table
+    table = dict(table)
+    for key in old:
+        new = schema[key].new
+        if new in table:
+            fail(src, prefix + key, f"is the old name of '{prefix}{new}': give one of them")
+        if (src, prefix + key) not in _NOTED:
+            _NOTED.add((src, prefix + key))
+            print(f"rotsins: note: {src}: key '{prefix}{key}' is renamed '{prefix}{new}' (the old name is read "
+                  "until the next version)", file=sys.stderr)
+        table[new] = table.pop(key)
+    return table
+
+
 def fail(src, key, msg):
     raise UserError(f"{src}: key '{key}' {msg}")
 
@@ -92,9 +124,12 @@ def validate(src, schema, table, prefix=""):
     out = {}
     for key in table:
         if key not in schema:
-            allowed = ", ".join(prefix + k for k in schema)
+            allowed = ", ".join(prefix + k for k, v in schema.items() if not isinstance(v, Renamed))
             raise UserError(f"{src}: unknown key '{prefix}{key}' (allowed here: {allowed})")
+    table = _renamed(src, schema, table, prefix)
     for key, spec in schema.items():
+        if isinstance(spec, Renamed):
+            continue
         name = prefix + key
         present = key in table
         if isinstance(spec, dict):

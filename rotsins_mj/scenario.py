@@ -18,7 +18,7 @@ from .sensors import error_models as errors
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
-from .keys import Key, ListOf, OptionalTable, fail, validate
+from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
 from .nav.schemes import SCHEMES
 from .refusal import UserError
 
@@ -54,8 +54,9 @@ SCHEMA = {
         "roll": ListOf(table=_SINUSOID, default=[], max_len=8),
     },
     "turntable": {
-        "scheme": Key(str, "parked", choices=("parked", "reversal", "positions", "steps"),
-                      doc="rotation scheme: the shorthands parked, reversal, positions, or the steps below"),
+        "schedule": Key(str, "parked", choices=("parked", "reversal", "positions", "steps"),
+                        doc="the turntable's schedule: the shorthands parked, reversal, positions, or the steps below"),
+        "scheme": Renamed("schedule"),
         "angle_deg": Key(float, 0.0, lo=-360.0, hi=360.0, doc="parked angle, and the steps' start, of the outer axis "
                                                                  "(z on the built-in models), deg; any other axis starts at 0"),
         "span_deg": Key(float, 360.0, lo=1.0, hi=3600.0, doc="reversal: rotate 0 -> span -> 0, deg"),
@@ -72,7 +73,7 @@ SCHEMA = {
             "accel_dps2": Key(float, 10.0, lo=0.0, hi=3600.0, lo_open=True, doc="its peak acceleration, deg/s^2"),
             "dwell_before_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="rest before it, s"),
             "dwell_after_s": Key(float, 0.0, lo=0.0, hi=86400.0, doc="rest after it, s"),
-        }, default=[], max_len=256, doc="scheme = 'steps': the steps of one cycle, from angle_deg, repeated for the run"),
+        }, default=[], max_len=256, doc="schedule = 'steps': the steps of one cycle, from angle_deg, repeated for the run"),
     },
     "errors": errors.SCHEMA,
     "alignment": OptionalTable({
@@ -86,8 +87,10 @@ SCHEMA = {
         "velocity_noise_mps": Key(float, 0.0, lo=0.0, hi=10.0,
                                   doc="1-sigma of that measurement, m/s; 0: from the motion (alignment.initialiser)"),
         "update_s": Key(float, 1.0, lo=0.0, hi=60.0, lo_open=True, doc="the filter's update interval, s"),
-        "feedback": Key(bool, True, doc="the estimated gyro drifts and accelerometer biases compensated in the "
-                                        "navigation's increments"),
+        "compensate_increments": Key(bool, True, doc="the estimated gyro drifts and accelerometer biases taken out "
+                                                     "of the navigation's increments (the filter's own loop closes "
+                                                     "either way)"),
+        "feedback": Renamed("compensate_increments"),
     }, doc="self-alignment on the still or swinging base (absent: the navigation starts from the truth with the "
            "[nav] initial errors)"),
     "nav": {
@@ -115,7 +118,7 @@ class Scenario:
     settle: float                   # s
     swing: dict                     # axis name -> SwingProfile
     turntable: TurntableSchedule
-    turntable_rate: float           # rad/s, the scheme's rotation rate (0 when parked)
+    turntable_rate: float           # rad/s, the schedule's rotation rate (0 when parked)
     errors: dict                    # the validated [errors] table (engineering units)
     initial_error: tuple            # initial attitude error phi (E, N, U), rad, in the n-frame
     schemes: tuple                  # the navigation schemes to run, registered names in column order
@@ -137,7 +140,7 @@ class Scenario:
     def updated(self, changes, source=None):
         """The scenario with the nested table ``changes`` merged into its resolved one, validated
         again (an error names ``source``, default the scenario's), e.g.
-        ``updated({"turntable": {"scheme": "parked"}})``."""
+        ``updated({"turntable": {"schedule": "parked"}})``."""
         def merge(table, new):
             for k, v in new.items():
                 if isinstance(v, dict) and isinstance(table.get(k), dict):
@@ -219,17 +222,17 @@ def _schedule(source, tt, axes):
     """The turntable's schedule of a resolved [turntable] table for a model of turntable ``axes``
     (sim.model.Rig.turntable_axes): a shorthand (about z) or its steps, each about one of ``axes``."""
     rate, accel = tt["rate_dps"] * units.DEG, tt["accel_dps2"] * units.DEG
-    if tt["scheme"] != "steps" and axes[0] != "z":
-        fail(source, "turntable.scheme", f"= {tt['scheme']!r}: the shorthands turn the z axis, first of the model's; "
+    if tt["schedule"] != "steps" and axes[0] != "z":
+        fail(source, "turntable.schedule", f"= {tt['schedule']!r}: the shorthands turn the z axis, first of the model's; "
                                          f"its axes are {', '.join(axes)} (allowed: 'steps')")
-    if tt["scheme"] == "parked":
+    if tt["schedule"] == "parked":
         return TurntableSchedule.visiting((tt["angle_deg"] * units.DEG,), axes=axes)
-    if tt["scheme"] == "reversal":
+    if tt["schedule"] == "reversal":
         return TurntableSchedule.visiting((0.0, tt["span_deg"] * units.DEG), rate, accel, tt["dwell_s"], axes)
-    if tt["scheme"] == "positions":
+    if tt["schedule"] == "positions":
         return TurntableSchedule.visiting(tuple(a * units.DEG for a in tt["angles_deg"]), rate, accel, tt["dwell_s"], axes)
     if not tt["steps"]:
-        fail(source, "turntable.steps", "is empty: scheme = 'steps' needs at least one [[turntable.steps]]")
+        fail(source, "turntable.steps", "is empty: schedule = 'steps' needs at least one [[turntable.steps]]")
     for i, st in enumerate(tt["steps"]):
         if st["angle_deg"] == 0.0:
             fail(source, f"turntable.steps[{i}].angle_deg", "= 0: a step turns (allowed [-3600, 0) or (0, 3600])")

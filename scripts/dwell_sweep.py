@@ -47,8 +47,8 @@ def main():
     a = ap.parse_args()
     try:
         sc = scenario.load(a.scenario, hours=a.hours, alignment_hours=0)
-        if sc.resolved["turntable"]["scheme"] != "steps":
-            fail(sc.source, "turntable.scheme", f"= {sc.resolved['turntable']['scheme']!r}: allowed 'steps' (a sweep sets each step's dwell)")
+        if sc.resolved["turntable"]["schedule"] != "steps":
+            fail(sc.source, "turntable.schedule", f"= {sc.resolved['turntable']['schedule']!r}: allowed 'steps' (a sweep sets each step's dwell)")
     except UserError as e:                 # a user's mistake: one line, exit status 2
         print(e, file=sys.stderr)
         sys.exit(2)

@@ -49,10 +49,10 @@ SCENARIOS = {"static-reversal": ("static-reversal", None, "the seed's simulation
                                  True, []),
              "swing-fixed-start": ("swing-four-position", 0, "the seed's test (section 5.2) from the fixed initial "
                                    "errors of its simulation: Fig. 7; parked, Fig. 8", True,
-                                   [("turntable.scheme", ["positions", "parked"])]),
+                                   [("turntable.schedule", ["positions", "parked"])]),
              "swing-aligned": ("swing-four-position", None, "the seed's test as it was run (section 5.2): 4 h of "
                                "self-alignment, then the navigation; the estimates fed back or not", False,
-                               [("alignment.feedback", [True, False])])}
+                               [("alignment.compensate_increments", [True, False])])}
 SCHEMES = ("conventional", "conventional-encoder", "improved")
 POS, VE, VN, HEAD = "pos_nmi", "vel_east_mps", "vel_north_mps", "heading_arcmin"
 
@@ -113,7 +113,7 @@ def claims(st, sw, al):
     rows = []
     add = lambda *r: rows.append(r)
     imp, conv, enc = "improved", "conventional", "conventional-encoder"
-    park = sw.at("turntable.scheme", "parked")["schemes"][imp]["max_abs"]
+    park = sw.at("turntable.schedule", "parked")["schemes"][imp]["max_abs"]
     rot = sw.base["schemes"][imp]["max_abs"]
     ratio_p, ratio_v = park[POS] / rot[POS], max(park[VE], park[VN]) / max(rot[VE], rot[VN])
     add("abs-1, 5-5", "rotation modulates the sensor errors and suppresses the error divergence",
@@ -242,14 +242,14 @@ def claims(st, sw, al):
         if first or slow else "does not hold up to 600 arcsec and 1 Hz")
     add("3.2-4", "the angle errors' effect grows with the vehicle's acceleration and turn rate",
         "not tested: both bases are stationary (the swing turns the case, the base does not accelerate)", "not tested")
-    pk = sw.at("turntable.scheme", "parked")["schemes"][imp]["max_abs"]
+    pk = sw.at("turntable.schedule", "parked")["schemes"][imp]["max_abs"]
     add("5-3", "Fig. 7: with rotation, velocity errors under 0.6 m/s, position about 0.6 nmi in the day",
         f"{max(rot[VE], rot[VN]):.3f} m/s, {rot[POS]:.2f} nmi (improved, swing-four-position, fixed initial errors "
         f"15 arcsec / 1 arcmin)", "holds" if max(rot[VE], rot[VN]) < 0.6 and 0.3 <= rot[POS] <= 1.2 else
         "does not hold: the 0.004 deg/h rotation-axis drift alone makes about 2.5 nmi a day at 30 deg N, and the "
         "initial errors ring a Schuler oscillation (the budget below)")
-    fb = {v: al.at("alignment.feedback", v)["schemes"][imp]["max_abs"] for v in (True, False)}
-    cfb = {v: al.at("alignment.feedback", v)["schemes"][conv]["max_abs"] for v in (True, False)}
+    fb = {v: al.at("alignment.compensate_increments", v)["schemes"][imp]["max_abs"] for v in (True, False)}
+    cfb = {v: al.at("alignment.compensate_increments", v)["schemes"][conv]["max_abs"] for v in (True, False)}
     mine, theirs = al.base["alignment"]["schemes"][imp], al.base["alignment"]["schemes"][conv]
     a, g = mine["attitude_error_arcsec"], mine["gyro_drift_dph"]
     ca, cg = theirs["attitude_error_arcsec"], theirs["gyro_drift_dph"]
@@ -287,11 +287,11 @@ def budget(sc, run_dir):
     if al is not None:                          # what remains after the alignment: its error, the residuals
         mine = al["schemes"]["improved"]        # in the IMU frame, the frame of the drawn errors
         phi0 = np.array([mine["attitude_error_arcsec"][k] for k in ("phi_E", "phi_N", "phi_U")]) * units.ARCSEC
-        if al["feedback"]:
+        if al["compensate_increments"]:
             g = g - np.array(mine["gyro_drift_dph"]["estimated"]) * units.DEG_PER_H
             a = a - np.array(mine["accel_bias_ug"]["estimated"]) * units.MICRO_G
         rows += [f"after the alignment (its attitude error as 'initial'; the drifts and biases less its estimates"
-                 f"{'' if al['feedback'] else ': not fed back, so all of them'}):", ""]
+                 f"{'' if al['compensate_increments'] else ': not fed back, so all of them'}):", ""]
     rows += ["| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
              "|---|---|---|---|"]
     for term, tr in error_budget(sc, "improved", g, a, M - np.eye(3), phi0=phi0).items():

@@ -81,7 +81,7 @@ def aligned_run(tmp_path_factory):
     from rotsins_mj import scenario
     from rotsins_mj.jobs.run import run
     sc = scenario.load("static-reversal", hours=0.01).updated(
-        {"alignment": {"duration_h": 0.05, "coarse_s": 60.0}, "turntable": {"scheme": "parked"}})
+        {"alignment": {"duration_h": 0.05, "coarse_s": 60.0}, "turntable": {"schedule": "parked"}})
     out = tmp_path_factory.mktemp("aligned") / "run"
     return sc, out, run(sc, out, progress=False)
 

@@ -249,7 +249,7 @@ def test_physics_static_parked_alignment_reaches_the_static_limits():
     physics: each final attitude error within 10 % (or 0.2 arcsec, the larger) of its static limit
     (the mount's sag is part of the truth the error is taken against; measured: the note)."""
     from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
-    init, C_ns = aligned(constant_only("static-reversal", {"scheme": "parked"}))
+    init, C_ns = aligned(constant_only("static-reversal", {"schedule": "parked"}))
     init = init["improved"]
     phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
     assert np.all(np.abs(phi - lim) <= np.maximum(0.10 * np.abs(lim), 0.2 * units.ARCSEC)), (phi / units.ARCSEC,
@@ -279,7 +279,7 @@ def test_physics_alignment_under_the_swing_converges(velocity):
     noise). The swing tilts the IMU through several attitudes, which makes part of the horizontal
     biases observable: the level errors may end below the static limit (measured: the note)."""
     from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
-    init, C_ns = aligned(constant_only("swing-four-position", {"scheme": "parked"}, velocity=velocity))
+    init, C_ns = aligned(constant_only("swing-four-position", {"schedule": "parked"}, velocity=velocity))
     init = init["improved"]
     phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
     assert np.all(np.abs(phi) <= 2.0 * np.maximum(np.abs(lim), 0.25 * units.ARCSEC)), (phi / units.ARCSEC,

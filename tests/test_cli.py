@@ -59,8 +59,8 @@ def test_dataset_half_hour(tmp_path):
         np.testing.assert_allclose(np.abs(f["errors/encoder/error"][:]).max(), 10 * np.pi / 180 / 3600, rtol=0.01)
 
 
-def _bad(tmp_path, text):
-    p = tmp_path / "bad.toml"
+def _bad(tmp_path, text, name="bad.toml"):
+    p = tmp_path / name
     p.write_text(text)
     return p
 
@@ -74,7 +74,7 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
     ("missing MJCF", BASE + '[physics]\nmodel = "no_such_model.xml"\n', "'physics.model' = 'no_such_model.xml': MJCF model file not found"),
     ("broken MJCF", BASE + '[physics]\nmodel = "BROKEN"\n', "MJCF does not compile"),
     ("wrong type", BASE + '[turntable]\nrate_dps = "fast"\n', "'turntable.rate_dps' must be float"),
-    ("bad choice", BASE + '[turntable]\nscheme = "spin"\n', "'turntable.scheme' = 'spin' is not allowed"),
+    ("bad choice", BASE + '[turntable]\nschedule = "spin"\n', "'turntable.schedule' = 'spin' is not allowed"),
     ("negative noise density", BASE + "[errors.gyro]\narw_dpsh = -0.001\n",
      "'errors.gyro.arw_dpsh' = -0.001 is out of range: allowed [0, 10]"),
     ("zero correlation time", BASE + "[errors.accel]\ninstability_tau_s = 0\n",
@@ -97,20 +97,20 @@ BASE = 'name = "x"\nduration_h = 0.01\n[site]\nlatitude_deg = 30.0\nlongitude_de
      "'alignment.velocity_noise_mps' = -0.1 is out of range: allowed [0, 10]"),
     ("unknown alignment method", BASE + '[alignment]\ncoarse = "analytic"\n',
      "'alignment.coarse' = 'analytic' is not allowed: one of 'inertial-frame'"),
-    ("a step about an unknown axis", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ axis = "w", angle_deg = 90, rate_dps = 6 }]\n',
+    ("a step about an unknown axis", BASE + '[turntable]\nschedule = "steps"\nsteps = [{ axis = "w", angle_deg = 90, rate_dps = 6 }]\n',
      "'turntable.steps[0].axis' = 'w' is not allowed: one of 'z'"),
-    ("a step about the inner axis on the single-axis model", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ axis = "x", angle_deg = 90, rate_dps = 6 }]\n',
+    ("a step about the inner axis on the single-axis model", BASE + '[turntable]\nschedule = "steps"\nsteps = [{ axis = "x", angle_deg = 90, rate_dps = 6 }]\n',
      "'turntable.steps[0].axis' = 'x' is not allowed: one of 'z'"),
-    ("a step about an axis the dual-axis model lacks", BASE + '[physics]\nmodel = "dual_axis"\n[turntable]\nscheme = "steps"\n'
+    ("a step about an axis the dual-axis model lacks", BASE + '[physics]\nmodel = "dual_axis"\n[turntable]\nschedule = "steps"\n'
      'steps = [{ axis = "x", angle_deg = 90, rate_dps = 6 }, { axis = "y", angle_deg = 90, rate_dps = 6 }]\n',
      "'turntable.steps[1].axis' = 'y' is not allowed: one of 'z', 'x'"),
-    ("a step at zero rate", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ angle_deg = 90, rate_dps = 0 }]\n',
+    ("a step at zero rate", BASE + '[turntable]\nschedule = "steps"\nsteps = [{ angle_deg = 90, rate_dps = 0 }]\n',
      "'turntable.steps[0].rate_dps' = 0.0 is out of range: allowed (0, 360]"),
-    ("a step that does not turn", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ angle_deg = 0, rate_dps = 6 }]\n',
+    ("a step that does not turn", BASE + '[turntable]\nschedule = "steps"\nsteps = [{ angle_deg = 0, rate_dps = 6 }]\n',
      "'turntable.steps[0].angle_deg' = 0: a step turns"),
-    ("a step beyond what the axis turns", BASE + '[turntable]\nscheme = "steps"\nsteps = [{ angle_deg = 7200, rate_dps = 6 }]\n',
+    ("a step beyond what the axis turns", BASE + '[turntable]\nschedule = "steps"\nsteps = [{ angle_deg = 7200, rate_dps = 6 }]\n',
      "'turntable.steps[0].angle_deg' = 7200.0 is out of range: allowed [-3600, 3600]"),
-    ("no steps", BASE + '[turntable]\nscheme = "steps"\n', "'turntable.steps' is empty"),
+    ("no steps", BASE + '[turntable]\nschedule = "steps"\n', "'turntable.steps' is empty"),
     ("unknown scheme", BASE + '[nav]\nschemes = ["improved", "classic"]\n',
      "'nav.schemes' = 'classic' is not a navigation scheme: allowed conventional, conventional-encoder, improved"),
 ])
@@ -126,6 +126,26 @@ def test_bad_scenario_is_one_line_and_no_file(tmp_path, case, text, needle):
     at_fault = broken if case == "broken MJCF" else p          # the line names the file at fault
     assert needle in lines[0] and str(at_fault) in lines[0], lines[0]
     assert not out.exists() and not Path(str(out) + ".part").exists()
+
+
+@pytest.mark.parametrize("old, new", [("[turntable]\nscheme = \"positions\"\n", "[turntable]\nschedule = \"positions\"\n"),
+                                      ("[alignment]\nfeedback = false\n", "[alignment]\ncompensate_increments = false\n")])
+def test_a_renamed_key_reads_as_its_new_name_with_one_note(tmp_path, capsys, old, new):
+    """A file with a key's old name gives the scenario of the new name (compared on the resolved
+    tree, which holds only the new name) and one line on stderr naming the file and both names,
+    once however often that file is read; giving both names is the one-line refusal."""
+    from rotsins_mj import scenario
+    from rotsins_mj.refusal import UserError
+    was, now = (_bad(tmp_path, BASE + t, name) for t, name in ((old, "old.toml"), (new, "new.toml")))
+    a = scenario.load(was)
+    scenario.load(was)
+    lines = capsys.readouterr().err.strip().splitlines()
+    key = old.split("\n")[0].strip("[]") + "." + old.split("\n")[1].split(" = ")[0]
+    assert len(lines) == 1 and str(was) in lines[0] and f"'{key}' is renamed" in lines[0], lines
+    assert a.resolved == scenario.load(now).resolved
+    both = _bad(tmp_path, BASE + old + new.split("\n", 1)[1], "both.toml")
+    with pytest.raises(UserError, match=f"'{key}' is the old name of"):
+        scenario.load(both)
 
 
 @pytest.mark.parametrize("where", ["a_file/out.h5", "."])

@@ -116,7 +116,7 @@ def test_quantization_window_sums_within_one_quantum():
 _SWING = {"name": "swing", "duration_h": 0.01, "site": {"latitude_deg": 30.0, "longitude_deg": 110.0},
           "swing": {"roll": [{"amplitude_deg": 6.0, "period_s": 10.0}],
                     "pitch": [{"amplitude_deg": 3.0, "period_s": 7.0}]},
-          "turntable": {"scheme": "positions", "rate_dps": 9.0, "dwell_s": 5.0}}
+          "turntable": {"schedule": "positions", "rate_dps": 9.0, "dwell_s": 5.0}}
 
 
 def test_encoder_offset_harmonics_noise_latency():
@@ -161,7 +161,7 @@ def test_rate_instability_enters_the_physics():
     of a reversal, truth minus the nominal profile follows the commanded perturbation (the servo
     tracks it), and the truth rate deviates by about the configured 1-sigma."""
     sc = scenario.from_dict({"name": "ri", "duration_h": 0.1, "site": {"latitude_deg": 30.0, "longitude_deg": 110.0},
-                             "turntable": {"scheme": "reversal", "span_deg": 3600.0, "rate_dps": 6.0},
+                             "turntable": {"schedule": "reversal", "span_deg": 3600.0, "rate_dps": 6.0},
                              "errors": {"turntable": {"rate_instability_dps": 0.002, "rate_instability_tau_s": 5.0}}})
     chunks = list(s.chunk for s in stream(sc, error_models(sc, seed=1), schemes=()))
     tr = {k: np.concatenate([getattr(c.ideal.truth, k) for c in chunks]) for k in ("turntable_angle", "drive")}
@@ -182,7 +182,7 @@ def test_axis_wobble_tilts_the_imu():
     attitude differs by the configured tilt about the configured rotor-frame axis (to 1 %: the
     mount's sag changes a little with the tilted geometry)."""
     base = {"name": "wob", "duration_h": 0.002, "site": {"latitude_deg": 30.0, "longitude_deg": 110.0},
-            "turntable": {"scheme": "parked", "angle_deg": 50.0}}
+            "turntable": {"schedule": "parked", "angle_deg": 50.0}}
     runs = []
     for wobble in (0.0, 60.0):
         sc = scenario.from_dict({**base, "errors": {"turntable": {"wobble_arcsec": wobble, "wobble_phase_deg": 30.0}}})

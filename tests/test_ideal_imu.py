@@ -30,7 +30,7 @@ def test_static_base_reads_earth_rate_and_gravity():
     f = C_sn (0, 0, g) to 1e-8 relative. Budget: a settled mount moves by < 1e-12 m, rounding of
     the increments is 1e-16 relative; 1e-8 leaves room only for a wrong frame, sign or constant."""
     sc = scenario.from_dict({"name": "static", "duration_h": 0.005, "site": SITE,
-                             "turntable": {"scheme": "parked", "angle_deg": 37.0}})
+                             "turntable": {"schedule": "parked", "angle_deg": 37.0}})
     imu, tr = _collect(sc)
     T = 1.0 / sc.imu_rate
     C_sn = np.swapaxes(quat_to_dcm(tr["q_ns"][1:]), -1, -2)
@@ -52,7 +52,7 @@ IMU_INERTIAL = '<inertial pos="0.01 0.005 0" mass="6.0"'
 def _spin(model_path):
     sc = scenario.from_dict({"name": "spin", "duration_h": 0.05, "site": SITE,
                              "physics": {"model": str(model_path)},
-                             "turntable": {"scheme": "reversal", "span_deg": 3600.0, "rate_dps": 6.0,
+                             "turntable": {"schedule": "reversal", "span_deg": 3600.0, "rate_dps": 6.0,
                                            "accel_dps2": 10.0}})
     imu, tr = _collect(sc)
     T = 1.0 / sc.imu_rate

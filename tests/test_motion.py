@@ -72,12 +72,12 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
     angles = sc.resolved["turntable"]["angles_deg"]
     steps = [{"angle_deg": b - a, "rate_dps": 9.0, "accel_dps2": 10.0, "dwell_before_s": 300.0}
              for a, b in zip(angles, angles[1:] + angles[:1])]
-    as_steps = sc.updated({"turntable": {"scheme": "steps", "angle_deg": angles[0], "steps": steps}})
+    as_steps = sc.updated({"turntable": {"schedule": "steps", "angle_deg": angles[0], "steps": steps}})
     t = np.linspace(0.0, 3 * sc.turntable.cycle, 200001)
     for got, want in zip(as_steps.turntable(t), sc.turntable(t)):
         np.testing.assert_array_equal(got, want)
     assert as_steps.turntable_rate == sc.turntable_rate
-    spin = sc.updated({"turntable": {"scheme": "steps", "angle_deg": 10.0, "steps": [
+    spin = sc.updated({"turntable": {"schedule": "steps", "angle_deg": 10.0, "steps": [
         {"angle_deg": 360.0, "rate_dps": 6.0}, {"angle_deg": 360.0, "rate_dps": 12.0, "dwell_after_s": 20.0}]}})
     tt = spin.turntable
     assert tt.net == pytest.approx(720.0 * deg)
@@ -139,6 +139,6 @@ def test_a_step_turns_its_axis_while_the_others_hold():
         assert np.all(np.diff(angle[:, j])[held[1:] & held[:-1]] == 0.0)      # rest is rest, exactly
     np.testing.assert_array_equal(tt.net, [0.0, 0.0])                          # each cycle returns
     np.testing.assert_allclose(angle[np.argmin(np.abs(t - 0.5 * tt.cycle))], [180 * deg, 180 * deg], atol=1e-12)
-    parked = sc.updated({"turntable": {"scheme": "positions"}}).turntable
+    parked = sc.updated({"turntable": {"schedule": "positions"}}).turntable
     a, r = parked(t)
     assert parked.axes == ("z", "x") and np.ptp(a[:, 0]) > 0 and not a[:, 1].any() and not r[:, 1].any()

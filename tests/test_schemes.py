@@ -182,9 +182,9 @@ def test_rotation_axis_scale_factor_is_a_heading_drift_that_the_reversal_cancels
     follows the net angle (within 5 % or 0.1 arcsec; measured 1.15 against 1.12 arcsec at 31 deg),
     bounded by the scale factor times its span (13 arcsec), so it cancels what the spin accumulates."""
     sf = 10e-6
-    spin, turned = _rotation_axis_heading({"scheme": "steps", "steps": [{"angle_deg": 3600.0, "rate_dps": 6.0}]})
+    spin, turned = _rotation_axis_heading({"schedule": "steps", "steps": [{"angle_deg": 3600.0, "rate_dps": 6.0}]})
     assert abs(spin) == pytest.approx(sf * abs(turned), rel=0.05), (spin / units.ARCSEC, turned)
-    back, net = _rotation_axis_heading({"scheme": "reversal", "span_deg": 360.0, "rate_dps": 6.0})
+    back, net = _rotation_axis_heading({"schedule": "reversal", "span_deg": 360.0, "rate_dps": 6.0})
     assert abs(abs(back) - sf * abs(net)) <= max(0.05 * sf * abs(net), 0.1 * units.ARCSEC), (back / units.ARCSEC, net)
     assert abs(back) < sf * 2 * np.pi < 0.2 * abs(spin)
 

@@ -56,7 +56,7 @@ class Aligned:
     """An initialiser that aligns (see the module docstring and nav.initial). ``state(chunk, inc,
     q_sx)`` returns None until the alignment's end epoch is in the chunk, then (epoch, q_nx,
     vel_enu, lla) there; ``gyro_bias``, ``accel_bias`` (the IMU's axes s, SI) are what the
-    navigation compensates (zero without feedback); ``end_error`` the attitude error of frame x
+    navigation compensates (zero unless compensate_increments); ``end_error`` the attitude error of frame x
     there against its truth (for the evaluation, like ``rows()``, its history)."""
 
     def __init__(self, scenario):
@@ -74,7 +74,7 @@ class Aligned:
             vel_noise=velocity_noise(scenario, arm), update_s=al["update_s"],
             gyro_sigma=_prior(e["gyro"], ("bias_dph", "turnon_dph", "instability_dph"), units.DEG_PER_H, FLOOR_GYRO),
             accel_sigma=_prior(e["accel"], ("bias_ug", "turnon_ug", "instability_ug"), units.MICRO_G, FLOOR_ACCEL))
-        self.feedback = al["feedback"]
+        self.compensate = al["compensate_increments"]
         self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
         self.result = None
         self.end_error = None                 # phi (E, N, U; rad) against the frame's truth at the end epoch
@@ -102,7 +102,7 @@ class Aligned:
             return None
         r = self.result = self.fine.result()
         self.end_error = attitude_error(r.q_ns, _frame(truth.q_ns, q_sx, self.end - truth.i0))
-        if self.feedback:
+        if self.compensate:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
         return self.end, r.q_ns, r.vel_enu, r.lla
 

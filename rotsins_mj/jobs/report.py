@@ -82,7 +82,7 @@ def alignment_summary(scenario, inits, sensors):
                 "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
                 "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
-            "feedback": al["feedback"], "schemes": {name: one(name, init) for name, init in inits.items()}}
+            "compensate_increments": al["compensate_increments"], "schemes": {name: one(name, init) for name, init in inits.items()}}
 
 
 def linear_max(linear):
@@ -147,7 +147,7 @@ def _alignment(summ):
              f"filter on the zero velocity of the {'swing table centre' if a['velocity'] == 'pivot' else 'IMU'}), "
              "each scheme aligning on its own increments in the frame it integrates, and starting from what it "
              f"found; the estimated drifts and biases (in the IMU's axes, turned into the scheme's frame by the "
-             f"measured angle) {'compensated' if a['feedback'] else 'not compensated'} in its navigation.", "",
+             f"measured angle) {'compensated' if a['compensate_increments'] else 'not compensated'} in its navigation.", "",
              "| scheme (frame) | attitude error E, N, U (arcsec) | filter 1-sigma (arcsec) | gyro drift x, y, z "
              "estimated / drawn (deg/h) | accelerometer bias estimated / drawn (micro-g) |", "|---|---|---|---|---|"]
     for name, s in a["schemes"].items():

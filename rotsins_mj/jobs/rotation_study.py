@@ -29,7 +29,7 @@ from ..nav.navigation import Navigation
 from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from .montecarlo import METRICS, maxima, member_seed
 
-PARKED = {"turntable": {"scheme": "parked"}}
+PARKED = {"turntable": {"schedule": "parked"}}
 #: label: (built-in scenario, its changes). Each starts from the truth with the seed's initial
 #: errors (no self-alignment), so that the schedules differ in nothing else.
 STUDY = {"still, parked": ("static-four-position", PARKED),

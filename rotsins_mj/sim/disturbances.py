@@ -4,7 +4,7 @@ drives are alike: one data sheet, independent noise).
 
 - Turntable rate instability: a Gauss-Markov rate noise (1-sigma ``rate_instability_dps``,
   correlation time ``rate_instability_tau_s``), present while the axis rotates (scaled by
-  |commanded rate| / the axis's scheme rate, so a dwell or a parked axis holds still), added to
+  |commanded rate| / the axis's schedule rate, so a dwell or a parked axis holds still), added to
   the drive's command. Its angle is the noise integrated through the outer position loop's leak
   (time constant ``hold_tau_s``): d(angle)/dt = noise - angle / hold, so a turntable run on its
   encoder does not wander without bound. The servo follows, and the truth angle carries it.
@@ -36,16 +36,16 @@ def turntable_drive(scenario, errors, seed):
 
 class TurntableDrive:
     """Streaming rate-instability command perturbation of k turntable axes, a function of the
-    physics step index; ``scheme_rate`` (k,) each axis's fastest step (rad/s), ``axes`` their names."""
+    physics step index; ``schedule_rate`` (k,) each axis's fastest step (rad/s), ``axes`` their names."""
 
-    def __init__(self, turntable, seed, physics_rate, scheme_rate, axes=("z",)):
+    def __init__(self, turntable, seed, physics_rate, schedule_rate, axes=("z",)):
         dt = 1.0 / physics_rate
         self.dt = dt
         self.hold = turntable["hold_tau_s"]
         self.memory_steps = int(np.ceil(MEMORY * max(self.hold, turntable["rate_instability_tau_s"]) / dt))
-        self.scheme_rate = np.asarray(scheme_rate, float)
+        self.schedule_rate = np.asarray(schedule_rate, float)
         sigma = turntable["rate_instability_dps"] * units.DEG
-        self.on = [sigma > 0 and r > 0 for r in self.scheme_rate]          # per axis
+        self.on = [sigma > 0 and r > 0 for r in self.schedule_rate]          # per axis
         self.active = any(self.on)
         self.gm = [GaussMarkov(Stream(seed, axis_term("turntable.rate_instability", axes, j), dim=1), sigma,
                                turntable["rate_instability_tau_s"], dt) for j in range(len(axes))]
@@ -80,7 +80,7 @@ class TurntableDrive:
         d_angle, d_rate = np.zeros((n, k)), np.zeros((n, k))
         for j in range(k):
             if self.on[j]:
-                noise = self.gm[j].next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref[:, j]) / self.scheme_rate[j], 1.0)
+                noise = self.gm[j].next(k0, n)[:, 0] * np.minimum(np.abs(rate_ref[:, j]) / self.schedule_rate[j], 1.0)
                 angle, self.angle[:, j] = first_order(self.dt * noise[:, None], 1.0 - self.dt / self.hold,
                                                       self.angle[:, j])
                 d_angle[:, j], d_rate[:, j] = angle[:, 0], noise - angle[:, 0] / self.hold

@@ -233,7 +233,7 @@ class TurntableSchedule:
 
     @property
     def rate(self):
-        """The fastest step's rate (rad/s; 0 parked): the scheme's rotation rate."""
+        """The fastest step's rate (rad/s; 0 parked): the schedule's rotation rate."""
         return max((st.rate for st in self.steps), default=0.0)
 
     def __post_init__(self):

@@ -25,12 +25,12 @@ from ..scenario import load
 #: The biases of the checks (s axes): the seed's sizes, signs varied.
 EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
 NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
-FOUR_POSITIONS = {"scheme": "positions", "angles_deg": [0.0, 180.0, 270.0, 90.0], "rate_dps": 9.0, "dwell_s": 300.0}
+FOUR_POSITIONS = {"schedule": "positions", "angles_deg": [0.0, 180.0, 270.0, 90.0], "rate_dps": 9.0, "dwell_s": 300.0}
 #: case: (built-in scenario, its turntable, the [alignment] settings)
-CASES = {"still, parked": ("static-reversal", {"scheme": "parked"}, {}),
+CASES = {"still, parked": ("static-reversal", {"schedule": "parked"}, {}),
          "still, four positions": ("static-reversal", FOUR_POSITIONS, {}),
-         "swing, parked, pivot measured": ("swing-four-position", {"scheme": "parked"}, {"velocity": "pivot"}),
-         "swing, parked, IMU measured": ("swing-four-position", {"scheme": "parked"}, {"velocity": "imu"})}
+         "swing, parked, pivot measured": ("swing-four-position", {"schedule": "parked"}, {"velocity": "pivot"}),
+         "swing, parked, IMU measured": ("swing-four-position", {"schedule": "parked"}, {"velocity": "imu"})}
 
 
 def static_limits(C_ns, eps_s=EPS, nab_s=NAB, lat=np.deg2rad(30.0), h=0.0):

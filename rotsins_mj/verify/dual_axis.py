@@ -15,4 +15,4 @@ def dual_axis(scenario, dwell_s=300.0, rate_dps=9.0, accel_dps2=10.0):
     steps = [{"axis": axis, "angle_deg": angle, "rate_dps": rate_dps, "accel_dps2": accel_dps2, "dwell_before_s": dwell_s}
              for axis, angle in STEP_DEG]
     return scenario.updated({"physics": {"model": "dual_axis"},
-                             "turntable": {"scheme": "steps", "angle_deg": 0.0, "steps": steps}})
+                             "turntable": {"schedule": "steps", "angle_deg": 0.0, "steps": steps}})

@@ -100,7 +100,7 @@ def compare(h, lin):
 
 def parked(sc):
     """The scenario with its turntable parked."""
-    return sc.updated({"turntable": {"scheme": "parked"}})
+    return sc.updated({"turntable": {"schedule": "parked"}})
 
 
 def check(sc, every_s=10.0, progress=True):
