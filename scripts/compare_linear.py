@@ -10,7 +10,7 @@ nonlinear and linear curves, their ratio and the time of each peak; then the imp
 horizontal position error rotating against parked, nonlinear and linear, and what the z-drift and
 the initial errors alone give. With ``--turntable-cases``: the same per case of
 linear_check.TURNTABLE_CASES (the angle's and the turntable's errors, each alone and together),
-the seed's conventional scheme first. ``--dual-axis`` puts the scenario on the dual-axis model
+the paper's conventional scheme first. ``--dual-axis`` puts the scenario on the dual-axis model
 and its schedule turning both axes (rotsins_mj.verify.dual_axis).
 """
 

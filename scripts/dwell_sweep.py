@@ -1,6 +1,6 @@
 """How an indexing schedule's dwell sets its cycle against the Schuler period, by the linear model
-(no physics): the scenario's steps with every dwell set to each value, the seed's constant biases
-alone (0.004 deg/h, 10 micro-g on every axis; verify.linear_check.SEED_BIASES), no initial error,
+(no physics): the scenario's steps with every dwell set to each value, the paper's constant biases
+alone (0.004 deg/h, 10 micro-g on every axis; verify.linear_check.PAPER_BIASES), no initial error,
 the improved scheme.
 
     python scripts/dwell_sweep.py [--scenario static-sixteen-position] [--hours 24]
@@ -21,13 +21,13 @@ from rotsins_mj.earth import schuler_period
 from rotsins_mj.keys import fail
 from rotsins_mj.nav.linear import predict
 from rotsins_mj.refusal import UserError
-from rotsins_mj.verify.linear_check import SEED_BIASES
+from rotsins_mj.verify.linear_check import PAPER_BIASES
 
 
 def sweep(sc, dwells):
     """[(dwell, cycle, max horizontal position, max |v_E|, max |v_N|)], SI, for ``sc`` (a scenario
     whose turntable runs "steps") with every step's dwell after set to each of ``dwells``."""
-    sc = sc.updated(SEED_BIASES)
+    sc = sc.updated(PAPER_BIASES)
     gyro = np.asarray(sc.errors["gyro"]["bias_dph"], float) * units.DEG_PER_H
     accel = np.asarray(sc.errors["accel"]["bias_ug"], float) * units.MICRO_G
     steps = sc.resolved["turntable"]["steps"]
@@ -53,7 +53,7 @@ def main():
         print(e, file=sys.stderr)
         sys.exit(2)
     t_s = schuler_period(sc.latitude, sc.height)
-    print(f"{a.scenario}, {a.hours:g} h, the seed's constant biases, improved scheme; Schuler period {t_s / 60:.1f} min\n")
+    print(f"{a.scenario}, {a.hours:g} h, the paper's constant biases, improved scheme; Schuler period {t_s / 60:.1f} min\n")
     print("| dwell (s) | cycle (min) | cycle / Schuler | max horizontal position (nmi) | max velocity E, N (m/s) |")
     print("|---|---|---|---|---|")
     for dwell, cycle, d_h, v_e, v_n in sweep(sc, a.dwell_s):

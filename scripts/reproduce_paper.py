@@ -1,18 +1,18 @@
-"""Reproduce the seed's results (Zhang et al. 2012) and set our numbers beside what it states.
+"""Reproduce the paper's results (Zhang et al. 2012) and set our numbers beside what it states.
 
     python scripts/reproduce_paper.py [--hours 24] [--out runs/paper] [--jobs 2] [--seed 0]
 
 Two sensitivity studies (``rotsins sweep`` with several keys, each alone from the scenario):
-``static-reversal`` (the seed's simulation, its Table 1 and Fig. 4) and ``swing-four-position``
-from the fixed initial errors of the seed's simulation (the seed's test, Fig. 7; with the
+``static-reversal`` (the paper's simulation, its Table 1 and Fig. 4) and ``swing-four-position``
+from the fixed initial errors of the paper's simulation (the paper's test, Fig. 7; with the
 turntable parked, Fig. 8), over the angle's and the turntable's errors (STUDY); then
-``swing-four-position`` as the seed's test was run (its 4 h self-alignment first), the
+``swing-four-position`` as the paper's test was run (its 4 h self-alignment first), the
 alignment's estimates fed back or not. The values of the keys that do not enter the physics share one
 physics pass per scenario; each value of a physics key (rate instability, wobble, the parked
 turntable) is a pass of its own; the passes run on ``--jobs`` processes. A finished study in
-OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the three schemes, the seed's claims
+OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the three schemes, the paper's claims
 one by one with our evidence and a verdict, the studies' tables and figures, and the linear
-model's error budget of each scenario's run. No parameter is tuned to the seed's figures.
+model's error budget of each scenario's run. No parameter is tuned to the paper's figures.
 """
 
 import argparse
@@ -43,14 +43,14 @@ STUDY = [(ENC + "offset_arcsec", [1.0, 60.0, 600.0]),
          ("errors.turntable.rate_instability_dps", [0.0, 0.0002, 0.002]),
          ("errors.turntable.wobble_arcsec", [0.0, 10.0, 60.0])]
 FAIL = ENC + "fail_after_s"
-#: study (its directory): (the scenario, its alignment_hours (None: its own), what of the seed it is,
+#: study (its directory): (the scenario, its alignment_hours (None: its own), what of the paper it is,
 #: whether the STUDY runs on it, its own keys).
-SCENARIOS = {"static-reversal": ("static-reversal", None, "the seed's simulation (section 5.1): Table 1, Fig. 4",
+SCENARIOS = {"static-reversal": ("static-reversal", None, "the paper's simulation (section 5.1): Table 1, Fig. 4",
                                  True, []),
-             "swing-fixed-start": ("swing-four-position", 0, "the seed's test (section 5.2) from the fixed initial "
+             "swing-fixed-start": ("swing-four-position", 0, "the paper's test (section 5.2) from the fixed initial "
                                    "errors of its simulation: Fig. 7; parked, Fig. 8", True,
                                    [("turntable.schedule", ["positions", "parked"])]),
-             "swing-aligned": ("swing-four-position", None, "the seed's test as it was run (section 5.2): 4 h of "
+             "swing-aligned": ("swing-four-position", None, "the paper's test as it was run (section 5.2): 4 h of "
                                "self-alignment, then the navigation; the estimates fed back or not", False,
                                [("alignment.compensate_increments", [True, False])])}
 SCHEMES = ("conventional", "conventional-encoder", "improved")
@@ -107,7 +107,7 @@ ANGLE_KEYS = [ENC + "offset_arcsec", HARM + "amplitude_arcsec", HARM + "phase_de
 
 
 def claims(st, sw, al):
-    """(id, the seed's statement, our evidence, verdict) for each claim of its text, from the
+    """(id, the paper's statement, our evidence, verdict) for each claim of its text, from the
     studies ``st`` (static-reversal), ``sw`` (swing-four-position from fixed initial errors) and ``al``
     (swing-four-position after its self-alignment)."""
     rows = []
@@ -134,10 +134,10 @@ def claims(st, sw, al):
     moved = {key: st.span(key, conv, POS) for key in ANGLE_KEYS}
     big = {k: v for k, v in moved.items() if max(abs(v[0] - base), abs(v[1] - base)) / base > 0.05}
     add("3.2-1, 3.1-2", "the conventional scheme's velocity and position are influenced by the angle measurement "
-        "errors", "the seed's conventional scheme's position over each encoder study (static-reversal): "
+        "errors", "the paper's conventional scheme's position over each encoder study (static-reversal): "
         + "; ".join(f"{k.split('.')[-1]} {lo:.3f} to {hi:.3f} nmi" for k, (lo, hi) in moved.items())
         + f"; the conventional-encoder scheme's spread over all of them {sp_e:.1e}",
-        (f"holds only for the seed's conventional scheme and only for {', '.join(k.split('.')[-1] for k in big)}: "
+        (f"holds only for the paper's conventional scheme and only for {', '.join(k.split('.')[-1] for k in big)}: "
          "an offset changes nothing, and a once-per-revolution harmonic's amplitude (up to 10 arcmin) averages out "
          "over each revolution; what acts is D's mean over the run (an east drift) and its value at the start "
          "against that mean (a heading error: the phase study); noise and a slow reading make D's mean. Removing "
@@ -145,21 +145,21 @@ def claims(st, sw, al):
         "does not hold at these sizes")
     ch = [st.span(HARM + "amplitude_arcsec", s_, HEAD) for s_ in (conv, enc)]
     add("3.2-2 (angle)", "the conventional scheme's attitude error contains the angle measurement error",
-        f"vehicle heading over the harmonic 1 to 600 arcsec: the seed's conventional scheme {ch[0][0]:.3f} to "
+        f"vehicle heading over the harmonic 1 to 600 arcsec: the paper's conventional scheme {ch[0][0]:.3f} to "
         f"{ch[0][1]:.3f} arcmin, conventional-encoder {ch[1][0]:.3f} to {ch[1][1]:.3f}",
-        "does not hold for the seed's conventional scheme: it integrates the commanded rotation, so the angle "
+        "does not hold for the paper's conventional scheme: it integrates the commanded rotation, so the angle "
         "error enters its attitude only through D's variation, not one to one; it holds for the conventional-"
         "encoder scheme (and the improved one), whose vehicle attitude takes the angle as measured"
         if ch[0][1] - ch[0][0] < 0.1 * (ch[1][1] - ch[1][0]) else "holds")
     t1 = {s: st.base["schemes"][s]["max_abs"] for s in SCHEMES}
     worse = [f for f in (POS, VE, VN, HEAD) if t1[imp][f] < t1[conv][f]]
     add("5-1, abs-5, 6-4", "Table 1: the improved scheme much better than the conventional one (static-reversal, "
-        "the seed's errors)", f"position {t1[imp][POS]:.3f} / {t1[conv][POS]:.3f} / {t1[enc][POS]:.3f} nmi, velocity "
+        "the paper's errors)", f"position {t1[imp][POS]:.3f} / {t1[conv][POS]:.3f} / {t1[enc][POS]:.3f} nmi, velocity "
         f"{max(t1[imp][VE], t1[imp][VN]):.3f} / {max(t1[conv][VE], t1[conv][VN]):.3f} m/s, heading {t1[imp][HEAD]:.3f} / "
         f"{t1[conv][HEAD]:.3f} arcmin (improved / conventional / conventional-encoder); the improved scheme smaller "
         f"in {len(worse)} of 4", "holds" if t1[imp][POS] < 0.5 * t1[conv][POS] else
-        "does not hold with the seed's errors: the rotation-axis drift (0.004 deg/h, unmodulated) dominates every "
-        "scheme's position alike (the budget below); the angle's and the turntable's errors change the seed's "
+        "does not hold with the paper's errors: the rotation-axis drift (0.004 deg/h, unmodulated) dominates every "
+        "scheme's position alike (the budget below); the angle's and the turntable's errors change the paper's "
         f"conventional scheme by {t1[conv][POS] / t1[imp][POS] - 1:+.1%} (the rate instability's draw: D's mean acts "
         "as an east drift of either sign)")
     sw1 = {s: sw.base["schemes"][s]["max_abs"] for s in SCHEMES}
@@ -173,10 +173,10 @@ def claims(st, sw, al):
     h0, h1 = st.m(ri, 0.0, imp, HEAD), st.m(ri, 0.002, imp, HEAD)
     ch0, ch1 = st.m(ri, 0.0, conv, HEAD), st.m(ri, 0.002, conv, HEAD)
     add("3.2-2, 3.2-3 (rate)", "the rate instability enters the conventional scheme's errors and degrades it",
-        f"static-reversal, rate instability 0 to 0.002 deg/s: the seed's conventional scheme's heading {ch0:.3f} to "
+        f"static-reversal, rate instability 0 to 0.002 deg/s: the paper's conventional scheme's heading {ch0:.3f} to "
         f"{ch1:.3f} arcmin, position {c0:.3f} to {c1:.3f} nmi; conventional-encoder "
         f"{st.m(ri, 0.0, enc, POS):.3f} to {st.m(ri, 0.002, enc, POS):.3f} nmi",
-        f"holds for the seed's conventional scheme: the heading grows {ch1 / ch0:.0f} x and the position moves "
+        f"holds for the paper's conventional scheme: the heading grows {ch1 / ch0:.0f} x and the position moves "
         f"{(c1 - c0) / c0:+.0%} (the rate error's mean over the run acts as an east drift, its sign by the draw); not "
         "for the conventional-encoder scheme, whose removed rotation is the real one"
         if ch1 > 2 * ch0 else "does not hold at 0.002 deg/s")
@@ -193,7 +193,7 @@ def claims(st, sw, al):
         "encoder " + " / ".join(f"{vmax(st, rate, r, enc):.3g}" for r in (200.0, 50.0, 10.0, 1.0)) + " m/s; "
         "swing-four-position, conventional position " + " / ".join(f"{sw.m(rate, r, conv, POS):.3g}" for r in
                                                                    (200.0, 50.0, 10.0, 1.0)) + " nmi",
-        "holds for the seed's conventional scheme" if vmax(st, rate, 1.0, conv) > 1.1 * vmax(st, rate, 200.0, conv)
+        "holds for the paper's conventional scheme" if vmax(st, rate, 1.0, conv) > 1.1 * vmax(st, rate, 200.0, conv)
         else "does not hold at these rates")
     hd = [st.m(rate, r, imp, HEAD) for r in (200.0, 1.0)]
     add("4-3", "the improved scheme needs the angle only at the attitude output rate",
@@ -229,7 +229,7 @@ def claims(st, sw, al):
     first = next((v for v in st.params[noise]["values"] if cost(noise, v) > 0.10), None)
     slow = [v for v in st.params[rate_key]["values"] if cost(rate_key, v) > 0.10]
     add("3.1-3, abs-6", "the conventional scheme needs the angle as accurate as the gyro; the improved scheme relaxes "
-        "it", "the seed's conventional scheme's position against the improved scheme's: white angle noise "
+        "it", "the paper's conventional scheme's position against the improved scheme's: white angle noise "
         + ", ".join(f"{v:g}: {cost(noise, v):+.0%}" for v in st.params[noise]["values"]) + " arcsec; sampled at "
         + ", ".join(f"{v:g}: {cost(rate_key, v):+.0%}" for v in st.params[rate_key]["values"]) + " Hz; harmonic "
         "and offset up to 600 arcsec: within 2 % (static-reversal); under the swing, latency 10 ms "
@@ -257,7 +257,7 @@ def claims(st, sw, al):
         f"swing-four-position after its alignment, improved scheme: {fb[True][POS]:.2f} nmi with the alignment's drift and bias estimates fed "
         f"back, {fb[False][POS]:.2f} nmi without; velocity {max(fb[True][VE], fb[True][VN]):.3f} / "
         f"{max(fb[False][VE], fb[False][VN]):.3f} m/s; the alignment left {a['phi_E']:+.1f}, {a['phi_N']:+.1f}, "
-        f"{a['phi_U']:+.1f} arcsec (E, N, U). The seed's conventional scheme, aligned on the increments it "
+        f"{a['phi_U']:+.1f} arcsec (E, N, U). The paper's conventional scheme, aligned on the increments it "
         f"resolves: {cfb[True][POS]:.2f} / {cfb[False][POS]:.2f} nmi, {max(cfb[True][VE], cfb[True][VN]):.2f} m/s; "
         f"its alignment left {ca['phi_E']:+.1f}, {ca['phi_N']:+.1f}, {ca['phi_U']:+.1f} arcsec and found drifts "
         + ", ".join(f"{x:+.4f}" for x in cg["estimated"]) + " deg/h (its data carry the angle's and the servo's "
@@ -266,7 +266,7 @@ def claims(st, sw, al):
          f"the swing and the indexing also estimates the rotation-axis drift ({g['estimated'][2]:.4f} of a drawn "
          f"{g['drawn'][2]:.4f} deg/h), which rotation cannot modulate and which makes {fb[False][POS]:.1f} nmi "
          "uncompensated") if fb[True][POS] < 0.5 * fb[False][POS] else
-        "does not hold with the seed's drifts: the rotation-axis drift, unmodulated, still makes about 2.5 nmi a day")
+        "does not hold with the paper's drifts: the rotation-axis drift, unmodulated, still makes about 2.5 nmi a day")
     add("5-4", "Fig. 8: without rotation, velocity over 2.5 m/s, position about 38 nmi in the day",
         f"{max(pk[VE], pk[VN]):.3f} m/s, {pk[POS]:.1f} nmi (improved, parked)",
         "holds" if max(pk[VE], pk[VN]) > 2.5 and 19 <= pk[POS] <= 76 else
@@ -319,12 +319,12 @@ def main():
         studies[name] = Study(name, sc, out / name)
     st, sw, al = studies["static-reversal"], studies["swing-fixed-start"], studies["swing-aligned"]
     rows = claims(st, sw, al)
-    lines = ["# The seed's results reproduced (Zhang et al. 2012)", "",
+    lines = ["# The paper's results reproduced (Zhang et al. 2012)", "",
              f"{args.hours:g} h runs, seed {args.seed}; {sum(s.passes for s in studies.values())} physics passes "
              f"in {(time.perf_counter() - t0) / 60:.1f} min wall on {args.jobs} processes (0 if reused).", "",
-             "## Table 1: maximum errors, static-reversal with the seed's errors", "",
-             report.table([st.base]), "", "## The seed's claims", "",
-             "| claim (the seed's section) | the seed states | our evidence | verdict |", "|---|---|---|---|"]
+             "## Table 1: maximum errors, static-reversal with the paper's errors", "",
+             report.table([st.base]), "", "## The paper's claims", "",
+             "| claim (the paper's section) | the paper states | our evidence | verdict |", "|---|---|---|---|"]
     lines += [f"| {i} | {c} | {e} | {v} |" for i, c, e, v in rows]
     lines += ["", "Claims 3.1-1, 4-1 and 6-1 define the schemes (nav/schemes/); 3.2-5 is a recommendation.", ""]
     for name, s in studies.items():

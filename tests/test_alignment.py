@@ -25,7 +25,7 @@ eps_N = -W sin L phi_E and eps_U = W cos L phi_E along that set:
 
 5.3 % from -nabla_N / g for these biases and priors (s_a = 10 micro-g, s_g = 0.004 deg/h): the
 10 % asked holds. eps_U itself is seen only slowly (through phi_U's ramp); with the stream's
-noise figures (none: ARW = VRW = 0 in the filter) the hour learns it; with the seed's
+noise figures (none: ARW = VRW = 0 in the filter) the hour learns it; with the paper's
 0.001 deg/sqrt(h) it does not, and the heading stays 10 % off the limit after 1 h.
 """
 
@@ -258,7 +258,7 @@ def test_physics_static_parked_alignment_reaches_the_static_limits():
 
 @pytest.mark.slow
 def test_physics_four_position_alignment_beats_the_parked_heading_and_finds_the_drifts():
-    """The same with the turntable indexing through the seed's four positions: the heading error
+    """The same with the turntable indexing through the paper's four positions: the heading error
     at the end at least 3 x below the parked limit, the horizontal drifts within 20 %, for every
     scheme aligning on its own increments in the frame it integrates (the conventional ones on
     those resolved with the measured angle, the drifts turned into that frame by it)."""

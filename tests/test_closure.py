@@ -4,7 +4,7 @@ swing-four-position (mount active, 200 Hz) reproduces the truth.
 Bounds, from the precision budget (docs/validation.md): attitude 0.01 arcsec, a twentieth of
 the 0.2 arcsec tilt at which the chain's own inconsistency would equal a 1e-6 g accelerometer
 error; velocity 2e-4 m/s and position 0.2 m over 1 h (0.02 arcsec, 2e-4 m/s, 0.5 m over 24 h),
-two orders below the navigation errors the seed studies (0.6 m/s, 1 nmi). The measured closure
+two orders below the navigation errors the paper studies (0.6 m/s, 1 nmi). The measured closure
 is far inside them (docs/validation.md): a failure here is a frame, sign, timing or constant
 that is wrong.
 """

@@ -1,7 +1,7 @@
 """The linear error model against the nonlinear strapdown, on an exact analytic stream.
 
 A level IMU on a static base at 30 deg, parked or spinning at 6 deg/s about z, with constant gyro
-and accelerometer biases of the seed's size and initial errors of 15 arcsec / 1 arcmin, navigated
+and accelerometer biases of the paper's size and initial errors of 15 arcsec / 1 arcmin, navigated
 24 h by the strapdown and predicted by nav/linear.py. Budget: the neglected second-order terms are
 of the order of the attitude error itself (1e-3 rad) relative; RK4 at 10 s with drivers turning at
 6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 1 % and the
@@ -58,7 +58,7 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
     and every peak within one Schuler period (84.4 min). For the rotation factor: the
     rotating/parked factor of the improved scheme's horizontal position error as the linear model
     predicts within 10 %, and with the z drift alone (plus the initial errors) the rotating error
-    within 10 % of the full one. The seed's conventional scheme (the commanded rotation removed)
+    within 10 % of the full one. The paper's conventional scheme (the commanded rotation removed)
     is not among them: its linear model does not hold yet (it leaves out the servo's tracking lag
     between the commanded and the real rotation, which no bias carries)."""
     from rotsins_mj import scenario
@@ -96,7 +96,7 @@ def test_error_budget_terms_add_up_to_the_prediction():
 
 
 def test_seed_conventional_model_needs_the_turntable_lag():
-    """The seed's conventional scheme takes the turntable's rate instability (in the truth, not in
+    """The paper's conventional scheme takes the turntable's rate instability (in the truth, not in
     the encoder) for vehicle rotation: with the realized lag the model holds its integrated
     frame's maxima within 1 % over 15 min (measured 0.02 %); the encoder's error alone misses the
     heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
@@ -152,10 +152,10 @@ def test_gyro_matrix_terms_follow_the_model():
 def test_the_linear_model_holds_on_the_dual_axis_model():
     """The dual-axis model, static-reversal's site, constant biases and initial errors, both axes
     indexing (verify.dual_axis), 2 h: every scheme's maxima (integrated frame's attitude,
-    velocity, position) within 3 % of the linear model in each turntable case of the seed's
+    velocity, position) within 3 % of the linear model in each turntable case of the paper's
     conventional scheme, its axes' encoder offset, harmonics and rate instability (measured:
     0.01 % but for the encoder offset, 1.7 % in the north velocity and position). Budget: the
-    model is first order; with the offset of 60 arcsec on both axes the seed's scheme reaches
+    model is first order; with the offset of 60 arcsec on both axes the paper's scheme reaches
     18 m/s east and a heading error of 970 arcsec, whose product, 0.08 m/s, is 2.3 % of its 3.7
     m/s north. The model steps at most 2 deg of a turn here (sampled every 10 s, 10 % short)."""
     from rotsins_mj import scenario
@@ -168,16 +168,16 @@ def test_the_linear_model_holds_on_the_dual_axis_model():
 
 @pytest.mark.slow
 def test_sixteen_positions_beat_four_and_each_follows_its_model():
-    """Issue 21's acceptance on the still base, the seed's constant biases (0.004 deg/h, 10 micro-g
+    """Issue 21's acceptance on the still base, the paper's constant biases (0.004 deg/h, 10 micro-g
     on every axis), no noise, no initial error, 24 h: the dual-axis sixteen positions' maximum
     horizontal position error below a third of the single-axis four positions' (the rotation
     axis's drift, which one axis cannot turn away, is turned on two), and every scheme's maximum
     within 10 % of its linear model (measured: 11.4 m against 4.6 km, every ratio within 2.3 %;
     the physics of the two takes about 5 and 15 min)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import seed_biases_case
+    from rotsins_mj.verify.linear_check import paper_biases_case
 
-    res = {name: seed_biases_case(scenario.load(name, alignment_hours=0), progress=False)
+    res = {name: paper_biases_case(scenario.load(name, alignment_hours=0), progress=False)
            for name in ("static-four-position", "static-sixteen-position")}
     assert res["static-sixteen-position"]["improved"]["d_H"]["max_nonlinear"] < \
         res["static-four-position"]["improved"]["d_H"]["max_nonlinear"] / 3.0

@@ -97,7 +97,7 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
 def test_the_mean_angle_turned_over_a_cycle(name, mean_deg, tol_deg):
     """What the eight-position cycle is derived for (docs/internals.md, "Rotation schemes"): the
     angle turned since the start, averaged over one cycle, is zero (the rotation axis's scale
-    factor then leaves no mean heading error); the seed's four positions leave 135 deg, their
+    factor then leaves no mean heading error); the paper's four positions leave 135 deg, their
     dwells' mean (their turns, of 180 and 90 deg, take not quite 2:1 of the time: 5e-4 deg off).
     Budget for the eight positions' zero: the mirrored turns cancel exactly, the average over 10 ms
     samples of a 42 min cycle to 1e-6 deg; the dual-axis sixteen positions' likewise on both axes."""
@@ -111,7 +111,7 @@ def test_the_mean_angle_turned_over_a_cycle(name, mean_deg, tol_deg):
 def test_a_rotation_cycle_lies_well_below_the_schuler_period(name):
     """The drifts an indexing cycle modulates drive the Schuler loop at the cycle's frequency and
     its harmonics: a cycle near the Schuler period (84.4 min) rings it near resonance (the sixteen
-    positions with 300 s dwells, 85.7 min: 0.34 nmi and 0.75 m/s a day from the seed's biases,
+    positions with 300 s dwells, 85.7 min: 0.34 nmi and 0.75 m/s a day from the paper's biases,
     against 0.006 nmi and 0.02 m/s at 21.7 min; scripts/dwell_sweep.py). Every built-in cycle is
     at most 0.6 of it, so the lowest frequency it drives is 1.67 times the Schuler frequency."""
     sc = scenario.load(name, alignment_hours=0)

@@ -43,7 +43,7 @@ def test_every_schedule_gets_the_same_draws_and_their_statistics(study):
 
 
 def test_the_linear_model_follows_draw_zero(study):
-    """Over 36 s from the seed's initial errors the error is the initial errors' (the linear
+    """Over 36 s from the paper's initial errors the error is the initial errors' (the linear
     model's, without noise): draw 0's maximum position within 20 % of its prediction (the noise's
     share over 36 s)."""
     _, res = study

@@ -222,7 +222,7 @@ def test_sweep_of_several_keys_shares_the_physics(tmp_path):
     imp = lambda p, k: p["runs"][k]["schemes"]["improved"]["max_abs"]
     conv = lambda p, k: p["runs"][k]["schemes"]["conventional"]["max_abs"]
     assert imp(latency, 1)["pos_nmi"] == imp(latency, 0)["pos_nmi"]          # the improved scheme: angle-free
-    assert conv(latency, 1)["pos_nmi"] != conv(latency, 0)["pos_nmi"]        # the seed's conventional: not
+    assert conv(latency, 1)["pos_nmi"] != conv(latency, 0)["pos_nmi"]        # the paper's conventional: not
     md = (out / "sweep.md").read_text()
     for key in ("errors.encoder.offset_arcsec", "errors.encoder.latency_ms", "errors.turntable.wobble_arcsec"):
         assert f"## {key}" in md and (out / f"sweep-{key}.png").exists()

@@ -106,8 +106,8 @@ def test_encoder_error_only_offsets_the_vehicle_attitude():
     the encoder error (to 1 %). The conventional-encoder scheme's heading error is the encoder error too,
     and its velocity stays at closure level (< 1e-6 m/s), as its linear model says: resolving with
     a wrong angle and removing that same angle's rotation is exact navigation of another frame,
-    s Rz(-alpha_m). (The seed's model predicts a degradation; it appears only when the two angles
-    disagree: the seed's conventional scheme, nav/schemes/conventional.py.)"""
+    s Rz(-alpha_m). (The paper's model predicts a degradation; it appears only when the two angles
+    disagree: the paper's conventional scheme, nav/schemes/conventional.py.)"""
     from rotsins_mj.sensors.error_models import TERMS
     base = scenario.load("static-reversal", hours=0.1)
     lla = {}
@@ -138,14 +138,14 @@ def test_the_encoder_consistent_scheme_equals_the_improved_one_in_velocity_and_p
     residual of its third-order resolving of the increments (measured over these 0.1 h: 1.1e-6
     m/s and 13 micrometres, from the turntable's starts and stops under the swing). Bounds: ten
     times that, 1e-5 m/s and 1e-4 m, twenty times below the closure bounds of the core pipeline.
-    The seed's conventional scheme, removing the commanded rotation, differs by orders more."""
+    The paper's conventional scheme, removing the commanded rotation, differs by orders more."""
     sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
     _encoder_consistent(sc)
 
 
 def _encoder_consistent(sc):
     """Every error on (seed 4): the conventional-encoder scheme's velocity and position within
-    1e-5 m/s and 1e-4 m of the improved scheme's, the seed's conventional scheme over 1e-3 m/s
+    1e-5 m/s and 1e-4 m of the improved scheme's, the paper's conventional scheme over 1e-3 m/s
     from it."""
     out = {k: [] for k in ("conventional", "conventional-encoder", "improved")}
     for step in stream(sc, error_models(sc, 4)):
@@ -195,7 +195,7 @@ def test_on_the_dual_axis_model_the_encoder_consistent_scheme_equals_the_improve
     s C_sb(alpha_m), so velocity and position are the improved scheme's but for the residual of
     resolving through the moving chain (measured 8.6e-7 m/s and 5 micrometres: the turntable's
     starts and stops under the swing, as on one axis); bounds those of one axis, 1e-5 m/s and
-    1e-4 m. The seed's conventional scheme, removing the commanded rotation of both axes,
+    1e-4 m. The paper's conventional scheme, removing the commanded rotation of both axes,
     differs by orders more (measured 0.02 m/s)."""
     from rotsins_mj.verify.dual_axis import dual_axis
     sc = dual_axis(scenario.load("swing-four-position", hours=0.02, alignment_hours=0), dwell_s=10.0)

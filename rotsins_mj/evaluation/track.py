@@ -174,7 +174,7 @@ class MotionWindow:
 
 class TurntableLag:
     """The turntable's true angles minus the commanded ones (rad, each axis) every ``every``
-    epochs: the servo's tracking lag and the rate instability's angle, which the seed's
+    epochs: the servo's tracking lag and the rate instability's angle, which the paper's
     conventional scheme takes for rotation of the vehicle and which only the truth holds; a
     consumer. ``function()`` interpolates it for nav.linear.predict's ``lag``."""
 

@@ -1,7 +1,7 @@
 """A run's summary (JSON), report (Markdown) and figures (PNG), in engineering units.
 
 The quantities are the vehicle's errors of evaluation.track.TRACK_COLUMNS; each is reported in the unit
-of the seed's Table 1 and figures (attitude in arcsec, heading in arcmin, velocity in m/s,
+of the paper's Table 1 and figures (attitude in arcsec, heading in arcmin, velocity in m/s,
 position in metres and the horizontal error in nautical miles), converted here with units.
 """
 
@@ -113,7 +113,7 @@ def markdown(scenario, models, summ, linear, figures):
     h = summ["hours"]
     off = f"; terms switched off: {', '.join(summ['off'])}" if summ.get("off") else ""
     parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}{off}",
-             "", "## Maximum absolute errors of the vehicle (the seed's Table 1)", "",
+             "", "## Maximum absolute errors of the vehicle (the paper's Table 1)", "",
              table([summ]), "", *_stopped(summ), *_alignment(summ), "## The schemes", "",
              *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
              "", "## Final errors", "", table([summ], "final"), "",

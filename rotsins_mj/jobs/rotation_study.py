@@ -3,7 +3,7 @@
 Every entry of STUDY is a built-in scenario (its turntable schedule, on the still base or under
 the swing), changed where the label says. Per entry one physics pass feeds ``draws`` members:
 member i measures with the sensor errors of seed montecarlo.member_seed(seed, i), the same draws
-on every entry (the still entries share the seed's simulation's error preset, the swinging ones
+on every entry (the still entries share the paper's simulation's error preset, the swinging ones
 its test's), and navigates ``schemes``. Out of each member come its maxima (the Monte Carlo
 batch's metrics: level, heading, horizontal velocity and position); over the members their mean
 and 95th percentile. Draw 0 is also set beside the linear model (nav.linear.predict_track, with
@@ -30,7 +30,7 @@ from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from .montecarlo import METRICS, maxima, member_seed
 
 PARKED = {"turntable": {"schedule": "parked"}}
-#: label: (built-in scenario, its changes). Each starts from the truth with the seed's initial
+#: label: (built-in scenario, its changes). Each starts from the truth with the paper's initial
 #: errors (no self-alignment), so that the schedules differ in nothing else.
 STUDY = {"still, parked": ("static-four-position", PARKED),
          "still, reversal": ("static-reversal", {}),

@@ -18,7 +18,7 @@ from ..rotations import quat_mul, rotvec_to_quat
 
 class FromTruth:
     """The truth at epoch 0 with a fixed initial attitude error phi (n-frame, rad):
-    C_est = (I - [phi x]) C_true C_sx; velocity and position exact. The seed's simulation starts so."""
+    C_est = (I - [phi x]) C_true C_sx; velocity and position exact. The paper's simulation starts so."""
 
     gyro_bias = accel_bias = np.zeros(3)
 

@@ -1,6 +1,6 @@
 """Linear phi-angle error model of a SINS on a stationary or slowly moving base (ENU).
 
-The error propagation of the seed's sections 3.2 and 4.2 (after Titterton & Weston, ch. 12), with
+The error propagation of the paper's sections 3.2 and 4.2 (after Titterton & Weston, ch. 12), with
 the vertical channel held (height fixed, as the navigation does):
 
     dphi/dt = -w_ie^n x phi + dw_in^n - eps^n
@@ -19,7 +19,7 @@ scheme integrates. The drivers of each scheme:
   integrates is f = s Rz(-alpha_m), so the same sensor errors, resolved the same way; e_m offsets
   only its vehicle attitude, exactly (resolving with a wrong angle and removing that angle's
   rotation is navigation of another frame).
-- conventional (the seed's: resolved with alpha_m, the commanded rotation alpha_c removed): the
+- conventional (the paper's: resolved with alpha_m, the commanded rotation alpha_c removed): the
   resolved gyro data are the rate of f plus dalpha_m/dt e_z, and removing dalpha_c/dt leaves the
   rate error dD/dt about the turntable axis, D = alpha_m - alpha_c = e_m + (alpha - alpha_c):
 

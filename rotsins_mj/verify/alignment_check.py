@@ -22,7 +22,7 @@ from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..rotations import quat_to_dcm
 from ..scenario import load
 
-#: The biases of the checks (s axes): the seed's sizes, signs varied.
+#: The biases of the checks (s axes): the paper's sizes, signs varied.
 EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
 NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
 FOUR_POSITIONS = {"schedule": "positions", "angles_deg": [0.0, 180.0, 270.0, 90.0], "rate_dps": 9.0, "dwell_s": 300.0}

@@ -1,7 +1,7 @@
 """The dual-axis model (models/dual_axis.xml) under a schedule that turns both of its axes: the
 scenario its closure, scheme and linear-model checks share.
 
-The schedule indexes like the seed's four positions, one axis at a time: z +180, x +180, z -180,
+The schedule indexes like the paper's four positions, one axis at a time: z +180, x +180, z -180,
 x -180 deg at 9 deg/s and 10 deg/s^2, a dwell before each step, so the IMU visits four attitudes
 (its z up and down, each at two headings) and every cycle returns to the start.
 """

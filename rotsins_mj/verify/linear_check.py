@@ -11,7 +11,7 @@ driver with its own sensors and navigation:
 
 Every variant starts with the scenario's initial errors.
 
-:func:`turntable_cases` checks the seed's conventional scheme (the commanded rotation removed)
+:func:`turntable_cases` checks the paper's conventional scheme (the commanded rotation removed)
 against its model with the angle's and the turntable's own errors, case by case (TURNTABLE_CASES:
 an encoder offset, a once-per-revolution harmonic at two phases, a rate instability, all
 together), on the scenario's constant biases; the linear model takes the turntable's realized
@@ -125,7 +125,7 @@ def _encoder(offset=0.0, phases=()):
     return {"offset_arcsec": offset, "harmonics": [{"order": 1, "amplitude_arcsec": 60.0, "phase_deg": p} for p in phases]}
 
 
-#: The cases of the seed's conventional scheme's check: (the [errors] changes, the turntable's
+#: The cases of the paper's conventional scheme's check: (the [errors] changes, the turntable's
 #: rate instability in deg/s, a physics setting): an encoder offset of 60 arcsec, a 60 arcsec
 #: once-per-revolution harmonic at phase 0 and at 90 deg, a rate instability of 0.0002 deg/s, and
 #: all of them together (the two harmonics add to one of 85 arcsec at 45 deg).
@@ -162,16 +162,16 @@ def gyro_matrix_cases(sc, every_s=10.0, progress=True):
     return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
 
 
-#: The seed's constant biases on every axis (the rotation schemes' acceptance), nothing else.
-SEED_BIASES = {"errors": {"gyro": {"bias_dph": [0.004] * 3, "turnon_dph": 0.0},
+#: The paper's constant biases on every axis (the rotation schemes' acceptance), nothing else.
+PAPER_BIASES = {"errors": {"gyro": {"bias_dph": [0.004] * 3, "turnon_dph": 0.0},
                           "accel": {"bias_ug": [10.0] * 3, "turnon_ug": 0.0}},
                "nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}}
 
 
-def seed_biases_case(sc, every_s=10.0, progress=True):
-    """``sc`` with SEED_BIASES only (no noise, scale factors, encoder or turntable errors, no
+def paper_biases_case(sc, every_s=10.0, progress=True):
+    """``sc`` with PAPER_BIASES only (no noise, scale factors, encoder or turntable errors, no
     initial error): {"wall_s", scheme: compare(...)} of one physics pass."""
     t0 = time.perf_counter()
-    case = sc.updated(SEED_BIASES)
+    case = sc.updated(PAPER_BIASES)
     hist, models, lag = run(case, every_s, progress, {"biases": case})
     return {"wall_s": time.perf_counter() - t0, **_compared(case, hist, models, lag)["biases"]}

@@ -1,8 +1,8 @@
-"""The seed's conventional scheme (its Fig. 1 and section 3): increments resolved in the vehicle
+"""The paper's conventional scheme (its Fig. 1 and section 3): increments resolved in the vehicle
 frame, the turntable's rotation removed, then strapdown in the vehicle frame.
 
 The increments are resolved in the vehicle frame with the measured angles alpha_m, and the
-rotation the turntable is commanded to make is removed from the gyro data, as the seed's equation
+rotation the turntable is commanded to make is removed from the gyro data, as the paper's equation
 omega_ib^b = C_s^b(alpha~) omega_is^s - omega~_bs^b writes it: two separate error sources, the
 angle measurement error inside C_s^b and the rotation rate instability in omega~_bs (the rate the
 scheme assumes, the commanded one, against the rate the turntable really turns at). Then the

@@ -1,4 +1,4 @@
-"""The seed's improved scheme (its Fig. 3): strapdown in the IMU frame.
+"""The paper's improved scheme (its Fig. 3): strapdown in the IMU frame.
 
 The strapdown in the s-frame on the raw increments gives the IMU attitude, velocity and position;
 the measured turntable angles alpha_m at each epoch only turn the IMU attitude into the vehicle
