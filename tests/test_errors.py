@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import least_squares
 
 from rotsins_mj import scenario, units
-from rotsins_mj.sensors.error_models import ACCEL, ENCODER, GYRO, Encoder, Triad, TriadSpec
+from rotsins_mj.sensors.error_models import ACCEL, ENCODER, GYRO, Encoder, EncoderSpec, Triad, TriadSpec
 from rotsins_mj.pipeline import error_models, stream
 from rotsins_mj.keys import validate
 
@@ -128,7 +128,7 @@ def test_encoder_offset_harmonics_noise_latency():
                                      "harmonics": [{"order": 1, "amplitude_arcsec": 30.0, "phase_deg": 40.0},
                                                    {"order": 2, "amplitude_arcsec": 10.0, "phase_deg": -70.0}]})
     T, rate = 0.005, np.deg2rad(10.0)
-    enc = Encoder(cfg, seed=5, period=T)
+    enc = Encoder(EncoderSpec.from_table(cfg), seed=5, period=T)
     n = 720_000
     t = np.arange(n) * T
     true = rate * t
@@ -148,7 +148,7 @@ def test_encoder_offset_harmonics_noise_latency():
 
 def test_encoder_quantization_bits():
     cfg = validate("test", ENCODER, {"bits": 20})
-    enc = Encoder(cfg, seed=0, period=0.005)
+    enc = Encoder(EncoderSpec.from_table(cfg), seed=0, period=0.005)
     true = np.linspace(0.0, 1.0, 10_000)
     meas = enc.read(0, true)
     q = 2 * np.pi / 2**20
@@ -214,17 +214,15 @@ def test_a_sampled_encoder_holds_its_latest_reading():
     sample, the true angle at that sample's time (the spline through the epochs' truth at its
     knots: to 1e-12 rad), constant between samples; a reading at every IMU epoch (rate_hz =
     the IMU rate) is the default's to the bit."""
-    from rotsins_mj.sensors.error_models import Encoder
-    from rotsins_mj.scenario import SCHEMA as SC
-    base = {k: (v.default if hasattr(v, "default") else None) for k, v in SC["errors"]["encoder"].items()}
-    base["harmonics"] = []
+    base = validate("test", ENCODER, {})
+    spec = EncoderSpec.from_table
     t = np.arange(4000) / 200.0
     angle = np.deg2rad(9.0) * t + 0.3 * np.sin(t)              # a rotor that turns, unevenly
-    held = Encoder({**base, "rate_hz": 10.0}, 0, 1 / 200).read(0, angle)
+    held = Encoder(spec({**base, "rate_hz": 10.0}), 0, 1 / 200).read(0, angle)
     k = np.arange(4000) // 20 * 20                                 # the epoch of each reading's sample
     np.testing.assert_allclose(held, angle[k], rtol=0, atol=1e-12)
-    every = Encoder({**base, "rate_hz": 200.0}, 0, 1 / 200).read(0, angle)
-    np.testing.assert_array_equal(every, Encoder(base, 0, 1 / 200).read(0, angle))
+    every = Encoder(spec({**base, "rate_hz": 200.0}), 0, 1 / 200).read(0, angle)
+    np.testing.assert_array_equal(every, Encoder(spec(base), 0, 1 / 200).read(0, angle))
 
 
 def test_every_turntable_axis_draws_its_own_errors():
@@ -246,7 +244,7 @@ def test_every_turntable_axis_draws_its_own_errors():
     errs = {"gyro": validate("t", GYRO, {}), "accel": validate("t", ACCEL, {}), "encoder": e}
     both = SensorErrors(errs, 3, 0.005, ("z", "x")).measure(chunk)
     assert both.encoder.shape == both.realized["encoder/error"].shape == (n, 2)
-    one = Encoder(e, 3, 0.005).read(0, angle[:, 0])
+    one = Encoder(EncoderSpec.from_table(e), 3, 0.005).read(0, angle[:, 0])
     np.testing.assert_array_equal(both.encoder[:, 0], one)
     noise = both.realized["encoder/error"] - 20.0 * units.ARCSEC * np.sin(angle)
     assert abs(np.corrcoef(noise.T)[0, 1]) < 5.0 / np.sqrt(n)

@@ -66,7 +66,7 @@ def run_entry(label, hours, draws, seed, schemes=SCHEMES):
     pipelines = [Pipeline([p, lag] if i == 0 else [p], m.sensors, Navigation(sc)) for i, (m, p) in enumerate(zip(models, peaks))]
     feed(ideal_chunks(sc, base), *pipelines)
     first = models[0]
-    linear = {s: predict_track(sc, s, first.sensors, first.resolved["encoder"], lag.function()) for s in schemes}
+    linear = {s: predict_track(sc, s, first.sensors, lag.function()) for s in schemes}
     g = first.sensors.gyro
     budget = error_budget(sc, "improved", g.bias_fixed, first.sensors.accel.bias_fixed, g.spec.matrix - np.eye(3))
     return {"scenario": sc.name, "hours": (sc.duration - sc.nav_start) / units.HOUR, "wall_s": time.perf_counter() - t0,

@@ -119,7 +119,7 @@ class RunOutputs:
         aligned = None if sc.alignment is None else (inits, models.sensors)
         start = lambda init: {} if init.result is None else {"phi0": init.end_error,
                                                                "compensated": (init.gyro_bias, init.accel_bias)}
-        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag,
+        linear = {name: predict_track(sc, name, models.sensors, lag,
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}

@@ -75,13 +75,9 @@ import numpy as np
 from .. import units
 from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
-from ..sensors.error_models import held_sample
+from ..sensors.error_models import EncoderSpec, held_sample
 from ..rotations import axes_in_s, dcm_bs, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
 from .schemes import SCHEMES
-
-#: An [errors.encoder] table without systematic error (for predict's ``encoder``).
-NO_ENCODER_ERROR = {"offset_arcsec": 0.0, "harmonics": [], "latency_ms": 0.0, "rate_hz": np.inf}
-
 
 @dataclass
 class LinearResult:
@@ -149,8 +145,8 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
     the base does not translate); sensor errors in the s-frame, SI: gyro_bias (rad/s),
     accel_bias (m/s^2), gyro_scale (1: the scale factors (3,), or the gyro triad's error matrix
-    M - I (3, 3), scale factors on the diagonal and misalignments off it). ``encoder`` (a resolved [errors.encoder] table, default the
-    scenario's) gives the encoder's systematic error (encoder_error); its white noise and
+    M - I (3, 3), scale factors on the diagonal and misalignments off it). ``encoder`` (a
+    sensors.error_models.EncoderSpec, default the scenario's) gives the encoder's systematic error (encoder_error); its white noise and
     quantization are left out. ``lag`` (a function of time, rad) is the turntable's true angle
     minus the commanded one (the servo's tracking lag, the rate instability's angle) from a run's
     truth (evaluation.track.TurntableLag); by default zero. ``attitude`` (a function of time giving
@@ -193,7 +189,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + omega
     M = np.asarray(gyro_scale, float)
     eps_s = np.asarray(gyro_bias) + (w_is_s @ M.T if M.ndim == 2 else M * w_is_s)
-    e = scenario.errors["encoder"] if encoder is None else encoder
+    e = EncoderSpec.from_table(scenario.errors["encoder"]) if encoder is None else encoder
     e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)     # (m, k)
     phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
@@ -229,25 +225,24 @@ def _circling(w, dw, r):
 
 
 def hold_age(encoder, period):
-    """The mean age (s) of the latest encoder sample held at the IMU epochs (``period`` apart):
-    sensors.error_models.held_sample, as the encoder reads it; 0 for a reading at every epoch.
-    Averaged over enough epochs to cover the two rates' common period."""
-    if np.isinf(encoder["rate_hz"]):
+    """The mean age (s) of the latest sample of EncoderSpec ``encoder`` held at the IMU epochs
+    (``period`` apart): sensors.error_models.held_sample, as the encoder reads it; 0 for a reading
+    at every epoch. Averaged over enough epochs to cover the two rates' common period."""
+    dt = encoder.sample_period
+    if dt is None:
         return 0.0
-    dt = 1.0 / encoder["rate_hz"]
     epochs = np.arange(max(1000, int(np.ceil(100 * dt / period))))
-    return float(np.mean(held_sample(epochs, period, dt, encoder["sample_offset_ms"] * 1e-3)[1]))
+    return float(np.mean(held_sample(epochs, period, dt, encoder.sample_offset)[1]))
 
 
 def encoder_error(encoder, alpha, alpha_rate, period):
     """The encoder's systematic error e_m = alpha_m - alpha (rad) at true angles alpha and rates
-    alpha_rate (rad, rad/s; arrays of one shape) for a resolved [errors.encoder] table: offset,
-    harmonics, and the reading's age (latency, plus the held sample's mean age at IMU epochs
-    ``period`` apart, hold_age) times the rate."""
-    age = encoder["latency_ms"] * 1e-3 + hold_age(encoder, period)
-    e_m = encoder["offset_arcsec"] * units.ARCSEC - age * alpha_rate
-    for hm in encoder["harmonics"]:
-        k, amp, ph = hm["order"], hm["amplitude_arcsec"] * units.ARCSEC, hm["phase_deg"] * units.DEG
+    alpha_rate (rad, rad/s; arrays of one shape) for an EncoderSpec: offset, harmonics, and the
+    reading's age (latency, plus the held sample's mean age at IMU epochs ``period`` apart,
+    hold_age) times the rate."""
+    age = encoder.latency + hold_age(encoder, period)
+    e_m = encoder.offset - age * alpha_rate
+    for k, amp, ph in encoder.harmonics:
         e_m = e_m + amp * np.sin(k * alpha + ph)
     return e_m
 
@@ -270,28 +265,28 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
              "gyro scale": (zero, zero, zero, np.diag(M) if M.ndim == 2 else M)}
     if M.ndim == 2 and np.any(M - np.diag(np.diag(M))):
         terms["gyro misalignment"] = (zero, zero, zero, M - np.diag(np.diag(M)))
-    return {name: track(scenario, scheme, gb, ab, gs, NO_ENCODER_ERROR, phi0=p0, step=step)
+    return {name: track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step)
             for name, (p0, gb, ab, gs) in terms.items()}
 
 
-def predict_track(scenario, scheme, sensors, encoder, lag=None, phi0=None, compensated=None, step=10.0):
+def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
-    frame's phi (E, N, U, rad). ``sensors`` are the run's SensorErrors (their constant biases and
-    the gyro triad's error matrix, scale factors and misalignments, drive the model), ``encoder``
-    the resolved [errors.encoder] table, ``lag`` the turntable's true minus commanded angle, ``phi0`` the
+    frame's phi (E, N, U, rad). ``sensors`` are the run's SensorErrors (their constant biases,
+    the gyro triad's error matrix, scale factors and misalignments, and their EncoderSpec drive
+    the model), ``lag`` the turntable's true minus commanded angle, ``phi0`` the
     attitude error at the start (see predict); ``compensated`` (gyro drift, accelerometer bias; s,
     SI) what the navigation takes out of the increments (a self-alignment's estimates, each
     scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle)."""
     g = sensors.gyro
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
     return track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da, g.spec.matrix - np.eye(3),
-                 encoder, lag, phi0, step)
+                 sensors.encoder, lag, phi0, step)
 
 
 def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0):
-    """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` a resolved
-    [errors.encoder] table) as rows of an evaluation.track.Track (see predict_track)."""
+    """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` an
+    EncoderSpec) as rows of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
                            step=step)
     every = max(1, round(step / (res.t[1] - res.t[0])))             # rows every ``step`` (a swing's finer)

@@ -209,6 +209,35 @@ def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
             residual[i] = residual[i] + total[i] - pulses[i] * quantum
 
 
+@dataclass(frozen=True)
+class EncoderSpec:
+    """An encoder's error parameters in SI: the [errors.encoder] table converted once.
+
+    offset (rad); harmonics ((order k, amplitude rad, phase rad), ...) of A sin(k alpha + phase);
+    noise (rad, white 1-sigma per sample); quantum (rad per count, 0 = none); latency (s);
+    sample_period (s, None: a reading at every IMU epoch) and sample_offset (s, the first sample
+    after t = 0); fail_after (s, None: never). The defaults are an encoder without error."""
+
+    offset: float = 0.0
+    harmonics: tuple = ()
+    noise: float = 0.0
+    quantum: float = 0.0
+    latency: float = 0.0
+    sample_period: float | None = None
+    sample_offset: float = 0.0
+    fail_after: float | None = None
+
+    @classmethod
+    def from_table(cls, e):
+        """The spec of a resolved [errors.encoder] table (engineering units)."""
+        return cls(e["offset_arcsec"] * units.ARCSEC,
+                   tuple((h["order"], h["amplitude_arcsec"] * units.ARCSEC, h["phase_deg"] * units.DEG)
+                         for h in e["harmonics"]),
+                   e["noise_arcsec"] * units.ARCSEC, 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0,
+                   e["latency_ms"] * 1e-3, None if math.isinf(e["rate_hz"]) else 1.0 / e["rate_hz"],
+                   e["sample_offset_ms"] * 1e-3, None if e["fail_after_s"] < 0 else e["fail_after_s"])
+
+
 def held_sample(epochs, period, dt, first):
     """The latest encoder sample at IMU epochs (``period`` apart; samples every ``dt`` from
     ``first``, s): (its index j, -1 before the first sample; its age at the epoch, s)."""
@@ -218,22 +247,19 @@ def held_sample(epochs, period, dt, first):
 
 
 class Encoder:
-    """Streaming encoder model of one turntable axis: its rotor angle as read at each IMU epoch;
-    ``term`` names its noise stream."""
+    """Streaming encoder model of one turntable axis: its rotor angle as read at each IMU epoch,
+    for an EncoderSpec ``spec``; ``term`` names its noise stream."""
 
-    def __init__(self, e, seed, period, term="encoder.noise"):
-        self.offset = e["offset_arcsec"] * units.ARCSEC
-        self.harmonics = [(h["order"], h["amplitude_arcsec"] * units.ARCSEC, h["phase_deg"] * units.DEG)
-                          for h in e["harmonics"]]
-        self.noise = e["noise_arcsec"] * units.ARCSEC
-        self.quantum = 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0
-        self.lag = e["latency_ms"] * 1e-3 / period         # in IMU periods
+    def __init__(self, spec, seed, period, term="encoder.noise"):
+        self.spec = spec
+        self.offset, self.harmonics, self.noise, self.quantum = spec.offset, spec.harmonics, spec.noise, spec.quantum
+        self.lag = spec.latency / period                  # in IMU periods
         self.period = period
-        self.sample = None if math.isinf(e["rate_hz"]) else (1.0 / e["rate_hz"], e["sample_offset_ms"] * 1e-3)
+        self.sample = None if spec.sample_period is None else (spec.sample_period, spec.sample_offset)
         hold = 0.0 if self.sample is None else self.sample[0] / period
         self.keep = int(np.ceil(self.lag + hold)) + 4      # epochs of history the oldest reading needs
         self.stream = Stream(seed, term, dim=1)
-        self.fail_epoch = None if e["fail_after_s"] < 0 else int(np.ceil(e["fail_after_s"] / period))
+        self.fail_epoch = None if spec.fail_after is None else int(np.ceil(spec.fail_after / period))
         self.history = None                               # angles of the last epochs, for the latency
 
     def read(self, i0, angle):
@@ -271,7 +297,7 @@ class Encoder:
 
 class SensorErrors:
     """All measurement errors of a run: gyro and accelerometer triads and an encoder on each of
-    the turntable's ``axes`` (names, outer to inner).
+    the turntable's ``axes`` (names, outer to inner), all of one EncoderSpec ``encoder``.
 
     ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`).
     """
@@ -279,7 +305,8 @@ class SensorErrors:
     def __init__(self, resolved, seed, period, axes=("z",)):
         self.gyro = Triad(TriadSpec.gyro(resolved["gyro"]), "gyro", seed, period)
         self.accel = Triad(TriadSpec.accel(resolved["accel"]), "accel", seed, period)
-        self.encoders = [Encoder(resolved["encoder"], seed, period, axis_term("encoder.noise", axes, j))
+        self.encoder = EncoderSpec.from_table(resolved["encoder"])
+        self.encoders = [Encoder(self.encoder, seed, period, axis_term("encoder.noise", axes, j))
                          for j in range(len(axes))]
 
     def per_run(self):

@@ -116,7 +116,7 @@ def _compared(sc, hist, models, lag):
     for v, hv in hist.items():
         gyro = models[v].sensors.gyro
         g, a, M = gyro.bias_fixed, models[v].sensors.accel.bias_fixed, gyro.spec.matrix - np.eye(3)
-        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].resolved["encoder"], lag=lag)[0])
+        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].sensors.encoder, lag=lag)[0])
                   for name, h in hv.items()}
     return out
 
