@@ -57,10 +57,11 @@ def _cmd_run(args):
 
     if args.compress and not args.dataset:
         raise UserError("--compress applies to the full-rate dataset: add --dataset")
+    threads = _physics_threads(args)
     sc = _load(args)
     out = args.out or default_dir(sc.name)
     try:
-        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
+        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, threads=threads,
                    dataset=args.dataset, compress=args.compress, off=args.off)
     except KeyboardInterrupt:
         print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
@@ -180,15 +181,30 @@ _ALIGNMENT_HELP = ("override the self-alignment's time before the navigation (al
                    "the navigation starts from the truth with the scenario's [nav] initial errors")
 
 
-def _workers(text):
-    import os
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if not 1 <= n <= 4 * (os.cpu_count() or 1):
-        raise argparse.ArgumentTypeError(f"--workers = {text}: allowed 1 .. {4 * (os.cpu_count() or 1)}")
-    return n
+def _threads(flag):
+    """An argparse type: a number of physics threads, 1 .. 4 x the cores, a one-line error naming --flag."""
+    def parse(text):
+        try:
+            n = int(text)
+        except ValueError:
+            n = 0
+        if not 1 <= n <= 4 * (os.cpu_count() or 1):
+            raise argparse.ArgumentTypeError(f"--{flag} = {text}: allowed 1 .. {4 * (os.cpu_count() or 1)}")
+        return n
+    return parse
+
+
+def _physics_threads(args):
+    """The physics threads of a command: --threads, or its old name --workers (with a one-line
+    note); default 1, the sequential stream, which every other command's physics is to the bit
+    (segments stitched agree with it to rounding, 1e-13, not to the bit: tests/test_parallel.py)."""
+    if args.physics_workers is not None:
+        if args.threads is not None:
+            raise UserError("--workers is the old name of --threads: give one of them")
+        print("rotsins: note: --workers is renamed --threads (the physics threads; the old name is read until "
+              "the next version)", file=sys.stderr)
+        return args.physics_workers
+    return args.threads if args.threads is not None else 1
 
 
 def _error_term(text):
@@ -241,8 +257,10 @@ def build_parser():
                    help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
     s.add_argument("--dataset", action="store_true",
                    help="also write the full-rate dataset run.h5 (every epoch: about 0.45 GB per simulated hour)")
-    s.add_argument("--workers", type=_workers, default=1,
-                   help="physics threads, parallel in time (default 1; the stream is the same)")
+    s.add_argument("--threads", type=_threads("threads"), metavar="N",
+                   help="physics threads, the run simulated parallel in time (default 1: the sequential stream; "
+                        "N > 1 agrees with it to rounding, 1e-13, not to the bit)")
+    s.add_argument("--workers", type=_threads("workers"), dest="physics_workers", help=argparse.SUPPRESS)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)

@@ -45,12 +45,12 @@ def error_models(scenario, seed, off=()):
                        turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed)
 
 
-def ideal_chunks(scenario, models, workers=1, progress=False, chunk=CHUNK_EPOCHS):
+def ideal_chunks(scenario, models, threads=1, progress=False, chunk=CHUNK_EPOCHS):
     """The physics as a producer: the scenario's IdealChunks in order, with the errors of
-    ``models`` that enter the physics; with ``workers`` > 1 simulated parallel in time
+    ``models`` that enter the physics; with ``threads`` > 1 simulated parallel in time
     (rotsins_mj.sim.parallel), the same stream."""
-    if workers > 1:
-        return parallel_ideal_stream(scenario, models.resolved, models.seed, workers, chunk=chunk,
+    if threads > 1:
+        return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk,
                                      progress=progress)
     return ideal_stream(scenario, models.rig, chunk, progress, models.drive)
 
@@ -102,11 +102,11 @@ def feed(producer, *pipelines):
             pipeline.add(chunk)
 
 
-def stream(scenario, models, schemes=None, workers=1, progress=False, chunk=CHUNK_EPOCHS):
+def stream(scenario, models, schemes=None, threads=1, progress=False, chunk=CHUNK_EPOCHS):
     """The run's NavigatedChunks as a generator, for code that pulls the chunks itself (a user's own filter,
     a test): the physics, the sensors of ``models`` and a Navigation of ``schemes`` (default
     every registered one; () for none)."""
     nav = None if schemes == () else Navigation(scenario, schemes)
     pipeline = Pipeline(sensors=models.sensors, navigation=nav)
-    for c in ideal_chunks(scenario, models, workers, progress, chunk):
+    for c in ideal_chunks(scenario, models, threads, progress, chunk):
         yield pipeline.add(c)

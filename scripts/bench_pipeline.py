@@ -1,6 +1,6 @@
 """The whole pipeline's cost against bare MuJoCo stepping of the same model, measured in one run.
 
-    python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--workers 1 2]
+    python scripts/bench_pipeline.py [--hours 1] [--scenario swing-four-position] [--threads 1 2]
 
 Prints, each as a ratio to the baseline measured here just before and just after that run (their
 mean: the machine's speed drifts by 10-30 % within an hour, and the two baselines either side
@@ -12,7 +12,7 @@ show by how much; one before each run and one after the last):
   alternating order, so that the machine's drift hits both alike;
 - ``rotsins run`` in a fresh process on one core (physics, ideal IMU, errors, both schemes,
   evaluation, the playback file, report: the main job as shipped, without --dataset), and with
-  --workers 2 (the physics parallel in time);
+  --threads 2 (the physics parallel in time);
 - each run's ratio free of the drift: its wall time against the untimed baseline at the speed of
   the run's own rollout calls (timed inside it, so at the same moments), times the baselines'
   untimed / shipped (see _say_in_run); it differs from the bracketed ratio by how far the
@@ -70,7 +70,7 @@ def baseline(sc):
 
 # The child: `rotsins run` with its MuJoCo rollout calls timed (a perf_counter pair around each
 # 20 000-step call: 1 in 10^5 of it), printing wall s, peak RSS MB, and the rollout calls' s and
-# steps (summed over the segment threads with workers > 1, their warm-ups included).
+# steps (summed over the segment threads with threads > 1, their warm-ups included).
 _CHILD = """
 import resource, sys, time
 from mujoco import rollout
@@ -86,15 +86,15 @@ def timed(model, data, state, control, **kwargs):
 rollout.rollout = timed
 sc = scenario.load(sys.argv[1], hours=float(sys.argv[2]))
 t0 = time.perf_counter()
-run(sc, sys.argv[3], progress=False, workers=int(sys.argv[4]))
+run(sc, sys.argv[3], progress=False, threads=int(sys.argv[4]))
 print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, *map(sum, zip(*stepping)))
 """
 
 
-def timed_run(name, hours, workers, out):
+def timed_run(name, hours, threads, out):
     """Wall seconds, peak RSS (MB), and the seconds and steps inside MuJoCo's rollout of
     `rotsins run` in a fresh process."""
-    res = subprocess.run([sys.executable, "-c", _CHILD, name, str(hours), str(out), str(workers)],
+    res = subprocess.run([sys.executable, "-c", _CHILD, name, str(hours), str(out), str(threads)],
                          capture_output=True, text=True, check=True)
     return tuple(map(float, res.stdout.split()[-4:]))
 
@@ -123,7 +123,7 @@ def _say_in_run(r, either, steps):
     of the machine's drift. That stepping runs untimed, as the untimed baseline does (the same
     blocks, the same calls): at its seconds per step, the untimed baseline's ``steps`` would have
     taken ``at_run_speed`` s then, and times the baselines' untimed / shipped (each block both ways
-    in turn: drift-free too) the baseline as shipped. With two workers this takes two rollouts at
+    in turn: drift-free too) the baseline as shipped. With two threads this takes two rollouts at
     once to step as fast as one alone (measured: 1.01 x, 0.94-1.12, in 8 alternations),
     and the warm-ups' extra steps count as the run's overhead."""
     untimed_share = sum(b[1] for b in either) / sum(b[0] for b in either)
@@ -139,7 +139,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--scenario", default="swing-four-position")
-    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="the runs to time (default 1 2)")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="the runs to time (default 1 2)")
     ap.add_argument("--json")
     args = ap.parse_args()
     sc = scenario.load(args.scenario, hours=args.hours)
@@ -147,9 +147,9 @@ def main():
     steps = res["steps"] / 1e6
     bases = [baseline(sc)]
     _say_baseline(bases[-1], steps)
-    for workers in args.workers:
+    for threads in args.threads:
         with tempfile.TemporaryDirectory() as tmp:          # one run directory at a time
-            wall, rss, stepping_s, stepping_steps = timed_run(sc.name, args.hours, workers, Path(tmp) / "run")
+            wall, rss, stepping_s, stepping_steps = timed_run(sc.name, args.hours, threads, Path(tmp) / "run")
         bases.append(baseline(sc))
         _say_baseline(bases[-1], steps)
         r = {"wall_s": wall, "peak_rss_mb": rss, "baselines_s": bases[-2:], "rollout_in_run_s": stepping_s,
@@ -158,8 +158,8 @@ def main():
             either = (bases[-2][i], bases[-1][i])
             r[key] = wall / (0.5 * sum(either))
             r[key + "_range"] = (wall / max(either), wall / min(either))
-        res[f"run_workers{workers}"] = r
-        print(f"rotsins run, {workers} worker(s): {wall:.1f} s = {r['ratio']:.2f} x the baseline as shipped "
+        res[f"run_threads{threads}"] = r
+        print(f"rotsins run, {threads} thread(s): {wall:.1f} s = {r['ratio']:.2f} x the baseline as shipped "
               f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), {r['ratio_untimed']:.2f} x the untimed one "
               f"({r['ratio_untimed_range'][0]:.2f}-{r['ratio_untimed_range'][1]:.2f}), peak RSS {rss:.0f} MB", flush=True)
         _say_in_run(r, bases[-2:], res["steps"])

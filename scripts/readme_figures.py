@@ -1,6 +1,6 @@
 """The README's pictures and headline table, from a real run.
 
-    python scripts/readme_figures.py [--hours 24] [--workers 2] [--run DIR]
+    python scripts/readme_figures.py [--hours 24] [--threads 2] [--run DIR]
 
 Runs the main job (swing-four-position, seed 0; or takes the finished run directory ``--run``),
 then writes, small enough to commit:
@@ -52,14 +52,14 @@ def screenshot(run_dir, path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=24.0)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--run", type=Path, help="a finished run directory instead of a new run")
     a = ap.parse_args()
     run_dir = a.run or Path("runs") / f"readme-{a.hours:g}h"
-    command = f"rotsins run swing-four-position --hours {a.hours:g} --workers {a.workers}"
+    command = f"rotsins run swing-four-position --hours {a.hours:g} --threads {a.threads}"
     if a.run is None:
         subprocess.run([sys.executable, "-m", "rotsins_mj.cli", "run", "swing-four-position", "--hours",
-                        str(a.hours), "--workers", str(a.workers), "--out", str(run_dir)], check=True)
+                        str(a.hours), "--threads", str(a.threads), "--out", str(run_dir)], check=True)
     run = RunDir(run_dir)
     shutil.copy(run_dir / "position.png", DOCS / "position-errors.png")
     screenshot(run_dir, DOCS / "viewer.png")

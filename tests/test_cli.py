@@ -254,3 +254,18 @@ def test_diverged_simulation_is_one_line_and_no_file(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "the simulation diverged by t =" in lines[0], r.stderr
     assert not out.exists() and not Path(str(out) + ".part").exists()
+
+
+def test_the_old_name_of_threads_is_read_with_one_note(capsys):
+    """run --workers (the physics threads' old name) gives what --threads gives, with one line on
+    stderr; both at once is a refusal; neither is the sequential stream (1)."""
+    from rotsins_mj.cli import _physics_threads, build_parser
+    from rotsins_mj.refusal import UserError
+    parse = build_parser().parse_args
+    assert _physics_threads(parse(["run", "--workers", "2"])) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "--workers is renamed --threads" in lines[0], lines
+    assert _physics_threads(parse(["run", "--threads", "2"])) == 2 and not capsys.readouterr().err
+    assert _physics_threads(parse(["run"])) == 1
+    with pytest.raises(UserError, match="--workers is the old name of --threads"):
+        _physics_threads(parse(["run", "--workers", "2", "--threads", "2"]))

@@ -42,7 +42,7 @@ def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
     assert len(segments(sc, segment_s=600)) == 2
-    par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=600))
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, threads=2, segment_s=600))
     diff, scale = _differences(seq, par)
     assert np.abs(seq[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
     assert diff["drive"] == 0.0
@@ -58,7 +58,7 @@ def test_a_warm_up_that_does_not_converge_is_reported_and_run_sequentially(capfd
     sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
-    par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=120, warmup_s=0.1))
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, threads=2, segment_s=120, warmup_s=0.1))
     err = capfd.readouterr().err
     assert "the segment at 120 s did not converge in its 0.1 s warm-up" in err, err
     diff, _ = _differences(seq, par)

@@ -123,14 +123,14 @@ def test_ideal_run_closes_in_the_summary(tmp_path):
     assert imp["max_abs"]["roll_arcsec"] == pytest.approx(hinge[1], rel=0.25)
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, workers):
+@pytest.mark.parametrize("threads", [1, 2])
+def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, threads):
     """Ctrl-C stops the run and marks its outputs incomplete, with the physics parallel in time
     too (its running segments stop at their next block)."""
     out = tmp_path / "interrupted"
     # as from a terminal: SIGINT at its default (a shell's background job, CI's perhaps, ignores it)
     p = subprocess.Popen([sys.executable, "-m", "rotsins_mj.cli", "run", "static-reversal", "--hours", "2",
-                          "--workers", str(workers), "--out", str(out), "--dataset"], stderr=subprocess.PIPE, text=True,
+                          "--threads", str(threads), "--out", str(out), "--dataset"], stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (out / "run.h5.part").exists() and time.monotonic() < deadline:

@@ -136,22 +136,22 @@ class RunOutputs:
         return summary
 
 
-def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, workers=1, compress=False, off=(),
+def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, threads=1, compress=False, off=(),
         playback=True):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
     adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
-    playback.h5; ``workers`` > 1 runs the physics parallel in time on that many threads (the same
-    stream). On any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what
+    playback.h5; ``threads`` > 1 runs the physics parallel in time on that many threads (the same
+    stream to rounding, 1e-13: sim.parallel). On any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what
     was written.
     """
     if ideal:
         scenario = scenario.aligned()
     t0 = time.perf_counter()
     with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback) as r:
-        feed(ideal_chunks(scenario, r.models, workers, progress), r.pipeline())
+        feed(ideal_chunks(scenario, r.models, threads, progress), r.pipeline())
     return r.finish(time.perf_counter() - t0)
 
 

@@ -20,7 +20,7 @@ Segments run on threads of this process: MuJoCo's rollout and the compiled kerne
 nogil) release the GIL, so the threads step on separate cores while the consumer navigates,
 and a segment's chunks reach the consumer as they are, with no copy (processes cost each
 segment a pickle of its 86 MB through a pipe and each worker its own start-up). The stream
-yields the segments in order, with at most ``workers + 1`` in flight, so memory stays bounded
+yields the segments in order, with at most ``threads + 1`` in flight, so memory stays bounded
 by a few segments whatever the run's length; if the consumer stops (an error, Ctrl-C), the
 running segments stop at their next block.
 """
@@ -40,13 +40,13 @@ from .model import open_rig
 from .sequential import ideal_stream, progress_bar
 
 SEGMENT_S = (300.0, 1800.0)     # simulated seconds per segment: the 10 s warm-up costs 3.3-0.6 %
-PER_WORKER = 4                  # segments per worker at least, so that the last ones overlap the navigation
+PER_THREAD = 4                  # segments per thread at least, so that the last ones overlap the navigation
 CONVERGED = 1e-14               # rad or m: shared knots of two segments agree to this (rounding is 1e-16)
 
 
-def segment_length(scenario, workers):
-    """Seconds per segment: a PER_WORKER-th of each worker's share, within SEGMENT_S."""
-    return min(max(scenario.duration / (PER_WORKER * workers), SEGMENT_S[0]), SEGMENT_S[1])
+def segment_length(scenario, threads):
+    """Seconds per segment: a PER_THREAD-th of each thread's share, within SEGMENT_S."""
+    return min(max(scenario.duration / (PER_THREAD * threads), SEGMENT_S[0]), SEGMENT_S[1])
 
 
 def segments(scenario, segment_s, chunk=CHUNK_EPOCHS):
@@ -94,16 +94,16 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
     return chunks, head, tail
 
 
-def parallel_ideal_stream(scenario, errors, seed, workers=2, segment_s=None, chunk=CHUNK_EPOCHS,
+def parallel_ideal_stream(scenario, errors, seed, threads=2, segment_s=None, chunk=CHUNK_EPOCHS,
                           progress=False, warmup_s=physics.WARMUP_S):
     """Yield the scenario's IdealChunks in order, as ideal_stream would with the turntable
     errors of ``errors`` (a resolved [errors] table) drawn from ``seed``, the physics of
-    ``workers`` segments running at once (segments of ``segment_s`` seconds, default
+    ``threads`` segments running at once (segments of ``segment_s`` seconds, default
     segment_length, each warmed up for ``warmup_s``)."""
-    todo = deque(segments(scenario, segment_s or segment_length(scenario, workers), chunk))
+    todo = deque(segments(scenario, segment_s or segment_length(scenario, threads), chunk))
     stopped = threading.Event()
     lead = turntable_drive(scenario, errors, seed)     # walked from step 0
-    with ThreadPoolExecutor(workers, thread_name_prefix="segment") as pool, \
+    with ThreadPoolExecutor(threads, thread_name_prefix="segment") as pool, \
             progress_bar(scenario, progress) as bar:
         inflight = deque()
 
@@ -116,7 +116,7 @@ def parallel_ideal_stream(scenario, errors, seed, workers=2, segment_s=None, chu
                     drive = lead.state()
                 inflight.append((a, pool.submit(_segment, scenario, errors, seed, a, b, chunk, warmup_s, drive, stopped)))
 
-        for _ in range(workers + 1):
+        for _ in range(threads + 1):
             submit()
         tail = None
         try:
