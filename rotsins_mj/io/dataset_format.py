@@ -10,6 +10,7 @@ turntable's arrays have one column per axis.
 
 from ..nav.scheme import FIELDS, Scheme
 from ..nav.schemes import SCHEMES
+from ..sensors.error_models import CONSTANTS, ENCODER_ERROR, SERIES, TRIADS
 
 SCHEMA_VERSION = 2
 #: Versions the reader reads: 1 is a single-axis file of before, its turntable arrays 1-D and no
@@ -32,20 +33,14 @@ LAYOUT = {
     "truth/turntable_angle": ("epoch", (AXES,), "rad"),
     "truth/mount": ("epoch", (6,), "m, m, m, rad, rad, rad"),
     "truth/drive": ("epoch", (AXES,), "rad"),
-    "errors/gyro/bias": ("interval", (3,), "rad/s"),
-    "errors/gyro/white": ("interval", (3,), "rad"),
-    "errors/gyro/quantization": ("interval", (3,), "rad"),
-    "errors/gyro/matrix": ("run", (3, 3), "1"),
-    "errors/gyro/scale_asym": ("run", (3,), "1"),
-    "errors/gyro/bias_fixed": ("run", (3,), "rad/s"),
-    "errors/accel/bias": ("interval", (3,), "m/s^2"),
-    "errors/accel/white": ("interval", (3,), "m/s"),
-    "errors/accel/quantization": ("interval", (3,), "m/s"),
-    "errors/accel/matrix": ("run", (3, 3), "1"),
-    "errors/accel/scale_asym": ("run", (3,), "1"),
-    "errors/accel/bias_fixed": ("run", (3,), "m/s^2"),
-    "errors/encoder/error": ("epoch", (AXES,), "rad"),
+    **{f"errors/{triad}/{k}": row for i, triad in enumerate(TRIADS) for k, row in
+       [*((k, ("interval", (3,), u[i])) for k, u in SERIES.items()),
+        *((k, ("run", (3, 3) if k == "matrix" else (3,), u[i])) for k, u in CONSTANTS.items())]},
+    f"errors/{ENCODER_ERROR}": ("epoch", (AXES,), "rad"),
 }
+#: The realized errors' arrays of LAYOUT: per interval, and the encoders' per epoch.
+ERROR_SERIES = [f"errors/{t}/{k}" for t in TRIADS for k in SERIES]
+ENCODER_ERRORS = f"errors/{ENCODER_ERROR}"
 
 #: /nav/<scheme>/<field> -> (trailing shape, units), all "epoch" rows: the fields a scheme can
 #: output (nav.scheme.FIELDS); each scheme's group holds those its registration declares.

@@ -16,9 +16,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .dataset_format import (LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_READS, READS, ROOT_ATTRS, axes_of,
-                             nav_fields, rows, shape)
+from .dataset_format import (ENCODER_ERRORS, LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_READS, READS, ROOT_ATTRS,
+                             axes_of, nav_fields, rows, shape)
 from ..chunks import IdealChunk, Increments, Truth
+from ..sensors.error_models import CONSTANTS, SERIES, TRIADS
 from ..refusal import UserError
 
 
@@ -139,8 +140,8 @@ class Dataset(_OpenFile):
         self.imu = IncrementsView(f["imu/dtheta"], f["imu/dvel"])
         self.imu_ideal = IncrementsView(f["imu_ideal/dtheta"], f["imu_ideal/dvel"])
         self.truth = TruthView(**{k: at(f"truth/{k}") for k in TruthView.__dataclass_fields__})
-        triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in TriadErrorsView.__dataclass_fields__})
-        self.errors = ErrorsView(triad("gyro"), triad("accel"), at("errors/encoder/error"))
+        triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in (*SERIES, *CONSTANTS)})
+        self.errors = ErrorsView(*(triad(s) for s in TRIADS), at(ENCODER_ERRORS))
         self.nav = {name: NavView(**{k: g.get(k) for k in NAV_FIELDS}) for name, g in f.get("nav", {}).items()}
 
     def ideal_chunks(self, chunk):

@@ -15,6 +15,7 @@ import tomli_w
 
 from .. import __version__
 from ..refusal import UserError
+from ..sensors.error_models import ENCODER_ERROR, SERIES, TRIADS
 from .dataset_format import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields, rows, shape
 from .streamed_h5 import StreamedH5
 
@@ -32,7 +33,6 @@ from .streamed_h5 import StreamedH5
 _DROP_EVERY = 100
 _DROP = getattr(os, "posix_fadvise", None)         # Linux; elsewhere the cache is left to the system
 _TRUTH = [k[6:] for k in LAYOUT if k.startswith("truth/")]
-_PER_INTERVAL = [f"{s}/{k}" for s in ("gyro", "accel") for k in ("bias", "white", "quantization")]
 
 
 def dataset_bytes(n, schemes, k):
@@ -77,8 +77,8 @@ class DatasetWriter(StreamedH5):
             self.meas = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
             self.encoder = self.array(f.create_group("encoder"), "angle", n + 1, k)
             e = f.create_group("errors")
-            self.realized = {name: self.array(e, name, n, 3) for name in _PER_INTERVAL}
-            self.realized["encoder/error"] = self.array(e, "encoder/error", n + 1, k)
+            self.realized = {f"{t}/{s}": self.array(e, f"{t}/{s}", n, 3) for t in TRIADS for s in SERIES}
+            self.realized[ENCODER_ERROR] = self.array(e, ENCODER_ERROR, n + 1, k)
             for name, v in models.sensors.per_run().items():
                 e.create_dataset(name, data=v)
             self.nav = {}
@@ -105,7 +105,7 @@ class DatasetWriter(StreamedH5):
             self.put(ds, tr.i0, getattr(tr, k))
         self.put(self.encoder, tr.i0, chunk.encoder)
         for k, ds in self.realized.items():
-            self.put(ds, tr.i0 if k.startswith("encoder") else i, chunk.realized[k])
+            self.put(ds, tr.i0 if k == ENCODER_ERROR else i, chunk.realized[k])
         self._written += 1
         if _DROP and self._written % _DROP_EVERY == 0:
             _DROP(self.f.id.get_vfd_handle(), 0, 0, os.POSIX_FADV_DONTNEED)

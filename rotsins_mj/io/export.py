@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .dataset_reader import open_dataset
-from .dataset_format import AXES, LAYOUT, NAV_FIELDS
+from .dataset_format import AXES, ENCODER_ERRORS, ERROR_SERIES, LAYOUT, NAV_FIELDS
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
@@ -38,9 +38,8 @@ _NAMED = {"vel_enu": ("e", "n", "u"), "lla": ("lat", "lon", "h")}      # by the 
 _CSV = {
     "imu.csv": ("interval", ["imu/dtheta", "imu/dvel"]),
     "imu_ideal.csv": ("interval", ["imu_ideal/dtheta", "imu_ideal/dvel"]),
-    "errors.csv": ("interval", [f"errors/{s}/{k}" for s in ("gyro", "accel")
-                                for k in ("bias", "white", "quantization")]),
-    "truth.csv": ("epoch", [p for p in LAYOUT if p.startswith("truth/")] + ["encoder/angle", "errors/encoder/error"]),
+    "errors.csv": ("interval", ERROR_SERIES),
+    "truth.csv": ("epoch", [p for p in LAYOUT if p.startswith("truth/")] + ["encoder/angle", ENCODER_ERRORS]),
 }
 
 

@@ -104,6 +104,16 @@ TERMS = {
     "turntable.wobble": ("turntable", ["wobble_arcsec"]),
 }
 
+#: The realized errors a run records, each named once with its SI unit per triad (gyro, accel):
+#: SensorErrors.measure's ``realized`` holds "<triad>/<series>" (per interval) and ENCODER_ERROR
+#: (per epoch, a column per turntable axis), SensorErrors.per_run "<triad>/<constant>" (per run).
+#: The dataset's errors/ group (io.dataset_format.LAYOUT), its writer, reader and the exports are
+#: built from these.
+TRIADS = ("gyro", "accel")
+SERIES = {"bias": ("rad/s", "m/s^2"), "white": ("rad", "m/s"), "quantization": ("rad", "m/s")}
+CONSTANTS = {"matrix": ("1", "1"), "scale_asym": ("1", "1"), "bias_fixed": ("rad/s", "m/s^2")}
+ENCODER_ERROR = "encoder/error"
+
 SCHEMA = {"gyro": GYRO, "accel": ACCEL, "encoder": ENCODER, "turntable": TURNTABLE,
           "off": ListOf(item=Key(str, choices=tuple(TERMS)), default=[], max_len=len(TERMS),
                         doc="error terms switched off")}
@@ -182,7 +192,7 @@ class Triad:
         white = s.white * np.sqrt(self.T) * self.white.normal(i0, n) if s.white else np.zeros((n, 3))
         y, q = np.empty((n, 3)), np.empty((n, 3))
         _sense(np.ascontiguousarray(x, float), s.matrix, s.scale_asym, bias, self.T, white, s.quantum, self.residual, y, q)
-        return y, {"bias": bias, "white": white, "quantization": q}
+        return y, dict(zip(SERIES, (bias, white, q)))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -310,12 +320,10 @@ class SensorErrors:
                          for j in range(len(axes))]
 
     def per_run(self):
-        """The errors fixed for the whole run, for the dataset: name -> array (SI)."""
+        """The errors fixed for the whole run, for the dataset: "<triad>/<constant>" -> array (SI)."""
         out = {}
-        for name, t in (("gyro", self.gyro), ("accel", self.accel)):
-            out[f"{name}/matrix"] = t.spec.matrix
-            out[f"{name}/scale_asym"] = t.spec.scale_asym
-            out[f"{name}/bias_fixed"] = t.bias_fixed
+        for name, t in zip(TRIADS, (self.gyro, self.accel)):
+            out.update({f"{name}/{k}": v for k, v in zip(CONSTANTS, (t.spec.matrix, t.spec.scale_asym, t.bias_fixed))})
         return out
 
     def measure(self, chunk):
@@ -325,7 +333,6 @@ class SensorErrors:
         dvel, accel = self.accel.apply(chunk.imu.i0, chunk.imu.dvel)
         angle = chunk.truth.turntable_angle
         encoder = np.stack([enc.read(chunk.truth.i0, angle[:, j]) for j, enc in enumerate(self.encoders)], -1)
-        realized = {f"gyro/{k}": v for k, v in gyro.items()}
-        realized.update({f"accel/{k}": v for k, v in accel.items()})
-        realized["encoder/error"] = encoder - chunk.truth.turntable_angle
+        realized = {f"{name}/{k}": v for name, terms in zip(TRIADS, (gyro, accel)) for k, v in terms.items()}
+        realized[ENCODER_ERROR] = encoder - chunk.truth.turntable_angle
         return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)
