@@ -29,7 +29,7 @@ from rotsins_mj.jobs import report
 from rotsins_mj.jobs import run as runner
 from rotsins_mj.nav.navigation import Navigation
 from rotsins_mj.sensors import error_models as sensor_errors
-from rotsins_mj.sensors import noise
+from rotsins_mj import noise
 from rotsins_mj.sim import disturbances, ideal_imu, physics, profiles
 
 STAGES = [  # (owner, attribute, label)

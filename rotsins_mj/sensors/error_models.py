@@ -13,13 +13,13 @@ epoch), measured = true(t_s - latency) + offset + sum_k A_k sin(k alpha + phi_k)
 sample (held): what a navigator has in real time, where interpolating to the epoch would need the
 sample after it. A turntable of several axes has one encoder per axis, all of the one
 ``[errors.encoder]`` data sheet (the systematic terms of each axis's own angle), each drawing its
-own noise (sensors.noise.axis_term: the outer axis the single-axis turntable's draws). Per-axis
+own noise (rotsins_mj.noise.axis_term: the outer axis the single-axis turntable's draws). Per-axis
 tables are not offered: the encoders of a dual-axis table are one part, and a study of one
 axis's encoder alone is a sweep of a model with the other axis parked; a sweep key per axis
 would double the [errors] schema and its switches for a case no study needs yet.
 
 Errors that enter the physics (turntable rate instability, axis wobble) are in
-:mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.sensors.noise`), so a
+:mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.noise`), so a
 term switched off leaves the others' realizations unchanged. The scenario's ``[errors]`` tables
 are in engineering units; conversion is here, with :mod:`rotsins_mj.units`, once.
 """
@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import units
 from ..chunks import Increments, MeasuredChunk
-from .noise import GaussMarkov, RandomWalk, Stream, axis_term
+from ..noise import GaussMarkov, RandomWalk, Stream, axis_term
 from ..keys import Axes, Key, ListOf
 
 _MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,

@@ -9,7 +9,7 @@ drives are alike: one data sheet, independent noise).
   (time constant ``hold_tau_s``): d(angle)/dt = noise - angle / hold, so a turntable run on its
   encoder does not wander without bound. The servo follows, and the truth angle carries it.
   The outer axis draws from the stream of the single-axis turntable, each other axis from its
-  own (sensors.noise.axis_term).
+  own (rotsins_mj.noise.axis_term).
 - Axis wobble: the body each axis carries sits tilted on its rotor by ``wobble_arcsec`` about an
   axis perpendicular to the rotor's at ``wobble_phase_deg`` (from the next axis in x, y, z order:
   for z from x towards y, for x from y towards z), so the tilt turns with the rotor; the IMU really
@@ -19,7 +19,7 @@ drives are alike: one data sheet, independent noise).
 import numpy as np
 
 from .. import units
-from ..sensors.noise import GaussMarkov, Stream, axis_term, first_order
+from ..noise import GaussMarkov, Stream, axis_term, first_order
 from ..rotations import AXIS_INDEX, quat_mul, rotvec_to_quat
 
 
