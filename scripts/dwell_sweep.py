@@ -19,7 +19,7 @@ from tqdm import tqdm
 from rotsins_mj import scenario, units
 from rotsins_mj.earth import schuler_period
 from rotsins_mj.keys import fail
-from rotsins_mj.nav.linear import predict
+from rotsins_mj.evaluation.linear import predict
 from rotsins_mj.refusal import UserError
 from rotsins_mj.verify.linear_check import PAPER_BIASES
 

@@ -27,7 +27,7 @@ from rotsins_mj import scenario, units
 from rotsins_mj.io.run_dir import RunDir
 from rotsins_mj.jobs import report
 from rotsins_mj.jobs.sweep import figure_name, sweep, with_value
-from rotsins_mj.nav.linear import error_budget
+from rotsins_mj.evaluation.linear import error_budget
 from rotsins_mj.pipeline import error_models
 
 ENC = "errors.encoder."

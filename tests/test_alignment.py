@@ -1,6 +1,6 @@
 """Self-alignment (rotsins_mj.alignment) on exact analytic streams (verify.synthetic), no physics.
 
-The static limits. The error equations (nav/linear.py; phi by C_est = (I - [phi x]) C_true, eps
+The static limits. The error equations (evaluation/linear.py; phi by C_est = (I - [phi x]) C_true, eps
 and nabla measured minus true, in n; w_ie^n = (0, W cos L, W sin L), f^n = (0, 0, g)):
 
     dphi/dt = -w_ie^n x phi - eps^n,        ddv/dt = f^n x phi + nabla^n - 2 w_ie^n x dv.

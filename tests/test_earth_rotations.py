@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rotsins_mj import earth, rotations as rot, units
-from rotsins_mj.nav.linear import propagate
+from rotsins_mj.evaluation.linear import propagate
 
 
 def test_normal_gravity_published_values():
@@ -116,7 +116,7 @@ def test_sincos_by_angle_sums_stays_on_libm():
 
 
 def test_the_free_oscillation_has_the_schuler_period():
-    """earth.schuler_period against the linear error model (nav.linear): a 15 arcsec tilt about
+    """earth.schuler_period against the linear error model (evaluation.linear): a 15 arcsec tilt about
     east and nothing else, 6 h at 30 deg, the north velocity error oscillates with its period.
     Budget: the Foucault coupling (Earth rate sin L, 3 % of the Schuler rate) splits the
     frequency by its square, 1e-3 relative, and the crossings are interpolated on a 10 s grid;

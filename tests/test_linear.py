@@ -2,7 +2,7 @@
 
 A level IMU on a static base at 30 deg, parked or spinning at 6 deg/s about z, with constant gyro
 and accelerometer biases of the paper's size and initial errors of 15 arcsec / 1 arcmin, navigated
-24 h by the strapdown and predicted by nav/linear.py. Budget: the neglected second-order terms are
+24 h by the strapdown and predicted by evaluation/linear.py. Budget: the neglected second-order terms are
 of the order of the attitude error itself (1e-3 rad) relative; RK4 at 10 s with drivers turning at
 6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 1 % and the
 peaks fall at the same time within 10 min (measured 0.07 % and the same minute).
@@ -13,7 +13,7 @@ import pytest
 
 from rotsins_mj import earth, units
 from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
-from rotsins_mj.nav.linear import propagate
+from rotsins_mj.evaluation.linear import propagate
 from rotsins_mj.nav.strapdown import NavState, Strapdown
 from rotsins_mj.rotations import attitude_error, axis_rot, quat_mul, rotvec_to_quat
 
@@ -83,7 +83,7 @@ def test_error_budget_terms_add_up_to_the_prediction():
     """The model is linear: the terms of the budget, each alone, sum to the prediction with all
     of them (velocity and position exactly, to rounding)."""
     from rotsins_mj import scenario
-    from rotsins_mj.nav.linear import error_budget, track
+    from rotsins_mj.evaluation.linear import error_budget, track
     from rotsins_mj.sensors.error_models import EncoderSpec
 
     sc = scenario.load("static-reversal", hours=6)
@@ -102,7 +102,7 @@ def test_seed_conventional_model_needs_the_turntable_lag():
     frame's maxima within 1 % over 15 min (measured 0.02 %); the encoder's error alone misses the
     heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
     from rotsins_mj import scenario
-    from rotsins_mj.nav.linear import predict
+    from rotsins_mj.evaluation.linear import predict
     from rotsins_mj.verify.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
 
     sc = scenario.load("static-reversal", hours=0.25)

@@ -1,2 +1,3 @@
-"""Evaluation: navigation errors against the truth, and the consumers that fold them in over a
-stream (tracks, peaks, the motion window)."""
+"""Evaluation: navigation errors against the truth, the consumers that fold them in over a
+stream (tracks, peaks, the motion window), and the linear error model that predicts them
+(``linear``)."""

@@ -176,7 +176,7 @@ class TurntableLag:
     """The turntable's true angles minus the commanded ones (rad, each axis) every ``every``
     epochs: the servo's tracking lag and the rate instability's angle, which the paper's
     conventional scheme takes for rotation of the vehicle and which only the truth holds; a
-    consumer. ``function()`` interpolates it for nav.linear.predict's ``lag``."""
+    consumer. ``function()`` interpolates it for evaluation.linear.predict's ``lag``."""
 
     def __init__(self, scenario, every):
         self.sc, self.every = scenario, every

@@ -120,7 +120,7 @@ def markdown(scenario, models, summ, linear, figures):
              "## The linear error model's prediction (maximum absolute values)", "",
              "Constant biases (less what a self-alignment fed back), gyro scale factors, the encoder's offset, "
              "harmonics, latency and sampling, the turntable's realized lag, the attitude error at the navigation's "
-             "start; no noise (rotsins_mj.nav.linear).", "", table([{"schemes": lin}]), "",
+             "start; no noise (rotsins_mj.evaluation.linear).", "", table([{"schemes": lin}]), "",
              "## Scenario", "", f"{scenario.description}", "",
              f"Site {scenario.latitude / units.DEG:.4f} deg N, {scenario.longitude / units.DEG:.4f} deg E, "
              f"{scenario.height:g} m; IMU {scenario.imu_rate} Hz, physics {scenario.physics_rate} Hz; "

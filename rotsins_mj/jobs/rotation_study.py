@@ -6,8 +6,8 @@ member i measures with the sensor errors of seed montecarlo.member_seed(seed, i)
 on every entry (the still entries share the paper's simulation's error preset, the swinging ones
 its test's), and navigates ``schemes``. Out of each member come its maxima (the Monte Carlo
 batch's metrics: level, heading, horizontal velocity and position); over the members their mean
-and 95th percentile. Draw 0 is also set beside the linear model (nav.linear.predict_track, with
-the turntable's realized lag) and its error budget for the improved scheme (nav.linear.
+and 95th percentile. Draw 0 is also set beside the linear model (evaluation.linear.predict_track, with
+the turntable's realized lag) and its error budget for the improved scheme (evaluation.linear.
 error_budget: each term alone, so the largest is what the schedule leaves). Entries run on
 ``jobs`` processes. Writes OUT/rotation-schemes.json, .md and .png.
 """
@@ -24,7 +24,7 @@ import numpy as np
 from .. import scenario, units
 from ..evaluation.track import SchemePeaks, TurntableLag
 from ..io.atomic import write_atomic, write_text_atomic
-from ..nav.linear import error_budget, predict_track
+from ..evaluation.linear import error_budget, predict_track
 from ..nav.navigation import Navigation
 from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from .montecarlo import METRICS, maxima, member_seed

@@ -17,7 +17,7 @@ from ..io.dataset_format import playback_every
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
-from ..nav.linear import predict_track
+from ..evaluation.linear import predict_track
 from ..nav.navigation import Navigation
 from ..pipeline import Pipeline, feed, error_models, ideal_chunks
 from ..scenario import from_dict

@@ -2,7 +2,7 @@
 
 On a still base, aligned with constant biases and no noise, zero velocity cannot tell a tilt from
 an accelerometer bias nor a heading error from an east drift, so the alignment ends at the
-static limits (nav/linear.py's equations with every rate zero; tests/test_alignment.py derives
+static limits (evaluation/linear.py's equations with every rate zero; tests/test_alignment.py derives
 them and their signs):
 
     phi_E = -nabla_N / g,   phi_N = nabla_E / g,   phi_U = -eps_E / (W cos L) + tan L nabla_E / g,

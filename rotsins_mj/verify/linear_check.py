@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from ..evaluation.track import SchemePeaks, TurntableLag
-from ..nav.linear import predict
+from ..evaluation.linear import predict
 from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
 from ..pipeline import Pipeline, feed, error_models

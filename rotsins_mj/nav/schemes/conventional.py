@@ -19,7 +19,7 @@ outputs are NaN (flagged invalid), and ``failed_at`` says when.
 The difference between the measured and the commanded angles, D = alpha_m - alpha_cmd (the
 encoder's error, the servo's tracking lag, the rate instability), is a rate error about the
 turntable's axes in the frame the scheme integrates (dD/dt about the axis for one axis): it
-reaches velocity and position, and nav/linear.py models it.
+reaches velocity and position, and evaluation/linear.py models it.
 
 Started in the frame it integrates, s C_sb(alpha_m) (one axis: s Rz(-alpha_m)): from the truth,
 the IMU's attitude turned by the measured angles, C_ns C_sb(alpha_m); after a self-alignment, what

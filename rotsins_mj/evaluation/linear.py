@@ -77,7 +77,7 @@ from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
 from ..sensors.error_models import EncoderSpec, held_sample
 from ..rotations import axes_in_s, dcm_bs, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
-from .schemes import SCHEMES
+from ..nav.schemes import SCHEMES
 
 @dataclass
 class LinearResult:
