@@ -16,7 +16,9 @@ of one physics pass are several pipelines.
 from dataclasses import dataclass
 from typing import Iterable, NamedTuple, Protocol
 
+from .alignment.initialiser import Aligned
 from .chunks import CHUNK_EPOCHS, IdealChunk, MeasuredChunk
+from .nav.initial import FromTruth
 from .nav.navigation import Navigation
 from .sensors.error_models import SensorErrors, switched_off
 from .sim.disturbances import TurntableDrive, turntable_drive
@@ -53,6 +55,18 @@ def ideal_chunks(scenario, models, threads=1, progress=False, chunk=CHUNK_EPOCHS
         return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk,
                                      progress=progress)
     return ideal_stream(scenario, models.rig, chunk, progress, models.drive)
+
+
+def default_initialiser(scenario):
+    """A new initialiser for one scheme of ``scenario``: with an [alignment] table the
+    self-alignment (alignment.initialiser.Aligned), without one the truth with the scenario's
+    initial errors (nav.initial.FromTruth)."""
+    return FromTruth(scenario.initial_error) if scenario.alignment is None else Aligned(scenario)
+
+
+def default_navigation(scenario, schemes=None, vertical="held"):
+    """The Navigation of ``scenario``'s schemes (or ``schemes``), each started by default_initialiser."""
+    return Navigation(scenario, schemes, default_initialiser, vertical)
 
 
 @dataclass
@@ -106,7 +120,7 @@ def stream(scenario, models, schemes=None, threads=1, progress=False, chunk=CHUN
     """The run's NavigatedChunks as a generator, for code that pulls the chunks itself (a user's own filter,
     a test): the physics, the sensors of ``models`` and a Navigation of ``schemes`` (default
     every registered one; () for none)."""
-    nav = None if schemes == () else Navigation(scenario, schemes)
+    nav = None if schemes == () else default_navigation(scenario, schemes)
     pipeline = Pipeline(sensors=models.sensors, navigation=nav)
     for c in ideal_chunks(scenario, models, threads, progress, chunk):
         yield pipeline.add(c)

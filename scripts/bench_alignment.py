@@ -14,8 +14,7 @@ import argparse
 import time
 
 from rotsins_mj import scenario
-from rotsins_mj.nav.navigation import Navigation
-from rotsins_mj.pipeline import error_models, ideal_chunks
+from rotsins_mj.pipeline import default_navigation, error_models, ideal_chunks
 
 
 def main():
@@ -29,8 +28,8 @@ def main():
     t0 = time.perf_counter()
     chunks = [models.sensors.measure(c) for c in ideal_chunks(sc, models)]
     physics = time.perf_counter() - t0
-    Navigation(sc).step(chunks[0])                     # compiled kernels, caches
-    nav = Navigation(sc)
+    default_navigation(sc).step(chunks[0])                     # compiled kernels, caches
+    nav = default_navigation(sc)
     end = round(sc.nav_start * sc.imu_rate)
     t0 = time.perf_counter()
     for c in chunks:

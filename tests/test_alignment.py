@@ -295,14 +295,13 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
     other's (measured 0.04), and each within 3 sigma of the truth (measured 1.0). The pivot's arm turns in s with the inner axis (its part from the outer axis to where
     the axes meet, 9 cm): held fixed, the vertical accelerometer bias came out 112 micro-g off,
     43 sigma."""
-    from rotsins_mj.pipeline import Pipeline, feed, error_models, ideal_chunks
-    from rotsins_mj.nav.navigation import Navigation
-    from rotsins_mj.verify.dual_axis import dual_axis
+    from rotsins_mj.pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
+        from rotsins_mj.verify.dual_axis import dual_axis
     from rotsins_mj import scenario
     sc = dual_axis(scenario.load("static-reversal", hours=0.002), dwell_s=60.0).updated(
         {"alignment": {"duration_h": 0.1, "coarse_s": 120.0}})
     models = error_models(sc, 0, ["gyro.arw", "accel.vrw"])
-    nav = Navigation(sc, ["conventional-encoder", "improved"])
+    nav = default_navigation(sc, ["conventional-encoder", "improved"])
     feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav))
     drawn = np.concatenate([np.zeros(3), models.sensors.gyro.bias_fixed, models.sensors.accel.bias_fixed])
     found = {}

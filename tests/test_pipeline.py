@@ -8,9 +8,8 @@ import pytest
 from rotsins_mj import scenario
 from rotsins_mj.io import open_dataset
 from rotsins_mj.io.dataset_writer import DatasetWriter
-from rotsins_mj.nav.navigation import Navigation
 from rotsins_mj.nav.schemes import SCHEMES
-from rotsins_mj.pipeline import Pipeline, feed, error_models, ideal_chunks, stream
+from rotsins_mj.pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline, stream
 
 CHUNK = 700                     # several chunks in a short run, none of the default size
 
@@ -42,7 +41,7 @@ def _nav(steps, name, field):
 
 def test_consumers_get_every_step_in_order(sc, chunks):
     a, b = Recorder(), Recorder()
-    feed(iter(chunks), Pipeline([a, b], error_models(sc, 3).sensors, Navigation(sc)))
+    feed(iter(chunks), Pipeline([a, b], error_models(sc, 3).sensors, default_navigation(sc)))
     assert [s.truth.i0 for s in a.steps] == [c.truth.i0 for c in chunks]
     assert all(x is y for x, y in zip(a.steps, b.steps))          # one NavigatedChunk, handed to each consumer
     assert all(set(s.nav) == set(SCHEMES) for s in a.steps)
@@ -55,7 +54,8 @@ def test_chains_on_one_pass_equal_separate_passes(sc, chunks):
     """Two error variants on one producer give, bit for bit, what each gives alone."""
     seeds = (3, 4)
     together = [Recorder() for _ in seeds]
-    feed(iter(chunks), *(Pipeline([r], error_models(sc, s).sensors, Navigation(sc)) for r, s in zip(together, seeds)))
+    feed(iter(chunks), *(Pipeline([r], error_models(sc, s).sensors, default_navigation(sc))
+                         for r, s in zip(together, seeds)))
     for r, s in zip(together, seeds):
         alone = list(stream(sc, error_models(sc, s), chunk=CHUNK))
         for name in SCHEMES:
@@ -72,9 +72,9 @@ def test_a_stored_truth_replays_as_the_physics(sc, chunks, tmp_path):
     with DatasetWriter(path, sc, 3, models) as w:
         feed(iter(chunks), Pipeline([w], models.sensors))
     live, replayed = Recorder(), Recorder()
-    feed(iter(chunks), Pipeline([live], error_models(sc, 3).sensors, Navigation(sc)))
+    feed(iter(chunks), Pipeline([live], error_models(sc, 3).sensors, default_navigation(sc)))
     with open_dataset(path) as ds:
-        feed(ds.ideal_chunks(CHUNK), Pipeline([replayed], error_models(sc, 3).sensors, Navigation(sc)))
+        feed(ds.ideal_chunks(CHUNK), Pipeline([replayed], error_models(sc, 3).sensors, default_navigation(sc)))
     for name in SCHEMES:
         np.testing.assert_array_equal(_nav(replayed.steps, name, "lla"), _nav(live.steps, name, "lla"))
         np.testing.assert_array_equal(_nav(replayed.steps, name, "q_nb"), _nav(live.steps, name, "q_nb"))
@@ -86,3 +86,15 @@ def test_without_sensors_the_measured_stream_is_the_ideal_one(sc, chunks):
     for s, c in zip(r.steps, chunks):
         assert s.chunk.imu is c.imu and s.nav == {}
         np.testing.assert_array_equal(s.chunk.encoder, c.truth.turntable_angle)
+
+
+def test_a_navigation_of_an_aligning_scenario_needs_its_initialiser():
+    """The navigation stage does not import the alignment (the layers run one way): a scenario
+    with an [alignment] table is refused without an initialiser, and default_navigation gives
+    every scheme the self-alignment."""
+    from rotsins_mj.alignment.initialiser import Aligned
+    from rotsins_mj.nav.navigation import Navigation
+    aligning = scenario.load("swing-four-position", hours=0.001, alignment_hours=0.1)
+    with pytest.raises(ValueError, match="needs its initialiser"):
+        Navigation(aligning)
+    assert all(isinstance(i, Aligned) for i in default_navigation(aligning).initialisers.values())

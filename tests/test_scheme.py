@@ -8,10 +8,9 @@ from rotsins_mj import scenario
 from rotsins_mj.evaluation.track import SchemeTracks
 from rotsins_mj.io import dataset_format
 from rotsins_mj.nav import scheme as scheme_mod
-from rotsins_mj.nav.navigation import Navigation
 from rotsins_mj.nav.schemes import SCHEMES, check_names
 from rotsins_mj.nav.schemes.improved import Improved
-from rotsins_mj.pipeline import Pipeline, feed, error_models, ideal_chunks
+from rotsins_mj.pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from rotsins_mj.refusal import UserError
 
 
@@ -41,7 +40,7 @@ def test_a_new_scheme_is_one_registration(monkeypatch):
     sc = scenario.load("static-reversal", hours=0.002)
     models = error_models(sc, 1)
     tracks = SchemeTracks(schemes, sc.imu_rate, every=20)
-    feed(ideal_chunks(sc, models), Pipeline([tracks], models.sensors, Navigation(sc, schemes)))
+    feed(ideal_chunks(sc, models), Pipeline([tracks], models.sensors, default_navigation(sc, schemes)))
     assert list(tracks)[-1] == "improved-twin"
     np.testing.assert_array_equal(tracks["improved-twin"].series(), tracks["improved"].series())
     np.testing.assert_array_equal(tracks["improved-twin"].frame_max, tracks["improved"].frame_max)

@@ -38,8 +38,7 @@ from ..io import open_dataset
 from ..io.atomic import write_atomic, write_text_atomic
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.streamed_h5 import check_free
-from ..nav.navigation import Navigation
-from ..pipeline import Pipeline, feed, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
 
@@ -155,7 +154,7 @@ def make_member(scenario, batch, job):
         else:
             producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
         w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))
-        feed(producer, Pipeline([w, peaks], models.sensors, Navigation(scenario, schemes) if schemes else None))
+        feed(producer, Pipeline([w, peaks], models.sensors, default_navigation(scenario, schemes) if schemes else None))
     entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
              "sha256": sha256(job.path)}
     if schemes:

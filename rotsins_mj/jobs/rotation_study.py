@@ -25,8 +25,7 @@ from .. import scenario, units
 from ..evaluation.track import SchemePeaks, TurntableLag
 from ..io.atomic import write_atomic, write_text_atomic
 from ..evaluation.linear import error_budget, predict_track
-from ..nav.navigation import Navigation
-from ..pipeline import Pipeline, feed, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from .montecarlo import METRICS, maxima, member_seed
 
 PARKED = {"turntable": {"schedule": "parked"}}
@@ -63,7 +62,8 @@ def run_entry(label, hours, draws, seed, schemes=SCHEMES):
     models = [error_models(sc, member_seed(seed, i)) for i in range(draws)]
     peaks = [SchemePeaks(schemes) for _ in range(draws)]
     lag = TurntableLag(sc, every=sc.imu_rate)
-    pipelines = [Pipeline([p, lag] if i == 0 else [p], m.sensors, Navigation(sc)) for i, (m, p) in enumerate(zip(models, peaks))]
+    pipelines = [Pipeline([p, lag] if i == 0 else [p], m.sensors, default_navigation(sc))
+                 for i, (m, p) in enumerate(zip(models, peaks))]
     feed(ideal_chunks(sc, base), *pipelines)
     first = models[0]
     linear = {s: predict_track(sc, s, first.sensors, lag.function()) for s in schemes}

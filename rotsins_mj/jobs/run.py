@@ -18,8 +18,7 @@ from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..evaluation.linear import predict_track
-from ..nav.navigation import Navigation
-from ..pipeline import Pipeline, feed, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
 from . import report
 
@@ -66,7 +65,7 @@ class RunOutputs:
         self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
         self.lag = TurntableLag(scenario, every=scenario.imu_rate)
         self.reached = _Reached(scenario.imu_rate)
-        self.navigation = Navigation(scenario, schemes)
+        self.navigation = default_navigation(scenario, schemes)
         self.files = contextlib.ExitStack()
         self.writers = []
         try:

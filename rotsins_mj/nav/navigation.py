@@ -1,21 +1,21 @@
 """The navigation stage: the registered schemes run side by side over the measured stream.
 
-Every scheme has its own initialiser (default: with an ``[alignment]`` table the self-alignment,
-:class:`rotsins_mj.alignment.initialiser.Aligned`, on the scheme's own resolved increments, its
-estimated drifts and biases (the IMU's axes) then compensated in them, turned into the scheme's
-frame by the measured angle at each interval's end (the angle turns by at most rate x T within an
-interval: a few 1e-4 of the compensated bias); without one the truth at epoch 0 with the
-scenario's initial attitude error, :class:`rotsins_mj.nav.initial.FromTruth`, in the frame the
-scheme integrates); before it has given a state (the alignment's time) the scheme's outputs are
-NaN. Every scheme is given the same vertical channel: ``vertical="held"`` holds the height at its
-initial value and the vertical velocity at zero (marine practice: the free-inertial vertical
-channel diverges); ``"truth"`` sets both from the truth every epoch (the role a height aid plays;
+Every scheme has its own initialiser, made by the ``initialiser`` it is given (the pipeline's
+default_initialiser: with an ``[alignment]`` table the self-alignment,
+:class:`rotsins_mj.alignment.initialiser.Aligned`, on the scheme's own resolved increments;
+without one, and here by default, the truth at epoch 0 with the scenario's initial attitude
+error, :class:`rotsins_mj.nav.initial.FromTruth`, in the frame the scheme integrates). The drifts
+and biases an initialiser estimated (the IMU's axes) are compensated in the scheme's increments,
+turned into its frame by the measured angle at each interval's end (the angle turns by at most
+rate x T within an interval: a few 1e-4 of the compensated bias). Before the initialiser has
+given a state (the alignment's time) the scheme's outputs are NaN. Every scheme is given the same
+vertical channel: ``vertical="held"`` holds the height at its initial value and the vertical
+velocity at zero (marine practice: the free-inertial vertical channel diverges); ``"truth"`` sets both from the truth every epoch (the role a height aid plays;
 the closure of the ideal chain uses it).
 """
 
 import numpy as np
 
-from ..alignment.initialiser import Aligned
 from ..chunks import Increments
 from ..rotations import quat_to_dcm
 from .initial import FromTruth
@@ -25,24 +25,25 @@ from .schemes import SCHEMES, check_names
 VERTICAL = ("held", "truth")
 
 
-def default_initialiser(scenario):
-    """A new initialiser for one scheme of ``scenario`` (the module docstring)."""
-    return FromTruth(scenario.initial_error) if scenario.alignment is None else Aligned(scenario)
-
-
 class Navigation:
     """Schemes as one streaming step over MeasuredChunks in order.
 
     ``step`` returns {name: SchemeOutput}; the first chunk's outputs start at its truth's first
     epoch (the initial state), later ones at the epoch after their first interval.
-    ``initialiser(scenario)`` makes each scheme's initialiser (default default_initialiser);
-    ``initialisers`` holds them by scheme name.
+    ``initialiser(scenario)`` makes each scheme's initialiser (default: FromTruth with the
+    scenario's initial errors, for a scenario without an [alignment] table; one with it needs the
+    alignment's, pipeline.default_initialiser); ``initialisers`` holds them by scheme name.
     """
 
-    def __init__(self, scenario, schemes=None, initialiser=default_initialiser, vertical="held"):
+    def __init__(self, scenario, schemes=None, initialiser=None, vertical="held"):
         names = scenario.schemes if schemes is None else check_names(schemes)
         if vertical not in VERTICAL:
             raise ValueError(f"vertical = {vertical!r}: allowed {VERTICAL}")
+        if initialiser is None:
+            if scenario.alignment is not None:
+                raise ValueError("a scenario with an [alignment] table needs its initialiser "
+                                 "(rotsins_mj.pipeline.default_navigation)")
+            initialiser = lambda sc: FromTruth(sc.initial_error)
         self.navs = {name: SCHEMES[name](scenario) for name in names}
         self.initialisers = {name: initialiser(scenario) for name in names}
         self.period = 1.0 / scenario.imu_rate

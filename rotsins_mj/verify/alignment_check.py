@@ -17,8 +17,7 @@ turntable parked, measuring the swing table's centre (through the lever arm) or 
 import numpy as np
 
 from .. import earth, units
-from ..nav.navigation import Navigation
-from ..pipeline import Pipeline, feed, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..rotations import quat_to_dcm
 from ..scenario import load
 
@@ -73,7 +72,7 @@ def aligned(sc, schemes=("improved",)):
     """Simulate ``sc`` through its alignment and beyond: ({scheme: its Aligned initialiser}, the
     truth's C_ns (3, 3) at the alignment's end)."""
     end = _EndAttitude(round(sc.nav_start * sc.imu_rate))
-    nav = Navigation(sc, schemes)
+    nav = default_navigation(sc, schemes)
     models = error_models(sc, 0)
     feed(ideal_chunks(sc, models), Pipeline([end], models.sensors, nav))
     return nav.initialisers, end.C_ns

@@ -28,9 +28,8 @@ import numpy as np
 
 from ..evaluation.track import SchemePeaks, TurntableLag
 from ..evaluation.linear import predict
-from ..nav.navigation import Navigation
 from ..nav.schemes import SCHEMES
-from ..pipeline import Pipeline, feed, error_models
+from ..pipeline import default_navigation, error_models, feed, Pipeline
 from ..scenario import from_dict
 from ..sim.sequential import ideal_stream
 
@@ -70,7 +69,7 @@ def run(sc, every_s=10.0, progress=True, scs=None, off=NOISE_AND_SCALE):
     first = next(iter(scs))
     base = models[first]
     feed(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
-          *(Pipeline([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, Navigation(s))
+          *(Pipeline([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, default_navigation(s))
             for v, s in scs.items()))
     hist = {v: {name: _rows(p.series(), sc.imu_rate) for name, p in ps.items()} for v, ps in peaks.items()}
     return hist, models, lag.function()

@@ -19,8 +19,7 @@ import tomli_w
 import viser
 
 from ..sim.model import MOUNT_JOINTS
-from ..nav.navigation import Navigation
-from ..pipeline import Pipeline, feed, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..refusal import UserError
 from .panels import Panels, turntable_text
 from .pose import Poser, rig_of
@@ -180,7 +179,7 @@ def live_recording(scenario, seed):
     schemes = scenario.schemes
 
     def run(store):
-        feed(ideal_chunks(scenario, models), Pipeline([store], models.sensors, Navigation(scenario, schemes)))
+        feed(ideal_chunks(scenario, models), Pipeline([store], models.sensors, default_navigation(scenario, schemes)))
 
     store = LiveStore(scenario, run, schemes, LIVE_KEEP)
     info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),
