@@ -151,6 +151,25 @@ def _cmd_export(args):
     print(f"wrote {args.out}: {', '.join(f.name for f in files)}")
 
 
+def _export_format(text):
+    """--format: a name of io.export.FORMATS (imported only when the export command parses)."""
+    from .io.export import FORMATS
+    if text not in FORMATS:
+        raise argparse.ArgumentTypeError(f"--format {text}: not an export format (allowed: {', '.join(FORMATS)})")
+    return text
+
+
+class _ExportHelp(argparse.HelpFormatter):
+    """``rotsins export --help``: the --format line from io.export.FORMATS, each format's name and
+    help, imported only when the help is shown."""
+
+    def _expand_help(self, action):
+        if action.dest != "format":
+            return super()._expand_help(action)
+        from .io.export import FORMATS
+        return "; ".join(f"{name}: {f.help}" for name, f in FORMATS.items()) + " (docs/export.md)"
+
+
 def _positive_hours(text):
     """--hours, checked against the scenario schema's own range for duration_h."""
     from .scenario import SCHEMA
@@ -303,11 +322,10 @@ def build_parser():
     s.add_argument("--height", type=_bounded("height", 16, 2160, int), default=480, help="frame height, px")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_render)
-    s = sub.add_parser("export", help="export a dataset for other tools: CSV, KF-GINS or PSINS files")
+    s = sub.add_parser("export", help="export a dataset for other tools (--format)", formatter_class=_ExportHelp)
     s.add_argument("file", help="dataset file (FILE.h5, see docs/dataset-format.md)")
-    s.add_argument("--format", required=True, choices=("csv", "kf-gins", "psins"),
-                   help="csv: unit-bearing CSV tables; kf-gins: its IMU text file (forward-right-down) and truth; "
-                        "psins: [wm vm t] and [att vn pos t] arrays, text and .mat (docs/export.md)")
+    s.add_argument("--format", required=True, type=_export_format, metavar="FORMAT",
+                   help="the formats of rotsins_mj.io.export.FORMATS")
     s.add_argument("--out", required=True, help="output directory")
     s.set_defaults(func=_cmd_export)
     return p

@@ -136,3 +136,20 @@ def test_bad_input_is_one_line(ten_min, tmp_path):
         assert r.returncode == 2 and r.stdout == ""
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and words in lines[0], r.stderr
+
+
+def test_a_format_registered_once_is_the_command_lines_choice_and_help(ten_min, tmp_path, capsys, monkeypatch):
+    """A format added to io.export.FORMATS alone (its writer and its line of help) is a choice of
+    `rotsins export --format` and a line of its help, and writes through it: the command line
+    lists no format of its own."""
+    from rotsins_mj import cli
+    from rotsins_mj.io import export
+    def times(ds, out):
+        (out / "t.txt").write_text("\n".join(str(float(t)) for t in ds.time[:3]))
+        return [out / "t.txt"]
+    monkeypatch.setitem(export.FORMATS, "times", export.Format(times, "the first three epochs' times"))
+    with pytest.raises(SystemExit):
+        cli.main(["export", "--help"])
+    assert "times: the first three epochs' times" in " ".join(capsys.readouterr().out.split())
+    assert cli.main(["export", str(ten_min[0]), "--format", "times", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "t.txt").read_text().split() == ["0.0", "0.005", "0.01"]

@@ -1,6 +1,7 @@
 """Exports of a dataset for other tools, streamed block by block (a 24 h file in constant memory).
 
-Formats (docs/export.md says every column, unit and frame mapping):
+Formats, registered in FORMATS (the ``rotsins export --format`` choices and their help; docs/export.md
+says every column, unit and frame mapping):
 
 - ``csv``: imu.csv, imu_ideal.csv, errors.csv (per interval), truth.csv (per epoch, with the
   encoder; the turntable's arrays a column per axis), nav_<scheme>.csv when navigation was written, metadata.json (root attributes and the
@@ -19,7 +20,9 @@ Every file is written as NAME.part and renamed when complete.
 import json
 import os
 import struct
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -44,7 +47,7 @@ _CSV = {
 
 
 def export(path, fmt, out_dir):
-    """Export dataset ``path`` in format ``fmt`` (csv, kf-gins, psins) into ``out_dir``; returns
+    """Export dataset ``path`` in format ``fmt`` (a name of FORMATS) into ``out_dir``; returns
     the paths written."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -54,7 +57,7 @@ def export(path, fmt, out_dir):
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise UserError(f"{out}: cannot create the output directory ({exc.strerror})") from None
-        return FORMATS[fmt](ds, out)
+        return FORMATS[fmt].write(ds, out)
 
 
 def _blocks(n):
@@ -216,4 +219,18 @@ def _mat_begin(fh, name, rows, cols):
     return fh.tell()
 
 
-FORMATS = {"csv": _csv, "kf-gins": _kf_gins, "psins": _psins}
+@dataclass(frozen=True)
+class Format:
+    """An export format: ``write(dataset, out_dir)`` returns the paths written; ``help`` is its
+    line in ``rotsins export --help``."""
+
+    write: Callable
+    help: str
+
+
+#: The export formats by name, the one list of them.
+FORMATS = {
+    "csv": Format(_csv, "unit-bearing CSV tables"),
+    "kf-gins": Format(_kf_gins, "its IMU text file (forward-right-down) and truth"),
+    "psins": Format(_psins, "[wm vm t] and [att vn pos t] arrays, text and .mat"),
+}
