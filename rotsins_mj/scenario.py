@@ -141,15 +141,14 @@ class Scenario:
         """The scenario with the nested table ``changes`` merged into its resolved one, validated
         again (an error names ``source``, default the scenario's), e.g.
         ``updated({"turntable": {"schedule": "parked"}})``."""
-        def merge(table, new):
-            for k, v in new.items():
-                if isinstance(v, dict) and isinstance(table.get(k), dict):
-                    merge(table[k], v)
-                else:
-                    table[k] = v
         t = copy.deepcopy(self.resolved)
-        merge(t, changes)
+        _merge(t, changes)
         return from_dict(t, source=source or self.source)
+
+    def with_steps(self, **keys):
+        """The scenario with ``keys`` set in every [[turntable.steps]] entry (e.g. dwell_before_s=1.0,
+        rate_dps=90.0), validated again."""
+        return self.updated({"turntable": {"steps": [dict(s, **keys) for s in self.resolved["turntable"]["steps"]]}})
 
     def aligned(self):
         """The same scenario perfectly aligned: the navigation starts from the truth (the initial
@@ -161,6 +160,16 @@ class Scenario:
 
     def to_toml(self):
         return tomli_w.dumps(self.resolved)
+
+
+def _merge(table, new):
+    """Merge the nested table ``new`` into ``table`` (in place): its tables key by key, any other
+    value replacing the one there."""
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(table.get(k), dict):
+            _merge(table[k], v)
+        else:
+            table[k] = v
 
 
 def _model_path(src, name):
@@ -258,25 +267,36 @@ def builtin_names():
     return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
 
 
-def load(name_or_path, hours=None, alignment_hours=None):
-    """Load a built-in scenario by name or a TOML file by path; ``hours`` overrides duration_h (the
-    navigation's time), ``alignment_hours`` the self-alignment's alignment.duration_h: 0 drops the
-    [alignment] table (the navigation starts from the truth with the [nav] initial errors), a
-    positive value adds one with its defaults if the scenario has none."""
+def _read(p):
+    """The table of TOML file ``p``, or a one-line refusal."""
+    try:
+        return tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise UserError(f"{p}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise UserError(f"{p}: cannot read ({exc.strerror})") from None
+
+
+def load(name_or_path, hours=None, alignment_hours=None, changes=()):
+    """Load a built-in scenario by name or a TOML file by path; ``changes`` are TOML files of
+    partial scenarios merged into it in order (e.g. studies.DUAL_AXIS; an error then names them
+    all); ``hours`` overrides duration_h (the navigation's time), ``alignment_hours`` the
+    self-alignment's alignment.duration_h: 0 drops the [alignment] table (the navigation starts
+    from the truth with the [nav] initial errors), a positive value adds one with its defaults if
+    the scenario has none."""
     p = Path(name_or_path)
     if not p.suffix and (BUILTIN_DIR / f"{name_or_path}.toml").is_file():
         p = BUILTIN_DIR / f"{name_or_path}.toml"
     elif not p.is_file():
         raise UserError(f"{name_or_path}: no such scenario file, and not a built-in scenario "
                         f"(built-in: {', '.join(builtin_names())})")
-    try:
-        table = tomllib.loads(p.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise UserError(f"{p}: not valid TOML: {exc}") from None
+    table = _read(p)
+    for c in changes:
+        _merge(table, _read(Path(c)))
     if hours is not None:
         table["duration_h"] = hours
     if alignment_hours == 0:
         table.pop("alignment", None)
     elif alignment_hours is not None:
         table.setdefault("alignment", {})["duration_h"] = alignment_hours
-    return from_dict(table, source=str(p))
+    return from_dict(table, source=" with ".join(map(str, (p, *changes))))

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from rotsins_mj import scenario, units
-from rotsins_mj.verify.closure import run_closure
+from rotsins_mj.studies.closure import run_closure
 
 
 def main():

@@ -3,7 +3,7 @@
     python scripts/bench_nav.py [--hours 24] [--pyins-hours 1]
 
 The stream is the exact analytic one of a level IMU turning at 6 deg/s on a static base at 30 deg
-(rotsins_mj.verify.synthetic), 200 Hz, generated once and held in memory (not timed). Each scheme runs it
+(rotsins_mj.studies.synthetic), 200 Hz, generated once and held in memory (not timed). Each scheme runs it
 chunk by chunk as the pipeline does; pyins (PyPI python-ins) integrates the same increments,
 mapped to its forward-right-down body frame and NED, with its own coning/sculling step
 (compute_increments_from_imu) and Integrator, over --pyins-hours of the stream (its DataFrame
@@ -19,7 +19,7 @@ from rotsins_mj import scenario
 from rotsins_mj.rotations import quat_mul
 from rotsins_mj.nav.schemes import SCHEMES
 from rotsins_mj.chunks import Increments
-from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
+from rotsins_mj.studies.synthetic import spin_attitude, spinning_increments
 
 RATE_HZ, LAT, LON, H, SPIN = 200, np.deg2rad(30.0), np.deg2rad(110.0), 0.0, np.deg2rad(6.0)
 CHUNK = 4000

@@ -1,5 +1,5 @@
 """The self-alignment in the physics against its static limits: one line per case of
-rotsins_mj.verify.alignment_check.CASES (still parked, still four positions, swing with either
+rotsins_mj.studies.alignment_check.CASES (still parked, still four positions, swing with either
 velocity measurement) and scheme (each aligning on its own increments, in the frame it
 integrates), 1 h each, constant biases, no noise.
 
@@ -9,7 +9,7 @@ integrates), 1 h each, constant biases, no noise.
 import argparse
 
 from rotsins_mj import units
-from rotsins_mj.verify.alignment_check import EPS, check
+from rotsins_mj.studies.alignment_check import EPS, check
 
 
 def main():

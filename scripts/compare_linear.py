@@ -1,5 +1,5 @@
 """Nonlinear (physics, both schemes) against the linear error model: the error curves overlay, and
-the rotation factor and what remains of it; the comparison itself is rotsins_mj.verify.linear_check.
+the rotation factor and what remains of it; the comparison itself is rotsins_mj.studies.linear_check.
 
     python scripts/compare_linear.py [--scenario static-reversal] [--hours 24] [--dual-axis]
                                      [--turntable rotating|parked|both] [--json OUT]
@@ -11,15 +11,15 @@ horizontal position error rotating against parked, nonlinear and linear, and wha
 the initial errors alone give. With ``--turntable-cases``: the same per case of
 linear_check.TURNTABLE_CASES (the angle's and the turntable's errors, each alone and together),
 the paper's conventional scheme first. ``--dual-axis`` puts the scenario on the dual-axis model
-and its schedule turning both axes (rotsins_mj.verify.dual_axis).
+and its schedule turning both axes (rotsins_mj/studies/dual_axis.toml).
 """
 
 import argparse
 import json
 
 from rotsins_mj import scenario, units
-from rotsins_mj.verify.dual_axis import dual_axis
-from rotsins_mj.verify.linear_check import COMPONENTS, check, parked, turntable_cases
+from rotsins_mj.studies import DUAL_AXIS
+from rotsins_mj.studies.linear_check import COMPONENTS, check, parked, turntable_cases
 
 
 def print_case(label, name, res):
@@ -40,9 +40,7 @@ def main():
     ap.add_argument("--dual-axis", action="store_true", help="the dual-axis model, both axes turning")
     ap.add_argument("--json")
     args = ap.parse_args()
-    sc0 = scenario.load(args.scenario, hours=args.hours)
-    if args.dual_axis:
-        sc0 = dual_axis(sc0)
+    sc0 = scenario.load(args.scenario, hours=args.hours, changes=[DUAL_AXIS] if args.dual_axis else ())
     if args.turntable_cases:
         res = turntable_cases(sc0)
         print(f"{sc0.name}, {args.hours:g} h, turntable cases: {res['wall_s']:.0f} s")

@@ -1,5 +1,5 @@
 """Rotation schemes compared on the physical swing table: every built-in rotation schedule, on the
-still base and under the swing, with the same sensor draws (rotsins_mj.jobs.rotation_study).
+still base and under the swing, with the same sensor draws (rotsins_mj.studies.rotation_study).
 
     python scripts/compare_rotation_schemes.py [--hours 24] [--draws 20] [--jobs 2] [--seed 0]
                                                [--out runs/rotation-schemes] [--entries LABEL ...]
@@ -12,7 +12,7 @@ import argparse
 import os
 import time
 
-from rotsins_mj.jobs.rotation_study import STUDY, run_study
+from rotsins_mj.studies.rotation_study import STUDY, run_study
 
 
 def main():

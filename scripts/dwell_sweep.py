@@ -1,7 +1,7 @@
 """How an indexing schedule's dwell sets its cycle against the Schuler period, by the linear model
 (no physics): the scenario's steps with every dwell set to each value, the paper's constant biases
-alone (0.004 deg/h, 10 micro-g on every axis; verify.linear_check.PAPER_BIASES), no initial error,
-the improved scheme.
+alone (0.004 deg/h, 10 micro-g on every axis; studies.linear_check.PAPER_BIASES), no initial error,
+the improved scheme (rotsins_mj.studies.dwell).
 
     python scripts/dwell_sweep.py [--scenario static-sixteen-position] [--hours 24]
                                   [--dwell-s 30 60 100 150 200 250 280 300 350 400 500]
@@ -13,30 +13,11 @@ position error and the maximum east and north velocity errors.
 import argparse
 import sys
 
-import numpy as np
-from tqdm import tqdm
-
 from rotsins_mj import scenario, units
 from rotsins_mj.earth import schuler_period
 from rotsins_mj.keys import fail
-from rotsins_mj.evaluation.linear import predict
 from rotsins_mj.refusal import UserError
-from rotsins_mj.verify.linear_check import PAPER_BIASES
-
-
-def sweep(sc, dwells):
-    """[(dwell, cycle, max horizontal position, max |v_E|, max |v_N|)], SI, for ``sc`` (a scenario
-    whose turntable runs "steps") with every step's dwell after set to each of ``dwells``."""
-    sc = sc.updated(PAPER_BIASES)
-    gyro = np.asarray(sc.errors["gyro"]["bias_dph"], float) * units.DEG_PER_H
-    accel = np.asarray(sc.errors["accel"]["bias_ug"], float) * units.MICRO_G
-    steps = sc.resolved["turntable"]["steps"]
-    rows = []
-    for dwell in tqdm(dwells, unit="dwell"):
-        case = sc.updated({"turntable": {"steps": [dict(s, dwell_before_s=0.0, dwell_after_s=dwell) for s in steps]}})
-        res, _ = predict(case, "improved", gyro, accel)
-        rows.append((dwell, case.turntable.cycle, np.hypot(*res.dpos.T).max(), *np.abs(res.dv).max(0)))
-    return rows
+from rotsins_mj.studies.dwell import sweep
 
 
 def main():

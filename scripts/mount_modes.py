@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 
 from rotsins_mj.sim.model import DEFAULT_MODEL, load_rig
-from rotsins_mj.verify.mount_modes import linear_modes
+from rotsins_mj.studies.mount_modes import linear_modes
 
 
 def main():

@@ -1,4 +1,4 @@
-"""Self-alignment (rotsins_mj.alignment) on exact analytic streams (verify.synthetic), no physics.
+"""Self-alignment (rotsins_mj.alignment) on exact analytic streams (studies.synthetic), no physics.
 
 The static limits. The error equations (evaluation/linear.py; phi by C_est = (I - [phi x]) C_true, eps
 and nabla measured minus true, in n; w_ie^n = (0, W cos L, W sin L), f^n = (0, 0, g)):
@@ -37,7 +37,7 @@ from rotsins_mj.alignment import STATES, CoarseAlignment, FineAlignment
 from rotsins_mj.refusal import UserError
 from rotsins_mj.rotations import attitude_error, quat_about_z, quat_mul, quat_to_dcm
 from rotsins_mj.sim.profiles import TurntableSchedule
-from rotsins_mj.verify.synthetic import Rolling, indexing_attitude, indexing_increments
+from rotsins_mj.studies.synthetic import Rolling, indexing_attitude, indexing_increments
 
 LAT, LON, H, T = np.deg2rad(30.0), 1.9, 0.0, 0.005
 EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
@@ -241,14 +241,14 @@ def test_coarse_refuses_a_bad_period_and_a_pole():
             CoarseAlignment(lat, H, period)
 
 
-# --- The alignment in the pipeline, on the physics (rotsins_mj.verify.alignment_check) ---------------
+# --- The alignment in the pipeline, on the physics (rotsins_mj.studies.alignment_check) ---------------
 
 @pytest.mark.slow
 def test_physics_static_parked_alignment_reaches_the_static_limits():
     """Issue 20: static base, turntable parked, constant biases, no noise, 1 h alignment in the
     physics: each final attitude error within 10 % (or 0.2 arcsec, the larger) of its static limit
     (the mount's sag is part of the truth the error is taken against; measured: the note)."""
-    from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
+    from rotsins_mj.studies.alignment_check import aligned, constant_only, static_limits
     init, C_ns = aligned(constant_only("static-reversal", {"schedule": "parked"}))
     init = init["improved"]
     phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
@@ -262,7 +262,7 @@ def test_physics_four_position_alignment_beats_the_parked_heading_and_finds_the_
     at the end at least 3 x below the parked limit, the horizontal drifts within 20 %, for every
     scheme aligning on its own increments in the frame it integrates (the conventional ones on
     those resolved with the measured angle, the drifts turned into that frame by it)."""
-    from rotsins_mj.verify.alignment_check import EPS, FOUR_POSITIONS, aligned, constant_only, static_limits
+    from rotsins_mj.studies.alignment_check import EPS, FOUR_POSITIONS, aligned, constant_only, static_limits
     inits, _ = aligned(constant_only("static-reversal", FOUR_POSITIONS), ("improved", "conventional", "conventional-encoder"))
     parked = static_limits(np.eye(3))[2]                 # parked at 0 deg: the IMU's axes along E, N, U
     for name, init in inits.items():
@@ -278,7 +278,7 @@ def test_physics_alignment_under_the_swing_converges(velocity):
     measurements (the swing table's centre through the lever arm; the IMU itself, the swing as
     noise). The swing tilts the IMU through several attitudes, which makes part of the horizontal
     biases observable: the level errors may end below the static limit (measured: the note)."""
-    from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
+    from rotsins_mj.studies.alignment_check import aligned, constant_only, static_limits
     init, C_ns = aligned(constant_only("swing-four-position", {"schedule": "parked"}, velocity=velocity))
     init = init["improved"]
     phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
@@ -296,9 +296,9 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
     the axes meet, 9 cm): held fixed, the vertical accelerometer bias came out 112 micro-g off,
     43 sigma."""
     from rotsins_mj.pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
-        from rotsins_mj.verify.dual_axis import dual_axis
     from rotsins_mj import scenario
-    sc = dual_axis(scenario.load("static-reversal", hours=0.002), dwell_s=60.0).updated(
+    from rotsins_mj.studies import DUAL_AXIS
+    sc = scenario.load("static-reversal", hours=0.002, changes=[DUAL_AXIS]).with_steps(dwell_before_s=60.0).updated(
         {"alignment": {"duration_h": 0.1, "coarse_s": 120.0}})
     models = error_models(sc, 0, ["gyro.arw", "accel.vrw"])
     nav = default_navigation(sc, ["conventional-encoder", "improved"])

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from rotsins_mj import scenario, units
-from rotsins_mj.verify.closure import run_closure
-from rotsins_mj.verify.dual_axis import dual_axis
+from rotsins_mj.studies.closure import run_closure
+from rotsins_mj.studies import DUAL_AXIS
 
 
 def test_closure_one_hour():
@@ -39,8 +39,9 @@ def test_closure_24_hours_bounded():
 
 def _dual_axis_closure(hours, dwell_s):
     """The closure on the dual-axis model under the swing of swing-four-position, its turntable
-    indexing both axes (verify.dual_axis), the improved scheme on the ideal increments."""
-    sc = dual_axis(scenario.load("swing-four-position", hours=hours, alignment_hours=0), dwell_s)
+    indexing both axes (studies/dual_axis.toml), the improved scheme on the ideal increments."""
+    sc = scenario.load("swing-four-position", hours=hours, alignment_hours=0,
+                       changes=[DUAL_AXIS]).with_steps(dwell_before_s=dwell_s)
     turned = np.ptp(sc.turntable(np.linspace(0.0, sc.duration, 2001))[0], axis=0)
     assert np.all(turned > 0.99 * np.pi), turned                # each axis turns through 180 deg
     return run_closure(sc)

@@ -215,8 +215,8 @@ def test_a_dual_axis_file_has_a_column_per_axis(tmp_path):
     outer axis in column 0; the encoder relation holds per column; the CSV export names each
     column by its axis."""
     from rotsins_mj.io.export import export
-    from rotsins_mj.verify.dual_axis import dual_axis
-    sc = dual_axis(scenario.load("static-reversal", hours=0.002), dwell_s=1.0)
+    from rotsins_mj.studies import DUAL_AXIS
+    sc = scenario.load("static-reversal", hours=0.002, changes=[DUAL_AXIS]).with_steps(dwell_before_s=1.0)
     models = error_models(sc, 5)
     path = tmp_path / "dual.h5"
     with DatasetWriter(path, sc, 5, models) as w:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from rotsins_mj import earth, units
-from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
+from rotsins_mj.studies.synthetic import spin_attitude, spinning_increments
 from rotsins_mj.evaluation.linear import propagate
 from rotsins_mj.nav.strapdown import NavState, Strapdown
 from rotsins_mj.rotations import attitude_error, axis_rot, quat_mul, rotvec_to_quat
@@ -62,7 +62,7 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
     is not among them: its linear model does not hold yet (it leaves out the servo's tracking lag
     between the commanded and the real rotation, which no bias carries)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import COMPONENTS, check, parked
+    from rotsins_mj.studies.linear_check import COMPONENTS, check, parked
 
     sc = scenario.load("static-reversal")
     cases = {"rotating": check(sc, progress=False), "parked": check(parked(sc), progress=False)}
@@ -103,7 +103,7 @@ def test_seed_conventional_model_needs_the_turntable_lag():
     heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
     from rotsins_mj import scenario
     from rotsins_mj.evaluation.linear import predict
-    from rotsins_mj.verify.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
+    from rotsins_mj.studies.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
 
     sc = scenario.load("static-reversal", hours=0.25)
     enc, rate = TURNTABLE_CASES["rate instability"]
@@ -127,7 +127,7 @@ def test_seed_conventional_model_holds_over_a_day():
     60 arcsec, a 60 arcsec harmonic at phase 0 and at 90 deg, a rate instability of 0.0002 deg/s,
     and all together (the figures: scripts/compare_linear.py --turntable-cases)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import turntable_cases
+    from rotsins_mj.studies.linear_check import turntable_cases
 
     res = turntable_cases(scenario.load("static-reversal"), progress=False)
     _every_ratio_within(res, 0.10)
@@ -141,7 +141,7 @@ def test_gyro_matrix_terms_follow_the_model():
     which sense the rotation rate while the turntable turns. Budget as for the biases: every
     maximum of the improved and conventional-encoder schemes within 5 %."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import COMPONENTS, GYRO_MATRIX_CASES, gyro_matrix_cases
+    from rotsins_mj.studies.linear_check import COMPONENTS, GYRO_MATRIX_CASES, gyro_matrix_cases
 
     res = gyro_matrix_cases(scenario.load("static-four-position", hours=2.0), progress=False)
     for case in GYRO_MATRIX_CASES:
@@ -153,7 +153,7 @@ def test_gyro_matrix_terms_follow_the_model():
 @pytest.mark.slow
 def test_the_linear_model_holds_on_the_dual_axis_model():
     """The dual-axis model, static-reversal's site, constant biases and initial errors, both axes
-    indexing (verify.dual_axis), 2 h: every scheme's maxima (integrated frame's attitude,
+    indexing (studies/dual_axis.toml), 2 h: every scheme's maxima (integrated frame's attitude,
     velocity, position) within 3 % of the linear model in each turntable case of the paper's
     conventional scheme, its axes' encoder offset, harmonics and rate instability (measured:
     0.01 % but for the encoder offset, 1.7 % in the north velocity and position). Budget: the
@@ -161,10 +161,10 @@ def test_the_linear_model_holds_on_the_dual_axis_model():
     18 m/s east and a heading error of 970 arcsec, whose product, 0.08 m/s, is 2.3 % of its 3.7
     m/s north. The model steps at most 2 deg of a turn here (sampled every 10 s, 10 % short)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.dual_axis import dual_axis
-    from rotsins_mj.verify.linear_check import turntable_cases
+    from rotsins_mj.studies import DUAL_AXIS
+    from rotsins_mj.studies.linear_check import turntable_cases
 
-    res = turntable_cases(dual_axis(scenario.load("static-reversal", hours=2.0)), progress=False)
+    res = turntable_cases(scenario.load("static-reversal", hours=2.0, changes=[DUAL_AXIS]), progress=False)
     _every_ratio_within(res, 0.03)
 
 
@@ -177,7 +177,7 @@ def test_sixteen_positions_beat_four_and_each_follows_its_model():
     within 10 % of its linear model (measured: 11.4 m against 4.6 km, every ratio within 2.3 %;
     the physics of the two takes about 5 and 15 min)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import paper_biases_case
+    from rotsins_mj.studies.linear_check import paper_biases_case
 
     res = {name: paper_biases_case(scenario.load(name, alignment_hours=0), progress=False)
            for name in ("static-four-position", "static-sixteen-position")}

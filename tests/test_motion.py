@@ -122,9 +122,9 @@ def test_a_step_turns_its_axis_while_the_others_hold():
     """On the dual-axis model (axes z, x) a schedule gives every axis's commanded angle and rate,
     a column each: during a step about x the z column holds its angle at rate 0 and vice versa,
     each axis accumulates its own net turn, and the shorthands turn z alone (x parked at 0)."""
-    from rotsins_mj.verify.dual_axis import dual_axis
+    from rotsins_mj.studies import DUAL_AXIS
     deg = np.pi / 180.0
-    sc = dual_axis(scenario.load("swing-four-position", alignment_hours=0), dwell_s=20.0)
+    sc = scenario.load("swing-four-position", alignment_hours=0, changes=[DUAL_AXIS]).with_steps(dwell_before_s=20.0)
     tt = sc.turntable
     assert tt.axes == ("z", "x") and sc.turntable_rate == 9.0 * deg
     h = 1e-2

@@ -16,7 +16,7 @@ import pytest
 from rotsins_mj import earth
 from rotsins_mj.sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from rotsins_mj.sim.physics import settle
-from rotsins_mj.verify.mount_modes import design_modes, identify_modes, linear_modes
+from rotsins_mj.studies.mount_modes import design_modes, identify_modes, linear_modes
 
 
 @pytest.fixture(scope="module", params=["swing_table", "dual_axis"])

@@ -1,4 +1,4 @@
-"""The rotation schemes' comparison (rotsins_mj.jobs.rotation_study) on a short real run: two
+"""The rotation schemes' comparison (rotsins_mj.studies.rotation_study) on a short real run: two
 schedules, three draws, 36 s of physics each (the 24 h measurement is in docs/validation.md)."""
 
 import json
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rotsins_mj.jobs.montecarlo import METRICS
-from rotsins_mj.jobs.rotation_study import OUT, entry_scenario, run_entry, run_study
+from rotsins_mj.studies.rotation_study import OUT, entry_scenario, run_entry, run_study
 
 LABELS = ("still, parked", "still, four-position")
 HOURS, DRAWS = 0.01, 3

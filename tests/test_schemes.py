@@ -197,8 +197,9 @@ def test_on_the_dual_axis_model_the_encoder_consistent_scheme_equals_the_improve
     starts and stops under the swing, as on one axis); bounds those of one axis, 1e-5 m/s and
     1e-4 m. The paper's conventional scheme, removing the commanded rotation of both axes,
     differs by orders more (measured 0.02 m/s)."""
-    from rotsins_mj.verify.dual_axis import dual_axis
-    sc = dual_axis(scenario.load("swing-four-position", hours=0.02, alignment_hours=0), dwell_s=10.0)
+    from rotsins_mj.studies import DUAL_AXIS
+    sc = scenario.load("swing-four-position", hours=0.02, alignment_hours=0,
+                       changes=[DUAL_AXIS]).with_steps(dwell_before_s=10.0)
     assert sc.turntable.axes == ("z", "x")
     _encoder_consistent(sc)
 

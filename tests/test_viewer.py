@@ -198,9 +198,9 @@ def dual_run(tmp_path_factory):
     """A run directory of the dual-axis model under the swing, 18 s, its axes indexing fast
     (90 deg/s, 1 s dwells) so that both turn through 180 deg and back."""
     from rotsins_mj.jobs.run import run
-    from rotsins_mj.verify.dual_axis import dual_axis
-    sc = dual_axis(scenario.load("swing-four-position", hours=0.005, alignment_hours=0), dwell_s=1.0,
-                   rate_dps=90.0, accel_dps2=360.0)
+    from rotsins_mj.studies import DUAL_AXIS
+    sc = scenario.load("swing-four-position", hours=0.005, alignment_hours=0, changes=[DUAL_AXIS]).with_steps(
+        dwell_before_s=1.0, rate_dps=90.0, accel_dps2=360.0)
     out = tmp_path_factory.mktemp("dual") / "run"
     run(sc, out, progress=False)
     return out

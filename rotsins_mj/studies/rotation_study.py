@@ -26,7 +26,7 @@ from ..evaluation.track import SchemePeaks, TurntableLag
 from ..io.atomic import write_atomic, write_text_atomic
 from ..evaluation.linear import error_budget, predict_track
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
-from .montecarlo import METRICS, maxima, member_seed
+from ..jobs.montecarlo import METRICS, maxima, member_seed
 
 PARKED = {"turntable": {"schedule": "parked"}}
 #: label: (built-in scenario, its changes). Each starts from the truth with the paper's initial

@@ -1,0 +1,9 @@
+"""Studies and the checks that verify the package: the closure of the ideal chain, the linear
+model against the physics, the alignment's limits, the shock absorber's modes, the rotation
+schemes' comparison, analytic increment streams (synthetic), and the dual-axis model's shared
+schedule (dual_axis.toml, DUAL_AXIS). The scripts in scripts/ are their entry points."""
+
+from pathlib import Path
+
+#: The changes that put a scenario on the dual-axis model, both axes indexing (its comments say how).
+DUAL_AXIS = Path(__file__).resolve().parent / "dual_axis.toml"
