@@ -14,7 +14,7 @@ import numpy as np
 BLOCK = 1 << 16
 
 
-class Stream:
+class RandomStream:
     """Standard-normal draws w[i, :dim] for any sample range of one error term."""
 
     def __init__(self, seed, term, dim=3):

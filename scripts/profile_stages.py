@@ -39,7 +39,7 @@ STAGES = [  # (owner, attribute, label)
     (ideal_imu, "_kernel", "imu kernel"), (ideal_imu.spline, "second_derivatives", "spline"),
     (sensor_errors.SensorErrors, "measure", "measure"), (sensor_errors.Triad, "apply", "triads"),
     (sensor_errors.Encoder, "read", "encoder"),
-    (noise.Stream, "_block", "Philox blocks"), (Navigation, "step", "navigation"),
+    (noise.RandomStream, "_block", "Philox blocks"), (Navigation, "step", "navigation"),
     (track.SchemeTracks, "add", "evaluation"), (track.MotionWindow, "add", "motion record"),
     (dataset_writer.DatasetWriter, "write", "dataset"),
     (dataset_writer.DatasetWriter, "write_nav", "dataset (navigation)"), (runner, "predict_track", "linear model"),

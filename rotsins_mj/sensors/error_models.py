@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import units
 from ..chunks import Increments, MeasuredChunk
-from ..noise import GaussMarkov, RandomWalk, Stream, axis_term
+from ..noise import GaussMarkov, RandomWalk, RandomStream, axis_term
 from ..keys import Axes, Key, ListOf
 
 _MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,
@@ -178,10 +178,10 @@ class Triad:
 
     def __init__(self, spec, name, seed, period):
         self.spec, self.T = spec, period
-        self.bias_fixed = spec.bias + spec.turnon * Stream(seed, f"{name}.turnon").normal(0, 1)[0]
-        self.gm = GaussMarkov(Stream(seed, f"{name}.instability"), spec.instability, spec.instability_tau, period)
-        self.rw = RandomWalk(Stream(seed, f"{name}.random_walk"), spec.random_walk, period)
-        self.white = Stream(seed, f"{name}.white")
+        self.bias_fixed = spec.bias + spec.turnon * RandomStream(seed, f"{name}.turnon").normal(0, 1)[0]
+        self.gm = GaussMarkov(RandomStream(seed, f"{name}.instability"), spec.instability, spec.instability_tau, period)
+        self.rw = RandomWalk(RandomStream(seed, f"{name}.random_walk"), spec.random_walk, period)
+        self.white = RandomStream(seed, f"{name}.white")
         self.residual = np.zeros(3)
 
     def apply(self, i0, x):
@@ -268,7 +268,7 @@ class Encoder:
         self.sample = None if spec.sample_period is None else (spec.sample_period, spec.sample_offset)
         hold = 0.0 if self.sample is None else self.sample[0] / period
         self.keep = int(np.ceil(self.lag + hold)) + 4      # epochs of history the oldest reading needs
-        self.stream = Stream(seed, term, dim=1)
+        self.stream = RandomStream(seed, term, dim=1)
         self.fail_epoch = None if spec.fail_after is None else int(np.ceil(spec.fail_after / period))
         self.history = None                               # angles of the last epochs, for the latency
 

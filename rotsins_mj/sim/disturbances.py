@@ -19,7 +19,7 @@ drives are alike: one data sheet, independent noise).
 import numpy as np
 
 from .. import units
-from ..noise import GaussMarkov, Stream, axis_term, first_order
+from ..noise import GaussMarkov, RandomStream, axis_term, first_order
 from ..rotations import AXIS_INDEX, quat_mul, rotvec_to_quat
 
 
@@ -47,7 +47,7 @@ class TurntableDrive:
         sigma = turntable["rate_instability_dps"] * units.DEG
         self.on = [sigma > 0 and r > 0 for r in self.schedule_rate]          # per axis
         self.active = any(self.on)
-        self.gm = [GaussMarkov(Stream(seed, axis_term("turntable.rate_instability", axes, j), dim=1), sigma,
+        self.gm = [GaussMarkov(RandomStream(seed, axis_term("turntable.rate_instability", axes, j), dim=1), sigma,
                                turntable["rate_instability_tau_s"], dt) for j in range(len(axes))]
         self.angle = np.zeros((1, len(axes)))
         self.step = 0           # the physics step the state is at: where the next perturb continues
