@@ -83,14 +83,14 @@ def test_error_budget_terms_add_up_to_the_prediction():
     """The model is linear: the terms of the budget, each alone, sum to the prediction with all
     of them (velocity and position exactly, to rounding)."""
     from rotsins_mj import scenario
-    from rotsins_mj.evaluation.linear import error_budget, track
+    from rotsins_mj.evaluation.linear import error_budget, errors_track
     from rotsins_mj.sensors.error_models import EncoderSpec
 
     sc = scenario.load("static-reversal", hours=6)
     g, a, k = EPS, NAB, np.array([1.2, 1.2, 1.2]) * units.PPM
     parts = error_budget(sc, "improved", g, a, k)
     assert set(parts) == {"initial", "gyro x, y", "gyro z", "accel", "gyro scale"}
-    whole = track(sc, "improved", g, a, k, EncoderSpec())
+    whole = errors_track(sc, "improved", g, a, k, EncoderSpec())
     total = sum(p[:, 4:8] for p in parts.values())
     np.testing.assert_allclose(total, whole[:, 4:8], rtol=0, atol=1e-9 * np.abs(whole[:, 4:8]).max())
     assert np.abs(parts["gyro z"][:, 6:8]).max() > np.abs(parts["gyro x, y"][:, 6:8]).max()   # rotation modulates x, y

@@ -265,7 +265,7 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
              "gyro scale": (zero, zero, zero, np.diag(M) if M.ndim == 2 else M)}
     if M.ndim == 2 and np.any(M - np.diag(np.diag(M))):
         terms["gyro misalignment"] = (zero, zero, zero, M - np.diag(np.diag(M)))
-    return {name: track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step)
+    return {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step)
             for name, (p0, gb, ab, gs) in terms.items()}
 
 
@@ -280,11 +280,11 @@ def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=No
     scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle)."""
     g = sensors.gyro
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
-    return track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da, g.spec.matrix - np.eye(3),
-                 sensors.encoder, lag, phi0, step)
+    return errors_track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da,
+                        g.spec.matrix - np.eye(3), sensors.encoder, lag, phi0, step)
 
 
-def track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0):
+def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` an
     EncoderSpec) as rows of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
