@@ -30,7 +30,7 @@ def _load(args):
 
 def _cmd_dataset(args):
     from .io.dataset_writer import DatasetWriter, check_writable
-    from .pipeline import Chain, drive, error_models, ideal_chunks
+    from .pipeline import Pipeline, feed, error_models, ideal_chunks
 
     if args.monte_carlo is None:
         for flag in ("nav", "vary_physics", "scheduler", "workers"):
@@ -45,7 +45,7 @@ def _cmd_dataset(args):
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
     with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
-        drive(ideal_chunks(sc, models, progress=not args.quiet), Chain([w], models.sensors))
+        feed(ideal_chunks(sc, models, progress=not args.quiet), Pipeline([w], models.sensors))
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "
           f"{sc.imu_rate} Hz, {wall:.1f} s wall ({sc.duration / wall:.0f}x real time)")
@@ -57,10 +57,11 @@ def _cmd_run(args):
 
     if args.compress and not args.dataset:
         raise UserError("--compress applies to the full-rate dataset: add --dataset")
+    threads = _physics_threads(args)
     sc = _load(args)
     out = args.out or default_dir(sc.name)
     try:
-        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
+        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, threads=threads,
                    dataset=args.dataset, compress=args.compress, off=args.off)
     except KeyboardInterrupt:
         print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
@@ -150,6 +151,25 @@ def _cmd_export(args):
     print(f"wrote {args.out}: {', '.join(f.name for f in files)}")
 
 
+def _export_format(text):
+    """--format: a name of io.export.FORMATS (imported only when the export command parses)."""
+    from .io.export import FORMATS
+    if text not in FORMATS:
+        raise argparse.ArgumentTypeError(f"--format {text}: not an export format (allowed: {', '.join(FORMATS)})")
+    return text
+
+
+class _ExportHelp(argparse.HelpFormatter):
+    """``rotsins export --help``: the --format line from io.export.FORMATS, each format's name and
+    help, imported only when the help is shown."""
+
+    def _expand_help(self, action):
+        if action.dest != "format":
+            return super()._expand_help(action)
+        from .io.export import FORMATS
+        return "; ".join(f"{name}: {f.help}" for name, f in FORMATS.items()) + " (docs/export.md)"
+
+
 def _positive_hours(text):
     """--hours, checked against the scenario schema's own range for duration_h."""
     from .scenario import SCHEMA
@@ -180,15 +200,30 @@ _ALIGNMENT_HELP = ("override the self-alignment's time before the navigation (al
                    "the navigation starts from the truth with the scenario's [nav] initial errors")
 
 
-def _workers(text):
-    import os
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if not 1 <= n <= 4 * (os.cpu_count() or 1):
-        raise argparse.ArgumentTypeError(f"--workers = {text}: allowed 1 .. {4 * (os.cpu_count() or 1)}")
-    return n
+def _threads(flag):
+    """An argparse type: a number of physics threads, 1 .. 4 x the cores, a one-line error naming --flag."""
+    def parse(text):
+        try:
+            n = int(text)
+        except ValueError:
+            n = 0
+        if not 1 <= n <= 4 * (os.cpu_count() or 1):
+            raise argparse.ArgumentTypeError(f"--{flag} = {text}: allowed 1 .. {4 * (os.cpu_count() or 1)}")
+        return n
+    return parse
+
+
+def _physics_threads(args):
+    """The physics threads of a command: --threads, or its old name --workers (with a one-line
+    note); default 1, the sequential stream, which every other command's physics is to the bit
+    (segments stitched agree with it to rounding, 1e-13, not to the bit: tests/test_parallel.py)."""
+    if args.physics_workers is not None:
+        if args.threads is not None:
+            raise UserError("--workers is the old name of --threads: give one of them")
+        print("rotsins: note: --workers is renamed --threads (the physics threads; the old name is read until "
+              "the next version)", file=sys.stderr)
+        return args.physics_workers
+    return args.threads if args.threads is not None else 1
 
 
 def _error_term(text):
@@ -241,8 +276,10 @@ def build_parser():
                    help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
     s.add_argument("--dataset", action="store_true",
                    help="also write the full-rate dataset run.h5 (every epoch: about 0.45 GB per simulated hour)")
-    s.add_argument("--workers", type=_workers, default=1,
-                   help="physics threads, parallel in time (default 1; the stream is the same)")
+    s.add_argument("--threads", type=_threads("threads"), metavar="N",
+                   help="physics threads, the run simulated parallel in time (default 1: the sequential stream; "
+                        "N > 1 agrees with it to rounding, 1e-13, not to the bit)")
+    s.add_argument("--workers", type=_threads("workers"), dest="physics_workers", help=argparse.SUPPRESS)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
@@ -285,11 +322,10 @@ def build_parser():
     s.add_argument("--height", type=_bounded("height", 16, 2160, int), default=480, help="frame height, px")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_render)
-    s = sub.add_parser("export", help="export a dataset for other tools: CSV, KF-GINS or PSINS files")
+    s = sub.add_parser("export", help="export a dataset for other tools (--format)", formatter_class=_ExportHelp)
     s.add_argument("file", help="dataset file (FILE.h5, see docs/dataset-format.md)")
-    s.add_argument("--format", required=True, choices=("csv", "kf-gins", "psins"),
-                   help="csv: unit-bearing CSV tables; kf-gins: its IMU text file (forward-right-down) and truth; "
-                        "psins: [wm vm t] and [att vn pos t] arrays, text and .mat (docs/export.md)")
+    s.add_argument("--format", required=True, type=_export_format, metavar="FORMAT",
+                   help="the formats of rotsins_mj.io.export.FORMATS")
     s.add_argument("--out", required=True, help="output directory")
     s.set_defaults(func=_cmd_export)
     return p

@@ -1,7 +1,7 @@
 """How an indexing schedule's dwell sets its cycle against the Schuler period, by the linear model
-(no physics): the scenario's steps with every dwell set to each value, the seed's constant biases
-alone (0.004 deg/h, 10 micro-g on every axis; verify.linear_check.SEED_BIASES), no initial error,
-the improved scheme.
+(no physics): the scenario's steps with every dwell set to each value, the paper's constant biases
+alone (0.004 deg/h, 10 micro-g on every axis; studies.linear_check.PAPER_BIASES), no initial error,
+the improved scheme (rotsins_mj.studies.dwell).
 
     python scripts/dwell_sweep.py [--scenario static-sixteen-position] [--hours 24]
                                   [--dwell-s 30 60 100 150 200 250 280 300 350 400 500]
@@ -13,30 +13,11 @@ position error and the maximum east and north velocity errors.
 import argparse
 import sys
 
-import numpy as np
-from tqdm import tqdm
-
 from rotsins_mj import scenario, units
 from rotsins_mj.earth import schuler_period
 from rotsins_mj.keys import fail
-from rotsins_mj.nav.linear import predict
 from rotsins_mj.refusal import UserError
-from rotsins_mj.verify.linear_check import SEED_BIASES
-
-
-def sweep(sc, dwells):
-    """[(dwell, cycle, max horizontal position, max |v_E|, max |v_N|)], SI, for ``sc`` (a scenario
-    whose turntable runs "steps") with every step's dwell after set to each of ``dwells``."""
-    sc = sc.updated(SEED_BIASES)
-    gyro = np.asarray(sc.errors["gyro"]["bias_dph"], float) * units.DEG_PER_H
-    accel = np.asarray(sc.errors["accel"]["bias_ug"], float) * units.MICRO_G
-    steps = sc.resolved["turntable"]["steps"]
-    rows = []
-    for dwell in tqdm(dwells, unit="dwell"):
-        case = sc.updated({"turntable": {"steps": [dict(s, dwell_before_s=0.0, dwell_after_s=dwell) for s in steps]}})
-        res, _ = predict(case, "improved", gyro, accel)
-        rows.append((dwell, case.turntable.cycle, np.hypot(*res.dpos.T).max(), *np.abs(res.dv).max(0)))
-    return rows
+from rotsins_mj.studies.dwell import sweep
 
 
 def main():
@@ -47,13 +28,13 @@ def main():
     a = ap.parse_args()
     try:
         sc = scenario.load(a.scenario, hours=a.hours, alignment_hours=0)
-        if sc.resolved["turntable"]["scheme"] != "steps":
-            fail(sc.source, "turntable.scheme", f"= {sc.resolved['turntable']['scheme']!r}: allowed 'steps' (a sweep sets each step's dwell)")
+        if sc.resolved["turntable"]["schedule"] != "steps":
+            fail(sc.source, "turntable.schedule", f"= {sc.resolved['turntable']['schedule']!r}: allowed 'steps' (a sweep sets each step's dwell)")
     except UserError as e:                 # a user's mistake: one line, exit status 2
         print(e, file=sys.stderr)
         sys.exit(2)
     t_s = schuler_period(sc.latitude, sc.height)
-    print(f"{a.scenario}, {a.hours:g} h, the seed's constant biases, improved scheme; Schuler period {t_s / 60:.1f} min\n")
+    print(f"{a.scenario}, {a.hours:g} h, the paper's constant biases, improved scheme; Schuler period {t_s / 60:.1f} min\n")
     print("| dwell (s) | cycle (min) | cycle / Schuler | max horizontal position (nmi) | max velocity E, N (m/s) |")
     print("|---|---|---|---|---|")
     for dwell, cycle, d_h, v_e, v_n in sweep(sc, a.dwell_s):

@@ -4,7 +4,7 @@ swing-four-position (mount active, 200 Hz) reproduces the truth.
 Bounds, from the precision budget (docs/validation.md): attitude 0.01 arcsec, a twentieth of
 the 0.2 arcsec tilt at which the chain's own inconsistency would equal a 1e-6 g accelerometer
 error; velocity 2e-4 m/s and position 0.2 m over 1 h (0.02 arcsec, 2e-4 m/s, 0.5 m over 24 h),
-two orders below the navigation errors the seed studies (0.6 m/s, 1 nmi). The measured closure
+two orders below the navigation errors the paper studies (0.6 m/s, 1 nmi). The measured closure
 is far inside them (docs/validation.md): a failure here is a frame, sign, timing or constant
 that is wrong.
 """
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from rotsins_mj import scenario, units
-from rotsins_mj.verify.closure import run_closure
-from rotsins_mj.verify.dual_axis import dual_axis
+from rotsins_mj.studies.closure import run_closure
+from rotsins_mj.studies import DUAL_AXIS
 
 
 def test_closure_one_hour():
@@ -39,8 +39,9 @@ def test_closure_24_hours_bounded():
 
 def _dual_axis_closure(hours, dwell_s):
     """The closure on the dual-axis model under the swing of swing-four-position, its turntable
-    indexing both axes (verify.dual_axis), the improved scheme on the ideal increments."""
-    sc = dual_axis(scenario.load("swing-four-position", hours=hours, alignment_hours=0), dwell_s)
+    indexing both axes (studies/dual_axis.toml), the improved scheme on the ideal increments."""
+    sc = scenario.load("swing-four-position", hours=hours, alignment_hours=0,
+                       changes=[DUAL_AXIS]).with_steps(dwell_before_s=dwell_s)
     turned = np.ptp(sc.turntable(np.linspace(0.0, sc.duration, 2001))[0], axis=0)
     assert np.all(turned > 0.99 * np.pi), turned                # each axis turns through 180 deg
     return run_closure(sc)

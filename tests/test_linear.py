@@ -1,8 +1,8 @@
 """The linear error model against the nonlinear strapdown, on an exact analytic stream.
 
 A level IMU on a static base at 30 deg, parked or spinning at 6 deg/s about z, with constant gyro
-and accelerometer biases of the seed's size and initial errors of 15 arcsec / 1 arcmin, navigated
-24 h by the strapdown and predicted by nav/linear.py. Budget: the neglected second-order terms are
+and accelerometer biases of the paper's size and initial errors of 15 arcsec / 1 arcmin, navigated
+24 h by the strapdown and predicted by evaluation/linear.py. Budget: the neglected second-order terms are
 of the order of the attitude error itself (1e-3 rad) relative; RK4 at 10 s with drivers turning at
 6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 1 % and the
 peaks fall at the same time within 10 min (measured 0.07 % and the same minute).
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from rotsins_mj import earth, units
-from rotsins_mj.verify.synthetic import spin_attitude, spinning_increments
-from rotsins_mj.nav.linear import propagate
+from rotsins_mj.studies.synthetic import spin_attitude, spinning_increments
+from rotsins_mj.evaluation.linear import propagate
 from rotsins_mj.nav.strapdown import NavState, Strapdown
 from rotsins_mj.rotations import attitude_error, axis_rot, quat_mul, rotvec_to_quat
 
@@ -58,11 +58,11 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
     and every peak within one Schuler period (84.4 min). For the rotation factor: the
     rotating/parked factor of the improved scheme's horizontal position error as the linear model
     predicts within 10 %, and with the z drift alone (plus the initial errors) the rotating error
-    within 10 % of the full one. The seed's conventional scheme (the commanded rotation removed)
+    within 10 % of the full one. The paper's conventional scheme (the commanded rotation removed)
     is not among them: its linear model does not hold yet (it leaves out the servo's tracking lag
     between the commanded and the real rotation, which no bias carries)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import COMPONENTS, check, parked
+    from rotsins_mj.studies.linear_check import COMPONENTS, check, parked
 
     sc = scenario.load("static-reversal")
     cases = {"rotating": check(sc, progress=False), "parked": check(parked(sc), progress=False)}
@@ -83,32 +83,34 @@ def test_error_budget_terms_add_up_to_the_prediction():
     """The model is linear: the terms of the budget, each alone, sum to the prediction with all
     of them (velocity and position exactly, to rounding)."""
     from rotsins_mj import scenario
-    from rotsins_mj.nav.linear import NO_ENCODER_ERROR, error_budget, track
+    from rotsins_mj.evaluation.linear import error_budget, errors_track
+    from rotsins_mj.sensors.error_models import EncoderSpec
 
     sc = scenario.load("static-reversal", hours=6)
     g, a, k = EPS, NAB, np.array([1.2, 1.2, 1.2]) * units.PPM
     parts = error_budget(sc, "improved", g, a, k)
     assert set(parts) == {"initial", "gyro x, y", "gyro z", "accel", "gyro scale"}
-    whole = track(sc, "improved", g, a, k, NO_ENCODER_ERROR)
+    whole = errors_track(sc, "improved", g, a, k, EncoderSpec())
     total = sum(p[:, 4:8] for p in parts.values())
     np.testing.assert_allclose(total, whole[:, 4:8], rtol=0, atol=1e-9 * np.abs(whole[:, 4:8]).max())
     assert np.abs(parts["gyro z"][:, 6:8]).max() > np.abs(parts["gyro x, y"][:, 6:8]).max()   # rotation modulates x, y
 
 
 def test_seed_conventional_model_needs_the_turntable_lag():
-    """The seed's conventional scheme takes the turntable's rate instability (in the truth, not in
+    """The paper's conventional scheme takes the turntable's rate instability (in the truth, not in
     the encoder) for vehicle rotation: with the realized lag the model holds its integrated
     frame's maxima within 1 % over 15 min (measured 0.02 %); the encoder's error alone misses the
     heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
     from rotsins_mj import scenario
-    from rotsins_mj.nav.linear import predict
-    from rotsins_mj.verify.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
+    from rotsins_mj.evaluation.linear import predict
+    from rotsins_mj.studies.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
 
     sc = scenario.load("static-reversal", hours=0.25)
     enc, rate = TURNTABLE_CASES["rate instability"]
     case = sc.updated({"errors": {"encoder": enc, "turntable": {"rate_instability_dps": rate}}})
     hist, models, lag = run(sc, progress=False, scs={"case": case}, off=TURNTABLE_OFF)
-    s, enc = models["case"].sensors, models["case"].resolved["encoder"]
+    s = models["case"].sensors
+    enc = s.encoder
     for name, h in hist["case"].items():
         with_lag = compare(h, predict(case, name, s.gyro.bias_fixed, s.accel.bias_fixed, encoder=enc, lag=lag)[0])
         assert all(r["ratio"] == pytest.approx(1.0, abs=0.01) for r in with_lag.values()), (name, with_lag)
@@ -125,7 +127,7 @@ def test_seed_conventional_model_holds_over_a_day():
     60 arcsec, a 60 arcsec harmonic at phase 0 and at 90 deg, a rate instability of 0.0002 deg/s,
     and all together (the figures: scripts/compare_linear.py --turntable-cases)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import turntable_cases
+    from rotsins_mj.studies.linear_check import turntable_cases
 
     res = turntable_cases(scenario.load("static-reversal"), progress=False)
     _every_ratio_within(res, 0.10)
@@ -139,7 +141,7 @@ def test_gyro_matrix_terms_follow_the_model():
     which sense the rotation rate while the turntable turns. Budget as for the biases: every
     maximum of the improved and conventional-encoder schemes within 5 %."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import COMPONENTS, GYRO_MATRIX_CASES, gyro_matrix_cases
+    from rotsins_mj.studies.linear_check import COMPONENTS, GYRO_MATRIX_CASES, gyro_matrix_cases
 
     res = gyro_matrix_cases(scenario.load("static-four-position", hours=2.0), progress=False)
     for case in GYRO_MATRIX_CASES:
@@ -151,33 +153,33 @@ def test_gyro_matrix_terms_follow_the_model():
 @pytest.mark.slow
 def test_the_linear_model_holds_on_the_dual_axis_model():
     """The dual-axis model, static-reversal's site, constant biases and initial errors, both axes
-    indexing (verify.dual_axis), 2 h: every scheme's maxima (integrated frame's attitude,
-    velocity, position) within 3 % of the linear model in each turntable case of the seed's
+    indexing (studies/dual_axis.toml), 2 h: every scheme's maxima (integrated frame's attitude,
+    velocity, position) within 3 % of the linear model in each turntable case of the paper's
     conventional scheme, its axes' encoder offset, harmonics and rate instability (measured:
     0.01 % but for the encoder offset, 1.7 % in the north velocity and position). Budget: the
-    model is first order; with the offset of 60 arcsec on both axes the seed's scheme reaches
+    model is first order; with the offset of 60 arcsec on both axes the paper's scheme reaches
     18 m/s east and a heading error of 970 arcsec, whose product, 0.08 m/s, is 2.3 % of its 3.7
     m/s north. The model steps at most 2 deg of a turn here (sampled every 10 s, 10 % short)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.dual_axis import dual_axis
-    from rotsins_mj.verify.linear_check import turntable_cases
+    from rotsins_mj.studies import DUAL_AXIS
+    from rotsins_mj.studies.linear_check import turntable_cases
 
-    res = turntable_cases(dual_axis(scenario.load("static-reversal", hours=2.0)), progress=False)
+    res = turntable_cases(scenario.load("static-reversal", hours=2.0, changes=[DUAL_AXIS]), progress=False)
     _every_ratio_within(res, 0.03)
 
 
 @pytest.mark.slow
 def test_sixteen_positions_beat_four_and_each_follows_its_model():
-    """Issue 21's acceptance on the still base, the seed's constant biases (0.004 deg/h, 10 micro-g
+    """Issue 21's acceptance on the still base, the paper's constant biases (0.004 deg/h, 10 micro-g
     on every axis), no noise, no initial error, 24 h: the dual-axis sixteen positions' maximum
     horizontal position error below a third of the single-axis four positions' (the rotation
     axis's drift, which one axis cannot turn away, is turned on two), and every scheme's maximum
     within 10 % of its linear model (measured: 11.4 m against 4.6 km, every ratio within 2.3 %;
     the physics of the two takes about 5 and 15 min)."""
     from rotsins_mj import scenario
-    from rotsins_mj.verify.linear_check import seed_biases_case
+    from rotsins_mj.studies.linear_check import paper_biases_case
 
-    res = {name: seed_biases_case(scenario.load(name, alignment_hours=0), progress=False)
+    res = {name: paper_biases_case(scenario.load(name, alignment_hours=0), progress=False)
            for name in ("static-four-position", "static-sixteen-position")}
     assert res["static-sixteen-position"]["improved"]["d_H"]["max_nonlinear"] < \
         res["static-four-position"]["improved"]["d_H"]["max_nonlinear"] / 3.0

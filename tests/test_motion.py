@@ -72,12 +72,12 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
     angles = sc.resolved["turntable"]["angles_deg"]
     steps = [{"angle_deg": b - a, "rate_dps": 9.0, "accel_dps2": 10.0, "dwell_before_s": 300.0}
              for a, b in zip(angles, angles[1:] + angles[:1])]
-    as_steps = sc.updated({"turntable": {"scheme": "steps", "angle_deg": angles[0], "steps": steps}})
+    as_steps = sc.updated({"turntable": {"schedule": "steps", "angle_deg": angles[0], "steps": steps}})
     t = np.linspace(0.0, 3 * sc.turntable.cycle, 200001)
     for got, want in zip(as_steps.turntable(t), sc.turntable(t)):
         np.testing.assert_array_equal(got, want)
     assert as_steps.turntable_rate == sc.turntable_rate
-    spin = sc.updated({"turntable": {"scheme": "steps", "angle_deg": 10.0, "steps": [
+    spin = sc.updated({"turntable": {"schedule": "steps", "angle_deg": 10.0, "steps": [
         {"angle_deg": 360.0, "rate_dps": 6.0}, {"angle_deg": 360.0, "rate_dps": 12.0, "dwell_after_s": 20.0}]}})
     tt = spin.turntable
     assert tt.net == pytest.approx(720.0 * deg)
@@ -97,7 +97,7 @@ def test_turntable_steps_are_the_shorthands_and_accumulate_their_net_turn():
 def test_the_mean_angle_turned_over_a_cycle(name, mean_deg, tol_deg):
     """What the eight-position cycle is derived for (docs/internals.md, "Rotation schemes"): the
     angle turned since the start, averaged over one cycle, is zero (the rotation axis's scale
-    factor then leaves no mean heading error); the seed's four positions leave 135 deg, their
+    factor then leaves no mean heading error); the paper's four positions leave 135 deg, their
     dwells' mean (their turns, of 180 and 90 deg, take not quite 2:1 of the time: 5e-4 deg off).
     Budget for the eight positions' zero: the mirrored turns cancel exactly, the average over 10 ms
     samples of a 42 min cycle to 1e-6 deg; the dual-axis sixteen positions' likewise on both axes."""
@@ -111,7 +111,7 @@ def test_the_mean_angle_turned_over_a_cycle(name, mean_deg, tol_deg):
 def test_a_rotation_cycle_lies_well_below_the_schuler_period(name):
     """The drifts an indexing cycle modulates drive the Schuler loop at the cycle's frequency and
     its harmonics: a cycle near the Schuler period (84.4 min) rings it near resonance (the sixteen
-    positions with 300 s dwells, 85.7 min: 0.34 nmi and 0.75 m/s a day from the seed's biases,
+    positions with 300 s dwells, 85.7 min: 0.34 nmi and 0.75 m/s a day from the paper's biases,
     against 0.006 nmi and 0.02 m/s at 21.7 min; scripts/dwell_sweep.py). Every built-in cycle is
     at most 0.6 of it, so the lowest frequency it drives is 1.67 times the Schuler frequency."""
     sc = scenario.load(name, alignment_hours=0)
@@ -122,9 +122,9 @@ def test_a_step_turns_its_axis_while_the_others_hold():
     """On the dual-axis model (axes z, x) a schedule gives every axis's commanded angle and rate,
     a column each: during a step about x the z column holds its angle at rate 0 and vice versa,
     each axis accumulates its own net turn, and the shorthands turn z alone (x parked at 0)."""
-    from rotsins_mj.verify.dual_axis import dual_axis
+    from rotsins_mj.studies import DUAL_AXIS
     deg = np.pi / 180.0
-    sc = dual_axis(scenario.load("swing-four-position", alignment_hours=0), dwell_s=20.0)
+    sc = scenario.load("swing-four-position", alignment_hours=0, changes=[DUAL_AXIS]).with_steps(dwell_before_s=20.0)
     tt = sc.turntable
     assert tt.axes == ("z", "x") and sc.turntable_rate == 9.0 * deg
     h = 1e-2
@@ -139,6 +139,6 @@ def test_a_step_turns_its_axis_while_the_others_hold():
         assert np.all(np.diff(angle[:, j])[held[1:] & held[:-1]] == 0.0)      # rest is rest, exactly
     np.testing.assert_array_equal(tt.net, [0.0, 0.0])                          # each cycle returns
     np.testing.assert_allclose(angle[np.argmin(np.abs(t - 0.5 * tt.cycle))], [180 * deg, 180 * deg], atol=1e-12)
-    parked = sc.updated({"turntable": {"scheme": "positions"}}).turntable
+    parked = sc.updated({"turntable": {"schedule": "positions"}}).turntable
     a, r = parked(t)
     assert parked.axes == ("z", "x") and np.ptp(a[:, 0]) > 0 and not a[:, 1].any() and not r[:, 1].any()

@@ -1,4 +1,4 @@
-"""The rotation schemes' comparison (rotsins_mj.jobs.rotation_study) on a short real run: two
+"""The rotation schemes' comparison (rotsins_mj.studies.rotation_study) on a short real run: two
 schedules, three draws, 36 s of physics each (the 24 h measurement is in docs/validation.md)."""
 
 import json
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rotsins_mj.jobs.montecarlo import METRICS
-from rotsins_mj.jobs.rotation_study import OUT, entry_scenario, run_entry, run_study
+from rotsins_mj.studies.rotation_study import OUT, entry_scenario, run_entry, run_study
 
 LABELS = ("still, parked", "still, four-position")
 HOURS, DRAWS = 0.01, 3
@@ -43,7 +43,7 @@ def test_every_schedule_gets_the_same_draws_and_their_statistics(study):
 
 
 def test_the_linear_model_follows_draw_zero(study):
-    """Over 36 s from the seed's initial errors the error is the initial errors' (the linear
+    """Over 36 s from the paper's initial errors the error is the initial errors' (the linear
     model's, without noise): draw 0's maximum position within 20 % of its prediction (the noise's
     share over 36 s)."""
     _, res = study

@@ -123,14 +123,14 @@ def test_ideal_run_closes_in_the_summary(tmp_path):
     assert imp["max_abs"]["roll_arcsec"] == pytest.approx(hinge[1], rel=0.25)
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, workers):
+@pytest.mark.parametrize("threads", [1, 2])
+def test_interrupt_leaves_outputs_marked_incomplete(tmp_path, threads):
     """Ctrl-C stops the run and marks its outputs incomplete, with the physics parallel in time
     too (its running segments stop at their next block)."""
     out = tmp_path / "interrupted"
     # as from a terminal: SIGINT at its default (a shell's background job, CI's perhaps, ignores it)
     p = subprocess.Popen([sys.executable, "-m", "rotsins_mj.cli", "run", "static-reversal", "--hours", "2",
-                          "--workers", str(workers), "--out", str(out), "--dataset"], stderr=subprocess.PIPE, text=True,
+                          "--threads", str(threads), "--out", str(out), "--dataset"], stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (out / "run.h5.part").exists() and time.monotonic() < deadline:
@@ -222,7 +222,7 @@ def test_sweep_of_several_keys_shares_the_physics(tmp_path):
     imp = lambda p, k: p["runs"][k]["schemes"]["improved"]["max_abs"]
     conv = lambda p, k: p["runs"][k]["schemes"]["conventional"]["max_abs"]
     assert imp(latency, 1)["pos_nmi"] == imp(latency, 0)["pos_nmi"]          # the improved scheme: angle-free
-    assert conv(latency, 1)["pos_nmi"] != conv(latency, 0)["pos_nmi"]        # the seed's conventional: not
+    assert conv(latency, 1)["pos_nmi"] != conv(latency, 0)["pos_nmi"]        # the paper's conventional: not
     md = (out / "sweep.md").read_text()
     for key in ("errors.encoder.offset_arcsec", "errors.encoder.latency_ms", "errors.turntable.wobble_arcsec"):
         assert f"## {key}" in md and (out / f"sweep-{key}.png").exists()

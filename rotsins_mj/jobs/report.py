@@ -1,7 +1,7 @@
 """A run's summary (JSON), report (Markdown) and figures (PNG), in engineering units.
 
 The quantities are the vehicle's errors of evaluation.track.TRACK_COLUMNS; each is reported in the unit
-of the seed's Table 1 and figures (attitude in arcsec, heading in arcmin, velocity in m/s,
+of the paper's Table 1 and figures (attitude in arcsec, heading in arcmin, velocity in m/s,
 position in metres and the horizontal error in nautical miles), converted here with units.
 """
 
@@ -82,7 +82,7 @@ def alignment_summary(scenario, inits, sensors):
                 "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
                 "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
-            "feedback": al["feedback"], "schemes": {name: one(name, init) for name, init in inits.items()}}
+            "compensate_increments": al["compensate_increments"], "schemes": {name: one(name, init) for name, init in inits.items()}}
 
 
 def linear_max(linear):
@@ -113,14 +113,14 @@ def markdown(scenario, models, summ, linear, figures):
     h = summ["hours"]
     off = f"; terms switched off: {', '.join(summ['off'])}" if summ.get("off") else ""
     parts = [f"# {scenario.name}: {h:g} h, seed {summ['seed']}{' (ideal sensors)' if summ['ideal'] else ''}{off}",
-             "", "## Maximum absolute errors of the vehicle (the seed's Table 1)", "",
+             "", "## Maximum absolute errors of the vehicle (the paper's Table 1)", "",
              table([summ]), "", *_stopped(summ), *_alignment(summ), "## The schemes", "",
              *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
              "", "## Final errors", "", table([summ], "final"), "",
              "## The linear error model's prediction (maximum absolute values)", "",
              "Constant biases (less what a self-alignment fed back), gyro scale factors, the encoder's offset, "
              "harmonics, latency and sampling, the turntable's realized lag, the attitude error at the navigation's "
-             "start; no noise (rotsins_mj.nav.linear).", "", table([{"schemes": lin}]), "",
+             "start; no noise (rotsins_mj.evaluation.linear).", "", table([{"schemes": lin}]), "",
              "## Scenario", "", f"{scenario.description}", "",
              f"Site {scenario.latitude / units.DEG:.4f} deg N, {scenario.longitude / units.DEG:.4f} deg E, "
              f"{scenario.height:g} m; IMU {scenario.imu_rate} Hz, physics {scenario.physics_rate} Hz; "
@@ -147,7 +147,7 @@ def _alignment(summ):
              f"filter on the zero velocity of the {'swing table centre' if a['velocity'] == 'pivot' else 'IMU'}), "
              "each scheme aligning on its own increments in the frame it integrates, and starting from what it "
              f"found; the estimated drifts and biases (in the IMU's axes, turned into the scheme's frame by the "
-             f"measured angle) {'compensated' if a['feedback'] else 'not compensated'} in its navigation.", "",
+             f"measured angle) {'compensated' if a['compensate_increments'] else 'not compensated'} in its navigation.", "",
              "| scheme (frame) | attitude error E, N, U (arcsec) | filter 1-sigma (arcsec) | gyro drift x, y, z "
              "estimated / drawn (deg/h) | accelerometer bias estimated / drawn (micro-g) |", "|---|---|---|---|---|"]
     for name, s in a["schemes"].items():

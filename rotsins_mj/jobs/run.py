@@ -17,9 +17,8 @@ from ..io.dataset_format import playback_every
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
-from ..nav.linear import predict_track
-from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..evaluation.linear import predict_track
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
 from . import report
 
@@ -38,13 +37,13 @@ class _Reached:
     def __init__(self, rate):
         self.rate, self.t = rate, 0.0
 
-    def add(self, step):
-        tr = step.truth
+    def add(self, navigated):
+        tr = navigated.truth
         self.t = (tr.i0 + len(tr) - 1) / self.rate
 
 
 class RunOutputs:
-    """One run directory being written: its consumers and writers, fed by a Chain of the run's
+    """One run directory being written: its consumers and writers, fed by a Pipeline of the run's
     sensors and navigation, and ``finish`` that writes the evaluation, summary, report and
     figures. Use as a context manager (the writers' files); on an exception the directory keeps
     INCOMPLETE and what was written. Several can share one physics pass (a sweep over keys that
@@ -66,7 +65,7 @@ class RunOutputs:
         self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
         self.lag = TurntableLag(scenario, every=scenario.imu_rate)
         self.reached = _Reached(scenario.imu_rate)
-        self.navigation = Navigation(scenario, schemes)
+        self.navigation = default_navigation(scenario, schemes)
         self.files = contextlib.ExitStack()
         self.writers = []
         try:
@@ -100,10 +99,10 @@ class RunOutputs:
         self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
                                f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
 
-    def chain(self):
-        """The Chain that feeds this run's consumers (the time reached last: what every output holds)."""
-        return Chain([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
-                     self.navigation)
+    def pipeline(self):
+        """The Pipeline that feeds this run's consumers (the time reached last: what every output holds)."""
+        return Pipeline([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
+                        self.navigation)
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
@@ -119,7 +118,7 @@ class RunOutputs:
         aligned = None if sc.alignment is None else (inits, models.sensors)
         start = lambda init: {} if init.result is None else {"phi0": init.end_error,
                                                                "compensated": (init.gyro_bias, init.accel_bias)}
-        linear = {name: predict_track(sc, name, models.sensors, models.resolved["encoder"], lag,
+        linear = {name: predict_track(sc, name, models.sensors, lag,
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}
@@ -136,22 +135,22 @@ class RunOutputs:
         return summary
 
 
-def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, workers=1, compress=False, off=(),
+def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, threads=1, compress=False, off=(),
         playback=True):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
     adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
-    playback.h5; ``workers`` > 1 runs the physics parallel in time on that many threads (the same
-    stream). On any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what
+    playback.h5; ``threads`` > 1 runs the physics parallel in time on that many threads (the same
+    stream to rounding, 1e-13: sim.parallel). On any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what
     was written.
     """
     if ideal:
         scenario = scenario.aligned()
     t0 = time.perf_counter()
     with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback) as r:
-        drive(ideal_chunks(scenario, r.models, workers, progress), r.chain())
+        feed(ideal_chunks(scenario, r.models, threads, progress), r.pipeline())
     return r.finish(time.perf_counter() - t0)
 
 

@@ -13,13 +13,13 @@ epoch), measured = true(t_s - latency) + offset + sum_k A_k sin(k alpha + phi_k)
 sample (held): what a navigator has in real time, where interpolating to the epoch would need the
 sample after it. A turntable of several axes has one encoder per axis, all of the one
 ``[errors.encoder]`` data sheet (the systematic terms of each axis's own angle), each drawing its
-own noise (sensors.noise.axis_term: the outer axis the single-axis turntable's draws). Per-axis
+own noise (rotsins_mj.noise.axis_term: the outer axis the single-axis turntable's draws). Per-axis
 tables are not offered: the encoders of a dual-axis table are one part, and a study of one
 axis's encoder alone is a sweep of a model with the other axis parked; a sweep key per axis
 would double the [errors] schema and its switches for a case no study needs yet.
 
 Errors that enter the physics (turntable rate instability, axis wobble) are in
-:mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.sensors.noise`), so a
+:mod:`rotsins_mj.sim.disturbances`. Every term draws from its own stream (:mod:`rotsins_mj.noise`), so a
 term switched off leaves the others' realizations unchanged. The scenario's ``[errors]`` tables
 are in engineering units; conversion is here, with :mod:`rotsins_mj.units`, once.
 """
@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import units
 from ..chunks import Increments, MeasuredChunk
-from .noise import GaussMarkov, RandomWalk, Stream, axis_term
+from ..noise import GaussMarkov, RandomWalk, RandomStream, axis_term
 from ..keys import Axes, Key, ListOf
 
 _MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,
@@ -104,6 +104,16 @@ TERMS = {
     "turntable.wobble": ("turntable", ["wobble_arcsec"]),
 }
 
+#: The realized errors a run records, each named once with its SI unit per triad (gyro, accel):
+#: SensorErrors.measure's ``realized`` holds "<triad>/<series>" (per interval) and ENCODER_ERROR
+#: (per epoch, a column per turntable axis), SensorErrors.per_run "<triad>/<constant>" (per run).
+#: The dataset's errors/ group (io.dataset_format.LAYOUT), its writer, reader and the exports are
+#: built from these.
+TRIADS = ("gyro", "accel")
+SERIES = {"bias": ("rad/s", "m/s^2"), "white": ("rad", "m/s"), "quantization": ("rad", "m/s")}
+CONSTANTS = {"matrix": ("1", "1"), "scale_asym": ("1", "1"), "bias_fixed": ("rad/s", "m/s^2")}
+ENCODER_ERROR = "encoder/error"
+
 SCHEMA = {"gyro": GYRO, "accel": ACCEL, "encoder": ENCODER, "turntable": TURNTABLE,
           "off": ListOf(item=Key(str, choices=tuple(TERMS)), default=[], max_len=len(TERMS),
                         doc="error terms switched off")}
@@ -168,10 +178,10 @@ class Triad:
 
     def __init__(self, spec, name, seed, period):
         self.spec, self.T = spec, period
-        self.bias_fixed = spec.bias + spec.turnon * Stream(seed, f"{name}.turnon").normal(0, 1)[0]
-        self.gm = GaussMarkov(Stream(seed, f"{name}.instability"), spec.instability, spec.instability_tau, period)
-        self.rw = RandomWalk(Stream(seed, f"{name}.random_walk"), spec.random_walk, period)
-        self.white = Stream(seed, f"{name}.white")
+        self.bias_fixed = spec.bias + spec.turnon * RandomStream(seed, f"{name}.turnon").normal(0, 1)[0]
+        self.gm = GaussMarkov(RandomStream(seed, f"{name}.instability"), spec.instability, spec.instability_tau, period)
+        self.rw = RandomWalk(RandomStream(seed, f"{name}.random_walk"), spec.random_walk, period)
+        self.white = RandomStream(seed, f"{name}.white")
         self.residual = np.zeros(3)
 
     def apply(self, i0, x):
@@ -182,7 +192,7 @@ class Triad:
         white = s.white * np.sqrt(self.T) * self.white.normal(i0, n) if s.white else np.zeros((n, 3))
         y, q = np.empty((n, 3)), np.empty((n, 3))
         _sense(np.ascontiguousarray(x, float), s.matrix, s.scale_asym, bias, self.T, white, s.quantum, self.residual, y, q)
-        return y, {"bias": bias, "white": white, "quantization": q}
+        return y, dict(zip(SERIES, (bias, white, q)))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -209,6 +219,35 @@ def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
             residual[i] = residual[i] + total[i] - pulses[i] * quantum
 
 
+@dataclass(frozen=True)
+class EncoderSpec:
+    """An encoder's error parameters in SI: the [errors.encoder] table converted once.
+
+    offset (rad); harmonics ((order k, amplitude rad, phase rad), ...) of A sin(k alpha + phase);
+    noise (rad, white 1-sigma per sample); quantum (rad per count, 0 = none); latency (s);
+    sample_period (s, None: a reading at every IMU epoch) and sample_offset (s, the first sample
+    after t = 0); fail_after (s, None: never). The defaults are an encoder without error."""
+
+    offset: float = 0.0
+    harmonics: tuple = ()
+    noise: float = 0.0
+    quantum: float = 0.0
+    latency: float = 0.0
+    sample_period: float | None = None
+    sample_offset: float = 0.0
+    fail_after: float | None = None
+
+    @classmethod
+    def from_table(cls, e):
+        """The spec of a resolved [errors.encoder] table (engineering units)."""
+        return cls(e["offset_arcsec"] * units.ARCSEC,
+                   tuple((h["order"], h["amplitude_arcsec"] * units.ARCSEC, h["phase_deg"] * units.DEG)
+                         for h in e["harmonics"]),
+                   e["noise_arcsec"] * units.ARCSEC, 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0,
+                   e["latency_ms"] * 1e-3, None if math.isinf(e["rate_hz"]) else 1.0 / e["rate_hz"],
+                   e["sample_offset_ms"] * 1e-3, None if e["fail_after_s"] < 0 else e["fail_after_s"])
+
+
 def held_sample(epochs, period, dt, first):
     """The latest encoder sample at IMU epochs (``period`` apart; samples every ``dt`` from
     ``first``, s): (its index j, -1 before the first sample; its age at the epoch, s)."""
@@ -218,22 +257,19 @@ def held_sample(epochs, period, dt, first):
 
 
 class Encoder:
-    """Streaming encoder model of one turntable axis: its rotor angle as read at each IMU epoch;
-    ``term`` names its noise stream."""
+    """Streaming encoder model of one turntable axis: its rotor angle as read at each IMU epoch,
+    for an EncoderSpec ``spec``; ``term`` names its noise stream."""
 
-    def __init__(self, e, seed, period, term="encoder.noise"):
-        self.offset = e["offset_arcsec"] * units.ARCSEC
-        self.harmonics = [(h["order"], h["amplitude_arcsec"] * units.ARCSEC, h["phase_deg"] * units.DEG)
-                          for h in e["harmonics"]]
-        self.noise = e["noise_arcsec"] * units.ARCSEC
-        self.quantum = 2.0 * np.pi / 2 ** e["bits"] if e["bits"] else 0.0
-        self.lag = e["latency_ms"] * 1e-3 / period         # in IMU periods
+    def __init__(self, spec, seed, period, term="encoder.noise"):
+        self.spec = spec
+        self.offset, self.harmonics, self.noise, self.quantum = spec.offset, spec.harmonics, spec.noise, spec.quantum
+        self.lag = spec.latency / period                  # in IMU periods
         self.period = period
-        self.sample = None if math.isinf(e["rate_hz"]) else (1.0 / e["rate_hz"], e["sample_offset_ms"] * 1e-3)
+        self.sample = None if spec.sample_period is None else (spec.sample_period, spec.sample_offset)
         hold = 0.0 if self.sample is None else self.sample[0] / period
         self.keep = int(np.ceil(self.lag + hold)) + 4      # epochs of history the oldest reading needs
-        self.stream = Stream(seed, term, dim=1)
-        self.fail_epoch = None if e["fail_after_s"] < 0 else int(np.ceil(e["fail_after_s"] / period))
+        self.stream = RandomStream(seed, term, dim=1)
+        self.fail_epoch = None if spec.fail_after is None else int(np.ceil(spec.fail_after / period))
         self.history = None                               # angles of the last epochs, for the latency
 
     def read(self, i0, angle):
@@ -271,7 +307,7 @@ class Encoder:
 
 class SensorErrors:
     """All measurement errors of a run: gyro and accelerometer triads and an encoder on each of
-    the turntable's ``axes`` (names, outer to inner).
+    the turntable's ``axes`` (names, outer to inner), all of one EncoderSpec ``encoder``.
 
     ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`).
     """
@@ -279,16 +315,15 @@ class SensorErrors:
     def __init__(self, resolved, seed, period, axes=("z",)):
         self.gyro = Triad(TriadSpec.gyro(resolved["gyro"]), "gyro", seed, period)
         self.accel = Triad(TriadSpec.accel(resolved["accel"]), "accel", seed, period)
-        self.encoders = [Encoder(resolved["encoder"], seed, period, axis_term("encoder.noise", axes, j))
+        self.encoder = EncoderSpec.from_table(resolved["encoder"])
+        self.encoders = [Encoder(self.encoder, seed, period, axis_term("encoder.noise", axes, j))
                          for j in range(len(axes))]
 
     def per_run(self):
-        """The errors fixed for the whole run, for the dataset: name -> array (SI)."""
+        """The errors fixed for the whole run, for the dataset: "<triad>/<constant>" -> array (SI)."""
         out = {}
-        for name, t in (("gyro", self.gyro), ("accel", self.accel)):
-            out[f"{name}/matrix"] = t.spec.matrix
-            out[f"{name}/scale_asym"] = t.spec.scale_asym
-            out[f"{name}/bias_fixed"] = t.bias_fixed
+        for name, t in zip(TRIADS, (self.gyro, self.accel)):
+            out.update({f"{name}/{k}": v for k, v in zip(CONSTANTS, (t.spec.matrix, t.spec.scale_asym, t.bias_fixed))})
         return out
 
     def measure(self, chunk):
@@ -298,7 +333,6 @@ class SensorErrors:
         dvel, accel = self.accel.apply(chunk.imu.i0, chunk.imu.dvel)
         angle = chunk.truth.turntable_angle
         encoder = np.stack([enc.read(chunk.truth.i0, angle[:, j]) for j, enc in enumerate(self.encoders)], -1)
-        realized = {f"gyro/{k}": v for k, v in gyro.items()}
-        realized.update({f"accel/{k}": v for k, v in accel.items()})
-        realized["encoder/error"] = encoder - chunk.truth.turntable_angle
+        realized = {f"{name}/{k}": v for name, terms in zip(TRIADS, (gyro, accel)) for k, v in terms.items()}
+        realized[ENCODER_ERROR] = encoder - chunk.truth.turntable_angle
         return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)

@@ -19,12 +19,11 @@ import tomli_w
 import viser
 
 from ..sim.model import MOUNT_JOINTS
-from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..refusal import UserError
 from .panels import Panels, turntable_text
 from .pose import Poser, rig_of
-from .scene import Ghost, ModelScene, Triad, add_enu_axes
+from .scene import FrameAxes, Ghost, ModelScene, add_enu_axes
 from .recording import LiveStore, Recording, RunInfo, open_recording
 
 FRAME_S = 0.04              # wall time between frames, s
@@ -78,8 +77,8 @@ class Viewer:
         server.initial_camera.look_at = (0.35, 0.0, 0.9)
         self.model = ModelScene(sc, rig.model)
         add_enu_axes(sc)
-        self.b = Triad(sc, "/triad_b", "b (vehicle)", 0.35)
-        self.s = Triad(sc, "/triad_s", "s (IMU)", 0.2)
+        self.b = FrameAxes(sc, "/triad_b", "b (vehicle)", 0.35)
+        self.s = FrameAxes(sc, "/triad_s", "s (IMU)", 0.2)
         self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, side)
                        for name, side in zip(recording.schemes, (-1, 1, 2, -2))}
         m = rig.model
@@ -180,7 +179,7 @@ def live_recording(scenario, seed):
     schemes = scenario.schemes
 
     def run(store):
-        drive(ideal_chunks(scenario, models), Chain([store], models.sensors, Navigation(scenario, schemes)))
+        feed(ideal_chunks(scenario, models), Pipeline([store], models.sensors, default_navigation(scenario, schemes)))
 
     store = LiveStore(scenario, run, schemes, LIVE_KEEP)
     info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),

@@ -2,7 +2,7 @@
 
 On a still base, aligned with constant biases and no noise, zero velocity cannot tell a tilt from
 an accelerometer bias nor a heading error from an east drift, so the alignment ends at the
-static limits (nav/linear.py's equations with every rate zero; tests/test_alignment.py derives
+static limits (evaluation/linear.py's equations with every rate zero; tests/test_alignment.py derives
 them and their signs):
 
     phi_E = -nabla_N / g,   phi_N = nabla_E / g,   phi_U = -eps_E / (W cos L) + tan L nabla_E / g,
@@ -17,20 +17,19 @@ turntable parked, measuring the swing table's centre (through the lever arm) or 
 import numpy as np
 
 from .. import earth, units
-from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..rotations import quat_to_dcm
 from ..scenario import load
 
-#: The biases of the checks (s axes): the seed's sizes, signs varied.
+#: The biases of the checks (s axes): the paper's sizes, signs varied.
 EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
 NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
-FOUR_POSITIONS = {"scheme": "positions", "angles_deg": [0.0, 180.0, 270.0, 90.0], "rate_dps": 9.0, "dwell_s": 300.0}
+FOUR_POSITIONS = {"schedule": "positions", "angles_deg": [0.0, 180.0, 270.0, 90.0], "rate_dps": 9.0, "dwell_s": 300.0}
 #: case: (built-in scenario, its turntable, the [alignment] settings)
-CASES = {"still, parked": ("static-reversal", {"scheme": "parked"}, {}),
+CASES = {"still, parked": ("static-reversal", {"schedule": "parked"}, {}),
          "still, four positions": ("static-reversal", FOUR_POSITIONS, {}),
-         "swing, parked, pivot measured": ("swing-four-position", {"scheme": "parked"}, {"velocity": "pivot"}),
-         "swing, parked, IMU measured": ("swing-four-position", {"scheme": "parked"}, {"velocity": "imu"})}
+         "swing, parked, pivot measured": ("swing-four-position", {"schedule": "parked"}, {"velocity": "pivot"}),
+         "swing, parked, IMU measured": ("swing-four-position", {"schedule": "parked"}, {"velocity": "imu"})}
 
 
 def static_limits(C_ns, eps_s=EPS, nab_s=NAB, lat=np.deg2rad(30.0), h=0.0):
@@ -63,8 +62,8 @@ class _EndAttitude:
     def __init__(self, epoch):
         self.epoch, self.C_ns = epoch, None
 
-    def add(self, step):
-        tr = step.truth
+    def add(self, navigated):
+        tr = navigated.truth
         if tr.i0 <= self.epoch < tr.i0 + len(tr):
             self.C_ns = quat_to_dcm(tr.q_ns[self.epoch - tr.i0])
 
@@ -73,9 +72,9 @@ def aligned(sc, schemes=("improved",)):
     """Simulate ``sc`` through its alignment and beyond: ({scheme: its Aligned initialiser}, the
     truth's C_ns (3, 3) at the alignment's end)."""
     end = _EndAttitude(round(sc.nav_start * sc.imu_rate))
-    nav = Navigation(sc, schemes)
+    nav = default_navigation(sc, schemes)
     models = error_models(sc, 0)
-    drive(ideal_chunks(sc, models), Chain([end], models.sensors, nav))
+    feed(ideal_chunks(sc, models), Pipeline([end], models.sensors, nav))
     return nav.initialisers, end.C_ns
 
 

@@ -3,11 +3,11 @@
 Every entry of STUDY is a built-in scenario (its turntable schedule, on the still base or under
 the swing), changed where the label says. Per entry one physics pass feeds ``draws`` members:
 member i measures with the sensor errors of seed montecarlo.member_seed(seed, i), the same draws
-on every entry (the still entries share the seed's simulation's error preset, the swinging ones
+on every entry (the still entries share the paper's simulation's error preset, the swinging ones
 its test's), and navigates ``schemes``. Out of each member come its maxima (the Monte Carlo
 batch's metrics: level, heading, horizontal velocity and position); over the members their mean
-and 95th percentile. Draw 0 is also set beside the linear model (nav.linear.predict_track, with
-the turntable's realized lag) and its error budget for the improved scheme (nav.linear.
+and 95th percentile. Draw 0 is also set beside the linear model (evaluation.linear.predict_track, with
+the turntable's realized lag) and its error budget for the improved scheme (evaluation.linear.
 error_budget: each term alone, so the largest is what the schedule leaves). Entries run on
 ``jobs`` processes. Writes OUT/rotation-schemes.json, .md and .png.
 """
@@ -24,13 +24,12 @@ import numpy as np
 from .. import scenario, units
 from ..evaluation.track import SchemePeaks, TurntableLag
 from ..io.atomic import write_atomic, write_text_atomic
-from ..nav.linear import error_budget, predict_track
-from ..nav.navigation import Navigation
-from ..pipeline import Chain, drive, error_models, ideal_chunks
-from .montecarlo import METRICS, maxima, member_seed
+from ..evaluation.linear import error_budget, predict_track
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
+from ..jobs.montecarlo import METRICS, maxima, member_seed
 
-PARKED = {"turntable": {"scheme": "parked"}}
-#: label: (built-in scenario, its changes). Each starts from the truth with the seed's initial
+PARKED = {"turntable": {"schedule": "parked"}}
+#: label: (built-in scenario, its changes). Each starts from the truth with the paper's initial
 #: errors (no self-alignment), so that the schedules differ in nothing else.
 STUDY = {"still, parked": ("static-four-position", PARKED),
          "still, reversal": ("static-reversal", {}),
@@ -63,10 +62,11 @@ def run_entry(label, hours, draws, seed, schemes=SCHEMES):
     models = [error_models(sc, member_seed(seed, i)) for i in range(draws)]
     peaks = [SchemePeaks(schemes) for _ in range(draws)]
     lag = TurntableLag(sc, every=sc.imu_rate)
-    chains = [Chain([p, lag] if i == 0 else [p], m.sensors, Navigation(sc)) for i, (m, p) in enumerate(zip(models, peaks))]
-    drive(ideal_chunks(sc, base), *chains)
+    pipelines = [Pipeline([p, lag] if i == 0 else [p], m.sensors, default_navigation(sc))
+                 for i, (m, p) in enumerate(zip(models, peaks))]
+    feed(ideal_chunks(sc, base), *pipelines)
     first = models[0]
-    linear = {s: predict_track(sc, s, first.sensors, first.resolved["encoder"], lag.function()) for s in schemes}
+    linear = {s: predict_track(sc, s, first.sensors, lag.function()) for s in schemes}
     g = first.sensors.gyro
     budget = error_budget(sc, "improved", g.bias_fixed, first.sensors.accel.bias_fixed, g.spec.matrix - np.eye(3))
     return {"scenario": sc.name, "hours": (sc.duration - sc.nav_start) / units.HOUR, "wall_s": time.perf_counter() - t0,

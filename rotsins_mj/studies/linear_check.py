@@ -2,7 +2,7 @@
 with only constant biases and the initial errors (no noise, no scale factors, no rate
 instability).
 
-Each turntable case is one physics pass feeding several error variants, each a chain of the
+Each turntable case is one physics pass feeding several error variants, each a pipeline of the
 driver with its own sensors and navigation:
 
 - ``biases``: the scenario's gyro and accelerometer biases;
@@ -11,7 +11,7 @@ driver with its own sensors and navigation:
 
 Every variant starts with the scenario's initial errors.
 
-:func:`turntable_cases` checks the seed's conventional scheme (the commanded rotation removed)
+:func:`turntable_cases` checks the paper's conventional scheme (the commanded rotation removed)
 against its model with the angle's and the turntable's own errors, case by case (TURNTABLE_CASES:
 an encoder offset, a once-per-revolution harmonic at two phases, a rate instability, all
 together), on the scenario's constant biases; the linear model takes the turntable's realized
@@ -27,10 +27,9 @@ import time
 import numpy as np
 
 from ..evaluation.track import SchemePeaks, TurntableLag
-from ..nav.linear import predict
-from ..nav.navigation import Navigation
+from ..evaluation.linear import predict
 from ..nav.schemes import SCHEMES
-from ..pipeline import Chain, drive, error_models
+from ..pipeline import default_navigation, error_models, feed, Pipeline
 from ..scenario import from_dict
 from ..sim.sequential import ideal_stream
 
@@ -69,8 +68,8 @@ def run(sc, every_s=10.0, progress=True, scs=None, off=NOISE_AND_SCALE):
     lag = TurntableLag(sc, every=sc.imu_rate)
     first = next(iter(scs))
     base = models[first]
-    drive(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
-          *(Chain([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, Navigation(s))
+    feed(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
+          *(Pipeline([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, default_navigation(s))
             for v, s in scs.items()))
     hist = {v: {name: _rows(p.series(), sc.imu_rate) for name, p in ps.items()} for v, ps in peaks.items()}
     return hist, models, lag.function()
@@ -100,7 +99,7 @@ def compare(h, lin):
 
 def parked(sc):
     """The scenario with its turntable parked."""
-    return sc.updated({"turntable": {"scheme": "parked"}})
+    return sc.updated({"turntable": {"schedule": "parked"}})
 
 
 def check(sc, every_s=10.0, progress=True):
@@ -116,7 +115,7 @@ def _compared(sc, hist, models, lag):
     for v, hv in hist.items():
         gyro = models[v].sensors.gyro
         g, a, M = gyro.bias_fixed, models[v].sensors.accel.bias_fixed, gyro.spec.matrix - np.eye(3)
-        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].resolved["encoder"], lag=lag)[0])
+        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].sensors.encoder, lag=lag)[0])
                   for name, h in hv.items()}
     return out
 
@@ -125,7 +124,7 @@ def _encoder(offset=0.0, phases=()):
     return {"offset_arcsec": offset, "harmonics": [{"order": 1, "amplitude_arcsec": 60.0, "phase_deg": p} for p in phases]}
 
 
-#: The cases of the seed's conventional scheme's check: (the [errors] changes, the turntable's
+#: The cases of the paper's conventional scheme's check: (the [errors] changes, the turntable's
 #: rate instability in deg/s, a physics setting): an encoder offset of 60 arcsec, a 60 arcsec
 #: once-per-revolution harmonic at phase 0 and at 90 deg, a rate instability of 0.0002 deg/s, and
 #: all of them together (the two harmonics add to one of 85 arcsec at 45 deg).
@@ -162,16 +161,16 @@ def gyro_matrix_cases(sc, every_s=10.0, progress=True):
     return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
 
 
-#: The seed's constant biases on every axis (the rotation schemes' acceptance), nothing else.
-SEED_BIASES = {"errors": {"gyro": {"bias_dph": [0.004] * 3, "turnon_dph": 0.0},
+#: The paper's constant biases on every axis (the rotation schemes' acceptance), nothing else.
+PAPER_BIASES = {"errors": {"gyro": {"bias_dph": [0.004] * 3, "turnon_dph": 0.0},
                           "accel": {"bias_ug": [10.0] * 3, "turnon_ug": 0.0}},
                "nav": {"initial_level_arcsec": 0.0, "initial_heading_arcmin": 0.0}}
 
 
-def seed_biases_case(sc, every_s=10.0, progress=True):
-    """``sc`` with SEED_BIASES only (no noise, scale factors, encoder or turntable errors, no
+def paper_biases_case(sc, every_s=10.0, progress=True):
+    """``sc`` with PAPER_BIASES only (no noise, scale factors, encoder or turntable errors, no
     initial error): {"wall_s", scheme: compare(...)} of one physics pass."""
     t0 = time.perf_counter()
-    case = sc.updated(SEED_BIASES)
+    case = sc.updated(PAPER_BIASES)
     hist, models, lag = run(case, every_s, progress, {"biases": case})
     return {"wall_s": time.perf_counter() - t0, **_compared(case, hist, models, lag)["biases"]}
