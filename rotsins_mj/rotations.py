@@ -44,12 +44,55 @@ def quat_conj(q):
 
 
 def quat_to_dcm(q):
-    """Unit quaternion q_ab -> DCM C_ab."""
-    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+    """Unit quaternion q_ab (..., 4) -> DCM C_ab (..., 3, 3), by :func:`dcm_of`."""
+    rows = dcm_of(*np.moveaxis(np.asarray(q, float), -1, 0))
+    return np.stack([np.stack(row, -1) for row in rows], -2)
+
+
+@register_jitable(inline="always")
+def dcm_of(w, x, y, z):
+    """The DCM C(q) of the unit quaternion q = (w, x, y, z) by rows, ((C00, C01, C02), (C10, C11,
+    C12), (C20, C21, C22)); components as scalars or arrays elementwise (inlined into kernels,
+    compiled with their flags). The one quaternion-to-DCM formula of the package:
+
+        C = (w^2 - |v|^2) I + 2 v v^T + 2 w [v x],  v = (x, y, z),  w^2 + |v|^2 = 1,
+
+    its diagonal written 1 - 2 (the other two squares)."""
+    return ((1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
+            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
+            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)))
+
+
+@register_jitable(inline="always")
+def rotate_of(w, x, y, z, v0, v1, v2):
+    """C(q) v for the unit quaternion q = (w, x, y, z) and the vector v (components), by
+    :func:`dcm_of`: the tuple (3,)."""
+    r0, r1, r2 = dcm_of(w, x, y, z)
+    return (r0[0] * v0 + r0[1] * v1 + r0[2] * v2,
+            r1[0] * v0 + r1[1] * v1 + r1[2] * v2,
+            r2[0] * v0 + r2[1] * v1 + r2[2] * v2)
+
+
+@register_jitable(inline="always")
+def cross_of(a0, a1, a2, b0, b1, b2):
+    """a x b of vectors given by their components: the tuple (3,)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@numba.njit(cache=True, inline="always")
+def quat_of_rotvec(v0, v1, v2):
+    """Rotation vector v (rad, components) -> unit quaternion (w, x, y, z): (cos a/2, sin(a/2)/a v),
+    a = |v|, compiled into kernels; below a = 0.01 rad by the series, whose next terms (a^6 / 46080, a^6 / 645120) are
+    under 1e-16 there: exact in double precision."""
+    a2 = v0 * v0 + v1 * v1 + v2 * v2
+    if a2 < 1e-4:
+        c = 1.0 - a2 * (1.0 / 8.0) + a2 * a2 * (1.0 / 384.0)
+        k = 0.5 - a2 * (1.0 / 48.0) + a2 * a2 * (1.0 / 3840.0)
+    else:
+        a = np.sqrt(a2)
+        c = np.cos(0.5 * a)
+        k = np.sin(0.5 * a) / a
+    return c, k * v0, k * v1, k * v2
 
 
 def dcm_to_quat(C):
@@ -239,9 +282,9 @@ def quat_to_euler(q):
 @register_jitable
 def euler_of(w, x, y, z):
     """(roll, pitch, yaw) of q_nb = (w, x, y, z), components as scalars or arrays (compiled into
-    kernels too), from the DCM elements C21, C20, C22, C01, C11."""
-    return _euler(2 * (y * z + w * x), 2 * (x * z - w * y), 1 - 2 * (x * x + y * y),
-                  2 * (x * y - w * z), 1 - 2 * (x * x + z * z))
+    kernels too), from the DCM elements C21, C20, C22, C01, C11 of :func:`dcm_of`."""
+    r0, r1, r2 = dcm_of(w, x, y, z)
+    return _euler(r2[1], r2[0], r2[2], r0[1], r1[1])
 
 
 @register_jitable

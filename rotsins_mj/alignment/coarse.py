@@ -43,8 +43,8 @@ import numba
 import numpy as np
 
 from .. import earth
-from ..nav.strapdown import _cross, _qrot, _rv2q, _sculled
-from ..rotations import axis_rot, qmul, quat_to_dcm, dcm_to_quat, skew
+from ..nav.strapdown import attitude_update, velocity_increment
+from ..rotations import axis_rot, quat_to_dcm, dcm_to_quat, skew
 from .checks import require_positive, require_latitude
 
 
@@ -126,30 +126,25 @@ class CoarseAlignment:
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})
 def _inertial(dtheta, dvel, q, dth_p, dv_p, v, out_v):
-    """Integrate q_s0,s and V_m over the intervals of dtheta, dvel (n, 3), the strapdown's
-    single-sample coning and sculling with the previous interval's increments (dth_p, dv_p):
+    """Integrate q_s0,s and V_m over the intervals of dtheta, dvel (n, 3) by the strapdown's steps
+    in the frame s0 frozen in inertial space (zeta = 0: no n-frame rotation, no Coriolis):
         V_m += C_s0,s (dvel + 1/2 dtheta x dvel + 1/12 (dth_p x dvel + dv_p x dtheta))
         q   <- q * q(dtheta + 1/12 dth_p x dtheta)
-    q (4,), dth_p, dv_p, v (3,) are updated in place; V_m after each interval into out_v (n, 3)."""
-    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
-    tpx, tpy, tpz = dth_p[0], dth_p[1], dth_p[2]
-    upx, upy, upz = dv_p[0], dv_p[1], dv_p[2]
+    with the previous interval's increments dth_p, dv_p. q (4,), dth_p, dv_p, v (3,) are updated
+    in place; V_m after each interval into out_v (n, 3)."""
+    qc = (q[0], q[1], q[2], q[3])
+    tp, up = (dth_p[0], dth_p[1], dth_p[2]), (dv_p[0], dv_p[1], dv_p[2])
     vx, vy, vz = v[0], v[1], v[2]
+    still = (0.0, 0.0, 0.0)
     for k in range(dtheta.shape[0]):
-        tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
-        ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
-        bx, by, bz = _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz)
-        nx, ny, nz = _qrot(qw, qx, qy, qz, bx, by, bz)
+        t = (dtheta[k, 0], dtheta[k, 1], dtheta[k, 2])
+        u = (dvel[k, 0], dvel[k, 1], dvel[k, 2])
+        nx, ny, nz = velocity_increment(qc, t, u, tp, up, still)
         vx, vy, vz = vx + nx, vy + ny, vz + nz
-        cp = _cross(tpx, tpy, tpz, tx, ty, tz)
-        b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))
-        q1 = qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
-        inv = 1.0 / np.sqrt(q1[0] ** 2 + q1[1] ** 2 + q1[2] ** 2 + q1[3] ** 2)
-        qw, qx, qy, qz = q1[0] * inv, q1[1] * inv, q1[2] * inv, q1[3] * inv
-        tpx, tpy, tpz = tx, ty, tz
-        upx, upy, upz = ux, uy, uz
+        qc = attitude_update(qc, t, tp, still)
+        tp, up = t, u
         out_v[k, 0], out_v[k, 1], out_v[k, 2] = vx, vy, vz
-    q[0], q[1], q[2], q[3] = qw, qx, qy, qz
-    dth_p[0], dth_p[1], dth_p[2] = tpx, tpy, tpz
-    dv_p[0], dv_p[1], dv_p[2] = upx, upy, upz
+    q[0], q[1], q[2], q[3] = qc
+    dth_p[0], dth_p[1], dth_p[2] = tp
+    dv_p[0], dv_p[1], dv_p[2] = up
     v[0], v[1], v[2] = vx, vy, vz

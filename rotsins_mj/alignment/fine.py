@@ -57,8 +57,8 @@ import numba
 import numpy as np
 
 from .. import earth, units
-from ..nav.strapdown import NavState, Strapdown, _qrot
-from ..rotations import qmul, quat_to_dcm, rotvec_to_quat, skew
+from ..nav.strapdown import NavState, Strapdown
+from ..rotations import dcm_of, qmul, quat_to_dcm, rotate_of, rotvec_to_quat, skew
 from .checks import require_latitude, require_nonnegative, require_positive
 
 #: The filter's states, in order.
@@ -274,14 +274,15 @@ def _interval_sums(q0, q, dvel, C_xs, T, int_C, dv_n, C_end):
     every = C_xs.shape[0] == 1
     pw, px, py, pz = q0[0], q0[1], q0[2], q0[3]
     for k in range(q.shape[0]):
-        e = _qrot(pw, px, py, pz, dvel[k, 0], dvel[k, 1], dvel[k, 2])
+        e = rotate_of(pw, px, py, pz, dvel[k, 0], dvel[k, 1], dvel[k, 2])
         dv_n[0] += e[0]
         dv_n[1] += e[1]
         dv_n[2] += e[2]
         w, x, y, z = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
-        C_end[0, 0], C_end[0, 1], C_end[0, 2] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
-        C_end[1, 0], C_end[1, 1], C_end[1, 2] = 2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
-        C_end[2, 0], C_end[2, 1], C_end[2, 2] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+        r0, r1, r2 = dcm_of(w, x, y, z)
+        C_end[0, 0], C_end[0, 1], C_end[0, 2] = r0
+        C_end[1, 0], C_end[1, 1], C_end[1, 2] = r1
+        C_end[2, 0], C_end[2, 1], C_end[2, 2] = r2
         M = C_xs[0] if every else C_xs[k]
         for i in range(3):
             for j in range(3):

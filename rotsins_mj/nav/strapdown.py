@@ -23,6 +23,12 @@ The Earth model is :mod:`rotsins_mj.earth`, compiled: the truth uses the very sa
 
 The navigated frame is whatever frame the increments are in: s for the IMU (improved scheme),
 b for increments already rotated into the vehicle (conventional scheme).
+
+The update steps are public compiled functions, one interval each, as KF-GINS's insmech.cpp
+separates them: ``attitude_update`` (with ``coning``), ``velocity_increment`` (with ``sculled``)
+and ``velocity_update``, ``position_update``; ``integrate`` runs them over an array of intervals
+(``Strapdown.step``'s kernel), and the alignment uses the same steps (its coarse stage in a frame
+frozen in inertial space: zeta = 0) and ``integrate`` itself (its fine stage).
 """
 
 from dataclasses import dataclass
@@ -31,7 +37,7 @@ import numba
 import numpy as np
 
 from .. import earth
-from ..rotations import qmul
+from ..rotations import cross_of, qmul, quat_of_rotvec, rotate_of
 
 _OMEGA, _A, _E2 = earth.OMEGA_IE, earth.A, earth.E2
 
@@ -91,7 +97,7 @@ class Strapdown:
         n = len(dtheta)
         out = NavOutput(self.i + 1, np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3)))
         s = self.state
-        _run(np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float),
+        integrate(np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float),
              np.ascontiguousarray(h_ref, float), np.ascontiguousarray(vu_ref, float), self.period,
              s.q, s.vel, s.lla, s.dtheta_prev, s.dvel_prev, s.vel_prev, s.lla_prev,
              out.q, out.vel_enu, out.lla)
@@ -99,35 +105,95 @@ class Strapdown:
         return out
 
 
-# The kernel works on scalars and tuples only: no array is allocated per update, and it divides
-# only where the divisor changes (a constant's reciprocal is folded at compile time: 7-12 % faster).
+# The update steps, after KF-GINS's insmech.cpp (attUpdate, velUpdate, posUpdate), each one
+# interval's, on scalars and tuples only (no array is allocated per update; compiled into the
+# caller, with its flags), and dividing only where the divisor changes (a constant's reciprocal is
+# folded at compile time). ``integrate`` runs them over an array of intervals.
 
 @numba.njit(cache=True, inline="always")
-def _cross(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@numba.njit(cache=True, inline="always")
-def _rv2q(v0, v1, v2):
-    """Rotation vector -> quaternion (w-first); below 0.01 rad the series, whose next terms
-    (a^6 / 46080, a^6 / 645120) are under 1e-16 there: exact in double precision."""
-    a2 = v0 * v0 + v1 * v1 + v2 * v2
-    if a2 < 1e-4:
-        c = 1.0 - a2 * (1.0 / 8.0) + a2 * a2 * (1.0 / 384.0)
-        k = 0.5 - a2 * (1.0 / 48.0) + a2 * a2 * (1.0 / 3840.0)
-    else:
-        a = np.sqrt(a2)
-        c = np.cos(0.5 * a)
-        k = np.sin(0.5 * a) / a
-    return c, k * v0, k * v1, k * v2
+def coning(dtheta, dtheta_prev):
+    """The rotation vector of the interval, phi = dtheta + 1/12 dtheta_prev x dtheta (rad, (3,)
+    tuple), from its angle increment dtheta and the previous interval's dtheta_prev ((3,) tuples,
+    rad, in x): Savage's single-sample coning correction, the previous interval standing in for
+    the first half of a two-sample one."""
+    c = cross_of(dtheta_prev[0], dtheta_prev[1], dtheta_prev[2], dtheta[0], dtheta[1], dtheta[2])
+    return (dtheta[0] + c[0] * (1.0 / 12.0), dtheta[1] + c[1] * (1.0 / 12.0), dtheta[2] + c[2] * (1.0 / 12.0))
 
 
 @numba.njit(cache=True, inline="always")
-def _qrot(w, x, y, z, v0, v1, v2):
-    """C(q) v for a unit quaternion q = (w, x, y, z)."""
-    return ((1 - 2 * (y * y + z * z)) * v0 + 2 * (x * y - w * z) * v1 + 2 * (x * z + w * y) * v2,
-            2 * (x * y + w * z) * v0 + (1 - 2 * (x * x + z * z)) * v1 + 2 * (y * z - w * x) * v2,
-            2 * (x * z - w * y) * v0 + 2 * (y * z + w * x) * v1 + (1 - 2 * (x * x + y * y)) * v2)
+def attitude_update(q, dtheta, dtheta_prev, zeta):
+    """One interval's attitude update: q_nx <- q(-zeta) * q_nx * q(phi), normalized, with phi
+    the interval's coning-corrected rotation (:func:`coning`).
+
+    q : q_nx at the interval's start, (4,) tuple, w-first.
+    dtheta, dtheta_prev : the interval's and the previous interval's angle increments in x,
+        (3,) tuples (rad).
+    zeta : the n frame's rotation over the interval, w_in^n T at its midpoint, (3,) tuple (rad);
+        zero for a frame fixed in inertial space (the coarse alignment's s0).
+    Returns q_nx at the interval's end, (4,) tuple."""
+    phi = coning(dtheta, dtheta_prev)
+    b = quat_of_rotvec(phi[0], phi[1], phi[2])
+    r = quat_of_rotvec(-zeta[0], -zeta[1], -zeta[2])
+    q1 = qmul(q[0], q[1], q[2], q[3], b[0], b[1], b[2], b[3])
+    q2 = qmul(r[0], r[1], r[2], r[3], q1[0], q1[1], q1[2], q1[3])
+    inv = 1.0 / np.sqrt(q2[0] ** 2 + q2[1] ** 2 + q2[2] ** 2 + q2[3] ** 2)
+    return q2[0] * inv, q2[1] * inv, q2[2] * inv, q2[3] * inv
+
+
+@numba.njit(cache=True, inline="always")
+def sculled(dtheta, dvel, dtheta_prev, dvel_prev):
+    """The velocity increment of the interval in x at its start, with the rotation and sculling
+    terms: dvel + 1/2 dtheta x dvel + 1/12 (dtheta_prev x dvel + dvel_prev x dtheta).
+
+    dtheta, dvel : the interval's angle (rad) and velocity (m/s) increments in x, (3,) tuples;
+    dtheta_prev, dvel_prev : the previous interval's. Returns (3,) tuple (m/s)."""
+    tx, ty, tz = dtheta
+    ux, uy, uz = dvel
+    c1 = cross_of(tx, ty, tz, ux, uy, uz)
+    c2 = cross_of(dtheta_prev[0], dtheta_prev[1], dtheta_prev[2], ux, uy, uz)
+    c3 = cross_of(dvel_prev[0], dvel_prev[1], dvel_prev[2], tx, ty, tz)
+    return (ux + 0.5 * c1[0] + (c2[0] + c3[0]) * (1.0 / 12.0), uy + 0.5 * c1[1] + (c2[1] + c3[1]) * (1.0 / 12.0),
+            uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0))
+
+
+@numba.njit(cache=True, inline="always")
+def velocity_increment(q, dtheta, dvel, dtheta_prev, dvel_prev, zeta):
+    """The specific force's velocity increment over one interval in n,
+    dv_f^n = (I - 1/2 [zeta x]) C_nx dv_x, dv_x the :func:`sculled` increment (the n frame turns
+    by zeta over the interval: its midpoint's C_nx, to first order).
+
+    q : q_nx at the interval's start, (4,) tuple; dtheta, dvel, dtheta_prev, dvel_prev : as
+    :func:`sculled`; zeta : as :func:`attitude_update` (zero: dv_f^n = C_nx dv_x).
+    Returns (3,) tuple (m/s)."""
+    bx, by, bz = sculled(dtheta, dvel, dtheta_prev, dvel_prev)
+    nx, ny, nz = rotate_of(q[0], q[1], q[2], q[3], bx, by, bz)
+    cz = cross_of(zeta[0], zeta[1], zeta[2], nx, ny, nz)
+    return nx - 0.5 * cz[0], ny - 0.5 * cz[1], nz - 0.5 * cz[2]
+
+
+@numba.njit(cache=True, inline="always")
+def velocity_update(v, dv_f, w_cor, v_mid, T):
+    """One interval's horizontal velocity update, v_EN + dv_f^n - (w_cor x v_mid) T, w_cor =
+    2 w_ie^n + w_en^n (Coriolis and transport rate) and v_mid the velocity at the interval's
+    midpoint. Gravity is vertical and the vertical velocity is set from a reference (the
+    free-inertial vertical channel diverges), so only E and N are updated.
+
+    v, dv_f, w_cor, v_mid : (3,) tuples, ENU (m/s, m/s, rad/s, m/s); T the interval (s).
+    Returns (v_E, v_N) (m/s) at the interval's end."""
+    cc = cross_of(w_cor[0], w_cor[1], w_cor[2], v_mid[0], v_mid[1], v_mid[2])
+    return v[0] + dv_f[0] - cc[0] * T, v[1] + dv_f[1] - cc[1] * T
+
+
+@numba.njit(cache=True, inline="always")
+def position_update(lat, lon, v, v_new, r_m, r_n, h_mid, cos_lat_mid, T):
+    """One interval's latitude and longitude (rad) by the trapezoidal velocity:
+    lat += (v_N + v_N') T / 2 / (R_M + h), lon += (v_E + v_E') T / 2 / ((R_N + h) cos L), the
+    radii R_M, R_N (m), the height h_mid (m) and cos L at the interval's midpoint.
+
+    v, v_new : the velocity (ENU, m/s, tuples of at least E, N) at the interval's start and end.
+    Returns (lat, lon) at its end."""
+    return (lat + 0.5 * (v[1] + v_new[1]) * T / (r_m + h_mid),
+            lon + 0.5 * (v[0] + v_new[0]) * T / ((r_n + h_mid) * cos_lat_mid))
 
 
 @numba.njit(cache=True, inline="always")
@@ -144,74 +210,48 @@ def _earth(sl, cl, h, ve, vn):
     return r_m, r_n, w_in, wie_n, wie_u
 
 
-@numba.njit(cache=True, inline="always")
-def _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz):
-    """The velocity increment dvel (u) in the frame at the interval's start, with the rotation
-    and sculling terms of the increments t (dtheta) and the previous interval's tp, up:
-    u + 1/2 t x u + 1/12 (tp x u + up x t)."""
-    c1 = _cross(tx, ty, tz, ux, uy, uz)
-    c2 = _cross(tpx, tpy, tpz, ux, uy, uz)
-    c3 = _cross(upx, upy, upz, tx, ty, tz)
-    return (ux + 0.5 * c1[0] + (c2[0] + c3[0]) * (1.0 / 12.0), uy + 0.5 * c1[1] + (c2[1] + c3[1]) * (1.0 / 12.0),
-            uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0))
-
-
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
-def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
-    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
-    ve, vn, vu = vel[0], vel[1], vel[2]
+def integrate(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
+    """The strapdown over n intervals (the module docstring), compiled; callable from kernels.
+
+    dtheta, dvel : (n, 3) increments in x (rad, m/s); h_ref, vu_ref : (n,) the reference height
+    (m) and vertical velocity (m/s) at each interval's end; T : the interval (s).
+    q (4,), vel (3,), lla (3,), dth_p, dv_p (3,), vel_p, lla_p (3,) : the NavState's arrays at the
+    epoch before the first interval, updated in place to the last.
+    out_q (n, 4), out_v (n, 3), out_lla (n, 3) : the state at each interval's end."""
+    qc = (q[0], q[1], q[2], q[3])
+    v = (vel[0], vel[1], vel[2])
     lat, lon, h = lla[0], lla[1], lla[2]
-    pve, pvn, pvu = vel_p[0], vel_p[1], vel_p[2]
+    pv = (vel_p[0], vel_p[1], vel_p[2])
     plat, plon, ph = lla_p[0], lla_p[1], lla_p[2]
-    tpx, tpy, tpz = dth_p[0], dth_p[1], dth_p[2]
-    upx, upy, upz = dv_p[0], dv_p[1], dv_p[2]
+    tp = (dth_p[0], dth_p[1], dth_p[2])
+    up = (dv_p[0], dv_p[1], dv_p[2])
     for k in range(dtheta.shape[0]):
-        tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
-        ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
+        t = (dtheta[k, 0], dtheta[k, 1], dtheta[k, 2])
+        u = (dvel[k, 0], dvel[k, 1], dvel[k, 2])
         # the state extrapolated to the interval's midpoint, where the Earth terms are taken
         lat_m = 1.5 * lat - 0.5 * plat
         h_m = 1.5 * h - 0.5 * ph
-        vme, vmn, vmu = 1.5 * ve - 0.5 * pve, 1.5 * vn - 0.5 * pvn, 1.5 * vu - 0.5 * pvu
+        v_m = (1.5 * v[0] - 0.5 * pv[0], 1.5 * v[1] - 0.5 * pv[1], 1.5 * v[2] - 0.5 * pv[2])
         sl, cl = np.sin(lat_m), np.cos(lat_m)
-        r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, vme, vmn)
-        ze, zn, zu = we * T, wn * T, wu * T
-        # velocity increment in the navigated frame: rotation and sculling
-        bx, by, bz = _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz)
-        nx, ny, nz = _qrot(qw, qx, qy, qz, bx, by, bz)
-        cz = _cross(ze, zn, zu, nx, ny, nz)
-        nx, ny = nx - 0.5 * cz[0], ny - 0.5 * cz[1]
-        # Coriolis and transport rate, (2 w_ie + w_en) x v_m; gravity is vertical
-        cc = _cross(we, wn + wie_n, wu + wie_u, vme, vmn, vmu)
-        ve_new = ve + nx - cc[0] * T
-        vn_new = vn + ny - cc[1] * T
-        vu_new = vu_ref[k]                    # g enters only the vertical, which is set from the reference
-        # position: trapezoidal velocity, radii at the midpoint latitude
-        lat_new = lat + 0.5 * (vn + vn_new) * T / (r_m + h_m)
-        h_new = h_ref[k]
-        lon_new = lon + 0.5 * (ve + ve_new) * T / ((r_n + h_m) * cl)
-        # attitude: body rotation with coning, n-frame rotation zeta
-        cp = _cross(tpx, tpy, tpz, tx, ty, tz)
-        b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))
-        r = _rv2q(-we * T, -wn * T, -wu * T)
-        q1 = qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
-        q2 = qmul(r[0], r[1], r[2], r[3], q1[0], q1[1], q1[2], q1[3])
-        norm = np.sqrt(q2[0] ** 2 + q2[1] ** 2 + q2[2] ** 2 + q2[3] ** 2)
-        inv = 1.0 / norm
-        qw, qx, qy, qz = q2[0] * inv, q2[1] * inv, q2[2] * inv, q2[3] * inv
+        r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, v_m[0], v_m[1])
+        zeta = (we * T, wn * T, wu * T)
+        dv_f = velocity_increment(qc, t, u, tp, up, zeta)
+        ve_new, vn_new = velocity_update(v, dv_f, (we, wn + wie_n, wu + wie_u), v_m, T)
+        v_new = (ve_new, vn_new, vu_ref[k])    # g enters only the vertical, which is set from the reference
+        lat_new, lon_new = position_update(lat, lon, v, v_new, r_m, r_n, h_m, cl, T)
+        qc = attitude_update(qc, t, tp, zeta)
         # shift the state
-        pve, pvn, pvu = ve, vn, vu
-        plat, plon, ph = lat, lon, h
-        ve, vn, vu = ve_new, vn_new, vu_new
-        lat, lon, h = lat_new, lon_new, h_new
-        tpx, tpy, tpz = tx, ty, tz
-        upx, upy, upz = ux, uy, uz
-        out_q[k, 0], out_q[k, 1], out_q[k, 2], out_q[k, 3] = qw, qx, qy, qz
-        out_v[k, 0], out_v[k, 1], out_v[k, 2] = ve, vn, vu
+        pv, plat, plon, ph = v, lat, lon, h
+        v, lat, lon, h = v_new, lat_new, lon_new, h_ref[k]
+        tp, up = t, u
+        out_q[k, 0], out_q[k, 1], out_q[k, 2], out_q[k, 3] = qc
+        out_v[k, 0], out_v[k, 1], out_v[k, 2] = v
         out_lla[k, 0], out_lla[k, 1], out_lla[k, 2] = lat, lon, h
-    q[0], q[1], q[2], q[3] = qw, qx, qy, qz
-    vel[0], vel[1], vel[2] = ve, vn, vu
+    q[0], q[1], q[2], q[3] = qc
+    vel[0], vel[1], vel[2] = v
     lla[0], lla[1], lla[2] = lat, lon, h
-    vel_p[0], vel_p[1], vel_p[2] = pve, pvn, pvu
+    vel_p[0], vel_p[1], vel_p[2] = pv
     lla_p[0], lla_p[1], lla_p[2] = plat, plon, ph
-    dth_p[0], dth_p[1], dth_p[2] = tpx, tpy, tpz
-    dv_p[0], dv_p[1], dv_p[2] = upx, upy, upz
+    dth_p[0], dth_p[1], dth_p[2] = tp
+    dv_p[0], dv_p[1], dv_p[2] = up
