@@ -58,13 +58,13 @@ def static_limits(C_ns, lat=LAT, h=H):
 
 def align(increments, seconds, lla=(LAT, LON, H), lever_arm_s=None, **settings):
     """Coarse alignment over COARSE_S, then fine to ``seconds``, on ``increments(i0, n)`` fed in
-    chunks of CHUNK: (coarse q_ns at its end, FineResult, the innovations (m, 2) m/s)."""
+    chunks of CHUNK: (coarse q_nx at its end, FineResult, the innovations (m, 2) m/s)."""
     n_coarse, n = round(COARSE_S / T), round(seconds / T)
     coarse = CoarseAlignment(lla[0], lla[2], T)
     coarse.add(*increments(0, n_coarse))
-    fine = FineAlignment(coarse.q_ns(), lla, T, i0=n_coarse, **{**FILTER, **settings})
+    fine = FineAlignment(coarse.q_nx(), lla, T, i0=n_coarse, **{**FILTER, **settings})
     tracks = [fine.add(*increments(i, min(CHUNK, n - i)), lever_arm_s) for i in range(n_coarse, n, CHUNK)]
-    return coarse.q_ns(), fine.result(), np.concatenate([t.innovation for t in tracks])
+    return coarse.q_nx(), fine.result(), np.concatenate([t.innovation for t in tracks])
 
 
 def indexing(schedule):
@@ -91,7 +91,7 @@ def test_parked_alignment_reaches_the_static_limits():
     arcsec) of the limits of the module docstring (measured 5.3 %, 0.02 %, 0.04 %), and every
     state's error within 3 of the filter's own sigma (its covariance is consistent)."""
     _, res, _ = align(indexing(PARKED), HOUR)
-    phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], PARKED)[0])
+    phi = attitude_error(res.q_nx, indexing_attitude([res.i * T], PARKED)[0])
     assert within_limits(phi, static_limits(np.eye(3))), (phi / units.ARCSEC, static_limits(np.eye(3)) / units.ARCSEC)
     errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
     assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
@@ -104,7 +104,7 @@ def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
     limit (63.3 arcsec; measured 4e-4 arcsec), the horizontal drifts within 20 % of their true
     values (measured 0.01 %), the errors within 3 sigma."""
     _, res, _ = align(indexing(FOUR_POSITIONS), HOUR)
-    phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
+    phi = attitude_error(res.q_nx, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
     assert abs(phi[2]) <= abs(static_limits(np.eye(3))[2]) / 3.0, phi / units.ARCSEC
     np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=0.20)
     errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
@@ -146,19 +146,19 @@ def test_alignment_in_a_turning_frame_equals_the_imu_frames():
     for turned in (True, False):
         coarse = CoarseAlignment(LAT, H, T)
         coarse.add(*increments(0, n_coarse))
-        fine = FineAlignment(coarse.q_ns(), (LAT, LON, H), T, i0=n_coarse, **FILTER)
+        fine = FineAlignment(coarse.q_nx(), (LAT, LON, H), T, i0=n_coarse, **FILTER)
         for i in range(n_coarse, n, CHUNK):
             k = min(CHUNK, n - i)
             fine.add(*increments(i, k), C_xs=C_xs[i + 1:i + k + 1] if turned else None)
         results[turned] = fine.result()
-    q_x = quat_mul(res_s.q_ns, quat_about_z(-alpha[res_s.i, 0]))
+    q_x = quat_mul(res_s.q_nx, quat_about_z(-alpha[res_s.i, 0]))
     drift = 1e-6 * units.DEG_PER_H                       # the heading is the east drift over W cos L
     bound = np.array([1e-3 * units.ARCSEC, 1e-3 * units.ARCSEC, drift / (earth.OMEGA_IE * np.cos(LAT))])
-    diff = attitude_error(results[True].q_ns, q_x)
+    diff = attitude_error(results[True].q_nx, q_x)
     assert np.all(np.abs(diff) < bound), diff / units.ARCSEC
     off = np.abs(results[True].gyro_bias - res_s.gyro_bias)
     assert np.all(off < drift * np.array([1.0, 1.0, 10.0])), off / units.DEG_PER_H
-    fixed = attitude_error(results[False].q_ns, np.array([1.0, 0.0, 0.0, 0.0]))   # x's truth: level, north
+    fixed = attitude_error(results[False].q_nx, np.array([1.0, 0.0, 0.0, 0.0]))   # x's truth: level, north
     assert abs(fixed[2]) > 100 * units.ARCSEC, fixed / units.ARCSEC
 
 
@@ -173,11 +173,11 @@ def test_coarse_alignment_on_a_static_base():
     coarse = CoarseAlignment(LAT, H, T)
     for i in range(0, n, CHUNK):
         coarse.add(*indexing(PARKED)(i, min(CHUNK, n - i)))
-    phi = attitude_error(coarse.q_ns(), indexing_attitude([n * T], PARKED)[0])
+    phi = attitude_error(coarse.q_nx(), indexing_attitude([n * T], PARKED)[0])
     assert within_coarse_budget(phi, np.eye(3)), (phi - static_limits(np.eye(3))) / units.ARCSEC
     exact = CoarseAlignment(LAT, H, T)
     exact.add(*indexing_increments(0, n, T, LAT, H, PARKED))
-    assert np.abs(attitude_error(exact.q_ns(), indexing_attitude([n * T], PARKED)[0])).max() < 1e-6 * units.ARCSEC
+    assert np.abs(attitude_error(exact.q_nx(), indexing_attitude([n * T], PARKED)[0])).max() < 1e-6 * units.ARCSEC
 
 
 ROLL = Rolling((LAT, LON, H), np.deg2rad(6.0), 10.0, (0.05, 0.02, 0.12), phase=0.3)
@@ -218,7 +218,7 @@ def test_alignment_under_a_roll_about_a_still_pivot(rolling_stream, measured):
     lim = static_limits(C_mean)
     phi_coarse = attitude_error(q_coarse, q0[0])
     assert within_coarse_budget(phi_coarse, C_mean), (phi_coarse - lim) / units.ARCSEC
-    phi = attitude_error(res.q_ns, ROLL.truth(np.array([res.i * T]))[0][0])
+    phi = attitude_error(res.q_nx, ROLL.truth(np.array([res.i * T]))[0][0])
     assert within_limits(phi, lim), (phi / units.ARCSEC, lim / units.ARCSEC)
 
 

@@ -8,7 +8,10 @@ local-level frame at the start epoch, both frozen in inertial space. Then
 
 with C_s0,s(t) the IMU's attitude relative to its own start, from the gyros alone (any motion:
 swing, turntable); C_n0,n(t) the Earth's turn of a still site's local-level frame, Omega t about
-the Earth's axis u = (0, cos L, sin L) (in n0); and C_n0,s0 the constant unknown.
+the Earth's axis u = (0, cos L, sin L) (in n0); and C_n0,s0 the constant unknown. The increments
+may be in any frame x the scheme integrates (the IMU's s, or a conventional scheme's vehicle
+frame, resolved with the measured angle): the method holds for x as for s, and ``q_nx`` returns
+the attitude of the frame the increments are in.
 
 The specific force integrated into the two frozen frames,
 
@@ -75,7 +78,8 @@ class CoarseAlignment:
         self._G = np.zeros((2, 2))
 
     def add(self, dtheta, dvel):
-        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in s, of the next n intervals."""
+        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in x (s for the IMU's), of the
+        next n intervals."""
         n = len(dtheta)
         if n == 0:
             return
@@ -117,8 +121,9 @@ class CoarseAlignment:
         d = np.sign(np.linalg.det(U) * np.linalg.det(Vt))
         return U @ np.diag([1.0, 1.0, d]) @ Vt
 
-    def q_ns(self):
-        """The estimated q_ns (4,), w-first, at the last epoch fed (self.i)."""
+    def q_nx(self):
+        """The estimated q_nx (4,), w-first, of the frame x the increments are in (s for the IMU's),
+        at the last epoch fed (self.i)."""
         t = (self.i - self.i0) * self.period
         C_nn0 = axis_rot(self._u, -earth.OMEGA_IE * t)
         return dcm_to_quat(C_nn0 @ self.C_n0s0() @ quat_to_dcm(self._q))

@@ -19,7 +19,7 @@ Error model (nav/linear.py's, on a still base: the transport rate is that of dv 
 with w_g, w_a white of densities ARW^2 and VRW^2 on every axis (so C_ns w is of the same density
 in n, whatever the turntable's angle). Over each update interval dt (``update_s``, M samples) the
 transition is taken from the interval's own increments: A = int F dt, with int C_ns dt = T sum
-C_ns(t_k) over its epochs and int f^n dt = sum C_ns(t_(k-1)) dvel_k, and Phi = I + A + A^2 / 2;
+C_ns(t_k) over its epochs and int f^n dt = sum C_nx(t_(k-1)) dvel_k, and Phi = I + A + A^2 / 2;
 what that leaves out, A^3 / 6 and the commutator of F at two times within dt (of the change of
 C_ns in dt times A^2), shapes the gain only, never the strapdown's own integration;
 Q_d = (Phi Q Phi^T + Q) dt / 2. The turntable and the swing enter only through these sums: per
@@ -43,11 +43,12 @@ Measurement at the end of each interval, the horizontal velocity of a point know
         still point on the turntable's axis, whose part fixed in b lies along the axis):
         z = (v - C_ns (w_ns^s x r^s + dr^s/dt))_EN,  w_ns^s = w_is^s - C_sn w_ie^n,
         w_is^s(t_k) = (3 dtheta_k - dtheta_(k-1)) / (2 T)   (the rate extrapolated to the epoch);
-        H = [0 I2 0], R = vel_noise^2 I2. The term [phi x] C_ns (w x r) (1e-6 m/s for 1e-4 rad
+        H = [0 I2 0], R = vel_noise^2 I2. In a frame x other than s, read x for s (r^x = C_xs r^s,
+        w_nx^x from x's increments, C_nx the strapdown's). The term [phi x] C_ns (w x r) (1e-6 m/s for 1e-4 rad
         and 1 cm/s) is left out of H.
 
 Closed loop: after each update phi and dv are reset into the strapdown
-(q_ns <- q(phi) q_ns, v <- v - dv, also in the velocity its midpoint extrapolation uses), eps and
+(q_nx <- q(phi) q_nx, v <- v - dv, also in the velocity its midpoint extrapolation uses), eps and
 nabla are added to the compensation, and the state returns to zero (P unchanged).
 """
 
@@ -71,12 +72,12 @@ ATTITUDE_SIGMA = (10.0 * units.ARCMIN, 10.0 * units.ARCMIN, 1.0 * units.DEG)
 
 @dataclass
 class FineResult:
-    """The alignment at epoch ``i``: q_ns (4,), vel_enu (3,) m/s, lla (3,) rad, rad, m; the estimated
+    """The alignment at epoch ``i``: q_nx (4,), vel_enu (3,) m/s, lla (3,) rad, rad, m; the estimated
     gyro drift (3,) rad/s and accelerometer bias (3,) m/s^2 in s; ``sigma`` (11,) the 1-sigma of
     each state of STATES (SI), at the last update (epoch ``i_update``)."""
 
     i: int
-    q_ns: np.ndarray
+    q_nx: np.ndarray
     vel_enu: np.ndarray
     lla: np.ndarray
     gyro_bias: np.ndarray
@@ -87,12 +88,12 @@ class FineResult:
 
 @dataclass
 class FineTrack:
-    """The updates within one chunk, m of them: their epochs i (m,), q_ns (m, 4) after the
+    """The updates within one chunk, m of them: their epochs i (m,), q_nx (m, 4) after the
     feedback, the estimated gyro_bias (m, 3) rad/s and accel_bias (m, 3) m/s^2 in s, sigma (m, 11)
     (STATES, SI) and the innovation (m, 2) m/s (the measured velocity, E and N)."""
 
     i: np.ndarray
-    q_ns: np.ndarray
+    q_nx: np.ndarray
     gyro_bias: np.ndarray
     accel_bias: np.ndarray
     sigma: np.ndarray
@@ -107,7 +108,7 @@ class FineAlignment:
 
     Parameters
     ----------
-    q_ns : the starting attitude (4,), w-first (the coarse alignment's).
+    q_nx : the starting attitude (4,), w-first (the coarse alignment's).
     lla : the IMU site's latitude, longitude (rad) and height (m); the height is held.
     period : the IMU interval T (s).
     arw : gyro angle random walk (rad/sqrt(s)); vrw : accelerometer velocity random walk
@@ -119,7 +120,7 @@ class FineAlignment:
     i0 : the start epoch.
     """
 
-    def __init__(self, q_ns, lla, period, *, arw, vrw, vel_noise, gyro_sigma, accel_sigma,
+    def __init__(self, q_nx, lla, period, *, arw, vrw, vel_noise, gyro_sigma, accel_sigma,
                  attitude_sigma=ATTITUDE_SIGMA, vel_sigma=0.1, update_s=1.0, i0=0):
         for key, value in (("period", period), ("update_s", update_s), ("vel_noise", vel_noise)):
             require_positive(key, value)
@@ -130,7 +131,7 @@ class FineAlignment:
         require_latitude("lat", lla[0])
         self.period = float(period)
         self.m = max(1, round(update_s / self.period))
-        self.nav = Strapdown(NavState.start(q_ns, np.zeros(3), lla), self.period, i0)
+        self.nav = Strapdown(NavState.start(q_nx, np.zeros(3), lla), self.period, i0)
         self.h = lla[2]
         self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
         self.P = np.diag(np.concatenate([np.broadcast_to(attitude_sigma, 3), np.full(2, vel_sigma),
@@ -142,7 +143,7 @@ class FineAlignment:
         self._w_ie = earth.omega_ie_n(lla[0])
         self._reset_sums()
         self._dth_last = np.zeros((2, 3))          # the last two compensated dtheta (rate at the epoch)
-        self._C_end = quat_to_dcm(self.nav.state.q)       # C_ns at the last epoch fed
+        self._C_end = quat_to_dcm(self.nav.state.q)       # C_nx at the last epoch fed
 
     def _constant_dynamics(self, lat, h):
         """The constant part of F (11, 11): Earth rate, transport rate of dv, Coriolis."""
@@ -225,14 +226,14 @@ class FineAlignment:
 
     def _measurement(self, lever_s, lever_rate_s):
         """z (2,): the strapdown's E, N velocity at the epoch, less the lever arm's
-        C_ns (w_ns^s x r^s + dr^s/dt) if lever_s (3,) is given."""
+        C_nx (w_nx^x x r^x + dr^x/dt) if lever_s (3,), r^x, is given."""
         s = self.nav.state
         z = s.vel[:2].copy()
         if lever_s is not None:
-            C_ns = self._C_end
-            w_ns = (3.0 * self._dth_last[1] - self._dth_last[0]) / (2.0 * self.period) - self._w_ie @ C_ns
-            rel = w_ns[_YZX] * lever_s[_ZXY] - w_ns[_ZXY] * lever_s[_YZX]
-            z -= (C_ns @ (rel if lever_rate_s is None else rel + lever_rate_s))[:2]
+            C_nx = self._C_end
+            w_nx = (3.0 * self._dth_last[1] - self._dth_last[0]) / (2.0 * self.period) - self._w_ie @ C_nx
+            rel = w_nx[_YZX] * lever_s[_ZXY] - w_nx[_ZXY] * lever_s[_YZX]
+            z -= (C_nx @ (rel if lever_rate_s is None else rel + lever_rate_s))[:2]
         return z
 
     def _feed_back(self, x):
@@ -253,7 +254,7 @@ class FineAlignment:
 
 
 def _track(rows):
-    """The FineTrack of a list of update rows (epoch, q_ns, gyro_bias, accel_bias, sigma, z)."""
+    """The FineTrack of a list of update rows (epoch, q_nx, gyro_bias, accel_bias, sigma, z)."""
     if not rows:
         return FineTrack(np.zeros(0, int), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3)),
                          np.zeros((0, len(STATES))), np.zeros((0, 2)))

@@ -91,7 +91,7 @@ class Aligned:
             self.coarse.add(inc.dtheta[:c], inc.dvel[:c])
         if self.fine is None and k + c == self.coarse_end:
             lla = truth.lla[0]                      # the IMU site is surveyed: the alignment knows it
-            self.fine = FineAlignment(self.coarse.q_ns(), lla, self.period, i0=self.coarse_end, **self.settings)
+            self.fine = FineAlignment(self.coarse.q_nx(), lla, self.period, i0=self.coarse_end, **self.settings)
         if n > c:
             ends = np.arange(k + c + 1, k + n + 1) - truth.i0           # the intervals' end epochs, rows of truth
             C_xs = None if q_sx is None else np.swapaxes(quat_to_dcm(q_sx[ends]), -1, -2)
@@ -101,10 +101,10 @@ class Aligned:
         if k + n < self.end:
             return None
         r = self.result = self.fine.result()
-        self.end_error = attitude_error(r.q_ns, _frame(truth.q_ns, q_sx, self.end - truth.i0))
+        self.end_error = attitude_error(r.q_nx, _frame(truth.q_ns, q_sx, self.end - truth.i0))
         if self.feedback:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
-        return self.end, r.q_ns, r.vel_enu, r.lla
+        return self.end, r.q_nx, r.vel_enu, r.lla
 
     def _lever_arm(self, C_xs, encoder):
         """The arm r^x (n, 3) at the epochs of C_xs (n, 3, 3; None: x is s) with the measured angles
@@ -126,7 +126,7 @@ class Aligned:
         if not len(track):
             return
         q_true = _frame(truth.q_ns, q_sx, track.i - truth.i0)
-        self._rows.append(np.column_stack([track.i * self.period, attitude_error(track.q_ns, q_true),
+        self._rows.append(np.column_stack([track.i * self.period, attitude_error(track.q_nx, q_true),
                                            track.gyro_bias, track.accel_bias, track.sigma]))
 
     def rows(self):

@@ -5,10 +5,10 @@ single-sample updates at the IMU rate with the previous interval's increments fo
 sculling terms):
 
     attitude   phi     = dtheta + 1/12 dtheta_prev x dtheta                (coning)
-               q_ns   <- q(-zeta) * q_ns * q(phi),   zeta = w_in^n T at the interval midpoint
+               q_nx   <- q(-zeta) * q_nx * q(phi),   zeta = w_in^n T at the interval midpoint
     velocity   dv_b    = dvel + 1/2 dtheta x dvel
                          + 1/12 (dtheta_prev x dvel + dvel_prev x dtheta)  (rotation + sculling)
-               v_n    += (I - 1/2 [zeta x]) C_ns dv_b + (g_n - (2 w_ie^n + w_en^n) x v_n) T
+               v_n    += (I - 1/2 [zeta x]) C_nx dv_b + (g_n - (2 w_ie^n + w_en^n) x v_n) T
     position   lat, lon by the trapezoidal velocity; the height and vertical velocity are set
                from a reference every epoch (marine practice: a fixed height, or an external
                height aid), since the free-inertial vertical channel diverges.
