@@ -5,17 +5,21 @@
 Simulates ``--hours`` of the scenario's alignment (physics, ideal IMU, the sensors' errors: the
 stream the alignment sees), timed, keeping the measured chunks; then feeds them to the navigation
 stage, every scheme aligning on its own resolved increments (coarse, then the Kalman filter), timed
-alone. Prints both wall times, their ratio (bound: the alignment at most 10 % of the physics), the
-samples per second, and the memory the alignments' histories keep per hour (what grows with the
-alignment's length: one row per update).
+alone. Prints both wall times, their ratio (bound: the three schemes' alignments together at most
+3 % of the physics; the exit status is 1 above it), the samples per second, and the memory the
+alignments' histories keep per hour (what grows with the alignment's length: one row per update).
 """
 
 import argparse
+import sys
 import time
 
 from rotsins_mj import scenario
 from rotsins_mj.nav.navigation import Navigation
 from rotsins_mj.pipeline import error_models, ideal_chunks
+
+
+BOUND = 0.03            # the three schemes' alignments against the physics of the same time
 
 
 def main():
@@ -29,9 +33,13 @@ def main():
     t0 = time.perf_counter()
     chunks = [models.sensors.measure(c) for c in ideal_chunks(sc, models)]
     physics = time.perf_counter() - t0
-    Navigation(sc).step(chunks[0])                     # compiled kernels, caches
-    nav = Navigation(sc)
     end = round(sc.nav_start * sc.imu_rate)
+    warm, fine = Navigation(sc), round(sc.alignment["coarse_s"] * sc.imu_rate)
+    for c in chunks:                                   # compiled kernels, caches: through the first fine update
+        warm.step(c)
+        if c.imu.i0 > fine or c.imu.i0 + len(c.imu) >= end:
+            break
+    nav = Navigation(sc)
     t0 = time.perf_counter()
     for c in chunks:
         nav.step(c)
@@ -41,10 +49,12 @@ def main():
     rows = sum(init.rows().nbytes for init in nav.initialisers.values())
     print(f"{sc.name}, {a.hours:g} h of alignment, {len(nav.navs)} schemes each aligning on its own increments: "
           f"physics and sensors {physics:.1f} s, the navigation stage through the alignment {fil:.2f} s = "
-          f"{fil / physics:.1%} of it, {fil / physics / len(nav.navs):.1%} per scheme's filter (bound 10 % for one); "
+          f"{fil / physics:.1%} of it (bound {BOUND:.0%} for the {len(nav.navs)}), "
+          f"{fil / physics / len(nav.navs):.1%} per scheme's filter; "
           f"{end * len(nav.navs) / fil / 1e6:.2f} M scheme-samples/s; "
           f"the histories {rows / a.hours / 1e6:.2f} MB per hour")
+    return 0 if fil <= BOUND * physics else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -1,6 +1,6 @@
 """Fine alignment: a closed-loop Kalman filter on zero-velocity measurements of a still point.
 
-The filter runs its own strapdown (nav.strapdown.Strapdown, height held) on the increments less
+The filter runs its own strapdown (nav.strapdown.integrate, height held) on the increments less
 the estimated drift and bias, from the coarse attitude, and estimates the 11 error states
 
     x = (phi_E, phi_N, phi_U, dv_E, dv_N, eps_x, eps_y, eps_z, nabla_x, nabla_y, nabla_z)
@@ -23,7 +23,8 @@ C_ns(t_k) over its epochs and int f^n dt = sum C_nx(t_(k-1)) dvel_k, and Phi = I
 what that leaves out, A^3 / 6 and the commutator of F at two times within dt (of the change of
 C_ns in dt times A^2), shapes the gain only, never the strapdown's own integration;
 Q_d = (Phi Q Phi^T + Q) dt / 2. The turntable and the swing enter only through these sums: per
-IMU sample the strapdown and the sums, per update a few 11 x 11 products.
+IMU sample the strapdown and the sums, per update a few 11 x 11 products, all compiled in
+alignment._numba_fine (one call per chunk: no Python per update).
 
 The increments may be in a frame x other than the IMU's s (a conventional scheme's vehicle frame,
 its increments resolved with the measured angle): then ``C_xs`` at every epoch (from the measured
@@ -52,20 +53,19 @@ Closed loop: after each update phi and dv are reset into the strapdown
 nabla are added to the compensation, and the state returns to zero (P unchanged).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
-import numba
 import numpy as np
 
 from .. import earth, units
 from ..nav.strapdown import NavState, Strapdown
-from ..rotations import dcm_of, qmul, quat_to_dcm, rotate_of, rotvec_to_quat, skew
+from ..rotations import quat_to_dcm, skew
+from . import _numba_fine
 from .checks import require_latitude, require_nonnegative, require_positive
 
 #: The filter's states, in order.
 STATES = ("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "eps_x", "eps_y", "eps_z", "nabla_x", "nabla_y", "nabla_z")
 _PHI, _DV, _EPS, _NAB = slice(0, 3), slice(3, 5), slice(5, 8), slice(8, 11)
-_YZX, _ZXY = [1, 2, 0], [2, 0, 1]          # a x b = a[_YZX] b[_ZXY] - a[_ZXY] b[_YZX]
 #: The default 1-sigma of the coarse attitude (level, level, heading; rad).
 ATTITUDE_SIGMA = (10.0 * units.ARCMIN, 10.0 * units.ARCMIN, 1.0 * units.DEG)
 
@@ -138,12 +138,18 @@ class FineAlignment:
                                          np.broadcast_to(gyro_sigma, 3), np.broadcast_to(accel_sigma, 3)]) ** 2)
         self.q_c = np.diag(np.concatenate([np.full(3, arw), np.full(2, vrw), np.zeros(6)]) ** 2)
         self.R = float(vel_noise) ** 2 * np.eye(2)
-        self.i_update = int(i0)
         self._F0 = self._constant_dynamics(lla[0], lla[2])
-        self._w_ie = earth.omega_ie_n(lla[0])
-        self._reset_sums()
+        self._w_ie = np.ascontiguousarray(earth.omega_ie_n(lla[0]), float)
+        self._int_C = np.zeros((3, 3))             # int C_ns dt over the update interval so far
+        self._dv_n = np.zeros(3)                    # int f^n dt
         self._dth_last = np.zeros((2, 3))          # the last two compensated dtheta (rate at the epoch)
         self._C_end = quat_to_dcm(self.nav.state.q)       # C_nx at the last epoch fed
+        self._count = np.array([self.nav.i, 0, self.nav.i], np.int64)   # epoch, samples since the update, its epoch
+
+    @property
+    def i_update(self):
+        """The epoch of the last update."""
+        return int(self._count[2])
 
     def _constant_dynamics(self, lat, h):
         """The constant part of F (11, 11): Earth rate, transport rate of dv, Coriolis."""
@@ -155,96 +161,30 @@ class FineAlignment:
         F[_DV, _DV] = [[0.0, 2.0 * w_u], [-2.0 * w_u, 0.0]]
         return F
 
-    def _reset_sums(self):
-        """Start the sums of a new update interval."""
-        self._int_C = np.zeros((3, 3))             # int C_ns dt over the interval so far
-        self._dv_n = np.zeros(3)                    # int f^n dt
-        self._since = 0                             # samples since the last update
-
     def add(self, dtheta, dvel, lever_arm=None, lever_arm_rate=None, C_xs=None):
         """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in x (default s), of the next
         n intervals; lever_arm: None (measure the IMU site's velocity), or (3,), or (n, 3) one per
         epoch at the intervals' ends (m, in x, from the still point to the IMU site);
         lever_arm_rate its rate of change in x likewise (m/s; None: fixed in x); C_xs (n, 3, 3) at
         the intervals' ends (None: x is s). Returns the FineTrack of the updates among those
-        epochs."""
-        dtheta, dvel = np.asarray(dtheta, float), np.asarray(dvel, float)
+        epochs (the chunk runs compiled: alignment._numba_fine)."""
+        dtheta, dvel = np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float)
         n = len(dtheta)
-        lever = None if lever_arm is None else np.broadcast_to(np.asarray(lever_arm, float), (n, 3))
-        rate = None if lever_arm_rate is None else np.broadcast_to(np.asarray(lever_arm_rate, float), (n, 3))
-        turn = _IDENTITY if C_xs is None else np.ascontiguousarray(C_xs, float)
-        rows, start = [], 0
-        while start < n:
-            stop = min(n, start + self.m - self._since)
-            self._integrate(dtheta[start:stop], dvel[start:stop], turn if C_xs is None else turn[start:stop])
-            start = stop
-            if self._since == self.m:
-                rows.append(self._update(None if lever is None else lever[stop - 1],
-                                         None if rate is None else rate[stop - 1]))
-                self._reset_sums()
-        return _track(rows)
-
-    def _integrate(self, dtheta, dvel, C_xs):
-        """Compensate the increments (the drift and bias turned into x by C_xs, (n, 3, 3) or
-        (1, 3, 3) for every epoch), run the strapdown over them, add to the interval's sums."""
-        dth = dtheta - (C_xs @ self.gyro_bias) * self.period
-        dv = dvel - (C_xs @ self.accel_bias) * self.period
-        n = len(dth)
-        q_start = self.nav.state.q.copy()
-        out = self.nav.step(dth, dv, np.full(n, self.h), np.zeros(n))
-        _interval_sums(q_start, out.q, dv, C_xs, self.period, self._int_C, self._dv_n, self._C_end)
-        self._dth_last = np.concatenate([self._dth_last, dth[-2:]])[-2:]
-        self._since += n
-
-    def _update(self, lever_s, lever_rate_s):
-        """Propagate P over the interval, update it with the velocity measurement (lever arm
-        lever_s (3,) or None, its rate lever_rate_s (3,) or None), feed the estimate back; the
-        update's row of the track."""
-        self._propagate()
-        z = self._measurement(lever_s, lever_rate_s)
-        (a, b), (c, d) = self.P[_DV, _DV] + self.R
-        S_inv = np.array([[d, -b], [-c, a]]) / (a * d - b * c)
-        K = self.P[:, _DV] @ S_inv                                       # P H^T S^-1, (11, 2)
-        IKH = _EYE11.copy()
-        IKH[:, _DV] -= K
-        self.P = IKH @ self.P @ IKH.T + K @ self.R @ K.T                  # Joseph: stays positive
-        self.P = 0.5 * (self.P + self.P.T)
-        self._feed_back(K @ z)
-        return (self.nav.i, self.nav.state.q.copy(), self.gyro_bias.copy(), self.accel_bias.copy(),
-                np.sqrt(np.diag(self.P)), z)
-
-    def _propagate(self):
-        """P <- Phi P Phi^T + Q_d over the interval just integrated (the module docstring)."""
-        dt = self.m * self.period
-        f = self._dv_n
-        A = self._F0 * dt
-        A[_PHI, _EPS] = -self._int_C
-        A[_DV, _PHI] = [[0.0, -f[2], f[1]], [f[2], 0.0, -f[0]]]          # [int f^n dt x], E and N rows
-        A[_DV, _NAB] = self._int_C[:2]
-        Phi = _EYE11 + A + 0.5 * A @ A
-        self.P = Phi @ self.P @ Phi.T + 0.5 * dt * (Phi @ self.q_c @ Phi.T + self.q_c)
-
-    def _measurement(self, lever_s, lever_rate_s):
-        """z (2,): the strapdown's E, N velocity at the epoch, less the lever arm's
-        C_nx (w_nx^x x r^x + dr^x/dt) if lever_s (3,), r^x, is given."""
+        k = n // self.m + 1                         # at most this many updates among n epochs
+        track = FineTrack(np.empty(k, np.int64), np.empty((k, 4)), np.empty((k, 3)), np.empty((k, 3)),
+                          np.empty((k, len(STATES))), np.empty((k, 2)))
+        if n == 0:
+            return _first(track, 0)
         s = self.nav.state
-        z = s.vel[:2].copy()
-        if lever_s is not None:
-            C_nx = self._C_end
-            w_nx = (3.0 * self._dth_last[1] - self._dth_last[0]) / (2.0 * self.period) - self._w_ie @ C_nx
-            rel = w_nx[_YZX] * lever_s[_ZXY] - w_nx[_ZXY] * lever_s[_YZX]
-            z -= (C_nx @ (rel if lever_rate_s is None else rel + lever_rate_s))[:2]
-        return z
-
-    def _feed_back(self, x):
-        """Reset the estimate x (11,) into the strapdown and the compensation (closed loop)."""
-        s = self.nav.state
-        s.q[:] = qmul(*rotvec_to_quat(x[_PHI]), *s.q)
-        s.vel[:2] -= x[_DV]
-        s.vel_prev[:2] -= x[_DV]
-        self.gyro_bias += x[_EPS]
-        self.accel_bias += x[_NAB]
-        self.i_update = self.nav.i
+        rows = _numba_fine.run(
+            dtheta, dvel, _per_epoch(C_xs, (3, 3), _IDENTITY), _per_epoch(lever_arm, (3,), _NONE),
+            _per_epoch(lever_arm_rate, (3,), _NONE), self.period, self.m, float(self.h),
+            (s.q, s.vel, s.lla, s.dtheta_prev, s.dvel_prev, s.vel_prev, s.lla_prev),
+            (self.P, self.gyro_bias, self.accel_bias, self._int_C, self._dv_n, self._C_end, self._dth_last,
+             self._F0, self.q_c, self.R, self._w_ie), self._count,
+            track.i, track.q_nx, track.gyro_bias, track.accel_bias, track.sigma, track.innovation)
+        self.nav.i = int(self._count[0])
+        return _first(track, rows)
 
     def result(self):
         """The FineResult at the last epoch fed."""
@@ -253,39 +193,19 @@ class FineAlignment:
                           self.accel_bias.copy(), np.sqrt(np.diag(self.P)), self.i_update)
 
 
-def _track(rows):
-    """The FineTrack of a list of update rows (epoch, q_nx, gyro_bias, accel_bias, sigma, z)."""
-    if not rows:
-        return FineTrack(np.zeros(0, int), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3)),
-                         np.zeros((0, len(STATES))), np.zeros((0, 2)))
-    cols = list(zip(*rows))
-    return FineTrack(np.array(cols[0]), *(np.array(c) for c in cols[1:]))
+def _per_epoch(value, shape, none):
+    """``value`` as a C-contiguous (n,) + shape or (1,) + shape array (one for every epoch), or
+    ``none`` for None."""
+    if value is None:
+        return none
+    value = np.asarray(value, float)
+    return np.ascontiguousarray(value[None] if value.shape == shape else value)
+
+
+def _first(track, k):
+    """The FineTrack of the first k rows of ``track``."""
+    return FineTrack(*(getattr(track, f.name)[:k] for f in fields(FineTrack)))
 
 
 _IDENTITY = np.eye(3)[None]
-_EYE11 = np.eye(11)
-
-
-@numba.njit(cache=True, nogil=True)
-def _interval_sums(q0, q, dvel, C_xs, T, int_C, dv_n, C_end):
-    """Add the sums of the transition over intervals with end attitudes q (n, 4) of x and start
-    q0 (4,): T sum_k C(q_k) C_xs_k to int_C (3, 3) (C_xs (n, 3, 3), or (1, 3, 3) for every k),
-    sum_k C(q_(k-1)) dvel_k (dvel (n, 3); q_(-1) = q0) to dv_n (3,); the last C(q_k) into
-    C_end (3, 3)."""
-    every = C_xs.shape[0] == 1
-    pw, px, py, pz = q0[0], q0[1], q0[2], q0[3]
-    for k in range(q.shape[0]):
-        e = rotate_of(pw, px, py, pz, dvel[k, 0], dvel[k, 1], dvel[k, 2])
-        dv_n[0] += e[0]
-        dv_n[1] += e[1]
-        dv_n[2] += e[2]
-        w, x, y, z = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
-        r0, r1, r2 = dcm_of(w, x, y, z)
-        C_end[0, 0], C_end[0, 1], C_end[0, 2] = r0
-        C_end[1, 0], C_end[1, 1], C_end[1, 2] = r1
-        C_end[2, 0], C_end[2, 1], C_end[2, 2] = r2
-        M = C_xs[0] if every else C_xs[k]
-        for i in range(3):
-            for j in range(3):
-                int_C[i, j] += T * (C_end[i, 0] * M[0, j] + C_end[i, 1] * M[1, j] + C_end[i, 2] * M[2, j])
-        pw, px, py, pz = w, x, y, z
+_NONE = np.zeros((0, 3))
