@@ -44,6 +44,9 @@ EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
 NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
 FILTER = dict(arw=0.0, vrw=0.0, vel_noise=1e-3, gyro_sigma=0.004 * units.DEG_PER_H, accel_sigma=10.0 * units.MICRO_G)
 COARSE_S, HOUR, CHUNK = 120.0, 3600.0, 4000
+#: |phi - residual limit| bounds under the swing (E, N, U; arcsec): the measured values (the test's
+#: docstring) with a margin of 3 (pivot, and the IMU site's level) and 2 (the IMU site's heading).
+BOUND_PIVOT, BOUND_IMU = np.array([0.01, 0.01, 0.01]), np.array([0.02, 0.02, 0.3])
 PARKED = TurntableSchedule.visiting((0.0,))
 FOUR_POSITIONS = TurntableSchedule.visiting(tuple(np.deg2rad([0.0, 180.0, 270.0, 90.0])), np.deg2rad(9.0), np.deg2rad(10.0), 300.0)
 
@@ -249,9 +252,9 @@ def test_physics_static_parked_alignment_reaches_the_static_limits():
     physics: each final attitude error within 10 % (or 0.2 arcsec, the larger) of its static limit
     (the mount's sag is part of the truth the error is taken against; measured: the note)."""
     from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
-    init, C_ns = aligned(constant_only("static-reversal", {"scheme": "parked"}))
+    init, truth = aligned(constant_only("static-reversal", {"scheme": "parked"}))
     init = init["improved"]
-    phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
+    phi, lim = init.rows()[-1, 1:4], static_limits(truth.C_ns)
     assert np.all(np.abs(phi - lim) <= np.maximum(0.10 * np.abs(lim), 0.2 * units.ARCSEC)), (phi / units.ARCSEC,
                                                                                             lim / units.ARCSEC)
 
@@ -271,19 +274,54 @@ def test_physics_four_position_alignment_beats_the_parked_heading_and_finds_the_
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("velocity", ["pivot", "imu"])
-def test_physics_alignment_under_the_swing_converges(velocity):
-    """Under the swing of swing-four-position, turntable parked, 1 h: the final errors within
-    2 x the static limits (of the attitude at the end; at least 0.25 arcsec), for both
-    measurements (the swing table's centre through the lever arm; the IMU itself, the swing as
-    noise). The swing tilts the IMU through several attitudes, which makes part of the horizontal
-    biases observable: the level errors may end below the static limit (measured: the note)."""
-    from rotsins_mj.verify.alignment_check import aligned, constant_only, static_limits
-    init, C_ns = aligned(constant_only("swing-four-position", {"scheme": "parked"}, velocity=velocity))
-    init = init["improved"]
-    phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
-    assert np.all(np.abs(phi) <= 2.0 * np.maximum(np.abs(lim), 0.25 * units.ARCSEC)), (phi / units.ARCSEC,
-                                                                                      lim / units.ARCSEC)
+@pytest.mark.parametrize("velocity, bound_arcsec", [("pivot", BOUND_PIVOT), ("imu", BOUND_IMU)])
+def test_physics_alignment_under_the_swing_reaches_the_residual_limits(velocity, bound_arcsec):
+    """Under the swing of swing-four-position, turntable parked, constant biases, no noise, 1 h.
+    The reference (verify.alignment_check.residual_limits): the static limits of the module
+    docstring for the mean attitude over the alignment's last 600 s and the residual biases, drawn
+    less estimated: the swing's tilts make part of the horizontal biases observable, the filter
+    finds that part, and zero velocity leaves the rest to the static limits (the instantaneous end
+    attitude with the drawn biases is not the reference: -1.9, -2.1 arcsec of level against the
+    run's -0.44, -0.46). Measured off the reference: the pivot measured, (+0.0002, +0.0030,
+    -0.0014) arcsec (over the last 300 to 1800 s the reference moves by up to 0.005 arcsec);
+    the IMU site measured, the swing as noise, (+0.007, +0.003, -0.148) arcsec, its heading still
+    converging. Bounds BOUND_PIVOT, BOUND_IMU: those with a margin of 3 (2 for the IMU site's
+    heading). The heading's sign too: the limit is -63.6 arcsec, so a zero or a wrong sign (the
+    paper's conventional scheme ends at +1.6 arcsec here) misses by 63 arcsec."""
+    from rotsins_mj.verify.alignment_check import aligned, constant_only, residual_limits
+    inits, truth = aligned(constant_only("swing-four-position", {"scheme": "parked"}, velocity=velocity))
+    init = inits["improved"]
+    phi, ref = init.rows()[-1, 1:4], residual_limits(init, truth)
+    assert phi[2] < 0.0 and ref[2] < -60.0 * units.ARCSEC, (phi / units.ARCSEC, ref / units.ARCSEC)
+    assert np.all(np.abs(phi - ref) <= bound_arcsec * units.ARCSEC), ((phi - ref) / units.ARCSEC, ref / units.ARCSEC)
+
+
+def _as_run_consistent(hours, k):
+    """The paper's test as run (verify.alignment_check.as_run), aligned for ``hours``: every
+    estimate of the improved and conventional-encoder schemes within k of the filter's own sigma
+    of the truth."""
+    from rotsins_mj.verify.alignment_check import as_run
+    for name, (error, sigma) in as_run(hours, ("improved", "conventional-encoder")).items():
+        assert np.all(np.abs(error) <= k * sigma), (name, np.round(error / sigma, 2))
+
+
+def test_the_short_as_run_alignment_is_consistent_with_its_sigma():
+    """swing-four-position as the paper's test was run (every error term, noise on, seed 0),
+    aligned for 0.25 h (300 s coarse, 600 s fine): the attitude, drift and bias estimates of the
+    improved and conventional-encoder schemes within 3 sigma of the truth, the filter's own
+    (consistency: k = 3, a 0.27 % chance per Gaussian state; measured at most 2.1 sigma, the east
+    tilt; a filter overconfident by 1.5 x would be at 3.2). The paper's conventional scheme is
+    not: its data carry the turntable's tracking error as a rate (docs/validation.md), 4.5 sigma
+    in the east tilt and the y drift here."""
+    _as_run_consistent(0.25, 3.0)
+
+
+@pytest.mark.slow
+def test_the_as_run_alignment_is_consistent_with_its_sigma():
+    """The same over the paper's 4 h (k = 3): where the 20 % of the noise-free drift tests does
+    not hold (the improved scheme's y and z drifts -30.6 and -27.8 % off the drawn ones, the
+    audit's figures), the filter's sigma says how far off is consistent."""
+    _as_run_consistent(4.0, 3.0)
 
 
 def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
