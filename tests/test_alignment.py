@@ -312,15 +312,16 @@ def test_the_short_as_run_alignment_is_consistent_with_its_sigma():
     (consistency: k = 3, a 0.27 % chance per Gaussian state; measured at most 2.1 sigma, the east
     tilt; a filter overconfident by 1.5 x would be at 3.2). The paper's conventional scheme is
     not: its data carry the turntable's tracking error as a rate (docs/validation.md), 4.5 sigma
-    in the east tilt and the y drift here."""
+    in the east tilt and the x accelerometer bias here."""
     _as_run_consistent(0.25, 3.0)
 
 
 @pytest.mark.slow
 def test_the_as_run_alignment_is_consistent_with_its_sigma():
     """The same over the paper's 4 h (k = 3): where the 20 % of the noise-free drift tests does
-    not hold (the improved scheme's y and z drifts -30.6 and -27.8 % off the drawn ones, the
-    audit's figures), the filter's sigma says how far off is consistent."""
+    not hold (the improved scheme's x, y, z drifts +0.4, -30.6, -27.8 % off the drawn ones), the
+    filter's sigma says how far off is consistent: measured at most 1.41 sigma (the z bias; the y
+    and z drifts 1.28 and 1.02). The paper's conventional scheme is 15 sigma off (the x bias)."""
     _as_run_consistent(4.0, 3.0)
 
 
