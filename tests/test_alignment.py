@@ -103,13 +103,14 @@ def test_parked_alignment_reaches_the_static_limits():
 def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
     """Indexing through 0, 180, 270, 90 deg (9 deg/s, 10 deg/s^2, 300 s dwell), 1 h: the east
     drift of each position differs (eps_E = cos a eps_x - sin a eps_y), so the horizontal drifts
-    and biases part from the attitude and the heading error falls at least 3 x below the parked
-    limit (63.3 arcsec; measured 4e-4 arcsec), the horizontal drifts within 20 % of their true
-    values (measured 0.01 %), the errors within 3 sigma."""
+    and biases part from the attitude and the heading error falls far below the parked limit
+    (63.3 arcsec): within 4e-3 arcsec (measured 4.2e-4, a margin of 10), the horizontal drifts
+    within 4e-4 of their true values (measured 4.0e-5 and 1.2e-6, a margin of 10: the paper's
+    20 % holds here, noise-free, with room), the errors within 3 sigma (measured 1.0 at most)."""
     _, res, _ = align(indexing(FOUR_POSITIONS), HOUR)
     phi = attitude_error(res.q_nx, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
-    assert abs(phi[2]) <= abs(static_limits(np.eye(3))[2]) / 3.0, phi / units.ARCSEC
-    np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=0.20)
+    assert abs(phi[2]) <= 4e-3 * units.ARCSEC < abs(static_limits(np.eye(3))[2]), phi / units.ARCSEC
+    np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=4e-4)
     errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
     assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
 
