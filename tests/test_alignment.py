@@ -44,6 +44,9 @@ EPS = np.array([0.004, -0.004, 0.004]) * units.DEG_PER_H
 NAB = np.array([-10.0, 10.0, 10.0]) * units.MICRO_G
 FILTER = dict(arw=0.0, vrw=0.0, vel_noise=1e-3, gyro_sigma=0.004 * units.DEG_PER_H, accel_sigma=10.0 * units.MICRO_G)
 COARSE_S, HOUR, CHUNK = 120.0, 3600.0, 4000
+#: |phi - residual limit| bounds under the swing (E, N, U; arcsec): the measured values (the test's
+#: docstring) with a margin of 3 (pivot, and the IMU site's level) and 2 (the IMU site's heading).
+BOUND_PIVOT, BOUND_IMU = np.array([0.01, 0.01, 0.01]), np.array([0.02, 0.02, 0.3])
 PARKED = TurntableSchedule.visiting((0.0,))
 FOUR_POSITIONS = TurntableSchedule.visiting(tuple(np.deg2rad([0.0, 180.0, 270.0, 90.0])), np.deg2rad(9.0), np.deg2rad(10.0), 300.0)
 
@@ -58,13 +61,13 @@ def static_limits(C_ns, lat=LAT, h=H):
 
 def align(increments, seconds, lla=(LAT, LON, H), lever_arm_s=None, **settings):
     """Coarse alignment over COARSE_S, then fine to ``seconds``, on ``increments(i0, n)`` fed in
-    chunks of CHUNK: (coarse q_ns at its end, FineResult, the innovations (m, 2) m/s)."""
+    chunks of CHUNK: (coarse q_nx at its end, FineResult, the innovations (m, 2) m/s)."""
     n_coarse, n = round(COARSE_S / T), round(seconds / T)
     coarse = CoarseAlignment(lla[0], lla[2], T)
     coarse.add(*increments(0, n_coarse))
-    fine = FineAlignment(coarse.q_ns(), lla, T, i0=n_coarse, **{**FILTER, **settings})
+    fine = FineAlignment(coarse.q_nx(), lla, T, i0=n_coarse, **{**FILTER, **settings})
     tracks = [fine.add(*increments(i, min(CHUNK, n - i)), lever_arm_s) for i in range(n_coarse, n, CHUNK)]
-    return coarse.q_ns(), fine.result(), np.concatenate([t.innovation for t in tracks])
+    return coarse.q_nx(), fine.result(), np.concatenate([t.innovation for t in tracks])
 
 
 def indexing(schedule):
@@ -91,7 +94,7 @@ def test_parked_alignment_reaches_the_static_limits():
     arcsec) of the limits of the module docstring (measured 5.3 %, 0.02 %, 0.04 %), and every
     state's error within 3 of the filter's own sigma (its covariance is consistent)."""
     _, res, _ = align(indexing(PARKED), HOUR)
-    phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], PARKED)[0])
+    phi = attitude_error(res.q_nx, indexing_attitude([res.i * T], PARKED)[0])
     assert within_limits(phi, static_limits(np.eye(3))), (phi / units.ARCSEC, static_limits(np.eye(3)) / units.ARCSEC)
     errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
     assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
@@ -100,13 +103,14 @@ def test_parked_alignment_reaches_the_static_limits():
 def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
     """Indexing through 0, 180, 270, 90 deg (9 deg/s, 10 deg/s^2, 300 s dwell), 1 h: the east
     drift of each position differs (eps_E = cos a eps_x - sin a eps_y), so the horizontal drifts
-    and biases part from the attitude and the heading error falls at least 3 x below the parked
-    limit (63.3 arcsec; measured 4e-4 arcsec), the horizontal drifts within 20 % of their true
-    values (measured 0.01 %), the errors within 3 sigma."""
+    and biases part from the attitude and the heading error falls far below the parked limit
+    (63.3 arcsec): within 4e-3 arcsec (measured 4.2e-4, a margin of 10), the horizontal drifts
+    within 4e-4 of their true values (measured 4.0e-5 and 1.2e-6, a margin of 10: the paper's
+    20 % holds here, noise-free, with room), the errors within 3 sigma (measured 1.0 at most)."""
     _, res, _ = align(indexing(FOUR_POSITIONS), HOUR)
-    phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
-    assert abs(phi[2]) <= abs(static_limits(np.eye(3))[2]) / 3.0, phi / units.ARCSEC
-    np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=0.20)
+    phi = attitude_error(res.q_nx, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
+    assert abs(phi[2]) <= 4e-3 * units.ARCSEC < abs(static_limits(np.eye(3))[2]), phi / units.ARCSEC
+    np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=4e-4)
     errors = np.concatenate([phi, res.vel_enu[:2], res.gyro_bias - EPS, res.accel_bias - NAB])
     assert np.all(np.abs(errors) <= 3.0 * res.sigma), dict(zip(STATES, errors / res.sigma))
 
@@ -146,19 +150,19 @@ def test_alignment_in_a_turning_frame_equals_the_imu_frames():
     for turned in (True, False):
         coarse = CoarseAlignment(LAT, H, T)
         coarse.add(*increments(0, n_coarse))
-        fine = FineAlignment(coarse.q_ns(), (LAT, LON, H), T, i0=n_coarse, **FILTER)
+        fine = FineAlignment(coarse.q_nx(), (LAT, LON, H), T, i0=n_coarse, **FILTER)
         for i in range(n_coarse, n, CHUNK):
             k = min(CHUNK, n - i)
             fine.add(*increments(i, k), C_xs=C_xs[i + 1:i + k + 1] if turned else None)
         results[turned] = fine.result()
-    q_x = quat_mul(res_s.q_ns, quat_about_z(-alpha[res_s.i, 0]))
+    q_x = quat_mul(res_s.q_nx, quat_about_z(-alpha[res_s.i, 0]))
     drift = 1e-6 * units.DEG_PER_H                       # the heading is the east drift over W cos L
     bound = np.array([1e-3 * units.ARCSEC, 1e-3 * units.ARCSEC, drift / (earth.OMEGA_IE * np.cos(LAT))])
-    diff = attitude_error(results[True].q_ns, q_x)
+    diff = attitude_error(results[True].q_nx, q_x)
     assert np.all(np.abs(diff) < bound), diff / units.ARCSEC
     off = np.abs(results[True].gyro_bias - res_s.gyro_bias)
     assert np.all(off < drift * np.array([1.0, 1.0, 10.0])), off / units.DEG_PER_H
-    fixed = attitude_error(results[False].q_ns, np.array([1.0, 0.0, 0.0, 0.0]))   # x's truth: level, north
+    fixed = attitude_error(results[False].q_nx, np.array([1.0, 0.0, 0.0, 0.0]))   # x's truth: level, north
     assert abs(fixed[2]) > 100 * units.ARCSEC, fixed / units.ARCSEC
 
 
@@ -173,11 +177,11 @@ def test_coarse_alignment_on_a_static_base():
     coarse = CoarseAlignment(LAT, H, T)
     for i in range(0, n, CHUNK):
         coarse.add(*indexing(PARKED)(i, min(CHUNK, n - i)))
-    phi = attitude_error(coarse.q_ns(), indexing_attitude([n * T], PARKED)[0])
+    phi = attitude_error(coarse.q_nx(), indexing_attitude([n * T], PARKED)[0])
     assert within_coarse_budget(phi, np.eye(3)), (phi - static_limits(np.eye(3))) / units.ARCSEC
     exact = CoarseAlignment(LAT, H, T)
     exact.add(*indexing_increments(0, n, T, LAT, H, PARKED))
-    assert np.abs(attitude_error(exact.q_ns(), indexing_attitude([n * T], PARKED)[0])).max() < 1e-6 * units.ARCSEC
+    assert np.abs(attitude_error(exact.q_nx(), indexing_attitude([n * T], PARKED)[0])).max() < 1e-6 * units.ARCSEC
 
 
 ROLL = Rolling((LAT, LON, H), np.deg2rad(6.0), 10.0, (0.05, 0.02, 0.12), phase=0.3)
@@ -218,7 +222,7 @@ def test_alignment_under_a_roll_about_a_still_pivot(rolling_stream, measured):
     lim = static_limits(C_mean)
     phi_coarse = attitude_error(q_coarse, q0[0])
     assert within_coarse_budget(phi_coarse, C_mean), (phi_coarse - lim) / units.ARCSEC
-    phi = attitude_error(res.q_ns, ROLL.truth(np.array([res.i * T]))[0][0])
+    phi = attitude_error(res.q_nx, ROLL.truth(np.array([res.i * T]))[0][0])
     assert within_limits(phi, lim), (phi / units.ARCSEC, lim / units.ARCSEC)
 
 
@@ -249,9 +253,9 @@ def test_physics_static_parked_alignment_reaches_the_static_limits():
     physics: each final attitude error within 10 % (or 0.2 arcsec, the larger) of its static limit
     (the mount's sag is part of the truth the error is taken against; measured: the note)."""
     from rotsins_mj.studies.alignment_check import aligned, constant_only, static_limits
-    init, C_ns = aligned(constant_only("static-reversal", {"schedule": "parked"}))
+    init, truth = aligned(constant_only("static-reversal", {"schedule": "parked"}))
     init = init["improved"]
-    phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
+    phi, lim = init.rows()[-1, 1:4], static_limits(truth.C_ns)
     assert np.all(np.abs(phi - lim) <= np.maximum(0.10 * np.abs(lim), 0.2 * units.ARCSEC)), (phi / units.ARCSEC,
                                                                                             lim / units.ARCSEC)
 
@@ -271,19 +275,55 @@ def test_physics_four_position_alignment_beats_the_parked_heading_and_finds_the_
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("velocity", ["pivot", "imu"])
-def test_physics_alignment_under_the_swing_converges(velocity):
-    """Under the swing of swing-four-position, turntable parked, 1 h: the final errors within
-    2 x the static limits (of the attitude at the end; at least 0.25 arcsec), for both
-    measurements (the swing table's centre through the lever arm; the IMU itself, the swing as
-    noise). The swing tilts the IMU through several attitudes, which makes part of the horizontal
-    biases observable: the level errors may end below the static limit (measured: the note)."""
-    from rotsins_mj.studies.alignment_check import aligned, constant_only, static_limits
-    init, C_ns = aligned(constant_only("swing-four-position", {"schedule": "parked"}, velocity=velocity))
-    init = init["improved"]
-    phi, lim = init.rows()[-1, 1:4], static_limits(C_ns)
-    assert np.all(np.abs(phi) <= 2.0 * np.maximum(np.abs(lim), 0.25 * units.ARCSEC)), (phi / units.ARCSEC,
-                                                                                      lim / units.ARCSEC)
+@pytest.mark.parametrize("velocity, bound_arcsec", [("pivot", BOUND_PIVOT), ("imu", BOUND_IMU)])
+def test_physics_alignment_under_the_swing_reaches_the_residual_limits(velocity, bound_arcsec):
+    """Under the swing of swing-four-position, turntable parked, constant biases, no noise, 1 h.
+    The reference (studies.alignment_check.residual_limits): the static limits of the module
+    docstring for the mean attitude over the alignment's last 600 s and the residual biases, drawn
+    less estimated: the swing's tilts make part of the horizontal biases observable, the filter
+    finds that part, and zero velocity leaves the rest to the static limits (the instantaneous end
+    attitude with the drawn biases is not the reference: -1.9, -2.1 arcsec of level against the
+    run's -0.44, -0.46). Measured off the reference: the pivot measured, (+0.0002, +0.0030,
+    -0.0014) arcsec (over the last 300 to 1800 s the reference moves by up to 0.005 arcsec);
+    the IMU site measured, the swing as noise, (+0.007, +0.003, -0.148) arcsec, its heading still
+    converging. Bounds BOUND_PIVOT, BOUND_IMU: those with a margin of 3 (2 for the IMU site's
+    heading). The heading's sign too: the limit is -63.6 arcsec, so a zero or a wrong sign (the
+    paper's conventional scheme ends at +1.6 arcsec here) misses by 63 arcsec."""
+    from rotsins_mj.studies.alignment_check import aligned, constant_only, residual_limits
+    inits, truth = aligned(constant_only("swing-four-position", {"schedule": "parked"}, velocity=velocity))
+    init = inits["improved"]
+    phi, ref = init.rows()[-1, 1:4], residual_limits(init, truth)
+    assert phi[2] < 0.0 and ref[2] < -60.0 * units.ARCSEC, (phi / units.ARCSEC, ref / units.ARCSEC)
+    assert np.all(np.abs(phi - ref) <= bound_arcsec * units.ARCSEC), ((phi - ref) / units.ARCSEC, ref / units.ARCSEC)
+
+
+def _as_run_consistent(hours, k):
+    """The paper's test as run (studies.alignment_check.as_run), aligned for ``hours``: every
+    estimate of the improved and conventional-encoder schemes within k of the filter's own sigma
+    of the truth."""
+    from rotsins_mj.studies.alignment_check import as_run
+    for name, (error, sigma) in as_run(hours, ("improved", "conventional-encoder")).items():
+        assert np.all(np.abs(error) <= k * sigma), (name, np.round(error / sigma, 2))
+
+
+def test_the_short_as_run_alignment_is_consistent_with_its_sigma():
+    """swing-four-position as the paper's test was run (every error term, noise on, seed 0),
+    aligned for 0.25 h (300 s coarse, 600 s fine): the attitude, drift and bias estimates of the
+    improved and conventional-encoder schemes within 3 sigma of the truth, the filter's own
+    (consistency: k = 3, a 0.27 % chance per Gaussian state; measured at most 2.1 sigma, the east
+    tilt; a filter overconfident by 1.5 x would be at 3.2). The paper's conventional scheme is
+    not: its data carry the turntable's tracking error as a rate (docs/validation.md), 4.5 sigma
+    in the east tilt and the x accelerometer bias here."""
+    _as_run_consistent(0.25, 3.0)
+
+
+@pytest.mark.slow
+def test_the_as_run_alignment_is_consistent_with_its_sigma():
+    """The same over the paper's 4 h (k = 3): where the 20 % of the noise-free drift tests does
+    not hold (the improved scheme's x, y, z drifts +0.4, -30.6, -27.8 % off the drawn ones), the
+    filter's sigma says how far off is consistent: measured at most 1.41 sigma (the z bias; the y
+    and z drifts 1.28 and 1.02). The paper's conventional scheme is 15 sigma off (the x bias)."""
+    _as_run_consistent(4.0, 3.0)
 
 
 def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():

@@ -8,7 +8,10 @@ local-level frame at the start epoch, both frozen in inertial space. Then
 
 with C_s0,s(t) the IMU's attitude relative to its own start, from the gyros alone (any motion:
 swing, turntable); C_n0,n(t) the Earth's turn of a still site's local-level frame, Omega t about
-the Earth's axis u = (0, cos L, sin L) (in n0); and C_n0,s0 the constant unknown.
+the Earth's axis u = (0, cos L, sin L) (in n0); and C_n0,s0 the constant unknown. The increments
+may be in any frame x the scheme integrates (the IMU's s, or a conventional scheme's vehicle
+frame, resolved with the measured angle): the method holds for x as for s, and ``q_nx`` returns
+the attitude of the frame the increments are in.
 
 The specific force integrated into the two frozen frames,
 
@@ -43,8 +46,8 @@ import numba
 import numpy as np
 
 from .. import earth
-from ..nav.strapdown import _cross, _qrot, _rv2q, _sculled
-from ..rotations import axis_rot, qmul, quat_to_dcm, dcm_to_quat, skew
+from ..nav.strapdown import attitude_update, velocity_increment
+from ..rotations import axis_rot, quat_to_dcm, dcm_to_quat, skew
 from .checks import require_positive, require_latitude
 
 
@@ -75,7 +78,8 @@ class CoarseAlignment:
         self._G = np.zeros((2, 2))
 
     def add(self, dtheta, dvel):
-        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in s, of the next n intervals."""
+        """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in x (s for the IMU's), of the
+        next n intervals."""
         n = len(dtheta)
         if n == 0:
             return
@@ -117,8 +121,9 @@ class CoarseAlignment:
         d = np.sign(np.linalg.det(U) * np.linalg.det(Vt))
         return U @ np.diag([1.0, 1.0, d]) @ Vt
 
-    def q_ns(self):
-        """The estimated q_ns (4,), w-first, at the last epoch fed (self.i)."""
+    def q_nx(self):
+        """The estimated q_nx (4,), w-first, of the frame x the increments are in (s for the IMU's),
+        at the last epoch fed (self.i)."""
         t = (self.i - self.i0) * self.period
         C_nn0 = axis_rot(self._u, -earth.OMEGA_IE * t)
         return dcm_to_quat(C_nn0 @ self.C_n0s0() @ quat_to_dcm(self._q))
@@ -126,30 +131,25 @@ class CoarseAlignment:
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})
 def _inertial(dtheta, dvel, q, dth_p, dv_p, v, out_v):
-    """Integrate q_s0,s and V_m over the intervals of dtheta, dvel (n, 3), the strapdown's
-    single-sample coning and sculling with the previous interval's increments (dth_p, dv_p):
+    """Integrate q_s0,s and V_m over the intervals of dtheta, dvel (n, 3) by the strapdown's steps
+    in the frame s0 frozen in inertial space (zeta = 0: no n-frame rotation, no Coriolis):
         V_m += C_s0,s (dvel + 1/2 dtheta x dvel + 1/12 (dth_p x dvel + dv_p x dtheta))
         q   <- q * q(dtheta + 1/12 dth_p x dtheta)
-    q (4,), dth_p, dv_p, v (3,) are updated in place; V_m after each interval into out_v (n, 3)."""
-    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
-    tpx, tpy, tpz = dth_p[0], dth_p[1], dth_p[2]
-    upx, upy, upz = dv_p[0], dv_p[1], dv_p[2]
+    with the previous interval's increments dth_p, dv_p. q (4,), dth_p, dv_p, v (3,) are updated
+    in place; V_m after each interval into out_v (n, 3)."""
+    qc = (q[0], q[1], q[2], q[3])
+    tp, up = (dth_p[0], dth_p[1], dth_p[2]), (dv_p[0], dv_p[1], dv_p[2])
     vx, vy, vz = v[0], v[1], v[2]
+    still = (0.0, 0.0, 0.0)
     for k in range(dtheta.shape[0]):
-        tx, ty, tz = dtheta[k, 0], dtheta[k, 1], dtheta[k, 2]
-        ux, uy, uz = dvel[k, 0], dvel[k, 1], dvel[k, 2]
-        bx, by, bz = _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz)
-        nx, ny, nz = _qrot(qw, qx, qy, qz, bx, by, bz)
+        t = (dtheta[k, 0], dtheta[k, 1], dtheta[k, 2])
+        u = (dvel[k, 0], dvel[k, 1], dvel[k, 2])
+        nx, ny, nz = velocity_increment(qc, t, u, tp, up, still)
         vx, vy, vz = vx + nx, vy + ny, vz + nz
-        cp = _cross(tpx, tpy, tpz, tx, ty, tz)
-        b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))
-        q1 = qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
-        inv = 1.0 / np.sqrt(q1[0] ** 2 + q1[1] ** 2 + q1[2] ** 2 + q1[3] ** 2)
-        qw, qx, qy, qz = q1[0] * inv, q1[1] * inv, q1[2] * inv, q1[3] * inv
-        tpx, tpy, tpz = tx, ty, tz
-        upx, upy, upz = ux, uy, uz
+        qc = attitude_update(qc, t, tp, still)
+        tp, up = t, u
         out_v[k, 0], out_v[k, 1], out_v[k, 2] = vx, vy, vz
-    q[0], q[1], q[2], q[3] = qw, qx, qy, qz
-    dth_p[0], dth_p[1], dth_p[2] = tpx, tpy, tpz
-    dv_p[0], dv_p[1], dv_p[2] = upx, upy, upz
+    q[0], q[1], q[2], q[3] = qc
+    dth_p[0], dth_p[1], dth_p[2] = tp
+    dv_p[0], dv_p[1], dv_p[2] = up
     v[0], v[1], v[2] = vx, vy, vz
