@@ -24,7 +24,7 @@ _K_SOMIGLIANA = B * GAMMA_P / (A * GAMMA_E) - 1.0
 _M = OMEGA_IE**2 * A**2 * B / GM
 
 
-@register_jitable
+@register_jitable(inline="always")
 def radii(lat):
     """Meridian radius R_M and prime-vertical radius R_N (m) at geodetic latitude ``lat``."""
     s2 = np.sin(lat) ** 2
@@ -64,7 +64,7 @@ def enu_axes(lat, lon):
     return enu_axes_of(np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon))
 
 
-@register_jitable
+@register_jitable(inline="always")
 def enu_axes_of(sl, cl, so, co):
     """enu_axes from the sine and cosine of latitude (sl, cl) and longitude (so, co)."""
     return (-so, co, 0.0 * so), (-sl * co, -sl * so, cl), (cl * co, cl * so, sl)

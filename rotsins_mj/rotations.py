@@ -28,7 +28,7 @@ def quat_mul(p, q):
     return np.stack(qmul(*np.moveaxis(np.asarray(p, float), -1, 0), *np.moveaxis(np.asarray(q, float), -1, 0)), -1)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def qmul(pw, px, py, pz, qw, qx, qy, qz):
     """Hamilton product p * q of quaternions given by their components (scalars, or arrays
     elementwise; compiled into kernels too): the (w, x, y, z) tuple."""
@@ -236,7 +236,7 @@ def quat_to_euler(q):
     return euler_of(*np.moveaxis(np.asarray(q, float), -1, 0))
 
 
-@register_jitable
+@register_jitable(inline="always")
 def euler_of(w, x, y, z):
     """(roll, pitch, yaw) of q_nb = (w, x, y, z), components as scalars or arrays (compiled into
     kernels too), from the DCM elements C21, C20, C22, C01, C11."""
@@ -244,7 +244,7 @@ def euler_of(w, x, y, z):
                   2 * (x * y - w * z), 1 - 2 * (x * x + z * z))
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _euler(c21, c20, c22, c01, c11):
     """Roll, pitch, yaw from the DCM elements C21, C20, C22, C01, C11 of Rz(yaw) Rx(pitch) Ry(roll)."""
     return np.arctan2(-c20, c22), np.arcsin(np.minimum(np.maximum(c21, -1.0), 1.0)), np.arctan2(-c01, c11)
@@ -262,14 +262,14 @@ def euler_errors(q_est, q_true):
                                    *np.moveaxis(np.asarray(q_true, float), -1, 0)), -1)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def euler_error_of(ew, ex, ey, ez, tw, tx, ty, tz):
     """euler_errors of one estimated and one true quaternion by components (or arrays of them)."""
     (r_e, p_e, y_e), (r_t, p_t, y_t) = euler_of(ew, ex, ey, ez), euler_of(tw, tx, ty, tz)
     return _wrap(r_e - r_t), p_e - p_t, _wrap(y_t - y_e)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _wrap(a):
     """An angle difference (rad) wrapped to (-pi, pi]."""
     return np.pi - np.remainder(np.pi - a, 2.0 * np.pi)

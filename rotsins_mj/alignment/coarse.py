@@ -144,7 +144,7 @@ def _inertial(dtheta, dvel, q, dth_p, dv_p, v, out_v):
         cp = _cross(tpx, tpy, tpz, tx, ty, tz)
         b = _rv2q(tx + cp[0] * (1.0 / 12.0), ty + cp[1] * (1.0 / 12.0), tz + cp[2] * (1.0 / 12.0))
         q1 = qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
-        inv = 1.0 / np.sqrt(q1[0] ** 2 + q1[1] ** 2 + q1[2] ** 2 + q1[3] ** 2)
+        inv = 1.0 / np.sqrt(q1[0] * q1[0] + q1[1] * q1[1] + q1[2] * q1[2] + q1[3] * q1[3])
         qw, qx, qy, qz = q1[0] * inv, q1[1] * inv, q1[2] * inv, q1[3] * inv
         tpx, tpy, tpz = tx, ty, tz
         upx, upy, upz = ux, uy, uz

@@ -42,7 +42,7 @@ def motion_errors(i0, vel_enu, lla, truth):
     return vel_enu - truth.vel_enu[sl], np.stack(position_error(d[:, 0], d[:, 1], lat, h), -1)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def position_error(d_lat, d_lon, lat, h):
     """North and east error (m) of a geodetic error (d_lat, d_lon) at the true latitude and height;
     scalars or arrays (compiled into kernels too)."""

@@ -195,7 +195,7 @@ def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p,
         r = _rv2q(-we * T, -wn * T, -wu * T)
         q1 = qmul(qw, qx, qy, qz, b[0], b[1], b[2], b[3])
         q2 = qmul(r[0], r[1], r[2], r[3], q1[0], q1[1], q1[2], q1[3])
-        norm = np.sqrt(q2[0] ** 2 + q2[1] ** 2 + q2[2] ** 2 + q2[3] ** 2)
+        norm = np.sqrt(q2[0] * q2[0] + q2[1] * q2[1] + q2[2] * q2[2] + q2[3] * q2[3])
         inv = 1.0 / norm
         qw, qx, qy, qz = q2[0] * inv, q2[1] * inv, q2[2] * inv, q2[3] * inv
         # shift the state
