@@ -170,17 +170,23 @@ def test_the_linear_model_holds_on_the_dual_axis_model():
 def test_sixteen_positions_beat_four_and_each_follows_its_model():
     """Issue 21's acceptance on the still base, the seed's constant biases (0.004 deg/h, 10 micro-g
     on every axis), no noise, no initial error, 24 h: the dual-axis sixteen positions' maximum
-    horizontal position error below a third of the single-axis four positions' (the rotation
-    axis's drift, which one axis cannot turn away, is turned on two), and every scheme's maximum
-    within 10 % of its linear model (measured: 11.4 m against 4.6 km, every ratio within 2.3 %;
-    the physics of the two takes about 5 and 15 min)."""
+    horizontal position error against the single-axis four positions' (the rotation axis's drift,
+    which one axis cannot turn away, is turned on two), and every scheme's maximum within 10 % of
+    its linear model (the physics of the two takes about 5 and 15 min).
+
+    Measured: 11.4 m against 2.506 nmi (4641 m), a ratio of 0.00246; every ratio to the linear
+    model within 2.3 %. The bound is that ratio plus 5 %: 0.0026. The runs have no noise, so no
+    run-to-run spread enters; the one unexplained part of the measured value is the 2.3 % by which
+    the sixteen positions' physics exceeds its linear model (the four positions': 0.00 %), put down
+    to the mount's sag, which the model leaves out; the margin allows that part to double. A
+    zero cannot pass: each maximum is held to its linear model."""
     from rotsins_mj import scenario
     from rotsins_mj.verify.linear_check import seed_biases_case
 
     res = {name: seed_biases_case(scenario.load(name, alignment_hours=0), progress=False)
            for name in ("static-four-position", "static-sixteen-position")}
     assert res["static-sixteen-position"]["improved"]["d_H"]["max_nonlinear"] < \
-        res["static-four-position"]["improved"]["d_H"]["max_nonlinear"] / 3.0
+        0.0026 * res["static-four-position"]["improved"]["d_H"]["max_nonlinear"]
     for name, r in res.items():
         for scheme in ("improved", "conventional-encoder", "conventional"):
             assert r[scheme]["d_H"]["ratio"] == pytest.approx(1.0, abs=0.10), (name, scheme, r[scheme]["d_H"])
