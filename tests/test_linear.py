@@ -54,11 +54,13 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
     """Physics against the linear model on 24 h (two passes, about 35 min each on a free core): the
     error curves overlay, and the rotation factor. Budget for the overlay: the linear model neglects
     second-order terms (1e-3 relative) and the mount's effect on the integrated frame's specific
-    force (the lever arm and the sag are in the physics; measured 0.03 %): every maximum within 5 %
-    and every peak within one Schuler period (84.4 min). For the rotation factor: the
+    force (the lever arm and the sag are in the physics; measured 0.03 %): every maximum within
+    0.2 %, the sum of the two (0.13 %) with half again as margin (measured: every component within
+    0.03 %, docs/validation.md), and every peak within one Schuler period (84.4 min: a curve whose
+    maxima in two Schuler cycles are nearly equal may peak in either). For the rotation factor: the
     rotating/parked factor of the improved scheme's horizontal position error as the linear model
-    predicts within 10 %, and with the z drift alone (plus the initial errors) the rotating error
-    within 10 % of the full one. The seed's conventional scheme (the commanded rotation removed)
+    predicts within 0.4 %, its two maxima's bounds together (measured 0.02 %), and with the z
+    drift alone (plus the initial errors) the rotating error within 10 % of the full one. The seed's conventional scheme (the commanded rotation removed)
     is not among them: its linear model does not hold yet (it leaves out the servo's tracking lag
     between the commanded and the real rotation, which no bias carries)."""
     from rotsins_mj import scenario
@@ -70,12 +72,12 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
         for res in (case["biases"][name] for name in ("conventional-encoder", "improved")):
             for comp in COMPONENTS:
                 r = res[comp]
-                assert r["ratio"] == pytest.approx(1.0, abs=0.05), (comp, r)
+                assert r["ratio"] == pytest.approx(1.0, abs=0.002), (comp, r)
                 assert abs(r["t_peak_nonlinear_h"] - r["t_peak_linear_h"]) <= 84.4 / 60, (comp, r)
     dh = lambda label, v: cases[label][v]["improved"]["d_H"]
     factor = dh("parked", "biases")["max_nonlinear"] / dh("rotating", "biases")["max_nonlinear"]
     predicted = dh("parked", "biases")["max_linear"] / dh("rotating", "biases")["max_linear"]
-    assert factor == pytest.approx(predicted, rel=0.10)
+    assert factor == pytest.approx(predicted, rel=0.004)
     assert dh("rotating", "z-drift")["max_nonlinear"] == pytest.approx(dh("rotating", "biases")["max_nonlinear"], rel=0.10)
 
 
@@ -97,9 +99,11 @@ def test_error_budget_terms_add_up_to_the_prediction():
 
 def test_seed_conventional_model_needs_the_turntable_lag():
     """The seed's conventional scheme takes the turntable's rate instability (in the truth, not in
-    the encoder) for vehicle rotation: with the realized lag the model holds its integrated
-    frame's maxima within 1 % over 15 min (measured 0.02 %); the encoder's error alone misses the
-    heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
+    the encoder) for vehicle rotation: with the realized lag the model holds every scheme's
+    integrated frame's maxima within 0.1 % over 15 min (measured 0.022 % at most, the seed's
+    conventional scheme's east velocity: the model's neglected second-order terms; the run is
+    deterministic, and the bound lets them grow fivefold); the encoder's error alone misses the
+    heading by more than 10 % (measured 46 %). The other two schemes do not see the lag."""
     from rotsins_mj import scenario
     from rotsins_mj.nav.linear import predict
     from rotsins_mj.verify.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
@@ -111,7 +115,7 @@ def test_seed_conventional_model_needs_the_turntable_lag():
     s, enc = models["case"].sensors, models["case"].resolved["encoder"]
     for name, h in hist["case"].items():
         with_lag = compare(h, predict(case, name, s.gyro.bias_fixed, s.accel.bias_fixed, encoder=enc, lag=lag)[0])
-        assert all(r["ratio"] == pytest.approx(1.0, abs=0.01) for r in with_lag.values()), (name, with_lag)
+        assert all(r["ratio"] == pytest.approx(1.0, abs=0.001) for r in with_lag.values()), (name, with_lag)
     alone = compare(hist["case"]["conventional"], predict(case, "conventional", s.gyro.bias_fixed, s.accel.bias_fixed,
                                                           encoder=enc)[0])
     assert abs(alone["phi_U"]["ratio"] - 1.0) > 0.10, alone["phi_U"]

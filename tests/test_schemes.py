@@ -177,13 +177,14 @@ def _rotation_axis_heading(turntable, hours=0.1):
 def test_rotation_axis_scale_factor_is_a_heading_drift_that_the_reversal_cancels():
     """Issue 21: a unidirectional rotation (one step of 3600 deg at 6 deg/s, repeated) with a
     10 ppm scale factor on the rotation axis's gyro turns the IMU's estimate by the scale factor
-    times the angle turned: |phi_U| = 10e-6 x (6 deg/s x 360 s), 78 arcsec, within 5 % (the Earth
-    rate's coupling over 6 min is 1e-4 of it; measured 0.03 %). The reversal turns back: its error
+    times the angle turned: |phi_U| = 10e-6 x (6 deg/s x 360 s), 78 arcsec, within 0.1 %
+    (measured 0.026 %, of which the Earth rate's coupling over 6 min explains 0.01 %; the run is
+    deterministic, and the bound lets the measured value grow fourfold). The reversal turns back: its error
     follows the net angle (within 5 % or 0.1 arcsec; measured 1.15 against 1.12 arcsec at 31 deg),
     bounded by the scale factor times its span (13 arcsec), so it cancels what the spin accumulates."""
     sf = 10e-6
     spin, turned = _rotation_axis_heading({"scheme": "steps", "steps": [{"angle_deg": 3600.0, "rate_dps": 6.0}]})
-    assert abs(spin) == pytest.approx(sf * abs(turned), rel=0.05), (spin / units.ARCSEC, turned)
+    assert abs(spin) == pytest.approx(sf * abs(turned), rel=0.001), (spin / units.ARCSEC, turned)
     back, net = _rotation_axis_heading({"scheme": "reversal", "span_deg": 360.0, "rate_dps": 6.0})
     assert abs(abs(back) - sf * abs(net)) <= max(0.05 * sf * abs(net), 0.1 * units.ARCSEC), (back / units.ARCSEC, net)
     assert abs(back) < sf * 2 * np.pi < 0.2 * abs(spin)
