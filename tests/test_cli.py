@@ -20,15 +20,16 @@ from conftest import cli, rotsins
 
 
 
-def test_dataset_half_hour(tmp_path):
+def test_dataset_through_the_four_positions(tmp_path):
+    """18 min of swing-four-position, as far as its fourth position (90 deg, from 955 s on)."""
     out = tmp_path / "run.h5"
-    r = rotsins("dataset", "swing-four-position", "--hours", 0.5, "--alignment-hours", 0, "--out", out, "--seed", 7, "--quiet")
+    r = rotsins("dataset", "swing-four-position", "--hours", 0.3, "--alignment-hours", 0, "--out", out, "--seed", 7, "--quiet")
     assert r.returncode == 0, r.stderr
     assert not (tmp_path / "run.h5.part").exists()
-    n = 1800 * 200
+    n = 1080 * 200
     with h5py.File(out) as f:
         assert f["time"].shape == (n + 1,)
-        np.testing.assert_array_equal(f["time"][[0, 1, n]], [0.0, 1 / 200, 1800.0])
+        np.testing.assert_array_equal(f["time"][[0, 1, n]], [0.0, 1 / 200, 1080.0])
         assert f["imu_ideal/dtheta"].shape == (n, 3) and f["imu_ideal/dvel"].shape == (n, 3)
         for k, w in (("q_ns", 4), ("q_nb", 4), ("vel_enu", 3), ("lla", 3)):
             assert f["truth/" + k].shape == (n + 1, w)
@@ -38,7 +39,7 @@ def test_dataset_half_hour(tmp_path):
         a = f.attrs
         assert a["seed"] == 7 and a["imu_rate_hz"] == 200 and a["scenario_name"] == "swing-four-position"
         np.testing.assert_allclose([a["latitude_rad"], a["longitude_rad"]], np.deg2rad([30.0, 110.0]))
-        assert "duration_h = 0.5" in a["scenario_toml"] and a["rotsins_version"] and a["mujoco_version"]
+        assert "duration_h = 0.3" in a["scenario_toml"] and a["rotsins_version"] and a["mujoco_version"]
         # the turntable really visits the four positions, the swing really swings
         ang = np.rad2deg(f["truth/turntable_angle"][::200, 0])
         for target in (0.0, 180.0, 270.0, 90.0):

@@ -1,4 +1,4 @@
-"""Exports: a 10 min dataset exported as KF-GINS, CSV and PSINS files reads back with numpy (and
+"""Exports: a 2 min dataset exported as KF-GINS, CSV and PSINS files reads back with numpy (and
 scipy.io.loadmat) to the same numbers within the printed precision, the frames mapped as
 docs/export.md says, the CSV headers with units; bad input is one line.
 
@@ -25,10 +25,10 @@ def _dcm(q):
 
 
 @pytest.fixture(scope="module")
-def ten_min(tmp_path_factory):
-    """static-reversal, 10 min, every error on (the turntable turns through 360 deg and back)."""
-    path = tmp_path_factory.mktemp("export") / "ten.h5"
-    r = rotsins("dataset", "static-reversal", "--hours", 1 / 6, "--seed", 3, "--out", path, "--quiet")
+def two_min(tmp_path_factory):
+    """static-reversal, 2 min, every error on (the turntable turns through 360 deg and back)."""
+    path = tmp_path_factory.mktemp("export") / "two.h5"
+    r = rotsins("dataset", "static-reversal", "--hours", 1 / 30, "--seed", 3, "--out", path, "--quiet")
     assert r.returncode == 0, r.stderr
     with h5py.File(path, "r") as f:
         data = {k: f[k][()] for k in ("time", "imu/dtheta", "imu/dvel", "truth/q_ns", "truth/vel_enu",
@@ -37,13 +37,13 @@ def ten_min(tmp_path_factory):
     return path, data
 
 
-def test_kf_gins_reads_back_and_maps_the_frames(ten_min, tmp_path):
-    path, d = ten_min
+def test_kf_gins_reads_back_and_maps_the_frames(two_min, tmp_path):
+    path, d = two_min
     r = rotsins("export", path, "--format", "kf-gins", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     imu = np.loadtxt(tmp_path / "imu.txt")
     n = len(d["imu/dtheta"])
-    assert n == 120_000 and imu.shape == (n, 7)
+    assert n == 24_000 and imu.shape == (n, 7)
     # time: the end of each interval, 9 decimals; increments: 17 significant digits, exact
     np.testing.assert_allclose(imu[:, 0], d["time"][1:], rtol=0, atol=5e-10)
     np.testing.assert_array_equal(imu[:, 1:4], d["imu/dtheta"] @ P.T)
@@ -72,8 +72,8 @@ def test_kf_gins_reads_back_and_maps_the_frames(ten_min, tmp_path):
     assert "imudatarate: 200" in init and not list(tmp_path.glob("*.part"))
 
 
-def test_csv_headers_carry_units_and_values_read_back(ten_min, tmp_path):
-    path, d = ten_min
+def test_csv_headers_carry_units_and_values_read_back(two_min, tmp_path):
+    path, d = two_min
     r = rotsins("export", path, "--format", "csv", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     for name in ("imu.csv", "imu_ideal.csv", "errors.csv", "truth.csv"):
@@ -94,8 +94,8 @@ def test_csv_headers_carry_units_and_values_read_back(ten_min, tmp_path):
     assert '"seed": 3' in (tmp_path / "metadata.json").read_text()
 
 
-def test_psins_arrays_text_and_mat(ten_min, tmp_path):
-    path, d = ten_min
+def test_psins_arrays_text_and_mat(two_min, tmp_path):
+    path, d = two_min
     r = rotsins("export", path, "--format", "psins", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     mat = scipy.io.loadmat(tmp_path / "psins.mat")
@@ -119,8 +119,8 @@ def test_psins_arrays_text_and_mat(ten_min, tmp_path):
     np.testing.assert_array_equal(avp[:, 6:9], d["truth/lla"])
 
 
-def test_bad_input_is_one_line(ten_min, tmp_path):
-    path = ten_min[0]
+def test_bad_input_is_one_line(two_min, tmp_path):
+    path = two_min[0]
     old = tmp_path / "old.h5"
     old.write_bytes(path.read_bytes())
     with h5py.File(old, "r+") as f:

@@ -33,16 +33,17 @@ def _differences(seq, par):
 
 
 def test_two_segments_in_parallel_equal_the_sequential_truth(capfd):
-    """20 min of swing-four-position with the turntable's rate noise (0.0002 deg/s, the physics'
-    only random input), cut in two 10 min segments run on two threads. The drive's state is
-    handed to the second segment from a lead walked from step 0, so its perturbation is the
-    sequential run's to the bit."""
-    sc = scenario.load("swing-four-position", hours=20 / 60, alignment_hours=0)
+    """10 min of swing-four-position with the turntable's rate noise (0.0002 deg/s, the physics'
+    only random input), cut in two 5 min segments run on two threads; the second starts as the
+    turntable leaves its first dwell (at 300 s), its warm-up on the still table. The drive's
+    state is handed to the second segment from a lead walked from step 0, so its perturbation is
+    the sequential run's to the bit."""
+    sc = scenario.load("swing-four-position", hours=10 / 60, alignment_hours=0)
     assert sc.errors["turntable"]["rate_instability_dps"] > 0
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
-    assert len(segments(sc, segment_s=600)) == 2
-    par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=600))
+    assert len(segments(sc, segment_s=300)) == 2
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=300))
     diff, scale = _differences(seq, par)
     assert np.abs(seq[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
     assert diff["drive"] == 0.0
@@ -55,7 +56,7 @@ def test_a_warm_up_that_does_not_converge_is_reported_and_run_sequentially(capfd
     """Segments warmed up for 0.1 s (the mount's decay time) begin near rest on a moving
     reference: their first knots are not the run's. The stream says so and falls back to sequential physics: the same stream,
     to the bit, from the first segment that failed."""
-    sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0)
+    sc = scenario.load("swing-four-position", hours=0.05, alignment_hours=0)
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
     par = list(parallel_ideal_stream(sc, models.resolved, 5, workers=2, segment_s=120, warmup_s=0.1))

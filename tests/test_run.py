@@ -190,22 +190,11 @@ def test_sweep_shows_the_encoder_sensitivity_on_one_physics_pass(tmp_path, capsy
     assert "no key 'nosuch' in errors.encoder (allowed: offset_arcsec" in capsys.readouterr().err
 
 
-def test_sweep_of_a_physics_key_runs_in_parallel(tmp_path):
-    """A key that enters the physics (the axis wobble) runs each value's physics, on two worker
-    processes, and the wobble reaches the vehicle attitude."""
-    out = tmp_path / "sweep"
-    assert main(["sweep", "static-reversal", "--hours", "0.01", "--param", "errors.turntable.wobble_arcsec=0,60",
-                 "--jobs", "2", "--out", str(out)]) == 0
-    res = json.loads((out / "sweep.json").read_text())
-    assert res["physics_passes"] == 2 and len(set(res["params"][0]["worker_pids"])) == 2
-    runs = res["params"][0]["runs"]
-    assert runs[0]["schemes"]["improved"]["max_abs"] != runs[1]["schemes"]["improved"]["max_abs"]
-
-
 def test_sweep_of_several_keys_shares_the_physics(tmp_path):
     """Two encoder keys and a physics key, each alone: the encoder keys' values ride on one pass
     (the scenario's own value of a key, here offset 0, runs once for both keys), the wobble's
-    value on its own; each key gets its table and figure, and a value's summary is its own run's."""
+    value on its own, the two passes on two worker processes, and the wobble reaches the vehicle
+    attitude; each key gets its table and figure, and a value's summary is its own run's."""
     out = tmp_path / "sweep"
     assert main(["sweep", "static-reversal", "--hours", "0.005", "--param", "errors.encoder.offset_arcsec=0,60",
                  "--param", "errors.encoder.latency_ms=0,10", "--param", "errors.turntable.wobble_arcsec=60",
@@ -216,6 +205,7 @@ def test_sweep_of_several_keys_shares_the_physics(tmp_path):
     offset, latency, wobble = res["params"]
     assert offset["runs"][0] == latency["runs"][0]
     assert len(set(offset["worker_pids"] + wobble["worker_pids"])) == 2      # the two passes in parallel
+    assert wobble["runs"][0]["schemes"]["improved"]["max_abs"] != offset["runs"][0]["schemes"]["improved"]["max_abs"]
     imp = lambda p, k: p["runs"][k]["schemes"]["improved"]["max_abs"]
     conv = lambda p, k: p["runs"][k]["schemes"]["conventional"]["max_abs"]
     assert imp(latency, 1)["pos_nmi"] == imp(latency, 0)["pos_nmi"]          # the improved scheme: angle-free
@@ -248,7 +238,7 @@ def test_schemes_option_runs_only_those(tmp_path):
 
 def test_off_switches_terms_for_a_run_and_the_summary_records_them(tmp_path):
     out = tmp_path / "off"
-    r = cli("run", "swing-four-position", "--hours", 0.05, "--alignment-hours", 0, "--off", "gyro.arw", "--off", "accel.vrw", "--out", out,
+    r = cli("run", "swing-four-position", "--hours", 0.005, "--alignment-hours", 0, "--off", "gyro.arw", "--off", "accel.vrw", "--out", out,
             "--quiet")
     assert r.returncode == 0, r.stderr
     summ = json.loads((out / "summary.json").read_text())
