@@ -37,13 +37,16 @@ def test_a_wheel_installs_and_runs_outside_the_tree(tmp_path):
     r = run(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", dist, f"{src}/")
     assert r.returncode == 0, r.stderr
     wheel, = dist.glob("rotsins_mj-*.whl")
-    assert run(sys.executable, "-m", "venv", "--system-site-packages", venv).returncode == 0
-    r = run(venv / "bin" / "python", "-m", "pip", "install", "-q", "--no-deps", "--no-index", wheel)
+    # the venv without its own pip (ensurepip costs more than the rest but the compiling); this
+    # interpreter's pip installs into it
+    assert run(sys.executable, "-m", "venv", "--without-pip", "--system-site-packages", venv).returncode == 0
+    r = run(sys.executable, "-m", "pip", "--python", venv / "bin" / "python", "install", "-q", "--no-deps",
+            "--no-index", wheel)
     assert r.returncode == 0, r.stderr
     r = run(venv / "bin" / "python", "-c", "import rotsins_mj.sim.model as m; print(m.DEFAULT_MODEL)", cwd=elsewhere)
     model = Path(r.stdout.strip())
     assert model.is_file() and venv in model.parents, r.stdout + r.stderr      # the wheel's own copy
-    r = run(venv / "bin" / "rotsins", "run", "static-reversal", "--hours", "0.05", "--out", "out", "--quiet",
+    r = run(venv / "bin" / "rotsins", "run", "static-reversal", "--hours", "0.01", "--out", "out", "--quiet",
             cwd=elsewhere)
     assert r.returncode == 0, r.stderr
     assert json.loads((elsewhere / "out" / "summary.json").read_text())["scenario"] == "static-reversal"
