@@ -4,8 +4,9 @@ A level IMU on a static base at 30 deg, parked or spinning at 6 deg/s about z, w
 and accelerometer biases of the seed's size and initial errors of 15 arcsec / 1 arcmin, navigated
 24 h by the strapdown and predicted by nav/linear.py. Budget: the neglected second-order terms are
 of the order of the attitude error itself (1e-3 rad) relative; RK4 at 10 s with drivers turning at
-6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 1 % and the
-peaks fall at the same time within 10 min (measured 0.07 % and the same minute).
+6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 0.2 %, the
+budget's 0.11 % with 80 % as margin (measured 0.07 %), and the peaks fall at the same time within
+10 min (measured: the same minute).
 """
 
 import numpy as np
@@ -44,8 +45,8 @@ def test_linear_model_overlays_the_strapdown(rate_dps):
     pred = np.column_stack([lin.phi[k], lin.dv[k], lin.dpos[k]])
     for j in range(7):
         got, want = rows[:, 1 + j], pred[:, j]
-        np.testing.assert_allclose(np.abs(got).max(), np.abs(want).max(), rtol=0.01)
-        assert np.abs(got - want).max() < 0.01 * np.abs(want).max()
+        np.testing.assert_allclose(np.abs(got).max(), np.abs(want).max(), rtol=0.002)
+        assert np.abs(got - want).max() < 0.002 * np.abs(want).max(), (j, np.abs(got - want).max() / np.abs(want).max())
         assert abs(rows[np.argmax(np.abs(got)), 0] - rows[np.argmax(np.abs(want)), 0]) <= 600.0
 
 
