@@ -4,8 +4,9 @@ A level IMU on a static base at 30 deg, parked or spinning at 6 deg/s about z, w
 and accelerometer biases of the paper's size and initial errors of 15 arcsec / 1 arcmin, navigated
 24 h by the strapdown and predicted by evaluation/linear.py. Budget: the neglected second-order terms are
 of the order of the attitude error itself (1e-3 rad) relative; RK4 at 10 s with drivers turning at
-6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 1 % and the
-peaks fall at the same time within 10 min (measured 0.07 % and the same minute).
+6 deg/s leaves < 1e-4: every component's maximum and its error history agree within 0.2 %, the
+budget's 0.11 % with 80 % as margin (measured 0.07 %), and the peaks fall at the same time within
+10 min (measured: the same minute).
 """
 
 import numpy as np
@@ -44,8 +45,8 @@ def test_linear_model_overlays_the_strapdown(rate_dps):
     pred = np.column_stack([lin.phi[k], lin.dv[k], lin.dpos[k]])
     for j in range(7):
         got, want = rows[:, 1 + j], pred[:, j]
-        np.testing.assert_allclose(np.abs(got).max(), np.abs(want).max(), rtol=0.01)
-        assert np.abs(got - want).max() < 0.01 * np.abs(want).max()
+        np.testing.assert_allclose(np.abs(got).max(), np.abs(want).max(), rtol=0.002)
+        assert np.abs(got - want).max() < 0.002 * np.abs(want).max(), (j, np.abs(got - want).max() / np.abs(want).max())
         assert abs(rows[np.argmax(np.abs(got)), 0] - rows[np.argmax(np.abs(want)), 0]) <= 600.0
 
 
@@ -54,11 +55,13 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
     """Physics against the linear model on 24 h (two passes, about 35 min each on a free core): the
     error curves overlay, and the rotation factor. Budget for the overlay: the linear model neglects
     second-order terms (1e-3 relative) and the mount's effect on the integrated frame's specific
-    force (the lever arm and the sag are in the physics; measured 0.03 %): every maximum within 5 %
-    and every peak within one Schuler period (84.4 min). For the rotation factor: the
+    force (the lever arm and the sag are in the physics; measured 0.03 %): every maximum within
+    0.2 %, the sum of the two (0.13 %) with half again as margin (measured: every component within
+    0.03 %, docs/validation.md), and every peak within one Schuler period (84.4 min: a curve whose
+    maxima in two Schuler cycles are nearly equal may peak in either). For the rotation factor: the
     rotating/parked factor of the improved scheme's horizontal position error as the linear model
-    predicts within 10 %, and with the z drift alone (plus the initial errors) the rotating error
-    within 10 % of the full one. The paper's conventional scheme (the commanded rotation removed)
+    predicts within 0.4 %, its two maxima's bounds together (measured 0.02 %), and with the z
+    drift alone (plus the initial errors) the rotating error within 10 % of the full one. The paper's conventional scheme (the commanded rotation removed)
     is not among them: its linear model does not hold yet (it leaves out the servo's tracking lag
     between the commanded and the real rotation, which no bias carries)."""
     from rotsins_mj import scenario
@@ -70,12 +73,12 @@ def test_physics_overlays_the_linear_model_and_the_rotation_factor():
         for res in (case["biases"][name] for name in ("conventional-encoder", "improved")):
             for comp in COMPONENTS:
                 r = res[comp]
-                assert r["ratio"] == pytest.approx(1.0, abs=0.05), (comp, r)
+                assert r["ratio"] == pytest.approx(1.0, abs=0.002), (comp, r)
                 assert abs(r["t_peak_nonlinear_h"] - r["t_peak_linear_h"]) <= 84.4 / 60, (comp, r)
     dh = lambda label, v: cases[label][v]["improved"]["d_H"]
     factor = dh("parked", "biases")["max_nonlinear"] / dh("rotating", "biases")["max_nonlinear"]
     predicted = dh("parked", "biases")["max_linear"] / dh("rotating", "biases")["max_linear"]
-    assert factor == pytest.approx(predicted, rel=0.10)
+    assert factor == pytest.approx(predicted, rel=0.004)
     assert dh("rotating", "z-drift")["max_nonlinear"] == pytest.approx(dh("rotating", "biases")["max_nonlinear"], rel=0.10)
 
 
@@ -98,9 +101,11 @@ def test_error_budget_terms_add_up_to_the_prediction():
 
 def test_seed_conventional_model_needs_the_turntable_lag():
     """The paper's conventional scheme takes the turntable's rate instability (in the truth, not in
-    the encoder) for vehicle rotation: with the realized lag the model holds its integrated
-    frame's maxima within 1 % over 15 min (measured 0.02 %); the encoder's error alone misses the
-    heading by more than 10 % (measured 40 %). The other two schemes do not see the lag."""
+    the encoder) for vehicle rotation: with the realized lag the model holds every scheme's
+    integrated frame's maxima within 0.1 % over 15 min (measured 0.022 % at most, the paper's
+    conventional scheme's east velocity: the model's neglected second-order terms; the run is
+    deterministic, and the bound lets them grow fivefold); the encoder's error alone misses the
+    heading by more than 10 % (measured 46 %). The other two schemes do not see the lag."""
     from rotsins_mj import scenario
     from rotsins_mj.evaluation.linear import predict
     from rotsins_mj.studies.linear_check import TURNTABLE_CASES, TURNTABLE_OFF, compare, run
@@ -113,7 +118,7 @@ def test_seed_conventional_model_needs_the_turntable_lag():
     enc = s.encoder
     for name, h in hist["case"].items():
         with_lag = compare(h, predict(case, name, s.gyro.bias_fixed, s.accel.bias_fixed, encoder=enc, lag=lag)[0])
-        assert all(r["ratio"] == pytest.approx(1.0, abs=0.01) for r in with_lag.values()), (name, with_lag)
+        assert all(r["ratio"] == pytest.approx(1.0, abs=0.001) for r in with_lag.values()), (name, with_lag)
     alone = compare(hist["case"]["conventional"], predict(case, "conventional", s.gyro.bias_fixed, s.accel.bias_fixed,
                                                           encoder=enc)[0])
     assert abs(alone["phi_U"]["ratio"] - 1.0) > 0.10, alone["phi_U"]
@@ -172,17 +177,23 @@ def test_the_linear_model_holds_on_the_dual_axis_model():
 def test_sixteen_positions_beat_four_and_each_follows_its_model():
     """Issue 21's acceptance on the still base, the paper's constant biases (0.004 deg/h, 10 micro-g
     on every axis), no noise, no initial error, 24 h: the dual-axis sixteen positions' maximum
-    horizontal position error below a third of the single-axis four positions' (the rotation
-    axis's drift, which one axis cannot turn away, is turned on two), and every scheme's maximum
-    within 10 % of its linear model (measured: 11.4 m against 4.6 km, every ratio within 2.3 %;
-    the physics of the two takes about 5 and 15 min)."""
+    horizontal position error against the single-axis four positions' (the rotation axis's drift,
+    which one axis cannot turn away, is turned on two), and every scheme's maximum within 10 % of
+    its linear model (the physics of the two takes about 5 and 15 min).
+
+    Measured: 11.4 m against 2.506 nmi (4641 m), a ratio of 0.00246; every ratio to the linear
+    model within 2.3 %. The bound is that ratio plus 5 %: 0.0026. The runs have no noise, so no
+    run-to-run spread enters; the one unexplained part of the measured value is the 2.3 % by which
+    the sixteen positions' physics exceeds its linear model (the four positions': 0.00 %), put down
+    to the mount's sag, which the model leaves out; the margin allows that part to double. A
+    zero cannot pass: each maximum is held to its linear model."""
     from rotsins_mj import scenario
     from rotsins_mj.studies.linear_check import paper_biases_case
 
     res = {name: paper_biases_case(scenario.load(name, alignment_hours=0), progress=False)
            for name in ("static-four-position", "static-sixteen-position")}
     assert res["static-sixteen-position"]["improved"]["d_H"]["max_nonlinear"] < \
-        res["static-four-position"]["improved"]["d_H"]["max_nonlinear"] / 3.0
+        0.0026 * res["static-four-position"]["improved"]["d_H"]["max_nonlinear"]
     for name, r in res.items():
         for scheme in ("improved", "conventional-encoder", "conventional"):
             assert r[scheme]["d_H"]["ratio"] == pytest.approx(1.0, abs=0.10), (name, scheme, r[scheme]["d_H"])

@@ -136,7 +136,7 @@ def attitude_update(q, dtheta, dtheta_prev, zeta):
     r = quat_of_rotvec(-zeta[0], -zeta[1], -zeta[2])
     q1 = qmul(q[0], q[1], q[2], q[3], b[0], b[1], b[2], b[3])
     q2 = qmul(r[0], r[1], r[2], r[3], q1[0], q1[1], q1[2], q1[3])
-    inv = 1.0 / np.sqrt(q2[0] ** 2 + q2[1] ** 2 + q2[2] ** 2 + q2[3] ** 2)
+    inv = 1.0 / np.sqrt(q2[0] * q2[0] + q2[1] * q2[1] + q2[2] * q2[2] + q2[3] * q2[3])   # products, not ** (int_power is linked with its first caller's flags)
     return q2[0] * inv, q2[1] * inv, q2[2] * inv, q2[3] * inv
 
 
