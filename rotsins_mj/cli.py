@@ -13,9 +13,10 @@ _COMPRESS = "store the dataset with gzip (about 40 %% smaller, several times slo
 
 def _cmd_scenarios(args):
     from . import scenario
-    for name in scenario.builtin_names():
-        s = scenario.load(name)
-        print(f"{name:22s} {s.description}")
+    names = scenario.builtin_names()
+    width = max(map(len, names))            # every description starts in one column
+    for name in names:
+        print(f"{name:{width}s}  {scenario.load(name).description}")
 
 
 def _load(args):

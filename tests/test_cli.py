@@ -207,6 +207,8 @@ def test_scenarios_lists_builtins():
     assert names == ["static-continuous", "static-eight-position", "static-four-position", "static-reversal",
                      "static-sixteen-position", "swing-continuous", "swing-eight-position", "swing-four-position",
                      "swing-no-rotation", "swing-sixteen-position"]
+    starts = {len(line) - len(line.split(None, 1)[1]) for line in r.stdout.splitlines()}
+    assert starts == {len("static-sixteen-position") + 2}, "every description starts in one column"
 
 
 def _peak_rss_mb(tmp_path, hours):
