@@ -1,10 +1,11 @@
 """Error models: Allan deviation, scale factor and misalignment, quantization, encoder, turntable
 disturbances entering the physics, seeds."""
 
-import allantools
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
+
+from allan import oadev
 
 from rotsins_mj import scenario, units
 from rotsins_mj.sensors.error_models import ACCEL, ENCODER, GYRO, Encoder, Triad, TriadSpec
@@ -36,8 +37,8 @@ def test_allan_deviation_recovers_gyro_arw_instability_rrw():
     """Gyros: the three terms sit in separate tau regimes (ARW below 1 s, the
     Gauss-Markov peak at 2 tau_c = 4 s, RRW beyond 30 s) of a 100 h record at 10 Hz, and the Allan
     variance model N^2/tau + sigma^2 h(tau/tau_c) + K^2 tau/3 is fitted for tau <= 1800 s (at least
-    200 windows), weighted by allantools' confidence of each point. Over 72 realizations (24 seeds
-    x 3 axes) of this very estimator the worst errors were 1.4 %, 1.3 % and 5.1 % (rms 1.0, 0.6 and
+    200 windows), weighted by the confidence of each point (tests/allan.py: allantools' estimator).
+    Over 72 realizations (24 seeds x 3 axes) of this very estimator the worst errors were 1.4 %, 1.3 % and 5.1 % (rms 1.0, 0.6 and
     2.2 %): the 10 % tolerance holds by the estimator's spread, not by a lucky seed. (Fitting up
     to a fraction of the record instead leaves the RRW to 20 windows and a 10 % tail.)"""
     N, B, tau_c, K = 0.005, 1.0, 2.0, 10.0         # deg/sqrt(h), deg/h, s, deg/h/sqrt(h)
@@ -46,7 +47,7 @@ def test_allan_deviation_recovers_gyro_arw_instability_rrw():
     hours = 100.0
     y = _record(spec, hours) / units.DEG_PER_H      # deg/h
     for axis in range(3):
-        taus, adev, adev_err, _ = allantools.oadev(y[:, axis], rate=RATE, data_type="freq", taus="octave")
+        taus, adev, adev_err, _ = oadev(y[:, axis], RATE)
         m = taus <= 1800.0
         t, weight = taus[m], adev[m] / adev_err[m]
 
@@ -66,7 +67,7 @@ def test_allan_deviation_recovers_accel_vrw_and_bias():
     y = _record(spec, 100.0) / units.MICRO_G
     np.testing.assert_allclose(y.mean(0), bias, rtol=0.10)
     for axis in range(3):
-        taus, adev, _, _ = allantools.oadev(y[:, axis], rate=RATE, data_type="freq", taus="octave")
+        taus, adev, _, _ = oadev(y[:, axis], RATE)
         m = taus <= 3600
         np.testing.assert_allclose(np.exp(np.mean(np.log(adev[m] * np.sqrt(taus[m])))), vrw, rtol=0.10)
 
