@@ -102,8 +102,15 @@ def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
     drift of each position differs (eps_E = cos a eps_x - sin a eps_y), so the horizontal drifts
     and biases part from the attitude and the heading error falls at least 3 x below the parked
     limit (63.3 arcsec; measured 4e-4 arcsec), the horizontal drifts within 20 % of their true
-    values (measured 0.01 %), the errors within 3 sigma."""
+    values (measured 0.01 %), the errors within 3 sigma. The turn about the vertical leaves the
+    vertical accelerometer bias unmodulated, seen only through the tilts: of the biases, the
+    report's alignment figure greys exactly that one (report.weakly_observable: the filter's
+    1-sigma at the end against its prior, measured 0.003, 0.003, 0.01 for the drifts and 0.001,
+    0.001, 1.0 for the biases)."""
+    from rotsins_mj.jobs.report import weakly_observable
     _, res, _ = align(indexing(FOUR_POSITIONS), HOUR)
+    prior = np.repeat([FILTER["gyro_sigma"], FILTER["accel_sigma"]], 3)
+    assert weakly_observable(prior, res.sigma[5:11])[1].tolist() == [False, False, True], res.sigma[5:11] / prior
     phi = attitude_error(res.q_ns, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
     assert abs(phi[2]) <= abs(static_limits(np.eye(3))[2]) / 3.0, phi / units.ARCSEC
     np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=0.20)

@@ -83,9 +83,105 @@ def test_figures_label_their_axes(short_runs, tmp_path):
     for name, ps in panels.items():
         for xlabel, ylabel, legend in ps:
             assert ylabel.endswith(")") and legend
-        assert ps[-1][0] in ("time (h)", "time (s)")
+        assert ps[-1][0] in ("time (h)", "time (min)")
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert any("linear model" in entry for entry in panels["attitude"][0][2])
+    assert any("linear model" in entry for entry in panels["frame"][0][2])
+    assert not any("linear model" in entry for entry in panels["attitude"][0][2])
+
+
+def _evaluation(d):
+    from rotsins_mj.io.run_dir import read_evaluation
+    evaluation, motion = read_evaluation(d / "evaluation.h5")
+    return {k: v[0] for k, v in evaluation.items()}, {k: v[1] for k, v in evaluation.items()}, motion
+
+
+def _overlaps(a, b):
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_every_figure_has_one_legend_outside_its_panels_and_its_scenario_in_the_title(short_runs):
+    """The run's figures as matplotlib builds them: the title starts with the scenario's name,
+    no panel has a legend of its own, and the figure's one legend, drawn, overlaps no panel.
+    The vehicle's attitude has no linear model (it holds the mount's deflection, which the
+    model does not predict) and its legend's title says so."""
+    import matplotlib.pyplot as plt
+    from rotsins_mj.jobs import report
+    series, linear, motion = _evaluation(short_runs["swing-four-position"])
+    sc = scenario.load("swing-four-position", hours=0.05, alignment_hours=0)
+    figs = {"attitude": report.error_plot(f"{sc.name}: vehicle attitude errors", series, None, (1, 0, 2),
+                                          note=report.ATTITUDE_NOTE),
+            "position": report.error_plot(f"{sc.name}: vehicle position errors", series, linear, (5, 6, 7)),
+            "motion": report.motion_plot(f"{sc.name}: truth motion", motion, sc.turntable.axes)}
+    for name, fig in figs.items():
+        assert fig.get_suptitle().startswith("swing-four-position: "), name
+        assert len(fig.legends) == 1 and not any(ax.get_legend() for ax in fig.axes), name
+        fig.canvas.draw()
+        box = fig.legends[0].get_window_extent()
+        assert not any(_overlaps(box, ax.get_window_extent()) for ax in fig.axes), name
+    assert "mount's deflection" in figs["attitude"].legends[0].get_title().get_text()
+    assert not any("linear model" in line.get_label() for ax in figs["attitude"].axes for line in ax.get_lines())
+    for fig in figs.values():
+        plt.close(fig)
+
+
+def test_coinciding_schemes_are_both_drawn_and_said_to_coincide(short_runs):
+    """The conventional scheme on the encoder's angle and the improved one navigate alike (the
+    short run's position errors within COINCIDE of the span, less than a pixel): both curves are
+    in every panel, the earlier drawn wider and paler beneath (its line width and alpha differ),
+    and its legend entry says which it equals; the conventional scheme, which does not coincide,
+    is drawn and labelled plainly. Its linear prediction likewise."""
+    import matplotlib.pyplot as plt
+    from rotsins_mj.jobs import report
+    series, linear, _ = _evaluation(short_runs["swing-four-position"])
+    cols = (5, 6, 7)
+    assert report.coincidence(series["conventional-encoder"], series["improved"], cols) <= report.COINCIDE
+    assert report.coincidence(series["conventional"], series["improved"], cols) > report.COINCIDE
+    fig = report.error_plot("swing-four-position: vehicle position errors", series, linear, cols)
+    for ax in fig.axes:
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        under = next(v for k, v in lines.items() if k.startswith("conventional-encoder (= improved"))
+        top, plain = lines["improved"], lines["conventional"]
+        assert under.get_linewidth() > top.get_linewidth() and under.get_alpha() < 1.0 and top.get_alpha() is None
+        assert plain.get_linewidth() == top.get_linewidth()
+        assert any(k.startswith("conventional-encoder, linear model (= improved's") for k in lines)
+    entries = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert len(entries) == 6 and "conventional" in entries and "improved" in entries
+    plt.close(fig)
+
+
+def test_coincidence_is_the_largest_difference_over_the_span():
+    """report.coincidence: identical curves 0; one shifted by 1 % of its span 0.01 in that
+    panel, the worst panel's counted; different gaps (NaN) or times never coincide."""
+    from rotsins_mj.jobs.report import coincidence
+    t = np.arange(100.0)
+    a = np.column_stack([t, np.sin(t / 10), 5 * np.cos(t / 7)])
+    b = a.copy()
+    assert coincidence(a, b, (0, 1)) == 0.0
+    b[:, 2] += 0.01 * np.ptp(a[:, 2])
+    assert coincidence(a, b, (0, 1)) == pytest.approx(0.01)
+    assert coincidence(a, b, (0,)) == 0.0
+    b = a.copy()
+    b[:3, 1] = np.nan
+    assert coincidence(a, b, (0,)) == np.inf
+    b = a.copy()
+    b[:, 0] += 1.0
+    assert coincidence(a, b, (0,)) == np.inf
+
+
+def test_motion_figure_shows_a_short_window_beside_the_whole_one(short_runs):
+    """motion.png: the left panels span at most MOTION_ZOOM_S (where a 10 s roll period is some
+    ten cycles, not a band), the right ones the whole motion window, the swing there as filled
+    envelopes."""
+    import matplotlib.pyplot as plt
+    from rotsins_mj.jobs import report
+    _, _, motion = _evaluation(short_runs["swing-four-position"])
+    fig = report.motion_plot("swing-four-position: truth motion", motion, ("z",))
+    left, right = fig.axes[0], fig.axes[1]
+    t = np.concatenate([line.get_xdata() for line in left.get_lines()])
+    assert t.max() - t.min() <= report.MOTION_ZOOM_S + 0.2
+    assert right.get_xlim()[1] >= 0.99 * motion[-1, 0] / 60
+    assert len(right.collections) >= 3                              # the three envelopes
+    plt.close(fig)
 
 
 def test_figure_envelope_keeps_every_pixel_columns_extremes():

@@ -201,14 +201,14 @@ def _table(key, values, summaries, fields):
 def _plot(path, key, values, summaries, fields):
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     x = values if numeric else list(range(len(values)))
-    fig, axes = report.axes_grid(len(PLOTTED), f"Maximum errors against {key}", width=7)
+    fig, axes = report.axes_grid(len(PLOTTED), f"{summaries[0]['scenario']}: maximum errors against {key}", width=7)
     for ax, f in zip(axes, PLOTTED):
         for name in summaries[0]["schemes"]:
             y = [s["schemes"][name]["max_abs"][f] for s in summaries]
             ax.plot(x, [float("nan") if v is None else v for v in y], "o-", label=name, color=SCHEMES[name].colour)
         ax.set_ylabel(f"max {fields[f][0]}\n({fields[f][1]})")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+    report.legend(fig)
     positive = [v for v in values if numeric and v > 0]
     if numeric and min(values) >= 0 and len(positive) > 1 and max(positive) / min(positive) >= 10:
         if min(values) == 0:
