@@ -74,8 +74,8 @@ class StreamedH5:
         return group.create_dataset(name, shape=shape, dtype="f8", chunks=chunks, **filters)
 
     def put(self, ds, start, rows):
-        """ds[start:start + len(rows)] = rows through HDF5's own call (h5py's slicing costs about
-        100 us per write, four times the low-level call, and a run makes dozens per chunk); a
+        """ds[start:start + len(rows)] = rows through HDF5's own call (h5py's slicing costs four times
+        the low-level call, docs/performance.md, and a run makes dozens per chunk); a
         failed write is a UserError naming the file and the cause."""
         rows = np.ascontiguousarray(rows, dtype=np.float64)
         fspace = ds.id.get_space()

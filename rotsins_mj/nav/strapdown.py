@@ -100,7 +100,7 @@ class Strapdown:
 
 
 # The kernel works on scalars and tuples only: no array is allocated per update, and it divides
-# only where the divisor changes (a constant's reciprocal is folded at compile time: 7-12 % faster).
+# only where the divisor changes (a constant's reciprocal is folded at compile time; docs/performance.md).
 
 @numba.njit(cache=True, inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):
@@ -156,7 +156,7 @@ def _sculled(tx, ty, tz, ux, uy, uz, tpx, tpy, tpz, upx, upy, upz):
             uz + 0.5 * c1[2] + (c2[2] + c3[2]) * (1.0 / 12.0))
 
 
-@numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, and faster
 def _run(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     ve, vn, vu = vel[0], vel[1], vel[2]

@@ -169,7 +169,7 @@ def skip_empty_stages(model):
 
     MuJoCo runs its broadphase every step even when every geom has contype = conaffinity = 0
     (this model's are: it has no contacts by design), and assembles an empty constraint problem:
-    together a fifth of this model's step (measured: 0.78 x the time). With nothing to detect or
+    together a fifth of this model's step (docs/performance.md). With nothing to detect or
     assemble, the physics is the same to the bit (tests/test_physics.py). A model that can make
     a contact (a geom whose contype meets another's conaffinity, an explicit pair, a flex) keeps
     them, and one with an equality, a joint or tendon limit or dry friction keeps its constraints.

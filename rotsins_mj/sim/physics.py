@@ -6,7 +6,7 @@ the previous one ended in (bit-identical to one long rollout). Controls are comp
 integer step index, ``t = k / physics_rate``, never from accumulated time.
 
 MuJoCo 4.0 times every stage of every step for its profiler (``MjData.timer``), about 30 clock
-reads a step: a fifth of this model's step (measured: 5.1 -> 4.0 us). The stepping here runs with
+reads a step: a fifth of this model's step (docs/performance.md). The stepping here runs with
 those timers off (stage_timers_off); the physics is bit-identical, only ``timer[].duration``
 reads 0 meanwhile.
 """
