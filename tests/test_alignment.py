@@ -106,8 +106,15 @@ def test_indexing_alignment_beats_the_parked_limit_and_finds_the_drifts():
     and biases part from the attitude and the heading error falls far below the parked limit
     (63.3 arcsec): within 4e-3 arcsec (measured 4.2e-4, a margin of 10), the horizontal drifts
     within 4e-4 of their true values (measured 4.0e-5 and 1.2e-6, a margin of 10: the paper's
-    20 % holds here, noise-free, with room), the errors within 3 sigma (measured 1.0 at most)."""
+    20 % holds here, noise-free, with room), the errors within 3 sigma (measured 1.0 at most).
+    The turn about the vertical leaves the vertical accelerometer bias unmodulated, seen only
+    through the tilts: of the biases, the report's alignment figure greys exactly that one
+    (report.weakly_observable: the filter's 1-sigma at the end against its prior, measured 0.003,
+    0.003, 0.01 for the drifts and 0.001, 0.001, 1.0 for the biases)."""
+    from rotsins_mj.jobs.report import weakly_observable
     _, res, _ = align(indexing(FOUR_POSITIONS), HOUR)
+    prior = np.repeat([FILTER["gyro_sigma"], FILTER["accel_sigma"]], 3)
+    assert weakly_observable(prior, res.sigma[5:11])[1].tolist() == [False, False, True], res.sigma[5:11] / prior
     phi = attitude_error(res.q_nx, indexing_attitude([res.i * T], FOUR_POSITIONS)[0])
     assert abs(phi[2]) <= 4e-3 * units.ARCSEC < abs(static_limits(np.eye(3))[2]), phi / units.ARCSEC
     np.testing.assert_allclose(res.gyro_bias[:2], EPS[:2], rtol=4e-4)

@@ -36,8 +36,8 @@ def test_allan_deviation_recovers_gyro_arw_instability_rrw():
     """Gyros: the three terms sit in separate tau regimes (ARW below 1 s, the
     Gauss-Markov peak at 2 tau_c = 4 s, RRW beyond 30 s) of a 100 h record at 10 Hz, and the Allan
     variance model N^2/tau + sigma^2 h(tau/tau_c) + K^2 tau/3 is fitted for tau <= 1800 s (at least
-    200 windows), weighted by allantools' confidence of each point. Over 72 realizations (24 seeds
-    x 3 axes) of this very estimator the worst errors were 1.4 %, 1.3 % and 5.1 % (rms 1.0, 0.6 and
+    200 windows), weighted by allantools' confidence of each point.
+    Over 72 realizations (24 seeds x 3 axes) of this very estimator the worst errors were 1.4 %, 1.3 % and 5.1 % (rms 1.0, 0.6 and
     2.2 %): the 10 % tolerance holds by the estimator's spread, not by a lucky seed. (Fitting up
     to a fraction of the record instead leaves the RRW to 20 windows and a 10 % tail.)"""
     N, B, tau_c, K = 0.005, 1.0, 2.0, 10.0         # deg/sqrt(h), deg/h, s, deg/h/sqrt(h)
