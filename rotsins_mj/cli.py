@@ -92,7 +92,21 @@ def _cmd_sweep(args):
     print(f"wrote {out}: sweep.md, sweep.json, a sweep-KEY.png per key and one run directory per value")
 
 
+def _loopback(host):
+    """Whether ``host`` names this machine's loopback only (127.0.0.0/8, ::1, localhost)."""
+    import ipaddress
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
 def _cmd_view(args):
+    if not _loopback(args.host):
+        print(f"rotsins: warning: --host {args.host}: the viewer has no authentication; anyone who can reach "
+              f"this address can watch and control it", file=sys.stderr, flush=True)
     if not args.live:                    # bad input fails before viser and MuJoCo are imported
         from .viewer.recording import open_recording
         open_recording(args.source)
@@ -128,6 +142,17 @@ def _bounded(name, lo, hi, kind=float):
             raise argparse.ArgumentTypeError(f"--{name} = {text}: allowed {lo} to {hi}")
         return v
     return parse
+
+
+def _seed(text):
+    """--seed: an integer in [0, 2**63), what every random draw and the files' seed attribute hold."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed takes an integer, got {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"--seed = {text}: allowed 0 to 2**63 - 1 ({2**63 - 1})")
+    return v
 
 
 def _monte_carlo(sc, args):
@@ -213,7 +238,7 @@ def build_parser():
     s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help=_ALIGNMENT_HELP)
     s.add_argument("--out", required=True,
                    help="output HDF5 file (written as FILE.part, renamed when complete); with --monte-carlo a directory")
-    s.add_argument("--seed", type=int, default=0, help="seed of every random draw (recorded in the file)")
+    s.add_argument("--seed", type=_seed, default=0, help="seed of every random draw (recorded in the file)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
     s.add_argument("--off", action="append", default=[], type=_error_term, metavar="TERM",
                    help="switch one error term off (repeatable), e.g. gyro.arw, encoder.harmonics")
@@ -234,7 +259,7 @@ def build_parser():
                    help="built-in scenario name or TOML file (default swing-four-position, its full 24 h)")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
     s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help=_ALIGNMENT_HELP)
-    s.add_argument("--seed", type=int, default=0, help="seed of every random draw")
+    s.add_argument("--seed", type=_seed, default=0, help="seed of every random draw")
     s.add_argument("--out", help="run directory (default runs/<scenario>-<timestamp>)")
     s.add_argument("--ideal", action="store_true", help="switch every error term off")
     s.add_argument("--off", action="append", default=[], type=_error_term, metavar="TERM",
@@ -258,7 +283,7 @@ def build_parser():
                         "repeat for more keys, each swept alone")
     s.add_argument("--hours", type=_positive_hours, help="override the scenario's navigation time (duration_h; a self-alignment comes before it)")
     s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help=_ALIGNMENT_HELP)
-    s.add_argument("--seed", type=int, default=0, help="seed of every run")
+    s.add_argument("--seed", type=_seed, default=0, help="seed of every run")
     s.add_argument("--jobs", type=_bounded("jobs", 1, 256, int),
                    help="parallel runs of a key that enters the physics (default: the number of cores)")
     s.add_argument("--out", help="output directory (default runs/sweep-<scenario>-<timestamp>)")
@@ -271,7 +296,7 @@ def build_parser():
     s.add_argument("--live", action="store_true", help="simulate and navigate the scenario while showing it")
     s.add_argument("--hours", type=_positive_hours, help="with --live: override the scenario's navigation time (duration_h)")
     s.add_argument("--alignment-hours", type=_alignment_hours, metavar="H", help="with --live: " + _ALIGNMENT_HELP)
-    s.add_argument("--seed", type=int, default=0, help="with --live: seed of every random draw")
+    s.add_argument("--seed", type=_seed, default=0, help="with --live: seed of every random draw")
     s.set_defaults(func=_cmd_view)
     s = sub.add_parser("render", help="render a run or scenario to MP4 or GIF with MuJoCo's offscreen renderer")
     s.add_argument("source", help="run directory, dataset file, or scenario name / TOML file (simulated)")

@@ -13,7 +13,8 @@ Formats (docs/export.md says every column, unit and frame mapping):
   as PSINS), as text (imu.txt, avp.txt) and as MATLAB arrays ``imu`` and ``avp`` in psins.mat
   (MAT v5, written column by column in place, read by MATLAB's load and scipy.io.loadmat).
 
-Every file is written as NAME.part and renamed when complete.
+The files are written into a temporary sibling directory OUT.part, renamed to OUT when every one
+is complete (an existing OUT must be empty); a failed write removes them all.
 """
 
 import json
@@ -23,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_dir
 from .dataset_reader import open_dataset
 from .dataset_format import AXES, LAYOUT, NAV_FIELDS
 from ..rotations import dcm_to_euler, quat_to_dcm
@@ -50,12 +52,11 @@ def export(path, fmt, out_dir):
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: --out is a file, not a directory")
-    with open_dataset(path) as ds:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise UserError(f"{out}: cannot create the output directory ({exc.strerror})") from None
-        return FORMATS[fmt](ds, out)
+    if out.is_dir() and any(out.iterdir()):
+        raise UserError(f"{out}: already exists and is not an empty directory; choose another --out")
+    with open_dataset(path) as ds, atomic_dir(out) as tmp:
+        written = FORMATS[fmt](ds, tmp)
+    return [out / p.name for p in written]
 
 
 def _blocks(n):
@@ -64,25 +65,25 @@ def _blocks(n):
 
 
 class _Out:
-    """A text or binary output written as NAME.part, renamed on success, removed on failure."""
+    """A text or binary output file of the export's temporary directory (atomic_dir); a failed
+    write, or its close, is an OSError that names the file (atomic_dir makes it the refusal)."""
 
     def __init__(self, path, mode="w"):
         self.path, self.mode = Path(path), mode
-        self.tmp = self.path.with_name(self.path.name + ".part")
 
     def __enter__(self):
-        try:
-            self.fh = open(self.tmp, self.mode)
-        except OSError as exc:
-            raise UserError(f"{self.path}: cannot write ({exc.strerror})") from None
+        self.fh = open(self.path, self.mode)
         return self.fh
 
-    def __exit__(self, exc_type, *_):
-        self.fh.close()
-        if exc_type is None:
-            os.replace(self.tmp, self.path)
-        else:
-            self.tmp.unlink(missing_ok=True)
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.fh.close()
+        except OSError as closing:
+            if exc is None:
+                closing.filename = closing.filename or str(self.path)
+                raise
+        if isinstance(exc, OSError) and not exc.filename:
+            exc.filename = str(self.path)
         return False
 
 
@@ -158,17 +159,27 @@ def _kf_gins(ds, out):
             block = np.column_stack([np.zeros(j - i), ds.time[i:j], np.rad2deg(lla[:, :2]), lla[:, 2],
                                      ds.truth.vel_enu[i:j] @ P_FRD.T, _ned_euler_deg(ds.truth.q_ns[i:j])])
             np.savetxt(fh, block, fmt=["%d", "%.9f"] + ["%.12f"] * 2 + ["%.6f"] + ["%.12e"] * 3 + ["%.12f"] * 3)
-    lla0, v0 = ds.truth.lla[0], ds.truth.vel_enu[0] @ P_FRD.T
-    att0 = _ned_euler_deg(ds.truth.q_ns[:1])[0]
+    _kf_gins_init(ds, out / "kf-gins-init.yaml")
+    return [out / "imu.txt", out / "truth_imu.nav", out / "kf-gins-init.yaml"]
+
+
+def _kf_gins_init(ds, path):
+    """The keys of KF-GINS's configuration that the export fixes: the IMU file, its window and
+    the true state at the window's start. KF-GINS starts at the first IMU row at or after
+    ``starttime`` and refuses a ``starttime`` before the file's first row; that row, at the end of
+    the first interval (time[1]), only seeds its increment history, and the state it is given
+    is the one at that instant: the truth of epoch 1."""
+    lla0, v0 = ds.truth.lla[1], ds.truth.vel_enu[1] @ P_FRD.T
+    att0 = _ned_euler_deg(ds.truth.q_ns[1:2])[0]
     f = lambda xs: "[ " + ", ".join(f"{x:.12g}" for x in xs) + " ]"
-    with _Out(out / "kf-gins-init.yaml") as fh:
-        fh.write(f"# From {ds.path.name} (rotsins-mj export --format kf-gins): the true initial state of the IMU\n"
+    with _Out(path) as fh:
+        fh.write(f"# From {ds.path.name} (rotsins-mj export --format kf-gins): the true state of the IMU at starttime, "
+                 f"its first row\n"
                  f"imupath: \"imu.txt\"\nimudatalen: 7\nimudatarate: {ds.rate:g}\n"
-                 f"starttime: {ds.time[0]:.9f}\nendtime: {ds.time[ds.n]:.9f}\n"
+                 f"starttime: {ds.time[1]:.9f}\nendtime: {ds.time[ds.n]:.9f}\n"
                  f"initpos: {f([*np.rad2deg(lla0[:2]), lla0[2]])}    # lat, lon [deg], h [m]\n"
                  f"initvel: {f(v0)}    # north, east, down [m/s]\n"
                  f"initatt: {f(att0)}    # roll, pitch, yaw [deg], IMU forward-right-down to NED\n")
-    return [out / "imu.txt", out / "truth_imu.nav", out / "kf-gins-init.yaml"]
 
 
 # -- PSINS ----------------------------------------------------------------------------------------

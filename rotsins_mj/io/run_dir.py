@@ -22,7 +22,7 @@ import numpy as np
 
 from ..evaluation.track import TRACK_COLUMNS, VEHICLE_COLUMNS
 from ..refusal import UserError
-from .atomic import write_atomic
+from .atomic import write_bytes_atomic
 
 SUMMARY, REPORT, DATASET, EVALUATION, PLAYBACK, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
                                                              "playback.h5", "INCOMPLETE")
@@ -80,14 +80,17 @@ class RunDir:
 
 def write_evaluation(path, series, linear, motion, axes):
     """evaluation.h5: per scheme its series and linear prediction (M, 12), and the motion (K, 4 + k)
-    of a turntable of ``axes``."""
-    def write(tmp):
-        with h5py.File(tmp, "w") as f:
-            for name in series:
-                for k, v in (("series", series[name]), ("linear", linear[name])):
-                    f.create_dataset(f"{name}/{k}", data=v).attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
-            f.create_dataset("motion", data=motion).attrs["columns"] = motion_columns(axes)
-    write_atomic(path, write)
+    of a turntable of ``axes``; built in memory (a few MB) and written as one file image, so that
+    a write the machine refuses is an ordinary OSError (write_atomic's refusal), never HDF5
+    failing to flush at its close."""
+    with h5py.File(Path(path).name, "w", driver="core", backing_store=False) as f:
+        for name in series:
+            for k, v in (("series", series[name]), ("linear", linear[name])):
+                f.create_dataset(f"{name}/{k}", data=v).attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
+        f.create_dataset("motion", data=motion).attrs["columns"] = motion_columns(axes)
+        f.flush()
+        image = f.id.get_file_image()
+    write_bytes_atomic(path, image)
 
 
 def read_evaluation(path, max_rows=None):
