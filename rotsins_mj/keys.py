@@ -87,6 +87,18 @@ def _check_scalar(src, key, spec, value):
 
 
 def validate(src, schema, table, prefix=""):
+    """The resolved table of ``table`` under ``schema`` (defaults filled, numbers typed); a
+    UserError for the first wrong key, or for every required key absent, all in one message."""
+    missing = []
+    out = _validate(src, schema, table, prefix, missing)
+    if missing:
+        if len(missing) == 1:
+            fail(src, missing[0], "is required")
+        raise UserError(f"{src}: required keys missing: {', '.join(repr(k) for k in missing)}")
+    return out
+
+
+def _validate(src, schema, table, prefix, missing):
     if not isinstance(table, dict):
         fail(src, prefix.rstrip("."), f"must be a table, got {table!r}")
     out = {}
@@ -98,15 +110,16 @@ def validate(src, schema, table, prefix=""):
         name = prefix + key
         present = key in table
         if isinstance(spec, dict):
-            out[key] = validate(src, spec, table.get(key, {}), name + ".")
+            out[key] = _validate(src, spec, table.get(key, {}), name + ".", missing)
             continue
         if isinstance(spec, OptionalTable):
             if present:
-                out[key] = validate(src, spec.schema, table[key], name + ".")
+                out[key] = _validate(src, spec.schema, table[key], name + ".", missing)
             continue
         if not present:
             if spec.default is REQUIRED:
-                fail(src, name, "is required")
+                missing.append(name)
+                continue
             if isinstance(spec, Axes):
                 out[key] = [float(spec.default)] * 3
             else:
@@ -123,7 +136,7 @@ def validate(src, schema, table, prefix=""):
             if not isinstance(value, list) or not spec.min_len <= len(value) <= spec.max_len:
                 fail(src, name, f"must be a list of {spec.min_len} to {spec.max_len} items, got {value!r}")
             if spec.table is not None:
-                out[key] = [validate(src, spec.table, v, f"{name}[{i}].") for i, v in enumerate(value)]
+                out[key] = [_validate(src, spec.table, v, f"{name}[{i}].", missing) for i, v in enumerate(value)]
             else:
                 out[key] = [_check_scalar(src, f"{name}[{i}]", spec.item, v) for i, v in enumerate(value)]
         else:

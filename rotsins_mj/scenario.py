@@ -270,6 +270,9 @@ def load(name_or_path, hours=None, alignment_hours=None):
         table = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise UserError(f"{p}: not valid TOML: {exc}") from None
+    if hours is not None or alignment_hours is not None:
+        # the file's own values, those overridden included (a duration_h absent is --hours')
+        validate(str(p), SCHEMA, {"duration_h": hours, **table} if hours is not None else table)
     if hours is not None:
         table["duration_h"] = hours
     if alignment_hours == 0:

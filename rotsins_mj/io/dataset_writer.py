@@ -123,10 +123,13 @@ class DatasetWriter(StreamedH5):
 
 
 def check_writable(path):
-    """Fail early, before any physics, if ``path`` cannot be written; create its directory."""
+    """Fail early, before any physics, if ``path`` cannot be written or is there already (no file
+    is overwritten: like a run's --out, a new name); create its directory."""
     path = Path(path)
     if path.is_dir():
         raise UserError(f"{path}: is a directory, not an output file name")
+    if path.exists() or path.is_symlink():
+        raise UserError(f"{path}: already exists; choose another --out (no file is overwritten)")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -74,7 +74,8 @@ def _id(model, objtype, name, path):
 def load_rig(path=DEFAULT_MODEL, gravity=None):
     """Load and check an MJCF model; ``gravity`` (m/s^2, > 0) overrides the model's gravity.
 
-    Raises UserError naming the file for a missing file, an MJCF that does not compile, a missing
+    Raises UserError naming the file for a missing file, an MJCF that does not compile (MuJoCo's
+    message whole), a non-positive timestep, mass or inertia (check_physical), a missing
     joint/actuator/body/site/encoder, a joint of the wrong type, or a turntable axis that is not
     one of its body's axes (turntable_joints). The mount joints are optional: a model without them
     has a rigid mount (the platform welded to the case).
@@ -85,8 +86,9 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
     try:
         model = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "compile error"
-        raise UserError(f"{path}: MJCF does not compile: {first}") from None
+        whole = "; ".join(line.strip().rstrip(":") for line in str(exc).splitlines() if line.strip()) or "compile error"
+        raise UserError(f"{path}: MJCF does not compile: {whole}") from None
+    check_physical(model, path)
     J, A = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
     rigid = all(mujoco.mj_name2id(model, J, n) < 0 for n in MOUNT_JOINTS)
     mount = () if rigid else MOUNT_JOINTS
@@ -117,6 +119,20 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         body_vehicle=vehicle,
         site_imu=site,
     )
+
+
+def check_physical(model, path):
+    """Refuse, naming ``path`` and the element, what MuJoCo compiles but cannot simulate: a
+    timestep that is not positive, a body (but the world) whose mass or a principal moment of
+    inertia is not positive (a negative mass compiles and runs, to nonsense)."""
+    if not model.opt.timestep > 0.0:
+        raise UserError(f"{path}: <option timestep=\"{model.opt.timestep:g}\">: allowed > 0 s")
+    for b in range(1, model.nbody):
+        mass, inertia = model.body_mass[b], model.body_inertia[b]
+        if not (mass > 0.0 and (inertia > 0.0).all()):
+            raise UserError(f"{path}: body '{model.body(b).name}' compiles to mass {mass:g} kg and principal inertia "
+                            f"{' '.join(f'{i:g}' for i in inertia)} kg m^2: allowed > 0 each (MuJoCo makes a "
+                            "negative mass 0)")
 
 
 def turntable_joints(model, vehicle, site, path):
