@@ -5,7 +5,9 @@ docs/export.md says, the CSV headers with units; bad input is one line.
 All through the real `rotsins` command line on a real dataset.
 """
 
+import os
 import re
+import subprocess
 
 import h5py
 import numpy as np
@@ -14,6 +16,8 @@ import scipy.io
 from conftest import rotsins
 
 P = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+#: A KF-GINS binary (github.com/i2Nav-WHU/KF-GINS, built with cmake), or None: its test is skipped.
+KF_GINS = os.environ.get("KF_GINS_BIN")
 
 
 
@@ -66,10 +70,8 @@ def test_kf_gins_reads_back_and_maps_the_frames(ten_min, tmp_path):
     heading = np.rad2deg(np.arctan2(fwd[:, 0], fwd[:, 1]))
     np.testing.assert_allclose(np.angle(np.exp(1j * np.deg2rad(nav[:, 10] - heading))), 0, atol=1e-9)
     assert np.abs(nav[:, 8:10]).max() < 0.05                                            # level
-    init = (tmp_path / "kf-gins-init.yaml").read_text()
-    pos = [float(x) for x in re.search(r"initpos: \[([^]]*)\]", init).group(1).split(",")]
-    np.testing.assert_allclose(pos, nav[0, 2:5], atol=1e-6)
-    assert "imudatarate: 200" in init and not list(tmp_path.glob("*.part"))
+    init = _starter(tmp_path / "kf-gins-init.yaml")
+    assert init["imudatarate"] == 200 and init["imupath"] == '"imu.txt"' and not list(tmp_path.glob("*.part"))
 
 
 def test_csv_headers_carry_units_and_values_read_back(ten_min, tmp_path):
@@ -136,3 +138,100 @@ def test_bad_input_is_one_line(ten_min, tmp_path):
         assert r.returncode == 2 and r.stdout == ""
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and words in lines[0], r.stderr
+
+
+def _starter(path):
+    """kf-gins-init.yaml's keys: numbers, lists of numbers, or the text as written."""
+    out = {}
+    for line in path.read_text().splitlines():
+        key, sep, value = line.split("#")[0].partition(":")
+        if not sep or not value.strip():
+            continue
+        value = value.strip()
+        if value.startswith("["):
+            out[key] = [float(x) for x in value.strip("[]").split(",")]
+        else:
+            try:
+                out[key] = float(value)
+            except ValueError:
+                out[key] = value
+    return out
+
+
+def test_the_kf_gins_starter_is_the_imu_files_window_and_the_truth_there(ten_min, tmp_path):
+    """KF-GINS refuses a starttime before the IMU file's first row ("Process time ERROR!"), and its
+    state at starttime is that of the first row's instant: the starter's window is the file's
+    first and last row, its initial state the truth row of that time (to the printed digits)."""
+    path, d = ten_min
+    assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path).returncode == 0
+    imu, nav = np.loadtxt(tmp_path / "imu.txt"), np.loadtxt(tmp_path / "truth_imu.nav")
+    init = _starter(tmp_path / "kf-gins-init.yaml")
+    assert init["starttime"] == imu[0, 0] == 1 / 200 and init["endtime"] == imu[-1, 0]
+    row = nav[np.flatnonzero(nav[:, 1] == init["starttime"])[0]]
+    np.testing.assert_allclose(init["initpos"], row[2:5], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(init["initvel"], row[5:8], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(init["initatt"], row[8:11], rtol=0, atol=1e-9)
+
+
+def test_the_psins_arrays_share_one_clock(ten_min, tmp_path):
+    """PSINS has no starter file: its avp(1, :) is the state at t0 and imu(k, end) = t0 + k ts,
+    which the export's arrays satisfy (the first increment ends one period after the first state)."""
+    path, _ = ten_min
+    assert rotsins("export", path, "--format", "psins", "--out", tmp_path).returncode == 0
+    imu, avp = np.loadtxt(tmp_path / "imu.txt"), np.loadtxt(tmp_path / "avp.txt")
+    assert avp[0, -1] == 0.0 and imu[0, -1] == 1 / 200 and imu[-1, -1] == avp[-1, -1] and len(avp) == len(imu) + 1
+
+
+#: KF-GINS's settings that the export leaves to the user: a 1 Hz GNSS position at the IMU (lever
+#: arm 0) of 1 cm, and the static-reversal preset's sensors (gyro 0.004 deg/h, 0.001 deg/sqrt(h);
+#: accelerometer 10 micro-g/sqrt(Hz) = 0.006 m/s/sqrt(h)) with margins.
+_KF_GINS_REST = """gnsspath: "gnss.txt"
+outputpath: "."
+initgyrbias: [ 0, 0, 0 ]
+initaccbias: [ 0, 0, 0 ]
+initgyrscale: [ 0, 0, 0 ]
+initaccscale: [ 0, 0, 0 ]
+initposstd: [ 0.01, 0.01, 0.01 ]
+initvelstd: [ 0.001, 0.001, 0.001 ]
+initattstd: [ 0.001, 0.001, 0.01 ]
+imunoise:
+  arw: [0.001, 0.001, 0.001]
+  vrw: [0.006, 0.006, 0.006]
+  gbstd: [0.01, 0.01, 0.01]
+  abstd: [100.0, 100.0, 100.0]
+  gsstd: [10.0, 10.0, 10.0]
+  asstd: [10.0, 10.0, 10.0]
+  corrtime: 1.0
+antlever: [ 0.0, 0.0, 0.0 ]
+"""
+
+
+@pytest.mark.skipif(not KF_GINS, reason="no KF-GINS binary: set KF_GINS_BIN to one built from "
+                                        "github.com/i2Nav-WHU/KF-GINS to run KF-GINS on the export")
+def test_kf_gins_itself_navigates_the_export(ten_min, tmp_path):
+    """KF-GINS run on the export with its starter file as written, fed the true position at 1 Hz
+    as GNSS (1 cm): it accepts the window and its solution tracks the truth. Bounds: position
+    within 3 cm (3 sigma of the GNSS fixes), velocity within 1 cm/s, level within 10 arcsec
+    (a 1 cm/s velocity error over the Schuler loop), heading within 0.01 deg x 3600 = 36 arcsec
+    of initattstd; a frame mapped wrong (a swapped or flipped axis) misses them by orders."""
+    path, _ = ten_min
+    assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path).returncode == 0
+    truth = np.loadtxt(tmp_path / "truth_imu.nav")
+    fixes = truth[(truth[:, 1] % 1.0 == 0) & (truth[:, 1] > 0)]
+    np.savetxt(tmp_path / "gnss.txt", np.column_stack([fixes[:, 1:5], np.full((len(fixes), 3), 0.01)]),
+               fmt=["%.9f", "%.12f", "%.12f", "%.6f", "%.3f", "%.3f", "%.3f"])
+    config = tmp_path / "kf-gins.yaml"
+    config.write_text((tmp_path / "kf-gins-init.yaml").read_text() + _KF_GINS_REST)
+    r = subprocess.run([KF_GINS, str(config)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "ERROR" not in r.stdout, r.stdout + r.stderr
+    sol = np.loadtxt(tmp_path / "KF_GINS_Navresult.nav")
+    at = np.searchsorted(truth[:, 1], sol[:, 1])
+    assert np.abs(truth[at, 1] - sol[:, 1]).max() < 1e-6 and sol[-1, 1] == truth[-1, 1]
+    ref = truth[at]
+    lat = np.deg2rad(ref[:, 2])
+    north = np.deg2rad(sol[:, 2] - ref[:, 2]) * 6.378e6
+    east = np.deg2rad(sol[:, 3] - ref[:, 3]) * 6.378e6 * np.cos(lat)
+    att = (sol[:, 8:11] - ref[:, 8:11] + 180.0) % 360.0 - 180.0
+    assert np.hypot(north, east).max() < 0.03 and np.abs(sol[:, 4] - ref[:, 4]).max() < 0.03
+    assert np.abs(sol[:, 5:8] - ref[:, 5:8]).max() < 0.01
+    assert np.abs(att[:, :2]).max() * 3600 < 10 and np.abs(att[:, 2]).max() * 3600 < 36

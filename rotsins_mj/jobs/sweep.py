@@ -161,7 +161,15 @@ def _one_pass(table, source, point_tables, dirs, seed, progress=False):
         runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(pts, dirs)]
         drive(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.chain() for r in runs))
     wall = time.perf_counter() - t0
-    return [r.finish(wall) for r in runs], os.getpid()
+    summaries = []
+    for k, r in enumerate(runs):
+        try:
+            summaries.append(r.finish(wall))
+        except BaseException as exc:              # the points not finished say so too, not "in progress"
+            for rest in runs[k + 1:]:
+                rest._mark(type(exc))
+            raise
+    return summaries, os.getpid()
 
 
 def _write(out, sc, params, summaries, pids, dirs, passes):
