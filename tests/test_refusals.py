@@ -46,15 +46,16 @@ def _files(d):
 
 # -- writes that fail part way -------------------------------------------------------------------
 
-@pytest.mark.parametrize("param", ["errors.encoder.noise_arcsec=1,10", "turntable.rate_dps=5,7"])
+@pytest.mark.parametrize("param", ["errors.encoder.noise_arcsec=1,10",
+                                   pytest.param("turntable.rate_dps=5,7", marks=pytest.mark.slow)])
 def test_a_sweep_under_a_file_size_limit(tmp_path, param):
     """The issue's reproduction, shortened: each run's evaluation.h5 (about 75 kB for 0.02 h) is
     past a 16 kB limit. Before, HDF5 failed to flush at its close and the interpreter's teardown
     crashed (exit 139) with h5py tracebacks and evaluation.h5.part left; with a key that enters
-    the physics (worker processes) an 80-line traceback. The same sweep unlimited first compiles
-    the kernels it needs: their cache files are past the limit too (numba then fails the command
-    with an OSError that names no file)."""
-    warm = subprocess.run(ROTSINS + ["sweep", "static-reversal", "--param", param, "--hours", "0.02",
+    the physics (worker processes, a slow test) an 80-line traceback. The same sweep unlimited,
+    and shorter, first compiles the kernels it needs: their cache files are past the limit too
+    (numba then fails the command with an OSError that names no file)."""
+    warm = subprocess.run(ROTSINS + ["sweep", "static-reversal", "--param", param, "--hours", "0.002",
                                      "--alignment-hours", "0", "--out", str(tmp_path / "warm")], capture_output=True)
     assert warm.returncode == 0, warm.stderr[-2000:]
     r = _limited_rotsins(16_000, "sweep", "static-reversal", "--param", param, "--hours", 0.02,
@@ -90,6 +91,18 @@ def test_a_monte_carlo_batch_under_a_file_size_limit(run_dir, tmp_path):
     line = _one_line(r)
     assert "truth.h5" in line and "File too large" in line, line
     assert not list(tmp_path.rglob("*.part")) and not list(tmp_path.rglob("*.h5")), _files(tmp_path)
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_a_render_under_a_file_size_limit(short_dataset, tmp_path, suffix):
+    """4 s at 10 fps is 18 kB of MP4 and 130 kB of GIF; the limit is 8 kB. Before: the MP4 exit 0
+    with a truncated, unplayable file (imageio does not check ffmpeg's exit), the GIF a line
+    without the file's name and the writer's tracebacks at its deallocation."""
+    out = tmp_path / f"v{suffix}"
+    r = _limited_rotsins(8_000, "render", short_dataset, "--out", out, "--seconds", 4, "--fps", 10, "--quiet")
+    line = _one_line(r)
+    assert str(out) in line and ("File too large" in line or "ffmpeg could finish" in line), line
+    assert list(tmp_path.iterdir()) == []
 
 
 # -- input refused before anything is created ----------------------------------------------------

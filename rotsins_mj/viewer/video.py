@@ -9,6 +9,7 @@ distinct, which GIF writers would otherwise merge, changing the frame count).
 MUJOCO_GL defaults to egl (headless); it must be set before mujoco is first imported.
 """
 
+import io
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -16,10 +17,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from pathlib import Path  # noqa: E402
 
 import imageio.v2 as imageio  # noqa: E402
+import imageio_ffmpeg  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from ..io.atomic import refused  # noqa: E402
 from ..io.dataset_writer import check_writable  # noqa: E402
 from ..refusal import UserError  # noqa: E402
 from .pose import Poser, rig_of  # noqa: E402
@@ -66,11 +69,29 @@ def epochs_of(source, start, seconds, fps):
     return _simulated(source, start, seconds, fps)
 
 
-def _writer(out, fps):
-    if out.suffix.lower() == ".mp4":
-        return imageio.get_writer(out, format="FFMPEG", fps=fps, codec="libx264", quality=7,
-                                  macro_block_size=8, ffmpeg_log_level="error")
-    return imageio.get_writer(out, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
+def _encode(tmp, out, fps, frames, n):
+    """Write the ``n`` frames to the video file ``tmp`` (to be renamed ``out``): an MP4 by ffmpeg, then read back (imageio
+    does not check ffmpeg's exit: a file it could not finish, at a full disk or a file size limit,
+    would pass); a GIF encoded in memory and written whole (the GIF writer's failing close is
+    retried at its deallocation)."""
+    if tmp.suffix.lower() == ".mp4":
+        with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7, macro_block_size=8,
+                                ffmpeg_log_level="error") as writer:
+            for f in frames:
+                writer.append_data(f)
+        try:
+            got = imageio_ffmpeg.count_frames_and_secs(str(tmp))[0]
+        except RuntimeError:
+            got = 0
+        if got != n:
+            raise UserError(f"{out}: cannot write (ffmpeg could finish {got} of {n} frames: a full disk or a file "
+                            "size limit?); nothing is left under that name")
+        return
+    buf = io.BytesIO()
+    with imageio.get_writer(buf, format="GIF", mode="I", duration=1000.0 / fps, loop=0) as writer:
+        for f in frames:
+            writer.append_data(f)
+    tmp.write_bytes(buf.getvalue())
 
 
 def timeline(frame, k, n, rows=4):
@@ -100,12 +121,16 @@ def render(source, out, seconds=10.0, fps=25, start=0.0, size=(640, 480), progre
     camera.lookat[:] = CAMERA["lookat"]
     camera.distance, camera.azimuth, camera.elevation = CAMERA["distance"], CAMERA["azimuth"], CAMERA["elevation"]
     tmp = out.with_name(out.name + ".part" + out.suffix)
+    def frames(renderer):
+        for k, e in enumerate(tqdm(epochs, unit="frame", disable=not progress)):
+            renderer.update_scene(poser.pose(e), camera)
+            yield timeline(renderer.render(), k, len(epochs))
     try:
-        with mujoco.Renderer(model, height, width) as renderer, _writer(tmp, fps) as writer:
-            for k, e in enumerate(tqdm(epochs, unit="frame", disable=not progress)):
-                renderer.update_scene(poser.pose(e), camera)
-                writer.append_data(timeline(renderer.render(), k, len(epochs)))
+        with mujoco.Renderer(model, height, width) as renderer:
+            _encode(tmp, out, fps, frames(renderer), len(epochs))
         os.replace(tmp, out)
+    except OSError as exc:
+        raise refused(out, exc) from None
     finally:
         tmp.unlink(missing_ok=True)
     return len(epochs)
