@@ -168,7 +168,8 @@ def test_the_kf_gins_starter_is_the_imu_files_window_and_the_truth_there(ten_min
     init = _starter(tmp_path / "kf-gins-init.yaml")
     assert init["starttime"] == imu[0, 0] == 1 / 200 and init["endtime"] == imu[-1, 0]
     row = nav[np.flatnonzero(nav[:, 1] == init["starttime"])[0]]
-    np.testing.assert_allclose(init["initpos"], row[2:5], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(init["initpos"][:2], row[2:4], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(init["initpos"][2], row[4], rtol=0, atol=5e-7)          # the .nav's h: 1 um
     np.testing.assert_allclose(init["initvel"], row[5:8], rtol=0, atol=1e-12)
     np.testing.assert_allclose(init["initatt"], row[8:11], rtol=0, atol=1e-9)
 
