@@ -293,6 +293,9 @@ def load(name_or_path, hours=None, alignment_hours=None, changes=()):
     table = _read(p)
     for c in changes:
         _merge(table, _read(Path(c)))
+    if hours is not None or alignment_hours is not None:
+        # the file's own values, those overridden included (a duration_h absent is --hours')
+        validate(str(p), SCHEMA, {"duration_h": hours, **table} if hours is not None else table)
     if hours is not None:
         table["duration_h"] = hours
     if alignment_hours == 0:
