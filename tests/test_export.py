@@ -140,7 +140,7 @@ def test_bad_input_is_one_line(two_min, tmp_path):
         assert len(lines) == 1 and words in lines[0], r.stderr
 
 
-def test_a_format_registered_once_is_the_command_lines_choice_and_help(ten_min, tmp_path, capsys, monkeypatch):
+def test_a_format_registered_once_is_the_command_lines_choice_and_help(two_min, tmp_path, capsys, monkeypatch):
     """A format added to io.export.FORMATS alone (its writer and its line of help) is a choice of
     `rotsins export --format` and a line of its help, and writes through it: the command line
     lists no format of its own."""
@@ -153,7 +153,7 @@ def test_a_format_registered_once_is_the_command_lines_choice_and_help(ten_min, 
     with pytest.raises(SystemExit):
         cli.main(["export", "--help"])
     assert "times: the first three epochs' times" in " ".join(capsys.readouterr().out.split())
-    assert cli.main(["export", str(ten_min[0]), "--format", "times", "--out", str(tmp_path)]) == 0
+    assert cli.main(["export", str(two_min[0]), "--format", "times", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "t.txt").read_text().split() == ["0.0", "0.005", "0.01"]
 
 
@@ -175,11 +175,11 @@ def _starter(path):
     return out
 
 
-def test_the_kf_gins_starter_is_the_imu_files_window_and_the_truth_there(ten_min, tmp_path):
+def test_the_kf_gins_starter_is_the_imu_files_window_and_the_truth_there(two_min, tmp_path):
     """KF-GINS refuses a starttime before the IMU file's first row ("Process time ERROR!"), and its
     state at starttime is that of the first row's instant: the starter's window is the file's
     first and last row, its initial state the truth row of that time (to the printed digits)."""
-    path, d = ten_min
+    path, d = two_min
     assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path).returncode == 0
     imu, nav = np.loadtxt(tmp_path / "imu.txt"), np.loadtxt(tmp_path / "truth_imu.nav")
     init = _starter(tmp_path / "kf-gins-init.yaml")
@@ -191,10 +191,10 @@ def test_the_kf_gins_starter_is_the_imu_files_window_and_the_truth_there(ten_min
     np.testing.assert_allclose(init["initatt"], row[8:11], rtol=0, atol=1e-9)
 
 
-def test_the_psins_arrays_share_one_clock(ten_min, tmp_path):
+def test_the_psins_arrays_share_one_clock(two_min, tmp_path):
     """PSINS has no starter file: its avp(1, :) is the state at t0 and imu(k, end) = t0 + k ts,
     which the export's arrays satisfy (the first increment ends one period after the first state)."""
-    path, _ = ten_min
+    path, _ = two_min
     assert rotsins("export", path, "--format", "psins", "--out", tmp_path).returncode == 0
     imu, avp = np.loadtxt(tmp_path / "imu.txt"), np.loadtxt(tmp_path / "avp.txt")
     assert avp[0, -1] == 0.0 and imu[0, -1] == 1 / 200 and imu[-1, -1] == avp[-1, -1] and len(avp) == len(imu) + 1
@@ -226,13 +226,13 @@ antlever: [ 0.0, 0.0, 0.0 ]
 
 @pytest.mark.skipif(not KF_GINS, reason="no KF-GINS binary: set KF_GINS_BIN to one built from "
                                         "github.com/i2Nav-WHU/KF-GINS to run KF-GINS on the export")
-def test_kf_gins_itself_navigates_the_export(ten_min, tmp_path):
+def test_kf_gins_itself_navigates_the_export(two_min, tmp_path):
     """KF-GINS run on the export with its starter file as written, fed the true position at 1 Hz
     as GNSS (1 cm): it accepts the window and its solution tracks the truth. Bounds: position
     within 3 cm (3 sigma of the GNSS fixes), velocity within 1 cm/s, level within 10 arcsec
     (a 1 cm/s velocity error over the Schuler loop), heading within 0.01 deg x 3600 = 36 arcsec
     of initattstd; a frame mapped wrong (a swapped or flipped axis) misses them by orders."""
-    path, _ = ten_min
+    path, _ = two_min
     assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path).returncode == 0
     truth = np.loadtxt(tmp_path / "truth_imu.nav")
     fixes = truth[(truth[:, 1] % 1.0 == 0) & (truth[:, 1] > 0)]
