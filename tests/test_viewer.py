@@ -19,7 +19,7 @@ import pytest
 import viser
 
 from rotsins_mj.rotations import attitude_error, rotvec_to_quat, quat_mul
-from rotsins_mj.viewer.panels import with_lines
+from rotsins_mj.viewer.panels import NAV_STARTS, with_lines, y_range
 from rotsins_mj.viewer.pose import Poser, magnified, rig_of
 from rotsins_mj.viewer.scene import ModelScene
 from rotsins_mj import cli, scenario
@@ -210,7 +210,7 @@ def test_the_dual_axis_model_shows_both_rotors_turning(dual_run):
     """Posed from the recorded truth, each rotor of the dual-axis model turns against what carries
     it by its own axis's angle (the outer about the stator's z, the inner about the outer rotor's
     x: to rounding); the truth-motion window charts both axes (angle and rate each) through their
-    turns; the label and the readout name each axis."""
+    turns; the readout names each axis."""
     from rotsins_mj.rotations import axis_rot
     rec = open_recording(dual_run)
     rig = rig_of(rec.info, dual_run)
@@ -231,7 +231,6 @@ def test_the_dual_axis_model_shows_both_rotors_turning(dual_run):
         v = Viewer(server, rec, rig)
         v.t = 8.0
         v.show()
-        assert re.search(r"turntable z -?\d+\.\d\d, x -?\d+\.\d\d deg", v.turntable_label.text), v.turntable_label.text
         assert re.search(r"turntable z -?\d+\.\d{3}, x -?\d+\.\d{3} deg", v.p.readout.content)
     finally:
         server.stop()
@@ -267,7 +266,7 @@ def test_charts_mark_where_the_navigation_starts_after_an_alignment(aligned_run)
         v.show()
         for chart in v.p.errors:
             x, line = chart.handle.data[0], chart.handle.data[-2]          # the last: the now line
-            assert chart.handle.series[-2]["label"] == "navigation starts"
+            assert chart.handle.series[-2]["label"] == NAV_STARTS
             assert x[np.argmax(line)] == pytest.approx(sc.nav_start)
     finally:
         server.stop()

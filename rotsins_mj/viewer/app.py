@@ -4,6 +4,10 @@ viser moves silently to the next port when the one asked for is taken; here a po
 --port is checked first and the server refused if it did not get it, and without --port a free
 port is taken from the system. The URL is printed on one line, then the loop runs in the calling
 thread until interrupted: about 25 frames a second, each one epoch read from the recording.
+
+Every browser tab is a client of its own (viser's ClientHandle): it gets its own scene, panels
+and playback state (time, playing, speed) when it connects (``on_client_connect``), so a jump or
+a play in one tab moves nothing in another, and a tab opened later starts at t = 0.
 """
 
 import contextlib
@@ -18,11 +22,10 @@ import numpy as np
 import tomli_w
 import viser
 
-from ..sim.model import MOUNT_JOINTS
 from ..nav.navigation import Navigation
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..refusal import UserError
-from .panels import Panels, turntable_text
+from .panels import Panels
 from .pose import Poser, rig_of
 from .scene import Ghost, ModelScene, Triad, add_enu_axes
 from .recording import LiveStore, Recording, RunInfo, open_recording
@@ -30,6 +33,9 @@ from .recording import LiveStore, Recording, RunInfo, open_recording
 FRAME_S = 0.04              # wall time between frames, s
 CHART_S = 0.3               # wall time between chart updates while playing, s: charts are the
                             # big messages, and a browser sent more than it can draw falls behind
+CAMERA_AT = (0.30, -2.44, 1.70)            # m, ENU: the browser's first view, from the south: the vehicle
+                                        # right of the row of ghosts, both left of the GUI panel
+CAMERA_LOOK_AT = (-0.15, 0.0, 0.75)
 LIVE_KEEP = 10              # live runs keep every 10th epoch (20 Hz at 200 Hz)
 
 
@@ -68,27 +74,22 @@ def start_server(host="127.0.0.1", port=None):
 
 
 class Viewer:
-    """The scene and panels of one recording, and the playback state (time, playing, speed)."""
+    """The scene and panels of one recording, and the playback state (time, playing, speed), on
+    ``api``: a viser ClientHandle (one browser tab's own scene and GUI) or a ViserServer (every
+    tab's)."""
 
-    def __init__(self, server, recording, rig):
-        self.server, self.rec, self.rig = server, recording, rig
+    def __init__(self, api, recording, rig):
+        self.api, self.rec, self.rig = api, recording, rig
         self.poser = Poser(rig)
-        sc = server.scene
-        server.initial_camera.position = (0.5, -2.3, 1.7)
-        server.initial_camera.look_at = (0.35, 0.0, 0.9)
+        sc = api.scene
         self.model = ModelScene(sc, rig.model)
         add_enu_axes(sc)
         self.b = Triad(sc, "/triad_b", "b (vehicle)", 0.35)
         self.s = Triad(sc, "/triad_s", "s (IMU)", 0.2)
-        self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, side)
-                       for name, side in zip(recording.schemes, (-1, 1, 2, -2))}
-        m = rig.model
-        self.rotor = m.jnt_bodyid[rig.jnt_turntable[0]]                  # the outer rotor carries the label
-        self.platform = m.jnt_bodyid[m.joint(MOUNT_JOINTS[0]).id] if len(rig.qadr_mount) else self.rotor
-        self.turntable_label = sc.add_label("/turntable_label", "")
-        self.mount_label = sc.add_label("/mount_label", "")
+        self.ghosts = {name: Ghost(sc, rig.model, rig.body_vehicle, name, k)
+                       for k, name in enumerate(recording.schemes)}
         self.mount_ref = recording.epoch(0.0).mount
-        self.p = Panels(server, recording)
+        self.p = Panels(api, recording)
         self.t, self.playing, self.dirty = 0.0, False, True
         self._charts_at = -np.inf
         self._wire()
@@ -126,7 +127,7 @@ class Viewer:
         gain_m, gain_g = float(p.mount_gain.value), float(p.ghost_gain.value)
         d = self.poser.pose(e, gain_m, self.mount_ref)
         rig = self.rig
-        with self.server.atomic():
+        with self.api.atomic():
             self.model.update(d)
             case = d.xpos[rig.body_vehicle]
             self.b.set(case, d.xquat[rig.body_vehicle])
@@ -135,20 +136,58 @@ class Viewer:
             self.s.set(d.site_xpos[rig.site_imu], q_s)
             for f in (self.b.frame, self.s.frame):
                 f.visible = p.triads.value
-            for name, g in self.ghosts.items():
-                g.set(case, e.q_nb, e.nav[name], gain_g, shown=p.ghosts.value)
-            self.turntable_label.position = d.xpos[self.rotor] + [-0.45, -0.1, 0.0]
-            self.turntable_label.text = f"turntable {turntable_text(e.turntable, rig.turntable_axes, 2)}"
-            self.mount_label.position = d.xpos[self.platform] + [0.45, -0.1, -0.05]
-            self.mount_label.text = f"mount deflection from t = 0 drawn x{gain_m:g}"
+            drawn = {name: g.set(case, e.q_nb, e.nav[name], gain_g, shown=p.ghosts.value)
+                     for name, g in self.ghosts.items()}
             if p.time.value != round(e.t, 6):
                 p.time.value = min(max(round(e.t, 6), p.time.min), p.time.max)
-            p.show_readout(e, gain_m)
+            p.show_readout(e, gain_m, drawn, gain_g)
             now = time.perf_counter()
             if not self.playing or now - self._charts_at >= CHART_S:
                 self._charts_at = now
                 p.show_motion(rec, e.t)
                 p.show_errors_now(e.t)
+
+    def step(self, dt):
+        """Advance the playback by ``dt`` s of wall time and pose the scene if anything changed."""
+        if self.playing:
+            self.t += dt * float(self.p.speed.value)
+            if self.t >= self.rec.duration:
+                self.t = self.rec.duration
+                if self.rec.store.done:                     # not a live run still going
+                    self._set_playing(False)
+            self.dirty = True
+        if self.p.time.max < self.rec.duration:            # a live run grows
+            self.p.time.max = self.rec.duration
+        if self.rec.store.error and not self.p.status.content:
+            self.p.status.content = f"**The live run stopped:** {self.rec.store.error}"
+        if self.dirty:
+            self.dirty = False
+            self.show()
+
+
+class Session:
+    """A Viewer per connected browser tab, built when it connects and dropped when it leaves, and
+    the playback loop that steps them all."""
+
+    def __init__(self, server, recording, rig):
+        self.server, self.rec, self.rig = server, recording, rig
+        server.initial_camera.position = CAMERA_AT
+        server.initial_camera.look_at = CAMERA_LOOK_AT
+        self.views = {}
+        self.lock = threading.Lock()
+        server.on_client_connect(self._connect)
+        server.on_client_disconnect(self._disconnect)
+
+    def _connect(self, client):
+        view = Viewer(client, self.rec, self.rig)
+        view.show()
+        with self.lock:
+            if client.client_id in self.server.get_clients():     # not gone while being built
+                self.views[client.client_id] = view
+
+    def _disconnect(self, client):
+        with self.lock:
+            self.views.pop(client.client_id, None)
 
     def run(self, stop=None):
         """The playback loop; returns when ``stop`` (a threading.Event) is set."""
@@ -156,21 +195,11 @@ class Viewer:
         last = time.perf_counter()
         while not stop.is_set():
             now = time.perf_counter()
-            if self.playing:
-                self.t += (now - last) * float(self.p.speed.value)
-                if self.t >= self.rec.duration:
-                    self.t = self.rec.duration
-                    if self.rec.store.done:                     # not a live run still going
-                        self._set_playing(False)
-                self.dirty = True
-            if self.p.time.max < self.rec.duration:            # a live run grows
-                self.p.time.max = self.rec.duration
-            if self.rec.store.error and not self.p.status.content:
-                self.p.status.content = f"**The live run stopped:** {self.rec.store.error}"
+            with self.lock:
+                views = list(self.views.values())
+            for view in views:
+                view.step(now - last)
             last = now
-            if self.dirty:
-                self.dirty = False
-                self.show()
             stop.wait(FRAME_S)
 
 
@@ -206,10 +235,9 @@ def serve(source, host="127.0.0.1", port=None, live=False, hours=None, alignment
         rig = rig_of(recording.info, source)
         server = start_server(host, port)
     try:
-        viewer = Viewer(server, recording, rig)
-        viewer.show()
+        session = Session(server, recording, rig)
         out(f"rotsins view: serving {recording.info.name} at http://{_url_host(host)}:{server.get_port()}/")
-        viewer.run()
+        session.run()
     finally:
         server.stop()
 

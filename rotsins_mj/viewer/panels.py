@@ -1,7 +1,10 @@
 """The viewer's GUI: playback controls, view settings, uPlot charts and the run's information.
 
 Charts carry a vertical "now" line at the playback time and, after a self-alignment, one where
-the navigation starts, the alignment's phase left of it (see :func:`with_lines`). Truth motion is
+the navigation starts, the alignment's phase left of it (see :func:`with_lines`). The navigation
+errors are NaN during the alignment (no scheme navigates yet): those charts get a y range fixed
+from their finite data (:func:`y_range`), since uPlot's own range of a series holding NaN is NaN
+(no axis, no line); the NaN points are left out of the line, a gap over the alignment. Truth motion is
 charted over a window around the playback time (2 min to the whole run), read from the recording
 on demand at about WINDOW_POINTS samples; navigation errors over the whole run from the (thinned)
 evaluation series. Engineering units (deg, arcsec, arcmin) are applied here, at the edge, through
@@ -21,6 +24,7 @@ GHOST_GAINS = ("1", "100", "1000", "10000", "100000")
 #: Truth-motion chart windows around the playback time: label -> width, s (None: the whole run).
 WINDOWS = {"2 min": 120.0, "20 min": 1200.0, "2 h": 7200.0, "whole run": None}
 WINDOW_POINTS = 600
+NAV_STARTS = "navigation starts (self-alignment before)"
 _AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
 #: Navigation error charts: title, [(evaluation column, scale to engineering unit, label)].
 ERROR_CHARTS = (
@@ -60,22 +64,37 @@ def with_lines(x, ys, times):
     return (x2, *ys2, *lines)
 
 
+def y_range(ys, pad=0.05):
+    """(lo, hi) of the finite values of the series ``ys``, widened by ``pad`` of the span on each
+    side ((-1, 1) about the value if they span nothing, (-1, 1) if none is finite)."""
+    finite = np.concatenate([np.asarray(y, float).ravel() for y in ys] + [np.zeros(0)])
+    finite = finite[np.isfinite(finite)]
+    if not len(finite):
+        return (-1.0, 1.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    margin = pad * (hi - lo) if hi > lo else max(abs(lo), 1.0)
+    return (lo - margin, hi + margin)
+
+
 class Chart:
     """A uPlot chart of y series over x (s) with the "now" line; ``show(x, ys, t)`` sets its data,
     ``move(t)`` moves the line only, and only once it has moved a pixel or so (1/500 of the x
     span): a whole-run chart is a few hundred kB, not to be sent 25 times a second.
     ``nav_start`` (s, > 0 after a self-alignment) adds a fixed line there, where it lies within
-    the data's x range."""
+    the data's x range. ``y_lim`` (lo, hi) fixes the y range (else uPlot's auto range)."""
 
-    def __init__(self, gui, title, labels, colours, x_label="t (s)", nav_start=0.0):
+    def __init__(self, gui, title, labels, colours, x_label="t (s)", nav_start=0.0, y_lim=None):
         self.nav_start = nav_start
-        marks = (up.Series(label="navigation starts", stroke="#000000", width=1.0, dash=[4, 4]),) if nav_start else ()
+        marks = (up.Series(label=NAV_STARTS, stroke="#000000", width=1.0, dash=[4, 4]),) if nav_start else ()
+        scales = {"x": up.Scale(time=False)}
+        if y_lim is not None:
+            scales["y"] = up.Scale(auto=False, range=tuple(y_lim))
         series = (up.Series(label=x_label),
                   *(up.Series(label=lab, stroke=c, width=1.5) for lab, c in zip(labels, colours)),
                   *marks, up.Series(label="now", stroke="#888888", width=1.0))
         self.n = len(labels) + len(marks)
         self.handle = gui.add_uplot(data=(np.zeros(2),) * (self.n + 2), series=series, title=title,
-                                    scales={"x": up.Scale(time=False)}, aspect=1.6,
+                                    scales=scales, aspect=1.6,
                                     legend=up.Legend(show=True))
         self.x, self.ys, self.t = None, None, None
 
@@ -96,8 +115,8 @@ class Chart:
 class Panels:
     """All GUI elements, grouped in folders. Callbacks are wired by the app."""
 
-    def __init__(self, server, recording):
-        gui = server.gui
+    def __init__(self, api, recording):
+        gui = api.gui
         rec = recording
         self.nav_start = rec.info.nav_start                  # before it, the self-alignment
         self.axes = rec.axes
@@ -129,8 +148,8 @@ class Panels:
                     labels = [f"{s} {lab}" for s in ev for _, _, lab in cols]
                     colours = [_shade(SCHEMES[s].colour if s in SCHEMES else "#888888", j)
                                for s in ev for j in range(len(cols))]
-                    chart = Chart(gui, title, labels, colours, nav_start=self.nav_start)
                     ys = [ev[s][:, c] / scale for s in ev for c, scale, _ in cols]
+                    chart = Chart(gui, title, labels, colours, nav_start=self.nav_start, y_lim=y_range(ys))
                     chart.show(ev[next(iter(ev))][:, 0], ys, 0.0)
                     self.errors.append(chart)
         with gui.add_folder("Run", expand_by_default=False):
@@ -157,15 +176,29 @@ class Panels:
         for c in self.errors:
             c.move(t)
 
-    def show_readout(self, epoch, mount_gain):
+    def show_readout(self, epoch, mount_gain, ghosts=None, ghost_gain=1.0):
+        """The playback time, turntable, mount and, with ``ghosts`` ({scheme: drawn}), which
+        schemes' ghosts stand west of the vehicle and which have no estimate at this epoch."""
         m = epoch.mount
+        aligning = epoch.t < self.nav_start
         self.readout.content = (
             f"**t = {clock(epoch.t)}** ({epoch.t:.2f} s)"
-            f"{f', self-alignment (navigation from {clock(self.nav_start)})' if epoch.t < self.nav_start else ''}  \n"
+            f"{f', self-alignment (navigation from {clock(self.nav_start)})' if aligning else ''}  \n"
             f"turntable {turntable_text(epoch.turntable, self.axes, 3)}  \n"
             f"mount deflection {m[0] * 1e6:.1f}, {m[1] * 1e6:.1f}, {m[2] * 1e6:.1f} um; "
             f"{m[3] / units.ARCSEC:.1f}, {m[4] / units.ARCSEC:.1f}, {m[5] / units.ARCSEC:.1f} arcsec "
-            f"(its change since t = 0 drawn x{mount_gain:g})")
+            f"(its change since t = 0 drawn x{mount_gain:g})"
+            + (f"  \n{ghost_text(ghosts, ghost_gain, aligning)}" if ghosts else ""))
+
+
+def ghost_text(drawn, gain, aligning):
+    """The readout's line on the ghosts, from {scheme: drawn}."""
+    shown = [s for s, d in drawn.items() if d]
+    if not shown:
+        return "ghosts: none while the self-alignment runs" if aligning else "ghosts: none drawn"
+    rest = [s for s, d in drawn.items() if not d]
+    return (f"ghosts west of the vehicle, error x{gain:g}: {', '.join(shown)}"
+            + (f"; no estimate now: {', '.join(rest)}" if rest else ""))
 
 
 def _turn_labels(axes):

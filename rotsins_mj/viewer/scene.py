@@ -22,7 +22,9 @@ G = mujoco.mjtGeom
 # Shadow maps cost more than the rest of the scene in a software-rendered browser (swiftshader:
 # each frame several times slower); the model reads well without them.
 NO_SHADOWS = dict(cast_shadow=False, receive_shadow=False)
-GHOST_OFFSET = 1.15      # m east or west of the vehicle per ghost side, so that the ghosts sit beside it
+GHOST_SPACING = 0.8      # m: the ghosts stand in a row west of the vehicle, this far apart (the
+                         # case is 0.44 m wide), on the side away from the GUI panel
+GHOST_LABEL_Z = (0.3, 0.42)  # m above the case, alternating, so that long names do not overlap
 
 
 def _name(model, objtype, i, prefix):
@@ -102,17 +104,18 @@ ENU_AT = (-1.2, -1.2, 0.0)   # m: where the ENU triad stands, clear of the pedes
 
 def add_enu_axes(scene, length=0.5):
     """The n-frame (ENU) triad, on the ground beside the table (at the origin the pedestal would
-    hide it), with E, N, U labels, and north marked: an arrow along +y and the label 'north'."""
+    hide it), with E, N, U labels, and north marked: an arrow along +y beyond the N axis (clear
+    of the table, which would cover its label) and the label 'north'."""
     scene.add_frame("/n_frame", axes_length=length, axes_radius=0.008, position=ENU_AT)
     for axis, label in enumerate("ENU"):
         tip = np.zeros(3)
         tip[axis] = length * 1.08
         scene.add_label(f"/n_frame/{label}", f"n: {label}", position=tip)
-    y0, y1, z = 1.3, 1.9, 0.005
-    arrow = np.array([[[0, y0, z], [0, y1, z]], [[-0.08, y1 - 0.12, z], [0, y1, z]],
-                      [[0.08, y1 - 0.12, z], [0, y1, z]]])
+    x, y0, y1, z = ENU_AT[0], ENU_AT[1] + length * 1.3, ENU_AT[1] + length * 2.3, 0.005
+    arrow = np.array([[[x, y0, z], [x, y1, z]], [[x - 0.08, y1 - 0.12, z], [x, y1, z]],
+                      [[x + 0.08, y1 - 0.12, z], [x, y1, z]]])
     scene.add_line_segments("/north", arrow, colors=(230, 40, 40), thickness=4.0, thickness_units="screen")
-    scene.add_label("/north/label", "north", position=(0.0, y1 + 0.05, z))
+    scene.add_label("/north/label", "north", position=(x, y1 + 0.05, z))
 
 
 class Triad:
@@ -128,11 +131,13 @@ class Triad:
 
 class Ghost:
     """A scheme's estimated vehicle: the case's geoms in the scheme's colour, half transparent,
-    with a b-frame triad, placed beside the true vehicle at the magnified estimated attitude."""
+    with a b-frame triad and the scheme's name, the ``k``-th (0, 1, ..) in a row west of the true
+    vehicle, at the magnified estimated attitude."""
 
-    def __init__(self, scene, model, case_body, scheme, side):
+    def __init__(self, scene, model, case_body, scheme, k):
         self.scheme = scheme
-        self.offset = np.array([side * GHOST_OFFSET, 0.0, 0.0])
+        self.offset = np.array([-(k + 1) * GHOST_SPACING, 0.0, 0.0])
+        self.label_at = self.offset + [0.0, 0.0, GHOST_LABEL_Z[k % 2]]
         hexa = SCHEMES[scheme].colour if scheme in SCHEMES else "#c8c83c"
         colour = tuple(int(hexa[k:k + 2], 16) for k in (1, 3, 5))
         self.frame = scene.add_frame(f"/ghost/{scheme}", axes_length=0.3, axes_radius=0.006)
@@ -141,12 +146,12 @@ class Ghost:
         self.label = scene.add_label(f"/ghost_label/{scheme}", scheme, position=self.offset)
 
     def set(self, case_pos, q_true, q_est, gain, shown=True):
-        """Place the ghost; ``shown`` False or a NaN estimate (scheme unavailable) hides it."""
-        ok = bool(np.isfinite(q_est).all())
-        self.frame.visible = ok and shown
-        self.label.visible = shown
+        """Place the ghost; ``shown`` False or a NaN estimate (no navigation yet) hides it and its
+        label. Returns whether it is drawn."""
+        ok = bool(np.isfinite(q_est).all()) and shown
+        self.frame.visible = self.label.visible = ok
         if ok:
             self.frame.position = case_pos + self.offset
             self.frame.wxyz = magnified(q_est, q_true, gain)
-        self.label.position = case_pos + self.offset + [0.0, 0.0, 0.32]
-        self.label.text = f"{self.scheme} (error x{gain:g})" if ok else f"{self.scheme}: unavailable"
+            self.label.position = case_pos + self.label_at
+        return ok
