@@ -420,3 +420,96 @@ def _wait_for_scene(page, path, timeout=40.0):
             return img
         last = img
         time.sleep(0.5)
+
+
+#: Every chart of the page, read from the uPlot instances viser registers for its own tests
+#: (window.__viserTestpoints.uplots): title, series labels, x, y series (NaN as null), y scale.
+CHARTS_JS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(({chart}) => ({
+    title: (chart.root.querySelector('.u-title') || {}).textContent || '',
+    labels: chart.series.map(s => s.label),
+    x: Array.from(chart.data[0]),
+    ys: chart.data.slice(1).map(d => Array.from(d, v => Number.isFinite(v) ? v : null)),
+    y: [chart.scales.y.min, chart.scales.y.max]}))"""
+
+
+def _charts(page, n, timeout=60.0):
+    """The page's n charts once all are drawn (CHARTS_JS), by title."""
+    t_end = time.monotonic() + timeout
+    while True:
+        charts = {c["title"]: c for c in page.evaluate(CHARTS_JS)}
+        if len(charts) >= n or time.monotonic() > t_end:
+            return charts
+        time.sleep(0.5)
+
+
+def readout(page, text):
+    """Whether a paragraph of the page (the playback readout is one) holds ``text``, read from
+    the DOM itself."""
+    return page.evaluate("t => Array.from(document.querySelectorAll('p')).some(p => p.textContent.includes(t))", text)
+
+
+def wait_readout(page, text, timeout=60.0):
+    """Wait until a paragraph of the page holds ``text``."""
+    t_end = time.monotonic() + timeout
+    while not readout(page, text):
+        assert time.monotonic() < t_end, (text, page.locator("p").all_inner_texts())
+        time.sleep(0.25)
+
+
+def _now_at(chart):
+    """Where a chart's "now" line (its last series) rises: the playback time it shows, s."""
+    return chart["x"][int(np.argmax(chart["ys"][-1]))]
+
+
+@pytest.mark.browser
+def test_aligned_run_charts_in_two_tabs(aligned_run):
+    """The page of an aligned run in headless Chromium: every navigation-error chart holds, in
+    the browser's own uPlot instance, each scheme's line (the evaluation's finite values, all
+    after the navigation starts; the alignment a gap) and a finite y scale holding them all (uPlot's
+    auto range of a series with NaN is NaN: no axis, no line). Two tabs keep their own playback:
+    a jump in the first leaves the second, opened after it, at t = 0, and the first where it was."""
+    from playwright.sync_api import sync_playwright
+    from rotsins_mj.viewer.panels import ERROR_CHARTS
+
+    sc, out, _ = aligned_run
+    series = open_recording(out).info.evaluation              # evaluation.h5 as the viewer reads it
+    jump = round(sc.nav_start + 18.0, 2)                      # the navigation (36 s) half run
+    proc = subprocess.Popen(ROTSINS + ["view", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        m = re.search(r"http://127\.0\.0\.1:\d+/", line)
+        assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=browser_path(), args=BROWSER_ARGS)
+            a = browser.new_page(viewport={"width": 1000, "height": 700})
+            a.goto(m.group(0), timeout=120_000)
+            charts = _charts(a, 2 + len(ERROR_CHARTS))
+            for title, cols in ERROR_CHARTS:
+                c = charts[title]
+                assert NAV_STARTS in c["labels"]
+                lo, hi = c["y"]
+                assert lo is not None and hi is not None and lo < hi, (title, c["y"])
+                x = np.array(c["x"])
+                for j, (scheme, (col, scale, _)) in enumerate((s, cs) for s in series for cs in cols):
+                    y = np.array([np.nan if v is None else v for v in c["ys"][j]])
+                    t_ev, want = series[scheme][:, 0], series[scheme][:, col] / scale
+                    np.testing.assert_allclose(y[np.searchsorted(x, t_ev)], want, rtol=1e-12)   # NaN where NaN
+                    assert np.isfinite(y).sum() > 10 and x[np.isfinite(y)].min() >= sc.nav_start - 1.0
+                    assert lo <= np.nanmin(y) and np.nanmax(y) <= hi
+            assert _now_at(charts["level errors (arcsec)"]) == 0.0
+            a.get_by_label("jump to (s)").fill(str(jump))
+            a.get_by_role("button", name="Jump").click()
+            wait_readout(a, f"({jump:.2f} s)", 30)
+            wait_readout(a, "ghosts west of the vehicle", 30)
+            b = browser.new_page(viewport={"width": 1000, "height": 700})
+            b.goto(m.group(0), timeout=120_000)
+            wait_readout(b, "(0.00 s)", 60)
+            wait_readout(b, "ghosts: none while the self-alignment runs", 30)
+            assert _now_at(_charts(b, 2 + len(ERROR_CHARTS))["level errors (arcsec)"]) == 0.0
+            time.sleep(1.0)                                    # a shared state would have reached a by now
+            assert readout(a, f"({jump:.2f} s)") and not readout(a, "(0.00 s)")
+            assert _now_at(_charts(a, 2 + len(ERROR_CHARTS))["level errors (arcsec)"]) == pytest.approx(jump, abs=1.0)
+            browser.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
