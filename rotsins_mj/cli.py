@@ -281,8 +281,8 @@ def build_parser():
     s.add_argument("--start", type=_bounded("start", 0.0, 864000.0), default=0.0,
                    help="start of the window, s (default 0)")
     s.add_argument("--fps", type=_bounded("fps", 1, 120, int), default=25, help="frames per second (default 25)")
-    s.add_argument("--width", type=_bounded("width", 16, 3840, int), default=640, help="frame width, px")
-    s.add_argument("--height", type=_bounded("height", 16, 2160, int), default=480, help="frame height, px")
+    s.add_argument("--width", type=_bounded("width", 16, 3840, int), default=1280, help="frame width, px (default 1280)")
+    s.add_argument("--height", type=_bounded("height", 16, 2160, int), default=720, help="frame height, px (default 720)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_render)
     s = sub.add_parser("export", help="export a dataset for other tools: CSV, KF-GINS or PSINS files")
