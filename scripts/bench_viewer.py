@@ -11,7 +11,8 @@ their full shapes (the reader checks them) but left unwritten: HDF5 stores no ch
 reads them as zeros.
 
 Measured, with the server started as a user starts it (the installed command in a subprocess):
-    url_s     command start -> URL printed (the run opened, scene built and posed, server listening)
+    url_s     command start -> URL printed (the run opened, server listening; each tab's scene is
+              built and posed when it connects, within page_s)
     page_s    command start -> headless Chromium (launched before) has the page with its canvas and
               the time slider over the whole run: what a user waits for
     jump_s    slider to the end of the run (24 h) -> the readout shows that time

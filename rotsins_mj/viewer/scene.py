@@ -3,9 +3,10 @@ it with the model's size, local pose and colour; the world body's plane is the g
 
 Geom types: box, cylinder (axis z, both viser's and MuJoCo's), sphere, ellipsoid (a scaled
 sphere), capsule (trimesh's capsule, the same parametrization), mesh (the compiled vertices and
-faces). Height fields and SDF geoms are not drawn. Around the model: ENU axes at the world origin
+faces). Height fields and SDF geoms are not drawn. Around the model: ENU axes beside the table
 with north marked on the ground, the vehicle (b) and IMU (s) triads, and per navigation scheme a
-"ghost" of the vehicle case at the estimated attitude, its error magnified, beside the true one.
+"ghost" of the vehicle case at the estimated attitude, its error magnified, in a row west of the
+true one (the side away from the GUI panel).
 
 Frames: viser's world is the MuJoCo world, ENU at the table's foot; positions m, quaternions
 w-first (viser's wxyz is MuJoCo's xquat).
