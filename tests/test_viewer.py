@@ -144,6 +144,15 @@ def test_lines_are_inserted_at_their_times():
         assert line[k + 1] == y.max() and np.all(np.delete(line, k + 1) == y.min())
 
 
+def test_y_range_is_that_of_the_finite_values():
+    """The fixed y range of a chart whose series hold NaN (an alignment's span): the finite
+    values' span widened 5 % each side; a constant or an all-NaN chart still gets an axis."""
+    nan = np.nan
+    assert y_range([np.array([nan, 1.0, 3.0]), np.array([nan, -1.0])]) == pytest.approx((-1.2, 3.2))
+    assert y_range([np.array([nan, 2.0, 2.0])]) == (0.0, 4.0)
+    assert y_range([np.array([nan, nan])]) == (-1.0, 1.0)
+
+
 MJCF_ALL_GEOMS = """<mujoco><asset><mesh name="tet" vertex="0 0 0 1 0 0 0 1 0 0 0 1"/></asset>
 <worldbody><geom type="plane" size="1 1 0.1"/><body name="b" pos="0 0 1"><joint type="hinge"/>
 <geom name="box" type="box" size=".1 .2 .3" rgba="1 0 0 1"/><geom name="cyl" type="cylinder" size=".1 .2"/>
