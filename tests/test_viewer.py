@@ -195,6 +195,11 @@ def test_viewer_poses_triads_and_ghosts(run_dir):
             np.testing.assert_allclose(g.frame.wxyz, magnified(e.nav[name], e.q_nb, 1000.0), atol=1e-12)
             err = np.abs(attitude_error(g.frame.wxyz, e.q_nb)).max()
             assert 1000 * 0.9 * np.abs(attitude_error(e.nav[name], e.q_nb)).max() < err
+        # in a row west of the vehicle (away from the GUI panel, which covers the page's east side)
+        xs = sorted(g.frame.position[0] for g in v.ghosts.values())
+        assert xs[-1] < nodes["/model/case"].position[0] - 0.5 and min(np.diff(xs)) > 0.5
+        assert all(g.frame.visible and g.label.visible for g in v.ghosts.values())
+        assert "ghosts west of the vehicle, error x1000: conventional" in v.p.readout.content
         assert v.p.time.value == pytest.approx(30.0)
         assert "t = 0:00:30.00" in v.p.readout.content
         assert set(v.p.errors[0].ys[0].shape) == {len(rec.info.evaluation["conventional"])}
@@ -273,6 +278,9 @@ def test_charts_mark_where_the_navigation_starts_after_an_alignment(aligned_run)
     try:
         v = Viewer(server, rec, rig_of(rec.info, out))
         v.show()
+        # no ghost while the alignment runs (no estimate yet), said in the readout, not the scene
+        assert not any(g.frame.visible or g.label.visible for g in v.ghosts.values())
+        assert "ghosts: none while the self-alignment runs" in v.p.readout.content
         for chart in v.p.errors:
             x, line = chart.handle.data[0], chart.handle.data[-2]          # the last: the now line
             assert chart.handle.series[-2]["label"] == NAV_STARTS
