@@ -72,7 +72,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .. import units
 from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
 from ..sensors.error_models import EncoderSpec, held_sample
