@@ -1,6 +1,7 @@
 """The ``rotsins`` command line: thin over the pipeline; user mistakes are one line and exit 2."""
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -58,14 +59,9 @@ def _cmd_run(args):
     if args.compress and not args.dataset:
         raise UserError("--compress applies to the full-rate dataset: add --dataset")
     sc = _load(args)
-    out = args.out or default_dir(sc.name)
-    try:
-        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
-                   dataset=args.dataset, compress=args.compress, off=args.off)
-    except KeyboardInterrupt:
-        print(f"rotsins: interrupted; the partial outputs in {out} are marked incomplete "
-              f"(INCOMPLETE, *.h5.part), no summary written", file=sys.stderr)
-        return 130
+    out = args.out = args.out or default_dir(sc.name)
+    summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, workers=args.workers,
+               dataset=args.dataset, compress=args.compress, off=args.off)
     print(report.table([summ]))
     print(f"wrote {out}: summary.json, report.md, figures, playback.h5{', run.h5' if args.dataset else ''} "
           f"({summ['wall_s']:.0f} s wall, {summ['speed_x_real_time']:.0f}x real time)")
@@ -87,7 +83,7 @@ def _cmd_sweep(args):
 
     sc = _load(args)
     params = [parse_param(p) for p in args.param]
-    out = args.out or f"runs/sweep-{sc.name}-{datetime.now():%Y%m%d-%H%M%S}"
+    out = args.out = args.out or f"runs/sweep-{sc.name}-{datetime.now():%Y%m%d-%H%M%S}"
     sweep(sc, params, out, seed=args.seed, jobs=args.jobs)
     print(f"wrote {out}: sweep.md, sweep.json, a sweep-KEY.png per key and one run directory per value")
 
@@ -306,10 +302,27 @@ def main(argv=None):
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"rotsins: error: {where}cannot write ({reason(exc)})", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("rotsins: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:        # Ctrl-C, or another signal (jobs.interrupt)
+        from .jobs.interrupt import exit_status, signal_name
+        print(f"rotsins: {args.command} stopped by {signal_name(exc)}; {_left_behind(args)}", file=sys.stderr)
+        return exit_status(exc)
     return code
+
+
+def _left_behind(args):
+    """What an interrupted command leaves, in a few words."""
+    out = getattr(args, "out", None)
+    if args.command == "dataset" and args.monte_carlo is None:
+        return f"{out} not written (its partial {out}.part removed)"
+    if args.command in ("scenarios", "view") or out is None or not os.path.exists(out):
+        return "nothing written"
+    if args.command == "run":
+        return f"the partial outputs in {out} are marked incomplete (INCOMPLETE, *.h5.part), no summary written"
+    if args.command == "sweep":
+        return f"the runs in {out} that did not finish are marked incomplete (INCOMPLETE), no sweep.json written"
+    if args.command == "dataset":
+        return f"the members finished are in {out} (index.json); the same command makes the rest"
+    return f"the outputs in {out} are incomplete (the file being written was removed)"
 
 
 def _abandoned_output():
@@ -319,11 +332,15 @@ def _abandoned_output():
 
 
 def entry():
-    """The console script: main(), and after an interrupt, whose outputs are closed and marked by
-    then, an immediate exit (the interpreter's teardown of numba and MuJoCo would take seconds);
-    likewise after an output that failed to close (StreamedH5: its partial file is removed)."""
+    """The console script: main() with SIGINT, SIGTERM and SIGHUP stopping it as Ctrl-C does
+    (jobs.interrupt), and after a stop, whose outputs are closed and marked by then, an immediate
+    exit (the interpreter's teardown of numba and MuJoCo would take seconds); likewise after an
+    output that failed to close (StreamedH5: its partial file is removed)."""
+    from .jobs.interrupt import stop_on_signals
+    stop_on_signals()
     code = main()
-    if code == 130 or (code == 2 and _abandoned_output()):
+    if code > 128 or (code == 2 and _abandoned_output()):
+        gc.collect()                    # a stopped pool's queues: their semaphores leave the resource tracker
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -23,10 +23,9 @@ import hashlib
 import json
 import os
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +41,7 @@ from ..nav.navigation import Navigation
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
+from .interrupt import Pool
 
 INDEX = "index.json"
 TRUTH = "truth.h5"
@@ -207,19 +207,19 @@ def _save_index(out, index):
 # -- execution: a local process pool or Dask ------------------------------------------------------
 
 class _LocalPool:
-    """Members on local processes (spawned: no inherited HDF5 or MuJoCo state); a failing member
+    """Members on local processes (interrupt.Pool: they stop with the command); a failing member
     is resubmitted up to RETRIES times (not for a user mistake, nor once the pool is broken: a
     worker process killed; the members finished before are kept and a rerun makes the rest)."""
 
     def __init__(self, workers):
-        self.workers = max(1, int(workers))
+        self.workers = workers
 
     def __enter__(self):
-        self.ex = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"))
+        self.ex = Pool(self.workers)
         return self
 
     def __exit__(self, *exc):
-        self.ex.shutdown(cancel_futures=True)
+        self.ex.__exit__(*exc)
         return False
 
     def run_one(self, fn, *args):

@@ -15,8 +15,7 @@ error_budget: each term alone, so the largest is what the schedule leaves). Entr
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +26,7 @@ from ..io.atomic import write_atomic, write_text_atomic
 from ..nav.linear import error_budget, predict_track
 from ..nav.navigation import Navigation
 from ..pipeline import Chain, drive, error_models, ideal_chunks
+from .interrupt import Pool
 from .montecarlo import METRICS, maxima, member_seed
 
 PARKED = {"turntable": {"scheme": "parked"}}
@@ -89,7 +89,7 @@ def run_study(out, labels=tuple(STUDY), hours=24.0, draws=20, seed=0, jobs=None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    with ProcessPoolExecutor(jobs or os.cpu_count(), mp_context=get_context("spawn")) as pool:
+    with Pool(jobs or os.cpu_count()) as pool:          # stops its workers on an exception
         futures = {pool.submit(run_entry, label, hours, draws, seed, schemes): label for label in labels}
         for f in as_completed(futures):
             label = futures[f]

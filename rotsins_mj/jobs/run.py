@@ -22,6 +22,7 @@ from ..nav.navigation import Navigation
 from ..pipeline import Chain, drive, error_models, ideal_chunks
 from ..scenario import from_dict
 from . import report
+from .interrupt import signal_name
 
 MOTION_WINDOW_S = 1800.0       # the motion figure's window
 MOTION_RATE_HZ = 10
@@ -88,17 +89,19 @@ class RunOutputs:
         try:
             self.files.__exit__(exc_type, exc, tb)
         except BaseException as closing:             # a writer that could not finish its file
-            self._mark(type(closing))
+            self._mark(closing)
             raise
         if exc_type is not None:
-            self._mark(exc_type)
+            self._mark(exc)
         return False
 
-    def _mark(self, exc_type):
-        """INCOMPLETE says how and where the run stopped."""
-        what = "interrupted" if issubclass(exc_type, KeyboardInterrupt) else f"failed ({exc_type.__name__})"
-        self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
-                               f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
+    def _mark(self, exc):
+        """INCOMPLETE says how and where the run stopped (``exc``: why)."""
+        interrupted = isinstance(exc, KeyboardInterrupt)
+        self.marker.write_text(f"run of {self.sc.name} {'interrupted' if interrupted else 'failed'} at "
+                               f"{self.reached.t / 3600:.3f} h of {self.sc.duration / 3600:g} h "
+                               f"({signal_name(exc) if interrupted else type(exc).__name__}); "
+                               "the outputs here are partial\n")
 
     def chain(self):
         """The Chain that feeds this run's consumers (the time reached last: what every output holds)."""
@@ -110,7 +113,7 @@ class RunOutputs:
         try:
             return self._finish(wall)
         except BaseException as exc:
-            self._mark(type(exc))
+            self._mark(exc)
             raise
 
     def _finish(self, wall):

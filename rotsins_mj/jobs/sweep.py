@@ -8,11 +8,10 @@ the scenario as it is (the scenario's own value) is run once for every key that 
 import contextlib
 import copy
 import json
-import multiprocessing
 import os
 import time
 import tomllib
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 from tqdm import tqdm
@@ -20,6 +19,7 @@ from tqdm import tqdm
 from . import report
 from .. import scenario as scenario_mod
 from ..pipeline import drive, error_models, ideal_chunks
+from .interrupt import Pool
 from .run import RunOutputs, run_resolved
 from ..io.atomic import write_text_atomic
 from ..nav.schemes import SCHEMES
@@ -127,18 +127,12 @@ def _passes(sc, passes, points, seed, jobs, progress):
         fn, args = job(passes[0])
         return _results(passes[0], fn(*args, progress=progress))
     results, futures = {}, {}
-    with ProcessPoolExecutor(min(jobs or multiprocessing.cpu_count(), len(passes)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
+    with Pool(min(jobs or os.cpu_count(), len(passes))) as pool:       # stops its workers on an exception
         for idents in passes:
             fn, args = job(idents)
             futures[pool.submit(fn, *args)] = idents
-        try:
-            for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep",
-                          disable=not progress):
-                results.update(_results(futures[f], f.result()))
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+        for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep", disable=not progress):
+            results.update(_results(futures[f], f.result()))
     return results
 
 

@@ -1,0 +1,151 @@
+"""Signals stop a command and every process it started.
+
+In the command's process, SIGINT, SIGTERM and SIGHUP each raise :class:`Interrupted` (a
+KeyboardInterrupt) in the main thread, so every output is closed and marked as after Ctrl-C: a
+run directory's INCOMPLETE says "interrupted", a dataset's .part is kept or removed as its
+writer says. A signal the process inherited as ignored (nohup's SIGHUP, a background job's
+SIGINT) stays ignored. Only the first signal acts: the stop it starts is bounded (Pool.stop), and
+a second signal (a group's SIGINT after the parent's own) must not break the marking.
+
+A :class:`Pool` is the local process pool of the sweep, the Monte Carlo batch and the rotation-
+schemes study. Leaving it on an exception (an interrupt, a failure) stops its workers: the jobs
+not started are cancelled, each worker gets SIGTERM and STOP_S to exit, then SIGKILL. In a worker
+the first signal interrupts the running job likewise (its outputs marked) and the worker then
+exits at once, sending nothing back (its parent is stopping or gone: the pool's result pipe may
+never be read again); an idle worker exits at once. A worker whose parent dies without stopping
+it (SIGKILL) gets SIGTERM from the kernel (Linux's PR_SET_PDEATHSIG; elsewhere a thread watching
+the parent) and stops the same way, so no worker writes after its command has gone.
+"""
+
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+STOP_S = 10.0                   # a worker's time to mark its outputs and exit before it is killed
+_PR_SET_PDEATHSIG = 1           # linux/prctl.h
+
+
+class Interrupted(KeyboardInterrupt):
+    """A stop asked by the signal ``signum``."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def signal_name(exc):
+    """The signal that raised a KeyboardInterrupt: SIGINT unless it is an Interrupted."""
+    return signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
+
+
+def exit_status(exc):
+    """The conventional exit status of a process stopped by the signal of ``exc``: 128 + N."""
+    return 128 + getattr(exc, "signum", signal.SIGINT)
+
+
+_stopping = threading.Event()   # set by the first signal
+
+
+def _raise(signum, frame):
+    if not _stopping.is_set():
+        _stopping.set()
+        raise Interrupted(signum)
+
+
+def stop_on_signals():
+    """Make every signal of STOPS that this process does not ignore raise Interrupted (call from
+    the main thread)."""
+    for s in STOPS:
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, _raise)
+
+
+class Pool(ProcessPoolExecutor):
+    """A pool of ``workers`` spawned processes (no inherited HDF5 or MuJoCo state) that stop with
+    the command (the module's docstring)."""
+
+    def __init__(self, workers):
+        super().__init__(max(1, int(workers)), mp_context=get_context("spawn"), initializer=_worker_start,
+                         initargs=(os.getpid(),))
+
+    def submit(self, fn, /, *args, **kwargs):
+        return super().submit(_job, fn, *args, **kwargs)
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.stop()
+        return super().__exit__(exc_type, exc, tb)
+
+    def stop(self):
+        """SIGTERM every worker, wait up to STOP_S for them, kill those left, and shut the pool down
+        (the jobs not started cancelled, its queues released)."""
+        workers = list((self._processes or {}).values())
+        for p in workers:
+            p.terminate()
+        deadline = time.monotonic() + STOP_S
+        for p in workers:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join()
+        self.shutdown(wait=True, cancel_futures=True)
+
+
+# -- in a worker process --------------------------------------------------------------------------
+
+_running = False                # a job is running in this worker
+
+
+def _worker_start(parent):
+    """A Pool worker's initializer: stop on the signals of STOPS and when ``parent`` dies."""
+    for s in STOPS:
+        signal.signal(s, _worker_signal)
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    else:
+        threading.Thread(target=_watch, args=(parent,), daemon=True).start()
+    if os.getppid() != parent:  # gone before the kernel was told
+        _exit(128 + signal.SIGTERM)
+
+
+def _watch(parent, poll_s=0.5):
+    while os.getppid() == parent:
+        time.sleep(poll_s)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _worker_signal(signum, frame):
+    if _stopping.is_set():
+        return
+    _stopping.set()
+    if _running:
+        raise Interrupted(signum)
+    _exit(128 + signum)
+
+
+def _job(fn, *args, **kwargs):
+    """Run one job; on an interrupt, once its outputs are closed and marked, exit."""
+    global _running
+    try:
+        _running = True
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            _running = False
+    except KeyboardInterrupt as exc:
+        _exit(exit_status(exc))
+
+
+def _exit(status):
+    """Exit now: no result sent, no interpreter teardown (numba's and MuJoCo's take seconds)."""
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(status)
