@@ -27,6 +27,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
+from tqdm import tqdm
+
 STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 STOP_S = 10.0                   # a worker's time to mark its outputs and exit before it is killed
 _PR_SET_PDEATHSIG = 1           # linux/prctl.h
@@ -105,6 +107,7 @@ _running = False                # a job is running in this worker
 
 def _worker_start(parent):
     """A Pool worker's initializer: stop on the signals of STOPS and when ``parent`` dies."""
+    _thread_lock_for_tqdm()
     for s in STOPS:
         signal.signal(s, _worker_signal)
     if sys.platform.startswith("linux"):
@@ -149,3 +152,20 @@ def _exit(status):
         sys.stdout.flush()
         sys.stderr.flush()
     os._exit(status)
+
+
+def dask_setup(worker):
+    """Dask's preload hook, in each worker process of a LocalCluster the command starts: the
+    signals of STOPS ignored, since the command stops its cluster itself (a group's Ctrl-C would
+    otherwise tear each worker down on its own); Dask's own parent watch ends a worker whose
+    command died."""
+    _thread_lock_for_tqdm()
+    for s in STOPS:
+        signal.signal(s, signal.SIG_IGN)
+
+
+def _thread_lock_for_tqdm():
+    """tqdm's bars (even disabled ones) share a multiprocessing lock by default, a semaphore that a
+    worker stopped without its interpreter's teardown leaves registered (the resource tracker then
+    warns on the terminal); a worker's bars need a thread lock only."""
+    tqdm.set_lock(threading.RLock())

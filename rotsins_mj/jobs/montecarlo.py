@@ -21,7 +21,10 @@ into the same DIR resumes: a member whose file's sha256 matches the index is not
 import contextlib
 import hashlib
 import json
+import logging
+import logging.config
 import os
+import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -91,12 +94,13 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
     done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
     member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else (), len(scenario.turntable.axes))
     check_free(out, (n + (0 if vary_physics else 1)) * member - done_files)          # what is left to write
-    pool = _DaskPool(scheduler, dask_workers) if scheduler or dask_workers else _LocalPool(workers or os.cpu_count())
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create the batch directory ({exc.strerror})") from None
+    pool = (_DaskPool(out, scheduler, _capped(dask_workers, n, report)) if scheduler or dask_workers
+            else _LocalPool(out, workers or os.cpu_count()))
     with pool:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise UserError(f"{out}: cannot create the batch directory ({exc.strerror})") from None
         truth = None
         if not vary_physics:
             truth = out / TRUTH
@@ -206,13 +210,29 @@ def _save_index(out, index):
 
 # -- execution: a local process pool or Dask ------------------------------------------------------
 
+def _capped(workers, n, report):
+    """A local Dask cluster's size: ``workers`` at most the cores and the ``n`` members (said
+    when capped); None for none."""
+    cap = min(os.cpu_count() or 1, n)
+    if workers is not None and workers > cap:
+        report(f"--workers {workers}: {cap} Dask workers ({os.cpu_count()} cores, {n} members)")
+        return cap
+    return workers
+
+
+def _drop_partial(out):
+    """Remove the batch's files left half-written by workers that were stopped (a rerun makes them)."""
+    for p in out.glob("*.h5.part"):
+        p.unlink(missing_ok=True)
+
+
 class _LocalPool:
     """Members on local processes (interrupt.Pool: they stop with the command); a failing member
     is resubmitted up to RETRIES times (not for a user mistake, nor once the pool is broken: a
     worker process killed; the members finished before are kept and a rerun makes the rest)."""
 
-    def __init__(self, workers):
-        self.workers = workers
+    def __init__(self, out, workers):
+        self.out, self.workers = out, workers
 
     def __enter__(self):
         self.ex = Pool(self.workers)
@@ -220,6 +240,8 @@ class _LocalPool:
 
     def __exit__(self, *exc):
         self.ex.__exit__(*exc)
+        if exc[0] is not None:
+            _drop_partial(self.out)
         return False
 
     def run_one(self, fn, *args):
@@ -245,38 +267,63 @@ class _LocalPool:
 
 class _DaskPool:
     """Members as Dask tasks on a scheduler at ``address``, or on a LocalCluster of ``workers``
-    processes that this pool starts and stops. Dask retries a failing task RETRIES times."""
+    processes that this pool starts and stops. Dask retries a failing task RETRIES times.
+    distributed's logging, here and in the LocalCluster's processes, goes to DASK_LOG in ``out``
+    (its warnings and tracebacks at a cluster's closing are not the user's business). On an
+    exception (an interrupt) the tasks are cancelled and the LocalCluster closed: its workers'
+    running tasks are killed, and their half-written files removed."""
 
-    def __init__(self, address, workers):
+    def __init__(self, out, address, workers):
         try:
             from dask import distributed
         except ImportError:
             raise UserError("--scheduler/--workers need Dask: pip install 'rotsins-mj[dask]'") from None
-        self.dd, self.address, self.workers = distributed, address, workers
-        self.cluster = None
+        self.dd, self.out, self.address, self.workers = distributed, out, address, workers
+        self.futures, self.cluster = [], None
 
     def __enter__(self):
         dd = self.dd
-        if self.address:
-            try:
-                self.client = dd.Client(self.address, timeout="5s")
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise UserError(f"--scheduler {self.address}: cannot reach the Dask scheduler "
-                                f"({_message(exc)})") from None
-        else:
-            self.cluster = dd.LocalCluster(n_workers=int(self.workers), threads_per_worker=1, processes=True,
-                                           dashboard_address=None)
-            self.client = dd.Client(self.cluster)
+        self.stack = stack = contextlib.ExitStack()
+        stack.enter_context(_logged_to(self.out / DASK_LOG))
+        try:
+            if self.address:
+                try:
+                    client = dd.Client(self.address, timeout="5s")
+                except (OSError, TimeoutError, ValueError) as exc:
+                    raise UserError(f"--scheduler {self.address}: cannot reach the Dask scheduler "
+                                    f"({_message(exc)})") from None
+            else:
+                self.cluster = stack.enter_context(dd.LocalCluster(
+                    n_workers=int(self.workers), threads_per_worker=1, processes=True, dashboard_address=None,
+                    preload=["rotsins_mj.jobs.interrupt"]))
+                client = dd.Client(self.cluster)
+            self.client = stack.enter_context(client)
+        except BaseException:
+            stack.close()
+            raise
         return self
 
     def __exit__(self, *exc):
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        if exc[0] is not None:
+            self._stop()
+        self.stack.__exit__(*exc)               # the client, then the cluster, then the logging
+        self.client = self.cluster = None       # their processes' queues released
+        if exc[0] is not None and self.address is None:
+            _drop_partial(self.out)
         return False
+
+    def _stop(self):
+        """Cancel the tasks, and kill a LocalCluster's workers now: their running tasks cannot be
+        interrupted, and closing would wait 4 s for each before killing it."""
+        self.client.cancel(self.futures)
+        for nanny in self.cluster.workers.values() if self.cluster is not None else ():
+            nanny.close_gracefully(reason="interrupted")        # not restarted
+            with contextlib.suppress(ProcessLookupError, TypeError):   # gone, or never started
+                os.kill(nanny.pid, signal.SIGKILL)
 
     def run_one(self, fn, *args):
         f = self.client.submit(fn, *args, retries=RETRIES, pure=False)
+        self.futures.append(f)
         try:
             return f.result()
         except UserError:
@@ -288,12 +335,48 @@ class _DaskPool:
         futures = {}
         for j in jobs:
             futures[self.client.submit(fn, scenario, batch, j, retries=RETRIES, pure=False)] = j
+        self.futures += futures
         for f in self.dd.as_completed(list(futures)):
             job = futures[f]
             if f.status == "finished":
                 yield job, f.result(), None
             else:
                 yield job, None, "cancelled" if f.cancelled() else _message(f.exception())
+
+
+DASK_LOG = "dask.log"
+#: The loggers distributed sets up to print on stderr (distributed.config.initialize_logging).
+_DASK_LOGGERS = {"distributed": "INFO", "distributed.client": "WARNING", "distributed.gc": "WARNING",
+                 "bokeh": "ERROR", "tornado": "WARNING", "tornado.application": "ERROR"}
+_DASK_LOGGING_ENV = "DASK_DISTRIBUTED__LOGGING"     # read by distributed at import: the worker processes
+
+
+@contextlib.contextmanager
+def _logged_to(path):
+    """distributed's logging into the file ``path`` instead of stderr, in this process and in the
+    Dask processes started meanwhile (their configuration through the environment)."""
+    config = {"version": 1, "disable_existing_loggers": False,
+              "formatters": {"plain": {"format": "%(asctime)s %(process)d %(name)s %(levelname)s: %(message)s"}},
+              "handlers": {"file": {"class": "logging.FileHandler", "filename": str(path), "formatter": "plain"}},
+              "loggers": {name: {"level": level, "handlers": ["file"], "propagate": False}
+                          for name, level in _DASK_LOGGERS.items()}}
+    loggers = [logging.getLogger(name) for name in _DASK_LOGGERS]
+    saved = [(lg.handlers[:], lg.level, lg.propagate) for lg in loggers]
+    env = os.environ.get(_DASK_LOGGING_ENV)
+    os.environ[_DASK_LOGGING_ENV] = repr(config)
+    logging.config.dictConfig(config)
+    try:
+        yield
+    finally:
+        for lg, (handlers, level, propagate) in zip(loggers, saved):
+            for h in set(lg.handlers) - set(handlers):
+                h.close()
+            lg.handlers[:], lg.propagate = handlers, propagate
+            lg.setLevel(level)
+        if env is None:
+            os.environ.pop(_DASK_LOGGING_ENV)
+        else:
+            os.environ[_DASK_LOGGING_ENV] = env
 
 
 def _message(exc):
