@@ -10,8 +10,10 @@ linear model's prediction of draw 0 and its error budget), and prints the table 
 
 import argparse
 import os
+import sys
 import time
 
+from rotsins_mj.jobs.interrupt import exit_status, signal_name, stop_on_signals
 from rotsins_mj.jobs.rotation_study import STUDY, run_study
 
 
@@ -25,7 +27,13 @@ def main():
     ap.add_argument("--entries", nargs="+", choices=list(STUDY), default=list(STUDY), metavar="LABEL")
     a = ap.parse_args()
     t0 = time.perf_counter()
-    run_study(a.out, a.entries, a.hours, a.draws, a.seed, a.jobs, report=lambda line: print(line, flush=True))
+    stop_on_signals()
+    try:
+        run_study(a.out, a.entries, a.hours, a.draws, a.seed, a.jobs, report=lambda line: print(line, flush=True))
+    except KeyboardInterrupt as exc:                    # its pool's workers are stopped by then
+        print(f"compare_rotation_schemes: stopped by {signal_name(exc)}; nothing written", file=sys.stderr)
+        sys.stderr.flush()
+        os._exit(exit_status(exc))
     print(open(os.path.join(a.out, "rotation-schemes.md")).read())
     print(f"{len(a.entries)} schedules, {a.draws} draws each, {a.hours:g} h: {(time.perf_counter() - t0) / 60:.1f} min "
           f"wall on {a.jobs} processes")

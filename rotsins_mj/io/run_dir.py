@@ -10,8 +10,9 @@ playback file) and read by ``compare`` and the viewer.
     evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 12): t_s, then
                      evaluation.track.TRACK_COLUMNS; /motion (K, 4 + k): t_s, vehicle roll, pitch,
                      heading, the k turntable axes' angles (rad), the motion window at its rate
-    INCOMPLETE       present while the run is going and left if it is interrupted; the
-                     files being written are then still NAME.part. Finished runs do not have it.
+    INCOMPLETE       "in progress" while the run is going, left if it stops: "interrupted at
+                     T h of D h (SIGNAL)", the files being written then still NAME.part, or
+                     "failed at ... (Error)". Finished runs do not have it.
 """
 
 import json

@@ -60,17 +60,17 @@ class RunOutputs:
                    + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate),
                                      len(scenario.turntable.axes)) if playback else 0))
         self.out = run_dir.prepare(out)
-        self.marker = self.out / run_dir.INCOMPLETE
-        self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
-        self.models = error_models(scenario, seed, self.off)
-        self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
-        self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
-        self.lag = TurntableLag(scenario, every=scenario.imu_rate)
         self.reached = _Reached(scenario.imu_rate)
-        self.navigation = Navigation(scenario, schemes)
         self.files = contextlib.ExitStack()
         self.writers = []
-        try:
+        self.marker = self.out / run_dir.INCOMPLETE
+        self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
+        try:                                         # from here an exception (an interrupt) is marked
+            self.models = error_models(scenario, seed, self.off)
+            self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
+            self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
+            self.lag = TurntableLag(scenario, every=scenario.imu_rate)
+            self.navigation = Navigation(scenario, schemes)
             if playback:
                 self.writers.append(self.files.enter_context(PlaybackWriter(
                     self.out / run_dir.PLAYBACK, scenario, seed, self.models.resolved, schemes, keep_partial=True)))

@@ -1,0 +1,182 @@
+"""Signals stop every process a command started (rotsins_mj.jobs.interrupt): real commands in
+their own sessions, real signals, sent once the workers are in the physics; the parent alone
+signalled as well as the group."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+from conftest import ROTSINS
+
+READY_S = 300                   # a command's start-up under load, to the workers in the physics
+GONE_S = 5                      # every process of the command's group gone this long after the signal
+QUIET_S = 30                    # and its outputs unchanged this much longer
+
+
+class Command:
+    """``rotsins ARGS`` in a new session (its process group), stderr to a file; SIGINT and
+    SIGHUP at their defaults, as from a terminal (a shell's background job would ignore SIGINT)."""
+
+    def __init__(self, tmp_path, name, *args):
+        self.err_path = tmp_path / f"{name}.stderr"
+        with open(self.err_path, "w") as err:
+            self.p = subprocess.Popen(ROTSINS + [str(a) for a in args], stdout=subprocess.DEVNULL, stderr=err,
+                                      start_new_session=True, preexec_fn=_default_signals)
+
+    def group(self):
+        """The live processes of the command's process group (zombies are not alive)."""
+        return _group(self.p.pid)
+
+    def signal(self, sig, group=False):
+        (os.killpg if group else os.kill)(self.p.pid, sig)
+        self.signalled = time.monotonic()
+
+    def stderr(self):
+        return self.err_path.read_text()
+
+
+def _default_signals():
+    for s in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+
+
+def _group(pgid):
+    alive = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                state, _, pgrp = fh.read().rsplit(")", 1)[1].split()[:3]
+        except OSError:
+            continue
+        if int(pgrp) == pgid and state != "Z":
+            alive.append(int(pid))
+    return alive
+
+
+def _wait(ready, what, timeout=READY_S):
+    deadline = time.monotonic() + timeout
+    while not ready():
+        assert time.monotonic() < deadline, f"not within {timeout} s: {what}"
+        time.sleep(0.2)
+
+
+def _files(d):
+    """{relative path: (size, mtime)} of every file under ``d``."""
+    return {str(f.relative_to(d)): (f.stat().st_size, f.stat().st_mtime_ns) for f in d.rglob("*") if f.is_file()}
+
+
+def _gone_then_quiet(commands, outs):
+    """Each command exits; no process of its group is alive GONE_S after its signal; its outputs
+    are unchanged QUIET_S later (no orphaned worker writing). Returns the commands' statuses."""
+    codes = [c.p.wait(timeout=60) for c in commands]
+    for c in commands:
+        time.sleep(max(0.0, c.signalled + GONE_S - time.monotonic()))
+        assert c.group() == [], (c.p.args, c.group())
+    before = [_files(d) for d in outs]
+    time.sleep(QUIET_S)
+    assert [_files(d) for d in outs] == before
+    return codes
+
+
+def _cleanup(commands):
+    for c in commands:
+        for pid in c.group():
+            os.kill(pid, signal.SIGKILL)
+
+
+def test_pools_stop_with_their_command_and_write_nothing_after(tmp_path):
+    """A sweep of a key that enters the physics (one pass per value on a pool of 2) stopped by
+    SIGTERM to its parent, the same by SIGINT to its parent alone and by SIGKILL to its parent
+    (the workers then get SIGTERM from the kernel), and a local Monte Carlo pool by SIGTERM to its
+    parent: every worker stops, each sweep run says "interrupted" in its INCOMPLETE (not "in
+    progress"), no summary.json, no member's .part; one line says what stopped (not for SIGKILL)."""
+    sweeps = {name: tmp_path / name for name in ("sweep-term", "sweep-int", "sweep-kill")}
+    mc = tmp_path / "mc"
+    commands = {name: Command(tmp_path, name, "sweep", "static-reversal", "--param", "turntable.rate_dps=5,7",
+                              "--hours", 0.05, "--jobs", 2, "--out", out) for name, out in sweeps.items()}
+    commands["mc"] = Command(tmp_path, "mc", "dataset", "static-reversal", "--hours", 0.05, "--monte-carlo", 4,
+                             "--out", mc)
+    try:
+        signals = {"sweep-term": signal.SIGTERM, "sweep-int": signal.SIGINT, "sweep-kill": signal.SIGKILL}
+        todo = dict(signals, mc=signal.SIGTERM)
+        ready = {name: (lambda out=out: len(list(out.glob("*/INCOMPLETE"))) == 2) for name, out in sweeps.items()}
+        ready["mc"] = lambda: any(mc.glob("member-*.h5.part"))
+        _wait(lambda: not todo or _send_ready(todo, ready, commands), "every command's workers in the physics")
+        codes = dict(zip(commands, _gone_then_quiet(list(commands.values()), [*sweeps.values(), mc])))
+    finally:
+        _cleanup(commands.values())
+    assert codes == {"sweep-term": 143, "sweep-int": 130, "sweep-kill": -signal.SIGKILL, "mc": 143}
+    for name, out in sweeps.items():
+        marks = [p.read_text() for p in out.glob("*/INCOMPLETE")]
+        assert len(marks) == 2 and all("interrupted at" in m for m in marks), (name, marks)
+        assert not list(out.rglob("summary.json")) and not (out / "sweep.json").exists()
+    for name, says in (("sweep-term", "sweep stopped by SIGTERM"), ("sweep-int", "sweep stopped by SIGINT"),
+                       ("mc", "dataset stopped by SIGTERM")):
+        err = commands[name].stderr()
+        assert says in err and "Traceback" not in err and "leaked" not in err, (name, err)
+    assert not list(mc.glob("*.part"))
+    json.loads((mc / "index.json").read_text())           # the members made so far: a rerun resumes
+
+
+def _send_ready(todo, ready, commands):
+    """Signal (to the parent alone) each command of ``todo`` whose workers are ready; True once
+    all are sent."""
+    for name in [n for n in todo if ready[n]()]:
+        commands[name].signal(todo.pop(name))
+    return not todo
+
+
+def test_sigterm_and_sighup_stop_run_and_dataset_as_ctrl_c_does(tmp_path):
+    """SIGTERM to run and SIGHUP to dataset's process group, in the physics: exit 128 + N, one
+    line naming the signal and the outputs, INCOMPLETE says "interrupted" and run.h5.part is kept
+    (as after Ctrl-C); the dataset's .part is removed."""
+    run_dir, dataset = tmp_path / "run", tmp_path / "d.h5"
+    run = Command(tmp_path, "run", "run", "static-reversal", "--hours", 0.2, "--dataset", "--quiet", "--out", run_dir)
+    ds = Command(tmp_path, "dataset", "dataset", "static-reversal", "--hours", 0.2, "--quiet", "--out", dataset)
+    try:
+        _wait(lambda: (run_dir / "run.h5.part").exists() and (tmp_path / "d.h5.part").exists(), "the .part files")
+        time.sleep(1.0)                                       # into the physics
+        run.signal(signal.SIGTERM, group=True)
+        ds.signal(signal.SIGHUP, group=True)
+        codes = [c.p.wait(timeout=60) for c in (run, ds)]
+    finally:
+        _cleanup((run, ds))
+    assert codes == [143, 129]
+    err = run.stderr().strip().splitlines()
+    assert err == [f"rotsins: run stopped by SIGTERM; the partial outputs in {run_dir} are marked incomplete "
+                   "(INCOMPLETE, *.h5.part), no summary written"]
+    assert "interrupted at" in (run_dir / "INCOMPLETE").read_text() and "SIGTERM" in (run_dir / "INCOMPLETE").read_text()
+    assert (run_dir / "run.h5.part").exists() and not (run_dir / "summary.json").exists()
+    assert ds.stderr().strip().splitlines() == [f"rotsins: dataset stopped by SIGHUP; {dataset} not written "
+                                                f"(its partial {dataset}.part removed)"]
+    assert not dataset.exists() and not (tmp_path / "d.h5.part").exists()
+
+
+def test_dask_batch_interrupted_then_resumed_without_dask_on_the_terminal(tmp_path):
+    """A Monte Carlo batch on a local Dask cluster (--workers 8 capped at the cores and the 3
+    members), SIGINT to its group once a member is made: exit 130, one line, no process left, no
+    .part; distributed's logging in dask.log, not on the terminal. The same command then makes the
+    rest (resuming), again with nothing of Dask's on the terminal."""
+    out = tmp_path / "mc"
+    args = ("dataset", "static-reversal", "--hours", 0.02, "--monte-carlo", 3, "--workers", 8, "--out", out)
+    c = Command(tmp_path, "first", *args)
+    try:
+        _wait(lambda: (out / "index.json").exists() and json.loads((out / "index.json").read_text())["members"],
+              "a member made")
+        c.signal(signal.SIGINT, group=True)
+        assert c.p.wait(timeout=60) == 130
+        time.sleep(max(0.0, c.signalled + GONE_S - time.monotonic()))
+        assert c.group() == []
+    finally:
+        _cleanup([c])
+    assert c.stderr().strip().splitlines() == [f"rotsins: dataset stopped by SIGINT; the members finished are in "
+                                               f"{out} (index.json); the same command makes the rest"]
+    assert not list(out.glob("*.part")) and (out / "dask.log").exists()
+    done = len(json.loads((out / "index.json").read_text())["members"])
+    again = subprocess.run(ROTSINS + [str(a) for a in args], capture_output=True, text=True, timeout=READY_S)
+    assert again.returncode == 0 and again.stderr == ""
+    assert f"--workers 8: {min(os.cpu_count(), 3)} Dask workers" in again.stdout
+    assert f"resuming: {done} member(s) complete" in again.stdout
+    assert len(json.loads((out / "index.json").read_text())["members"]) == 3
