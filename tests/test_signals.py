@@ -20,9 +20,9 @@ class Command:
     SIGHUP at their defaults, as from a terminal (a shell's background job would ignore SIGINT)."""
 
     def __init__(self, tmp_path, name, *args):
-        self.err_path = tmp_path / f"{name}.stderr"
-        with open(self.err_path, "w") as err:
-            self.p = subprocess.Popen(ROTSINS + [str(a) for a in args], stdout=subprocess.DEVNULL, stderr=err,
+        self.out_path, self.err_path = tmp_path / f"{name}.stdout", tmp_path / f"{name}.stderr"
+        with open(self.out_path, "w") as out, open(self.err_path, "w") as err:
+            self.p = subprocess.Popen(ROTSINS + [str(a) for a in args], stdout=out, stderr=err,
                                       start_new_session=True, preexec_fn=_default_signals)
 
     def group(self):
@@ -128,22 +128,29 @@ def _send_ready(todo, ready, commands):
     return not todo
 
 
-def test_sigterm_and_sighup_stop_run_and_dataset_as_ctrl_c_does(tmp_path):
-    """SIGTERM to run and SIGHUP to dataset's process group, in the physics: exit 128 + N, one
-    line naming the signal and the outputs, INCOMPLETE says "interrupted" and run.h5.part is kept
-    (as after Ctrl-C); the dataset's .part is removed."""
+def test_sigterm_and_sighup_stop_run_dataset_and_view_as_ctrl_c_does(tmp_path):
+    """SIGTERM to run and SIGHUP to dataset's process group, in the physics, and SIGTERM to a live
+    viewer serving: exit 128 + N, one line naming the signal and the outputs, INCOMPLETE says
+    "interrupted" and run.h5.part is kept (as after Ctrl-C); the dataset's .part is removed; the
+    viewer's process (its physics thread, its server) is gone."""
     run_dir, dataset = tmp_path / "run", tmp_path / "d.h5"
     run = Command(tmp_path, "run", "run", "static-reversal", "--hours", 0.2, "--dataset", "--quiet", "--out", run_dir)
     ds = Command(tmp_path, "dataset", "dataset", "static-reversal", "--hours", 0.2, "--quiet", "--out", dataset)
+    view = Command(tmp_path, "view", "view", "static-reversal", "--live", "--hours", 0.2)
     try:
-        _wait(lambda: (run_dir / "run.h5.part").exists() and (tmp_path / "d.h5.part").exists(), "the .part files")
+        _wait(lambda: (run_dir / "run.h5.part").exists() and (tmp_path / "d.h5.part").exists()
+              and "serving" in view.out_path.read_text(), "the .part files and the viewer")
         time.sleep(1.0)                                       # into the physics
         run.signal(signal.SIGTERM, group=True)
         ds.signal(signal.SIGHUP, group=True)
-        codes = [c.p.wait(timeout=60) for c in (run, ds)]
+        view.signal(signal.SIGTERM)
+        codes = [c.p.wait(timeout=60) for c in (run, ds, view)]
+        time.sleep(max(0.0, view.signalled + GONE_S - time.monotonic()))
+        assert view.group() == []
     finally:
-        _cleanup((run, ds))
-    assert codes == [143, 129]
+        _cleanup((run, ds, view))
+    assert codes == [143, 129, 143]
+    assert view.stderr().strip().splitlines() == ["rotsins: view stopped by SIGTERM; nothing written"]
     err = run.stderr().strip().splitlines()
     assert err == [f"rotsins: run stopped by SIGTERM; the partial outputs in {run_dir} are marked incomplete "
                    "(INCOMPLETE, *.h5.part), no summary written"]

@@ -24,6 +24,7 @@ import json
 import logging
 import logging.config
 import os
+import shutil
 import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, wait
@@ -94,11 +95,12 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
     done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
     member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else (), len(scenario.turntable.axes))
     check_free(out, (n + (0 if vary_physics else 1)) * member - done_files)          # what is left to write
+    made = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"{out}: cannot create the batch directory ({exc.strerror})") from None
-    pool = (_DaskPool(out, scheduler, _capped(dask_workers, n, report)) if scheduler or dask_workers
+    pool = (_DaskPool(out, scheduler, _capped(dask_workers, n, report), made) if scheduler or dask_workers
             else _LocalPool(out, workers or os.cpu_count()))
     with pool:
         truth = None
@@ -211,8 +213,8 @@ def _save_index(out, index):
 # -- execution: a local process pool or Dask ------------------------------------------------------
 
 def _capped(workers, n, report):
-    """A local Dask cluster's size: ``workers`` at most the cores and the ``n`` members (said
-    when capped); None for none."""
+    """A local Dask cluster's size: ``workers`` (None: no local cluster) at most the cores and the
+    ``n`` members, said in one line when capped."""
     cap = min(os.cpu_count() or 1, n)
     if workers is not None and workers > cap:
         report(f"--workers {workers}: {cap} Dask workers ({os.cpu_count()} cores, {n} members)")
@@ -273,12 +275,13 @@ class _DaskPool:
     exception (an interrupt) the tasks are cancelled and the LocalCluster closed: its workers'
     running tasks are killed, and their half-written files removed."""
 
-    def __init__(self, out, address, workers):
+    def __init__(self, out, address, workers, made=False):
+        """``made``: ``out`` was made for this batch (removed again if the cluster cannot be had)."""
         try:
             from dask import distributed
         except ImportError:
             raise UserError("--scheduler/--workers need Dask: pip install 'rotsins-mj[dask]'") from None
-        self.dd, self.out, self.address, self.workers = distributed, out, address, workers
+        self.dd, self.out, self.address, self.workers, self.made = distributed, out, address, workers, made
         self.futures, self.cluster = [], None
 
     def __enter__(self):
@@ -300,6 +303,8 @@ class _DaskPool:
             self.client = stack.enter_context(client)
         except BaseException:
             stack.close()
+            if self.made:
+                shutil.rmtree(self.out, ignore_errors=True)     # its log only: no member begun
             raise
         return self
 
