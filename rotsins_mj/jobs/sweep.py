@@ -12,6 +12,7 @@ import os
 import time
 import tomllib
 from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from tqdm import tqdm
@@ -131,8 +132,12 @@ def _passes(sc, passes, points, seed, jobs, progress):
         for idents in passes:
             fn, args = job(idents)
             futures[pool.submit(fn, *args)] = idents
-        for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep", disable=not progress):
-            results.update(_results(futures[f], f.result()))
+        try:
+            for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep", disable=not progress):
+                results.update(_results(futures[f], f.result()))
+        except BrokenProcessPool:                   # a worker signalled alone, or killed (out of memory)
+            raise UserError("a worker process of the sweep stopped before its pass finished; the runs that "
+                            "finished are kept, the others are marked incomplete (INCOMPLETE)") from None
     return results
 
 
