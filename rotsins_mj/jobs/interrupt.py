@@ -4,8 +4,9 @@ In the command's process, SIGINT, SIGTERM and SIGHUP each raise :class:`Interrup
 KeyboardInterrupt) in the main thread, so every output is closed and marked as after Ctrl-C: a
 run directory's INCOMPLETE says "interrupted", a dataset's .part is kept or removed as its
 writer says. A signal the process inherited as ignored (nohup's SIGHUP, a background job's
-SIGINT) stays ignored. Only the first signal acts: the stop it starts is bounded (Pool.stop), and
-a second signal (a group's SIGINT after the parent's own) must not break the marking.
+SIGINT) stays ignored. A second signal within REPEAT_S of the first is ignored: the stop the
+first starts is bounded (Pool.stop), and a second (a terminal's Ctrl-C pressed twice) must not
+break its marking; one later acts again (a stop that hangs).
 
 A :class:`Pool` is the local process pool of the sweep, the Monte Carlo batch and the rotation-
 schemes study. Leaving it on an exception (an interrupt, a failure) stops its workers: the jobs
@@ -52,12 +53,15 @@ def exit_status(exc):
     return 128 + getattr(exc, "signum", signal.SIGINT)
 
 
-_stopping = threading.Event()   # set by the first signal
+_first_signal = None            # when the command's first signal came (time.monotonic())
+REPEAT_S = STOP_S + 5.0         # a signal this long after the first acts again (a stop that hangs)
 
 
 def _raise(signum, frame):
-    if not _stopping.is_set():
-        _stopping.set()
+    global _first_signal
+    now = time.monotonic()
+    if _first_signal is None or now - _first_signal > REPEAT_S:
+        _first_signal = now
         raise Interrupted(signum)
 
 
@@ -122,6 +126,9 @@ def _watch(parent, poll_s=0.5):
     while os.getppid() == parent:
         time.sleep(poll_s)
     os.kill(os.getpid(), signal.SIGTERM)
+
+
+_stopping = threading.Event()   # a worker's first signal came
 
 
 def _worker_signal(signum, frame):
