@@ -21,8 +21,9 @@ nogil) release the GIL, so the threads step on separate cores while the consumer
 and a segment's chunks reach the consumer as they are, with no copy (processes cost each
 segment a pickle of its 86 MB through a pipe and each worker its own start-up). The stream
 yields the segments in order, with at most ``workers + 1`` in flight, so memory stays bounded
-by a few segments whatever the run's length; if the consumer stops (an error, Ctrl-C), the
-running segments stop at their next block.
+by a few segments whatever the run's length; if the consumer stops (an error, a signal), the
+running segments stop at their next block, and the stream does not wait for them: a segment
+may be in a numba compilation, tens of seconds on a loaded machine, before its next block.
 """
 
 import sys
@@ -103,8 +104,8 @@ def parallel_ideal_stream(scenario, errors, seed, workers=2, segment_s=None, chu
     todo = deque(segments(scenario, segment_s or segment_length(scenario, workers), chunk))
     stopped = threading.Event()
     lead = turntable_drive(scenario, errors, seed)     # walked from step 0
-    with ThreadPoolExecutor(workers, thread_name_prefix="segment") as pool, \
-            progress_bar(scenario, progress) as bar:
+    pool = ThreadPoolExecutor(workers, thread_name_prefix="segment")
+    with progress_bar(scenario, progress) as bar:
         inflight = deque()
 
         def submit():
@@ -136,8 +137,8 @@ def parallel_ideal_stream(scenario, errors, seed, workers=2, segment_s=None, chu
                     bar.update(len(c.imu) / scenario.imu_rate)
                     yield c
         finally:
-            stopped.set()           # the running segments stop at their next block; the pool waits for them
-            pool.shutdown(wait=True, cancel_futures=True)
+            stopped.set()           # the running segments stop at their next block, not waited for
+            pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _sequential_from(scenario, errors, seed, start, chunk, bar):
