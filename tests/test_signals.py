@@ -121,10 +121,11 @@ def test_pools_stop_with_their_command_and_write_nothing_after(tmp_path):
 
 
 def _send_ready(todo, ready, commands):
-    """Signal (to the parent alone) each command of ``todo`` whose workers are ready; True once
-    all are sent."""
+    """Signal each command of ``todo`` ({name: signal, or (signal, to the group)}) once it is
+    ``ready``; True once all are sent."""
     for name in [n for n in todo if ready[n]()]:
-        commands[name].signal(todo.pop(name))
+        sig = todo.pop(name)
+        commands[name].signal(*sig if isinstance(sig, tuple) else (sig,))
     return not todo
 
 
@@ -134,16 +135,17 @@ def test_sigterm_and_sighup_stop_run_dataset_and_view_as_ctrl_c_does(tmp_path):
     "interrupted" and run.h5.part is kept (as after Ctrl-C); the dataset's .part is removed; the
     viewer's process (its physics thread, its server) is gone."""
     run_dir, dataset = tmp_path / "run", tmp_path / "d.h5"
-    run = Command(tmp_path, "run", "run", "static-reversal", "--hours", 0.2, "--dataset", "--quiet", "--out", run_dir)
-    ds = Command(tmp_path, "dataset", "dataset", "static-reversal", "--hours", 0.2, "--quiet", "--out", dataset)
-    view = Command(tmp_path, "view", "view", "static-reversal", "--live", "--hours", 0.2)
+    commands = {"run": Command(tmp_path, "run", "run", "static-reversal", "--hours", 0.5, "--dataset", "--quiet",
+                               "--out", run_dir),
+                "dataset": Command(tmp_path, "dataset", "dataset", "static-reversal", "--hours", 0.5, "--quiet",
+                                   "--out", dataset),
+                "view": Command(tmp_path, "view", "view", "static-reversal", "--live", "--hours", 0.5)}
+    run, ds, view = commands.values()
+    ready = {"run": lambda: (run_dir / "run.h5.part").exists(), "dataset": lambda: (tmp_path / "d.h5.part").exists(),
+             "view": lambda: "serving" in view.out_path.read_text()}
+    todo = {"run": (signal.SIGTERM, True), "dataset": (signal.SIGHUP, True), "view": (signal.SIGTERM, False)}
     try:
-        _wait(lambda: (run_dir / "run.h5.part").exists() and (tmp_path / "d.h5.part").exists()
-              and "serving" in view.out_path.read_text(), "the .part files and the viewer")
-        time.sleep(1.0)                                       # into the physics
-        run.signal(signal.SIGTERM, group=True)
-        ds.signal(signal.SIGHUP, group=True)
-        view.signal(signal.SIGTERM)
+        _wait(lambda: not todo or _send_ready(todo, ready, commands), "the .part files and the viewer")
         codes = [c.p.wait(timeout=60) for c in (run, ds, view)]
         time.sleep(max(0.0, view.signalled + GONE_S - time.monotonic()))
         assert view.group() == []

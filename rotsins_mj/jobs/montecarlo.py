@@ -352,14 +352,16 @@ class _DaskPool:
 DASK_LOG = "dask.log"
 #: The loggers distributed sets up to print on stderr (distributed.config.initialize_logging).
 _DASK_LOGGERS = {"distributed": "INFO", "distributed.client": "WARNING", "distributed.gc": "WARNING",
-                 "bokeh": "ERROR", "tornado": "WARNING", "tornado.application": "ERROR"}
+                 "bokeh": "ERROR", "tornado": "WARNING", "tornado.application": "ERROR",
+                 "py.warnings": "WARNING"}     # warnings too (the scheduler's "port already in use")
 _DASK_LOGGING_ENV = "DASK_DISTRIBUTED__LOGGING"     # read by distributed at import: the worker processes
 
 
 @contextlib.contextmanager
 def _logged_to(path):
-    """distributed's logging into the file ``path`` instead of stderr, in this process and in the
-    Dask processes started meanwhile (their configuration through the environment)."""
+    """distributed's logging, and this process's warnings, into the file ``path`` instead of
+    stderr, here and in the Dask processes started meanwhile (their configuration through the
+    environment)."""
     config = {"version": 1, "disable_existing_loggers": False,
               "formatters": {"plain": {"format": "%(asctime)s %(process)d %(name)s %(levelname)s: %(message)s"}},
               "handlers": {"file": {"class": "logging.FileHandler", "filename": str(path), "formatter": "plain"}},
@@ -370,9 +372,11 @@ def _logged_to(path):
     env = os.environ.get(_DASK_LOGGING_ENV)
     os.environ[_DASK_LOGGING_ENV] = repr(config)
     logging.config.dictConfig(config)
+    logging.captureWarnings(True)
     try:
         yield
     finally:
+        logging.captureWarnings(False)
         for lg, (handlers, level, propagate) in zip(loggers, saved):
             for h in set(lg.handlers) - set(handlers):
                 h.close()
