@@ -4,9 +4,9 @@ In the command's process, SIGINT, SIGTERM and SIGHUP each raise :class:`Interrup
 KeyboardInterrupt) in the main thread, so every output is closed and marked as after Ctrl-C: a
 run directory's INCOMPLETE says "interrupted", a dataset's .part is kept or removed as its
 writer says. A signal the process inherited as ignored (nohup's SIGHUP, a background job's
-SIGINT) stays ignored. A second signal within REPEAT_S of the first is ignored: the stop the
-first starts is bounded (Pool.stop), and a second (a terminal's Ctrl-C pressed twice) must not
-break its marking; one later acts again (a stop that hangs).
+SIGINT) stays ignored. A signal that comes while a finalizer (__del__) runs, where Python would
+print the exception and lose it, is sent again a moment later. The stop a signal starts is
+bounded (Pool.stop).
 
 A :class:`Pool` is the local process pool of the sweep, the Monte Carlo batch and the rotation-
 schemes study. Leaving it on an exception (an interrupt, a failure) stops its workers: the jobs
@@ -53,16 +53,20 @@ def exit_status(exc):
     return 128 + getattr(exc, "signum", signal.SIGINT)
 
 
-_first_signal = None            # when the command's first signal came (time.monotonic())
-REPEAT_S = STOP_S + 5.0         # a signal this long after the first acts again (a stop that hangs)
-
-
 def _raise(signum, frame):
-    global _first_signal
-    now = time.monotonic()
-    if _first_signal is None or now - _first_signal > REPEAT_S:
-        _first_signal = now
-        raise Interrupted(signum)
+    if _in_finalizer(frame):    # an exception there is printed and lost: the signal again, just after
+        threading.Timer(0.1, os.kill, (os.getpid(), signum)).start()
+        return
+    raise Interrupted(signum)
+
+
+def _in_finalizer(frame):
+    """Whether ``frame`` runs inside a __del__ (llvmlite's, numba compiling at the signal)."""
+    while frame is not None:
+        if frame.f_code.co_name == "__del__":
+            return True
+        frame = frame.f_back
+    return False
 
 
 def stop_on_signals():
@@ -134,10 +138,11 @@ _stopping = threading.Event()   # a worker's first signal came
 def _worker_signal(signum, frame):
     if _stopping.is_set():
         return
-    _stopping.set()
-    if _running:
-        raise Interrupted(signum)
-    _exit(128 + signum)
+    if not _running:
+        _exit(128 + signum)
+    if not _in_finalizer(frame):
+        _stopping.set()             # a later signal (the parent's after a group's) must not break the marking
+    _raise(signum, frame)
 
 
 def _job(fn, *args, **kwargs):
