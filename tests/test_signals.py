@@ -62,6 +62,20 @@ def _wait(ready, what, timeout=READY_S):
         time.sleep(0.2)
 
 
+def _held(check, hold_s=1.0):
+    """A predicate true once ``check`` has held for ``hold_s`` (a file being created is not yet
+    a file being written)."""
+    since = []
+
+    def ready():
+        if not check():
+            since.clear()
+            return False
+        since[:] = since or [time.monotonic()]
+        return time.monotonic() - since[0] >= hold_s
+    return ready
+
+
 def _files(d):
     """{relative path: (size, mtime)} of every file under ``d``."""
     return {str(f.relative_to(d)): (f.stat().st_size, f.stat().st_mtime_ns) for f in d.rglob("*") if f.is_file()}
@@ -141,7 +155,8 @@ def test_sigterm_and_sighup_stop_run_dataset_and_view_as_ctrl_c_does(tmp_path):
                                    "--out", dataset),
                 "view": Command(tmp_path, "view", "view", "static-reversal", "--live", "--hours", 0.5)}
     run, ds, view = commands.values()
-    ready = {"run": lambda: (run_dir / "run.h5.part").exists(), "dataset": lambda: (tmp_path / "d.h5.part").exists(),
+    ready = {"run": _held(lambda: (run_dir / "run.h5.part").exists()),           # its writer open: the physics
+             "dataset": _held(lambda: (tmp_path / "d.h5.part").exists()),
              "view": lambda: "serving" in view.out_path.read_text()}
     todo = {"run": (signal.SIGTERM, True), "dataset": (signal.SIGHUP, True), "view": (signal.SIGTERM, False)}
     try:
