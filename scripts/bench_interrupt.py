@@ -1,5 +1,5 @@
 """Benchmark of Ctrl-C during ``rotsins run``: the time from SIGINT to the process's exit, one core
-and ``--workers 2`` (the running segments stop at their next block, the outputs are marked
+and ``--threads 2`` (the running segments stop at their next block, the outputs are marked
 incomplete). tests/test_run.py checks what the stop leaves; this times it.
 
 The baseline, measured before and after each stop in the same run, is the command's own start-up
@@ -31,7 +31,7 @@ def start_up_s():
 def stop_s(workers, out):
     """Start ``rotsins run`` into ``out``, wait until its dataset is being written and 3 s more
     (into the physics), send SIGINT: the seconds until it exits, and its exit status."""
-    p = subprocess.Popen(ROTSINS + ["run", "static-reversal", "--hours", "2", "--workers", str(workers),
+    p = subprocess.Popen(ROTSINS + ["run", "static-reversal", "--hours", "2", "--threads", str(workers),
                                     "--out", str(out), "--dataset"], stderr=subprocess.DEVNULL,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     while not (out / "run.h5.part").exists():

@@ -21,6 +21,7 @@ from ..evaluation.linear import predict_track
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
 from . import report
+from .interrupt import signal_name
 
 MOTION_WINDOW_S = 1800.0       # the motion figure's window
 MOTION_RATE_HZ = 10
@@ -58,17 +59,17 @@ class RunOutputs:
                    + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate),
                                      len(scenario.turntable.axes)) if playback else 0))
         self.out = run_dir.prepare(out)
-        self.marker = self.out / run_dir.INCOMPLETE
-        self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
-        self.models = error_models(scenario, seed, self.off)
-        self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
-        self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
-        self.lag = TurntableLag(scenario, every=scenario.imu_rate)
         self.reached = _Reached(scenario.imu_rate)
-        self.navigation = default_navigation(scenario, schemes)
         self.files = contextlib.ExitStack()
         self.writers = []
-        try:
+        self.marker = self.out / run_dir.INCOMPLETE
+        self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
+        try:                                         # from here an exception (an interrupt) is marked
+            self.models = error_models(scenario, seed, self.off)
+            self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
+            self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
+            self.lag = TurntableLag(scenario, every=scenario.imu_rate)
+            self.navigation = default_navigation(scenario, schemes)
             if playback:
                 self.writers.append(self.files.enter_context(PlaybackWriter(
                     self.out / run_dir.PLAYBACK, scenario, seed, self.models.resolved, schemes, keep_partial=True)))
@@ -87,17 +88,19 @@ class RunOutputs:
         try:
             self.files.__exit__(exc_type, exc, tb)
         except BaseException as closing:             # a writer that could not finish its file
-            self._mark(type(closing))
+            self._mark(closing)
             raise
         if exc_type is not None:
-            self._mark(exc_type)
+            self._mark(exc)
         return False
 
-    def _mark(self, exc_type):
-        """INCOMPLETE says how and where the run stopped."""
-        what = "interrupted" if issubclass(exc_type, KeyboardInterrupt) else f"failed ({exc_type.__name__})"
-        self.marker.write_text(f"run of {self.sc.name} {what} at {self.reached.t / 3600:.3f} h of "
-                               f"{self.sc.duration / 3600:g} h; the outputs here are partial\n")
+    def _mark(self, exc):
+        """INCOMPLETE says how and where the run stopped (``exc``: why)."""
+        interrupted = isinstance(exc, KeyboardInterrupt)
+        self.marker.write_text(f"run of {self.sc.name} {'interrupted' if interrupted else 'failed'} at "
+                               f"{self.reached.t / 3600:.3f} h of {self.sc.duration / 3600:g} h "
+                               f"({signal_name(exc) if interrupted else type(exc).__name__}); "
+                               "the outputs here are partial\n")
 
     def pipeline(self):
         """The Pipeline that feeds this run's consumers (the time reached last: what every output holds)."""
@@ -109,7 +112,7 @@ class RunOutputs:
         try:
             return self._finish(wall)
         except BaseException as exc:
-            self._mark(type(exc))
+            self._mark(exc)
             raise
 
     def _finish(self, wall):

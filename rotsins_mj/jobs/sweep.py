@@ -8,11 +8,11 @@ the scenario as it is (the scenario's own value) is run once for every key that 
 import contextlib
 import copy
 import json
-import multiprocessing
 import os
 import time
 import tomllib
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from tqdm import tqdm
@@ -20,6 +20,7 @@ from tqdm import tqdm
 from . import report
 from .. import scenario as scenario_mod
 from ..pipeline import feed, error_models, ideal_chunks
+from .interrupt import Pool
 from .run import RunOutputs, run_resolved
 from ..io.atomic import write_text_atomic
 from ..nav.schemes import SCHEMES
@@ -127,18 +128,16 @@ def _passes(sc, passes, points, seed, jobs, progress):
         fn, args = job(passes[0])
         return _results(passes[0], fn(*args, progress=progress))
     results, futures = {}, {}
-    with ProcessPoolExecutor(min(jobs or multiprocessing.cpu_count(), len(passes)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
+    with Pool(min(jobs or os.cpu_count(), len(passes))) as pool:       # stops its workers on an exception
         for idents in passes:
             fn, args = job(idents)
             futures[pool.submit(fn, *args)] = idents
         try:
-            for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep",
-                          disable=not progress):
+            for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep", disable=not progress):
                 results.update(_results(futures[f], f.result()))
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+        except BrokenProcessPool:                   # a worker signalled alone, or killed (out of memory)
+            raise UserError("a worker process of the sweep stopped before its pass finished; the runs that "
+                            "finished are kept, the others are marked incomplete (INCOMPLETE)") from None
     return results
 
 
