@@ -29,6 +29,7 @@ import time
 from datetime import date, datetime, timezone
 from pathlib import Path
 
+from rotsins_mj import scenario
 from rotsins_mj.io.run_dir import RunDir
 from rotsins_mj.jobs import report
 
@@ -53,7 +54,8 @@ def screenshot(run_dir, path):
             page.goto(url)
             page.wait_for_selector("canvas", timeout=30_000)
             page.locator("[role=slider]").first.wait_for(timeout=30_000)
-            page.get_by_label("jump to (s)").fill("3605")    # an hour in, the table swinging
+            # an hour into the navigation (after the self-alignment), the table swinging
+            page.get_by_label("jump to (s)").fill(f"{scenario.load('swing-four-position').nav_start + 3605:.0f}")
             page.get_by_role("button", name="Jump").click()
             time.sleep(8.0)                                  # the scene fades in
             page.evaluate("document.querySelectorAll('[class*=Notification]').forEach(e => e.remove())")
