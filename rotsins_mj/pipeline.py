@@ -3,10 +3,10 @@ consumers attached to them, over the run's chunks in order.
 
     producer -> IdealChunk -> sensors -> MeasuredChunk -> navigation -> NavigatedChunk -> consumers
 
-A producer yields IdealChunks: the physics (:func:`ideal_chunks`, sequential or parallel in
-time) or a stored truth (a dataset's ``ideal_chunks``). A :class:`Pipeline` measures each chunk
-through a run's SensorErrors (or passes the ideal increments through as measured, with the true
-turntable angle as the encoder's), navigates it with a :class:`~rotsins_mj.nav.navigation.Navigation`
+A producer yields IdealChunks: the physics (:func:`ideal_chunks`, parallel in time,
+the same bytes on any number of threads) or a stored truth (a dataset's ``ideal_chunks``).
+A :class:`Pipeline` measures each chunk through a run's SensorErrors (or passes the ideal increments
+through as measured, with the true turntable angle as the encoder's), navigates it with a :class:`~rotsins_mj.nav.navigation.Navigation`
 (or not), and hands the :class:`NavigatedChunk` to each of its consumers. A consumer is any object with
 ``add(navigated)``: the evaluation's tracks and peaks, the motion window, the dataset writer, a job's
 own bookkeeping. :func:`feed` gives one producer to one or more pipelines: several error variants
@@ -24,7 +24,6 @@ from .sensors.error_models import SensorErrors, switched_off
 from .sim.disturbances import TurntableDrive, turntable_drive
 from .sim.model import open_rig
 from .sim.parallel import parallel_ideal_stream
-from .sim.sequential import ideal_stream
 
 
 class ErrorModels(NamedTuple):
@@ -47,14 +46,11 @@ def error_models(scenario, seed, off=()):
                        turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed)
 
 
-def ideal_chunks(scenario, models, threads=1, progress=False, chunk=CHUNK_EPOCHS):
+def ideal_chunks(scenario, models, threads=None, progress=False, chunk=CHUNK_EPOCHS):
     """The physics as a producer: the scenario's IdealChunks in order, with the errors of
-    ``models`` that enter the physics; with ``threads`` > 1 simulated parallel in time
-    (rotsins_mj.sim.parallel), the same stream."""
-    if threads > 1:
-        return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk,
-                                     progress=progress)
-    return ideal_stream(scenario, models.rig, chunk, progress, models.drive)
+    ``models`` that enter the physics, simulated parallel in time on ``threads`` threads (default
+    the cores available; rotsins_mj.sim.parallel): the same bytes for every ``threads``."""
+    return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk, progress=progress)
 
 
 def default_initialiser(scenario):
@@ -116,7 +112,7 @@ def feed(producer, *pipelines):
             pipeline.add(chunk)
 
 
-def stream(scenario, models, schemes=None, threads=1, progress=False, chunk=CHUNK_EPOCHS):
+def stream(scenario, models, schemes=None, threads=None, progress=False, chunk=CHUNK_EPOCHS):
     """The run's NavigatedChunks as a generator, for code that pulls the chunks itself (a user's own filter,
     a test): the physics, the sensors of ``models`` and a Navigation of ``schemes`` (default
     every registered one; () for none)."""

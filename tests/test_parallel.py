@@ -9,6 +9,8 @@ in rad and m/s), relative on larger ones. Even summed coherently over the run's 
 1e-13 rad per increment is 2.4e-8 rad (0.005 arcsec), under the closure bound.
 """
 
+import dataclasses
+
 import numpy as np
 
 from rotsins_mj.sim import physics
@@ -83,3 +85,22 @@ def test_drive_fast_forward_from_its_memory_equals_the_full_run():
     assert np.abs(full.angle).max() > 0 and np.abs(full.gm[0].x).max() > 0
     np.testing.assert_allclose(fast.angle, full.angle, rtol=1e-15, atol=0)
     np.testing.assert_allclose(fast.gm[0].x, full.gm[0].x, rtol=1e-15, atol=0)
+
+
+def test_the_stream_is_the_same_bytes_on_one_thread_and_on_two():
+    """The cut into segments is the scenario's alone and each segment is simulated from its own
+    start whichever thread runs it, so 6 min of swing-four-position with the rate noise (the
+    turntable leaving its first dwell at 300 s, in the third of three 2 min segments) gives every
+    IdealChunk array bit for bit the same on one thread (the segments one after another) and on
+    two."""
+    sc = scenario.load("swing-four-position", hours=6 / 60, alignment_hours=0)
+    models = error_models(sc, 5)
+    assert len(segments(sc, segment_s=120)) == 3
+    one, two = (list(parallel_ideal_stream(sc, models.resolved, 5, threads=n, segment_s=120)) for n in (1, 2))
+    assert [c.imu.i0 for c in one] == [c.imu.i0 for c in two] and len(one) > 1
+    assert np.abs(one[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
+    for a, b in zip(one, two):
+        for src in ("imu", "truth"):
+            for f in dataclasses.fields(getattr(a, src)):
+                x, y = getattr(getattr(a, src), f.name), getattr(getattr(b, src), f.name)
+                assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, (src, f.name, a.imu.i0)

@@ -23,8 +23,16 @@ segment a pickle of its 86 MB through a pipe and each worker its own start-up). 
 yields the segments in order, with at most ``threads + 1`` in flight, so memory stays bounded
 by a few segments whatever the run's length; if the consumer stops (an error, Ctrl-C), the
 running segments stop at their next block.
+
+The cut into segments depends on the scenario alone (segment_length), never on the thread
+count, and each segment is simulated from its own start the same way on whichever thread runs
+it: the stream's bytes are the same for every ``threads`` (tests/test_parallel.py), one thread
+running the segments one after another. A run no longer than one segment is one segment from
+step 0: the sequential stream to the bit. A longer one differs from the sequential stream at
+rounding (the 1e-13 of tests/test_parallel.py).
 """
 
+import os
 import sys
 import threading
 from collections import deque
@@ -40,13 +48,25 @@ from .model import open_rig
 from .sequential import ideal_stream, progress_bar
 
 SEGMENT_S = (300.0, 1800.0)     # simulated seconds per segment: the 10 s warm-up costs 3.3-0.6 %
-PER_THREAD = 4                  # segments per thread at least, so that the last ones overlap the navigation
+PER_RUN = 8                     # segments a run is cut into at least, within SEGMENT_S
 CONVERGED = 1e-14               # rad or m: shared knots of two segments agree to this (rounding is 1e-16)
 
 
-def segment_length(scenario, threads):
-    """Seconds per segment: a PER_THREAD-th of each thread's share, within SEGMENT_S."""
-    return min(max(scenario.duration / (PER_THREAD * threads), SEGMENT_S[0]), SEGMENT_S[1])
+def default_threads():
+    """The physics threads by default: the cores this process may run on."""
+    return len(os.sched_getaffinity(0))
+
+
+def segment_length(scenario):
+    """Seconds per segment: a PER_RUN-th of the run, within SEGMENT_S; the scenario's alone, so
+    that the stream's bytes do not depend on the thread count.
+
+    Eight segments are four per thread on 2 threads (the cut the parallel stream had there), so
+    the last ones overlap the navigation, and one per thread on 8; a 24 h run has 48 of 30 min,
+    six per thread on 8. Shorter than 300 s the 10 s warm-up would cost more than 3.3 % of a
+    thread's physics; longer than 1800 s a segment's chunks (86 MB) held in flight would grow
+    the memory with no gain (0.6 %)."""
+    return min(max(scenario.duration / PER_RUN, SEGMENT_S[0]), SEGMENT_S[1])
 
 
 def segments(scenario, segment_s, chunk=CHUNK_EPOCHS):
@@ -94,13 +114,15 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
     return chunks, head, tail
 
 
-def parallel_ideal_stream(scenario, errors, seed, threads=2, segment_s=None, chunk=CHUNK_EPOCHS,
+def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, chunk=CHUNK_EPOCHS,
                           progress=False, warmup_s=physics.WARMUP_S):
     """Yield the scenario's IdealChunks in order, as ideal_stream would with the turntable
     errors of ``errors`` (a resolved [errors] table) drawn from ``seed``, the physics of
-    ``threads`` segments running at once (segments of ``segment_s`` seconds, default
-    segment_length, each warmed up for ``warmup_s``)."""
-    todo = deque(segments(scenario, segment_s or segment_length(scenario, threads), chunk))
+    ``threads`` segments (default default_threads) running at once (segments of ``segment_s``
+    seconds, default segment_length, each warmed up for ``warmup_s``): the same bytes for
+    every ``threads``."""
+    threads = threads or default_threads()
+    todo = deque(segments(scenario, segment_s or segment_length(scenario), chunk))
     stopped = threading.Event()
     lead = turntable_drive(scenario, errors, seed)     # walked from step 0
     with ThreadPoolExecutor(threads, thread_name_prefix="segment") as pool, \
