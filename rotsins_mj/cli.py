@@ -216,15 +216,16 @@ def _threads(flag):
 
 def _physics_threads(args):
     """The physics threads of a command: --threads, or its old name --workers (with a one-line
-    note); default 1, the sequential stream, which every other command's physics is to the bit
-    (segments stitched agree with it to rounding, 1e-13, not to the bit: tests/test_parallel.py)."""
+    note); default the cores available (sim.parallel.default_threads). The output's bytes do not
+    depend on it (tests/test_parallel.py)."""
+    from .sim.parallel import default_threads
     if args.physics_workers is not None:
         if args.threads is not None:
             raise UserError("--workers is the old name of --threads: give one of them")
         print("rotsins: note: --workers is renamed --threads (the physics threads; the old name is read until "
               "the next version)", file=sys.stderr)
         return args.physics_workers
-    return args.threads if args.threads is not None else 1
+    return args.threads if args.threads is not None else default_threads()
 
 
 def _error_term(text):
@@ -278,8 +279,8 @@ def build_parser():
     s.add_argument("--dataset", action="store_true",
                    help="also write the full-rate dataset run.h5 (every epoch: about 0.45 GB per simulated hour)")
     s.add_argument("--threads", type=_threads("threads"), metavar="N",
-                   help="physics threads, the run simulated parallel in time (default 1: the sequential stream; "
-                        "N > 1 agrees with it to rounding, 1e-13, not to the bit)")
+                   help="physics threads, the run simulated parallel in time (default the cores available; "
+                        "the outputs are the same bytes for every N, wall time aside)")
     s.add_argument("--workers", type=_threads("workers"), dest="physics_workers", help=argparse.SUPPRESS)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)

@@ -6,6 +6,7 @@ runs it; the checks of the input and the output path run in-process through ``cl
 a subprocess proves nothing more.
 """
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -269,6 +270,6 @@ def test_the_old_name_of_threads_is_read_with_one_note(capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "--workers is renamed --threads" in lines[0], lines
     assert _physics_threads(parse(["run", "--threads", "2"])) == 2 and not capsys.readouterr().err
-    assert _physics_threads(parse(["run"])) == 1
+    assert _physics_threads(parse(["run"])) == len(os.sched_getaffinity(0))
     with pytest.raises(UserError, match="--workers is the old name of --threads"):
         _physics_threads(parse(["run", "--workers", "2", "--threads", "2"]))

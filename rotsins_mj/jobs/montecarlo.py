@@ -150,7 +150,7 @@ def make_member(scenario, batch, job):
     peaks = SchemePeaks(schemes)
     with contextlib.ExitStack() as stack:
         if job.truth is None:
-            producer = ideal_chunks(scenario, models)
+            producer = ideal_chunks(scenario, models, threads=1)    # members run side by side on the cores
         else:
             producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
         w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))

@@ -135,16 +135,16 @@ class RunOutputs:
         return summary
 
 
-def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, threads=1, compress=False, off=(),
+def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, threads=None, compress=False, off=(),
         playback=True):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
     adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
-    playback.h5; ``threads`` > 1 runs the physics parallel in time on that many threads (the same
-    stream to rounding, 1e-13: sim.parallel). On any exception, KeyboardInterrupt included, the directory keeps INCOMPLETE and what
-    was written.
+    playback.h5; ``threads`` the physics' threads, parallel in time (default the cores available;
+    the same bytes for any number: sim.parallel). On any exception, KeyboardInterrupt included, the
+    directory keeps INCOMPLETE and what was written.
     """
     if ideal:
         scenario = scenario.aligned()
@@ -154,7 +154,9 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, thread
     return r.finish(time.perf_counter() - t0)
 
 
-def run_resolved(table, source, out, seed, progress=False):
+def run_resolved(table, source, out, seed, threads=None, progress=False):
     """A run of a resolved scenario table for a sweep's worker process (a Scenario holds functions
-    and does not pickle), without its playback file: returns (summary, the worker's pid)."""
-    return run(from_dict(table, source=source), out, seed=seed, playback=False, progress=progress), os.getpid()
+    and does not pickle), on ``threads`` physics threads, without its playback file: returns
+    (summary, the worker's pid)."""
+    return (run(from_dict(table, source=source), out, seed=seed, playback=False, progress=progress, threads=threads),
+            os.getpid())

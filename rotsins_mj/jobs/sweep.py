@@ -24,6 +24,7 @@ from .run import RunOutputs, run_resolved
 from ..io.atomic import write_text_atomic
 from ..nav.schemes import SCHEMES
 from ..refusal import UserError
+from ..sim.parallel import default_threads
 
 #: Summary keys plotted against the swept value.
 PLOTTED = ("heading_arcmin", "vel_east_mps", "vel_north_mps", "pos_nmi")
@@ -116,21 +117,22 @@ def _label(key, value):
 
 def _passes(sc, passes, points, seed, jobs, progress):
     """Run the passes (each a list of point identities; a shared pass has the navigation-only
-    points): {identity: (summary, pid)}."""
-    def job(idents):
+    points): {identity: (summary, pid)}. A pass alone has the cores' physics threads; passes
+    side by side share the cores out (the bytes are the same either way: sim.parallel)."""
+    def job(idents, threads):
         if points[idents[0]][2]:                    # a physics point: its own scenario's pass
             p, d, _ = points[idents[0]]
-            return run_resolved, (p.resolved, p.source, d, seed)
+            return run_resolved, (p.resolved, p.source, d, seed, threads)
         return _one_pass, (sc.resolved, sc.source, [(points[i][0].resolved, points[i][0].source) for i in idents],
-                           [points[i][1] for i in idents], seed)
+                           [points[i][1] for i in idents], seed, threads)
     if len(passes) == 1:
-        fn, args = job(passes[0])
+        fn, args = job(passes[0], None)
         return _results(passes[0], fn(*args, progress=progress))
     results, futures = {}, {}
-    with ProcessPoolExecutor(min(jobs or multiprocessing.cpu_count(), len(passes)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
+    processes = min(jobs or multiprocessing.cpu_count(), len(passes))
+    with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn")) as pool:
         for idents in passes:
-            fn, args = job(idents)
+            fn, args = job(idents, max(1, default_threads() // processes))
             futures[pool.submit(fn, *args)] = idents
         try:
             for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep",
@@ -151,15 +153,16 @@ def _results(idents, res):
     return {i: (s, pid) for i, s in zip(idents, summaries)}
 
 
-def _one_pass(table, source, point_tables, dirs, seed, progress=False):
-    """One physics pass of the scenario ``table``, every point (its own resolved table, which
-    differs from it only in keys that do not enter the physics) a pipeline: ([summaries], pid)."""
+def _one_pass(table, source, point_tables, dirs, seed, threads=None, progress=False):
+    """One physics pass of the scenario ``table`` on ``threads`` physics threads, every point (its
+    own resolved table, which differs from it only in keys that do not enter the physics) a
+    pipeline: ([summaries], pid)."""
     sc = scenario_mod.from_dict(table, source=source)
     pts = [scenario_mod.from_dict(t, source=s) for t, s in point_tables]
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(pts, dirs)]
-        feed(ideal_chunks(sc, error_models(sc, seed), progress=progress), *(r.pipeline() for r in runs))
+        feed(ideal_chunks(sc, error_models(sc, seed), threads, progress), *(r.pipeline() for r in runs))
     wall = time.perf_counter() - t0
     return [r.finish(wall) for r in runs], os.getpid()
 
