@@ -6,8 +6,8 @@ consumers attached to them, over the run's chunks in order.
 A producer yields IdealChunks: the physics (:func:`ideal_chunks`, parallel in time,
 the same bytes on any number of threads) or a stored truth (a dataset's ``ideal_chunks``).
 A :class:`Pipeline` measures each chunk through a run's SensorErrors (or passes the ideal increments
-through as measured, with the true turntable angle as the encoder's), navigates it with a :class:`~rotsins_mj.nav.navigation.Navigation`
-(or not), and hands the :class:`NavigatedChunk` to each of its consumers. A consumer is any object with
+through as measured, with the true turntable angle as the encoder's), navigates it with a
+:class:`~rotsins_mj.nav.navigation.Navigation` (or not), and hands the :class:`NavigatedChunk` to each of its consumers. A consumer is any object with
 ``add(navigated)``: the evaluation's tracks and peaks, the motion window, the dataset writer, a job's
 own bookkeeping. :func:`feed` gives one producer to one or more pipelines: several error variants
 of one physics pass are several pipelines.

@@ -48,7 +48,7 @@ from .model import open_rig
 from .sequential import ideal_stream, progress_bar
 
 SEGMENT_S = (300.0, 1800.0)     # simulated seconds per segment: the 10 s warm-up costs 3.3-0.6 %
-PER_RUN = 8                     # segments a run is cut into at least, within SEGMENT_S
+PER_RUN = 8                     # segments a run is cut into, as far as SEGMENT_S allows
 CONVERGED = 1e-14               # rad or m: shared knots of two segments agree to this (rounding is 1e-16)
 
 
