@@ -10,7 +10,7 @@ phi the attitude error in n (C_est = (I - [phi x]) C_true), dv the horizontal ve
 (measured less compensated less true). No vertical velocity state: the strapdown sets the vertical
 velocity from the held height every epoch, so its error is zero and it measures nothing.
 
-Error model (nav/linear.py's, on a still base: the transport rate is that of dv alone):
+Error model (evaluation/linear.py's, on a still base: the transport rate is that of dv alone):
 
     dphi/dt = -w_ie^n x phi + dw_in(dv) - C_ns eps + C_ns w_g
     ddv/dt  = (f^n x phi - 2 w_ie^n x dv + C_ns nabla + C_ns w_a)_EN

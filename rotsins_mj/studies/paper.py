@@ -340,7 +340,7 @@ def main():
         lines += ["", f"Tables: {(s.out / 'sweep.md').resolve()}", ""]
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.md").write_text("\n".join(lines))
-    (out / "claims.json").write_text(json.dumps([{"id": i, "seed": c, "ours": e, "verdict": v} for i, c, e, v in rows],
+    (out / "claims.json").write_text(json.dumps([{"id": i, "paper": c, "ours": e, "verdict": v} for i, c, e, v in rows],
                                                 indent=1))
     print("\n".join(lines[:len(rows) + 16]))
     print(f"wrote {out / 'report.md'} ({(time.perf_counter() - t0) / 60:.1f} min)")
