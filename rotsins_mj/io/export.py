@@ -169,7 +169,7 @@ def _kf_gins_init(ds, path):
     """The keys of KF-GINS's configuration that the export fixes: the IMU file, its window and
     the true state at the window's start. KF-GINS starts at the first IMU row at or after
     ``starttime`` and refuses a ``starttime`` before the file's first row; that row, at the end of
-    the first interval (time[1]), only seeds its increment history, and the state it is given
+    the first interval (time[1]), only fills its increment history, and the state it is given
     is the one at that instant: the truth of epoch 1."""
     lla0, v0 = ds.truth.lla[1], ds.truth.vel_enu[1] @ P_FRD.T
     att0 = _ned_euler_deg(ds.truth.q_ns[1:2])[0]
