@@ -10,7 +10,7 @@ show by how much; one before each run and one after the last):
   stepping); twice over: MuJoCo as shipped (its stage timers on), and with its stage timers off
   as the pipeline steps (physics.stage_timers_off), each block both ways from the same state in
   alternating order, so that the machine's drift hits both alike;
-- ``rotsins run`` in a fresh process on one core (physics, ideal IMU, errors, both schemes,
+- ``rotsins run`` in a fresh process on one core (physics, ideal IMU, errors, every scheme,
   evaluation, the playback file, report: the main job as shipped, without --dataset), and with
   --threads 2 (the physics parallel in time);
 - each run's ratio free of the drift: its wall time against the untimed baseline at the speed of
