@@ -253,7 +253,7 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
     modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases), "gyro
     scale" and, for a gyro error matrix ``gyro_scale`` (3, 3) with off-diagonals, "gyro
     misalignment" (a horizontal gyro tilted toward the rotation axis sees the rotation rate). SI
-    inputs in the s-frame (after an alignment that fed back its estimates: what remains of the
+    inputs in the s-frame (after an alignment whose estimates are compensated: what remains of the
     drifts and biases); no encoder error (it offsets the vehicle attitude only)."""
     zero = np.zeros(3)
     g = np.asarray(gyro_bias, float)

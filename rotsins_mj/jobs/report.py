@@ -128,7 +128,7 @@ def markdown(scenario, models, summ, linear, figures):
              *(f"- **{name}**: {SCHEMES[name].description}." for name in summ["schemes"] if name in SCHEMES),
              "", "## Final errors", "", table([summ], "final"), "",
              "## The linear error model's prediction (maximum absolute values)", "",
-             "Constant biases (less what a self-alignment fed back), gyro scale factors, the encoder's offset, "
+             "Constant biases (less what a self-alignment compensated), gyro scale factors, the encoder's offset, "
              "harmonics, latency and sampling, the turntable's realized lag, the attitude error at the navigation's "
              "start; no noise (rotsins_mj.evaluation.linear).", "", table([{"schemes": lin}]), "",
              "## Scenario", "", f"{scenario.description}", "",

@@ -8,7 +8,7 @@ Two sensitivity studies (``rotsins sweep`` with several keys, each alone from th
 from the fixed initial errors of the paper's simulation (the paper's test, Fig. 7; with the
 turntable parked, Fig. 8), over the angle's and the turntable's errors (STUDY); then
 ``swing-four-position`` as the paper's test was run (its 4 h self-alignment first), the
-alignment's estimates fed back or not. The values of the keys that do not enter the physics share one
+alignment's estimates compensated in the increments or not. The values of the keys that do not enter the physics share one
 physics pass per scenario; each value of a physics key (rate instability, wobble, the parked
 turntable) is a pass of its own; the passes run on ``--jobs`` processes. A finished study in
 OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the three schemes, the paper's claims
@@ -52,7 +52,7 @@ SCENARIOS = {"static-reversal": ("static-reversal", None, "the paper's simulatio
                                    "errors of its simulation: Fig. 7; parked, Fig. 8", True,
                                    [("turntable.schedule", ["positions", "parked"])]),
              "swing-aligned": ("swing-four-position", None, "the paper's test as it was run (section 5.2): 4 h of "
-                               "self-alignment, then the navigation; the estimates fed back or not", False,
+                               "self-alignment, then the navigation; the estimates compensated in the increments or not", False,
                                [("alignment.compensate_increments", [True, False])])}
 SCHEMES = ("conventional", "conventional-encoder", "improved")
 POS, VE, VN, HEAD = "pos_nmi", "vel_east_mps", "vel_north_mps", "heading_arcmin"
@@ -263,7 +263,7 @@ def claims(st, sw, al):
         f"its alignment left {ca['phi_E']:+.1f}, {ca['phi_N']:+.1f}, {ca['phi_U']:+.1f} arcsec and found drifts "
         + ", ".join(f"{x:+.4f}" for x in cg["estimated"]) + " deg/h (its data carry the angle's and the servo's "
         "errors as rates)",
-        (f"holds to a factor {fb[True][POS] / 0.6:.1f}, and only with the estimates fed back: the alignment under "
+        (f"holds to a factor {fb[True][POS] / 0.6:.1f}, and only with the estimates compensated: the alignment under "
          f"the swing and the indexing also estimates the rotation-axis drift ({g['estimated'][2]:.4f} of a drawn "
          f"{g['drawn'][2]:.4f} deg/h), which rotation cannot modulate and which makes {fb[False][POS]:.1f} nmi "
          "uncompensated") if fb[True][POS] < 0.5 * fb[False][POS] else
@@ -292,7 +292,7 @@ def budget(sc, run_dir):
             g = g - np.array(mine["gyro_drift_dph"]["estimated"]) * units.DEG_PER_H
             a = a - np.array(mine["accel_bias_ug"]["estimated"]) * units.MICRO_G
         rows += [f"after the alignment (its attitude error as 'initial'; the drifts and biases less its estimates"
-                 f"{'' if al['compensate_increments'] else ': not fed back, so all of them'}):", ""]
+                 f"{'' if al['compensate_increments'] else ': not compensated, so all of them'}):", ""]
     rows += ["| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
              "|---|---|---|---|"]
     for term, tr in error_budget(sc, "improved", g, a, M - np.eye(3), phi0=phi0).items():
