@@ -20,7 +20,7 @@ from ..io import open_dataset
 from ..io.dataset_reader import is_playback, open_playback
 from ..io.run_dir import DATASET, PLAYBACK, RunDir
 from ..rotations import dcm_to_euler, quat_to_dcm
-from ..refusal import UserError
+from ..refusal import UserError, reason
 
 #: The truth the model is posed with.
 TRUTH = ("truth/q_nb", "truth/turntable_angle", "truth/mount")
@@ -91,7 +91,7 @@ class H5Store:
         try:
             return self.arrays[key][i0:i1:step]
         except OSError as exc:
-            raise UserError(f"{self.path}: corrupt HDF5 data in /{key} ({_reason(exc)})") from None
+            raise UserError(f"{self.path}: corrupt HDF5 data in /{key} ({reason(exc)})") from None
 
     def info(self):
         a = self.ds.attrs
@@ -226,9 +226,3 @@ def open_recording(path):
         info.summary = run.summary()
         info.evaluation = {scheme: series for scheme, (series, _) in run.evaluation(MAX_CHART_POINTS)[0].items()}
     return Recording(store, info)
-
-
-def _reason(exc):
-    """The first line of an h5py OSError (\"Unable to synchronously open file (truncated file: ...)\")."""
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
