@@ -20,7 +20,7 @@ from .dataset_format import (ENCODER_ERRORS, LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT
                              axes_of, nav_fields, rows, shape)
 from ..chunks import IdealChunk, Increments, Truth
 from ..sensors.error_models import CONSTANTS, SERIES, TRIADS
-from ..refusal import UserError
+from ..refusal import UserError, reason
 
 
 class OneColumn:
@@ -199,7 +199,7 @@ def _open(path, what, file_noun, check, make):
         raise
     except (OSError, KeyError, ValueError) as exc:
         f.close()
-        raise UserError(f"{p}: unreadable {what} ({str(exc).splitlines()[0]})") from None
+        raise UserError(f"{p}: unreadable {what} ({reason(exc)})") from None
     return make(p, f)
 
 

@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 
 from ..evaluation.track import TRACK_COLUMNS, VEHICLE_COLUMNS
-from ..refusal import UserError
+from ..refusal import UserError, reason
 from .atomic import write_bytes_atomic
 
 SUMMARY, REPORT, DATASET, EVALUATION, PLAYBACK, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
@@ -123,6 +123,6 @@ def read_evaluation(path, max_rows=None):
                 out[scheme] = (take(g["series"]), take(g["linear"]))
             return out, strided(f["motion"])
     except (OSError, KeyError) as exc:
-        raise UserError(f"{path}: not a readable run evaluation ({str(exc).splitlines()[0]})") from None
+        raise UserError(f"{path}: not a readable run evaluation ({reason(exc)})") from None
 
 
