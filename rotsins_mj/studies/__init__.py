@@ -1,7 +1,8 @@
 """Studies and the checks that verify the package: the closure of the ideal chain, the linear
 model against the physics, the alignment's limits, the shock absorber's modes, the rotation
-schemes' comparison, analytic increment streams (synthetic), and the dual-axis model's shared
-schedule (dual_axis.toml, DUAL_AXIS). The scripts in scripts/ are their entry points."""
+schemes' comparison, the dwell against the Schuler period (dwell), the paper reproduced (paper),
+analytic increment streams (synthetic), and the dual-axis model's shared schedule
+(dual_axis.toml, DUAL_AXIS). The scripts in scripts/ are their entry points."""
 
 from pathlib import Path
 
