@@ -9,8 +9,9 @@ Two stages, run one after the other on one stream of increments:
   gyro drift, accelerometer bias) on its own strapdown from the coarse attitude, updated with the
   zero velocity of the IMU site or of a still pivot through a lever arm.
 
-Modules: coarse (CoarseAlignment), fine (FineAlignment, FineResult, FineTrack, STATES), checks
-(the settings' one-line refusals).
+Modules: coarse (CoarseAlignment), fine (FineAlignment, FineResult, FineTrack, STATES),
+_numba_fine (the filter's chunk compiled), initialiser (Aligned: the alignment as a scheme's
+start), checks (the settings' one-line refusals).
 """
 
 from .coarse import CoarseAlignment
