@@ -23,7 +23,7 @@ def main():
     p.add_argument("--hours", type=float, default=0.05)
     p.add_argument("--members", type=int, default=6)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--nav", action="store_true", help="members carry both schemes' navigation")
+    p.add_argument("--nav", action="store_true", help="members carry every scheme's navigation")
     a = p.parse_args()
     sc = scenario.load(a.scenario, hours=a.hours)
     rows = []

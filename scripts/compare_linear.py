@@ -1,4 +1,4 @@
-"""Nonlinear (physics, both schemes) against the linear error model: the error curves overlay, and
+"""Nonlinear (physics, every scheme) against the linear error model: the error curves overlay, and
 the rotation factor and what remains of it; the comparison itself is rotsins_mj.studies.linear_check.
 
     python scripts/compare_linear.py [--scenario static-reversal] [--hours 24] [--dual-axis]
