@@ -10,9 +10,9 @@ turntable parked, Fig. 8), over the angle's and the turntable's errors (STUDY); 
 ``swing-four-position`` as the paper's test was run (its 4 h self-alignment first), the
 alignment's estimates compensated in the increments or not. The values of the keys that do not
 enter the physics share one physics pass per scenario; each value of a physics key (rate
-instability, wobble, the parked turntable) is a pass of its own; the passes run on ``--jobs`` processes. A finished study in
-OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the three schemes, the paper's claims
-one by one with our evidence and a verdict, the studies' tables and figures, and the linear
+instability, wobble, the parked turntable) is a pass of its own; the passes run on ``--jobs``
+processes. A finished study in OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the
+three schemes, the paper's claims one by one with our evidence and a verdict, the studies' tables and figures, and the linear
 model's error budget of each scenario's run. No parameter is tuned to the paper's figures.
 """
 
