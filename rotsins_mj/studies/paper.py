@@ -12,8 +12,9 @@ alignment's estimates compensated in the increments or not. The values of the ke
 enter the physics share one physics pass per scenario; each value of a physics key (rate
 instability, wobble, the parked turntable) is a pass of its own; the passes run on ``--jobs``
 processes. A finished study in OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the
-three schemes, the paper's claims one by one with our evidence and a verdict, the studies' tables and figures, and the linear
-model's error budget of each scenario's run. No parameter is tuned to the paper's figures.
+three schemes, the paper's claims one by one with our evidence and a verdict, the studies' tables
+and figures, and the linear model's error budget of each scenario's run. No parameter is tuned
+to the paper's figures.
 """
 
 import argparse
