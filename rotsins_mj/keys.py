@@ -71,7 +71,6 @@ class Renamed:
     key); giving both is a refusal."""
 
     new: str
-    doc: str = ""
 
 
 _NOTED = set()              # (file, old key) whose renaming has been said
