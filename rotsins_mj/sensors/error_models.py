@@ -261,7 +261,6 @@ class Encoder:
     for an EncoderSpec ``spec``; ``term`` names its noise stream."""
 
     def __init__(self, spec, seed, period, term="encoder.noise"):
-        self.spec = spec
         self.offset, self.harmonics, self.noise, self.quantum = spec.offset, spec.harmonics, spec.noise, spec.quantum
         self.lag = spec.latency / period                  # in IMU periods
         self.period = period
