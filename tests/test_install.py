@@ -28,6 +28,7 @@ def _clean_copy(dest):
             shutil.copy2(src, dest / name, follow_symlinks=False)
 
 
+@pytest.mark.slow          # a fresh venv's kernel compile and isolated build: about a minute
 def test_a_wheel_installs_and_runs_outside_the_tree(tmp_path):
     src, dist, venv, elsewhere = (tmp_path / d for d in ("src", "dist", "venv", "elsewhere"))
     src.mkdir()

@@ -93,7 +93,7 @@ def test_a_monte_carlo_batch_under_a_file_size_limit(run_dir, tmp_path):
     assert not list(tmp_path.rglob("*.part")) and not list(tmp_path.rglob("*.h5")), _files(tmp_path)
 
 
-@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+@pytest.mark.parametrize("suffix", [pytest.param(".mp4", marks=pytest.mark.slow), ".gif"])   # ffmpeg: slow
 def test_a_render_under_a_file_size_limit(short_dataset, tmp_path, suffix):
     """4 s at 10 fps is 18 kB of MP4 and 130 kB of GIF; the limit is 8 kB. Before: the MP4 exit 0
     with a truncated, unplayable file (imageio does not check ffmpeg's exit), the GIF a line

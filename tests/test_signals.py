@@ -8,6 +8,8 @@ import signal
 import subprocess
 import time
 
+import pytest
+
 from conftest import ROTSINS
 
 READY_S = 300                   # a command's start-up under load, to the workers in the physics
@@ -100,6 +102,7 @@ def _cleanup(commands):
             os.kill(pid, signal.SIGKILL)
 
 
+@pytest.mark.slow          # the 5 s and 30 s waits the check needs, beside the pools' start: about 50 s
 def test_pools_stop_with_their_command_and_write_nothing_after(tmp_path):
     """A sweep of a key that enters the physics (one pass per value on a pool of 2) stopped by
     SIGTERM to its parent, the same by SIGINT to its parent alone and by SIGKILL to its parent
@@ -178,6 +181,7 @@ def test_sigterm_and_sighup_stop_run_dataset_and_view_as_ctrl_c_does(tmp_path):
     assert not dataset.exists() and not (tmp_path / "d.h5.part").exists()
 
 
+@pytest.mark.slow          # a Dask LocalCluster started twice
 def test_dask_batch_interrupted_then_resumed_without_dask_on_the_terminal(tmp_path):
     """A Monte Carlo batch on a local Dask cluster (--workers 8 capped at the cores and the 3
     members), SIGINT to its group once a member is made: exit 130, one line, no process left, no
