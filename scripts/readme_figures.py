@@ -102,10 +102,11 @@ def sentence(m):
     """The README's measured figures in plain sentences."""
     mc = m["machine"]
     if m["cpu_s"] is None:
-        time_ = f"It took {m['wall_s'] / 60:.0f} min"
+        time_ = f"It took {m['wall_s'] / 60:.1f} min"
     else:
-        time_ = (f"It took {m['wall_s'] / 60:.0f} min of wall time and {m['cpu_s'] / 60:.1f} min of CPU time, the "
-                 f"cores shared with other jobs; on cores of its own it takes at most its CPU time")
+        time_ = f"It took {m['wall_s'] / 60:.1f} min of wall time and {m['cpu_s'] / 60:.1f} min of CPU time"
+        if m["cpu_s"] < 0.5 * m["wall_s"]:          # less than half a core: the machine was busy
+            time_ += ", the cores shared with other jobs; on cores of its own it takes at most its CPU time"
     return (f"Measured on {m['date']} by `scripts/readme_figures.py`, with `{m['command']}` on {mc['cores']} cores "
             f"({mc['cpu_model']}). {time_}. The run directory holds {m['run_dir_mb']:.0f} MB, and its playback file "
             f"{m['playback_mb_per_simulated_h']:.1f} MB per simulated hour ({m['simulated_h']:g} h simulated, "
