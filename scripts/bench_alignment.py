@@ -30,7 +30,9 @@ def main():
     sc = sc.updated({"alignment": {"duration_h": a.hours, "coarse_s": min(300.0, a.hours * 1800)}})
     models = error_models(sc, 0)
     t0 = time.perf_counter()
-    chunks = [models.sensors.measure(c) for c in ideal_chunks(sc, models)]
+    # the physics' cost on one thread: the default runs it on every core, which shortens its wall
+    # time but not its cost, while the filters run on the navigation's one thread
+    chunks = [models.sensors.measure(c) for c in ideal_chunks(sc, models, threads=1)]
     physics = time.perf_counter() - t0
     end = round(sc.nav_start * sc.imu_rate)
     warm, fine = default_navigation(sc), round(sc.alignment["coarse_s"] * sc.imu_rate)
