@@ -62,7 +62,7 @@ print(json.dumps({"hash": outputs["strapdown"], "linked": {"integrate": linked(i
 #: hash of every scheme's attitude, velocity and position, and what each kernel with fastmath
 #: flags links.
 _SCENARIO = _LINKED + """
-import hashlib, importlib, json, pkgutil, sys
+import hashlib, importlib, json, pkgutil, re, sys
 import numpy as np
 from numba.core import types
 from numba.core.registry import CPUDispatcher
@@ -79,6 +79,9 @@ mode, path = sys.argv[1], sys.argv[2]
 if mode == "replay":
     for name, sigs in json.load(open(path)).items():
         for sig in sigs:
+            # a constant argument compiles as a literal type, printed Literal[int](k)
+            sig = re.sub(r"Literal\\[int\\]\\((-?\\d+)\\)", r"IntegerLiteral(\\1)", sig)
+            sig = re.sub(r"Literal\\[bool\\]\\((True|False)\\)", r"BooleanLiteral(\\1)", sig)
             kernels[name].compile(eval(sig, vars(types)))
 sc = scenario.load("swing-four-position", hours=0.004).updated(
     {"alignment": {"duration_h": 100.0 / 3600.0, "coarse_s": 60.0}})
