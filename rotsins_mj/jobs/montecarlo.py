@@ -44,6 +44,7 @@ from ..io.streamed_h5 import check_free
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
+from ..sim.parallel import default_threads
 from .interrupt import Pool
 
 INDEX = "index.json"
@@ -100,7 +101,7 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
     except OSError as exc:
         raise UserError(f"{out}: cannot create the batch directory ({exc.strerror})") from None
     pool = (_DaskPool(out, scheduler, _capped(dask_workers, n, report), made) if scheduler or dask_workers
-            else _LocalPool(out, workers or os.cpu_count()))
+            else _LocalPool(out, workers or default_threads()))
     with pool:
         truth = None
         if not vary_physics:
@@ -214,9 +215,9 @@ def _save_index(out, index):
 def _capped(workers, n, report):
     """A local Dask cluster's size: ``workers`` (None: no local cluster) at most the cores and the
     ``n`` members, said in one line when capped."""
-    cap = min(os.cpu_count() or 1, n)
+    cap = min(default_threads(), n)
     if workers is not None and workers > cap:
-        report(f"--workers {workers}: {cap} Dask workers ({os.cpu_count()} cores, {n} members)")
+        report(f"--workers {workers}: {cap} Dask workers ({default_threads()} cores, {n} members)")
         return cap
     return workers
 

@@ -130,7 +130,7 @@ def _passes(sc, passes, points, seed, jobs, progress):
         fn, args = job(passes[0], None)
         return _results(passes[0], fn(*args, progress=progress))
     results, futures = {}, {}
-    processes = min(jobs or os.cpu_count(), len(passes))
+    processes = min(jobs or default_threads(), len(passes))
     with Pool(processes) as pool:       # stops its workers on an exception
         for idents in passes:
             fn, args = job(idents, max(1, default_threads() // processes))

@@ -13,7 +13,6 @@ error_budget: each term alone, so the largest is what the schedule leaves). Entr
 """
 
 import json
-import os
 import time
 from concurrent.futures import as_completed
 from pathlib import Path
@@ -27,6 +26,7 @@ from ..evaluation.linear import error_budget, predict_track
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..jobs.interrupt import Pool
 from ..jobs.montecarlo import METRICS, maxima, member_seed
+from ..sim.parallel import default_threads
 
 PARKED = {"turntable": {"schedule": "parked"}}
 #: label: (built-in scenario, its changes). Each starts from the truth with the paper's initial
@@ -89,7 +89,7 @@ def run_study(out, labels=tuple(STUDY), hours=24.0, draws=20, seed=0, jobs=None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    with Pool(jobs or os.cpu_count()) as pool:          # stops its workers on an exception
+    with Pool(jobs or default_threads()) as pool:          # stops its workers on an exception
         futures = {pool.submit(run_entry, label, hours, draws, seed, schemes): label for label in labels}
         for f in as_completed(futures):
             label = futures[f]
