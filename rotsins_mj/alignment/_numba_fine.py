@@ -33,14 +33,19 @@ _N = 11                                 # states: phi 0-2, dv 3-4, eps 5-7, nabl
 
 
 @numba.njit(cache=True, nogil=True)
-def run(dtheta, dvel, C_xs, lever, lever_rate, T, m, h, nav, filt, count,
+def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt, count,
         out_i, out_q, out_gyro, out_accel, out_sigma, out_z):
     """Process the n intervals of dtheta, dvel (n, 3) in x (rad, m/s).
 
-    C_xs : (n, 3, 3) at the intervals' ends, or (1, 3, 3) for every one.
+    C_xs : (n, 3, 3) at the intervals' ends, or (1, 3, 3) for every one; unused where q_sx is given.
+    q_sx : (n, 4) x's attitude against s at the intervals' ends, C_xs = C(q_sx)^T (dcm_of), or
+        (0, 4) to take C_xs.
     lever, lever_rate : the arm r^x (m) and its rate dr^x/dt (m/s) at the intervals' ends, (n, 3)
         or (1, 3) for every one, or (0, 3) for none (no arm: the IMU site measured; no rate: the
         arm fixed in x).
+    lever_s : lever is r^s instead (lever_rate unused), turned into x at each update's epoch,
+        r^x = C_xs r^s, with its rate from r^x's differences at the epochs beside it (np.gradient's
+        over the n epochs: central, one-sided at the first and the last, zero for n = 1).
     T : the IMU interval (s); m : samples per update; h : the held height (m).
     nav : the NavState's arrays (q (4,), vel (3,), lla (3,), dth_p, dv_p, vel_p, lla_p (3,)).
     filt : (P (11, 11), gyro_bias (3,), accel_bias (3,), int_C (3, 3), dv_n (3,), C_end (3, 3),
@@ -55,9 +60,12 @@ def run(dtheta, dvel, C_xs, lever, lever_rate, T, m, h, nav, filt, count,
     q, vel, lla, dth_p, dv_p, vel_p, lla_p = nav
     P, gyro_bias, accel_bias, int_C, dv_n, C_end, dth_last, F0, q_c, R, w_ie = filt
     n = dtheta.shape[0]
+    if q_sx.shape[0] != 0:
+        C_xs = _dcm_xs(q_sx)
     dth, dv = np.empty((n, 3)), np.empty((n, 3))
     h_ref, vu_ref = np.full(n, h), np.zeros(n)
     o_q, o_v, o_lla = np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3))
+    arm, arm_rate = np.empty((1, 3)), np.empty((1, 3))
     rows, start = 0, 0
     while start < n:
         stop = min(n, start + m - count[1])
@@ -74,7 +82,11 @@ def run(dtheta, dvel, C_xs, lever, lever_rate, T, m, h, nav, filt, count,
         start = stop
         if count[1] == m:
             _propagate(P, F0, q_c, int_C, dv_n, m * T)
-            z = _measurement(vel, C_end, dth_last, w_ie, lever, lever_rate, stop - 1, T)
+            if lever_s:
+                _arm_in_x(C_xs, lever, n, stop - 1, T, arm, arm_rate)
+                z = _measurement(vel, C_end, dth_last, w_ie, arm, arm_rate, 0, T)
+            else:
+                z = _measurement(vel, C_end, dth_last, w_ie, lever, lever_rate, stop - 1, T)
             x = _update(P, R, z)
             _feed_back(x, q, vel, vel_p, gyro_bias, accel_bias)
             count[2] = count[0]
@@ -96,6 +108,42 @@ def run(dtheta, dvel, C_xs, lever, lever_rate, T, m, h, nav, filt, count,
 def _row(M, k):
     """Row k of M (n, ...), or its only row where n is 1 (one value for every epoch)."""
     return M[0] if M.shape[0] == 1 else M[k]
+
+
+@numba.njit(cache=True)
+def _dcm_xs(q_sx):
+    """C_xs (n, 3, 3) = C(q_sx)^T of q_sx (n, 4), by dcm_of."""
+    C = np.empty((q_sx.shape[0], 3, 3))
+    for k in range(q_sx.shape[0]):
+        rows = dcm_of(q_sx[k, 0], q_sx[k, 1], q_sx[k, 2], q_sx[k, 3])
+        for i in range(3):
+            for j in range(3):
+                C[k, j, i] = rows[i][j]
+    return C
+
+
+@numba.njit(cache=True)
+def _turned(C_xs, r_s, k, out):
+    """out (3,) = C_xs,k r^s_k (either of them (1, ...) for every epoch)."""
+    M, r = _row(C_xs, k), _row(r_s, k)
+    for i in range(3):
+        out[i] = M[i, 0] * r[0] + M[i, 1] * r[1] + M[i, 2] * r[2]
+
+
+@numba.njit(cache=True)
+def _arm_in_x(C_xs, r_s, n, k, T, arm, arm_rate):
+    """arm[0] = r^x at the epoch k of n, arm_rate[0] its rate by differences (run's lever_s)."""
+    _turned(C_xs, r_s, k, arm[0])
+    if n == 1:
+        arm_rate[0, :] = 0.0
+        return
+    lo, hi = max(0, k - 1), min(n - 1, k + 1)
+    a, b = np.empty(3), np.empty(3)
+    _turned(C_xs, r_s, lo, a)
+    _turned(C_xs, r_s, hi, b)
+    step = T if hi - lo == 1 else 2.0 * T
+    for i in range(3):
+        arm_rate[0, i] = (b[i] - a[i]) / step
 
 
 @numba.njit(cache=True)

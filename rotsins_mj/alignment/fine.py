@@ -102,6 +102,11 @@ class FineTrack:
     def __len__(self):
         return len(self.i)
 
+    @staticmethod
+    def concatenate(tracks):
+        """One FineTrack of the updates of ``tracks`` (a non-empty sequence), in order."""
+        return FineTrack(*(np.concatenate([getattr(t, f.name) for t in tracks]) for f in fields(FineTrack)))
+
 
 class FineAlignment:
     """Streaming closed-loop fine alignment (see the module docstring).
@@ -161,13 +166,17 @@ class FineAlignment:
         F[_DV, _DV] = [[0.0, 2.0 * w_u], [-2.0 * w_u, 0.0]]
         return F
 
-    def add(self, dtheta, dvel, lever_arm=None, lever_arm_rate=None, C_xs=None):
+    def add(self, dtheta, dvel, lever_arm=None, lever_arm_rate=None, C_xs=None, *, q_sx=None, arm_s=None):
         """Feed the increments dtheta (rad), dvel (m/s), each (n, 3) in x (default s), of the next
         n intervals; lever_arm: None (measure the IMU site's velocity), or (3,), or (n, 3) one per
         epoch at the intervals' ends (m, in x, from the still point to the IMU site);
         lever_arm_rate its rate of change in x likewise (m/s; None: fixed in x); C_xs (n, 3, 3) at
-        the intervals' ends (None: x is s). Returns the FineTrack of the updates among those
-        epochs (the chunk runs compiled: alignment._numba_fine)."""
+        the intervals' ends (None: x is s), or instead q_sx (n, 4) x's attitude against s there
+        (C_xs = C(q_sx)^T); instead of lever_arm and its rate, arm_s the arm r^s in s, (3,) or
+        (n, 3), turned into x (r^x = C_xs r^s) with its rate from r^x's differences over the n
+        epochs (central, one-sided at the first and the last), at the update epochs only.
+        Returns the FineTrack of the updates among those epochs (the chunk runs compiled:
+        alignment._numba_fine)."""
         dtheta, dvel = np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float)
         n = len(dtheta)
         k = n // self.m + 1                         # at most this many updates among n epochs
@@ -177,8 +186,9 @@ class FineAlignment:
             return _first(track, 0)
         s = self.nav.state
         rows = _numba_fine.run(
-            dtheta, dvel, _per_epoch(C_xs, (3, 3), _IDENTITY), _per_epoch(lever_arm, (3,), _NONE),
-            _per_epoch(lever_arm_rate, (3,), _NONE), self.period, self.m, float(self.h),
+            dtheta, dvel, _per_epoch(C_xs, (3, 3), _IDENTITY), _per_epoch(q_sx, (4,), _NO_QUAT),
+            _per_epoch(lever_arm if arm_s is None else arm_s, (3,), _NONE),
+            _per_epoch(lever_arm_rate, (3,), _NONE), arm_s is not None, self.period, self.m, float(self.h),
             (s.q, s.vel, s.lla, s.dtheta_prev, s.dvel_prev, s.vel_prev, s.lla_prev),
             (self.P, self.gyro_bias, self.accel_bias, self._int_C, self._dv_n, self._C_end, self._dth_last,
              self._F0, self.q_c, self.R, self._w_ie), self._count,
@@ -209,3 +219,4 @@ def _first(track, k):
 
 _IDENTITY = np.eye(3)[None]
 _NONE = np.zeros((0, 3))
+_NO_QUAT = np.zeros((0, 4))

@@ -30,7 +30,7 @@ from .. import units
 from ..rotations import attitude_error, quat_mul, quat_sb, quat_to_dcm
 from ..sim.model import load_rig, pivot_arm, pivot_turning
 from .coarse import CoarseAlignment
-from .fine import STATES, FineAlignment
+from .fine import STATES, FineAlignment, FineTrack
 
 PIVOT_NOISE = 1e-3                   # m/s, the mount's flexing against the swing table's centre
 FLOOR_GYRO, FLOOR_ACCEL = 1e-4 * units.DEG_PER_H, 0.1 * units.MICRO_G
@@ -78,7 +78,7 @@ class Aligned:
         self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
         self.result = None
         self.end_error = None                 # phi (E, N, U; rad) against the frame's truth at the end epoch
-        self._rows = []
+        self._rows, self._pending = [], []         # the record: rows, and updates not yet in rows
 
     def state(self, chunk, inc, q_sx):
         truth = chunk.ideal.truth
@@ -93,10 +93,9 @@ class Aligned:
             lla = truth.lla[0]                      # the IMU site is surveyed: the alignment knows it
             self.fine = FineAlignment(self.coarse.q_nx(), lla, self.period, i0=self.coarse_end, **self.settings)
         if n > c:
-            ends = np.arange(k + c + 1, k + n + 1) - truth.i0           # the intervals' end epochs, rows of truth
-            C_xs = None if q_sx is None else np.swapaxes(quat_to_dcm(q_sx[ends]), -1, -2)
-            arm, rate = self._lever_arm(C_xs, chunk.encoder[ends])
-            track = self.fine.add(inc.dtheta[c:n], inc.dvel[c:n], arm, rate, C_xs)
+            ends = slice(k + c + 1 - truth.i0, k + n + 1 - truth.i0)   # the intervals' end epochs, rows of truth
+            q = None if q_sx is None else q_sx[ends]
+            track = self.fine.add(inc.dtheta[c:n], inc.dvel[c:n], q_sx=q, **self._lever_arm(q, chunk.encoder[ends]))
             self._record(track, truth, q_sx)
         if k + n < self.end:
             return None
@@ -106,33 +105,37 @@ class Aligned:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias
         return self.end, r.q_nx, r.vel_enu, r.lla
 
-    def _lever_arm(self, C_xs, encoder):
-        """The arm r^x (n, 3) at the epochs of C_xs (n, 3, 3; None: x is s) with the measured angles
-        ``encoder`` (n, k) there, and its rate dr^x/dt (n, 3); or (the arm (3,), None) where it is
-        fixed in the frame, (None, None) for no arm. Its part that turns with inner turntable axes
-        is turned by their angles: r^s = r_0 + C_sb c_b - c_b."""
+    def _lever_arm(self, q_sx, encoder):
+        """The arm as FineAlignment.add takes it for the frame x = s q_sx (q_sx (n, 4) at the
+        intervals' ends, None: x is s) at the measured angles ``encoder`` (n, k) there: none
+        ({}), fixed in x (``lever_arm``), or r^s (``arm_s``, n rows where it turns in s: its part
+        that turns with inner turntable axes is turned by their angles, r^s = r_0 + C_sb c_b - c_b)
+        for the filter to turn into x and difference."""
         turning = self.turning.any()
-        if self.arm is None or (C_xs is None and not turning):
-            return self.arm, None
-        r_s = np.broadcast_to(self.arm, (len(encoder), 3))
-        if turning:
-            r_s = self.arm + quat_to_dcm(quat_sb(encoder, self.sc.turntable.axes)) @ self.turning - self.turning
-        r_x = r_s if C_xs is None else np.einsum("nij,nj->ni", C_xs, r_s)
-        rate = np.gradient(r_x, self.period, axis=0) if len(r_x) > 1 else np.zeros_like(r_x)
-        return r_x, rate
+        if self.arm is None:
+            return {}
+        if not turning:
+            return {"lever_arm": self.arm} if q_sx is None else {"arm_s": self.arm}
+        return {"arm_s": self.arm + quat_to_dcm(quat_sb(encoder, self.sc.turntable.axes)) @ self.turning - self.turning}
 
     def _record(self, track, truth, q_sx):
-        """Keep each update's estimate beside the truth of its epoch."""
-        if not len(track):
-            return
-        q_true = _frame(truth.q_ns, q_sx, track.i - truth.i0)
-        self._rows.append(np.column_stack([track.i * self.period, attitude_error(track.q_nx, q_true),
-                                           track.gyro_bias, track.accel_bias, track.sigma]))
+        """Keep each update's estimate beside the truth of its epoch (the attitude errors taken
+        in rows())."""
+        if len(track):
+            at = track.i - truth.i0
+            self._pending.append((track, truth.q_ns[at], None if q_sx is None else q_sx[at]))
 
     def rows(self):
         """(K, 1 + 3 + 3 + 3 + 11): t_s, the attitude error phi (E, N, U; rad) of the frame against
         its truth, the estimated gyro drift and accelerometer bias (s, SI), the 1-sigma of
         STATES."""
+        if self._pending:
+            tracks, q_ns, q_sx = zip(*self._pending)
+            t = FineTrack.concatenate(tracks)
+            q_true = np.concatenate(q_ns) if q_sx[0] is None else quat_mul(np.concatenate(q_ns), np.concatenate(q_sx))
+            self._rows.append(np.column_stack([t.i * self.period, attitude_error(t.q_nx, q_true),
+                                               t.gyro_bias, t.accel_bias, t.sigma]))
+            self._pending = []
         return np.concatenate(self._rows) if self._rows else np.empty((0, 10 + len(STATES)))
 
 
