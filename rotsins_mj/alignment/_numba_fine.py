@@ -27,9 +27,10 @@ import numba
 import numpy as np
 
 from ..nav.strapdown import integrate
-from ..rotations import cross_of, dcm_of, qmul, quat_of_rotvec, rotate_of
+from ..rotations import cross_of, dcm_of, qmul, quat_of_rotvec
 
 _N = 11                                 # states: phi 0-2, dv 3-4, eps 5-7, nabla 8-10
+_MOVING = 5                             # the states before the drift and bias (constants in F)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -66,6 +67,7 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
     h_ref, vu_ref = np.full(n, h), np.zeros(n)
     o_q, o_v, o_lla = np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3))
     arm, arm_rate = np.empty((1, 3)), np.empty((1, 3))
+    work = np.empty((5, _N, _N))                        # the updates' 11 x 11 scratch
     rows, start = 0, 0
     while start < n:
         stop = min(n, start + m - count[1])
@@ -81,13 +83,13 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
         count[1] += stop - start
         start = stop
         if count[1] == m:
-            _propagate(P, F0, q_c, int_C, dv_n, m * T)
+            _propagate(P, F0, q_c, int_C, dv_n, m * T, work)
             if lever_s:
                 _arm_in_x(C_xs, lever, n, stop - 1, T, arm, arm_rate)
                 z = _measurement(vel, C_end, dth_last, w_ie, arm, arm_rate, 0, T)
             else:
                 z = _measurement(vel, C_end, dth_last, w_ie, lever, lever_rate, stop - 1, T)
-            x = _update(P, R, z)
+            x = _update(P, R, z, work)
             _feed_back(x, q, vel, vel_p, gyro_bias, accel_bias)
             count[2] = count[0]
             out_i[rows] = count[0]
@@ -160,15 +162,15 @@ def _compensate(dtheta, dvel, C_xs, gyro_bias, accel_bias, T, start, stop, dth, 
 def _interval_sums(q0, o_q, dv, C_xs, T, start, stop, int_C, dv_n, C_end):
     """Add the intervals start..stop-1 to the sums: T C_nx(t_k) C_xs,k to int_C (3, 3),
     C_nx(t_(k-1)) dv_k to dv_n (3,) (the strapdown's attitudes o_q (n, 4) at the intervals' ends,
-    q0 (4,) before the first); the last C_nx(t_k) into C_end (3, 3)."""
-    pw, px, py, pz = q0
+    q0 (4,) before the first); the last C_nx(t_k) into C_end (3, 3). Each C_nx by dcm_of once,
+    kept for the next interval's dv."""
+    r0, r1, r2 = dcm_of(q0[0], q0[1], q0[2], q0[3])
     for k in range(start, stop):
-        e = rotate_of(pw, px, py, pz, dv[k, 0], dv[k, 1], dv[k, 2])
-        dv_n[0] += e[0]
-        dv_n[1] += e[1]
-        dv_n[2] += e[2]
-        w, x, y, z = o_q[k, 0], o_q[k, 1], o_q[k, 2], o_q[k, 3]
-        r0, r1, r2 = dcm_of(w, x, y, z)
+        v0, v1, v2 = dv[k, 0], dv[k, 1], dv[k, 2]
+        dv_n[0] += r0[0] * v0 + r0[1] * v1 + r0[2] * v2
+        dv_n[1] += r1[0] * v0 + r1[1] * v1 + r1[2] * v2
+        dv_n[2] += r2[0] * v0 + r2[1] * v1 + r2[2] * v2
+        r0, r1, r2 = dcm_of(o_q[k, 0], o_q[k, 1], o_q[k, 2], o_q[k, 3])
         C_end[0, 0], C_end[0, 1], C_end[0, 2] = r0
         C_end[1, 0], C_end[1, 1], C_end[1, 2] = r1
         C_end[2, 0], C_end[2, 1], C_end[2, 2] = r2
@@ -176,7 +178,6 @@ def _interval_sums(q0, o_q, dv, C_xs, T, start, stop, int_C, dv_n, C_end):
         for i in range(3):
             for j in range(3):
                 int_C[i, j] += T * (C_end[i, 0] * M[0, j] + C_end[i, 1] * M[1, j] + C_end[i, 2] * M[2, j])
-        pw, px, py, pz = w, x, y, z
 
 
 @numba.njit(cache=True)
@@ -198,10 +199,69 @@ def _sandwich(M, P, out):
     _matmul(tmp, M, True, out)
 
 
+# The filter's two large products, out = M P M^T with M the transition Phi or I - K H, are mostly
+# the identity's rows: each element is the sum _matmul takes (in order over l, from +0.0) of
+# (M P)[i, l] M[j, l], with the terms of M's zeros left out. For a finite P that changes no bits:
+# such a term is +-0, and adding it to a sum started at +0.0 (never -0.0) leaves the sum as it
+# is; a sum whose one term is 1.0 x is 0.0 + x.
+
+
 @numba.njit(cache=True)
-def _propagate(P, F0, q_c, int_C, dv_n, dt):
-    """P <- Phi P Phi^T + (Phi Q Phi^T + Q) dt / 2 over the interval (the module docstring)."""
-    A = F0 * dt
+def _transition_sandwich(Phi, P, out, tmp):
+    """out = Phi P Phi^T (11, 11) for Phi whose rows _MOVING.. are the identity's (the drift and
+    the bias: random constants, their rows of F zero); tmp (11, 11) scratch."""
+    for i in range(_N):
+        for j in range(_N):
+            if i < _MOVING:
+                s = 0.0
+                for k in range(_N):
+                    s += Phi[i, k] * P[k, j]
+                tmp[i, j] = s
+            else:
+                tmp[i, j] = 0.0 + P[i, j]
+    for i in range(_N):
+        for j in range(_N):
+            if j < _MOVING:
+                s = 0.0
+                for k in range(_N):
+                    s += tmp[i, k] * Phi[j, k]
+                out[i, j] = s
+            else:
+                out[i, j] = 0.0 + tmp[i, j]
+
+
+@numba.njit(cache=True, inline="always")
+def _gain_row_dot(i, c3, c4, v3, v4, v_i):
+    """Row i of I - K H (c3, c4 its elements in the columns 3, 4 of dv, 1 on the diagonal
+    elsewhere, zeros else) dotted with a vector (v3, v4 its elements 3, 4, v_i its element i), in
+    _matmul's order."""
+    if i < 3:
+        return ((0.0 + v_i) + c3 * v3) + c4 * v4
+    if i < 5:
+        return (0.0 + c3 * v3) + c4 * v4
+    return ((0.0 + c3 * v3) + c4 * v4) + v_i
+
+
+@numba.njit(cache=True)
+def _gain_sandwich(IKH, P, out, tmp):
+    """out = (I - K H) P (I - K H)^T (11, 11) for H = [0 I2 0] (IKH = I - K H); tmp (11, 11)
+    scratch."""
+    for i in range(_N):
+        for j in range(_N):
+            tmp[i, j] = _gain_row_dot(i, IKH[i, 3], IKH[i, 4], P[3, j], P[4, j], P[i, j])
+    for i in range(_N):
+        for j in range(_N):
+            out[i, j] = _gain_row_dot(j, IKH[j, 3], IKH[j, 4], tmp[i, 3], tmp[i, 4], tmp[i, j])
+
+
+@numba.njit(cache=True)
+def _propagate(P, F0, q_c, int_C, dv_n, dt, work):
+    """P <- Phi P Phi^T + (Phi Q Phi^T + Q) dt / 2 over the interval (the module docstring);
+    work (5, 11, 11) scratch."""
+    A, Phi, PP, PQ, tmp = work[0], work[1], work[2], work[3], work[4]
+    for i in range(_N):
+        for j in range(_N):
+            A[i, j] = F0[i, j] * dt
     for i in range(3):
         for j in range(3):
             A[i, 5 + j] = -int_C[i, j]
@@ -210,14 +270,17 @@ def _propagate(P, F0, q_c, int_C, dv_n, dt):
     for i in range(2):
         for j in range(3):
             A[3 + i, 8 + j] = int_C[i, j]
-    Phi = np.empty((_N, _N))
-    _matmul(A, A, False, Phi)
-    for i in range(_N):
+    for i in range(_N):                                # Phi = I + A + A^2 / 2
         for j in range(_N):
-            Phi[i, j] = (1.0 if i == j else 0.0) + A[i, j] + 0.5 * Phi[i, j]
-    PP, PQ = np.empty((_N, _N)), np.empty((_N, _N))
-    _sandwich(Phi, P, PP)
-    _sandwich(Phi, q_c, PQ)
+            if i < _MOVING:                            # A's rows _MOVING.. are zero: A^2's too
+                s = 0.0
+                for k in range(_MOVING):
+                    s += A[i, k] * A[k, j]
+                Phi[i, j] = (1.0 if i == j else 0.0) + A[i, j] + 0.5 * s
+            else:
+                Phi[i, j] = 1.0 if i == j else 0.0
+    _transition_sandwich(Phi, P, PP, tmp)
+    _transition_sandwich(Phi, q_c, PQ, tmp)
     for i in range(_N):
         for j in range(_N):
             P[i, j] = PP[i, j] + 0.5 * dt * (PQ[i, j] + q_c[i, j])
@@ -243,9 +306,10 @@ def _measurement(vel, C_nx, dth_last, w_ie, lever, lever_rate, k, T):
 
 
 @numba.njit(cache=True)
-def _update(P, R, z):
+def _update(P, R, z, work):
     """The update with z (E, N) (the module docstring): P in place (Joseph, symmetrized); returns
-    the state's estimate K z (11,)."""
+    the state's estimate K z (11,); work (5, 11, 11) scratch."""
+    IKH, PP, KR, tmp = work[0], work[1], work[2], work[3]
     a, b = P[3, 3] + R[0, 0], P[3, 4] + R[0, 1]
     c, d = P[4, 3] + R[1, 0], P[4, 4] + R[1, 1]
     det = a * d - b * c
@@ -254,12 +318,13 @@ def _update(P, R, z):
     for i in range(_N):
         K[i, 0] = P[i, 3] * s00 + P[i, 4] * s10
         K[i, 1] = P[i, 3] * s01 + P[i, 4] * s11
-    IKH = np.eye(_N)
+    for i in range(_N):
+        for j in range(_N):
+            IKH[i, j] = 1.0 if i == j else 0.0
     for i in range(_N):
         IKH[i, 3] -= K[i, 0]
         IKH[i, 4] -= K[i, 1]
-    PP, KR = np.empty((_N, _N)), np.empty((_N, _N))
-    _sandwich(IKH, P, PP)
+    _gain_sandwich(IKH, P, PP, tmp)
     _sandwich(K, R, KR)
     for i in range(_N):
         for j in range(_N):
