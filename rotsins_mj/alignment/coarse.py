@@ -69,6 +69,7 @@ class CoarseAlignment:
         self._u = np.array([0.0, np.cos(self.lat), np.sin(self.lat)])     # Earth's axis in n
         self._K = skew(self._u)
         self._f_n = np.array([0.0, 0.0, earth.gravity(self.lat, self.h)])
+        self._last = np.eye(3)[:, 2], self._K[:, 2], (self._K @ self._K)[:, 2]     # of I, K, K^2
         self._q = np.array([1.0, 0.0, 0.0, 0.0])                          # q_s0,s
         self._dth_prev, self._dv_prev = np.zeros(3), np.zeros(3)
         self._v_m, self._v_a = np.zeros(3), np.zeros(3)                   # V_m, V_a at the last epoch
@@ -100,13 +101,12 @@ class CoarseAlignment:
 
     def _v_analytic(self, t):
         """V_a (n, 3) at times t (n,) from the start (s), in n0: the closed form of the docstring,
-        1 - cos as 2 sin^2 to keep its digits."""
+        1 - cos as 2 sin^2 to keep its digits; with f^n = (0, 0, g), M f^n is M's last column
+        times g (M = t I + a K + b K^2; the products with f^n's zeros add nothing)."""
         w = earth.OMEGA_IE
-        K = self._K
-        a = (2.0 * np.sin(0.5 * w * t) ** 2 / w)[:, None, None]
-        b = (t - np.sin(w * t) / w)[:, None, None]
-        M = t[:, None, None] * np.eye(3) + a * K + b * (K @ K)
-        return M @ self._f_n
+        a = 2.0 * np.sin(0.5 * w * t) ** 2 / w
+        b = t - np.sin(w * t) / w
+        return (t[:, None] * self._last[0] + a[:, None] * self._last[1] + b[:, None] * self._last[2]) * self._f_n[2]
 
     def _trapezoid(self, p0, v0, v):
         """P at the epochs of v (n, 3): P0 plus the trapezoidal integral of V from v0 (3,) on."""
