@@ -57,21 +57,25 @@ class Navigation:
     def step(self, chunk):
         tr, imu, enc = chunk.ideal.truth, chunk.imu, chunk.encoder
         ends = enc[imu.i0 + 1 - tr.i0:]                # the angles at the intervals' ends
-        outs = {}
+        outs, frames = {}, {}
         for name, nav in self.navs.items():
             if tr.i0 == imu.i0:                        # the first chunk: the stream begins
                 nav.reset(tr.i0, enc[0])
-            outs[name] = self._advance(name, nav, chunk, nav.resolve(imu, ends))
+            outs[name] = self._advance(name, nav, chunk, nav.resolve(imu, ends), frames)
         return outs
 
-    def _advance(self, name, nav, chunk, inc):
+    def _advance(self, name, nav, chunk, inc, frames):
         """The scheme's outputs at the chunk's truth epochs from its resolved increments ``inc``:
-        started by its initialiser once that has a state, then navigating."""
+        started by its initialiser once that has a state, then navigating. ``frames`` holds the
+        chunk's q_sx by frame_of_imu, for schemes that share one."""
         tr, enc = chunk.ideal.truth, chunk.encoder
         pre = None
         if name not in self.height:
             init = self.initialisers[name]
-            state = init.state(chunk, inc, nav.frame_of_imu(enc, nav.axes))
+            key = (type(nav).frame_of_imu, tuple(nav.axes))
+            if key not in frames:
+                frames[key] = nav.frame_of_imu(enc, nav.axes)
+            state = init.state(chunk, inc, frames[key])
             if state is None:
                 return SchemeOutput.unavailable(tr.i0, len(tr), nav.outputs)
             i0, q_nx, vel, lla = state
