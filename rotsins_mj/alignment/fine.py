@@ -45,7 +45,8 @@ Measurement at the end of each interval, the horizontal velocity of a point know
         z = (v - C_ns (w_ns^s x r^s + dr^s/dt))_EN,  w_ns^s = w_is^s - C_sn w_ie^n,
         w_is^s(t_k) = (3 dtheta_k - dtheta_(k-1)) / (2 T)   (the rate extrapolated to the epoch);
         H = [0 I2 0], R = vel_noise^2 I2. In a frame x other than s, read x for s (r^x = C_xs r^s,
-        w_nx^x from x's increments, C_nx the strapdown's). The term [phi x] C_ns (w x r) (1e-6 m/s
+        w_nx^x from x's increments, C_nx the strapdown's; given r^s, ``arm_s``, the filter turns it
+        at each update's epoch and takes dr^x/dt from r^x's differences at the epochs beside it). The term [phi x] C_ns (w x r) (1e-6 m/s
         for 1e-4 rad and 1 cm/s) is left out of H.
 
 Closed loop: after each update phi and dv are reset into the strapdown
