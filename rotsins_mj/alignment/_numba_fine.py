@@ -13,14 +13,17 @@ m samples, dt = m T, with the states x = (phi (3), dv_EN (2), eps (3), nabla (3)
     propagation    P <- Phi P Phi^T + (Phi Q Phi^T + Q) dt / 2
     measurement    z = v_EN - (C_nx (w_nx^x x r^x + dr^x/dt))_EN,
                    w_nx^x = (3 dtheta_k - dtheta_(k-1)) / (2 T) - C_nx^T w_ie^n;  H = [0 I2 0]
+                   (an arm given in s: r^x = C_xs r^s at the epoch, dr^x/dt from the epochs beside)
     update         S = P_dv,dv + R,  K = P H^T S^-1 (S^-1 by its adjugate),
                    P <- (I - K H) P (I - K H)^T + K R K^T, symmetrized (Joseph: stays positive)
     feedback       q_nx <- q(K z [phi]) q_nx,  v_EN -= K z [dv] (and in the previous velocity the
                    midpoint extrapolation uses),  eps_hat += K z [eps],  nabla_hat += K z [nabla]
 
 The products are written as loops in a fixed order (no BLAS, no fastmath), so their bytes do not
-depend on the machine's BLAS; the strapdown is nav.strapdown.integrate itself, compiled with its
-own flags, the same bytes as the navigation's Strapdown on the same increments.
+depend on the machine's BLAS (the two large ones leave out their sparse factors' zeros, which
+changes no bits: see the note above _transition_sandwich); C_xs is C(q_sx)^T by dcm_of where
+q_sx is given; the strapdown is nav.strapdown.integrate itself, compiled with its own flags, the
+same bytes as the navigation's Strapdown on the same increments.
 """
 
 import numba
