@@ -173,6 +173,48 @@ def test_alignment_in_a_turning_frame_equals_the_imu_frames():
     assert abs(fixed[2]) > 100 * units.ARCSEC, fixed / units.ARCSEC
 
 
+def test_an_arm_given_in_s_is_turned_and_differenced_as_the_caller_would():
+    """The filter given the frame as q_sx and the pivot's arm in s (``q_sx``, ``arm_s``: what the
+    scheme's initialiser gives it) aligns to the same bytes as given C_xs = C(q_sx)^T, the arm
+    r^x = C_xs r^s at every epoch and its rate by np.gradient over each chunk (what the
+    initialiser computed before the filter took it over): the turning frame of the four-position
+    indexing with 30 s dwells (the arm turning in x through most of the fine part), 300 s, in
+    chunks of 399, 1, 200, 399, 600 and 3001 intervals over and over, so that updates (every 200)
+    fall inside chunks (the central difference), on their first and last interval (one-sided) and
+    alone in a chunk (no rate)."""
+    seconds, sizes = 300.0, (399, 1, 200, 399, 600, 3001)
+    schedule = TurntableSchedule.visiting(tuple(np.deg2rad([0.0, 180.0, 270.0, 90.0])), np.deg2rad(9.0),
+                                          np.deg2rad(10.0), 30.0)
+    increments, alpha = _in_vehicle_frame(schedule, seconds)
+    q_sx = quat_about_z(-alpha[:, 0])
+    r_s = np.array(ROLL.lever_arm_s)
+    n_coarse, n = round(COARSE_S / T), round(seconds / T)
+    coarse = CoarseAlignment(LAT, H, T)
+    coarse.add(*increments(0, n_coarse))
+    starts = [n_coarse]
+    while starts[-1] < n:
+        starts.append(min(n, starts[-1] + sizes[(len(starts) - 1) % len(sizes)]))
+    tracks, results = {}, {}
+    for given in ("s", "x"):
+        fine = FineAlignment(coarse.q_nx(), (LAT, LON, H), T, i0=n_coarse, **FILTER)
+        tracks[given] = []
+        for i, end in zip(starts[:-1], starts[1:]):
+            q = q_sx[i + 1:end + 1]                             # at the intervals' ends
+            if given == "s":
+                track = fine.add(*increments(i, end - i), q_sx=q, arm_s=r_s)
+            else:
+                C_xs = np.swapaxes(quat_to_dcm(q), -1, -2)
+                r_x = C_xs[:, :, 0] * r_s[0] + C_xs[:, :, 1] * r_s[1] + C_xs[:, :, 2] * r_s[2]
+                rate = np.gradient(r_x, T, axis=0) if end - i > 1 else np.zeros_like(r_x)
+                track = fine.add(*increments(i, end - i), r_x, rate, C_xs)
+            tracks[given].append(np.column_stack([track.q_nx, track.gyro_bias, track.accel_bias, track.innovation]))
+        results[given] = fine.result()
+    assert sum(len(t) for t in tracks["s"]) == (n - n_coarse) // fine.m            # every update compared
+    np.testing.assert_array_equal(np.concatenate(tracks["s"]), np.concatenate(tracks["x"]))
+    for key in ("q_nx", "vel_enu", "gyro_bias", "accel_bias", "sigma"):
+        np.testing.assert_array_equal(getattr(results["s"], key), getattr(results["x"], key), err_msg=key)
+
+
 def test_coarse_alignment_on_a_static_base():
     """Coarse alignment alone, 120 s, parked heading north with the biases. Budget (coarse.py's
     docstring): level nabla_h / g, with the north drift's tilt eps_N t / 2 (0.24 arcsec at 120 s)
