@@ -22,6 +22,7 @@ LAYERS = [
     {"sim", "sensors"},
     {"nav"},
     {"alignment", "evaluation", "scenario"},
+    {"calibration"},
     {"pipeline"},
     {"io"},
     {"jobs"},

@@ -175,12 +175,13 @@ def _propagate(P, F0, q_c, int_C, dv_n, dt):
             P[i, j] = PP[i, j] + 0.5 * dt * (PQ[i, j] + q_c[i, j])
 
 
-@numba.njit(cache=True)
-def _measurement(vel, C_nx, dth_last, w_ie, lever, lever_rate, k, T):
-    """z (E, N) (m/s): the strapdown's horizontal velocity, less C_nx (w_nx^x x r^x + dr^x/dt)
-    with the arm r^x (lever (0, 3): none) at the interval k's end (the module docstring)."""
-    if lever.shape[0] == 0:
-        return vel[0], vel[1]
+@numba.njit(cache=True, inline="always")
+def lever_velocity(C_nx, dth_last, w_ie, lever, lever_rate, k, T):
+    """C_nx (w_nx^x x r^x + dr^x/dt) (3,) tuple (m/s, n): the IMU site's velocity relative to a
+    still point at the arm r^x (``lever`` (n, 3) or (1, 3)) at the interval k's end, its rate
+    ``lever_rate`` (n, 3), (1, 3) or (0, 3) for an arm fixed in x, w_nx^x from the last two
+    increments dth_last (2, 3) extrapolated to the epoch (the module docstring); C_nx (3, 3),
+    w_ie (3,) the Earth rate in n (rad/s). The calibration measures all three components."""
     r = _row(lever, k)
     w = np.empty(3)                                      # w_nx^x
     for j in range(3):
@@ -190,8 +191,19 @@ def _measurement(vel, C_nx, dth_last, w_ie, lever, lever_rate, k, T):
     if lever_rate.shape[0] != 0:
         d = _row(lever_rate, k)
         u = (u[0] + d[0], u[1] + d[1], u[2] + d[2])
-    return (vel[0] - (C_nx[0, 0] * u[0] + C_nx[0, 1] * u[1] + C_nx[0, 2] * u[2]),
-            vel[1] - (C_nx[1, 0] * u[0] + C_nx[1, 1] * u[1] + C_nx[1, 2] * u[2]))
+    return (C_nx[0, 0] * u[0] + C_nx[0, 1] * u[1] + C_nx[0, 2] * u[2],
+            C_nx[1, 0] * u[0] + C_nx[1, 1] * u[1] + C_nx[1, 2] * u[2],
+            C_nx[2, 0] * u[0] + C_nx[2, 1] * u[1] + C_nx[2, 2] * u[2])
+
+
+@numba.njit(cache=True)
+def _measurement(vel, C_nx, dth_last, w_ie, lever, lever_rate, k, T):
+    """z (E, N) (m/s): the strapdown's horizontal velocity, less C_nx (w_nx^x x r^x + dr^x/dt)
+    with the arm r^x (lever (0, 3): none) at the interval k's end (the module docstring)."""
+    if lever.shape[0] == 0:
+        return vel[0], vel[1]
+    e = lever_velocity(C_nx, dth_last, w_ie, lever, lever_rate, k, T)
+    return vel[0] - e[0], vel[1] - e[1]
 
 
 @numba.njit(cache=True)

@@ -107,19 +107,10 @@ class Aligned:
         return self.end, r.q_nx, r.vel_enu, r.lla
 
     def _lever_arm(self, C_xs, encoder):
-        """The arm r^x (n, 3) at the epochs of C_xs (n, 3, 3; None: x is s) with the measured angles
-        ``encoder`` (n, k) there, and its rate dr^x/dt (n, 3); or (the arm (3,), None) where it is
-        fixed in the frame, (None, None) for no arm. Its part that turns with inner turntable axes
-        is turned by their angles: r^s = r_0 + C_sb c_b - c_b."""
-        turning = self.turning.any()
-        if self.arm is None or (C_xs is None and not turning):
-            return self.arm, None
-        r_s = np.broadcast_to(self.arm, (len(encoder), 3))
-        if turning:
-            r_s = self.arm + quat_to_dcm(quat_sb(encoder, self.sc.turntable.axes)) @ self.turning - self.turning
-        r_x = r_s if C_xs is None else np.einsum("nij,nj->ni", C_xs, r_s)
-        rate = np.gradient(r_x, self.period, axis=0) if len(r_x) > 1 else np.zeros_like(r_x)
-        return r_x, rate
+        """The arm r^x and its rate at the epochs of C_xs (:func:`still_arm`; (None, None) for no arm)."""
+        if self.arm is None:
+            return None, None
+        return still_arm(self.arm, self.turning, encoder, self.sc.turntable.axes, self.period, C_xs)
 
     def _record(self, track, truth, q_sx):
         """Keep each update's estimate beside the truth of its epoch."""
@@ -134,6 +125,23 @@ class Aligned:
         its truth, the estimated gyro drift and accelerometer bias (s, SI), the 1-sigma of
         STATES."""
         return np.concatenate(self._rows) if self._rows else np.empty((0, 10 + len(STATES)))
+
+
+def still_arm(arm, turning, encoder, axes, period, C_xs=None):
+    """The arm r^x (n, 3) from the still point to the IMU site at the epochs of C_xs (n, 3, 3;
+    None: x is s) with the measured angles ``encoder`` (n, k) of the turntable ``axes`` there, and
+    its rate dr^x/dt (n, 3); or (the arm (3,), None) where it is fixed in the frame. ``arm`` is
+    sim.model.pivot_arm's r_0, ``turning`` pivot_turning's c_b: the part that turns with inner
+    turntable axes is turned by their angles, r^s = r_0 + C_sb c_b - c_b."""
+    moving = turning.any()
+    if C_xs is None and not moving:
+        return arm, None
+    r_s = np.broadcast_to(arm, (len(encoder), 3))
+    if moving:
+        r_s = arm + quat_to_dcm(quat_sb(encoder, axes)) @ turning - turning
+    r_x = r_s if C_xs is None else np.einsum("nij,nj->ni", C_xs, r_s)
+    rate = np.gradient(r_x, period, axis=0) if len(r_x) > 1 else np.zeros_like(r_x)
+    return r_x, rate
 
 
 def _frame(q_ns, q_sx, rows):
