@@ -16,10 +16,13 @@ of one physics pass are several pipelines.
 from dataclasses import dataclass
 from typing import Iterable, NamedTuple, Protocol
 
+import numpy as np
+
 from .alignment.initialiser import Aligned
 from .chunks import CHUNK_EPOCHS, IdealChunk, MeasuredChunk
 from .nav.initial import FromTruth
 from .nav.navigation import Navigation
+from .sensors.compensation import Compensation
 from .sensors.error_models import SensorErrors, switched_off
 from .sim.disturbances import TurntableDrive, turntable_drive
 from .sim.model import open_rig
@@ -51,6 +54,17 @@ def ideal_chunks(scenario, models, threads=None, progress=False, chunk=CHUNK_EPO
     ``models`` that enter the physics, simulated parallel in time on ``threads`` threads (default
     the cores available; rotsins_mj.sim.parallel): the same bytes for every ``threads``."""
     return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk, progress=progress)
+
+
+def default_compensation(scenario, rig, calibration=None):
+    """The Compensation every scheme's increments get (sensors.compensation), the one place a
+    run chooses it: a calibration's (an object with a ``compensation``, e.g. a calibration file
+    read) or, without one, the nominal one from the drawing's lever arms of ``rig``; with
+    ``nav.size_effect`` false no size effect is removed (nothing at all without a calibration)."""
+    c = Compensation.nominal(rig.lever_arms) if calibration is None else calibration.compensation
+    if not scenario.size_effect:
+        c = Compensation(*(getattr(c, k) for k in Compensation.field_names()[:5]), np.zeros((3, 3)), c.time_skew)
+    return c
 
 
 def default_initialiser(scenario):

@@ -15,6 +15,7 @@ from pathlib import Path
 import tomli_w
 
 from .sensors import error_models as errors
+from .sensors.unit import SCHEMA as UNIT_SCHEMA, Unit
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
@@ -76,6 +77,7 @@ SCHEMA = {
         }, default=[], max_len=256, doc="schedule = 'steps': the steps of one cycle, from angle_deg, repeated for the run"),
     },
     "errors": errors.SCHEMA,
+    "unit": UNIT_SCHEMA,
     "alignment": OptionalTable({
         "duration_h": Key(float, 4.0, lo=0.0, hi=48.0, lo_open=True, doc="self-alignment before the navigation, h"),
         "coarse_s": Key(float, 300.0, lo=10.0, hi=172800.0, doc="of it, the coarse alignment, s"),
@@ -98,6 +100,8 @@ SCHEMA = {
         "initial_heading_arcmin": Key(float, 0.0, lo=-600.0, hi=600.0, doc="initial heading error, arcmin"),
         "schemes": ListOf(item=Key(str), default=[], doc="the navigation schemes to run, by registered name "
                                                           "(rotsins_mj.nav.schemes); empty: every one"),
+        "size_effect": Key(bool, True, doc="the schemes remove the size effect of the accelerometers' lever arms "
+                                           "(the drawing's, or a calibration's); false: no compensation"),
     },
 }
 
@@ -120,6 +124,8 @@ class Scenario:
     turntable: TurntableSchedule
     turntable_rate: float           # rad/s, the schedule's rotation rate (0 when parked)
     errors: dict                    # the validated [errors] table (engineering units)
+    unit: Unit                      # the unit as built: the [unit] table's draw (sensors.unit)
+    size_effect: bool               # [nav] size_effect: the schemes compensate the lever arms
     initial_error: tuple            # initial attitude error phi (E, N, U), rad, in the n-frame
     schemes: tuple                  # the navigation schemes to run, registered names in column order
     alignment: dict | None          # the resolved [alignment] table, None without one
@@ -201,6 +207,11 @@ def from_dict(table, source="<dict>"):
     if rates["physics_hz"] % rates["imu_hz"]:
         fail(source, "rates.physics_hz", f"= {rates['physics_hz']} must be a whole multiple of "
               f"rates.imu_hz = {rates['imu_hz']}")
+    unit = Unit.from_table(r["unit"])
+    if unit.time_skew >= 1.0 / rates["imu_hz"]:
+        fail(source, "unit.time_skew_ms", f"= {r['unit']['time_skew_ms']:g} draws a skew of {unit.time_skew * 1e3:.3g} ms "
+                                          f"with unit.seed = {r['unit']['seed']}: allowed below one IMU period "
+                                          f"({1e3 / rates['imu_hz']:g} ms)")
     al = r.get("alignment")
     nav_start = 0.0 if al is None else al["duration_h"] * units.HOUR
     if al is not None and al["coarse_s"] + al["update_s"] > nav_start:
@@ -220,7 +231,8 @@ def from_dict(table, source="<dict>"):
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=model, settle=r["physics"]["settle_s"],
-        swing=swing, turntable=schedule, turntable_rate=schedule.rate, errors=r["errors"],
+        swing=swing, turntable=schedule, turntable_rate=schedule.rate, errors=r["errors"], unit=unit,
+        size_effect=r["nav"]["size_effect"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
         schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,

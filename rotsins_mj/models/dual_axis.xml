@@ -16,7 +16,9 @@
                            axis), 7 cm above the outer rotor, through the outer axis; servo-driven,
                            read by the sensor "encoder_inner"
          -> imu            rigid on the inner rotor, its centre where the two axes meet; site
-                           "imu" is the s-frame, 0.05, 0.02, 0.03 m from that point
+                           "imu" is the s-frame, 0.05, 0.02, 0.03 m from that point; the
+                           accelerometers' sites "accel_x", "accel_y", "accel_z" as in
+                           swing_table.xml (its header: the IMU block layout)
   At zero angles every frame of the chain has the case's axes, so C_bs = Rz(a_outer) Rx(a_inner)
   (the mount's deflection and an axis wobble aside). The package reads the axes from this chain:
   the hinges between the case and the IMU that are not the mount's, outer to inner, each named by
@@ -155,6 +157,11 @@
                         <inertial pos="0.01 0 0" mass="6.0" diaginertia="0.030 0.030 0.032"/>
                         <geom name="imu_block" type="box" size="0.09 0.09 0.06" rgba="0.15 0.35 0.80 1"/>
                         <site name="imu" pos="0.05 0.02 0.03" size="0.008" rgba="1 0 0 1"/>
+                        <!-- the accelerometers, each on the block face its input axis points through (IMU block layout:
+                             rotsins_mj/models/swing_table.xml's header), oriented as the site imu -->
+                        <site name="accel_x" pos="0.080 0.008 0.012" size="0.005" rgba="1 0.5 0.5 1"/>
+                        <site name="accel_y" pos="0.036 0.052 0.012" size="0.005" rgba="0.5 1 0.5 1"/>
+                        <site name="accel_z" pos="0.036 0.008 0.056" size="0.005" rgba="0.5 0.5 1 1"/>
                       </body>
                     </body>
                   </body>

@@ -20,6 +20,19 @@
           -> imu            rigid on the rotor; site "imu" is the s-frame, offset from the
                             rotation axis by the lever arm (0.05, 0.02, 0.03) m
   The encoder is the sensor "encoder": the rotor's joint angle (rotor relative to stator).
+
+  IMU block layout (the drawing; the same block in dual_axis.xml). The site "imu" is the gyro
+  triad's reference point and axes (the s-frame, the point every scheme navigates). The three
+  accelerometers sit each on the block face its input axis points through, as in a navigation-
+  grade block (the RLGs' ring around the centre, the accelerometers at its corner): sites
+  "accel_x", "accel_y", "accel_z", oriented as "imu". Their lever arms from "imu", in s (m):
+    accel_x   ( 0.030, -0.012, -0.018)    3.7 cm
+    accel_y   (-0.014,  0.032, -0.018)    3.9 cm
+    accel_z   (-0.014, -0.012,  0.026)    3.2 cm
+  At 30 deg/s about z the x and y accelerometers see 0.84 and 0.88 mg of centripetal acceleration
+  along their input axes (the size effect, w^2 times the arm) that rotation
+  does not cancel; the schemes remove it from these lever arms (sensors/compensation.py). Moving
+  an accelerometer is an edit of its site; a model without the three sites is a point IMU.
   The gimbal axes intersect at the table centre, 1.0 m above the world origin.
 
   Shock absorber design (suspended payload = platform + stator + rotor + imu = 15.0 kg, its
@@ -130,6 +143,11 @@
                       <inertial pos="0.01 0.005 0" mass="6.0" diaginertia="0.030 0.030 0.032"/>
                       <geom name="imu_block" type="box" size="0.09 0.09 0.06" rgba="0.15 0.35 0.80 1"/>
                       <site name="imu" pos="0.05 0.02 0.03" size="0.008" rgba="1 0 0 1"/>
+                      <!-- the accelerometers, each on the block face its input axis points through (IMU block layout:
+                           rotsins_mj/models/swing_table.xml's header), oriented as the site imu -->
+                      <site name="accel_x" pos="0.080 0.008 0.012" size="0.005" rgba="1 0.5 0.5 1"/>
+                      <site name="accel_y" pos="0.036 0.052 0.012" size="0.005" rgba="0.5 1 0.5 1"/>
+                      <site name="accel_z" pos="0.036 0.008 0.056" size="0.005" rgba="0.5 0.5 1 1"/>
                     </body>
                   </body>
                 </body>

@@ -24,6 +24,7 @@ GIMBAL_JOINTS = ("azimuth", "pitch", "roll")           # outer -> inner, about z
 MOUNT_JOINTS = ("mount_x", "mount_y", "mount_z", "mount_rx", "mount_ry", "mount_rz")
 VEHICLE_BODY = "case"
 IMU_SITE = "imu"
+ACCEL_SITES = ("accel_x", "accel_y", "accel_z")    # the accelerometers, in the IMU block
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,9 @@ class Rig:
     act_pos, act_vel : (3 + k,) actuator ids of the position and rate loops, the gimbals in
         GIMBAL_JOINTS order, then the turntable axes.
     body_vehicle, site_imu : ids of the vehicle body (b-frame) and the IMU site (s-frame).
+    lever_arms : (3, 3) m, the drawing's inner lever arms: row i the position of accelerometer i
+        (site ACCEL_SITES[i]) relative to the IMU site, in s; all zero for a model without those
+        sites (a point IMU). See :func:`accel_lever_arms`.
     """
 
     path: Path
@@ -61,6 +65,7 @@ class Rig:
     act_vel: np.ndarray
     body_vehicle: int
     site_imu: int
+    lever_arms: np.ndarray
 
 
 def _id(model, objtype, name, path):
@@ -118,7 +123,28 @@ def load_rig(path=DEFAULT_MODEL, gravity=None):
         act_vel=np.array([_id(model, A, f"{n}_vel", path) for n in servos]),
         body_vehicle=vehicle,
         site_imu=site,
+        lever_arms=accel_lever_arms(model, site, path),
     )
+
+
+def accel_lever_arms(model, site, path):
+    """(3, 3) m: row i the site ACCEL_SITES[i] relative to the IMU site ``site``, in s (both on
+    the IMU body, oriented as it); zeros for a model with none of the three (a point IMU). A
+    UserError naming ``path`` for some but not all three, one on another body, or one rotated
+    against the IMU site (an accelerometer's input axis is the s-frame's)."""
+    S = mujoco.mjtObj.mjOBJ_SITE
+    ids = [mujoco.mj_name2id(model, S, n) for n in ACCEL_SITES]
+    if all(i < 0 for i in ids):
+        return np.zeros((3, 3))
+    for name, i in zip(ACCEL_SITES, ids):
+        if i < 0:
+            raise UserError(f"{path}: the model has site(s) {', '.join(n for n, j in zip(ACCEL_SITES, ids) if j >= 0)} "
+                            f"but no site named '{name}' (allowed: all three accelerometer sites or none)")
+        if model.site_bodyid[i] != model.site_bodyid[site]:
+            raise UserError(f"{path}: site '{name}' is not on the body of site '{IMU_SITE}' (allowed: the IMU block's)")
+        if not np.array_equal(model.site_quat[i], model.site_quat[site]):
+            raise UserError(f"{path}: site '{name}' is rotated against site '{IMU_SITE}' (allowed: oriented as it)")
+    return np.array([model.site_pos[i] - model.site_pos[site] for i in ids])
 
 
 def check_physical(model, path):

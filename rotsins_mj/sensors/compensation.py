@@ -1,0 +1,134 @@
+"""Compensation: what the navigator removes from the measured increments before any scheme.
+
+The measurement model (sensors.error_models), s-frame, per IMU interval T:
+
+    dtheta_m = Kg dtheta + ... + bg T + w_g
+    dvel_m   = Ka u + ka2 (u / T)^2 T + ... + ba T + w_a,   u[k] = (1 - a) dvel[k] + a dvel[k-1]
+
+with a = tau / T (the accelerometers sample tau after the gyros) and dvel[:, i] accelerometer i's
+increment at its own point r_i (row i of ``lever_arms``, from the IMU site, in s). A Compensation
+holds what is known of these (the drawing's lever arms only, or a calibration's estimates), and
+its Compensator inverts them, streaming, using past samples only (a navigator in real time has
+no later one):
+
+    dtheta_c = Kg^-1 (dtheta_m - bg T)
+    u0 = Ka^-1 (dvel_m - ba T),   u = Ka^-1 (dvel_m - ba T - ka2 (u0 / T)^2 T)    (quadratic, to
+                                                                                   first order)
+    dvel'[k] = u[k] + a (u[k] - u[k-1])                  (the skew: exact for a force linear in t)
+    dvel_c[k, i] = dvel'[k, i] - (dw[k] x r_i + T w[k] x (w[k] x r_i))_i          (the size effect)
+
+with w[k] = dtheta_c[k] / T the interval's mean rate and dw[k] = (dtheta_c[k] - dtheta_c[k-1]) / T
+its change over the interval (the integral of dw/dt: exact for a rate linear in t). The size
+effect is the rigid block's (sim.ideal_imu): accelerometer i at r_i feels f(0) + dw/dt x r_i +
+w x (w x r_i); removing it makes every triad's output the specific force at the IMU site, the
+point the schemes navigate. The first interval of a run has no past: its u[k-1] and
+dtheta_c[k-1] are its own (the block at rest before it).
+"""
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..chunks import Increments, MeasuredChunk
+
+
+@dataclass(frozen=True)
+class Compensation:
+    """What the navigator removes, SI, s-frame (see the module docstring).
+
+    gyro_matrix (3, 3) Kg; gyro_bias (3,) rad/s; accel_matrix (3, 3) Ka; accel_bias (3,) m/s^2;
+    accel_quadratic (3,) s^2/m; lever_arms (3, 3) m, row i accelerometer i from the IMU site;
+    time_skew s.
+    """
+
+    gyro_matrix: np.ndarray
+    gyro_bias: np.ndarray
+    accel_matrix: np.ndarray
+    accel_bias: np.ndarray
+    accel_quadratic: np.ndarray
+    lever_arms: np.ndarray
+    time_skew: float
+
+    @classmethod
+    def identity(cls):
+        """No compensation at all: identity matrices, everything else zero."""
+        return cls(np.eye(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), np.zeros((3, 3)), 0.0)
+
+    @classmethod
+    def nominal(cls, lever_arms):
+        """The drawing's lever arms (3, 3) only: the size effect removed, nothing else."""
+        return cls(np.eye(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3),
+                   np.array(lever_arms, float).reshape(3, 3), 0.0)
+
+    @classmethod
+    def field_names(cls):
+        """The fields in order (the calibration file's estimates are keyed by them)."""
+        return tuple(f.name for f in fields(cls))
+
+    def is_identity(self):
+        """Whether this compensation changes nothing."""
+        return self == Compensation.identity()
+
+    def compensator(self, period):
+        """A streaming Compensator for IMU intervals of ``period`` s."""
+        return Compensator(self, period)
+
+    def __eq__(self, other):                 # element by element: the fields are arrays
+        return isinstance(other, Compensation) and all(
+            np.array_equal(getattr(self, k), getattr(other, k)) for k in self.field_names())
+
+    __hash__ = None
+
+
+class Compensator:
+    """The streaming inverse of a Compensation: ``apply`` takes a run's MeasuredChunks in order,
+    carrying the last interval's skewed increment and rate across chunks."""
+
+    def __init__(self, compensation, period):
+        c, self.T = compensation, float(period)
+        self.c = c
+        self.identity = c.is_identity()
+        self.Kg_inv, self.Ka_inv = np.linalg.inv(c.gyro_matrix), np.linalg.inv(c.accel_matrix)
+        self.a = c.time_skew / self.T
+        self.last_u = None                      # (3,) the previous interval's u
+        self.last_dtheta = None                 # (3,) the previous interval's dtheta_c
+
+    def apply(self, measured: MeasuredChunk) -> MeasuredChunk:
+        """The chunk with its increments compensated (n, 3 each); the rest (the ideal chunk, the
+        encoders, the realized errors) as measured."""
+        if self.identity:
+            return measured
+        dtheta, dvel = self.increments(measured.imu.dtheta, measured.imu.dvel)
+        return MeasuredChunk(measured.ideal, Increments(measured.imu.i0, dtheta, dvel), measured.encoder,
+                             measured.realized)
+
+    def increments(self, dtheta_m, dvel_m):
+        """Compensated (dtheta_c, dvel_c), (n, 3) each, of the next measured increments (n, 3)."""
+        c, T = self.c, self.T
+        dtheta = (np.asarray(dtheta_m, float) - c.gyro_bias * T) @ self.Kg_inv.T
+        y = np.asarray(dvel_m, float) - c.accel_bias * T
+        u = y @ self.Ka_inv.T
+        if c.accel_quadratic.any():
+            u = (y - c.accel_quadratic * u * u / T) @ self.Ka_inv.T
+        if self.a:
+            prev = np.concatenate([[u[0] if self.last_u is None else self.last_u], u[:-1]])
+            self.last_u = u[-1].copy()
+            u = u + self.a * (u - prev)
+        if c.lever_arms.any():
+            prev = np.concatenate([[dtheta[0] if self.last_dtheta is None else self.last_dtheta], dtheta[:-1]])
+            u = u - size_effect(dtheta, prev, c.lever_arms, T)
+        self.last_dtheta = dtheta[-1].copy()
+        return dtheta, u
+
+
+def size_effect(dtheta, previous, lever_arms, T):
+    """(n, 3) m/s: what accelerometer i at lever_arms[i] (3, 3, m, in s) adds to its own axis's
+    increment over each interval beyond the IMU site's, from the gyros' increments dtheta (n, 3)
+    and those of the intervals before (n, 3): (dw x r_i + T w x (w x r_i))_i, w = dtheta / T,
+    dw = (dtheta - previous) / T."""
+    w, dw = dtheta / T, (dtheta - previous) / T
+    out = np.empty_like(dtheta)
+    for i in range(3):
+        r = lever_arms[i]
+        out[:, i] = np.cross(dw, r)[:, i] + T * np.cross(w, np.cross(w, r))[:, i]
+    return out
