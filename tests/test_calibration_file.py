@@ -12,6 +12,7 @@ from rotsins_mj.io import calibration_file as cf
 from rotsins_mj.io.calibration_file import Calibration, Made, ModelId, UnitId
 from rotsins_mj.refusal import UserError
 from rotsins_mj.sensors.compensation import Compensation
+from rotsins_mj.sensors.unit import Unit, UnitSheet
 from rotsins_mj.sim.model import MODELS_DIR, load_rig
 
 
@@ -28,9 +29,8 @@ def _arrays(seed):
     return out
 
 
-def _unit(seed):
-    import types
-    return types.SimpleNamespace(seed=seed, sheet={"gyro_scale": 1e-5, "time_skew": 1e-3})
+def _unit(seed, sheet=UnitSheet(gyro_scale=1e-5, time_skew=1e-3)):
+    return Unit.draw(sheet, seed)
 
 
 @pytest.fixture(scope="module")
@@ -215,3 +215,5 @@ def test_another_unit_is_a_note(dual):
     assert cf.check(cal, dual, _unit(3)) is None
     note = cf.check(cal, dual, _unit(4))
     assert note == "cal.json: made on unit seed 3, this run's is 4: navigating with another unit's calibration"
+    note = cf.check(cal, dual, _unit(3, UnitSheet(gyro_scale=2e-5)))
+    assert note == "cal.json: made on unit seed 3 with another data sheet: navigating with another unit's calibration"
