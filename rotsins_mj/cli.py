@@ -101,6 +101,19 @@ def _loopback(host):
         return False
 
 
+def _cmd_calibrate(args):
+    from . import scenario
+    from .jobs.calibrate import calibrate, report_dir
+
+    sc = scenario.load(args.scenario)
+    run = calibrate(sc, args.out, seed=args.seed, unit_seed=args.unit_seed, schedule=args.schedule,
+                    overwrite=args.overwrite, threads=_physics_threads(args), progress=not args.quiet)
+    s = run.summary
+    print(f"wrote {args.out} and {report_dir(args.out)}/: {s['scenario']} on its schedule "
+          f"({s['duration_s'] / 60:.1f} min), unit seed {s['unit_seed']}; unobservable: "
+          f"{', '.join(s['unobservable']) or 'none'}")
+
+
 def _cmd_view(args):
     if not _loopback(args.host):
         print(f"rotsins: warning: --host {args.host}: the viewer has no authentication; anyone who can reach "
@@ -324,6 +337,21 @@ def build_parser():
     s.add_argument("--out", help="output directory (default runs/sweep-<scenario>-<timestamp>)")
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
     s.set_defaults(func=_cmd_sweep)
+    s = sub.add_parser("calibrate", help="the system-level calibration on the turntable: its schedule, the filter, "
+                                         "the calibration file and its report")
+    s.add_argument("scenario", help="built-in scenario name or TOML file: its model, site, sensors and [unit]")
+    s.add_argument("--out", required=True, help="the calibration file to write (JSON; the report goes to "
+                                                "FILE's stem + '-report/' beside it)")
+    s.add_argument("--unit-seed", type=_seed, metavar="N", help="the unit's manufacturing draw (overrides unit.seed)")
+    s.add_argument("--seed", type=_seed, default=0, help="seed of the run's noise draws")
+    s.add_argument("--schedule", metavar="FILE", help="a calibration schedule TOML (default the model's built-in one, "
+                                                      "rotsins_mj/calibration/schedules/)")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing calibration file and report")
+    s.add_argument("--threads", type=_threads("threads"), metavar="N",
+                   help="physics threads (default the cores available; the output does not depend on it)")
+    s.set_defaults(physics_workers=None)
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_cmd_calibrate)
     s = sub.add_parser("view", help="show a run in the browser (viser): model, playback, charts")
     s.add_argument("source", help="run directory or dataset file; with --live, a scenario name or TOML file")
     s.add_argument("--port", type=_port, help="port to serve on (default: a free one; an error if taken)")

@@ -4,7 +4,8 @@ three velocity measurements and the reset, so that no Python runs per update
 (calibration.filter's SystemCalibration.add calls :func:`run` once per chunk).
 
 States (calibration.filter.STATES, 40): phi (3, n), dv (3, ENU), eps (3, s, rad/s), nabla (3, s,
-m/s^2), dKg (9, row-major), dKa (6, the upper triangle xx xy xz yy yz zz), ka2 (3, s^2/m), the
+m/s^2), dKg (9, row-major), dKa (6: xx yx zx yy yz zz, calibration.filter's
+convention), ka2 (3, s^2/m), the
 accelerometers' lever arms (9, row i accelerometer i, m), tau (1, s): the increments are the raw
 measured ones, so every parameter state is the total error (Kg - I, Ka - I, ...), estimated
 about its prior mean and never fed back; phi and dv are reset into the strapdown after each
@@ -44,7 +45,7 @@ from ..rotations import cross_of, dcm_of, qmul, quat_of_rotvec
 
 N, NAV = 40, 6
 EPS, NAB, KG, KA, KA2, LEV, TAU = 6, 9, 12, 21, 27, 30, 39
-KA_IJ = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))     # the dKa states' elements, upper triangle
+KA_IJ = ((0, 0), (1, 0), (2, 0), (1, 1), (1, 2), (2, 2))     # the dKa states' elements (Ka'_xy = Ka'_xz = Ka'_zy = 0)
 
 
 @numba.njit(cache=True, nogil=True)

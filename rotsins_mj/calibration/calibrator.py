@@ -49,7 +49,7 @@ def prior(scenario, unit_sheet=None, lever_arms=None):
                               sheet["gyro_misalignment"]))
     np.fill_diagonal(Kg, wide(FLOORS["scale"], _sheet(g, ["scale_ppm"], units.PPM), sheet["gyro_scale"]))
     Ka = np.full((3, 3), wide(FLOORS["misalignment"], 2.0 * _sheet(a, ["misalignment_arcsec"], units.ARCSEC),
-                              2.0 * sheet["accel_misalignment"]))        # Ka'_ij = Ka_ij + Ka_ji
+                              2.0 * sheet["accel_misalignment"]))        # Ka'_yx = Ka_yx + Ka_xy ...
     np.fill_diagonal(Ka, wide(FLOORS["scale"], _sheet(a, ["scale_ppm"], units.PPM), sheet["accel_scale"]))
     sigma = np.concatenate([
         [FLOORS["level"]] * 2 + [FLOORS["heading"]], [FLOORS["vel"]] * 3,

@@ -11,7 +11,7 @@ three-component velocity, the site's surveyed position held (the point is still)
     eps (3)        gyro bias, s, rad/s                 (dtheta_m = Kg dtheta + eps T)
     nabla (3)      accelerometer bias, s, m/s^2
     dKg (9)        Kg - I, row-major: all nine, the gyro triad's three rotations included
-    dKa (6)        Ka - I, its upper triangle (xx xy xz yy yz zz)
+    dKa (6)        Ka - I: xx, yx, zx, yy, yz, zz (the frame's convention below)
     ka2 (3)        the accelerometers' quadratic term, s^2/m  (dvel_m_i += ka2_i (u_i / T)^2 T)
     r (9)          the accelerometers' points from the IMU site, row i accelerometer i, m
     tau (1)        the accelerometers' lag behind the gyros, s
@@ -19,15 +19,17 @@ three-component velocity, the site's surveyed position held (the point is still)
 The convention for the frame (:func:`canonical`): a rotation R = I - [theta x] of the sensor frame
 common to both triads changes (Kg, Ka) into (Kg + [theta x], Ka + [theta x]) and is absorbed by
 the attitude, so three of the eighteen off-diagonals cannot be told from it. The filter's frame s'
-is the one in which the accelerometer matrix is upper triangular: theta = (-Ka_zy, Ka_zx, -Ka_yx)
-makes Ka'_yx = Ka'_zx = Ka'_zy = 0, so
-Ka'_xy = Ka_xy + Ka_yx, Ka'_xz = Ka_xz + Ka_zx, Ka'_yz = Ka_yz + Ka_zy and Kg' = Kg + [theta x];
-biases, the quadratic term, the lever arms (to 10 arcsec times their length) and the skew are
+has its x axis along the x accelerometer and its z axis in the plane of the x and z
+accelerometers: theta = (-Ka_zy, -Ka_xz, Ka_xy) makes Ka'_xy = Ka'_xz = Ka'_zy = 0, so
+Ka'_yx = Ka_yx + Ka_xy, Ka'_zx = Ka_zx + Ka_xz, Ka'_yz = Ka_yz + Ka_zy and Kg' = Kg + [theta x];
+the biases, the quadratic term, the lever arms (to 10 arcsec times their length) and the skew are
 the same in s'. A navigator compensating with these estimates navigates s' (10 arcsec from the
-site's axes for 10 arcsec misalignments). The upper triangle is the choice of the dual-axis model:
-its inner axis, s_x, stays level on a still base, so no input ever reaches the accelerometers
-along x, and the x column (Ka_xx, Ka_yx, Ka_zx) could not be seen; in the upper triangle only
-Ka'_xx is left so (with ka2_x), where the lower triangle (PSINS's) would leave three.
+site's axes for 10 arcsec misalignments). The choice is the dual-axis model's: its inner axis,
+s_x, stays level on a still base, so no input ever reaches the accelerometers along x and their
+x column (Ka_xx, Ka_yx, Ka_zx) cannot be seen; this convention puts the three rotations in the
+other two columns, which are seen, and leaves exactly the x column unobserved (with ka2_x). In
+a convention that fixed a rotation with an unseen element (the upper or lower triangle) that
+rotation would stay free and take two of the gyros' misalignments with it.
 
 The error model and its discretisation are calibration._numba_filter's (its docstring). A term
 is observable (:meth:`SystemCalibration.observable`) where the schedule brought its 1-sigma
@@ -151,8 +153,8 @@ class SystemCalibration:
 
 
 def fields_of(x):
-    """The Compensation fields of a state vector x (40,) (SI): {name: array}; dKa's lower
-    triangle is zero (the frame's convention), phi and dv are not fields."""
+    """The Compensation fields of a state vector x (40,) (SI): {name: array}; Ka'_xy, Ka'_xz,
+    Ka'_zy are zero (the frame's convention), phi and dv are not fields."""
     Ka = np.eye(3)
     for s, (i, j) in enumerate(kernel.KA_IJ):
         Ka[i, j] += x[kernel.KA + s]
@@ -163,9 +165,8 @@ def fields_of(x):
 
 
 def sigma_fields(s):
-    """The 1-sigma per Compensation field of a 1-sigma vector s (40,): as fields_of, the
-    matrices' diagonal and lower triangle included (the lower triangle of Ka 0: fixed by the
-    convention)."""
+    """The 1-sigma per Compensation field of a 1-sigma vector s (40,), shaped as fields_of's
+    (Ka'_xy, Ka'_xz, Ka'_zy 0: fixed by the convention)."""
     Ka = np.zeros((3, 3))
     for k, (i, j) in enumerate(kernel.KA_IJ):
         Ka[i, j] = s[kernel.KA + k]
@@ -177,17 +178,17 @@ def sigma_fields(s):
 
 def canonical(gyro_matrix, accel_matrix):
     """The drawn (Kg, Ka) in the filter's frame s' (module docstring): (Kg + [theta x], Ka +
-    [theta x]), theta = (-Ka_zy, Ka_zx, -Ka_yx), to first order; Ka's lower triangle then zero."""
+    [theta x]), theta = (-Ka_zy, -Ka_xz, Ka_xy), to first order; Ka'_xy, Ka'_xz, Ka'_zy then zero."""
     Kg, Ka = np.asarray(gyro_matrix, float), np.asarray(accel_matrix, float)
-    theta = np.array([-Ka[2, 1], Ka[2, 0], -Ka[1, 0]])
+    theta = np.array([-Ka[2, 1], -Ka[0, 2], Ka[0, 1]])
     Ka_c = Ka + skew(theta)
-    Ka_c[1, 0] = Ka_c[2, 0] = Ka_c[2, 1] = 0.0
+    Ka_c[0, 1] = Ka_c[0, 2] = Ka_c[2, 1] = 0.0
     return Kg + skew(theta), Ka_c
 
 
 def state_of(fields):
     """The state vector (40,) of Compensation-like fields (SI; phi, dv zero): fields_of's inverse
-    on the upper triangle of accel_matrix."""
+    on the convention's six elements of accel_matrix."""
     x = np.zeros(kernel.N)
     x[kernel.EPS:kernel.EPS + 3] = fields["gyro_bias"]
     x[kernel.NAB:kernel.NAB + 3] = fields["accel_bias"]
