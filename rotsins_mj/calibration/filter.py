@@ -51,7 +51,7 @@ STATES = (("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "dv_U")
           + tuple(f"Ka_{'xyz'[i]}{'xyz'[j]}" for i, j in kernel.KA_IJ)
           + tuple(f"ka2_{a}" for a in "xyz")
           + tuple(f"r_{a}{b}" for a in "xyz" for b in "xyz") + ("tau",))
-OBSERVED = 0.5                          # sigma / prior below which a term counts as observed
+OBSERVED = 0.2                          # sigma / prior below which a term counts as observed
 RECORD_S = 10.0                         # the sigma history's interval, s
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import units
 from ..calibration.calibrator import Calibrator, prior
-from ..calibration.filter import STATES, canonical, fields_of, sigma_fields, state_of
+from ..calibration.filter import OBSERVED, STATES, canonical, fields_of, sigma_fields, state_of
 from ..calibration.schedule import calibration_scenario
 from ..io.atomic import write_atomic, write_text_atomic
 from ..io.calibration_file import Calibration, Made, ModelId, UnitId, write
@@ -203,7 +203,7 @@ def _figures(out, s, history, prior_sigma):
         for i in range(PARAMETERS.start, PARAMETERS.stop):
             if group_of(STATES[i]) == g:
                 ax.semilogy(t, history.sigma[:, i] / prior_sigma[i], lw=0.9, label=STATES[i])
-        ax.axhline(0.5, color="0.5", lw=0.6, ls="--")
+        ax.axhline(OBSERVED, color="0.5", lw=0.6, ls="--")
         ax.set_ylabel("sigma / prior")
         ax.set_title(f"{GROUPS[g][0]} (above the dashed line at the end: unobservable)", fontsize=9, loc="left")
         ax.legend(fontsize=6, ncol=5, loc="lower left")
