@@ -72,25 +72,34 @@ def _spin(model_path):
     v_s = mean_over_interval(tr["vel_enu"])
     tilt = quat_to_dcm(tr["q_ns"][1:][sl])[:, :2, 2]       # horizontal part of the IMU's z axis in n
     return (rate, imu["dtheta"][sl] / T - w_ie_s, imu["dvel"][sl] / T - g_s - 2.0 * np.cross(w_ie_s, v_s),
-            tilt)
+            tilt, imu["dtheta"][sl] / T)
 
 
 def test_constant_rate_spin_with_lever_arm(tmp_path):
     """Turntable spinning at 6 deg/s on a still table, IMU balanced on the rotor axis: the s-frame
-    rate is the rotor rate about z plus the Earth rate, and the horizontal specific force is the
-    centripetal -w^2 r of the site's lever arm r = (0.05, 0.02) m (from the MJCF). Budget: the
+    rate is the rotor rate about z plus the Earth rate, and the horizontal specific force of the
+    x and y accelerometers is the centripetal -w^2 r of the site's lever arm r = (0.05, 0.02) m
+    plus, for each, dw/dt x r_i + w x (w x r_i) of its own arm r_i from the site (the MJCF), w
+    the gyros' rate w_is (the Earth rate in it, which turns in s: dw/dt by central differences,
+    1e-7 relative), less the gravity gradient over r_i (G about diag(-g/R, -g/R, 2 g/R),
+    isotropic in the level: 5e-8 m/s^2 at 3 cm). Budget: the
     mount's sag and its twist under the drive's friction are constant (no rate); the Coriolis term
     2 w_ie x v (8e-7 m/s^2) is removed; what is left is below 1e-10 rad/s and 1e-8 m/s^2."""
     text = DEFAULT_MODEL.read_text()
     assert IMU_INERTIAL in text
     balanced = tmp_path / "balanced.xml"
     balanced.write_text(text.replace(IMU_INERTIAL, '<inertial pos="0 0 0" mass="6.0"'))
-    rate, w, f, _ = _spin(balanced)
+    rate, w, f, _, w_is = _spin(balanced)
     np.testing.assert_allclose(rate, np.deg2rad(6.0), rtol=1e-6)
     assert np.abs(w[:, 2] - rate).max() < 1e-10
     assert np.abs(w[:, :2]).max() < 1e-10
-    np.testing.assert_allclose(f[:, :2], -rate[:, None] ** 2 * np.array([0.05, 0.02]), atol=1e-8)
-    assert np.abs(f[:, 2]).max() < 1e-8
+    arms = open_rig(scenario.load("static-continuous")).lever_arms
+    dw = np.gradient(w_is, 1.0 / 200, axis=0)
+    G = np.diag(np.diag(earth.LocalTangent(*(np.deg2rad(SITE[k]) for k in ("latitude_deg", "longitude_deg")),
+                                           SITE["height_m"]).gravity_linear()[1]))
+    own = np.stack([(np.cross(dw, r) + np.cross(w_is, np.cross(w_is, r)) - G @ r)[:, i] for i, r in enumerate(arms)], -1)
+    np.testing.assert_allclose(f[:, :2], -rate[:, None] ** 2 * np.array([0.05, 0.02]) + own[:, :2], atol=1e-8)
+    assert np.abs(f[:, 2] - own[:, 2]).max() < 1e-8
 
 
 def test_rotor_imbalance_cones_the_imu():
@@ -100,7 +109,7 @@ def test_rotor_imbalance_cones_the_imu():
     rate. Real physics that the encoder cannot see (the servo-held gimbals give way a little too).
     Checked against the truth attitude: the precessing part of the IMU z axis's tilt over whole
     turns, times the rotor rate, within 1 % (the rate also carries the tilt's small nutation)."""
-    rate, w, _, tilt = _spin(DEFAULT_MODEL)
+    rate, w, _, tilt, _ = _spin(DEFAULT_MODEL)
     turns = int(len(rate) * np.deg2rad(6.0) / 200.0 / (2 * np.pi))
     n = int(round(turns * 2 * np.pi / np.deg2rad(6.0) * 200.0))
     precessing = tilt[:n] - tilt[:n].mean(0)
@@ -109,6 +118,29 @@ def test_rotor_imbalance_cones_the_imu():
     assert amplitude > 3e-5                               # about 14 arcsec: the effect is there
     np.testing.assert_allclose(coning.mean(), amplitude * np.deg2rad(6.0), rtol=0.01)
     assert coning.std() < 0.05 * coning.mean()
+
+
+def test_two_accelerometers_differ_by_the_centripetal_term_of_their_offset():
+    """The size effect (issue 30): the IMU turning at 30 deg/s on the still table, the shipped
+    block's accelerometers against a point IMU's on the same knots: the difference of each
+    horizontal accelerometer's specific force is the centripetal term -w^2 r of its offset r from
+    the site, within 1 % (the acceptance's bound; what else differs is the gravity gradient on 4
+    cm, 1e-7 m/s^2, and the mount's coning rate of 1e-5 rad/s in w^2 r: 1e-4 relative)."""
+    sc = scenario.from_dict({"name": "spin30", "duration_h": 20.0 / 3600.0, "site": SITE,
+                             "turntable": {"schedule": "steps", "steps": [{"angle_deg": 3600.0, "rate_dps": 30.0,
+                                                                            "accel_dps2": 20.0}]}})
+    rig = open_rig(sc)
+    blocks = list(physics.knots(sc, rig, MARGIN, 4000))
+    y = np.concatenate([blk.qpos for blk in blocks])[: sc.n_epochs * sc.substeps + 2 * MARGIN + 1]
+    built, point = (IdealImu(sc, rig, lever_arms=arms)._chunk(0, sc.n_epochs, y, np.zeros((len(y), 1))).imu
+                    for arms in (rig.lever_arms, np.zeros((3, 3))))
+    T, sl = 1.0 / sc.imu_rate, slice(-5 * sc.imu_rate, None)   # the last 5 s: at 30 deg/s since 1.5 s
+    w = built.dtheta[sl, 2] / T
+    np.testing.assert_allclose(w, np.deg2rad(30.0), rtol=1e-3)
+    diff = (built.dvel - point.dvel)[sl] / T
+    for i in (0, 1):
+        np.testing.assert_allclose(diff[:, i], -w ** 2 * rig.lever_arms[i, i], rtol=0.01)
+    assert np.abs(diff[:, 2]).max() < 0.01 * w[0] ** 2 * np.abs(rig.lever_arms[:, :2]).max()
 
 
 @pytest.mark.parametrize("chunk", [333, 4000])
@@ -136,11 +168,16 @@ def _composite_gauss_legendre(ideal, y, pieces=4):
     dm = (m[k + 1] - m[k]) / dt
     b = (y[k + 1] - y[k]) / dt - dt * (2.0 * m[k] + m[k + 1]) / 6.0
     q, qd, qdd = y[k] + u * (b + u * (m[k] / 2 + u * dm / 6)), b + u * (m[k] + u * dm / 2), m[k] + u * dm
-    R, p, v, a, w, _, _ = ideal.chain.motion(q, qd, qdd)
+    R, p, v, a, w, al, _ = ideal.chain.motion(q, qd, qdd)
     W = ideal.earth.omega_ie_w
     f = a + 2.0 * np.cross(W, v) - ideal.g0 - p @ ideal.G.T
     per_step = lambda x: np.einsum("nji,nj->ni", R, x).reshape(-1, len(g) * sub, 3).sum(1) * dt / len(g)
-    return per_step(w + W), per_step(f)
+    o, dw = w + W, al - np.cross(w, W)                  # w_is and its derivative, in w
+    dvel = np.empty((len(k) // len(g) // sub, 3))
+    for i, r_s in enumerate(ideal.arms):                # each accelerometer at its own point
+        r = R @ r_s
+        dvel[:, i] = per_step(f + np.cross(dw, r) + np.cross(o, np.cross(o, r)) - r @ ideal.G.T)[:, i]
+    return per_step(o), dvel
 
 
 def test_quadrature_against_composite_gauss_legendre():

@@ -17,6 +17,25 @@ the site's position, the same model the navigation uses, taken to first order ab
 (earth.LocalTangent.gravity_linear: off by 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within
 MAX_EXCURSION of it).
 
+The accelerometers are not at the site. Accelerometer i sits at r_i (row i of the true lever arms
+(3, 3), m, fixed in s: the drawing's sim.model.Rig.lever_arms plus the unit's deviation,
+sensors.unit), and its output dvel[:, i] is the i-th s-component of the specific force there. The
+block is rigid: its point r_i is at p + C_ws r_i, so relative to inertial space (w turning at
+w_ie, the site's own rate w_is^s) its acceleration is the site's plus C_ws (dw/dt x r_i +
+w x (w x r_i)), w = w_is^s and dw/dt its derivative taken in s (which is also the inertial
+derivative resolved in s: d/dt (C_is w) = C_is (w x w + dw/dt)); gravitation there is the site's
+plus Gamma C_ws r_i, Gamma = G + [w_ie x]^2 the gradient of gravitation (normal gravity's G
+less the centrifugal part of it, g = gravitation - w_ie x (w_ie x p)). So
+
+    f_i^s = f^s + dw/dt x r_i + w x (w x r_i) - C_sw Gamma C_ws r_i
+    dw/dt = C_sw (al_w - w_ws^w x w_ie^w)     (as the end correction below; al_w = d/dt w_ws^w)
+
+the Earth rate inside w (relative to the Earth its terms are the Coriolis 2 w_ie x (w_ws x r_i)
+and the tangential (w_ie x w_ws) x r_i of the turning rate, 2e-7 m/s^2 at 6 deg/s and 3 cm; its own
+w_ie^2 r, 2e-10 m/s^2, cancels against Gamma's: kept, the model is the rigid block's). The component i is taken per accelerometer:
+(a x r)_i by the cross product, (w x (w x r))_i = w_i (w . r) - r_i |w|^2. A model without the
+accelerometer sites has r_i = 0: the site's own force, to the bit.
+
 Quadrature: the midpoint rule on every physics step h, with the Euler-Maclaurin end correction
 over each IMU interval [a, b]:
     int_a^b f dt = h sum_k f(t_k + h/2) + h^2/24 (f'(b) - f'(a)) + O(h^4)
@@ -58,7 +77,12 @@ class IdealImu:
     starts at the epoch after their first interval).
     """
 
-    def __init__(self, scenario, rig, chunk=2000):
+    def __init__(self, scenario, rig, chunk=2000, lever_arms=None):
+        """``lever_arms`` (3, 3) m: the accelerometers' true positions from the site, in s
+        (default the unit's: the drawing's rig.lever_arms plus scenario.unit.lever_deviation, so
+        that every segment of a run simulates the one unit)."""
+        arms = rig.lever_arms + scenario.unit.lever_deviation if lever_arms is None else lever_arms
+        self.arms = np.ascontiguousarray(arms, float).reshape(3, 3)
         self.sc = scenario
         self.rig = rig
         self.chunk = int(chunk)
@@ -66,6 +90,8 @@ class IdealImu:
         self.sub = scenario.substeps
         self.earth = LocalTangent(scenario.latitude, scenario.longitude, scenario.height)
         self.g0, self.G = self.earth.gravity_linear()
+        W = self.earth.omega_ie_w
+        self.Gamma = self.G + np.outer(W, W) - (W @ W) * np.eye(3)   # gravitation's gradient: G + [W x]^2
         self.geo = self.earth.lla_quadratic()
         m = rig.model
         self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
@@ -101,7 +127,7 @@ class IdealImu:
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
         excursion = _kernel(y, m, dt, M, sub, *self.chain.table, self.earth.omega_ie_w, self.g0, self.G,
-                            self.geo, self.earth.C_ew, dtheta, dvel, q_ns, q_nb, vel, lla)
+                            self.geo, self.earth.C_ew, self.arms, self.Gamma, dtheta, dvel, q_ns, q_nb, vel, lla)
         if excursion > MAX_EXCURSION:
             raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
                             f"beyond the {MAX_EXCURSION:g} m the ideal IMU's gravity model allows")
@@ -120,11 +146,13 @@ class IdealImu:
 
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
-def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew,
+def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew, arms, Gamma,
             dtheta, dvel, q_ns, q_nb, vel, lla):
     """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the
-    spline (y, m), and the truth (q_ns, q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see
-    the module docstring. Returns the largest distance (m) of the site from the origin."""
+    spline (y, m), dvel[:, i] at the accelerometer arms[i] (3, 3, m, in s; Gamma the gradient
+    of gravitation, 3, 3), and the truth (q_ns,
+    q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see the module docstring. Returns the
+    largest distance (m) of the site from the origin."""
     nq = y.shape[1]
     q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
     R, R_b, C_nw, C = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
@@ -134,6 +162,11 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
     n = dtheta.shape[0]
     far = 0.0
     c0 = c1 = c2 = 0.0                           # h^2/24 d/dt w_is^s at the interval's start
+    sized = False                                # any accelerometer off the site
+    for i in range(3):
+        for j in range(3):
+            sized = sized or arms[i, j] != 0.0
+    ex = np.zeros(3)                             # the size effect's sum over the interval, per axis
     for i in range(n + 1):
         k = k0 + i * sub
         spline.evaluate(y, m, dt, k, 0.0, q, qd, qdd)
@@ -155,6 +188,7 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
         if i == n:
             break
         th0 = th1 = th2 = dv0 = dv1 = dv2 = 0.0
+        ex[0] = ex[1] = ex[2] = 0.0
         for s in range(sub):
             spline.evaluate(y, m, dt, k + s, 0.5 * dt, q, qd, qdd)
             motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st, R_b)
@@ -172,9 +206,47 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
             dv0 += R[0, 0] * f0 + R[1, 0] * f1 + R[2, 0] * f2
             dv1 += R[0, 1] * f0 + R[1, 1] * f1 + R[2, 1] * f2
             dv2 += R[0, 2] * f0 + R[1, 2] * f1 + R[2, 2] * f2
+            if sized:
+                _size_effect(R, o0, o1, o2, st, W0, W1, W2, Gamma, arms, ex)
         dtheta[i, 0], dtheta[i, 1], dtheta[i, 2] = th0 * dt, th1 * dt, th2 * dt
-        dvel[i, 0], dvel[i, 1], dvel[i, 2] = dv0 * dt, dv1 * dt, dv2 * dt
+        dvel[i, 0], dvel[i, 1], dvel[i, 2] = (dv0 + ex[0]) * dt, (dv1 + ex[1]) * dt, (dv2 + ex[2]) * dt
     return np.sqrt(far)
+
+
+@numba.njit(cache=True, inline="always")
+def _size_effect(R, o0, o1, o2, st, W0, W1, W2, G, arms, ex):
+    """Add to ex (3,) what each accelerometer's own axis feels beyond the site at one time point:
+    ex[i] += (dw/dt x r_i + w x (w x r_i) - C_sw G C_ws r_i)_i (module docstring; G here the
+    gradient of gravitation, Gamma there), from the walk's
+    R = C_ws, w_is^w = (o0, o1, o2), the site's state st (w_ws^w, al_w at 9..14) and the Earth
+    rate (W0, W1, W2), all in w."""
+    l0 = st[12] - (st[10] * W2 - st[11] * W1)      # dw/dt in w: al - w_ws x w_ie
+    l1 = st[13] - (st[11] * W0 - st[9] * W2)
+    l2 = st[14] - (st[9] * W1 - st[10] * W0)
+    w0 = R[0, 0] * o0 + R[1, 0] * o1 + R[2, 0] * o2  # w_is and dw/dt into s
+    w1 = R[0, 1] * o0 + R[1, 1] * o1 + R[2, 1] * o2
+    w2 = R[0, 2] * o0 + R[1, 2] * o1 + R[2, 2] * o2
+    a0 = R[0, 0] * l0 + R[1, 0] * l1 + R[2, 0] * l2
+    a1 = R[0, 1] * l0 + R[1, 1] * l1 + R[2, 1] * l2
+    a2 = R[0, 2] * l0 + R[1, 2] * l1 + R[2, 2] * l2
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    for i in range(3):
+        r0, r1, r2 = arms[i, 0], arms[i, 1], arms[i, 2]
+        wr = w0 * r0 + w1 * r1 + w2 * r2
+        q0 = R[0, 0] * r0 + R[0, 1] * r1 + R[0, 2] * r2   # r in w, and the gravity gradient on it
+        q1 = R[1, 0] * r0 + R[1, 1] * r1 + R[1, 2] * r2
+        q2 = R[2, 0] * r0 + R[2, 1] * r1 + R[2, 2] * r2
+        g0 = G[0, 0] * q0 + G[0, 1] * q1 + G[0, 2] * q2
+        g1 = G[1, 0] * q0 + G[1, 1] * q1 + G[1, 2] * q2
+        g2 = G[2, 0] * q0 + G[2, 1] * q1 + G[2, 2] * q2
+        grad = R[0, i] * g0 + R[1, i] * g1 + R[2, i] * g2
+        if i == 0:
+            tangential, wi, ri = a1 * r2 - a2 * r1, w0, r0
+        elif i == 1:
+            tangential, wi, ri = a2 * r0 - a0 * r2, w1, r1
+        else:
+            tangential, wi, ri = a0 * r1 - a1 * r0, w2, r2
+        ex[i] += tangential + wi * wr - ri * ww - grad
 
 
 @numba.njit(cache=True, inline="always")
