@@ -4,7 +4,6 @@ synthetic stream, and the frame convention its accelerometer matrix is reported 
 import numpy as np
 
 from rotsins_mj import earth, units
-from rotsins_mj.calibration import _numba_filter as kernel
 from rotsins_mj.calibration.filter import STATES, Prior, SystemCalibration, canonical, fields_of, state_of
 from rotsins_mj.rotations import skew
 
@@ -51,15 +50,15 @@ def test_recovers_an_accelerometer_bias():
     sigma = np.concatenate([[1e-4, 1e-4, 1e-3], [0.01] * 3, [0.01 * units.DEG_PER_H] * 3,
                             [100.0 * units.MICRO_G] * 3, [30.0 * units.PPM] * 9, [30.0 * units.PPM] * 6,
                             [30.0 * units.MICRO_G / units.G0 ** 2] * 3, [0.01] * 9, [2e-3]])
-    f = SystemCalibration([1.0, 0.0, 0.0, 0.0], [LAT, 0.0, H], T, Prior(np.zeros(kernel.N), sigma),
+    f = SystemCalibration([1.0, 0.0, 0.0, 0.0], [LAT, 0.0, H], T, Prior(np.zeros(len(STATES)), sigma),
                           arw=1e-7, vrw=1e-6, vel_noise=1e-5, dth_p=dtheta[0], dv_p=dvel[0])
     f.add(dtheta, dvel, np.zeros(3))
-    s = f.sigma()
+    x, s = f.estimate, f.sigma()
     i = STATES.index("nabla_x")
-    assert abs(f.x[i] - bias[0]) < 3.0 * units.MICRO_G
-    assert abs(f.x[i] - bias[0]) < 3.0 * s[i]
-    others = np.abs(np.delete(f.x, i)) / np.delete(s, i)
-    assert others.max() < 3.0, STATES[int(np.argmax(np.abs(f.x) / s))]
+    assert abs(x[i] - bias[0]) < 3.0 * units.MICRO_G
+    assert abs(x[i] - bias[0]) < 3.0 * s[i]
+    others = np.abs(np.delete(x, i)) / np.delete(s, i)
+    assert others.max() < 3.0, STATES[int(np.argmax(np.abs(x) / s))]
     assert len(f.history().t) == int(duration // 10.0)          # a row every 10 s
 
 

@@ -2,6 +2,15 @@
 first COARSE_S of rest (alignment.coarse), then the system-level filter (calibration.filter) on
 every later interval, with the still point's arm turned by the encoders' angles
 (alignment.initialiser.still_arm); and the filter's prior from the scenario's data sheet.
+
+The whole-turn closures (calibration._numba_filter's docstring) are found in the schedule: its
+rests, the update epochs where every axis's reference rate is zero; a rest whose angles (mod 360
+deg, every axis) recur at one of the next LOOK rests is cloned CLONE_LEAD before it ends, and
+the closure is taken SETTLE_S into the rest where they recur (the mount's and the servos'
+transients gone), with the encoders' difference between the two epochs. The encoders read the
+same angles there, so their offset and harmonic errors cancel; what is left is the turntable's
+wander within a rest, which they read. Without them the vertical gyros' scale factors are seen
+through the heading alone (docs/validation.md: several ppm against under one).
 """
 
 import numpy as np
@@ -9,9 +18,10 @@ import numpy as np
 from .. import units
 from ..alignment.coarse import CoarseAlignment
 from ..alignment.initialiser import still_arm
+from ..rotations import dcm_bs
 from ..sim.model import pivot_arm, pivot_turning
 from . import _numba_filter as kernel
-from .filter import Prior, SystemCalibration
+from .filter import STATES, Prior, SystemCalibration
 from .schedule import COARSE_S
 
 #: The prior's floors (SI): what a test engineer assumes of a unit with no data sheet.
@@ -19,6 +29,9 @@ FLOORS = {"level": 60.0 * units.ARCSEC, "heading": 600.0 * units.ARCSEC, "vel": 
           "gyro_bias": 0.01 * units.DEG_PER_H, "accel_bias": 100.0 * units.MICRO_G, "scale": 100.0 * units.PPM,
           "misalignment": 100.0 * units.ARCSEC, "quadratic": 100.0 * units.MICRO_G / units.G0 ** 2,
           "lever_arm": 0.01, "time_skew": 2e-3}
+LOOK = 5                              # rests ahead a clone may close at
+SETTLE_S = 5.0                        # into a rest before its closure, s
+CLONE_LEAD = 1.0                      # before a rest's end its clone, s
 PRIOR_SIGMAS = 3.0                    # the prior's 1-sigma: this many data-sheet sigmas at least
 #: The still point's velocity noise, m/s: the mount's flexing while the turntable turns (the
 #: IMU site's true velocity less the arm's rigid motion, docs/validation.md), not the alignment's
@@ -58,10 +71,46 @@ def prior(scenario, unit_sheet=None, lever_arms=None):
         Kg.ravel(), [Ka[i, j] for i, j in kernel.KA_IJ],
         [wide(FLOORS["quadratic"], 0.0, sheet["accel_quadratic"])] * 3,
         [wide(FLOORS["lever_arm"], 0.0, sheet["lever_arm"])] * 9, [wide(FLOORS["time_skew"], 0.0, sheet["time_skew"])]])
-    mean = np.zeros(kernel.N)
+    mean = np.zeros(len(STATES))
     if lever_arms is not None:
         mean[kernel.LEV:kernel.LEV + 9] = np.asarray(lever_arms, float).ravel()
     return Prior(mean, sigma)
+
+
+def closures(schedule, first, last, m, period):
+    """The closure events of a turntable ``schedule`` (sim.profiles.TurntableSchedule) among the
+    update epochs first + m, first + 2 m, .. up to ``last`` (module docstring): (epochs (e,),
+    kinds (e,): 0 clone, 1 closure), in order."""
+    epochs = np.arange(first + m, last + 1, m)
+    angle, rate = schedule(epochs * period)
+    still = np.all(rate == 0.0, axis=1)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(int), [0]])))
+    rests = [(a, b - 1) for a, b in zip(edges[::2], edges[1::2])]         # index ranges, inclusive
+    key = [tuple(np.round(np.mod(angle[a], 2.0 * np.pi) * 1e6).astype(np.int64) % round(2e6 * np.pi))
+           for a, _ in rests]
+    settle, lead = round(SETTLE_S / (m * period)), round(CLONE_LEAD / (m * period))
+    events, active = [], None
+    for i, (a, b) in enumerate(rests):
+        if b - a < settle + lead + 1:
+            continue
+        if active is not None and key[i] == key[active]:
+            events.append((epochs[a + settle], 1))
+            active = None
+        if active is None and any(key[j] == key[i] for j in range(i + 1, min(len(rests), i + 1 + LOOK))):
+            events.append((epochs[b - lead], 0))
+            active = i
+    if active is not None:                  # a clone never closed: drop it
+        events.pop()
+    ev = np.array(events, np.int64).reshape(-1, 2)
+    return ev[:, 0], ev[:, 1]
+
+
+def angle_change(enc1, enc2, axes):
+    """d_s (3,) rad: the small rotation C_bs2^T C_bs1 as a vector, from the encoders' readings
+    (k,) at the clone and at the closure (the same angles mod 360 deg: their errors cancel)."""
+    C1, C2 = dcm_bs(enc1[None], axes)[0], dcm_bs(enc2[None], axes)[0]
+    D = C2.T @ C1
+    return 0.5 * np.array([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]])
 
 
 class Calibrator:
@@ -80,6 +129,9 @@ class Calibrator:
                              vel_noise=vel_noise, update_s=update_s)
         self.filter = None
         self._lla = None
+        self._m = max(1, round(update_s * scenario.imu_rate))
+        self.events = closures(scenario.turntable, self.coarse_end, scenario.n_epochs, self._m, self.period)
+        self._enc1 = None
 
     def add(self, navigated):
         m = navigated.chunk
@@ -99,4 +151,18 @@ class Calibrator:
         if n > c:
             ends = np.arange(k + c + 1, k + n + 1) - truth.i0
             arm, rate = still_arm(self.arm, self.turning, m.encoder[ends], self.sc.turntable.axes, self.period)
-            self.filter.add(inc.dtheta[c:], inc.dvel[c:], arm, rate)
+            self.filter.add(inc.dtheta[c:], inc.dvel[c:], arm, rate, self._events(k + c, k + n, m.encoder, truth.i0))
+
+    def _events(self, lo, hi, encoder, row0):
+        """The closure events at update epochs in (lo, hi], the encoders' d_s of each closure from
+        ``encoder`` (rows from epoch row0) and the reading kept at its clone."""
+        epochs, kinds = self.events
+        sel = (epochs > lo) & (epochs <= hi)
+        d_s = np.zeros((int(sel.sum()), 3))
+        for j, (epoch, kind) in enumerate(zip(epochs[sel], kinds[sel])):
+            reading = encoder[epoch - row0]
+            if kind == 0:
+                self._enc1 = reading
+            else:
+                d_s[j] = angle_change(self._enc1, reading, self.sc.turntable.axes)
+        return epochs[sel], kinds[sel], d_s

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import earth
+from .. import earth, units
 from ..alignment.checks import require_latitude, require_positive
 from ..rotations import skew
 from . import _numba_filter as kernel
@@ -53,6 +53,7 @@ STATES = (("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "dv_U")
           + tuple(f"r_{a}{b}" for a in "xyz" for b in "xyz") + ("tau",))
 OBSERVED = 0.2                          # sigma / prior below which a term counts as observed
 RECORD_S = 10.0                         # the sigma history's interval, s
+CLOSURE_NOISE = 0.2 * units.ARCSEC      # a whole-turn closure's 1-sigma per axis (calibration.calibrator)
 
 
 @dataclass(frozen=True)
@@ -78,12 +79,13 @@ class SystemCalibration:
     q_ns : the attitude at the first epoch fed (a coarse alignment's); lla : the surveyed site
     (lat rad, lon rad, h m); period : T (s); prior : a Prior; arw (rad/sqrt(s)), vrw
     (m/s/sqrt(s)) : the noise densities; vel_noise : the measurement's 1-sigma (m/s);
+    closure_noise : the whole-turn closures' 1-sigma per axis (rad);
     update_s : the update interval (s); dth_p, dv_p : the increments of the interval before the
     first one fed (the rate's change and the skew look one interval back); i0 : its epoch.
     """
 
-    def __init__(self, q_ns, lla, period, prior, *, arw, vrw, vel_noise, update_s=1.0,
-                 dth_p=np.zeros(3), dv_p=np.zeros(3), i0=0):
+    def __init__(self, q_ns, lla, period, prior, *, arw, vrw, vel_noise, closure_noise=CLOSURE_NOISE,
+                 update_s=1.0, dth_p=np.zeros(3), dv_p=np.zeros(3), i0=0):
         for key, value in (("period", period), ("update_s", update_s), ("vel_noise", vel_noise)):
             require_positive(key, value)
         require_latitude("lat", lla[0])
@@ -95,8 +97,11 @@ class SystemCalibration:
         self.v = np.zeros(3)
         self.dth_p, self.dv_p = np.array(dth_p, float), np.array(dv_p, float)
         self.dth_last = np.stack([self.dth_p, self.dth_p])
-        self.P = np.diag(np.asarray(prior.sigma, float) ** 2)
-        self.x = np.array(prior.mean, float)
+        self.q_clone = self.q.copy()
+        self.P = np.zeros((kernel.N, kernel.N))           # the states, then the clone (kernel)
+        self.P[:len(STATES), :len(STATES)] = np.diag(np.asarray(prior.sigma, float) ** 2)
+        self.x = np.zeros(kernel.N)
+        self.x[:len(STATES)] = prior.mean
         self.A = np.zeros((kernel.NAV, kernel.N))
         w_ie = earth.omega_ie_n(lla[0])
         self.F0 = np.zeros((6, 6))
@@ -104,36 +109,46 @@ class SystemCalibration:
         self.F0[3:, 3:] = -2.0 * skew(w_ie)
         self.q_c = np.array([arw ** 2] * 3 + [vrw ** 2] * 3)
         self.r = np.full(3, float(vel_noise) ** 2)
+        self.r_att = np.array([float(closure_noise) ** 2])
         self.w_ie = np.ascontiguousarray(w_ie, float)
         self.g = np.array([earth.gravity(lla[0], lla[2])])
         self.count = np.array([i0, 0, 0], np.int64)
         self._rows = []
 
-    def add(self, dtheta, dvel, lever_arm, lever_arm_rate=None):
+    def add(self, dtheta, dvel, lever_arm, lever_arm_rate=None, events=None):
         """Feed the raw increments dtheta, dvel (n, 3) of the next n intervals, the arm r^s (3,) or
         (n, 3) at their ends (m, from the still point to the IMU site) and its rate (n, 3) (None:
-        fixed in s)."""
+        fixed in s); ``events`` the whole-turn closures among their update epochs, (epochs (e,),
+        kinds (e,): 0 clone, 1 closure, d_s (e, 3) rad) in order (None: none; the kernel's
+        docstring)."""
         dtheta, dvel = np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float)
         n = len(dtheta)
         k = n // (self.m * self.every) + 1
         out = np.empty(k, np.int64), np.empty((k, kernel.N)), np.empty((k, kernel.N))
         lever = np.ascontiguousarray(np.broadcast_to(lever_arm, (1, 3)) if np.ndim(lever_arm) == 1 else lever_arm, float)
         rate = np.zeros((0, 3)) if lever_arm_rate is None else np.ascontiguousarray(lever_arm_rate, float)
+        ev = _NO_EVENTS if events is None else (np.asarray(events[0], np.int64), np.asarray(events[1], np.int64),
+                                                 np.ascontiguousarray(events[2], float).reshape(-1, 3))
         rows = kernel.run(dtheta, dvel, lever, rate, self.period, self.m, self.every,
-                          (self.q, self.v, self.dth_p, self.dv_p, self.dth_last),
-                          (self.P, self.x, self.A, self.F0, self.q_c, self.r, self.w_ie, self.g),
-                          self.count, *out)
+                          (self.q, self.v, self.dth_p, self.dv_p, self.dth_last, self.q_clone),
+                          (self.P, self.x, self.A, self.F0, self.q_c, self.r, self.w_ie, self.g, self.r_att),
+                          self.count, *ev, *out)
         if rows:
-            self._rows.append(tuple(o[:rows] for o in out))
+            self._rows.append((out[0][:rows], out[1][:rows, :len(STATES)], out[2][:rows, :len(STATES)]))
 
     @property
     def epoch(self):
         """The epoch of the last interval fed."""
         return int(self.count[0])
 
+    @property
+    def estimate(self):
+        """The estimate (40,) of STATES now."""
+        return self.x[:len(STATES)].copy()
+
     def sigma(self):
         """The 1-sigma (40,) of STATES now."""
-        return np.sqrt(np.diag(self.P))
+        return np.sqrt(np.diag(self.P)[:len(STATES)])
 
     def observable(self):
         """(40,) bool: the states the schedule observed (1-sigma below OBSERVED times the prior)."""
@@ -143,13 +158,16 @@ class SystemCalibration:
     def history(self):
         """The History of the recorded updates."""
         if not self._rows:
-            return History(np.empty(0), np.empty((0, kernel.N)), np.empty((0, kernel.N)))
+            return History(np.empty(0), np.empty((0, len(STATES))), np.empty((0, len(STATES))))
         i, x, s = (np.concatenate(a) for a in zip(*self._rows))
         return History(i * self.period, x, s)
 
     def attitude(self):
         """The strapdown's q_ns' (4,) now (the filter's frame s', module docstring)."""
         return self.q.copy()
+
+
+_NO_EVENTS = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)))
 
 
 def fields_of(x):
@@ -189,7 +207,7 @@ def canonical(gyro_matrix, accel_matrix):
 def state_of(fields):
     """The state vector (40,) of Compensation-like fields (SI; phi, dv zero): fields_of's inverse
     on the convention's six elements of accel_matrix."""
-    x = np.zeros(kernel.N)
+    x = np.zeros(len(STATES))
     x[kernel.EPS:kernel.EPS + 3] = fields["gyro_bias"]
     x[kernel.NAB:kernel.NAB + 3] = fields["accel_bias"]
     x[kernel.KG:kernel.KG + 9] = (np.asarray(fields["gyro_matrix"]) - np.eye(3)).ravel()

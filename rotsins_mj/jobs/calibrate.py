@@ -130,7 +130,7 @@ def calibration_of(sc, path, models, cal):
     sigma = sigma_fields(f.sigma())
     fixed = {"accel_matrix": np.array([[0, 1, 1], [0, 0, 0], [0, 1, 0]], bool)}   # by the convention: exact
     observable = {k: (np.asarray(v) > 0.5) | fixed.get(k, False) for k, v in obs.items()}
-    return Calibration(Compensation(**fields_of(f.x)), sigma, observable, ModelId.of(models.rig),
+    return Calibration(Compensation(**fields_of(f.estimate)), sigma, observable, ModelId.of(models.rig),
                        UnitId.of(sc.unit), Made(sc.name, path.stem, sc.duration))
 
 
@@ -221,7 +221,7 @@ def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, overwrite
     f = cal.filter
     calibration = calibration_of(sc, path, models, cal)
     drawn = drawn_state(models, sc.unit, models.rig)
-    s = summary(sc, path, drawn, f.x, f.sigma(), f.prior.sigma, f.observable(), wall_s, filter_s, seed)
+    s = summary(sc, path, drawn, f.estimate, f.sigma(), f.prior.sigma, f.observable(), wall_s, filter_s, seed)
     rep = report_dir(out)
     rep.mkdir(parents=True, exist_ok=True)
     history = f.history()
@@ -229,5 +229,5 @@ def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, overwrite
     write_text_atomic(rep / "summary.json", json.dumps(s, indent=1) + "\n")
     write_text_atomic(rep / "summary.md", _markdown(s))
     write(out, calibration, overwrite=overwrite)
-    return CalibrationRun(calibration, drawn, f.x.copy(), f.sigma(), f.prior.sigma, f.observable(), history, s,
+    return CalibrationRun(calibration, drawn, f.estimate, f.sigma(), f.prior.sigma, f.observable(), history, s,
                           wall_s, filter_s)
