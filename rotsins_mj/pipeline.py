@@ -1,12 +1,15 @@
 """The streaming driver: a producer of chunks, the sensors, the navigation schemes, and the
 consumers attached to them, over the run's chunks in order.
 
-    producer -> IdealChunk -> sensors -> MeasuredChunk -> navigation -> NavigatedChunk -> consumers
+    producer -> IdealChunk -> sensors -> MeasuredChunk -> compensation -> navigation -> NavigatedChunk -> consumers
 
 A producer yields IdealChunks: the physics (:func:`ideal_chunks`, parallel in time,
 the same bytes on any number of threads) or a stored truth (a dataset's ``ideal_chunks``).
 A :class:`Pipeline` measures each chunk through a run's SensorErrors (or passes the ideal increments
-through as measured, with the true turntable angle as the encoder's), navigates it with a
+through as measured, with the true turntable angle as the encoder's), removes what the run knows
+of the unit (a sensors.compensation.Compensation: by default the size effect of the drawing's
+lever arms, :func:`default_compensation`, the one place a run chooses it) from the increments the
+navigation sees (the consumers get the measured ones: a dataset stores the raw output), navigates it with a
 :class:`~rotsins_mj.nav.navigation.Navigation` (or not), and hands the :class:`NavigatedChunk` to each of its consumers. A consumer is any object with
 ``add(navigated)``: the evaluation's tracks and peaks, the motion window, the dataset writer, a job's
 own bookkeeping. :func:`feed` gives one producer to one or more pipelines: several error variants
@@ -31,22 +34,29 @@ from .sim.parallel import parallel_ideal_stream
 
 class ErrorModels(NamedTuple):
     """A run's error models: the resolved [errors] table (terms switched off zeroed), the
-    measurement errors, the turntable drive, the rig with the axis wobble built in, and the seed
-    they were drawn from."""
+    measurement errors, the turntable drive, the rig with the axis wobble built in, the seed
+    they were drawn from, and the Compensation the schemes' increments get (default_compensation)."""
 
     resolved: dict
     sensors: SensorErrors
     drive: TurntableDrive
     rig: object
     seed: int
+    compensation: Compensation
 
 
-def error_models(scenario, seed, off=()):
+def error_models(scenario, seed, off=(), calibration=None):
     """Build a run's ErrorModels; ``off`` names terms to switch off (sensors.error_models.TERMS),
-    or is "all"."""
+    or is "all" (the unit's sensor errors too: its accelerometers stay where it has them, the
+    ideal IMU's points, sensors.unit.Unit.geometry); ``calibration`` as default_compensation's.
+    The unit is the scenario's (its [unit] table): the physics of every segment simulates it."""
     resolved = switched_off(scenario.errors, off)
-    return ErrorModels(resolved, SensorErrors(resolved, seed, 1.0 / scenario.imu_rate, scenario.turntable.axes),
-                       turntable_drive(scenario, resolved, seed), open_rig(scenario, resolved), seed)
+    rig = open_rig(scenario, resolved)
+    unit = scenario.unit.geometry() if off == "all" else scenario.unit
+    sensors = SensorErrors(resolved, seed, 1.0 / scenario.imu_rate, scenario.turntable.axes, unit,
+                           rig.lever_arms + scenario.unit.lever_deviation)
+    return ErrorModels(resolved, sensors, turntable_drive(scenario, resolved, seed), rig, seed,
+                       default_compensation(scenario, rig, calibration))
 
 
 def ideal_chunks(scenario, models, threads=None, progress=False, chunk=CHUNK_EPOCHS):
@@ -105,15 +115,20 @@ def unmeasured(chunk: IdealChunk):
 
 
 class Pipeline:
-    """Sensors (a SensorErrors, or None: ideal), navigation (a Navigation, or None) and the
-    consumers of their NavigatedChunks; ``add(ideal_chunk)`` runs one chunk through them."""
+    """Sensors (a SensorErrors, or None: ideal), the compensation of the increments the
+    navigation gets (a Compensation, e.g. ErrorModels.compensation; None: none), navigation (a
+    Navigation, or None) and the consumers of their NavigatedChunks; ``add(ideal_chunk)`` runs one
+    chunk through them. The consumers get the measured chunk, not the compensated one."""
 
-    def __init__(self, consumers: Iterable[Consumer] = (), sensors=None, navigation=None):
+    def __init__(self, consumers: Iterable[Consumer] = (), sensors=None, navigation=None, compensation=None):
         self.consumers, self.sensors, self.navigation = list(consumers), sensors, navigation
+        self.compensator = (compensation.compensator(navigation.period)
+                            if compensation is not None and navigation is not None else None)
 
     def add(self, chunk):
         measured = self.sensors.measure(chunk) if self.sensors is not None else unmeasured(chunk)
-        navigated = NavigatedChunk(measured, self.navigation.step(measured) if self.navigation is not None else {})
+        seen = measured if self.compensator is None else self.compensator.apply(measured)
+        navigated = NavigatedChunk(measured, self.navigation.step(seen) if self.navigation is not None else {})
         for c in self.consumers:
             c.add(navigated)
         return navigated
@@ -131,6 +146,6 @@ def stream(scenario, models, schemes=None, threads=None, progress=False, chunk=C
     a test): the physics, the sensors of ``models`` and a Navigation of ``schemes`` (default
     every registered one; () for none)."""
     nav = None if schemes == () else default_navigation(scenario, schemes)
-    pipeline = Pipeline(sensors=models.sensors, navigation=nav)
+    pipeline = Pipeline(sensors=models.sensors, navigation=nav, compensation=models.compensation)
     for c in ideal_chunks(scenario, models, threads, progress, chunk):
         yield pipeline.add(c)

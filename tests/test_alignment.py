@@ -349,7 +349,7 @@ def test_on_two_axes_each_frame_aligns_alike_and_the_pivot_arm_turns():
         {"alignment": {"duration_h": 0.1, "coarse_s": 120.0}})
     models = error_models(sc, 0, ["gyro.arw", "accel.vrw"])
     nav = default_navigation(sc, ["conventional-encoder", "improved"])
-    feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav))
+    feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav, models.compensation))
     drawn = np.concatenate([np.zeros(3), models.sensors.gyro.bias_fixed, models.sensors.accel.bias_fixed])
     found = {}
     for name, init in nav.initialisers.items():

@@ -74,7 +74,10 @@ def test_round_trip_to_the_bit(written):
             np.testing.assert_array_equal(_bits(f[k][:]), _bits(v), err_msg=k)
             assert f[k].dtype == np.float64 and f[k].chunks is None      # contiguous: one plain write per chunk
         for k, v in models.sensors.per_run().items():
-            np.testing.assert_array_equal(_bits(f["errors/" + k][:]), _bits(v), err_msg=k)
+            np.testing.assert_array_equal(_bits(f["errors/" + k][()]), _bits(v), err_msg=k)
+        for k, v in models.sensors.unit.draws().items():
+            np.testing.assert_array_equal(_bits(ds.unit[k][()]), _bits(v), err_msg=k)
+        assert ds.attrs["unit_seed"] == 0
         # time is the integer epoch index over the rate, in float64, exactly
         np.testing.assert_array_equal(ds.time[:], np.arange(n + 1) / 200.0)
         # the measurement is in the file: the recorded errors rebuild it
@@ -117,7 +120,7 @@ def test_doc_covers_every_array_and_attribute(written):
     with h5py.File(path, "r") as f:
         f.visititems(lambda name, obj: arrays.append((name, obj)) if isinstance(obj, h5py.Dataset) else None)
         attrs = set(f.attrs)
-        assert len(arrays) == 26
+        assert len(arrays) == 36
         for name, ds in arrays:
             assert name in table, f"/{name} is not documented"
             assert table[name].strip() == ds.attrs["units"].split(" (")[0], name
@@ -145,8 +148,8 @@ def test_bad_files_are_refused_in_one_line(written, tmp_path):
     src = written[0]
     p = _copy(src, tmp_path / "v3.h5")
     with h5py.File(p, "r+") as f:
-        f.attrs["schema_version"] = 3
-    _refused(p, "schema_version 3", "reads schema_version 1, 2")
+        f.attrs["schema_version"] = 4
+    _refused(p, "schema_version 4", "reads schema_version 1, 2, 3")
     p = _copy(src, tmp_path / "nogroup.h5")
     with h5py.File(p, "r+") as f:
         del f["truth/mount"]
@@ -196,7 +199,7 @@ def test_a_schema_1_file_reads_as_one_axis(written, tmp_path):
     path = written[0]
     old = _as_schema_1(path, tmp_path / "v1.h5")
     with open_dataset(path) as new, open_dataset(old) as ds:
-        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 2, ("z",))
+        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 3, ("z",))
         views = lambda d: (d.encoder_angle, d.truth.turntable_angle, d.truth.drive, d.errors.encoder_error)
         for got, want in zip(views(ds), views(new)):
             assert got.shape == want.shape == (new.n + 1, 1) and len(got) == len(want)
@@ -285,6 +288,25 @@ def _gravity(lat, h):
                                                             + 3 * h * h / _A**2)
 
 
+def _gravitation_gradient(lla):
+    """(3, 3) 1/s^2, ENU: the gradient of gravitation at ``lla`` (lat, lon, h), normal gravity's
+    (-g/R horizontally, -dg/dh vertically, by differences) plus the centrifugal part [w_ie x]^2."""
+    lat, _, h = lla
+    r_m, r_n = _radii(lat)
+    g = _gravity(lat, h)
+    w = np.array([0.0, _W_IE * math.cos(lat), _W_IE * math.sin(lat)])
+    G = np.diag([-g / (r_n + h), -g / (r_m + h), -(_gravity(lat, h + 1.0) - _gravity(lat, h - 1.0)) / 2.0])
+    return G + np.outer(w, w) - (w @ w) * np.eye(3)
+
+
+def _dcm(q):
+    """Quaternions (n, 4), w-first -> rotation matrices (n, 3, 3)."""
+    w, x, y, z = q.T
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
 def _rv2q(v):
     """Rotation vectors (n, 3) -> quaternions (n, 4), w-first."""
     a = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -308,15 +330,27 @@ def _qrot(q, v):
 
 def _independent_closure(path):
     """Two-sample strapdown (coning, rotation + sculling, half-interval n-frame rotation) on
-    /imu_ideal from the truth at epoch 0, height and vertical velocity from the truth; returns
+    /imu_ideal, each accelerometer brought to the IMU site from /errors/accel/lever_arms (the
+    doc's size effect), from the truth at epoch 0, height and vertical velocity from the truth; returns
     the maximum attitude error (arcsec), horizontal velocity error (m/s), horizontal position
     error (m) against /truth."""
     with h5py.File(path, "r") as f:
         T = 1.0 / float(f.attrs["imu_rate_hz"])
         dth, dv = f["imu_ideal/dtheta"][:], f["imu_ideal/dvel"][:]
+        arms = f["errors/accel/lever_arms"][:]
         q_t, v_t, p_t = f["truth/q_ns"][:], f["truth/vel_enu"][:], f["truth/lla"][:]
     n = len(dth)
     prev = lambda x: np.vstack([np.zeros((1, 3)), x[:-1]])
+    # each accelerometer at its own point r_i: its own axis less the rigid block's (dw/dt x r_i +
+    # w x (w x r_i)) over the interval (w from the gyros, dw/dt by central differences: the
+    # reference may look ahead) and the gravitation gradient over r_i with the true attitude
+    w = dth / T
+    dw = (np.vstack([dth[1:], dth[-1:]]) - np.vstack([dth[:1], dth[:-1]])) / (2 * T)
+    C_ns = _dcm(q_t)
+    C_ns = 0.5 * (C_ns[:-1] + C_ns[1:])
+    for i, r in enumerate(arms):
+        grad = np.einsum("nj,jk,nk->n", C_ns[:, :, i], _gravitation_gradient(p_t[0]), C_ns @ r)
+        dv[:, i] -= np.cross(dw, r)[:, i] + T * (w[:, i] * (w @ r) - r[i] * (w * w).sum(1) - grad)
     q_body = _rv2q(dth + np.cross(prev(dth), dth) / 12).tolist()
     dv_body = (dv + 0.5 * np.cross(dth, dv) + (np.cross(prev(dth), dv) + np.cross(prev(dv), dth)) / 12).tolist()
     q = tuple(q_t[0])
@@ -365,7 +399,7 @@ def test_format_alone_recomputes_the_closure(tmp_path, hours, bounds):
     2e-4 m/s, 0.2 m) over 1 h (a slow test), and by default over 6 min (the swing on, 300 s
     dwell, then the turn to 180 deg) with the bounds scaled to 0.1 h by the error budget's growth
     (attitude and velocity linear, position quadratic): 0.001 arcsec, 2e-5 m/s, 2 mm. Measured
-    over 6 min: 1.3e-5 arcsec, 9.4e-7 m/s, 1.5e-5 m."""
+    over 6 min: 1.4e-5 arcsec, 1.4e-6 m/s, 1.4e-5 m (a point IMU's: 1.3e-5, 9.4e-7, 1.5e-5)."""
     out = tmp_path / "swing.h5"
     r = subprocess.run(ROTSINS + ["dataset", "swing-four-position", "--hours", str(hours), "--alignment-hours", "0", "--ideal", "--out",
                                   str(out), "--quiet"], capture_output=True, text=True)
@@ -374,3 +408,26 @@ def test_format_alone_recomputes_the_closure(tmp_path, hours, bounds):
     print(f"independent closure, {hours:g} h: {att:.2e} arcsec, {vel:.2e} m/s, {pos:.2e} m")
     assert att < bounds[0] and vel < bounds[1] and pos < bounds[2]
     assert att > 0 and vel > 0 and pos > 0
+
+
+def test_a_schema_2_file_reads_without_the_unit(written, tmp_path):
+    """A dataset of before the IMU as built (schema_version 2: no accelerometer lever arms, time
+    skew, quadratic term, /unit or unit_seed) still opens and exports, those views absent; a
+    schema_version 3 file without them is refused."""
+    from rotsins_mj.io.dataset_format import ADDED_IN
+    from rotsins_mj.io.export import export
+    old = _copy(written[0], tmp_path / "v2.h5")
+    with h5py.File(old, "r+") as f:
+        f.attrs["schema_version"] = 2
+        del f.attrs["unit_seed"]
+        for path, version in ADDED_IN.items():
+            if version == 3 and path in f:
+                del f[path]
+        del f["unit"]
+    with open_dataset(old) as ds:
+        assert ds.version == 2 and ds.unit == {} and ds.errors.accel.lever_arms is None
+        assert ds.errors.gyro.matrix.shape == (3, 3)
+    export(old, "csv", tmp_path / "v2csv")
+    with h5py.File(old, "r+") as f:
+        f.attrs["schema_version"] = 3
+    _refused(old, "missing root attribute 'unit_seed'")

@@ -257,3 +257,44 @@ def test_every_turntable_axis_draws_its_own_errors():
     assert np.all(np.std(d_both[1], 0) > 0) and abs(np.corrcoef(d_both[1].T)[0, 1]) < 5.0 / np.sqrt(n / 10)
     parked = TurntableDrive(tt, 3, 1000, [rate[0, 0], 0.0], ("z", "x")).perturb(0, rate * [1, 0])
     assert parked[0][:, 0].any() and not parked[0][:, 1].any() and not parked[1][:, 1].any()
+
+
+def test_quadratic_term_and_time_skew_are_the_model():
+    """The accelerometers' quadratic term and the unit's time skew, on increments of a force
+    linear in time (chunked: the skew carries the interval before across calls): the output is
+    exactly u + k2 (u / T)^2 T with u the increments shifted by tau into the one before, the
+    first interval its own. Rounding only (1e-16 relative)."""
+    from rotsins_mj.sensors.error_models import SensorErrors, TRIADS
+    from rotsins_mj.sensors.unit import Unit, UnitSheet
+    sc = scenario.load("static-continuous")
+    resolved = dict(sc.errors, accel=validate("test", ACCEL, {"quadratic_ug_per_g2": [20.0, -10.0, 5.0]}),
+                    gyro=validate("test", GYRO, {}))
+    unit = Unit.draw(UnitSheet(time_skew=1e-3, accel_quadratic=5 * units.MICRO_G_PER_G2), 4)
+    T = 1.0 / sc.imu_rate
+    errs = SensorErrors(resolved, 0, T, unit=unit, lever_arms=np.ones((3, 3)))
+    x = (np.array([0.1, -0.2, 9.8]) + np.arange(50)[:, None] * np.array([1e-3, 2e-3, -1e-3])) * T
+    y = np.concatenate([errs.accel.apply(i, x[i:i + 10])[0] for i in range(0, 50, 10)])
+    a = unit.time_skew / T
+    u = (1 - a) * x + a * np.concatenate([x[:1], x[:-1]])
+    k2 = np.array([20.0, -10.0, 5.0]) * units.MICRO_G_PER_G2 + unit.accel_quadratic
+    np.testing.assert_allclose(y, u + k2 * u * u / T, rtol=1e-15, atol=0)
+    assert 0 < a < 1 and abs(k2[0] * 9.8 ** 2) > 1e-5                       # both terms are there
+    per_run = errs.per_run()
+    assert set(per_run) == {f"{t}/{k}" for t in TRIADS for k in ("matrix", "scale_asym", "bias_fixed")} | {
+        "accel/quadratic", "accel/lever_arms", "accel/time_skew"}
+    np.testing.assert_array_equal(per_run["accel/quadratic"], k2)
+    assert per_run["accel/time_skew"] == unit.time_skew
+
+
+def test_the_units_draws_add_to_the_typed_errors():
+    """Kg, Ka = the typed matrix plus the unit's drawn deviation; another unit seed changes only
+    the unit's part, the run's seed only the run's draws (turn-on, noise)."""
+    sc = scenario.load("static-continuous").updated({"unit": {"gyro_scale_ppm": 10.0, "accel_misalignment_arcsec": 10.0}})
+    m = error_models(sc, 1)
+    typed = error_models(sc.updated({"unit": {"gyro_scale_ppm": 0.0, "accel_misalignment_arcsec": 0.0}}), 1)
+    np.testing.assert_array_equal(m.sensors.gyro.spec.matrix, typed.sensors.gyro.spec.matrix + sc.unit.gyro_matrix)
+    np.testing.assert_array_equal(m.sensors.accel.spec.matrix, typed.sensors.accel.spec.matrix + sc.unit.accel_matrix)
+    other = error_models(sc.updated({"unit": {"seed": 9}}), 1)
+    assert not np.array_equal(other.sensors.gyro.spec.matrix, m.sensors.gyro.spec.matrix)
+    np.testing.assert_array_equal(other.sensors.gyro.bias_fixed, m.sensors.gyro.bias_fixed)
+    np.testing.assert_array_equal(error_models(sc, 2).sensors.gyro.spec.matrix, m.sensors.gyro.spec.matrix)

@@ -35,13 +35,19 @@ def chunks(sc):
     return list(ideal_chunks(sc, error_models(sc, 3), chunk=CHUNK))
 
 
+def _pipeline(consumers, sc, seed):
+    """A run's Pipeline: the sensors of ``seed``, the default navigation and compensation."""
+    models = error_models(sc, seed)
+    return Pipeline(consumers, models.sensors, default_navigation(sc), models.compensation)
+
+
 def _nav(steps, name, field):
     return np.concatenate([getattr(s.nav[name], field) for s in steps])
 
 
 def test_consumers_get_every_step_in_order(sc, chunks):
     a, b = Recorder(), Recorder()
-    feed(iter(chunks), Pipeline([a, b], error_models(sc, 3).sensors, default_navigation(sc)))
+    feed(iter(chunks), _pipeline([a, b], sc, 3))
     assert [s.truth.i0 for s in a.steps] == [c.truth.i0 for c in chunks]
     assert all(x is y for x, y in zip(a.steps, b.steps))          # one NavigatedChunk, handed to each consumer
     assert all(set(s.nav) == set(SCHEMES) for s in a.steps)
@@ -54,8 +60,7 @@ def test_chains_on_one_pass_equal_separate_passes(sc, chunks):
     """Two error variants on one producer give, bit for bit, what each gives alone."""
     seeds = (3, 4)
     together = [Recorder() for _ in seeds]
-    feed(iter(chunks), *(Pipeline([r], error_models(sc, s).sensors, default_navigation(sc))
-                         for r, s in zip(together, seeds)))
+    feed(iter(chunks), *(_pipeline([r], sc, s) for r, s in zip(together, seeds)))
     for r, s in zip(together, seeds):
         alone = list(stream(sc, error_models(sc, s), chunk=CHUNK))
         for name in SCHEMES:
@@ -72,12 +77,24 @@ def test_a_stored_truth_replays_as_the_physics(sc, chunks, tmp_path):
     with DatasetWriter(path, sc, 3, models) as w:
         feed(iter(chunks), Pipeline([w], models.sensors))
     live, replayed = Recorder(), Recorder()
-    feed(iter(chunks), Pipeline([live], error_models(sc, 3).sensors, default_navigation(sc)))
+    feed(iter(chunks), _pipeline([live], sc, 3))
     with open_dataset(path) as ds:
-        feed(ds.ideal_chunks(CHUNK), Pipeline([replayed], error_models(sc, 3).sensors, default_navigation(sc)))
+        feed(ds.ideal_chunks(CHUNK), _pipeline([replayed], sc, 3))
     for name in SCHEMES:
         np.testing.assert_array_equal(_nav(replayed.steps, name, "lla"), _nav(live.steps, name, "lla"))
         np.testing.assert_array_equal(_nav(replayed.steps, name, "q_nb"), _nav(live.steps, name, "q_nb"))
+
+
+def test_the_navigation_sees_the_compensated_increments_the_consumers_the_measured(sc, chunks):
+    """The compensation is a stage before the navigation only: the consumers (a dataset) get the
+    measured increments as the sensors gave them; the schemes navigate the compensated ones, so
+    that switching nav.size_effect off changes the navigation and nothing the consumers store."""
+    on, off = Recorder(), Recorder()
+    feed(iter(chunks[:2]), _pipeline([on], sc, 3), _pipeline([off], sc.updated({"nav": {"size_effect": False}}), 3))
+    for a, b in zip(on.steps, off.steps):
+        np.testing.assert_array_equal(a.chunk.imu.dvel, b.chunk.imu.dvel)
+    np.testing.assert_array_equal(on.steps[0].chunk.imu.dvel, error_models(sc, 3).sensors.measure(chunks[0]).imu.dvel)
+    assert not np.array_equal(_nav(on.steps, "improved", "vel_enu"), _nav(off.steps, "improved", "vel_enu"))
 
 
 def test_without_sensors_the_measured_stream_is_the_ideal_one(sc, chunks):

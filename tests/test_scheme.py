@@ -40,7 +40,7 @@ def test_a_new_scheme_is_one_registration(monkeypatch):
     sc = scenario.load("static-reversal", hours=0.002)
     models = error_models(sc, 1)
     tracks = SchemeTracks(schemes, sc.imu_rate, every=20)
-    feed(ideal_chunks(sc, models), Pipeline([tracks], models.sensors, default_navigation(sc, schemes)))
+    feed(ideal_chunks(sc, models), Pipeline([tracks], models.sensors, default_navigation(sc, schemes), models.compensation))
     assert list(tracks)[-1] == "improved-twin"
     np.testing.assert_array_equal(tracks["improved-twin"].series(), tracks["improved"].series())
     np.testing.assert_array_equal(tracks["improved-twin"].frame_max, tracks["improved"].frame_max)

@@ -1,4 +1,4 @@
-"""The dataset format (schema_version 2) as data: every array's rows, shape and units, and the
+"""The dataset format (schema_version 3) as data: every array's rows, shape and units, and the
 root attributes. The writer (:mod:`rotsins_mj.io.dataset_writer`) stamps the units from here and the reader
 (:mod:`rotsins_mj.io.dataset_reader`) checks a file against it; docs/dataset-format.md is its prose.
 
@@ -11,11 +11,13 @@ turntable's arrays have one column per axis.
 from ..nav.scheme import FIELDS, Scheme
 from ..nav.schemes import SCHEMES
 from ..sensors.error_models import CONSTANTS, ENCODER_ERROR, SERIES, TRIADS
+from ..sensors.unit import DRAWS
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 #: Versions the reader reads: 1 is a single-axis file of before, its turntable arrays 1-D and no
-#: turntable_axes attribute, read as one column of the axis z (k = 1).
-READS = (1, 2)
+#: turntable_axes attribute, read as one column of the axis z (k = 1); 2 a file of before the IMU
+#: as built (no accelerometer lever arms, time skew, quadratic term or unit: ADDED_IN).
+READS = (1, 2, 3)
 AXES = "k"                   # a trailing width: one column per turntable axis
 
 #: path -> (rows, trailing shape, units)
@@ -35,9 +37,13 @@ LAYOUT = {
     "truth/drive": ("epoch", (AXES,), "rad"),
     **{f"errors/{triad}/{k}": row for i, triad in enumerate(TRIADS) for k, row in
        [*((k, ("interval", (3,), u[i])) for k, u in SERIES.items()),
-        *((k, ("run", (3, 3) if k == "matrix" else (3,), u[i])) for k, u in CONSTANTS.items())]},
+        *((k, ("run", s, u[i])) for k, (s, u) in CONSTANTS.items() if u[i] is not None)]},
     f"errors/{ENCODER_ERROR}": ("epoch", (AXES,), "rad"),
+    **{f"unit/{k}": ("run", s, u) for k, (s, u) in DRAWS.items()},
 }
+#: The arrays and root attributes a file of an older version lacks: path -> the version that added it.
+ADDED_IN = {**{f"errors/accel/{k}": 3 for k in ("quadratic", "lever_arms", "time_skew")},
+            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3}
 #: The realized errors' arrays of LAYOUT: per interval, and the encoders' per epoch.
 ERROR_SERIES = [f"errors/{t}/{k}" for t in TRIADS for k in SERIES]
 ENCODER_ERRORS = f"errors/{ENCODER_ERROR}"
@@ -51,7 +57,7 @@ NAV_FIELDS = FIELDS
 ROOT_ATTRS = {"complete": bool, "schema_version": int, "scenario_name": str, "scenario_toml": str,
               "errors_toml": str, "seed": int, "imu_rate_hz": float, "physics_rate_hz": float,
               "latitude_rad": float, "longitude_rad": float, "height_m": float,
-              "rotsins_version": str, "mujoco_version": str, "turntable_axes": str}
+              "rotsins_version": str, "mujoco_version": str, "turntable_axes": str, "unit_seed": int}
 
 
 #: The playback file of a run directory (playback.h5): the truth that poses the model and each
@@ -63,6 +69,11 @@ PLAYBACK_LAYOUT = {"time": ((), "s"), "truth/q_nb": ((4,), "1 (w, x, y, z)"), "t
 PLAYBACK_VERSION = 2
 #: Playback versions the reader reads: 1, single-axis, its turntable_angle 1-D (read as k = 1).
 PLAYBACK_READS = (1, 2)
+
+
+def in_version(path, version):
+    """Whether a file of schema_version ``version`` holds the array or root attribute ``path``."""
+    return ADDED_IN.get(path, 0) <= version
 
 
 def shape(trailing, k):

@@ -17,9 +17,10 @@ import h5py
 import numpy as np
 
 from .dataset_format import (ENCODER_ERRORS, LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_READS, READS, ROOT_ATTRS,
-                             axes_of, nav_fields, rows, shape)
+                             axes_of, in_version, nav_fields, rows, shape)
 from ..chunks import IdealChunk, Increments, Truth
 from ..sensors.error_models import CONSTANTS, SERIES, TRIADS
+from ..sensors.unit import DRAWS
 from ..refusal import UserError, reason
 
 
@@ -71,7 +72,9 @@ class TruthView:
 @dataclass(frozen=True)
 class TriadErrorsView:
     """A triad's realized errors: per interval bias (rate), white and quantization (increment);
-    per run matrix (3, 3), scale_asym (3,), bias_fixed (3,)."""
+    per run matrix (3, 3), scale_asym (3,), bias_fixed (3,); the accelerometers' quadratic (3,)
+    s^2/m, lever_arms (3, 3) m (row i accelerometer i from the IMU site, in s), time_skew () s
+    (None for the gyros, and in a file of before schema_version 3)."""
 
     bias: h5py.Dataset
     white: h5py.Dataset
@@ -79,6 +82,9 @@ class TriadErrorsView:
     matrix: h5py.Dataset
     scale_asym: h5py.Dataset
     bias_fixed: h5py.Dataset
+    quadratic: h5py.Dataset | None = None
+    lever_arms: h5py.Dataset | None = None
+    time_skew: h5py.Dataset | None = None
 
 
 @dataclass(frozen=True)
@@ -126,7 +132,9 @@ class Dataset(_OpenFile):
     n : number of IMU intervals N; rate : IMU rate (Hz); version : its schema_version.
     axes : the turntable axes' names, outer to inner (k of them).
     time : (N + 1,), encoder_angle : (N + 1, k) datasets; imu, imu_ideal : IncrementsView; truth :
-    TruthView; errors : ErrorsView; nav : {scheme: NavView} (empty when no navigation was written).
+    TruthView; errors : ErrorsView; nav : {scheme: NavView} (empty when no navigation was written);
+    unit : {draw: dataset} the unit's drawn deviations (sensors.unit.DRAWS; its seed the root
+    attribute unit_seed), empty in a file of before schema_version 3.
     """
 
     def __init__(self, path, f):
@@ -140,9 +148,11 @@ class Dataset(_OpenFile):
         self.imu = IncrementsView(f["imu/dtheta"], f["imu/dvel"])
         self.imu_ideal = IncrementsView(f["imu_ideal/dtheta"], f["imu_ideal/dvel"])
         self.truth = TruthView(**{k: at(f"truth/{k}") for k in TruthView.__dataclass_fields__})
-        triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in (*SERIES, *CONSTANTS)})
+        triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in (*SERIES, *CONSTANTS)
+                                             if f"errors/{s}/{k}" in f})
         self.errors = ErrorsView(*(triad(s) for s in TRIADS), at(ENCODER_ERRORS))
         self.nav = {name: NavView(**{k: g.get(k) for k in NAV_FIELDS}) for name, g in f.get("nav", {}).items()}
+        self.unit = {k: f[f"unit/{k}"] for k in DRAWS if f"unit/{k}" in f}
 
     def ideal_chunks(self, chunk):
         """Replay the file's ideal stream as the pipeline's IdealChunks of ``chunk`` intervals
@@ -288,14 +298,14 @@ def _check(p, f):
         raise UserError(f"{p}: an incomplete dataset (attribute complete is not True: the run that wrote it "
                         f"was interrupted)")
     for k, t in ROOT_ATTRS.items():
-        if k == "turntable_axes" and version == 1:
-            continue                                   # before several axes: the axis z
+        if not in_version(k, version):
+            continue                                   # e.g. before several axes: the axis z
         if k not in a:
             raise UserError(f"{p}: missing root attribute {k!r}")
         if not isinstance(_scalar(a[k]), t if t is not float else (float, int)):
             raise UserError(f"{p}: root attribute {k!r} = {_scalar(a[k])!r} is not of type {t.__name__}")
     axes = _axes_count(p, a, version)
-    expected = dict(LAYOUT)
+    expected = {path: row for path, row in LAYOUT.items() if in_version(path, version)}
     for name in f.get("nav", {}):
         expected.update({f"nav/{name}/{k}": ("epoch",) + NAV_FIELDS[k] for k in nav_fields(name)})
     if "time" not in f:

@@ -81,6 +81,9 @@ class DatasetWriter(StreamedH5):
             self.realized[ENCODER_ERROR] = self.array(e, ENCODER_ERROR, n + 1, k)
             for name, v in models.sensors.per_run().items():
                 e.create_dataset(name, data=v)
+            u = f.create_group("unit")               # the unit as measured: its seed is unit_seed
+            for name, v in models.sensors.unit.draws().items():
+                u.create_dataset(name, data=v)
             self.nav = {}
             for name in schemes:
                 g = f.create_group(f"nav/{name}")
@@ -142,9 +145,9 @@ def check_writable(path):
 def root_attrs(scenario, seed, errors):
     """The root attributes every output of a run carries (dataset_format.ROOT_ATTRS but
     ``complete`` and ``schema_version``): the scenario, the errors as resolved, the seed, the
-    turntable's axes."""
+    turntable's axes, the unit's seed."""
     return dict(scenario_toml=scenario.to_toml(), scenario_name=scenario.name, seed=-1 if seed is None else int(seed),
                 imu_rate_hz=scenario.imu_rate, physics_rate_hz=scenario.physics_rate,
                 latitude_rad=scenario.latitude, longitude_rad=scenario.longitude, height_m=scenario.height,
                 rotsins_version=__version__, mujoco_version=mujoco.__version__, errors_toml=tomli_w.dumps(errors),
-                turntable_axes=" ".join(scenario.turntable.axes))
+                turntable_axes=" ".join(scenario.turntable.axes), unit_seed=scenario.unit.seed)

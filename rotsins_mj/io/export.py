@@ -132,7 +132,8 @@ def _csv(ds, out):
         units.update({p: NAV_FIELDS[p.rsplit("/", 1)[1]][1] for p in paths})
         written.append(_write_csv(ds, out / f"nav_{scheme}.csv", "epoch", paths, units))
     meta = dict(ds.attrs)
-    meta["per_run_errors"] = {k: ds.file[k][()].tolist() for k, (kind, _, _) in LAYOUT.items() if kind == "run"}
+    meta["per_run_errors"] = {k: ds.file[k][()].tolist() for k, (kind, _, _) in LAYOUT.items()
+                              if kind == "run" and k in ds.file}
     meta["per_run_errors_units"] = {k: LAYOUT[k][2] for k in meta["per_run_errors"]}
     with _Out(out / "metadata.json") as fh:
         json.dump(meta, fh, indent=1)

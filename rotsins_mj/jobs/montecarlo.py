@@ -161,7 +161,8 @@ def make_member(scenario, batch, job):
         else:
             producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
         w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))
-        feed(producer, Pipeline([w, peaks], models.sensors, default_navigation(scenario, schemes) if schemes else None))
+        feed(producer, Pipeline([w, peaks], models.sensors, default_navigation(scenario, schemes) if schemes else None,
+                                models.compensation))
     entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
              "sha256": sha256(job.path)}
     if schemes:

@@ -105,7 +105,7 @@ class RunOutputs:
     def pipeline(self):
         """The Pipeline that feeds this run's consumers (the time reached last: what every output holds)."""
         return Pipeline([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
-                        self.navigation)
+                        self.navigation, self.models.compensation)
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""

@@ -5,7 +5,7 @@ The measurement model (sensors.error_models), s-frame, per IMU interval T:
     dtheta_m = Kg dtheta + ... + bg T + w_g
     dvel_m   = Ka u + ka2 (u / T)^2 T + ... + ba T + w_a,   u[k] = (1 - a) dvel[k] + a dvel[k-1]
 
-with a = tau / T (the accelerometers sample tau after the gyros) and dvel[:, i] accelerometer i's
+with a = tau / T (the accelerometers lag the gyros by tau) and dvel[:, i] accelerometer i's
 increment at its own point r_i (row i of ``lever_arms``, from the IMU site, in s). A Compensation
 holds what is known of these (the drawing's lever arms only, or a calibration's estimates), and
 its Compensator inverts them, streaming, using past samples only (a navigator in real time has
@@ -17,12 +17,25 @@ no later one):
     dvel'[k] = u[k] + a (u[k] - u[k-1])                  (the skew: exact for a force linear in t)
     dvel_c[k, i] = dvel'[k, i] - (dw[k] x r_i + T w[k] x (w[k] x r_i))_i          (the size effect)
 
-with w[k] = dtheta_c[k] / T the interval's mean rate and dw[k] = (dtheta_c[k] - dtheta_c[k-1]) / T
-its change over the interval (the integral of dw/dt: exact for a rate linear in t). The size
-effect is the rigid block's (sim.ideal_imu): accelerometer i at r_i feels f(0) + dw/dt x r_i +
-w x (w x r_i); removing it makes every triad's output the specific force at the IMU site, the
-point the schemes navigate. The first interval of a run has no past: its u[k-1] and
-dtheta_c[k-1] are its own (the block at rest before it).
+with w[k] = dtheta_c[k] / T the interval's mean rate and dw[k] its change over the interval (the
+integral of dw/dt over it), from the interval and the two before:
+
+    dw[k] = (3 dtheta_c[k] - 4 dtheta_c[k-1] + dtheta_c[k-2]) / (2 T)
+
+exact for a rate quadratic in t (for w = c t^2 the mean rates are c T^2 (k^2 + k + 1/3), and the
+combination gives c T^2 (2k + 1) = w(t_{k+1}) - w(t_k)). The first-order difference
+(dtheta_c[k] - dtheta_c[k-1]) / T lags by half an interval: on the swing's ideal data it left a
+velocity residual 100 times larger (docs/validation.md). The centripetal term from the mean rate
+misses the rate's variation within the interval, T^3 (dw/dt x (dw/dt x r)) / 12 for a linear
+rate (1e-12 m/s at 30 deg/s, 2 deg/s^2).
+
+The size effect is the rigid block's rotation (sim.ideal_imu): accelerometer i at r_i feels f(0)
++ dw/dt x r_i + w x (w x r_i); removing it makes every triad's output the specific force at the
+IMU site, the point the schemes navigate. What the block adds beyond rotation, the gradient of
+gravitation over r_i (at most 3 g / R |r_i| = 9e-8 m/s^2 on this block, 0.01 micro-g), depends
+on the attitude, which this stage does not know: it stays, as in any real IMU. The first
+intervals of a run have no past: the missing u[k-1], dtheta_c[k-1], dtheta_c[k-2] are the first
+interval's own (the block at rest before it).
 """
 
 from dataclasses import dataclass, fields
@@ -91,7 +104,7 @@ class Compensator:
         self.Kg_inv, self.Ka_inv = np.linalg.inv(c.gyro_matrix), np.linalg.inv(c.accel_matrix)
         self.a = c.time_skew / self.T
         self.last_u = None                      # (3,) the previous interval's u
-        self.last_dtheta = None                 # (3,) the previous interval's dtheta_c
+        self.last_dtheta = None                 # (2, 3) the two previous intervals' dtheta_c
 
     def apply(self, measured: MeasuredChunk) -> MeasuredChunk:
         """The chunk with its increments compensated (n, 3 each); the rest (the ideal chunk, the
@@ -114,19 +127,19 @@ class Compensator:
             prev = np.concatenate([[u[0] if self.last_u is None else self.last_u], u[:-1]])
             self.last_u = u[-1].copy()
             u = u + self.a * (u - prev)
+        before = np.concatenate([np.tile(dtheta[0], (2, 1)) if self.last_dtheta is None else self.last_dtheta, dtheta])
         if c.lever_arms.any():
-            prev = np.concatenate([[dtheta[0] if self.last_dtheta is None else self.last_dtheta], dtheta[:-1]])
-            u = u - size_effect(dtheta, prev, c.lever_arms, T)
-        self.last_dtheta = dtheta[-1].copy()
+            u = u - size_effect(dtheta, before[1:-1], before[:-2], c.lever_arms, T)
+        self.last_dtheta = before[-2:].copy()
         return dtheta, u
 
 
-def size_effect(dtheta, previous, lever_arms, T):
+def size_effect(dtheta, previous, second, lever_arms, T):
     """(n, 3) m/s: what accelerometer i at lever_arms[i] (3, 3, m, in s) adds to its own axis's
     increment over each interval beyond the IMU site's, from the gyros' increments dtheta (n, 3)
-    and those of the intervals before (n, 3): (dw x r_i + T w x (w x r_i))_i, w = dtheta / T,
-    dw = (dtheta - previous) / T."""
-    w, dw = dtheta / T, (dtheta - previous) / T
+    and those of the interval before (previous) and the one before that (second), (n, 3) each:
+    (dw x r_i + T w x (w x r_i))_i, w = dtheta / T, dw = (3 dtheta - 4 previous + second) / (2 T)."""
+    w, dw = dtheta / T, (3.0 * dtheta - 4.0 * previous + second) / (2.0 * T)
     out = np.empty_like(dtheta)
     for i in range(3):
         r = lever_arms[i]

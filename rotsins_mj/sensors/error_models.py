@@ -2,10 +2,19 @@
 
 Gyro and accelerometer triads (s-frame, increments x over one IMU interval T):
 
-    y = M x + k_asym |x| + b T + w,   then quantized with the residual carried
+    y = M u + k_asym |u| + k2 (u / T)^2 T + b T + w,   then quantized with the residual carried
     M = I + diag(k) + N        k scale factor, N the off-diagonal non-orthogonality/misalignment
     b = b_fixed + b_GM(t) + b_RW(t)   b_fixed = constant + turn-on (drawn once per run)
     w = white increment noise, std N_w sqrt(T) (angle / velocity random walk)
+    k2 the accelerometers' quadratic (g-squared) term per axis, s^2/m (the gyros' is zero)
+    u[k] = (1 - a) x[k] + a x[k-1], a = tau / T: the accelerometers lag the gyros by tau
+           (0 <= tau < T), the increment they give for interval k covering [t_k - tau,
+           t_{k+1} - tau] (exact for a force linear in t; the run's first interval has none
+           before it: its own, the block at rest before t = 0)
+
+M, k_asym and k2 are the typed [errors] values plus the unit's draws (sensors.unit: one IMU as
+built, drawn from its own seed); tau is the unit's. The accelerometers' increments x come from
+the ideal IMU at each one's own point (sim.ideal_imu), the lever arms recorded with the rest.
 
 Encoder (rotor angle): sampled at ``rate_hz`` (from ``sample_offset_ms``; by default at every IMU
 epoch), measured = true(t_s - latency) + offset + sum_k A_k sin(k alpha + phi_k) + white noise
@@ -26,7 +35,7 @@ are in engineering units; conversion is here, with :mod:`rotsins_mj.units`, once
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
@@ -35,6 +44,7 @@ from .. import units
 from ..chunks import Increments, MeasuredChunk
 from ..noise import GaussMarkov, RandomWalk, RandomStream, axis_term
 from ..keys import Axes, Key, ListOf
+from .unit import Unit, deviation_matrix
 
 _MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,
                    doc="non-orthogonality and misalignment, off-diagonals xy, xz, yx, yz, zx, zy, arcsec")
@@ -62,6 +72,7 @@ ACCEL = {
     "scale_ppm": Axes(0.0, -1e5, 1e5, "scale-factor error, ppm"),
     "scale_asym_ppm": Axes(0.0, -1e5, 1e5, "asymmetric scale-factor error, ppm"),
     "misalignment_arcsec": _MISALIGN,
+    "quadratic_ug_per_g2": Axes(0.0, -1e5, 1e5, "quadratic (g-squared) term, micro-g/g^2"),
     "quantum_mmps": Key(float, 0.0, lo=0.0, hi=100.0, doc="velocity per output pulse, mm/s, 0 = none"),
 }
 ENCODER = {
@@ -96,7 +107,7 @@ TERMS = {
         "bias": ["bias_ug"], "turnon": ["turnon_ug"], "instability": ["instability_ug"],
         "random_walk": ["random_walk_ug_per_sqrth"], "vrw": ["vrw_ug_per_sqrthz"], "scale": ["scale_ppm"],
         "scale_asym": ["scale_asym_ppm"], "misalignment": ["misalignment_arcsec"],
-        "quantization": ["quantum_mmps"]}.items()},
+        "quadratic": ["quadratic_ug_per_g2"], "quantization": ["quantum_mmps"]}.items()},
     **{f"encoder.{t}": ("encoder", keys) for t, keys in {
         "offset": ["offset_arcsec"], "harmonics": ["harmonics"], "noise": ["noise_arcsec"],
         "quantization": ["bits"], "latency": ["latency_ms"], "sampling": ["rate_hz", "sample_offset_ms"]}.items()},
@@ -106,12 +117,15 @@ TERMS = {
 
 #: The realized errors a run records, each named once with its SI unit per triad (gyro, accel):
 #: SensorErrors.measure's ``realized`` holds "<triad>/<series>" (per interval) and ENCODER_ERROR
-#: (per epoch, a column per turntable axis), SensorErrors.per_run "<triad>/<constant>" (per run).
-#: The dataset's errors/ group (io.dataset_format.LAYOUT), its writer, reader and the exports are
-#: built from these.
+#: (per epoch, a column per turntable axis), SensorErrors.per_run "<triad>/<constant>" (per run:
+#: CONSTANTS name -> (shape, units per triad), None for a triad without it: the accelerometers'
+#: quadratic term, their true lever arms (3, 3) m, row i accelerometer i from the IMU site in s,
+#: and their time skew). The dataset's errors/ group (io.dataset_format.LAYOUT), its writer,
+#: reader and the exports are built from these.
 TRIADS = ("gyro", "accel")
 SERIES = {"bias": ("rad/s", "m/s^2"), "white": ("rad", "m/s"), "quantization": ("rad", "m/s")}
-CONSTANTS = {"matrix": ("1", "1"), "scale_asym": ("1", "1"), "bias_fixed": ("rad/s", "m/s^2")}
+CONSTANTS = {"matrix": ((3, 3), ("1", "1")), "scale_asym": ((3,), ("1", "1")), "bias_fixed": ((3,), ("rad/s", "m/s^2")),
+             "quadratic": ((3,), (None, "s^2/m")), "lever_arms": ((3, 3), (None, "m")), "time_skew": ((), (None, "s"))}
 ENCODER_ERROR = "encoder/error"
 
 SCHEMA = {"gyro": GYRO, "accel": ACCEL, "encoder": ENCODER, "turntable": TURNTABLE,
@@ -135,10 +149,7 @@ def switched_off(resolved, off):
 
 def _matrix(scale, misalignment):
     """I + diag(scale) + off-diagonals [xy, xz, yx, yz, zx, zy] (element M[i, j] couples input j into axis i)."""
-    M = np.eye(3) + np.diag(scale)
-    for (i, j), v in zip(((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)), misalignment):
-        M[i, j] = v
-    return M
+    return np.eye(3) + deviation_matrix(scale, misalignment)
 
 
 @dataclass(frozen=True)
@@ -154,6 +165,7 @@ class TriadSpec:
     matrix: np.ndarray          # (3, 3)
     scale_asym: np.ndarray      # (3,)
     quantum: float              # rad or m/s per pulse, 0 = none
+    quadratic: np.ndarray       # (3,) s^2/m (s/rad for gyros: zero)
 
     @classmethod
     def gyro(cls, g):
@@ -161,7 +173,7 @@ class TriadSpec:
                    g["instability_dph"] * units.DEG_PER_H, g["instability_tau_s"],
                    g["rrw_dph_per_sqrth"] * units.DEG_PER_H_PER_SQRT_H, g["arw_dpsh"] * units.DEG_PER_SQRT_H,
                    _matrix(np.array(g["scale_ppm"]) * units.PPM, np.array(g["misalignment_arcsec"]) * units.ARCSEC),
-                   np.array(g["scale_asym_ppm"]) * units.PPM, g["quantum_arcsec"] * units.ARCSEC)
+                   np.array(g["scale_asym_ppm"]) * units.PPM, g["quantum_arcsec"] * units.ARCSEC, np.zeros(3))
 
     @classmethod
     def accel(cls, a):
@@ -170,14 +182,24 @@ class TriadSpec:
                    a["random_walk_ug_per_sqrth"] * units.MICRO_G_PER_SQRT_H,
                    a["vrw_ug_per_sqrthz"] * units.MICRO_G_PER_SQRT_HZ,
                    _matrix(np.array(a["scale_ppm"]) * units.PPM, np.array(a["misalignment_arcsec"]) * units.ARCSEC),
-                   np.array(a["scale_asym_ppm"]) * units.PPM, a["quantum_mmps"] * units.MM_PER_S)
+                   np.array(a["scale_asym_ppm"]) * units.PPM, a["quantum_mmps"] * units.MM_PER_S,
+                   np.array(a["quadratic_ug_per_g2"]) * units.MICRO_G_PER_G2)
+
+    def with_unit(self, matrix, scale_asym, quadratic=np.zeros(3)):
+        """The spec with a unit's drawn deviations (sensors.unit.Unit) added: matrix (3, 3),
+        scale_asym (3,), quadratic (3,)."""
+        return replace(self, matrix=self.matrix + matrix, scale_asym=self.scale_asym + scale_asym,
+                       quadratic=self.quadratic + quadratic)
 
 
 class Triad:
     """A streaming error model of one triad; ``apply`` takes consecutive chunks of ideal increments."""
 
-    def __init__(self, spec, name, seed, period):
+    def __init__(self, spec, name, seed, period, skew=0.0):
+        """``skew`` (s, below ``period``): the triad samples that much after the gyros."""
         self.spec, self.T = spec, period
+        self.a = skew / period
+        self.last = None                             # (3,) the previous interval's ideal increment
         self.bias_fixed = spec.bias + spec.turnon * RandomStream(seed, f"{name}.turnon").normal(0, 1)[0]
         self.gm = GaussMarkov(RandomStream(seed, f"{name}.instability"), spec.instability, spec.instability_tau, period)
         self.rw = RandomWalk(RandomStream(seed, f"{name}.random_walk"), spec.random_walk, period)
@@ -185,19 +207,26 @@ class Triad:
         self.residual = np.zeros(3)
 
     def apply(self, i0, x):
-        """Measured increments for ideal ones x (n, 3) over intervals i0 ..; and the realized terms:
-        bias (n, 3) rate, white (n, 3) increment noise, quantization (n, 3) output minus unquantized."""
+        """Measured increments for ideal ones x (n, 3) over intervals i0 .. (consecutive calls); and
+        the realized terms: bias (n, 3) rate, white (n, 3) increment noise, quantization (n, 3)
+        output minus unquantized."""
         s, n = self.spec, len(x)
+        x = np.ascontiguousarray(x, float)
+        if self.a:
+            before = np.concatenate([[x[0] if self.last is None else self.last], x[:-1]])
+            self.last = x[-1].copy()
+            x = (1.0 - self.a) * x + self.a * before
         bias = self.bias_fixed + self.gm.next(i0, n) + self.rw.next(i0, n)
         white = s.white * np.sqrt(self.T) * self.white.normal(i0, n) if s.white else np.zeros((n, 3))
         y, q = np.empty((n, 3)), np.empty((n, 3))
-        _sense(np.ascontiguousarray(x, float), s.matrix, s.scale_asym, bias, self.T, white, s.quantum, self.residual, y, q)
+        _sense(x, s.matrix, s.scale_asym, s.quadratic, bias, self.T, white, s.quantum, self.residual, y, q)
         return y, dict(zip(SERIES, (bias, white, q)))
 
 
 @numba.njit(cache=True, nogil=True)
-def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
-    """One triad's output for ideal increments x (n, 3): M x + asym |x| + bias T + white per row;
+def _sense(x, M, asym, quad, bias, T, white, quantum, residual, y, q):
+    """One triad's output for ideal increments x (n, 3): M x + asym |x| + quad x^2 / T + bias T +
+    white per row;
     with a quantum, whole pulses of it, the running sum's residual (3,) carried from call to call
     (updated in place); q gets the output minus the unquantized value."""
     total = np.zeros(3)                          # the running sum of this call's unquantized output
@@ -205,7 +234,7 @@ def _sense(x, M, asym, bias, T, white, quantum, residual, y, q):
     for k in range(x.shape[0]):
         for i in range(3):
             v = (M[i, 0] * x[k, 0] + M[i, 1] * x[k, 1] + M[i, 2] * x[k, 2]) + asym[i] * abs(x[k, i]) \
-                + bias[k, i] * T + white[k, i]
+                + quad[i] * (x[k, i] * x[k, i] / T) + bias[k, i] * T + white[k, i]
             if quantum > 0:
                 total[i] += v
                 p = np.rint((residual[i] + total[i]) / quantum)
@@ -308,22 +337,34 @@ class SensorErrors:
     """All measurement errors of a run: gyro and accelerometer triads and an encoder on each of
     the turntable's ``axes`` (names, outer to inner), all of one EncoderSpec ``encoder``.
 
-    ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`).
+    ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`);
+    ``unit`` (sensors.unit.Unit, default a perfect one) adds its drawn deviations and its time
+    skew; ``lever_arms`` (3, 3) m, the accelerometers' true positions from the IMU site (the
+    ideal IMU's, default zero: a point IMU), is recorded with the per-run errors.
     """
 
-    def __init__(self, resolved, seed, period, axes=("z",)):
-        self.gyro = Triad(TriadSpec.gyro(resolved["gyro"]), "gyro", seed, period)
-        self.accel = Triad(TriadSpec.accel(resolved["accel"]), "accel", seed, period)
+    def __init__(self, resolved, seed, period, axes=("z",), unit=None, lever_arms=None):
+        unit = Unit.perfect() if unit is None else unit
+        if unit.time_skew >= period:
+            raise ValueError(f"time skew {unit.time_skew:g} s: allowed below the IMU period {period:g} s")
+        self.unit = unit
+        self.lever_arms = np.zeros((3, 3)) if lever_arms is None else np.array(lever_arms, float).reshape(3, 3)
+        self.gyro = Triad(TriadSpec.gyro(resolved["gyro"]).with_unit(unit.gyro_matrix, unit.gyro_scale_asym),
+                          "gyro", seed, period)
+        self.accel = Triad(TriadSpec.accel(resolved["accel"]).with_unit(unit.accel_matrix, unit.accel_scale_asym,
+                                                                        unit.accel_quadratic),
+                           "accel", seed, period, unit.time_skew)
         self.encoder = EncoderSpec.from_table(resolved["encoder"])
         self.encoders = [Encoder(self.encoder, seed, period, axis_term("encoder.noise", axes, j))
                          for j in range(len(axes))]
 
     def per_run(self):
         """The errors fixed for the whole run, for the dataset: "<triad>/<constant>" -> array (SI)."""
-        out = {}
-        for name, t in zip(TRIADS, (self.gyro, self.accel)):
-            out.update({f"{name}/{k}": v for k, v in zip(CONSTANTS, (t.spec.matrix, t.spec.scale_asym, t.bias_fixed))})
-        return out
+        values = {"matrix": lambda t: t.spec.matrix, "scale_asym": lambda t: t.spec.scale_asym,
+                  "bias_fixed": lambda t: t.bias_fixed, "quadratic": lambda t: t.spec.quadratic,
+                  "lever_arms": lambda t: self.lever_arms, "time_skew": lambda t: np.float64(self.unit.time_skew)}
+        return {f"{name}/{k}": values[k](t) for i, (name, t) in enumerate(zip(TRIADS, (self.gyro, self.accel)))
+                for k, (_, u) in CONSTANTS.items() if u[i] is not None}
 
     def measure(self, chunk):
         """One IdealChunk -> its MeasuredChunk, the realized terms recorded (the encoders' reading and

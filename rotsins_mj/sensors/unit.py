@@ -148,6 +148,7 @@ class Unit:
         return {k: np.asarray(getattr(self, k), float) for k in DRAWS}
 
 
-#: The Unit's drawn fields and their SI units, as the dataset's unit/ group stores them.
-DRAWS = {"gyro_matrix": "1", "gyro_scale_asym": "1", "accel_matrix": "1", "accel_scale_asym": "1",
-         "accel_quadratic": "s^2/m", "lever_deviation": "m", "time_skew": "s"}
+#: The Unit's drawn fields, their shapes and SI units, as the dataset's unit/ group stores them.
+DRAWS = {"gyro_matrix": ((3, 3), "1"), "gyro_scale_asym": ((3,), "1"), "accel_matrix": ((3, 3), "1"),
+         "accel_scale_asym": ((3,), "1"), "accel_quadratic": ((3,), "s^2/m"), "lever_deviation": ((3, 3), "m"),
+         "time_skew": ((), "s")}

@@ -92,7 +92,7 @@ def aligned(sc, schemes=("improved",), mean_s=MEAN_S):
     truth = TruthAttitude(end - round(mean_s * sc.imu_rate), end)
     nav = default_navigation(sc, schemes)
     models = error_models(sc, 0)
-    feed(ideal_chunks(sc, models), Pipeline([truth], models.sensors, nav))
+    feed(ideal_chunks(sc, models), Pipeline([truth], models.sensors, nav, models.compensation))
     return nav.initialisers, truth
 
 
@@ -125,7 +125,7 @@ def as_run(hours, schemes=("improved", "conventional-encoder", "conventional"), 
     sc = load("swing-four-position", hours=0.001).updated({"alignment": {"duration_h": hours}})
     models = error_models(sc, seed)
     nav = default_navigation(sc, schemes)
-    feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav))
+    feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav, models.compensation))
     drawn = np.concatenate([models.sensors.gyro.bias_fixed, models.sensors.accel.bias_fixed])
     out = {}
     for name, init in nav.initialisers.items():

@@ -11,16 +11,20 @@ inconsistency.
 from ..evaluation.track import SchemePeaks
 from ..nav.initial import FromTruth
 from ..nav.navigation import Navigation
-from ..pipeline import Pipeline, feed
+from ..pipeline import Pipeline, default_compensation, feed
+from ..sim.model import open_rig
 from ..sim.sequential import ideal_stream
 
 SCHEME = "improved"
 
 
 def run_closure(scenario, progress=False, every=200):
-    """Stream the scenario through physics, ideal IMU and a strapdown; return the RunningMax of
-    the IMU frame's errors (history every ``every`` epochs)."""
+    """Stream the scenario through physics, ideal IMU (each accelerometer at its own point), the
+    scenario's compensation (nav.size_effect: the drawing's lever arms, or none) and a strapdown;
+    return the RunningMax of the IMU frame's errors (history every ``every`` epochs)."""
     peaks = SchemePeaks([SCHEME], frame="integrated", every=every)
     nav = Navigation(scenario, [SCHEME], initialiser=lambda sc: FromTruth((0.0, 0.0, 0.0)), vertical="truth")
-    feed(ideal_stream(scenario, progress=progress), Pipeline([peaks], navigation=nav))
+    rig = open_rig(scenario)
+    feed(ideal_stream(scenario, rig, progress=progress),
+         Pipeline([peaks], navigation=nav, compensation=default_compensation(scenario, rig)))
     return peaks[SCHEME]

@@ -62,7 +62,7 @@ def run_entry(label, hours, draws, seed, schemes=SCHEMES):
     models = [error_models(sc, member_seed(seed, i)) for i in range(draws)]
     peaks = [SchemePeaks(schemes) for _ in range(draws)]
     lag = TurntableLag(sc, every=sc.imu_rate)
-    pipelines = [Pipeline([p, lag] if i == 0 else [p], m.sensors, default_navigation(sc))
+    pipelines = [Pipeline([p, lag] if i == 0 else [p], m.sensors, default_navigation(sc), m.compensation)
                  for i, (m, p) in enumerate(zip(models, peaks))]
     feed(ideal_chunks(sc, base), *pipelines)
     first = models[0]

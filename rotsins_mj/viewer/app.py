@@ -208,7 +208,7 @@ def live_recording(scenario, seed):
     schemes = scenario.schemes
 
     def run(store):
-        feed(ideal_chunks(scenario, models), Pipeline([store], models.sensors, default_navigation(scenario, schemes)))
+        feed(ideal_chunks(scenario, models), Pipeline([store], models.sensors, default_navigation(scenario, schemes), models.compensation))
 
     store = LiveStore(scenario, run, schemes, LIVE_KEEP)
     info = RunInfo(name=scenario.name, seed=seed, scenario_toml=scenario.to_toml(),
