@@ -82,17 +82,15 @@ def _check_out(out, overwrite):
             raise UserError(f"{p}: exists; rotsins calibrate does not replace it unless asked (--overwrite)")
 
 
-def drawn_state(models, unit, rig):
+def drawn_state(models):
     """The unit as built, in the filter's states and frame convention (40,): the run's realized
-    matrices and fixed biases (the typed values plus the unit's draws), the drawing's lever arms
-    plus the unit's deviation, the quadratic term and the skew."""
-    per_run = models.sensors.per_run()
-    Kg, Ka = canonical(per_run["gyro/matrix"], per_run["accel/matrix"])
-    typed_quadratic = models.resolved["accel"].get("quadratic_ug_per_g2", 0.0)
-    return state_of({"gyro_matrix": Kg, "accel_matrix": Ka, "gyro_bias": per_run["gyro/bias_fixed"],
-                     "accel_bias": per_run["accel/bias_fixed"],
-                     "accel_quadratic": np.asarray(typed_quadratic) * units.MICRO_G / units.G0 ** 2 + unit.accel_quadratic,
-                     "lever_arms": rig.lever_arms + unit.lever_deviation, "time_skew": unit.time_skew})
+    constants (sensors.error_models.SensorErrors.per_run: the typed values plus the unit's draws,
+    the accelerometers' true lever arms and skew)."""
+    r = models.sensors.per_run()
+    Kg, Ka = canonical(r["gyro/matrix"], r["accel/matrix"])
+    return state_of({"gyro_matrix": Kg, "accel_matrix": Ka, "gyro_bias": r["gyro/bias_fixed"],
+                     "accel_bias": r["accel/bias_fixed"], "accel_quadratic": r["accel/quadratic"],
+                     "lever_arms": r["accel/lever_arms"], "time_skew": float(r["accel/time_skew"])})
 
 
 class _Timed:
@@ -220,7 +218,7 @@ def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, overwrite
                                                              schedule=schedule, threads=threads, progress=progress)
     f = cal.filter
     calibration = calibration_of(sc, path, models, cal)
-    drawn = drawn_state(models, sc.unit, models.rig)
+    drawn = drawn_state(models)
     s = summary(sc, path, drawn, f.estimate, f.sigma(), f.prior.sigma, f.observable(), wall_s, filter_s, seed)
     rep = report_dir(out)
     rep.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,7 @@ def calibrate_draw(unit_seed, name=SCENARIO, threads=None, progress=False):
     sc, _, models, cal, filter_s, wall_s = run_calibration(unit_scenario(name), seed=unit_seed, unit_seed=unit_seed,
                                                            threads=threads, progress=progress)
     f = cal.filter
-    return Draw(unit_seed, drawn_state(models, sc.unit, models.rig), f.estimate, f.sigma(), f.observable(),
+    return Draw(unit_seed, drawn_state(models), f.estimate, f.sigma(), f.observable(),
                 filter_s, wall_s)
 
 
