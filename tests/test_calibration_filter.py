@@ -62,6 +62,27 @@ def test_recovers_an_accelerometer_bias():
     assert len(f.history().t) == int(duration // 10.0)          # a row every 10 s
 
 
+def test_a_whole_turn_closure_gives_the_vertical_gyro_scale_factor():
+    """A 20 ppm z-gyro scale factor on an ideal stream of one whole turn about the vertical z
+    between two rests: the heading it leaves is invisible to the velocity in 2 min, but the
+    closure (the attitude back at the same angle: cloned 1 s before the first rest ends, closed 9 s
+    into the second) measures it to the acceptance's 1 ppm and within 3 of its 1-sigma."""
+    alpha, duration = _turns(n_turns=1, quarter=2 * np.pi)
+    dtheta, dvel = _increments(alpha, duration)
+    scale = 20.0 * units.PPM
+    dtheta[:, 2] *= 1.0 + scale
+    sigma = np.concatenate([[1e-4, 1e-4, 1e-3], [0.01] * 3, [1e-4 * units.DEG_PER_H] * 3,
+                            [1.0 * units.MICRO_G] * 3, [100.0 * units.PPM] * 9, [1.0 * units.PPM] * 6,
+                            [1.0 * units.MICRO_G / units.G0 ** 2] * 3, [1e-4] * 9, [1e-5]])
+    events = (np.array([5900, 8100]), np.array([0, 1]), np.zeros((2, 3)))    # 59 s; 81 s, 9 s into the rest
+    f = SystemCalibration([1.0, 0.0, 0.0, 0.0], [LAT, 0.0, H], T, Prior(np.zeros(len(STATES)), sigma),
+                          arw=1e-7, vrw=1e-6, vel_noise=1e-5, dth_p=dtheta[0], dv_p=dvel[0])
+    f.add(dtheta, dvel, np.zeros(3), events=events)
+    i = STATES.index("Kg_zz")
+    assert abs(f.estimate[i] - scale) < 1.0 * units.PPM
+    assert abs(f.estimate[i] - scale) < 3.0 * f.sigma()[i]
+
+
 def test_canonical_absorbs_a_common_rotation():
     """The convention (calibration.filter): turning both triads by one small rotation leaves the
     canonical pair unchanged to second order, and its three fixed elements are zero."""
