@@ -21,16 +21,35 @@ def _cmd_scenarios(args):
 
 
 def _load(args):
-    """The scenario of a command: its name or file, --hours, and --schemes (nav.schemes)."""
+    """The scenario of a command: its name or file, --hours, --schemes (nav.schemes) and
+    --unit-seed (unit.seed)."""
     from . import scenario
     sc = scenario.load(args.scenario, hours=args.hours, alignment_hours=args.alignment_hours)
     if getattr(args, "schemes", None) is not None:
         names = [n.strip() for n in args.schemes.split(",") if n.strip()]
         sc = sc.updated({"nav": {"schemes": names}}, source=f"--schemes {args.schemes}")
+    if getattr(args, "unit_seed", None) is not None:
+        sc = sc.updated({"unit": {"seed": args.unit_seed}}, source=f"{sc.source} with --unit-seed {args.unit_seed}")
     return sc
 
 
+def _calibration(args, sc):
+    """The Calibration of --calibration FILE (None without one), read and checked against the
+    scenario's model and unit before anything is written: a file of another model or axis set is
+    refused, one of another unit said in one line (io.calibration_file)."""
+    if args.calibration is None:
+        return None
+    from .io.calibration_file import check, read
+    from .sim.model import load_rig
+    cal = read(args.calibration)
+    note = check(cal, load_rig(sc.model_path), sc.unit)
+    if note is not None:
+        print(f"rotsins: note: {note}", file=sys.stderr, flush=True)
+    return cal
+
+
 def _cmd_dataset(args):
+    from .io.calibration_file import recorded_attrs
     from .io.dataset_writer import DatasetWriter, check_writable
     from .pipeline import Pipeline, feed, error_models, ideal_chunks
 
@@ -38,15 +57,17 @@ def _cmd_dataset(args):
         for flag in ("nav", "vary_physics", "scheduler", "workers"):
             if getattr(args, flag):
                 raise UserError(f"--{flag.replace('_', '-')} applies to a batch only: add --monte-carlo N")
-    if args.schemes is not None and not args.nav:
-        raise UserError("--schemes applies to a batch with --nav (a single dataset records no navigation)")
+    for flag in ("schemes", "calibration"):
+        if getattr(args, flag) is not None and not args.nav:
+            raise UserError(f"--{flag} applies to a batch with --nav (a single dataset records no navigation)")
     sc = _load(args)
     if args.monte_carlo is not None:
-        return _monte_carlo(sc, args)
+        return _monte_carlo(sc, args, _calibration(args, sc))
     check_writable(args.out)
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
-    with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
+    with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress,
+                       attrs=recorded_attrs(None, sc.unit.seed)) as w:
         feed(ideal_chunks(sc, models, progress=not args.quiet), Pipeline([w], models.sensors))
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "
@@ -61,9 +82,10 @@ def _cmd_run(args):
         raise UserError("--compress applies to the full-rate dataset: add --dataset")
     threads = _physics_threads(args)
     sc = _load(args)
+    cal = _calibration(args, sc)
     out = args.out = args.out or default_dir(sc.name)
     summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, threads=threads,
-               dataset=args.dataset, compress=args.compress, off=args.off)
+               dataset=args.dataset, compress=args.compress, off=args.off, calibration=cal)
     print(report.table([summ]))
     print(f"wrote {out}: summary.json, report.md, figures, playback.h5{', run.h5' if args.dataset else ''} "
           f"({summ['wall_s']:.0f} s wall, {summ['speed_x_real_time']:.0f}x real time)")
@@ -84,9 +106,10 @@ def _cmd_sweep(args):
     from .jobs.sweep import parse_param, sweep
 
     sc = _load(args)
+    cal = _calibration(args, sc)
     params = [parse_param(p) for p in args.param]
     out = args.out = args.out or f"runs/sweep-{sc.name}-{datetime.now():%Y%m%d-%H%M%S}"
-    sweep(sc, params, out, seed=args.seed, jobs=args.jobs)
+    sweep(sc, params, out, seed=args.seed, jobs=args.jobs, calibration=cal)
     print(f"wrote {out}: sweep.md, sweep.json, a sweep-KEY.png per key and one run directory per value")
 
 
@@ -142,18 +165,24 @@ def _bounded(name, lo, hi, kind=float):
     return parse
 
 
-def _seed(text):
-    """--seed: an integer in [0, 2**63), what every random draw and the files' seed attribute hold."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed takes an integer, got {text!r}") from None
-    if not 0 <= v < 2**63:
-        raise argparse.ArgumentTypeError(f"--seed = {text}: allowed 0 to 2**63 - 1 ({2**63 - 1})")
-    return v
+def _seed_of(flag):
+    """An argparse type: a seed, an integer in [0, 2**63), with a one-line error naming --flag."""
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--{flag} takes an integer, got {text!r}") from None
+        if not 0 <= v < 2**63:
+            raise argparse.ArgumentTypeError(f"--{flag} = {text}: allowed 0 to 2**63 - 1 ({2**63 - 1})")
+        return v
+    return parse
 
 
-def _monte_carlo(sc, args):
+#: --seed: what every random draw and the files' seed attribute hold.
+_seed = _seed_of("seed")
+
+
+def _monte_carlo(sc, args, calibration=None):
     from .sensors.error_models import TERMS
     from .jobs.montecarlo import run_batch
 
@@ -162,7 +191,7 @@ def _monte_carlo(sc, args):
     t0 = time.perf_counter()
     run_batch(sc, args.out, args.monte_carlo, base_seed=args.seed, off=list(TERMS) if args.ideal else args.off,
               nav=args.nav, vary_physics=args.vary_physics, scheduler=args.scheduler, dask_workers=args.workers,
-              report=lambda line: print(line, flush=True))
+              calibration=calibration, report=lambda line: print(line, flush=True))
     print(f"wrote {args.out}: {args.monte_carlo} members of {sc.name}, {sc.duration / 3600:g} h, index.json"
           f"{', summary.md/.json/.png' if args.nav else ''} ({time.perf_counter() - t0:.1f} s wall)")
 
@@ -258,6 +287,16 @@ def _error_term(text):
 
 _SCHEMES_HELP = ("the navigation schemes to run, registered names comma-separated (default every one; the "
                  "scenario key nav.schemes)")
+_CALIBRATION_HELP = ("a calibration file (rotsins calibrate; docs/calibration-format.md): its compensation replaces "
+                     "the nominal one before every scheme and the self-alignment; a file of another model is refused")
+_UNIT_SEED_HELP = "the IMU unit's manufacturing seed, overriding the scenario key unit.seed"
+
+
+def _unit_options(s, calibration_where=""):
+    """--unit-seed and --calibration on a command's parser ``s`` (``calibration_where``: where
+    the latter applies, e.g. "batch with --nav: ")."""
+    s.add_argument("--unit-seed", type=_seed_of("unit-seed"), metavar="N", help=_UNIT_SEED_HELP)
+    s.add_argument("--calibration", metavar="FILE", help=calibration_where + _CALIBRATION_HELP)
 
 
 def build_parser():
@@ -286,6 +325,7 @@ def build_parser():
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="batch: run the members on this Dask scheduler")
     s.add_argument("--workers", type=_bounded("workers", 1, 1024, int), metavar="N",
                    help="batch: run the members on a local Dask cluster of N worker processes")
+    _unit_options(s, "batch with --nav: ")
     s.set_defaults(func=_cmd_dataset)
     s = sub.add_parser("run", help="the main job: physics, errors, every navigation scheme, report")
     s.add_argument("scenario", nargs="?", default="swing-four-position",
@@ -306,6 +346,7 @@ def build_parser():
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
+    _unit_options(s)
     s.set_defaults(func=_cmd_run)
     s = sub.add_parser("compare", help="finished runs side by side: table and figures")
     s.add_argument("runs", nargs="+", help="run directories")
@@ -323,6 +364,7 @@ def build_parser():
                    help="parallel runs of a key that enters the physics (default: the number of cores)")
     s.add_argument("--out", help="output directory (default runs/sweep-<scenario>-<timestamp>)")
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
+    _unit_options(s)
     s.set_defaults(func=_cmd_sweep)
     s = sub.add_parser("view", help="show a run in the browser (viser): model, playback, charts")
     s.add_argument("source", help="run directory or dataset file; with --live, a scenario name or TOML file")

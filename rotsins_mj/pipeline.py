@@ -67,6 +67,15 @@ def default_compensation(scenario, rig, calibration=None):
     return c
 
 
+def navigation_compensator(scenario, rig, calibration=None):
+    """The streaming Compensator of a run's navigation input (sensors.compensation): a
+    calibration's compensation (default_compensation), or None without one, the increments
+    navigated as measured (the nominal compensation comes with the separated accelerometers)."""
+    if calibration is None:
+        return None
+    return default_compensation(scenario, rig, calibration).compensator(1.0 / scenario.imu_rate)
+
+
 def default_initialiser(scenario):
     """A new initialiser for one scheme of ``scenario``: with an [alignment] table the
     self-alignment (alignment.initialiser.Aligned), without one the truth with the scenario's
@@ -105,15 +114,22 @@ def unmeasured(chunk: IdealChunk):
 
 
 class Pipeline:
-    """Sensors (a SensorErrors, or None: ideal), navigation (a Navigation, or None) and the
-    consumers of their NavigatedChunks; ``add(ideal_chunk)`` runs one chunk through them."""
+    """Sensors (a SensorErrors, or None: ideal), the compensation of what the navigation gets (a
+    sensors.compensation.Compensator, or None: the increments as measured), navigation (a
+    Navigation, or None) and the consumers of their NavigatedChunks; ``add(ideal_chunk)`` runs
+    one chunk through them. The consumers get the chunk as measured (a dataset records what the
+    IMU put out), and the navigation's output from the compensated one."""
 
-    def __init__(self, consumers: Iterable[Consumer] = (), sensors=None, navigation=None):
+    def __init__(self, consumers: Iterable[Consumer] = (), sensors=None, navigation=None, compensator=None):
         self.consumers, self.sensors, self.navigation = list(consumers), sensors, navigation
+        self.compensator = compensator
 
     def add(self, chunk):
         measured = self.sensors.measure(chunk) if self.sensors is not None else unmeasured(chunk)
-        navigated = NavigatedChunk(measured, self.navigation.step(measured) if self.navigation is not None else {})
+        nav = {}
+        if self.navigation is not None:
+            nav = self.navigation.step(measured if self.compensator is None else self.compensator.apply(measured))
+        navigated = NavigatedChunk(measured, nav)
         for c in self.consumers:
             c.add(navigated)
         return navigated

@@ -93,3 +93,25 @@ def short_dataset(tmp_path_factory):
     r = cli("dataset", "swing-four-position", "--hours", DATASET_HOURS, "--alignment-hours", 0, "--out", out, "--quiet")
     assert r.returncode == 0, r.stderr
     return out
+
+
+def write_calibration(path, sc, unit_seed=None, **fields):
+    """A calibration file for scenario ``sc`` made on its model and unit (``unit_seed``: on that
+    seed's unit of its data sheet instead): the nominal compensation (the drawing's lever arms)
+    with ``fields`` of sensors.compensation.Compensation replaced, every sigma 0 and every element
+    observed. Returns the Calibration written."""
+    import dataclasses
+
+    from rotsins_mj.io import calibration_file as cf
+    from rotsins_mj.sensors.compensation import Compensation
+    from rotsins_mj.sensors.unit import Unit
+
+    rig = load_rig(sc.model_path)
+    unit = sc.unit if unit_seed is None else Unit.draw(sc.unit.sheet, unit_seed)
+    comp = dataclasses.replace(Compensation.nominal(rig.lever_arms), **fields)
+    shapes = {n: s for n, (s, _) in cf.FIELDS.items()}
+    cal = cf.Calibration(comp, {n: np.zeros(s) for n, s in shapes.items()}, {n: np.ones(s, bool) for n, s in shapes.items()},
+                         cf.ModelId.of(rig), cf.UnitId.of(unit), cf.Made(sc.name, "made by the tests", 0.0),
+                         source=str(path))
+    cf.write(path, cal)
+    return cal

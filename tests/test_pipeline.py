@@ -1,6 +1,7 @@
 """The streaming driver: consumers see every step in order, several chains share one physics
 pass bit for bit, a stored truth replays as the physics' producer, and a step's schemes are the
-registered ones. Bit-exact comparisons: the driver only routes arrays, it computes nothing."""
+registered ones. Bit-exact comparisons: the driver only routes arrays, it computes nothing. A
+calibration file's compensation, before the navigation, takes out what it knows of the errors."""
 
 import numpy as np
 import pytest
@@ -98,3 +99,87 @@ def test_a_navigation_of_an_aligning_scenario_needs_its_initialiser():
     with pytest.raises(ValueError, match="needs its initialiser"):
         Navigation(aligning)
     assert all(isinstance(i, Aligned) for i in default_navigation(aligning).initialisers.values())
+
+
+# -- the compensation of a calibration file -------------------------------------------------------
+
+#: Continuous rotation at 6 deg/s about z for 36 s, the typed constant errors only (no noise, no
+#: quantum, an exact encoder, no initial error, no self-alignment).
+TYPED = """name = "typed-constant-errors"
+duration_h = 0.01
+[site]
+latitude_deg = 30.0
+longitude_deg = 110.0
+[turntable]
+schedule = "steps"
+steps = [{ angle_deg = 3600.0, rate_dps = 6.0, accel_dps2 = 10.0 }]
+[errors.gyro]
+bias_dph = 0.1
+scale_ppm = [100.0, -100.0, 1000.0]
+misalignment_arcsec = [30.0, -20.0, 10.0, 25.0, -15.0, 20.0]
+[errors.accel]
+bias_ug = 100.0
+scale_ppm = [100.0, -50.0, 200.0]
+misalignment_arcsec = [20.0, -30.0, 15.0, 10.0, -25.0, 30.0]
+"""
+
+
+def _known(sc, models, f):
+    """The Compensation fields of a calibration that knows the fraction ``f`` of each of the
+    run's constant errors (f = 1: the truth) and the accelerometers' true lever arms."""
+    true, I = models.sensors.per_run(), np.eye(3)
+    return dict(gyro_matrix=I + f * (true["gyro/matrix"] - I), gyro_bias=f * true["gyro/bias_fixed"],
+                accel_matrix=I + f * (true["accel/matrix"] - I), accel_bias=f * true["accel/bias_fixed"],
+                lever_arms=models.rig.lever_arms + sc.unit.lever_deviation, time_skew=sc.unit.time_skew)
+
+
+def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
+    """One physics pass, four navigations of its increments: uncalibrated, and with calibration
+    files that know the fraction f = 0, 0.9 and 1 of each constant error (f = 0: the drawing's
+    lever arms only; f = 1: the truth).
+
+    Uncalibrated, the z gyro's 1000 ppm scale factor turns the 3.7 rad the IMU turns in 36 s into
+    765 arcsec of heading error of the integrated frame, the 0.1 deg/h drift 3.6 arcsec more (769;
+    measured 771). The file of the truth is inverted exactly by the compensation: what remains is
+    the chain's closure (measured 2.6e-7 arcsec and 6.1e-6 m/s, the size effect's first interval,
+    which has no past, among it; bounds 1e-4 arcsec and 1e-4 m/s, against 771 arcsec and 0.046 m/s
+    uncalibrated). A file that knows f of each
+    error leaves (1 - f) of it, and the navigation error is linear in these small errors up to
+    second-order terms of relative size the largest error (1e-3): the file of f = 0.9 leaves 0.1
+    of the errors of f = 0 within 1 % (measured 0.0999 in heading, 0.1000 in velocity). The
+    conventional scheme, turned back by the commanded angle, keeps the turntable's lag whatever
+    the file, and is left out."""
+    from conftest import write_calibration
+    from rotsins_mj import units
+    from rotsins_mj.evaluation.track import SchemePeaks
+    from rotsins_mj.io import calibration_file
+    from rotsins_mj.pipeline import navigation_compensator
+
+    toml = tmp_path / "typed.toml"
+    toml.write_text(TYPED)
+    sc = scenario.load(toml)
+    models = error_models(sc, 0)
+    schemes = ("conventional-encoder", "improved")
+    peaks, pipelines = {}, []
+    for name, f in (("none", None), ("f0", 0.0), ("f09", 0.9), ("f1", 1.0)):
+        cal = None
+        if f is not None:
+            write_calibration(tmp_path / f"{name}.json", sc, **_known(sc, models, f))
+            cal = calibration_file.read(tmp_path / f"{name}.json")
+        peaks[name] = SchemePeaks(schemes, frame="integrated")
+        pipelines.append(Pipeline([peaks[name]], models.sensors, default_navigation(sc, schemes),
+                                  navigation_compensator(sc, models.rig, cal)))
+    feed(ideal_chunks(sc, models), *pipelines)
+
+    def err(name, scheme):
+        p = peaks[name][scheme]
+        return p.att[2] / units.ARCSEC, p.vel[:2].max()
+
+    angle = 6.0 * units.DEG * (36.0 - 0.6)                      # 6 deg/s, less its 0.6 s ramp at 10 deg/s^2
+    for scheme in schemes:
+        heading, vel = err("none", scheme)
+        assert heading == pytest.approx(1000e-6 * angle / units.ARCSEC + 0.1 * 36.0 / 3.6, rel=0.02)
+        true_h, true_v = err("f1", scheme)
+        assert true_h < 1e-4 and true_v < 1e-4
+        (h0, v0), (h9, v9) = err("f0", scheme), err("f09", scheme)
+        assert h9 / h0 == pytest.approx(0.1, rel=0.01) and v9 / v0 == pytest.approx(0.1, rel=0.01)

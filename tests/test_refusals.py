@@ -3,7 +3,8 @@ process: no root and no full disk needed) in a sweep, an export or a Monte Carlo
 naming the file and the cause, exit 2, no crash and no partial output; and the input checks that
 run before anything is created: an existing dataset file, a seed out of range, an MJCF that
 MuJoCo compiles but cannot simulate, a scenario's missing keys (all in one line) and its
-duration_h under --hours, compare's inputs, the viewer's --host off loopback."""
+duration_h under --hours, compare's inputs, the viewer's --host off loopback, a calibration file
+that is not one whole, or is of another model."""
 
 import json
 import resource
@@ -13,7 +14,9 @@ import subprocess
 import h5py
 import pytest
 
-from conftest import ROTSINS, cli
+from conftest import ROTSINS, cli, write_calibration
+from rotsins_mj import scenario
+from rotsins_mj.studies import DUAL_AXIS
 from rotsins_mj.sim.model import DEFAULT_MODEL
 
 
@@ -117,19 +120,26 @@ def test_dataset_refuses_an_existing_file(tmp_path):
     assert out.read_text() == "mine" and sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]
 
 
+@pytest.mark.parametrize("flag", ["--seed", "--unit-seed"])
 @pytest.mark.parametrize("seed", ["-1", str(2**63), str(2**80), "x"])
 @pytest.mark.parametrize("command", ["run", "dataset", "sweep", "monte-carlo"])
-def test_a_seed_outside_0_to_2_63_is_refused_before_anything(tmp_path, command, seed):
+def test_a_seed_outside_0_to_2_63_is_refused_before_anything(tmp_path, command, seed, flag):
     """Before: a traceback (numpy's SeedSequence, or HDF5's int64 seed attribute), exit 1 and
-    INCOMPLETE left."""
+    INCOMPLETE left. The unit's seed (unit.seed) takes the same range."""
     out = tmp_path / "out"
-    args = {"run": ["run", "static-reversal", "--out", out],
-            "dataset": ["dataset", "static-reversal", "--out", out],
-            "sweep": ["sweep", "static-reversal", "--param", "turntable.rate_dps=5,7", "--out", out],
-            "monte-carlo": ["dataset", "static-reversal", "--monte-carlo", 2, "--out", out]}[command]
-    r = cli(*args, "--hours", 0.001, "--seed", seed)
-    assert r.returncode == 2 and "--seed" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = cli(*_command(command, out), "--hours", 0.001, flag, seed)
+    assert r.returncode == 2 and f"{flag} " in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def _command(command, out, scenario="static-reversal"):
+    """The arguments of a command that writes ``out``: run, dataset, sweep or a Monte Carlo batch
+    (with --nav: "monte-carlo-nav")."""
+    return {"run": ["run", scenario, "--out", out],
+            "dataset": ["dataset", scenario, "--out", out],
+            "sweep": ["sweep", scenario, "--param", "turntable.rate_dps=5,7", "--out", out],
+            "monte-carlo": ["dataset", scenario, "--monte-carlo", 2, "--out", out],
+            "monte-carlo-nav": ["dataset", scenario, "--monte-carlo", 2, "--nav", "--out", out]}[command]
 
 
 def test_the_largest_seed_is_taken(tmp_path):
@@ -227,3 +237,47 @@ def test_the_viewer_warns_off_loopback(tmp_path, host, warned):
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 + warned, r.stderr
     assert ("no authentication" in lines[0]) == warned, r.stderr
+
+
+# -- calibration files -----------------------------------------------------------------------------
+
+def _damaged(kind, tmp_path):
+    """A calibration file of static-reversal's model, damaged as ``kind`` says (or of the dual-axis
+    model: "dual-axis"), and the words its refusal says."""
+    p = tmp_path / "cal.json"
+    if kind == "dual-axis":
+        write_calibration(p, scenario.load("static-reversal", changes=[DUAL_AXIS]))
+        return p, "made on the model dual_axis (turntable axes z, x), this run's is swing_table (turntable axes z)"
+    write_calibration(p, scenario.load("static-reversal"))
+    text = p.read_text()
+    if kind == "version":
+        p.write_text(text.replace('"version": 1', '"version": 2'))
+        return p, "calibration file version 2 is not one this rotsins reads (allowed: 1)"
+    if kind == "edited":
+        p.write_text(text.replace('"duration_s": 0.0', '"duration_s": 1.0'))
+        return p, "checksum mismatch: the file was edited or damaged"
+    p.write_text(text[:len(text) // 2])
+    return p, "not valid JSON"
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "monte-carlo-nav"])
+@pytest.mark.parametrize("kind", ["dual-axis", "version", "edited", "truncated"])
+def test_a_bad_calibration_file_is_refused_before_anything(tmp_path, command, kind):
+    """Another model's file, one of an unknown version, an edited or a truncated one: one line
+    naming the file, exit 2, no output."""
+    cal, words = _damaged(kind, tmp_path)
+    out = tmp_path / "out"
+    r = cli(*_command(command, out), "--hours", 0.001, "--alignment-hours", 0, "--calibration", cal)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"rotsins: error: {cal}: "), r.stderr
+    assert words in lines[0] and not out.exists(), r.stderr
+
+
+def test_a_calibration_applies_to_navigation_only(tmp_path):
+    """A single dataset records the IMU's output, not a navigation: --calibration there is a
+    mistake, said before anything."""
+    cal = tmp_path / "cal.json"
+    write_calibration(cal, scenario.load("static-reversal"))
+    r = cli(*_command("dataset", tmp_path / "d.h5"), "--hours", 0.001, "--calibration", cal)
+    assert r.returncode == 2 and "--calibration applies to a batch with --nav" in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.json"]

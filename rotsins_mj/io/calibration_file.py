@@ -207,6 +207,20 @@ def check(calibration, rig, unit):
     return f"{src}: made on {what}: navigating with another unit's calibration"
 
 
+def recorded(calibration, unit_seed):
+    """What a run's summary says of its unit and compensation: {"unit_seed": N, "calibration":
+    {"file": its path, "sha256": its checksum}, or None without one (the nominal compensation)}."""
+    return {"unit_seed": int(unit_seed),
+            "calibration": None if calibration is None else {"file": calibration.source, "sha256": calibration.sha256}}
+
+
+def recorded_attrs(calibration, unit_seed):
+    """The same as a dataset's root attributes: unit_seed, calibration_sha256 and calibration_file
+    ("" both without a calibration)."""
+    return {"unit_seed": int(unit_seed), "calibration_sha256": "" if calibration is None else calibration.sha256,
+            "calibration_file": "" if calibration is None else calibration.source}
+
+
 # -- reading ---------------------------------------------------------------------------------------
 
 def _parse(src, path):

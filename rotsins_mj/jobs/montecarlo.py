@@ -39,9 +39,10 @@ from ..chunks import CHUNK_EPOCHS
 from ..evaluation.track import SchemePeaks
 from ..io import open_dataset
 from ..io.atomic import write_atomic, write_text_atomic
+from ..io.calibration_file import recorded_attrs
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.streamed_h5 import check_free
-from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, navigation_compensator, Pipeline
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
 from ..sim.parallel import default_threads
@@ -70,6 +71,7 @@ class Batch:
     off: tuple
     nav: bool
     vary_physics: bool
+    calibration: str | None = None                  # the calibration file's sha256, None: nominal
 
 
 @dataclass(frozen=True)
@@ -81,16 +83,19 @@ class Member:
     physics_seed: int
     path: str
     truth: str | None                               # the shared truth file, or None: own physics
+    calibration: object = None                      # the io.calibration_file.Calibration, or None
 
 
 def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=False, scheduler=None,
-              dask_workers=None, workers=None, report=print):
+              dask_workers=None, workers=None, report=print, calibration=None):
     """Make (or complete) the batch of ``n`` members in directory ``out``; returns the index dict.
+    ``calibration`` (io.calibration_file.Calibration) compensates every member's schemes.
     Raises UserError if a member still fails after its retries (the others are kept)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: --out is a file; a Monte Carlo batch needs a directory")
-    batch = Batch(scenario.to_toml(), int(base_seed), tuple(sorted(off)), bool(nav), bool(vary_physics))
+    batch = Batch(scenario.to_toml(), int(base_seed), tuple(sorted(off)), bool(nav), bool(vary_physics),
+                  None if calibration is None else calibration.sha256)
     index = _load_index(out, batch)
     done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
     member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else (), len(scenario.turntable.axes))
@@ -113,7 +118,7 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
         done = {m["index"]: m for m in index["members"] if _verified(out / m["file"], m)}
         seeds = {i: member_seed(base_seed, i) for i in range(n) if i not in done}
         jobs = [Member(i, s, s if vary_physics else int(base_seed), str(out / _name(i)),
-                       None if truth is None else str(truth)) for i, s in seeds.items()]
+                       None if truth is None else str(truth), calibration) for i, s in seeds.items()]
         if done:
             report(f"resuming: {len(done)} member(s) complete (checksums verified), {len(jobs)} to make")
         failed = index["failed"] = {}
@@ -143,7 +148,8 @@ def _name(i):
 def make_truth(scenario, batch, path):
     """The shared truth: physics with the base seed's turntable errors, measurement errors off."""
     models = error_models(scenario, batch.base_seed, list(batch.off) + list(_SENSOR_TERMS))
-    attrs = {"mc_base_seed": batch.base_seed, "physics_seed": batch.base_seed}
+    attrs = {"mc_base_seed": batch.base_seed, "physics_seed": batch.base_seed,
+             **recorded_attrs(None, scenario.unit.seed)}
     with DatasetWriter(path, scenario, batch.base_seed, models, attrs=attrs) as w:
         feed(ideal_chunks(scenario, models), Pipeline([w], models.sensors))
     return {"file": Path(path).name, "sha256": sha256(path), "physics_seed": batch.base_seed}
@@ -152,7 +158,8 @@ def make_truth(scenario, batch, path):
 def make_member(scenario, batch, job):
     """Write one member file; returns its index entry (file, seeds, sha256, maxima with nav)."""
     schemes = scenario.schemes if batch.nav else ()
-    attrs = {"mc_index": job.index, "mc_base_seed": batch.base_seed, "physics_seed": job.physics_seed}
+    attrs = {"mc_index": job.index, "mc_base_seed": batch.base_seed, "physics_seed": job.physics_seed,
+             **recorded_attrs(job.calibration if schemes else None, scenario.unit.seed)}
     models = error_models(scenario, job.seed, list(batch.off))      # the physics' part unused with a truth
     peaks = SchemePeaks(schemes)
     with contextlib.ExitStack() as stack:
@@ -161,7 +168,8 @@ def make_member(scenario, batch, job):
         else:
             producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
         w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))
-        feed(producer, Pipeline([w, peaks], models.sensors, default_navigation(scenario, schemes) if schemes else None))
+        nav = default_navigation(scenario, schemes) if schemes else None
+        feed(producer, Pipeline([w, peaks], models.sensors, nav, navigation_compensator(scenario, models.rig, job.calibration)))
     entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
              "sha256": sha256(job.path)}
     if schemes:
@@ -202,7 +210,8 @@ def _load_index(out, batch):
     diff = [k for k in new if old.get(k) != new[k]]
     if diff:
         raise UserError(f"{out}: holds a batch with other {', '.join(diff)}; rerun with the same scenario, "
-                        f"--hours, --seed, --off, --nav and --vary-physics, or use another --out")
+                        f"--hours, --unit-seed, --seed, --off, --nav, --vary-physics and --calibration, or use "
+                        "another --out")
     return index
 
 

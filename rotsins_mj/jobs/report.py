@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import units
 from ..io.atomic import write_atomic
+from ..io.calibration_file import recorded
 from ..nav.schemes import SCHEMES
 from ..sensors.error_models import SCHEMA
 
@@ -44,7 +45,8 @@ def _block(values):
     return {k: (None if v != v else float(v) / s) for (k, _, _, s), v in zip(FIELDS, values)}
 
 
-def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=None, alignment=None):
+def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=None, alignment=None,
+            calibration=None):
     """The run's summary.json content; NaN (a result unavailable at the end) becomes null.
 
     ``max_abs`` and ``final`` are the vehicle's errors: its attitude error holds the mount's
@@ -55,10 +57,12 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
     ``linear_max_abs`` is the linear model's prediction of ``max_abs`` ({scheme: Track rows} in
     ``linear``), from the run's constant errors, from the navigation's start; None where not given.
     ``alignment`` ({scheme: its Aligned initialiser}, the run's SensorErrors) adds the
-    self-alignment's outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment."""
+    self-alignment's outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment.
+    ``unit_seed`` and ``calibration`` (the file and its sha256, or None: io.calibration_file.recorded)
+    say which unit was simulated and what compensated its increments."""
     out = {"scenario": scenario.name, "hours": (scenario.duration - scenario.nav_start) / units.HOUR, "seed": seed,
            "ideal": ideal,
-            "off": sorted(off),
+            "off": sorted(off), **recorded(calibration, scenario.unit.seed),
             "wall_s": wall_s, "speed_x_real_time": scenario.duration / wall_s,
             "schemes": {name: {"max_abs": _block(t.max_abs), "final": _block(t.final),
                                "stopped_at_s": (stopped or {}).get(name),

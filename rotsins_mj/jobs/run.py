@@ -18,7 +18,8 @@ from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..evaluation.linear import predict_track
-from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
+from ..io.calibration_file import recorded_attrs
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, navigation_compensator, Pipeline
 from ..scenario import from_dict
 from . import report
 from .interrupt import signal_name
@@ -48,10 +49,12 @@ class RunOutputs:
     sensors and navigation, and ``finish`` that writes the evaluation, summary, report and
     figures. Use as a context manager (the writers' files); on an exception the directory keeps
     INCOMPLETE and what was written. Several can share one physics pass (a sweep over keys that
-    do not enter the physics)."""
+    do not enter the physics). ``calibration`` (io.calibration_file.Calibration, checked against
+    the scenario's model already) replaces the nominal compensation of every scheme's increments."""
 
-    def __init__(self, scenario, out, seed, ideal, off, dataset=False, compress=False, playback=True):
-        self.sc, self.seed, self.ideal = scenario, seed, ideal
+    def __init__(self, scenario, out, seed, ideal, off, dataset=False, compress=False, playback=True,
+                 calibration=None):
+        self.sc, self.seed, self.ideal, self.calibration = scenario, seed, ideal, calibration
         self.off = "all" if ideal else tuple(off)
         self.schemes = schemes = scenario.schemes
         check_free(Path(out),
@@ -76,7 +79,7 @@ class RunOutputs:
             if dataset:
                 self.writers.append(self.files.enter_context(DatasetWriter(
                     self.out / run_dir.DATASET, scenario, seed, self.models, schemes, keep_partial=True,
-                    compress=compress)))
+                    compress=compress, attrs=recorded_attrs(calibration, scenario.unit.seed))))
         except BaseException:
             self.__exit__(*sys.exc_info())
             raise
@@ -105,7 +108,7 @@ class RunOutputs:
     def pipeline(self):
         """The Pipeline that feeds this run's consumers (the time reached last: what every output holds)."""
         return Pipeline([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
-                        self.navigation)
+                        self.navigation, navigation_compensator(self.sc, self.models.rig, self.calibration))
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
@@ -129,7 +132,7 @@ class RunOutputs:
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
                                  off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear,
-                                 alignment=aligned)
+                                 alignment=aligned, calibration=self.calibration)
         figures = report.figures(out, sc, series, linear, self.motion.array(),
                                  alignment=aligned)
         write_text_atomic(out / run_dir.SUMMARY, json.dumps(summary, indent=1, allow_nan=False))
@@ -139,27 +142,28 @@ class RunOutputs:
 
 
 def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, threads=None, compress=False, off=(),
-        playback=True):
+        playback=True, calibration=None):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
     adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
     playback.h5; ``threads`` the physics' threads, parallel in time (default the cores available;
-    the same bytes for any number: sim.parallel). On any exception, KeyboardInterrupt included, the
+    the same bytes for any number: sim.parallel); ``calibration`` a Calibration whose compensation
+    replaces the nominal one (RunOutputs). On any exception, KeyboardInterrupt included, the
     directory keeps INCOMPLETE and what was written.
     """
     if ideal:
         scenario = scenario.aligned()
     t0 = time.perf_counter()
-    with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback) as r:
+    with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback, calibration) as r:
         feed(ideal_chunks(scenario, r.models, threads, progress), r.pipeline())
     return r.finish(time.perf_counter() - t0)
 
 
-def run_resolved(table, source, out, seed, threads=None, progress=False):
+def run_resolved(table, source, out, seed, threads=None, progress=False, calibration=None):
     """A run of a resolved scenario table for a sweep's worker process (a Scenario holds functions
-    and does not pickle), on ``threads`` physics threads, without its playback file: returns
-    (summary, the worker's pid)."""
-    return (run(from_dict(table, source=source), out, seed=seed, playback=False, progress=progress, threads=threads),
-            os.getpid())
+    and does not pickle; a Calibration does), on ``threads`` physics threads, without its playback
+    file: returns (summary, the worker's pid)."""
+    return (run(from_dict(table, source=source), out, seed=seed, playback=False, progress=progress, threads=threads,
+                calibration=calibration), os.getpid())

@@ -23,6 +23,7 @@ from ..pipeline import feed, error_models, ideal_chunks
 from .interrupt import Pool
 from .run import RunOutputs, run_resolved
 from ..io.atomic import write_text_atomic
+from ..io.calibration_file import recorded
 from ..nav.schemes import SCHEMES
 from ..refusal import UserError
 from ..sim.parallel import default_threads
@@ -76,13 +77,13 @@ def enters_physics(key):
     return not key.startswith(NAVIGATION_ONLY)
 
 
-def sweep(sc, params, out, seed=0, jobs=None, progress=True):
+def sweep(sc, params, out, seed=0, jobs=None, progress=True, calibration=None):
     """Sweep each (key, values) of ``params`` alone from ``sc``, every distinct scenario a run
     directory under ``out``; write sweep.json, sweep.md and one sweep-<key>.png per key; return
     {key: [summary per value]}. The points of keys that do not enter the physics (NAVIGATION_ONLY)
     share one physics pass of ``sc`` that feeds every point's sensors, schemes and outputs; every
     other point is a pass of its own; the passes run on ``jobs`` processes (one pass alone runs
-    here)."""
+    here). ``calibration`` (io.calibration_file.Calibration) compensates every point's schemes."""
     keys = [key for key, _ in params]
     for key in keys:
         if keys.count(key) > 1:
@@ -103,11 +104,11 @@ def sweep(sc, params, out, seed=0, jobs=None, progress=True):
     shared = [i for i, (_, _, phys) in points.items() if not phys]
     own = [i for i, (_, _, phys) in points.items() if phys]
     passes = [shared] * bool(shared) + [[i] for i in own]
-    results = _passes(sc, passes, points, seed, jobs, progress)
+    results = _passes(sc, passes, points, seed, jobs, progress, calibration)
     summaries = {key: [results[i][0] for i in idents] for (key, _), idents in zip(params, where)}
     pids = {key: [results[i][1] for i in idents] for (key, _), idents in zip(params, where)}
     dirs = {key: [points[i][1].name for i in idents] for (key, _), idents in zip(params, where)}
-    _write(out, sc, params, summaries, pids, dirs, len(passes))
+    _write(out, sc, params, summaries, pids, dirs, len(passes), calibration)
     return summaries
 
 
@@ -116,7 +117,7 @@ def _label(key, value):
     return f"{key.split('.')[-1]}={value}".replace("/", "_")
 
 
-def _passes(sc, passes, points, seed, jobs, progress):
+def _passes(sc, passes, points, seed, jobs, progress, calibration=None):
     """Run the passes (each a list of point identities; a shared pass has the navigation-only
     points): {identity: (summary, pid)}. A pass alone has the cores' physics threads; passes
     side by side share the cores out (the bytes are the same either way: sim.parallel)."""
@@ -128,13 +129,13 @@ def _passes(sc, passes, points, seed, jobs, progress):
                            [points[i][1] for i in idents], seed, threads)
     if len(passes) == 1:
         fn, args = job(passes[0], None)
-        return _results(passes[0], fn(*args, progress=progress))
+        return _results(passes[0], fn(*args, progress=progress, calibration=calibration))
     results, futures = {}, {}
     processes = min(jobs or default_threads(), len(passes))
     with Pool(processes) as pool:       # stops its workers on an exception
         for idents in passes:
             fn, args = job(idents, max(1, default_threads() // processes))
-            futures[pool.submit(fn, *args)] = idents
+            futures[pool.submit(fn, *args, calibration=calibration)] = idents
         try:
             for f in tqdm(as_completed(futures), total=len(futures), unit="pass", desc="sweep", disable=not progress):
                 results.update(_results(futures[f], f.result()))
@@ -153,7 +154,7 @@ def _results(idents, res):
     return {i: (s, pid) for i, s in zip(idents, summaries)}
 
 
-def _one_pass(table, source, point_tables, dirs, seed, threads=None, progress=False):
+def _one_pass(table, source, point_tables, dirs, seed, threads=None, progress=False, calibration=None):
     """One physics pass of the scenario ``table`` on ``threads`` physics threads, every point (its
     own resolved table, which differs from it only in keys that do not enter the physics) a
     pipeline: ([summaries], pid)."""
@@ -161,7 +162,8 @@ def _one_pass(table, source, point_tables, dirs, seed, threads=None, progress=Fa
     pts = [scenario_mod.from_dict(t, source=s) for t, s in point_tables]
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False)) for p, d in zip(pts, dirs)]
+        runs = [stack.enter_context(RunOutputs(p, d, seed, False, (), playback=False, calibration=calibration))
+                for p, d in zip(pts, dirs)]
         feed(ideal_chunks(sc, error_models(sc, seed), threads, progress), *(r.pipeline() for r in runs))
     wall = time.perf_counter() - t0
     summaries = []
@@ -175,11 +177,12 @@ def _one_pass(table, source, point_tables, dirs, seed, threads=None, progress=Fa
     return summaries, os.getpid()
 
 
-def _write(out, sc, params, summaries, pids, dirs, passes):
+def _write(out, sc, params, summaries, pids, dirs, passes, calibration=None):
     """sweep.json (every run's summary and directory), sweep.md (a table per key) and a
     sweep-<key>.png per key."""
     write_text_atomic(out / "sweep.json", json.dumps({
         "scenario": sc.name, "hours": (sc.duration - sc.nav_start) / 3600, "physics_passes": passes,
+        **recorded(calibration, sc.unit.seed),
         "params": [{"key": key, "values": values, "runs": summaries[key], "run_dirs": dirs[key], "worker_pids": pids[key]}
                    for key, values in params]}, indent=1))
     fields = {k: (label, unit) for k, label, unit, _ in report.FIELDS}
