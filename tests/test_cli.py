@@ -273,3 +273,75 @@ def test_the_old_name_of_threads_is_read_with_one_note(capsys):
     assert _physics_threads(parse(["run"])) == len(os.sched_getaffinity(0))
     with pytest.raises(UserError, match="--workers is the old name of --threads"):
         _physics_threads(parse(["run", "--workers", "2", "--threads", "2"]))
+
+
+# -- --calibration and --unit-seed ---------------------------------------------------------------
+
+def test_a_run_records_its_calibration_and_unit_and_notes_another_unit(tmp_path):
+    """A file made on unit 0 navigating unit 5 (--unit-seed): one note line on stderr, the run
+    goes on; its summary (valid against the schema) and run.h5 say which file (its sha256) and
+    which unit seed."""
+    import json
+    from importlib import resources
+
+    import jsonschema
+
+    from conftest import write_calibration
+    from rotsins_mj import scenario
+
+    cal = write_calibration(tmp_path / "cal.json", scenario.load("static-reversal"))
+    out = tmp_path / "run"
+    r = cli("run", "static-reversal", "--hours", 0.002, "--alignment-hours", 0, "--quiet", "--dataset",
+            "--unit-seed", 5, "--calibration", tmp_path / "cal.json", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip().splitlines() == [f"rotsins: note: {tmp_path / 'cal.json'}: made on unit seed 0, this run's "
+                                             "is 5: navigating with another unit's calibration"]
+    summ = json.loads((out / "summary.json").read_text())
+    jsonschema.validate(summ, json.loads(resources.files("rotsins_mj").joinpath("io/summary.schema.json").read_text()))
+    assert summ["unit_seed"] == 5 and summ["calibration"] == {"file": str(tmp_path / "cal.json"), "sha256": cal.sha256}
+    with h5py.File(out / "run.h5") as f:
+        assert (f.attrs["unit_seed"], f.attrs["calibration_sha256"]) == (5, cal.sha256)
+        assert "seed = 5" in f.attrs["scenario_toml"]
+
+
+def _calibrated(tmp_path):
+    """A calibration file of static-reversal (io.calibration_file.Calibration) and the options of
+    a short command with it."""
+    from conftest import write_calibration
+    from rotsins_mj import scenario
+
+    cal = write_calibration(tmp_path / "cal.json", scenario.load("static-reversal"))
+    return cal, ("--hours", 0.001, "--alignment-hours", 0, "--calibration", tmp_path / "cal.json")
+
+
+def test_a_batch_records_its_calibration(tmp_path):
+    """A Monte Carlo batch with --nav (its member in a worker process: the Calibration travels
+    there): its index's batch, the member's attributes. A rerun with another file is refused."""
+    import json
+
+    from conftest import write_calibration
+    from rotsins_mj import scenario
+
+    cal, common = _calibrated(tmp_path)
+    mc = tmp_path / "mc"
+    r = cli("dataset", "static-reversal", "--monte-carlo", 1, "--nav", "--out", mc, *common)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((mc / "index.json").read_text())["batch"]["calibration"] == cal.sha256
+    with h5py.File(mc / "member-0000.h5") as f:
+        assert (f.attrs["unit_seed"], f.attrs["calibration_sha256"]) == (0, cal.sha256)
+    write_calibration(tmp_path / "other.json", scenario.load("static-reversal"), time_skew=1e-4)
+    r = cli("dataset", "static-reversal", "--monte-carlo", 1, "--nav", "--out", mc, *common[:-1], tmp_path / "other.json")
+    assert r.returncode == 2 and "holds a batch with other calibration" in r.stderr, r.stderr
+
+
+def test_a_sweep_records_its_calibration(tmp_path):
+    """sweep.json and its runs' summaries (one value: one run, on the one physics pass)."""
+    import json
+
+    cal, common = _calibrated(tmp_path)
+    sw = tmp_path / "sweep"
+    r = cli("sweep", "static-reversal", "--param", "errors.encoder.noise_arcsec=10", "--out", sw, *common)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((sw / "sweep.json").read_text())
+    assert report["calibration"]["sha256"] == cal.sha256 and report["unit_seed"] == 0
+    assert all(run["calibration"]["sha256"] == cal.sha256 for run in report["params"][0]["runs"])
