@@ -49,7 +49,6 @@ def _calibration(args, sc):
 
 
 def _cmd_dataset(args):
-    from .io.calibration_file import recorded_attrs
     from .io.dataset_writer import DatasetWriter, check_writable
     from .pipeline import Pipeline, feed, error_models, ideal_chunks
 
@@ -66,8 +65,7 @@ def _cmd_dataset(args):
     check_writable(args.out)
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
-    with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress,
-                       attrs=recorded_attrs(None, sc.unit.seed)) as w:
+    with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
         feed(ideal_chunks(sc, models, progress=not args.quiet), Pipeline([w], models.sensors))
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "

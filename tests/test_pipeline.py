@@ -36,13 +36,19 @@ def chunks(sc):
     return list(ideal_chunks(sc, error_models(sc, 3), chunk=CHUNK))
 
 
+def _pipeline(consumers, sc, seed):
+    """A run's Pipeline: the sensors of ``seed``, the default navigation and compensation."""
+    models = error_models(sc, seed)
+    return Pipeline(consumers, models.sensors, default_navigation(sc), models.compensation)
+
+
 def _nav(steps, name, field):
     return np.concatenate([getattr(s.nav[name], field) for s in steps])
 
 
 def test_consumers_get_every_step_in_order(sc, chunks):
     a, b = Recorder(), Recorder()
-    feed(iter(chunks), Pipeline([a, b], error_models(sc, 3).sensors, default_navigation(sc)))
+    feed(iter(chunks), _pipeline([a, b], sc, 3))
     assert [s.truth.i0 for s in a.steps] == [c.truth.i0 for c in chunks]
     assert all(x is y for x, y in zip(a.steps, b.steps))          # one NavigatedChunk, handed to each consumer
     assert all(set(s.nav) == set(SCHEMES) for s in a.steps)
@@ -55,8 +61,7 @@ def test_chains_on_one_pass_equal_separate_passes(sc, chunks):
     """Two error variants on one producer give, bit for bit, what each gives alone."""
     seeds = (3, 4)
     together = [Recorder() for _ in seeds]
-    feed(iter(chunks), *(Pipeline([r], error_models(sc, s).sensors, default_navigation(sc))
-                         for r, s in zip(together, seeds)))
+    feed(iter(chunks), *(_pipeline([r], sc, s) for r, s in zip(together, seeds)))
     for r, s in zip(together, seeds):
         alone = list(stream(sc, error_models(sc, s), chunk=CHUNK))
         for name in SCHEMES:
@@ -73,12 +78,24 @@ def test_a_stored_truth_replays_as_the_physics(sc, chunks, tmp_path):
     with DatasetWriter(path, sc, 3, models) as w:
         feed(iter(chunks), Pipeline([w], models.sensors))
     live, replayed = Recorder(), Recorder()
-    feed(iter(chunks), Pipeline([live], error_models(sc, 3).sensors, default_navigation(sc)))
+    feed(iter(chunks), _pipeline([live], sc, 3))
     with open_dataset(path) as ds:
-        feed(ds.ideal_chunks(CHUNK), Pipeline([replayed], error_models(sc, 3).sensors, default_navigation(sc)))
+        feed(ds.ideal_chunks(CHUNK), _pipeline([replayed], sc, 3))
     for name in SCHEMES:
         np.testing.assert_array_equal(_nav(replayed.steps, name, "lla"), _nav(live.steps, name, "lla"))
         np.testing.assert_array_equal(_nav(replayed.steps, name, "q_nb"), _nav(live.steps, name, "q_nb"))
+
+
+def test_the_navigation_sees_the_compensated_increments_the_consumers_the_measured(sc, chunks):
+    """The compensation is a stage before the navigation only: the consumers (a dataset) get the
+    measured increments as the sensors gave them; the schemes navigate the compensated ones, so
+    that switching nav.size_effect off changes the navigation and nothing the consumers store."""
+    on, off = Recorder(), Recorder()
+    feed(iter(chunks[:2]), _pipeline([on], sc, 3), _pipeline([off], sc.updated({"nav": {"size_effect": False}}), 3))
+    for a, b in zip(on.steps, off.steps):
+        np.testing.assert_array_equal(a.chunk.imu.dvel, b.chunk.imu.dvel)
+    np.testing.assert_array_equal(on.steps[0].chunk.imu.dvel, error_models(sc, 3).sensors.measure(chunks[0]).imu.dvel)
+    assert not np.array_equal(_nav(on.steps, "improved", "vel_enu"), _nav(off.steps, "improved", "vel_enu"))
 
 
 def test_without_sensors_the_measured_stream_is_the_ideal_one(sc, chunks):
@@ -141,9 +158,10 @@ def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
     Uncalibrated, the z gyro's 1000 ppm scale factor turns the 3.7 rad the IMU turns in 36 s into
     765 arcsec of heading error of the integrated frame, the 0.1 deg/h drift 3.6 arcsec more (769;
     measured 771). The file of the truth is inverted exactly by the compensation: what remains is
-    the chain's closure (measured 2.6e-7 arcsec and 6.1e-6 m/s, the size effect's first interval,
-    which has no past, among it; bounds 1e-4 arcsec and 1e-4 m/s, against 771 arcsec and 0.046 m/s
-    uncalibrated). A file that knows f of each
+    the chain's closure (measured 1.9e-7 arcsec and 1.1e-6 m/s, the size effect's first interval,
+    which has no past, among it; bounds 1e-4 arcsec and 1e-4 m/s, against 771 arcsec and 0.052 m/s
+    uncalibrated). The file of f = 0 is the nominal compensation: it navigates as no file at all,
+    to the bit. A file that knows f of each
     error leaves (1 - f) of it, and the navigation error is linear in these small errors up to
     second-order terms of relative size the largest error (1e-3): the file of f = 0.9 leaves 0.1
     of the errors of f = 0 within 1 % (measured 0.0999 in heading, 0.1000 in velocity). The
@@ -153,7 +171,6 @@ def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
     from rotsins_mj import units
     from rotsins_mj.evaluation.track import SchemePeaks
     from rotsins_mj.io import calibration_file
-    from rotsins_mj.pipeline import navigation_compensator
 
     toml = tmp_path / "typed.toml"
     toml.write_text(TYPED)
@@ -168,7 +185,7 @@ def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
             cal = calibration_file.read(tmp_path / f"{name}.json")
         peaks[name] = SchemePeaks(schemes, frame="integrated")
         pipelines.append(Pipeline([peaks[name]], models.sensors, default_navigation(sc, schemes),
-                                  navigation_compensator(sc, models.rig, cal)))
+                                  error_models(sc, 0, calibration=cal).compensation))
     feed(ideal_chunks(sc, models), *pipelines)
 
     def err(name, scheme):
@@ -182,4 +199,5 @@ def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
         true_h, true_v = err("f1", scheme)
         assert true_h < 1e-4 and true_v < 1e-4
         (h0, v0), (h9, v9) = err("f0", scheme), err("f09", scheme)
+        assert (h0, v0) == (heading, vel)
         assert h9 / h0 == pytest.approx(0.1, rel=0.01) and v9 / v0 == pytest.approx(0.1, rel=0.01)

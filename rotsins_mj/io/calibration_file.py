@@ -214,10 +214,10 @@ def recorded(calibration, unit_seed):
             "calibration": None if calibration is None else {"file": calibration.source, "sha256": calibration.sha256}}
 
 
-def recorded_attrs(calibration, unit_seed):
-    """The same as a dataset's root attributes: unit_seed, calibration_sha256 and calibration_file
-    ("" both without a calibration)."""
-    return {"unit_seed": int(unit_seed), "calibration_sha256": "" if calibration is None else calibration.sha256,
+def recorded_attrs(calibration):
+    """The root attributes of a dataset that records a navigation: calibration_sha256 and
+    calibration_file of the calibration its schemes were compensated with ("" both without one)."""
+    return {"calibration_sha256": "" if calibration is None else calibration.sha256,
             "calibration_file": "" if calibration is None else calibration.source}
 
 

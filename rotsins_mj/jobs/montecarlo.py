@@ -42,7 +42,7 @@ from ..io.atomic import write_atomic, write_text_atomic
 from ..io.calibration_file import recorded_attrs
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.streamed_h5 import check_free
-from ..pipeline import default_navigation, error_models, feed, ideal_chunks, navigation_compensator, Pipeline
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
 from ..sim.parallel import default_threads
@@ -148,8 +148,7 @@ def _name(i):
 def make_truth(scenario, batch, path):
     """The shared truth: physics with the base seed's turntable errors, measurement errors off."""
     models = error_models(scenario, batch.base_seed, list(batch.off) + list(_SENSOR_TERMS))
-    attrs = {"mc_base_seed": batch.base_seed, "physics_seed": batch.base_seed,
-             **recorded_attrs(None, scenario.unit.seed)}
+    attrs = {"mc_base_seed": batch.base_seed, "physics_seed": batch.base_seed}
     with DatasetWriter(path, scenario, batch.base_seed, models, attrs=attrs) as w:
         feed(ideal_chunks(scenario, models), Pipeline([w], models.sensors))
     return {"file": Path(path).name, "sha256": sha256(path), "physics_seed": batch.base_seed}
@@ -159,8 +158,9 @@ def make_member(scenario, batch, job):
     """Write one member file; returns its index entry (file, seeds, sha256, maxima with nav)."""
     schemes = scenario.schemes if batch.nav else ()
     attrs = {"mc_index": job.index, "mc_base_seed": batch.base_seed, "physics_seed": job.physics_seed,
-             **recorded_attrs(job.calibration if schemes else None, scenario.unit.seed)}
-    models = error_models(scenario, job.seed, list(batch.off))      # the physics' part unused with a truth
+             **(recorded_attrs(job.calibration) if schemes else {})}
+    # the physics' part unused with a truth
+    models = error_models(scenario, job.seed, list(batch.off), job.calibration if schemes else None)
     peaks = SchemePeaks(schemes)
     with contextlib.ExitStack() as stack:
         if job.truth is None:
@@ -168,8 +168,8 @@ def make_member(scenario, batch, job):
         else:
             producer = stack.enter_context(open_dataset(job.truth)).ideal_chunks(CHUNK_EPOCHS)
         w = stack.enter_context(DatasetWriter(job.path, scenario, job.seed, models, schemes=schemes, attrs=attrs))
-        nav = default_navigation(scenario, schemes) if schemes else None
-        feed(producer, Pipeline([w, peaks], models.sensors, nav, navigation_compensator(scenario, models.rig, job.calibration)))
+        feed(producer, Pipeline([w, peaks], models.sensors, default_navigation(scenario, schemes) if schemes else None,
+                                models.compensation))
     entry = {"index": job.index, "file": Path(job.path).name, "seed": job.seed, "physics_seed": job.physics_seed,
              "sha256": sha256(job.path)}
     if schemes:

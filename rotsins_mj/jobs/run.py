@@ -19,7 +19,7 @@ from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..evaluation.linear import predict_track
 from ..io.calibration_file import recorded_attrs
-from ..pipeline import default_navigation, error_models, feed, ideal_chunks, navigation_compensator, Pipeline
+from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
 from . import report
 from .interrupt import signal_name
@@ -68,7 +68,7 @@ class RunOutputs:
         self.marker = self.out / run_dir.INCOMPLETE
         self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
         try:                                         # from here an exception (an interrupt) is marked
-            self.models = error_models(scenario, seed, self.off)
+            self.models = error_models(scenario, seed, self.off, calibration)
             self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
             self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
             self.lag = TurntableLag(scenario, every=scenario.imu_rate)
@@ -79,7 +79,7 @@ class RunOutputs:
             if dataset:
                 self.writers.append(self.files.enter_context(DatasetWriter(
                     self.out / run_dir.DATASET, scenario, seed, self.models, schemes, keep_partial=True,
-                    compress=compress, attrs=recorded_attrs(calibration, scenario.unit.seed))))
+                    compress=compress, attrs=recorded_attrs(calibration))))
         except BaseException:
             self.__exit__(*sys.exc_info())
             raise
@@ -108,7 +108,7 @@ class RunOutputs:
     def pipeline(self):
         """The Pipeline that feeds this run's consumers (the time reached last: what every output holds)."""
         return Pipeline([self.tracks, self.motion, self.lag, *self.writers, self.reached], self.models.sensors,
-                        self.navigation, navigation_compensator(self.sc, self.models.rig, self.calibration))
+                        self.navigation, self.models.compensation)
 
     def finish(self, wall):
         """Write the evaluation, summary, report and figures; remove INCOMPLETE; return the summary."""
