@@ -208,3 +208,34 @@ def _every_ratio_within(res, tol):
         for name, comps in schemes.items():
             for comp, r in comps.items():
                 assert r["ratio"] == pytest.approx(1.0, abs=tol), (case, name, comp, r)
+
+
+def test_what_a_compensation_leaves_of_the_errors():
+    """residual_errors: the nominal compensation leaves the errors as they are, to the bit; one
+    that knows them leaves zero biases and the identity matrix (to rounding); one of 90 % of
+    them leaves 10 %, the matrix's part to the first order (Kc^-1 M - I = 0.1 (M - I) + O(dM^2):
+    within 1e-3 relative for 1000 ppm)."""
+    import dataclasses
+
+    from rotsins_mj import scenario
+    from rotsins_mj.evaluation.linear import residual_errors
+    from rotsins_mj.pipeline import error_models
+    from rotsins_mj.sensors.compensation import Compensation
+
+    sc = scenario.load("static-continuous", hours=0.01).updated(
+        {"errors": {"gyro": {"scale_ppm": [100.0, -100.0, 1000.0], "misalignment_arcsec": [30.0, -20, 10, 25, -15, 20]}}})
+    models = error_models(sc, 0)
+    s, I = models.sensors, np.eye(3)
+    nominal = residual_errors(s, models.compensation)
+    for got, want in zip(nominal, (s.gyro.bias_fixed, s.accel.bias_fixed, s.gyro.spec.matrix)):
+        assert np.array_equal(got, want)
+
+    def known(f):
+        return dataclasses.replace(Compensation.identity(), gyro_matrix=I + f * (s.gyro.spec.matrix - I),
+                                   gyro_bias=f * s.gyro.bias_fixed, accel_bias=f * s.accel.bias_fixed)
+    g, a, M = residual_errors(s, known(1.0))
+    assert np.abs(g).max() < 1e-20 and np.abs(a).max() < 1e-18 and np.abs(M - I).max() < 1e-15
+    g, a, M = residual_errors(s, known(0.9))
+    np.testing.assert_allclose(a, 0.1 * s.accel.bias_fixed, rtol=1e-12)
+    np.testing.assert_allclose(M - I, 0.1 * (s.gyro.spec.matrix - I), rtol=2e-3, atol=1e-12)
+    np.testing.assert_allclose(g, 0.1 * s.gyro.bias_fixed, rtol=2e-3)

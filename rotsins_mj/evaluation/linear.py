@@ -268,7 +268,7 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
             for name, (p0, gb, ab, gs) in terms.items()}
 
 
-def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0):
+def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0, known=None):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
     frame's phi (E, N, U, rad). ``sensors`` are the run's SensorErrors (their constant biases,
@@ -276,11 +276,27 @@ def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=No
     the model), ``lag`` the turntable's true minus commanded angle, ``phi0`` the
     attitude error at the start (see predict); ``compensated`` (gyro drift, accelerometer bias; s,
     SI) what the navigation takes out of the increments (a self-alignment's estimates, each
-    scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle)."""
-    g = sensors.gyro
+    scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle);
+    ``known`` the Compensation the increments got before (a calibration's: what remains of the
+    errors is :func:`residual_errors`'; the nominal one changes none of them)."""
+    gyro_bias, accel_bias, gyro_matrix = residual_errors(sensors, known)
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
-    return errors_track(scenario, scheme, g.bias_fixed - dg, sensors.accel.bias_fixed - da,
-                        g.spec.matrix - np.eye(3), sensors.encoder, lag, phi0, step)
+    return errors_track(scenario, scheme, gyro_bias - dg, accel_bias - da, gyro_matrix - np.eye(3), sensors.encoder,
+                        lag, phi0, step)
+
+
+def residual_errors(sensors, known=None):
+    """What remains of the run's constant errors (SensorErrors ``sensors``) once the increments
+    are compensated with ``known`` (a sensors.compensation.Compensation; None: nothing known):
+    the gyro bias Kc^-1 (b - bc) (3,) rad/s, the accelerometer bias Kac^-1 (ba - bac) (3,) m/s^2,
+    and the gyro matrix Kc^-1 M (3, 3), from dtheta_c = Kc^-1 (M dtheta + (b - bc) T); exact for
+    these linear terms, and the errors as they are for the nominal compensation (identity, zero)."""
+    g, a = sensors.gyro, sensors.accel
+    if known is None:
+        return g.bias_fixed, a.bias_fixed, g.spec.matrix
+    return (np.linalg.solve(known.gyro_matrix, g.bias_fixed - known.gyro_bias),
+            np.linalg.solve(known.accel_matrix, a.bias_fixed - known.accel_bias),
+            np.linalg.solve(known.gyro_matrix, g.spec.matrix))
 
 
 def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0):

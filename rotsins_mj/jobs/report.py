@@ -56,7 +56,7 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
     ``stopped_at_s`` is when a scheme could not navigate on (an encoder that failed), or None.
     ``linear_max_abs`` is the linear model's prediction of ``max_abs`` ({scheme: Track rows} in
     ``linear``), from the run's constant errors, from the navigation's start; None where not given.
-    ``alignment`` ({scheme: its Aligned initialiser}, the run's SensorErrors) adds the
+    ``alignment`` ({scheme: its Aligned initialiser}, the biases its increments hold) adds the
     self-alignment's outcome (alignment_summary). ``hours`` is the navigation's time, after the alignment.
     ``unit_seed`` and ``calibration`` (the file and its sha256, or None: io.calibration_file.recorded)
     say which unit was simulated and what compensated its increments."""
@@ -75,12 +75,13 @@ def summary(scenario, seed, ideal, tracks, wall_s, off=(), stopped=None, linear=
     return out
 
 
-def alignment_summary(scenario, inits, sensors):
+def alignment_summary(scenario, inits, drawn):
     """The self-alignment's outcome per scheme ({name: its Aligned initialiser}), each aligned on
     its own increments: the attitude error of the frame it integrates at the end (arcsec, E, N, U
     in n; where it starts), the filter's 1-sigma there, and the estimated gyro drifts (deg/h) and
-    accelerometer biases (micro-g) against the drawn ones, in the IMU's axes (s); None for a
-    scheme whose alignment never finished."""
+    accelerometer biases (micro-g) against the drawn ones, ``drawn`` (gyro (3,) rad/s, accel (3,)
+    m/s^2: what the increments it aligns on hold, a calibration's estimates taken out), in the
+    IMU's axes (s); None for a scheme whose alignment never finished."""
     al = scenario.alignment
     enu = lambda v: dict(zip(("phi_E", "phi_N", "phi_U"), (np.asarray(v) / units.ARCSEC).tolist()))
 
@@ -93,8 +94,8 @@ def alignment_summary(scenario, inits, sensors):
         if r is None:
             return None
         return {"frame": SCHEMES[name].frame(scenario.turntable.axes), "attitude_error_arcsec": enu(init.end_error), "sigma_arcsec": enu(r.sigma[:3]),
-                "gyro_drift_dph": est(r.gyro_bias, sensors.gyro.bias_fixed, r.sigma[5:8], units.DEG_PER_H),
-                "accel_bias_ug": est(r.accel_bias, sensors.accel.bias_fixed, r.sigma[8:11], units.MICRO_G)}
+                "gyro_drift_dph": est(r.gyro_bias, drawn[0], r.sigma[5:8], units.DEG_PER_H),
+                "accel_bias_ug": est(r.accel_bias, drawn[1], r.sigma[8:11], units.MICRO_G)}
     return {"duration_h": al["duration_h"], "coarse_s": al["coarse_s"], "velocity": al["velocity"],
             "compensate_increments": al["compensate_increments"], "schemes": {name: one(name, init) for name, init in inits.items()}}
 
@@ -422,7 +423,7 @@ def figures(out, scenario, series, linear, motion, alignment=None):
     absorber's deflection, which no scheme sees and the linear model does not predict (tens of
     arcsec under the swing): the linear model is drawn on frame.png, the navigation's own
     attitude error, where the Schuler oscillations show. ``alignment`` ({scheme: its Aligned
-    initialiser}, the run's SensorErrors) adds alignment.png first."""
+    initialiser}, the biases its increments hold) adds alignment.png first."""
     name = scenario.name
     aligned = alignment is not None and any(len(init.rows()) for init in alignment[0].values())
     first = {"alignment": save(alignment_plot(scenario, *alignment), out / "alignment.png")} if aligned else {}
@@ -444,13 +445,13 @@ def weakly_observable(sigma_first, sigma_last):
     return (np.asarray(sigma_last) > WEAK * np.asarray(sigma_first)).reshape(2, 3)
 
 
-def alignment_plot(scenario, inits, sensors):
+def alignment_plot(scenario, inits, drawn):
     """Each scheme's self-alignment ({name: its Aligned initialiser}, on its own increments): the
     attitude error (E, N, U) of its frame against time, with the filter's 3-sigma (the band: the
     reference scheme's, the first integrating the IMU frame; dotted: the others'), and the
-    reference scheme's gyro drift and accelerometer bias estimates against the drawn values, the
-    estimates the schedule leaves weakly observable (weakly_observable) in grey, named in the
-    legend's title. Returns the Figure."""
+    reference scheme's gyro drift and accelerometer bias estimates against the drawn values
+    ``drawn`` (as alignment_summary's), the estimates the schedule leaves weakly observable
+    (weakly_observable) in grey, named in the legend's title. Returns the Figure."""
     rows = {name: init.rows() for name, init in inits.items() if len(init.rows())}
     tt = scenario.turntable.axes
     ref = next((n for n in rows if SCHEMES[n].frame_of_imu(np.zeros((1, len(tt))), tt) is None), next(iter(rows)))
@@ -476,8 +477,8 @@ def alignment_plot(scenario, inits, sensors):
     r, t = rows[ref], rows[ref][:, 0] / units.HOUR
     weak = weakly_observable(r[0, 15:21], r[-1, 15:21])      # STATES' 1-sigma from column 10
     for ax, cols, drawn, unit, label, w in (
-            (axes[3], slice(4, 7), sensors.gyro.bias_fixed, units.DEG_PER_H, "gyro drift\n(deg/h)", weak[0]),
-            (axes[4], slice(7, 10), sensors.accel.bias_fixed, units.MICRO_G, "accel bias\n(micro-g)", weak[1])):
+            (axes[3], slice(4, 7), drawn[0], units.DEG_PER_H, "gyro drift\n(deg/h)", weak[0]),
+            (axes[4], slice(7, 10), drawn[1], units.MICRO_G, "accel bias\n(micro-g)", weak[1])):
         for k, c in enumerate("xyz"):
             grey = {"color": "0.6" if w[k] else AXIS_COLOURS[k]}
             ax.plot(t, r[:, cols][:, k] / unit, lw=0.8, label=f"{c} estimated ({ref})" + (", weakly observable" if w[k] else ""), **grey)

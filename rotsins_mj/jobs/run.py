@@ -17,7 +17,7 @@ from ..io.dataset_format import playback_every
 from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
-from ..evaluation.linear import predict_track
+from ..evaluation.linear import predict_track, residual_errors
 from ..io.calibration_file import recorded_attrs
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
@@ -121,10 +121,11 @@ class RunOutputs:
     def _finish(self, wall):
         sc, models, out = self.sc, self.models, self.out
         lag, inits = self.lag.function(), self.navigation.initialisers
-        aligned = None if sc.alignment is None else (inits, models.sensors)
+        known = models.compensation                  # what the increments got before any scheme
+        aligned = None if sc.alignment is None else (inits, residual_errors(models.sensors, known)[:2])
         start = lambda init: {} if init.result is None else {"phi0": init.end_error,
                                                                "compensated": (init.gyro_bias, init.accel_bias)}
-        linear = {name: predict_track(sc, name, models.sensors, lag,
+        linear = {name: predict_track(sc, name, models.sensors, lag, known=known,
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}
