@@ -176,14 +176,14 @@ def read(path):
     if type(version) is not int or version not in READS:
         raise UserError(f"{src}: calibration file version {version!r} is not one this rotsins reads "
                         f"(allowed: {', '.join(map(str, READS))})")
-    recorded = doc.pop("sha256", None)
+    written = doc.pop("sha256", None)
     try:
         digest = hashlib.sha256(canonical(doc)).hexdigest()
     except ValueError:                              # NaN or Infinity: never written
         digest = None
-    if recorded != digest:
+    if written != digest:
         raise UserError(f"{src}: checksum mismatch: the file was edited or damaged after it was written "
-                        f"(recorded sha256 {str(recorded)[:16]}, content {str(digest)[:16]})")
+                        f"(recorded sha256 {str(written)[:16]}, content {str(digest)[:16]})")
     return _calibration(src, doc)
 
 
