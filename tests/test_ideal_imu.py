@@ -143,6 +143,18 @@ def test_two_accelerometers_differ_by_the_centripetal_term_of_their_offset():
     assert np.abs(diff[:, 2]).max() < 0.01 * w[0] ** 2 * np.abs(rig.lever_arms[:, :2]).max()
 
 
+def test_a_model_without_the_accelerometer_sites_is_a_point_imu(tmp_path):
+    """The three accel_* sites removed from the MJCF: the rig's lever arms are zero (the ideal
+    IMU then gives the site's own force, the kernel skipping the size effect)."""
+    import re
+    from rotsins_mj.sim.model import load_rig
+    text = re.sub(r'\s*<site name="accel_[xyz]"[^>]*/>', "", DEFAULT_MODEL.read_text())
+    assert '<site name="accel_x"' not in text
+    (tmp_path / "point.xml").write_text(text)
+    np.testing.assert_array_equal(load_rig(tmp_path / "point.xml").lever_arms, np.zeros((3, 3)))
+    assert np.abs(load_rig().lever_arms).max() > 0.02
+
+
 @pytest.mark.parametrize("chunk", [333, 4000])
 def test_stream_is_independent_of_chunking(chunk):
     """The windowed splines agree with one another to rounding: the chunk size is invisible.

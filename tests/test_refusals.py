@@ -155,6 +155,8 @@ def _model_scenario(tmp_path, model_text):
     (('timestep="0.001"', 'timestep="0"'), 'timestep="0"'),
     (('timestep="0.001"', 'timestep="-0.001"'), 'timestep="-0.001"'),
     (('<option', '<option <'), "XML_ERROR_PARSING_ELEMENT"),           # before: cut to "XML parse error 6:"
+    (('<site name="accel_y"', '<site name="accel_q"'), "no site named 'accel_y' (allowed: all three"),
+    (('<site name="accel_z" pos', '<site name="accel_z" euler="0 0 0.1" pos'), "site 'accel_z' is rotated against site 'imu'"),
 ])
 def test_an_mjcf_that_cannot_be_simulated_is_refused_before_the_physics(tmp_path, change, words):
     text = DEFAULT_MODEL.read_text()
