@@ -176,14 +176,14 @@ def read(path):
     if type(version) is not int or version not in READS:
         raise UserError(f"{src}: calibration file version {version!r} is not one this rotsins reads "
                         f"(allowed: {', '.join(map(str, READS))})")
-    recorded = doc.pop("sha256", None)
+    written = doc.pop("sha256", None)
     try:
         digest = hashlib.sha256(canonical(doc)).hexdigest()
     except ValueError:                              # NaN or Infinity: never written
         digest = None
-    if recorded != digest:
+    if written != digest:
         raise UserError(f"{src}: checksum mismatch: the file was edited or damaged after it was written "
-                        f"(recorded sha256 {str(recorded)[:16]}, content {str(digest)[:16]})")
+                        f"(recorded sha256 {str(written)[:16]}, content {str(digest)[:16]})")
     return _calibration(src, doc)
 
 
@@ -205,6 +205,20 @@ def check(calibration, rig, unit):
     what = (f"unit seed {calibration.unit.seed}, this run's is {this.seed}" if this.seed != calibration.unit.seed
             else f"unit seed {this.seed} with another data sheet")
     return f"{src}: made on {what}: navigating with another unit's calibration"
+
+
+def recorded(calibration, unit_seed):
+    """What a run's summary says of its unit and compensation: {"unit_seed": N, "calibration":
+    {"file": its path, "sha256": its checksum}, or None without one (the nominal compensation)}."""
+    return {"unit_seed": int(unit_seed),
+            "calibration": None if calibration is None else {"file": calibration.source, "sha256": calibration.sha256}}
+
+
+def recorded_attrs(calibration):
+    """The root attributes of a dataset that records a navigation: calibration_sha256 and
+    calibration_file of the calibration its schemes were compensated with ("" both without one)."""
+    return {"calibration_sha256": "" if calibration is None else calibration.sha256,
+            "calibration_file": "" if calibration is None else calibration.source}
 
 
 # -- reading ---------------------------------------------------------------------------------------
