@@ -127,7 +127,7 @@ def _cmd_calibrate(args):
     from .jobs.calibrate import calibrate, report_dir
 
     sc = scenario.load(args.scenario)
-    run = calibrate(sc, args.out, seed=args.seed, unit_seed=args.unit_seed, schedule=args.schedule,
+    run = calibrate(sc, args.out, seed=args.seed, unit_seed=args.unit_seed, schedule=args.schedule, swing=args.swing,
                     overwrite=args.overwrite, threads=_physics_threads(args), progress=not args.quiet)
     s = run.summary
     print(f"wrote {args.out} and {report_dir(args.out)}/: {s['scenario']} on its schedule "
@@ -386,6 +386,8 @@ def build_parser():
     s.add_argument("--seed", type=_seed, default=0, help="seed of the run's noise draws")
     s.add_argument("--schedule", metavar="FILE", help="a calibration schedule TOML (default the model's built-in one, "
                                                       "rotsins_mj/calibration/schedules/)")
+    s.add_argument("--swing", action="store_true", help="the swing table swings as the scenario says (default held "
+                                                        "still); the filter measures its still centre either way")
     s.add_argument("--overwrite", action="store_true", help="replace an existing calibration file and report")
     s.add_argument("--threads", type=_threads("threads"), metavar="N",
                    help="physics threads (default the cores available; the output does not depend on it)")

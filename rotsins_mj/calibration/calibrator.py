@@ -9,7 +9,8 @@ deg, every axis) recur at one of the next LOOK rests is cloned CLONE_LEAD before
 the closure is taken SETTLE_S into the rest where they recur (the mount's and the servos'
 transients gone), with the encoders' difference between the two epochs. The encoders read the
 same angles there, so their offset and harmonic errors cancel; what is left is the turntable's
-wander within a rest, which they read. Without them the vertical gyros' scale factors are seen
+wander within a rest, which they read. On a swinging table the case is not back at its attitude:
+no closures there. Without them the vertical gyros' scale factors are seen
 through the heading alone (docs/validation.md: several ppm against under one).
 """
 
@@ -17,7 +18,7 @@ import numpy as np
 
 from .. import units
 from ..alignment.coarse import CoarseAlignment
-from ..alignment.initialiser import still_arm
+from ..alignment.initialiser import PIVOT_NOISE, still_arm
 from ..rotations import dcm_bs
 from ..sim.model import pivot_arm, pivot_turning
 from . import _numba_filter as kernel
@@ -34,8 +35,8 @@ SETTLE_S = 5.0                        # into a rest before its closure, s
 CLONE_LEAD = 1.0                      # before a rest's end its clone, s
 PRIOR_SIGMAS = 3.0                    # the prior's 1-sigma: this many data-sheet sigmas at least
 #: The still point's velocity noise, m/s: the mount's flexing while the turntable turns (the
-#: IMU site's true velocity less the arm's rigid motion, docs/validation.md), not the alignment's
-#: PIVOT_NOISE, which also covers a swinging table.
+#: IMU site's true velocity less the arm's rigid motion, docs/validation.md); on a swinging table
+#: the alignment's PIVOT_NOISE, which covers the mount's flexing under the swing.
 VEL_NOISE = 5e-5
 
 
@@ -116,21 +117,28 @@ def angle_change(enc1, enc2, axes):
 class Calibrator:
     """Coarse alignment, then the filter, over a calibration scenario's measured chunks; ``add``
     takes the pipeline's NavigatedChunks (or anything with ``.chunk``, a MeasuredChunk); ``filter``
-    is the SystemCalibration once the coarse alignment has ended (None before)."""
+    is the SystemCalibration once the coarse alignment has ended (None before). ``vel_noise``
+    (m/s) None: VEL_NOISE on a still table, PIVOT_NOISE on a swinging one; ``events`` the
+    closures (none on a swinging table)."""
 
-    def __init__(self, scenario, rig, prior, vel_noise=VEL_NOISE, update_s=1.0):
+    def __init__(self, scenario, rig, prior, vel_noise=None, update_s=1.0):
         self.sc, self.prior, self.period = scenario, prior, 1.0 / scenario.imu_rate
         self.coarse_end = round(COARSE_S * scenario.imu_rate)
         self.coarse = CoarseAlignment(scenario.latitude, scenario.height, self.period)
         self.arm, self.turning = pivot_arm(rig), pivot_turning(rig)
         e = scenario.errors
+        swinging = any(p.components for p in scenario.swing.values())
+        if vel_noise is None:
+            vel_noise = PIVOT_NOISE if swinging else VEL_NOISE
         self.settings = dict(arw=e["gyro"]["arw_dpsh"] * units.DEG_PER_SQRT_H,
                              vrw=e["accel"]["vrw_ug_per_sqrthz"] * units.MICRO_G_PER_SQRT_HZ,
                              vel_noise=vel_noise, update_s=update_s)
         self.filter = None
         self._lla = None
         self._m = max(1, round(update_s * scenario.imu_rate))
-        self.events = closures(scenario.turntable, self.coarse_end, scenario.n_epochs, self._m, self.period)
+        # the closures hold on a still base only: a swinging case is not back at its attitude
+        self.events = (np.zeros(0, np.int64),) * 2 if swinging else closures(
+            scenario.turntable, self.coarse_end, scenario.n_epochs, self._m, self.period)
         self._enc1 = None
 
     def add(self, navigated):

@@ -1,7 +1,8 @@
 """The calibration schedules: a turntable schedule per model (schedules/<model>.toml, a partial
 scenario of its [turntable] table) and the scenario a calibration runs: the user's scenario (its
-model, site, sensors, unit) with the schedule's turntable, the swing table held still, no
-self-alignment, for one cycle of the schedule (at most MAX_S).
+model, site, sensors, unit) with the schedule's turntable, the swing table held still (or, asked,
+swinging as the scenario says: the filter measures the table's centre, which stays still either
+way), no self-alignment, for one cycle of the schedule (at most MAX_S).
 """
 
 import tomllib
@@ -40,15 +41,15 @@ def _table(path):
     return table["turntable"]
 
 
-def calibration_scenario(scenario, schedule=None):
+def calibration_scenario(scenario, schedule=None, swing=False):
     """The scenario of a calibration (module docstring) with the schedule file ``schedule`` (None:
-    the model's built-in one): validated again, so a step about an axis the model lacks is
-    refused in one line naming the file; a cycle longer than MAX_S, or without COARSE_S of rest
-    before its first turn, is refused too."""
+    the model's built-in one), the swing table still unless ``swing``: validated again, so a step
+    about an axis the model lacks is refused in one line naming the file; a cycle longer than
+    MAX_S, or without COARSE_S of rest before its first turn, is refused too."""
     path = Path(schedule) if schedule is not None else default_schedule(scenario)
     tt = _table(path)
-    still = {axis: [] for axis in ("azimuth", "pitch", "roll")}
-    sc = scenario.updated({"turntable": tt, "swing": still}, source=str(path))
+    changes = {"turntable": tt} if swing else {"turntable": tt, "swing": {a: [] for a in ("azimuth", "pitch", "roll")}}
+    sc = scenario.updated(changes, source=str(path))
     cycle = sc.turntable.cycle
     if cycle > MAX_S:
         raise UserError(f"{path}: turntable.steps: one cycle lasts {cycle:.0f} s: allowed at most {MAX_S:.0f} s")

@@ -105,13 +105,13 @@ class _Timed:
         self.seconds += time.process_time() - t0
 
 
-def run_calibration(scenario, *, seed=0, unit_seed=None, schedule=None, threads=None, progress=False):
+def run_calibration(scenario, *, seed=0, unit_seed=None, schedule=None, swing=False, threads=None, progress=False):
     """Run the calibration of ``scenario`` (module docstring) without writing anything: returns
     (the calibration scenario, its schedule's path, the ErrorModels, the Calibrator, the filter's
     CPU time (s), the wall time (s))."""
     if unit_seed is not None:
         scenario = scenario.updated({"unit": {"seed": int(unit_seed)}}, source=f"--unit-seed {unit_seed}")
-    sc, path = calibration_scenario(scenario, schedule)
+    sc, path = calibration_scenario(scenario, schedule, swing)
     models = error_models(sc, seed)
     cal = Calibrator(sc, models.rig, prior(sc, sc.unit.sheet, models.rig.lever_arms))
     timed = _Timed(cal)
@@ -210,12 +210,14 @@ def _figures(out, s, history, prior_sigma):
     plt.close(fig)
 
 
-def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, overwrite=False, threads=None, progress=True):
+def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, swing=False, overwrite=False, threads=None,
+              progress=True):
     """The command: run, write the calibration file ``out`` and its report (module docstring);
     returns the CalibrationRun. Refusals (one line) come before any physics."""
     _check_out(out, overwrite)
     sc, path, models, cal, filter_s, wall_s = run_calibration(scenario, seed=seed, unit_seed=unit_seed,
-                                                             schedule=schedule, threads=threads, progress=progress)
+                                                             schedule=schedule, swing=swing, threads=threads,
+                                                             progress=progress)
     f = cal.filter
     calibration = calibration_of(sc, path, models, cal)
     drawn = drawn_state(models)
