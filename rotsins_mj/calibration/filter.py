@@ -137,11 +137,6 @@ class SystemCalibration:
             self._rows.append((out[0][:rows], out[1][:rows, :len(STATES)], out[2][:rows, :len(STATES)]))
 
     @property
-    def epoch(self):
-        """The epoch of the last interval fed."""
-        return int(self.count[0])
-
-    @property
     def estimate(self):
         """The estimate (40,) of STATES now."""
         return self.x[:len(STATES)].copy()
@@ -161,10 +156,6 @@ class SystemCalibration:
             return History(np.empty(0), np.empty((0, len(STATES))), np.empty((0, len(STATES))))
         i, x, s = (np.concatenate(a) for a in zip(*self._rows))
         return History(i * self.period, x, s)
-
-    def attitude(self):
-        """The strapdown's q_ns' (4,) now (the filter's frame s', module docstring)."""
-        return self.q.copy()
 
 
 _NO_EVENTS = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)))

@@ -20,7 +20,7 @@ from .. import units
 from ..calibration.calibrator import Calibrator, prior
 from ..calibration.filter import OBSERVED, STATES, canonical, fields_of, sigma_fields, state_of
 from ..calibration.schedule import calibration_scenario
-from ..io.atomic import write_atomic, write_text_atomic
+from ..io.atomic import write_text_atomic
 from ..io.calibration_file import Calibration, Made, ModelId, UnitId, write
 from ..pipeline import Pipeline, error_models, feed, ideal_chunks
 from ..refusal import UserError
