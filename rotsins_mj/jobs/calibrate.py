@@ -1,5 +1,6 @@
 """``rotsins calibrate``: the model's calibration schedule run through the physics and the
-scenario's sensors and unit, the system-level filter over it (rotsins_mj.calibration), the
+scenario's sensors and unit (the swing table still, or swinging with ``swing``), the
+system-level filter over it (rotsins_mj.calibration), the
 calibration file written (io.calibration_file) and a report beside it: each estimate against the
 value the unit was drawn with (in the filter's frame convention, calibration.filter.canonical),
 the filter's 1-sigma against time, and the terms the schedule left at their prior marked
