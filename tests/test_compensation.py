@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from rotsins_mj import earth
 from rotsins_mj.chunks import Increments, MeasuredChunk
 from rotsins_mj.sensors.compensation import Compensation, size_effect
 from rotsins_mj.sim.model import load_rig
@@ -13,9 +14,11 @@ ARMS = load_rig().lever_arms
 def _rigid(w0, dw, n, f0=(0.1, -0.2, 9.8)):
     """Increments of a block whose rate is w0 + dw t (rad/s, linear in t, s-frame), its IMU
     site's specific force f0 constant: dtheta (n, 3) exact, dvel (n, 3) of each accelerometer at
-    ARMS, by 4-point Gauss-Legendre per interval of f0 + dw x r + w x (w x r) (a quadratic in t:
-    exact)."""
+    ARMS, by 4-point Gauss-Legendre per interval of f0 + dw x r + w x (w x r) - Gamma r (a
+    quadratic in t: exact), Gamma the spherical Earth's gravitation gradient about f0's vertical."""
     x, wt = np.polynomial.legendre.leggauss(4)
+    up = np.asarray(f0) / np.linalg.norm(f0)
+    Gamma = np.linalg.norm(f0) / earth.A * (3.0 * np.outer(up, up) - np.eye(3))
     dtheta, dvel = np.zeros((n, 3)), np.zeros((n, 3))
     for k in range(n):
         t = (k + 0.5 + 0.5 * x) * T
@@ -23,7 +26,8 @@ def _rigid(w0, dw, n, f0=(0.1, -0.2, 9.8)):
             w = np.asarray(w0) + np.asarray(dw) * tj
             dtheta[k] += g * w
             for i in range(3):
-                dvel[k, i] += g * (np.asarray(f0) + np.cross(dw, ARMS[i]) + np.cross(w, np.cross(w, ARMS[i])))[i]
+                dvel[k, i] += g * (np.asarray(f0) + np.cross(dw, ARMS[i]) + np.cross(w, np.cross(w, ARMS[i]))
+                                   - Gamma @ ARMS[i])[i]
     return dtheta, dvel, np.asarray(f0) * T
 
 

@@ -209,6 +209,19 @@ def test_same_seed_same_bytes_and_terms_are_independent():
     assert d["dtheta"] == a["dtheta"] and d["encoder"] == a["encoder"] and d["dvel"] != a["dvel"]
 
 
+def test_the_unit_seed_changes_only_the_units_draws():
+    """A unit drawn with lever arms and a skew: the same unit seed, the same bytes; another unit
+    seed moves the accelerometers (the ideal dvel differs) and their errors, and leaves the gyros'
+    stream (the run's seed's draws, the physics) bit-identical; the run's seed leaves the unit."""
+    sc = scenario.load("swing-four-position", hours=0.003, alignment_hours=0).updated(
+        {"unit": {"seed": 5, "lever_arm_mm": 5.0, "time_skew_ms": 1.0}})
+    other = sc.updated({"unit": {"seed": 6}})
+    a, b, c = _run_bytes(sc, 42), _run_bytes(sc, 42), _run_bytes(other, 42)
+    assert a == b
+    assert c["dtheta"] == a["dtheta"] and c["encoder"] == a["encoder"] and c["dvel"] != a["dvel"]
+    assert error_models(sc, 43).sensors.unit == error_models(sc, 42).sensors.unit
+
+
 def test_a_sampled_encoder_holds_its_latest_reading():
     """The encoder sampled at 10 Hz from t = 0: at each IMU epoch the schemes get the latest
     sample, the true angle at that sample's time (the spline through the epochs' truth at its

@@ -29,19 +29,26 @@ velocity residual 100 times larger (docs/validation.md). The centripetal term fr
 misses the rate's variation within the interval, T^3 (dw/dt x (dw/dt x r)) / 12 for a linear
 rate (1e-12 m/s at 30 deg/s, 2 deg/s^2).
 
-The size effect is the rigid block's rotation (sim.ideal_imu): accelerometer i at r_i feels f(0)
-+ dw/dt x r_i + w x (w x r_i); removing it makes every triad's output the specific force at the
-IMU site, the point the schemes navigate. What the block adds beyond rotation, the gradient of
-gravitation over r_i (at most 3 g / R |r_i| = 9e-8 m/s^2 on this block, 0.01 micro-g), depends
-on the attitude, which this stage does not know: it stays, as in any real IMU. The first
-intervals of a run have no past: the missing u[k-1], dtheta_c[k-1], dtheta_c[k-2] are the first
-interval's own (the block at rest before it).
+The size effect is the rigid block's (sim.ideal_imu): accelerometer i at r_i feels f(0) +
+dw/dt x r_i + w x (w x r_i) - Gamma r_i; removing it makes every triad's output the specific force
+at the IMU site, the point the schemes navigate. The last term, the gradient of gravitation over
+r_i (at most 3 g / R |r_i| = 1.2e-7 m/s^2 on this block, 0.01 micro-g), needs the vertical in s,
+which this stage takes from the measured force itself:
+
+    Gamma ~ (g / R) (3 u u^T - I),   u = f / |f|, g = |f|, R the Earth's equatorial radius
+
+the gradient of a spherical Earth's gravitation (normal gravity's differs by its flattening and
+the centrifugal part, under 1 %; the vehicle's acceleration tilts u by |a| / g, 1e-3 on the
+swing): what is left is 1e-9 m/s^2, against the 1e-7 the closure saw without it
+(docs/validation.md). The first intervals of a run have no past: the missing u[k-1],
+dtheta_c[k-1], dtheta_c[k-2] are the first interval's own (the block at rest before it).
 """
 
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .. import earth
 from ..chunks import Increments, MeasuredChunk
 
 
@@ -129,7 +136,8 @@ class Compensator:
             u = u + self.a * (u - prev)
         before = np.concatenate([np.tile(dtheta[0], (2, 1)) if self.last_dtheta is None else self.last_dtheta, dtheta])
         if c.lever_arms.any():
-            u = u - size_effect(dtheta, before[1:-1], before[:-2], c.lever_arms, T)
+            u = u - size_effect(dtheta, before[1:-1], before[:-2], c.lever_arms, T) \
+                + T * gravitation_gradient(u / T, c.lever_arms)
         self.last_dtheta = before[-2:].copy()
         return dtheta, u
 
@@ -145,3 +153,13 @@ def size_effect(dtheta, previous, second, lever_arms, T):
         r = lever_arms[i]
         out[:, i] = np.cross(dw, r)[:, i] + T * np.cross(w, np.cross(w, r))[:, i]
     return out
+
+
+def gravitation_gradient(f, lever_arms):
+    """(n, 3) m/s^2: (Gamma r_i)_i, the gradient of gravitation over accelerometer i's lever arm
+    lever_arms[i] (3, 3, m, in s) on its own axis, from the specific force f (n, 3) m/s^2 (the
+    module docstring's spherical model: Gamma = (g / R) (3 u u^T - I), u = f / |f|)."""
+    g = np.linalg.norm(f, axis=1)
+    u = f / np.where(g > 0.0, g, 1.0)[:, None]
+    k = g / earth.A
+    return np.stack([k * (3.0 * u[:, i] * (u @ r) - r[i]) for i, r in enumerate(lever_arms)], -1)
