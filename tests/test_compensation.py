@@ -4,7 +4,7 @@ import numpy as np
 
 from rotsins_mj import earth
 from rotsins_mj.chunks import Increments, MeasuredChunk
-from rotsins_mj.sensors.compensation import Compensation, size_effect
+from rotsins_mj.sensors.compensation import Compensation
 from rotsins_mj.sim.model import load_rig
 
 T = 0.005
@@ -60,10 +60,15 @@ def test_the_identity_changes_nothing():
 
 
 def test_the_size_effect_of_a_steady_turn_is_centripetal():
-    """At a steady 30 deg/s about z the x accelerometer's extra increment is -w^2 r_x T."""
+    """At a steady 30 deg/s about z, no force but the centripetal one, the x accelerometer's
+    increment is compensated by w^2 r_x T (within 1e-12 m/s: the spherical gravitation gradient
+    the stage takes from this force, 8 mg, is 4e-13 m/s)."""
     w = np.radians(30.0)
     d = np.tile([0.0, 0.0, w * T], (3, 1))
-    np.testing.assert_allclose(size_effect(d, d, d, ARMS, T)[:, 0], -w * w * ARMS[0, 0] * T, rtol=1e-13)
+    dv = np.zeros((3, 3))
+    dv[:, 0] = -w * w * ARMS[0, 0] * T
+    got = Compensation.nominal(ARMS).compensator(T).apply(_chunk(0, d, dv)).imu.dvel
+    assert np.abs(got[:, 0]).max() < 1e-12 and np.abs(dv[:, 0]).max() > 1e-5
 
 
 def test_the_compensation_inverts_the_measurement_model():

@@ -50,6 +50,7 @@ import numpy as np
 
 from .. import earth
 from ..chunks import Increments, MeasuredChunk
+from ._numba_compensation import compensate
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,8 @@ class Compensation:
 
 class Compensator:
     """The streaming inverse of a Compensation: ``apply`` takes a run's MeasuredChunks in order,
-    carrying the last interval's skewed increment and rate across chunks."""
+    carrying the last interval's skewed increment and the last two gyro increments across chunks
+    (the compiled kernel sensors._numba_compensation.compensate)."""
 
     def __init__(self, compensation, period):
         c, self.T = compensation, float(period)
@@ -110,8 +112,11 @@ class Compensator:
         self.identity = c.is_identity()
         self.Kg_inv, self.Ka_inv = np.linalg.inv(c.gyro_matrix), np.linalg.inv(c.accel_matrix)
         self.a = c.time_skew / self.T
-        self.last_u = None                      # (3,) the previous interval's u
-        self.last_dtheta = None                 # (2, 3) the two previous intervals' dtheta_c
+        self.arms = np.ascontiguousarray(c.lever_arms, float)
+        self.gyro_bias, self.accel_bias = np.asarray(c.gyro_bias, float), np.asarray(c.accel_bias, float)
+        self.started = False                    # the run's first interval seen
+        self.last_u = np.zeros(3)               # the previous interval's u
+        self.last_dtheta = np.zeros((2, 3))     # the two previous intervals' dtheta_c, the latest last
 
     def apply(self, measured: MeasuredChunk) -> MeasuredChunk:
         """The chunk with its increments compensated (n, 3 each); the rest (the ideal chunk, the
@@ -124,42 +129,11 @@ class Compensator:
 
     def increments(self, dtheta_m, dvel_m):
         """Compensated (dtheta_c, dvel_c), (n, 3) each, of the next measured increments (n, 3)."""
-        c, T = self.c, self.T
-        dtheta = (np.asarray(dtheta_m, float) - c.gyro_bias * T) @ self.Kg_inv.T
-        y = np.asarray(dvel_m, float) - c.accel_bias * T
-        u = y @ self.Ka_inv.T
-        if c.accel_quadratic.any():
-            u = (y - c.accel_quadratic * u * u / T) @ self.Ka_inv.T
-        if self.a:
-            prev = np.concatenate([[u[0] if self.last_u is None else self.last_u], u[:-1]])
-            self.last_u = u[-1].copy()
-            u = u + self.a * (u - prev)
-        before = np.concatenate([np.tile(dtheta[0], (2, 1)) if self.last_dtheta is None else self.last_dtheta, dtheta])
-        if c.lever_arms.any():
-            u = u - size_effect(dtheta, before[1:-1], before[:-2], c.lever_arms, T) \
-                + T * gravitation_gradient(u / T, c.lever_arms)
-        self.last_dtheta = before[-2:].copy()
-        return dtheta, u
-
-
-def size_effect(dtheta, previous, second, lever_arms, T):
-    """(n, 3) m/s: what accelerometer i at lever_arms[i] (3, 3, m, in s) adds to its own axis's
-    increment over each interval beyond the IMU site's, from the gyros' increments dtheta (n, 3)
-    and those of the interval before (previous) and the one before that (second), (n, 3) each:
-    (dw x r_i + T w x (w x r_i))_i, w = dtheta / T, dw = (3 dtheta - 4 previous + second) / (2 T)."""
-    w, dw = dtheta / T, (3.0 * dtheta - 4.0 * previous + second) / (2.0 * T)
-    out = np.empty_like(dtheta)
-    for i in range(3):
-        r = lever_arms[i]
-        out[:, i] = np.cross(dw, r)[:, i] + T * np.cross(w, np.cross(w, r))[:, i]
-    return out
-
-
-def gravitation_gradient(f, lever_arms):
-    """(n, 3) m/s^2: (Gamma r_i)_i, the gradient of gravitation over accelerometer i's lever arm
-    lever_arms[i] (3, 3, m, in s) on its own axis, from the specific force f (n, 3) m/s^2 (the
-    module docstring's spherical model: Gamma = (g / R) (3 u u^T - I), u = f / |f|)."""
-    g = np.linalg.norm(f, axis=1)
-    u = f / np.where(g > 0.0, g, 1.0)[:, None]
-    k = g / earth.A
-    return np.stack([k * (3.0 * u[:, i] * (u @ r) - r[i]) for i, r in enumerate(lever_arms)], -1)
+        c = self.c
+        dtheta, dvel = np.empty((len(dtheta_m), 3)), np.empty((len(dtheta_m), 3))
+        self.started = compensate(np.ascontiguousarray(dtheta_m, float), np.ascontiguousarray(dvel_m, float),
+                                  self.Kg_inv, self.gyro_bias, self.Ka_inv, self.accel_bias,
+                                  np.asarray(c.accel_quadratic, float),
+                                  self.arms, self.a, self.T, earth.A, self.last_u, self.last_dtheta, self.started,
+                                  dtheta, dvel)
+        return dtheta, dvel
