@@ -29,6 +29,14 @@ class RandomStream:
             self._cache = (b, np.random.Generator(np.random.Philox(ss)).standard_normal((BLOCK, self.dim)))
         return self._cache[1]
 
+    def first(self):
+        """The draws of sample 0 alone, (dim,): ``normal(0, 1)[0]``, without generating its block
+        (a draw made once, a unit's, costs one row, not BLOCK)."""
+        if self._cache[0] == 0:
+            return self._cache[1][0].copy()
+        ss = np.random.SeedSequence(self.seed, spawn_key=(self.key, 0))
+        return np.random.Generator(np.random.Philox(ss)).standard_normal(self.dim)
+
     def normal(self, i0, n):
         """Draws for samples i0 .. i0 + n - 1, shape (n, dim)."""
         out = np.empty((n, self.dim))

@@ -27,12 +27,19 @@ def test_a_term_of_sigma_zero_leaves_the_others_draws_unchanged():
     np.testing.assert_array_equal(a.gyro_matrix, b.gyro_matrix)
 
 
+def test_a_units_draw_is_its_streams_first_sample():
+    """Each term is sample 0 of its stream RandomStream(seed, "unit.<term>"), drawn alone."""
+    from rotsins_mj.noise import RandomStream
+    u = Unit.draw(SHEET, 7)
+    np.testing.assert_array_equal(u.lever_deviation.ravel(), 5e-3 * RandomStream(7, "unit.lever_arm", 9).normal(0, 1)[0])
+
+
 def test_the_draws_have_the_sheets_scale():
-    """Over 200 units the drawn lever-arm components' spread is the sheet's 5 mm within 10 %
-    (1800 draws: the sample sigma's 1-sigma is 1.7 %) and the skew is |N(0, 1 ms)| (mean
-    0.80 ms within 10 %)."""
-    units = [Unit.draw(SHEET, s) for s in range(200)]
-    assert np.std([u.lever_deviation for u in units]) == pytest.approx(5e-3, rel=0.1)
+    """Over 400 units the drawn lever-arm components' spread is the sheet's 5 mm within 5 %
+    (3600 draws: the sample sigma's 1-sigma is 1.2 %) and the skew is |N(0, 1 ms)|: its mean
+    0.80 ms within 10 % (its 1-sigma 3 %)."""
+    units = [Unit.draw(SHEET, s) for s in range(400)]
+    assert np.std([u.lever_deviation for u in units]) == pytest.approx(5e-3, rel=0.05)
     assert np.mean([u.time_skew for u in units]) == pytest.approx(1e-3 * np.sqrt(2 / np.pi), rel=0.1)
     assert all(u.gyro_matrix[0, 0] != 0 and u.gyro_matrix[0, 1] != 0 for u in units[:3])
 

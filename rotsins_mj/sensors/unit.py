@@ -109,7 +109,7 @@ class Unit:
         (a term of sigma 0 is zero, drawing nothing)."""
 
         def normal(term, sigma, dim=3):
-            return sigma * RandomStream(seed, f"unit.{term}", dim=dim).normal(0, 1)[0] if sigma else np.zeros(dim)
+            return sigma * RandomStream(seed, f"unit.{term}", dim=dim).first() if sigma else np.zeros(dim)
 
         s = sheet
         return cls(int(seed), s,
