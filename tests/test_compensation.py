@@ -2,8 +2,9 @@
 
 import numpy as np
 
+from rotsins_mj import earth
 from rotsins_mj.chunks import Increments, MeasuredChunk
-from rotsins_mj.sensors.compensation import Compensation, size_effect
+from rotsins_mj.sensors.compensation import Compensation
 from rotsins_mj.sim.model import load_rig
 
 T = 0.005
@@ -13,9 +14,11 @@ ARMS = load_rig().lever_arms
 def _rigid(w0, dw, n, f0=(0.1, -0.2, 9.8)):
     """Increments of a block whose rate is w0 + dw t (rad/s, linear in t, s-frame), its IMU
     site's specific force f0 constant: dtheta (n, 3) exact, dvel (n, 3) of each accelerometer at
-    ARMS, by 4-point Gauss-Legendre per interval of f0 + dw x r + w x (w x r) (a quadratic in t:
-    exact)."""
+    ARMS, by 4-point Gauss-Legendre per interval of f0 + dw x r + w x (w x r) - Gamma r (a
+    quadratic in t: exact), Gamma the spherical Earth's gravitation gradient about f0's vertical."""
     x, wt = np.polynomial.legendre.leggauss(4)
+    up = np.asarray(f0) / np.linalg.norm(f0)
+    Gamma = np.linalg.norm(f0) / earth.A * (3.0 * np.outer(up, up) - np.eye(3))
     dtheta, dvel = np.zeros((n, 3)), np.zeros((n, 3))
     for k in range(n):
         t = (k + 0.5 + 0.5 * x) * T
@@ -23,7 +26,8 @@ def _rigid(w0, dw, n, f0=(0.1, -0.2, 9.8)):
             w = np.asarray(w0) + np.asarray(dw) * tj
             dtheta[k] += g * w
             for i in range(3):
-                dvel[k, i] += g * (np.asarray(f0) + np.cross(dw, ARMS[i]) + np.cross(w, np.cross(w, ARMS[i])))[i]
+                dvel[k, i] += g * (np.asarray(f0) + np.cross(dw, ARMS[i]) + np.cross(w, np.cross(w, ARMS[i]))
+                                   - Gamma @ ARMS[i])[i]
     return dtheta, dvel, np.asarray(f0) * T
 
 
@@ -56,10 +60,15 @@ def test_the_identity_changes_nothing():
 
 
 def test_the_size_effect_of_a_steady_turn_is_centripetal():
-    """At a steady 30 deg/s about z the x accelerometer's extra increment is -w^2 r_x T."""
+    """At a steady 30 deg/s about z, no force but the centripetal one, the x accelerometer's
+    increment is compensated by w^2 r_x T (within 1e-12 m/s: the spherical gravitation gradient
+    the stage takes from this force, 8 mg, is 4e-13 m/s)."""
     w = np.radians(30.0)
     d = np.tile([0.0, 0.0, w * T], (3, 1))
-    np.testing.assert_allclose(size_effect(d, d, d, ARMS, T)[:, 0], -w * w * ARMS[0, 0] * T, rtol=1e-13)
+    dv = np.zeros((3, 3))
+    dv[:, 0] = -w * w * ARMS[0, 0] * T
+    got = Compensation.nominal(ARMS).compensator(T).apply(_chunk(0, d, dv)).imu.dvel
+    assert np.abs(got[:, 0]).max() < 1e-12 and np.abs(dv[:, 0]).max() > 1e-5
 
 
 def test_the_compensation_inverts_the_measurement_model():
