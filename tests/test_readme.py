@@ -42,8 +42,9 @@ def test_first_screen_has_no_nested_parentheses():
 
 def test_seed_means_a_random_seed_only():
     """Every "seed" in the README is the random seed: the option, a seed's value, Monte Carlo's
-    seeds; the paper is "the paper" or Zhang et al. 2012."""
-    allowed = re.compile(r"--seed|seed \d|seed N|seeds and|i's seed|SeedSequence\(seed\)|random seed|\(seed, term")
+    seeds, the unit's (--unit-seed, unit.seed); the paper is "the paper" or Zhang et al. 2012."""
+    allowed = re.compile(r"--seed|--unit-seed|unit\.seed|seed \d|seed N|seeds and|i's seed|SeedSequence\(seed\)|"
+                         r"random seed|\(seed, term")
     for line in README.splitlines():
         rest = allowed.sub("", line)
         assert not re.search(r"seed", rest, re.I), line
