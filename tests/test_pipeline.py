@@ -158,7 +158,7 @@ def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
     Uncalibrated, the z gyro's 1000 ppm scale factor turns the 3.7 rad the IMU turns in 36 s into
     765 arcsec of heading error of the integrated frame, the 0.1 deg/h drift 3.6 arcsec more (769;
     measured 771). The file of the truth is inverted exactly by the compensation: what remains is
-    the chain's closure (measured 1.9e-7 arcsec and 1.1e-6 m/s, the size effect's first interval,
+    the chain's closure (measured 3.8e-9 arcsec and 8.6e-8 m/s, the size effect's first interval,
     which has no past, among it; bounds 1e-4 arcsec and 1e-4 m/s, against 771 arcsec and 0.052 m/s
     uncalibrated). The file of f = 0 is the nominal compensation: it navigates as no file at all,
     to the bit. A file that knows f of each
