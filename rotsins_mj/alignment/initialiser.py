@@ -108,15 +108,13 @@ class Aligned:
     def _lever_arm(self, q_sx, encoder):
         """The arm as FineAlignment.add takes it for the frame x = s q_sx (q_sx (n, 4) at the
         intervals' ends, None: x is s) at the measured angles ``encoder`` (n, k) there: none
-        ({}), fixed in x (``lever_arm``), or r^s (``arm_s``, n rows where it turns in s: its part
-        that turns with inner turntable axes is turned by their angles, r^s = r_0 + C_sb c_b - c_b)
-        for the filter to turn into x and difference."""
-        turning = self.turning.any()
+        ({}), fixed in x (``lever_arm``), or r^s (``arm_s``, :func:`arm_in_s`) for the filter to
+        turn into x and difference."""
         if self.arm is None:
             return {}
-        if not turning:
+        if not self.turning.any():
             return {"lever_arm": self.arm} if q_sx is None else {"arm_s": self.arm}
-        return {"arm_s": self.arm + quat_to_dcm(quat_sb(encoder, self.sc.turntable.axes)) @ self.turning - self.turning}
+        return {"arm_s": arm_in_s(self.arm, self.turning, encoder, self.sc.turntable.axes)}
 
     def _record(self, track, truth, q_sx):
         """Keep each update's estimate beside the truth of its epoch (the attitude errors taken
@@ -137,6 +135,22 @@ class Aligned:
                                                t.gyro_bias, t.accel_bias, t.sigma]))
             self._pending = []
         return np.concatenate(self._rows) if self._rows else np.empty((0, 10 + len(STATES)))
+
+
+def arm_in_s(arm, turning, encoder, axes):
+    """The arm r^s (n, 3) from the still point to the IMU site at the measured angles ``encoder``
+    (n, k) of the turntable ``axes``: ``arm`` is sim.model.pivot_arm's r_0, ``turning``
+    pivot_turning's c_b, the part that turns with inner turntable axes, r^s = r_0 + C_sb c_b - c_b."""
+    return arm + quat_to_dcm(quat_sb(encoder, axes)) @ turning - turning
+
+
+def still_arm(arm, turning, encoder, axes, period):
+    """The arm r^s (n, 3) of :func:`arm_in_s` and its rate dr^s/dt (n, 3, by differences), or (the
+    arm (3,), None) where it is fixed in s (no inner axis turns it)."""
+    if not turning.any():
+        return arm, None
+    r_s = arm_in_s(arm, turning, encoder, axes)
+    return r_s, np.gradient(r_s, period, axis=0) if len(r_s) > 1 else np.zeros_like(r_s)
 
 
 def _frame(q_ns, q_sx, rows):
