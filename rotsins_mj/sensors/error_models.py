@@ -185,18 +185,18 @@ class TriadSpec:
                    np.array(a["scale_asym_ppm"]) * units.PPM, a["quantum_mmps"] * units.MM_PER_S,
                    np.array(a["quadratic_ug_per_g2"]) * units.MICRO_G_PER_G2)
 
-    def with_unit(self, matrix, scale_asym, quadratic=np.zeros(3)):
+    def with_unit(self, matrix, scale_asym, quadratic=None):
         """The spec with a unit's drawn deviations (sensors.unit.Unit) added: matrix (3, 3),
-        scale_asym (3,), quadratic (3,)."""
+        scale_asym (3,), quadratic (3,) (None: none, the gyros')."""
         return replace(self, matrix=self.matrix + matrix, scale_asym=self.scale_asym + scale_asym,
-                       quadratic=self.quadratic + quadratic)
+                       quadratic=self.quadratic if quadratic is None else self.quadratic + quadratic)
 
 
 class Triad:
     """A streaming error model of one triad; ``apply`` takes consecutive chunks of ideal increments."""
 
     def __init__(self, spec, name, seed, period, skew=0.0):
-        """``skew`` (s, below ``period``): the triad samples that much after the gyros."""
+        """``skew`` (s, below ``period``): the triad lags the gyros by that much (the time skew)."""
         self.spec, self.T = spec, period
         self.a = skew / period
         self.last = None                             # (3,) the previous interval's ideal increment
