@@ -104,3 +104,19 @@ def test_the_stream_is_the_same_bytes_on_one_thread_and_on_two():
             for f in dataclasses.fields(getattr(a, src)):
                 x, y = getattr(getattr(a, src), f.name), getattr(getattr(b, src), f.name)
                 assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, (src, f.name, a.imu.i0)
+
+
+def test_a_segment_tens_of_turns_into_a_continuous_rotation_equals_the_sequential_truth(capfd):
+    """static-continuous (6 deg/s) for 16 min cut at 900 s: the second segment's warm-up begins
+    14.8 turns from the reference pose. Settled there from the reference pose, its servos took
+    that error in one step and MuJoCo diverged (from about 15 turns on); posed at the references
+    first, the segment is the sequential run's to rounding (the module's budget)."""
+    sc = scenario.load("static-continuous", hours=16 / 60, alignment_hours=0)
+    models = error_models(sc, 5)
+    seq = list(ideal_stream(sc, models.rig, drive=models.drive))
+    assert seq[-1].truth.turntable_angle[-1, 0] > 2 * np.pi * 15
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, threads=2, segment_s=900))
+    diff, scale = _differences(seq, par)
+    for k in diff:
+        assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
+    assert "did not converge" not in capfd.readouterr().err

@@ -94,11 +94,17 @@ def controls(scenario, rig, k0, n, drive=None):
     return ctrl, d_angle
 
 
-def settle(rig, ctrl, seconds=3.0):
-    """Hold the model at constant ``ctrl`` from its reference pose for ``seconds``; returns MjData."""
+def settle(rig, ctrl, seconds=3.0, posed=False):
+    """Hold the model at constant ``ctrl`` for ``seconds``; returns MjData. From its reference
+    pose, or (``posed``) with each servoed joint (the gimbals, then the turntable axes, the order
+    of ``rig.act_pos``) first set to its position reference: a segment late in a run of continuous
+    rotation starts tens of turns from the reference pose, an error its servos cannot take in one
+    step."""
     m = rig.model
     data = mujoco.MjData(m)
     data.ctrl[:] = ctrl
+    if posed:
+        data.qpos[np.concatenate([rig.qadr_gimbal, rig.qadr_turntable])] = ctrl[rig.act_pos]
     with stage_timers_off():
         mujoco.mj_step(m, data, nstep=int(round(seconds / m.opt.timestep)))
     _check(rig, data.qpos[None], 0, m.opt.timestep)
@@ -171,7 +177,7 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
             raise ValueError(f"segment start {start} is within the warm-up of the run's start")
         if drive is not None:
             fast_forward(scenario, drive, k)
-        data = settle(rig, controls(scenario, rig, k, 1)[0][0], scenario.settle)
+        data = settle(rig, controls(scenario, rig, k, 1)[0][0], scenario.settle, posed=True)
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
