@@ -99,6 +99,35 @@ def test_error_budget_terms_add_up_to_the_prediction():
     assert np.abs(parts["gyro z"][:, 6:8]).max() > np.abs(parts["gyro x, y"][:, 6:8]).max()   # rotation modulates x, y
 
 
+def test_accelerometer_matrix_terms_of_the_budget():
+    """The accelerometers' error matrix in the budget: a z accelerometer's scale factor does
+    nothing with the height held; an x accelerometer misaligned toward z (it reads g sin 10 arcsec
+    = 48.5 micro-g) acts on a parked level table exactly as an x bias of that size (velocity and
+    position to rounding); the budget's terms still add up to the prediction with every error on;
+    a frame rotation theta is an initial error C_ns theta."""
+    from rotsins_mj import scenario
+    from rotsins_mj.earth import gravity
+    from rotsins_mj.evaluation.linear import error_budget, errors_track
+    from rotsins_mj.sensors.error_models import EncoderSpec
+
+    sc = scenario.load("static-reversal", hours=6).updated({"turntable": {"schedule": "parked"}})
+    zero, enc = np.zeros(3), EncoderSpec()
+    Ma = np.zeros((3, 3))
+    Ma[0, 2] = 10.0 * units.ARCSEC
+    tilted = errors_track(sc, "improved", zero, zero, zero, enc, phi0=zero, accel_scale=Ma)
+    biased = errors_track(sc, "improved", zero, [Ma[0, 2] * gravity(sc.latitude, sc.height), 0, 0], zero, enc, phi0=zero)
+    np.testing.assert_allclose(tilted[:, 4:8], biased[:, 4:8], rtol=0, atol=1e-6 * np.abs(biased[:, 4:8]).max())
+    assert np.abs(biased[:, 8]).max() > 100.0
+    vertical = errors_track(sc, "improved", zero, zero, zero, enc, phi0=zero, accel_scale=[0, 0, 100 * units.PPM])
+    assert np.abs(vertical[:, 4:9]).max() < 1e-9
+    Ma[1, 1], theta = 10 * units.PPM, np.array([1.0, -2.0, 3.0]) * units.ARCSEC
+    parts = error_budget(sc, "improved", EPS, NAB, np.eye(3) * 1e-6, accel_scale=Ma, frame=theta)
+    assert {"accel scale", "accel misalignment", "frame"} <= set(parts)
+    whole = errors_track(sc, "improved", EPS, NAB, np.eye(3) * 1e-6, enc, phi0=sc.initial_error + theta, accel_scale=Ma)
+    total = sum(p[:, 4:8] for p in parts.values())
+    np.testing.assert_allclose(total, whole[:, 4:8], rtol=0, atol=1e-9 * np.abs(whole[:, 4:8]).max())
+
+
 def test_seed_conventional_model_needs_the_turntable_lag():
     """The paper's conventional scheme takes the turntable's rate instability (in the truth, not in
     the encoder) for vehicle rotation: with the realized lag the model holds every scheme's
@@ -227,15 +256,15 @@ def test_what_a_compensation_leaves_of_the_errors():
     models = error_models(sc, 0)
     s, I = models.sensors, np.eye(3)
     nominal = residual_errors(s, models.compensation)
-    for got, want in zip(nominal, (s.gyro.bias_fixed, s.accel.bias_fixed, s.gyro.spec.matrix)):
+    for got, want in zip(nominal, (s.gyro.bias_fixed, s.accel.bias_fixed, s.gyro.spec.matrix, s.accel.spec.matrix)):
         assert np.array_equal(got, want)
 
     def known(f):
         return dataclasses.replace(Compensation.identity(), gyro_matrix=I + f * (s.gyro.spec.matrix - I),
                                    gyro_bias=f * s.gyro.bias_fixed, accel_bias=f * s.accel.bias_fixed)
-    g, a, M = residual_errors(s, known(1.0))
+    g, a, M, _ = residual_errors(s, known(1.0))
     assert np.abs(g).max() < 1e-20 and np.abs(a).max() < 1e-18 and np.abs(M - I).max() < 1e-15
-    g, a, M = residual_errors(s, known(0.9))
+    g, a, M, _ = residual_errors(s, known(0.9))
     np.testing.assert_allclose(a, 0.1 * s.accel.bias_fixed, rtol=1e-12)
     np.testing.assert_allclose(M - I, 0.1 * (s.gyro.spec.matrix - I), rtol=2e-3, atol=1e-12)
     np.testing.assert_allclose(g, 0.1 * s.gyro.bias_fixed, rtol=2e-3)

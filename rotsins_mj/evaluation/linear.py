@@ -138,13 +138,15 @@ TURN_STEP = np.deg2rad(2.0)                 # rad an axis turns per step at most
 
 
 def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
-            attitude=None, lever_arm=None, phi0=None, step=10.0):
+            attitude=None, lever_arm=None, phi0=None, step=10.0, accel_scale=(0.0, 0.0, 0.0)):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
     the base does not translate); sensor errors in the s-frame, SI: gyro_bias (rad/s),
     accel_bias (m/s^2), gyro_scale (1: the scale factors (3,), or the gyro triad's error matrix
-    M - I (3, 3), scale factors on the diagonal and misalignments off it). ``encoder`` (a
+    M - I (3, 3), scale factors on the diagonal and misalignments off it), accel_scale (the
+    accelerometer triad's, alike: nabla^s = accel_bias + (Ka - I) f^s, f^s the specific force the
+    site sees: gravity and the turntable's circling). ``encoder`` (a
     sensors.error_models.EncoderSpec, default the scenario's) gives the encoder's systematic error (encoder_error); its white noise and
     quantization are left out. ``lag`` (a function of time, rad) is the turntable's true angle
     minus the commanded one (the servo's tracking lag, the rate instability's angle) from a run's
@@ -192,7 +194,10 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)     # (m, k)
     phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
-    nab_n = np.broadcast_to(C_ns @ np.asarray(accel_bias), eps_n.shape)
+    Ma = np.asarray(accel_scale, float)
+    f_in = (np.swapaxes(C_ns, -1, -2) @ f_n[..., None])[..., 0]                 # f^s
+    nab_s = np.asarray(accel_bias, float) + (f_in @ Ma.T if Ma.ndim == 2 else Ma * f_in)
+    nab_n = (C_ns @ nab_s[..., None])[..., 0]
     a_n = np.einsum("mab,mjb->mja", C_ns, w_s)                    # (m, k, 3) each axis in n
     if SCHEMES[scheme].removed_rotation == "commanded":
         D = e_m if lag is None else e_m + lag(tm)                 # measured minus commanded angles
@@ -246,26 +251,47 @@ def encoder_error(encoder, alpha, alpha_rate, period):
     return e_m
 
 
-def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), phi0=None, step=10.0):
+def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), phi0=None, step=10.0,
+                 accel_scale=(0.0, 0.0, 0.0), frame=None):
     """Which error causes what: {term: (K, 12) rows as predict_track's} with each term alone, the
     others zero: "initial" (the attitude error at the navigation's start: ``phi0``, what a
     self-alignment left, or the scenario's initial errors), "gyro x, y" (the drifts the turntable
     modulates), "gyro z" (the rotation axis's, which it cannot), "accel" (the biases), "gyro
     scale" and, for a gyro error matrix ``gyro_scale`` (3, 3) with off-diagonals, "gyro
-    misalignment" (a horizontal gyro tilted toward the rotation axis sees the rotation rate). SI
-    inputs in the s-frame (after an alignment whose estimates are compensated: what remains of the
-    drifts and biases); no encoder error (it offsets the vehicle attitude only)."""
+    misalignment" (a horizontal gyro tilted toward the rotation axis sees the rotation rate);
+    "accel scale" and "accel misalignment" likewise of the accelerometers' error matrix
+    ``accel_scale`` (Ka - I, or its diagonal (3,)), where not zero. ``frame`` (rad, s, (3,)): the
+    small rotation theta of the frame the navigation integrates from the site's axes, s' = (I -
+    [theta x]) s (a calibration's frame convention, calibration.filter): started from the site's
+    attitude, s' starts off by C_ns theta, the term "frame" (a self-alignment takes it out with the
+    rest of the initial error). SI inputs in the frame navigated (after an alignment whose
+    estimates are compensated: what remains of the drifts and biases); no encoder error (it
+    offsets the vehicle attitude only)."""
     zero = np.zeros(3)
     g = np.asarray(gyro_bias, float)
-    M = np.asarray(gyro_scale, float)
+    M, Ma = np.asarray(gyro_scale, float), np.asarray(accel_scale, float)
     phi0 = scenario.initial_error if phi0 is None else phi0
-    terms = {"initial": (phi0, zero, zero, zero), "gyro x, y": (zero, g * [1, 1, 0], zero, zero),
-             "gyro z": (zero, g * [0, 0, 1], zero, zero), "accel": (zero, zero, accel_bias, zero),
-             "gyro scale": (zero, zero, zero, np.diag(M) if M.ndim == 2 else M)}
+    terms = {"initial": (phi0, zero, zero, zero, zero), "gyro x, y": (zero, g * [1, 1, 0], zero, zero, zero),
+             "gyro z": (zero, g * [0, 0, 1], zero, zero, zero), "accel": (zero, zero, accel_bias, zero, zero),
+             "gyro scale": (zero, zero, zero, np.diag(M) if M.ndim == 2 else M, zero)}
     if M.ndim == 2 and np.any(M - np.diag(np.diag(M))):
-        terms["gyro misalignment"] = (zero, zero, zero, M - np.diag(np.diag(M)))
-    return {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step)
-            for name, (p0, gb, ab, gs) in terms.items()}
+        terms["gyro misalignment"] = (zero, zero, zero, M - np.diag(np.diag(M)), zero)
+    if np.any(Ma):
+        terms["accel scale"] = (zero, zero, zero, zero, np.diag(Ma) if Ma.ndim == 2 else Ma)
+    if Ma.ndim == 2 and np.any(Ma - np.diag(np.diag(Ma))):
+        terms["accel misalignment"] = (zero, zero, zero, zero, Ma - np.diag(np.diag(Ma)))
+    if frame is not None:
+        terms["frame"] = (start_attitude(scenario) @ np.asarray(frame, float), zero, zero, zero, zero)
+    return {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step, accel_scale=asc)
+            for name, (p0, gb, ab, gs, asc) in terms.items()}
+
+
+def start_attitude(scenario):
+    """C_ns (3, 3) at the navigation's start, nominal (the swing's angles, the turntable's)."""
+    t = np.array([scenario.nav_start])
+    sw = scenario.swing
+    C_nb = euler_to_dcm(sw["roll"](t)[0], sw["pitch"](t)[0], sw["azimuth"](t)[0])
+    return (C_nb @ dcm_bs(scenario.turntable(t)[0], scenario.turntable.axes))[0]
 
 
 def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0, known=None):
@@ -279,31 +305,35 @@ def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=No
     scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle);
     ``known`` the Compensation the increments got before (a calibration's: what remains of the
     errors is :func:`residual_errors`'; the nominal one changes none of them)."""
-    gyro_bias, accel_bias, gyro_matrix = residual_errors(sensors, known)
+    gyro_bias, accel_bias, gyro_matrix, accel_matrix = residual_errors(sensors, known)
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
     return errors_track(scenario, scheme, gyro_bias - dg, accel_bias - da, gyro_matrix - np.eye(3), sensors.encoder,
-                        lag, phi0, step)
+                        lag, phi0, step, accel_matrix - np.eye(3))
 
 
 def residual_errors(sensors, known=None):
     """What remains of the run's constant errors (SensorErrors ``sensors``) once the increments
     are compensated with ``known`` (a sensors.compensation.Compensation; None: nothing known):
     the gyro bias Kc^-1 (b - bc) (3,) rad/s, the accelerometer bias Kac^-1 (ba - bac) (3,) m/s^2,
-    and the gyro matrix Kc^-1 M (3, 3), from dtheta_c = Kc^-1 (M dtheta + (b - bc) T); exact for
-    these linear terms, and the errors as they are for the nominal compensation (identity, zero)."""
+    the gyro matrix Kc^-1 M (3, 3), from dtheta_c = Kc^-1 (M dtheta + (b - bc) T), and the
+    accelerometers' Kac^-1 Ka (3, 3) alike; exact for these linear terms, and the errors as they
+    are for the nominal compensation (identity, zero). In the site's axes: a calibration that
+    navigates a frame of its own (calibration.filter's convention) leaves a common rotation in
+    both matrices, which that frame takes out."""
     g, a = sensors.gyro, sensors.accel
     if known is None:
-        return g.bias_fixed, a.bias_fixed, g.spec.matrix
+        return g.bias_fixed, a.bias_fixed, g.spec.matrix, a.spec.matrix
     return (np.linalg.solve(known.gyro_matrix, g.bias_fixed - known.gyro_bias),
             np.linalg.solve(known.accel_matrix, a.bias_fixed - known.accel_bias),
-            np.linalg.solve(known.gyro_matrix, g.spec.matrix))
+            np.linalg.solve(known.gyro_matrix, g.spec.matrix), np.linalg.solve(known.accel_matrix, a.spec.matrix))
 
 
-def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0):
+def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0,
+                 accel_scale=(0.0, 0.0, 0.0)):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` an
     EncoderSpec) as rows of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
-                           step=step)
+                           step=step, accel_scale=accel_scale)
     every = max(1, round(step / (res.t[1] - res.t[0])))             # rows every ``step`` (a swing's finer)
     keep = np.unique(np.r_[np.arange(0, len(res.t), every), len(res.t) - 1])      # and the last
     res, vehicle = LinearResult(res.t[keep], res.phi[keep], res.dv[keep], res.dpos[keep]), vehicle[keep]
