@@ -185,6 +185,23 @@ def test_gyro_matrix_terms_follow_the_model():
 
 
 @pytest.mark.slow
+def test_accel_matrix_terms_follow_the_model():
+    """The accelerometer triad's error matrix in the physics against the linear model (its Ka - I
+    driving nabla = (Ka - I) f^s), 2 h of static-four-position with its biases and initial errors,
+    no noise or scale factors: the horizontal accelerometers misaligned toward z by 10 arcsec
+    (they read gravity). Budget as for the gyro matrix: every maximum of the
+    improved and conventional-encoder schemes within 5 %."""
+    from rotsins_mj import scenario
+    from rotsins_mj.studies.linear_check import ACCEL_MATRIX_CASES, COMPONENTS, accel_matrix_cases
+
+    res = accel_matrix_cases(scenario.load("static-four-position", hours=2.0), progress=False)
+    for case in ACCEL_MATRIX_CASES:
+        for name in ("conventional-encoder", "improved"):
+            for comp in COMPONENTS:
+                assert res[case][name][comp]["ratio"] == pytest.approx(1.0, abs=0.05), (case, name, comp)
+
+
+@pytest.mark.slow
 def test_the_linear_model_holds_on_the_dual_axis_model():
     """The dual-axis model, static-reversal's site, constant biases and initial errors, both axes
     indexing (studies/dual_axis.toml), 2 h: every scheme's maxima (integrated frame's attitude,

@@ -113,9 +113,10 @@ def _compared(sc, hist, models, lag):
     """{variant: {scheme: compare(...)}} of the rows ``hist`` against each variant's prediction."""
     out = {}
     for v, hv in hist.items():
-        gyro = models[v].sensors.gyro
-        g, a, M = gyro.bias_fixed, models[v].sensors.accel.bias_fixed, gyro.spec.matrix - np.eye(3)
-        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].sensors.encoder, lag=lag)[0])
+        gyro, accel = models[v].sensors.gyro, models[v].sensors.accel
+        g, a, M = gyro.bias_fixed, accel.bias_fixed, gyro.spec.matrix - np.eye(3)
+        out[v] = {name: compare(h, predict(sc, name, g, a, M, encoder=models[v].sensors.encoder, lag=lag,
+                                           accel_scale=accel.spec.matrix - np.eye(3))[0])
                   for name, h in hv.items()}
     return out
 
@@ -158,6 +159,20 @@ def gyro_matrix_cases(sc, every_s=10.0, progress=True):
     t0 = time.perf_counter()
     scs = {name: sc.updated({"errors": {"gyro": change}}) for name, change in GYRO_MATRIX_CASES.items()}
     hist, models, lag = run(sc, every_s, progress, scs, [t for t in NOISE_AND_SCALE if t != "gyro.scale"])
+    return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
+
+
+#: The accelerometer triad's error matrix: the horizontal accelerometers misaligned toward z (they
+#: read gravity: a tilt the turntable turns; on a still level base the only misalignment that acts).
+ACCEL_MATRIX_CASES = {"x, y toward z": {"misalignment_arcsec": [0.0, 10.0, 0.0, 10.0, 0.0, 0.0]}}
+
+
+def accel_matrix_cases(sc, every_s=10.0, progress=True):
+    """The ACCEL_MATRIX_CASES on ``sc`` (its constant biases and initial errors, no noise, no
+    scale factors): one physics pass; {"wall_s", case: {scheme: compare(...)}}."""
+    t0 = time.perf_counter()
+    scs = {name: sc.updated({"errors": {"accel": change}}) for name, change in ACCEL_MATRIX_CASES.items()}
+    hist, models, lag = run(sc, every_s, progress, scs)
     return {"wall_s": time.perf_counter() - t0, **_compared(sc, hist, models, lag)}
 
 
