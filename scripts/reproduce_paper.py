@@ -2,6 +2,10 @@
 (rotsins_mj.studies.paper, whose docstring says what it runs and writes).
 
     python scripts/reproduce_paper.py [--hours 24] [--out runs/paper] [--jobs 2] [--seed 0]
+    python scripts/reproduce_paper.py --calibrated-only [--hours 24] [--out runs/paper]
+
+The report ends with the paper's test as run after a turntable calibration of an IMU as built,
+beside the paper's 0.6 nmi a day (--calibrated-only runs that part alone).
 """
 
 from rotsins_mj.studies.paper import main

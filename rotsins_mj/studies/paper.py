@@ -8,7 +8,9 @@ Two sensitivity studies (``rotsins sweep`` with several keys, each alone from th
 from the fixed initial errors of the paper's simulation (the paper's test, Fig. 7; with the
 turntable parked, Fig. 8), over the angle's and the turntable's errors (STUDY); then
 ``swing-four-position`` as the paper's test was run (its 4 h self-alignment first), the
-alignment's estimates compensated in the increments or not. The values of the keys that do not
+alignment's estimates compensated in the increments or not; then the paper's test as run with an
+IMU as built (its biases plus a unit drawn at the calibration acceptance's sheet), uncalibrated
+and after a turntable calibration, beside the paper's 0.6 nmi a day (calibrated_test). The values of the keys that do not
 enter the physics share one physics pass per scenario; each value of a physics key (rate
 instability, wobble, the parked turntable) is a pass of its own; the passes run on ``--jobs``
 processes. A finished study in OUT/<scenario> is reused. Then OUT/report.md: Table 1 with the
@@ -31,6 +33,7 @@ from rotsins_mj.jobs import report
 from rotsins_mj.jobs.sweep import figure_name, sweep, with_value
 from rotsins_mj.evaluation.linear import error_budget
 from rotsins_mj.pipeline import error_models
+from rotsins_mj.studies import calibrated
 
 ENC = "errors.encoder."
 HARM = ENC + "harmonics.0."
@@ -296,10 +299,49 @@ def budget(sc, run_dir):
                  f"{'' if al['compensate_increments'] else ': not compensated, so all of them'}):", ""]
     rows += ["| term alone (linear model) | max east velocity (m/s) | max north velocity (m/s) | max horizontal position (nmi) |",
              "|---|---|---|---|"]
-    for term, tr in error_budget(sc, "improved", g, a, M - np.eye(3), phi0=phi0).items():
+    Ma = sensors.accel.spec.matrix - np.eye(3)
+    for term, tr in error_budget(sc, "improved", g, a, M - np.eye(3), phi0=phi0, accel_scale=Ma).items():
         m = np.abs(tr[:, 1:]).max(0)
         rows.append(f"| {term} | {m[3]:.3f} | {m[4]:.3f} | {m[7] / units.NMI:.3f} |")
     return rows
+
+
+PAPER_NMI = 0.6                 # the paper's Fig. 7: "about 0.6 n mile/d"
+CALIBRATED = "calibrated"       # the calibrated test's directory under OUT
+
+
+def calibrated_test(out, hours=24.0, threads=None, report=print):
+    """The paper's test as run (swing-four-position, its 4 h self-alignment, then ``hours``) with
+    the unit of studies.calibrated (the paper's biases plus drawn unit errors), uncalibrated and
+    after each calibration (single-axis on its own model; dual-axis, the same unit), one physics
+    pass: its result (studies.calibrated.study), kept in OUT/calibrated/result.json and reused."""
+    path = Path(out) / CALIBRATED / "result.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    sc = calibrated.unit_scenario(scenario.load("swing-four-position", hours=hours))
+    result = calibrated.study(sc, threads=threads, report=report)
+    result["falls"] = calibrated.falls(result)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1) + "\n")
+    return result
+
+
+def calibrated_lines(r):
+    """The report's section of a calibrated_test result: the paper's 0.6 nmi beside ours, the
+    budgets and what the single-axis calibration left unobservable."""
+    nav = r["navigation"]
+    lines = [f"## The paper's test as run, after calibration ({r['hours']:g} h, unit seed {r['unit_seed']})", "",
+             "swing-four-position with its 4 h self-alignment; the IMU as built: the paper's biases plus a unit drawn at "
+             "10 ppm, 10 arcsec, 5 mm, 1 ms (studies.calibrated).", "",
+             "| | the paper (Fig. 7) | " + " | ".join(nav) + " |", "|---|---:|" + "---:|" * len(nav),
+             f"| max horizontal position (nmi a day) | about {PAPER_NMI} | "
+             + " | ".join(f"{m['pos_m'] / units.NMI:.3f}" for m in nav.values()) + " |",
+             "| max horizontal velocity (m/s) | under 0.6 | " + " | ".join(f"{m['vel_mps']:.3f}" for m in nav.values()) + " |",
+             "", "Error budget (linear model, after the self-alignment: its attitude error as 'initial', the biases less its "
+             "estimates):", "", calibrated.markdown([r]).split("\n", 2)[2],
+             "Left at the prior by the single-axis schedule (flat indices, row-major): "
+             + "; ".join(f"{k} {v}" for k, v in r["unobservable"]["single-axis"].items()), ""]
+    return lines
 
 
 def main():
@@ -308,9 +350,17 @@ def main():
     ap.add_argument("--out", default="runs/paper")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=multiprocessing.cpu_count())
+    ap.add_argument("--calibrated-only", action="store_true",
+                    help="only the paper's test after calibration (OUT/calibrated/report.md)")
     args = ap.parse_args()
     out = Path(args.out)
     t0 = time.perf_counter()
+    if args.calibrated_only:
+        lines = calibrated_lines(calibrated_test(out, args.hours, report=lambda line: print(line, flush=True)))
+        (out / CALIBRATED / "report.md").write_text("\n".join(lines))
+        print("\n".join(lines))
+        print(f"wrote {out / CALIBRATED / 'report.md'} ({(time.perf_counter() - t0) / 60:.1f} min)")
+        return
     studies = {}
     for name, (scenario_name, alignment_hours, what, study, extra) in SCENARIOS.items():
         sc = scenario.load(scenario_name, hours=args.hours, alignment_hours=alignment_hours)
@@ -339,6 +389,7 @@ def main():
             lines += [f"- {key}: {', '.join(map(str, p['values']))} "
                       f"![{key}]({(s.out / figure_name(key)).resolve()})"]
         lines += ["", f"Tables: {(s.out / 'sweep.md').resolve()}", ""]
+    lines += calibrated_lines(calibrated_test(out, args.hours, report=lambda line: print(line, flush=True)))
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.md").write_text("\n".join(lines))
     (out / "claims.json").write_text(json.dumps([{"id": i, "paper": c, "ours": e, "verdict": v} for i, c, e, v in rows],

@@ -160,3 +160,31 @@ def figure(path, results, scheme):
     fig.tight_layout()
     write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110), keep_suffix=True)
     plt.close(fig)
+
+
+#: The entries navigated after calibration (issue 30): the schedule whose budget ends at the
+#: misalignments and the one whose ends at the rotation axis's scale factor.
+CALIBRATED = ("still, four-position", "still, continuous")
+CALIBRATED_OUT = "rotation-schemes-calibrated"
+
+
+def run_calibrated(out, labels=CALIBRATED, hours=24.0, unit_seed=1, threads=None, report=print):
+    """Each entry of ``labels`` with a unit drawn at the calibration acceptance's sheet (unit
+    ``unit_seed``, studies.calibrated), navigated uncalibrated, after its single-axis calibration
+    and after a dual-axis one of the same unit, from the paper's initial errors: one physics pass
+    per entry. Writes OUT/rotation-schemes-calibrated.json and .md; returns {label: result}."""
+    from . import calibrated
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache, results = {}, {}
+    for label in labels:
+        sc = calibrated.unit_scenario(entry_scenario(label, hours), unit_seed)
+        results[label] = calibrated.study(sc, threads=threads, cache=cache, report=report)
+    doc = {"hours": hours, "unit_seed": unit_seed, "calibration_wall_s": cache.get("wall_s", 0.0),
+           "entries": results, "falls": {k: calibrated.falls(r) for k, r in results.items()}}
+    write_text_atomic(out / f"{CALIBRATED_OUT}.json", json.dumps(doc, indent=1) + "\n")
+    md = [f"# Rotation schemes after calibration: {hours:g} h, unit seed {unit_seed}", "", calibrated.markdown(
+        [dict(r, scenario=label) for label, r in results.items()])]
+    write_text_atomic(out / f"{CALIBRATED_OUT}.md", "\n".join(md))
+    return results
