@@ -27,6 +27,7 @@ from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pip
 from ..jobs.interrupt import Pool
 from ..jobs.montecarlo import METRICS, maxima, member_seed
 from ..sim.parallel import default_threads
+from . import calibrated
 
 PARKED = {"turntable": {"schedule": "parked"}}
 #: label: (built-in scenario, its changes). Each starts from the truth with the paper's initial
@@ -104,6 +105,16 @@ def run_study(out, labels=tuple(STUDY), hours=24.0, draws=20, seed=0, jobs=None,
     return results
 
 
+def _write_calibrated(out, results, hours, unit_seed, calibration_wall_s):
+    """OUT/rotation-schemes-calibrated.json and .md of run_calibrated's results so far."""
+    doc = {"hours": hours, "unit_seed": unit_seed, "calibration_wall_s": calibration_wall_s,
+           "entries": results, "falls": {k: calibrated.falls(r) for k, r in results.items()}}
+    write_text_atomic(out / f"{CALIBRATED_OUT}.json", json.dumps(doc, indent=1) + "\n")
+    md = [f"# Rotation schemes after calibration: {hours:g} h, unit seed {unit_seed}", "", calibrated.markdown(
+        [dict(r, scenario=label) for label, r in results.items()])]
+    write_text_atomic(out / f"{CALIBRATED_OUT}.md", "\n".join(md))
+
+
 def _stats(members):
     """{scheme: {metric: {"mean", "p95"}}} over the members' maxima."""
     return {s: {m: {"mean": float(np.mean([e[s][m] for e in members])),
@@ -173,18 +184,21 @@ def run_calibrated(out, labels=CALIBRATED, hours=24.0, unit_seed=1, threads=None
     ``unit_seed``, studies.calibrated), navigated uncalibrated, after its single-axis calibration
     and after a dual-axis one of the same unit, from the paper's initial errors: one physics pass
     per entry. Writes OUT/rotation-schemes-calibrated.json and .md; returns {label: result}."""
-    from . import calibrated
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cache, results = {}, {}
-    for label in labels:
+    for label in labels:                    # written after each entry: a later one's failure keeps it
         sc = calibrated.unit_scenario(entry_scenario(label, hours), unit_seed)
         results[label] = calibrated.study(sc, threads=threads, cache=cache, report=report)
-    doc = {"hours": hours, "unit_seed": unit_seed, "calibration_wall_s": cache.get("wall_s", 0.0),
+        _write_calibrated(out, results, hours, unit_seed, cache.get("wall_s", 0.0))
+    return results
+
+
+def _write_calibrated(out, results, hours, unit_seed, calibration_wall_s):
+    """OUT/rotation-schemes-calibrated.json and .md of run_calibrated's results so far."""
+    doc = {"hours": hours, "unit_seed": unit_seed, "calibration_wall_s": calibration_wall_s,
            "entries": results, "falls": {k: calibrated.falls(r) for k, r in results.items()}}
     write_text_atomic(out / f"{CALIBRATED_OUT}.json", json.dumps(doc, indent=1) + "\n")
     md = [f"# Rotation schemes after calibration: {hours:g} h, unit seed {unit_seed}", "", calibrated.markdown(
         [dict(r, scenario=label) for label, r in results.items()])]
     write_text_atomic(out / f"{CALIBRATED_OUT}.md", "\n".join(md))
-    return results
