@@ -33,11 +33,12 @@ import numpy as np
 
 from .. import scenario as scenarios, units
 from ..calibration.filter import canonical
-from ..evaluation.linear import error_budget, residual_errors
+from ..evaluation.linear import error_budget, residual_errors, start_attitude
 from ..evaluation.track import SchemePeaks
 from ..jobs.calibrate import calibration_of, run_calibration
 from ..jobs.montecarlo import maxima
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
+from ..sim.parallel import parallel_ideal_stream
 from .calibration_draws import SHEET
 
 DUAL_AXIS = "static-sixteen-position"       # the dual-axis model's scenario a unit is calibrated on
@@ -103,9 +104,9 @@ def residual_budget(sc, sensors, compensation=None, aligned=None, step=10.0):
         theta = np.array([-Ka[2, 1], -Ka[0, 2], Ka[0, 1]])
         Kg, Ka = canonical(Kg, Ka)
     phi0 = None
-    if aligned is not None:
-        phi0, theta = aligned[0], None
-        g, a = g - aligned[1], a - aligned[2]
+    if aligned is not None:                 # its error against the site's axes, s' off them by theta
+        phi0 = np.asarray(aligned[0]) + (0.0 if theta is None else start_attitude(sc) @ theta)
+        g, a, theta = g - aligned[1], a - aligned[2], None
     I = np.eye(3)
     rows = error_budget(sc, SCHEME, g, a, Kg - I, phi0=phi0, step=step, accel_scale=Ka - I, frame=theta)
     budget = {term: {"pos_m": float(np.abs(r[:, 8]).max()), "vel_mps": float(np.abs(r[:, 4:6]).max())}
@@ -116,14 +117,19 @@ def residual_budget(sc, sensors, compensation=None, aligned=None, step=10.0):
 def navigate(sc, calibrations, seed=NAV_SEED, threads=None, progress=False):
     """One physics pass of ``sc`` navigated with each of ``calibrations`` ({label: a Calibration
     or None for the nominal compensation}), the improved scheme: ({label: maxima}, {label: what
-    its self-alignment left, as residual_budget's ``aligned``, or None}, wall s)."""
+    its self-alignment left, as residual_budget's ``aligned``, or None}, wall s). A turntable
+    that ends more than two turns from its start (continuous rotation) runs as one segment: a later segment settles from
+    the reference pose, which at many turns from its command diverges (sim.physics.settle)."""
     t0 = time.perf_counter()
     sc = sc.updated({"nav": {"schemes": [SCHEME]}})
     models = {label: error_models(sc, seed, calibration=c) for label, c in calibrations.items()}
     peaks = {label: SchemePeaks((SCHEME,)) for label in calibrations}
     navs = {label: default_navigation(sc) for label in calibrations}
     base = next(iter(models.values()))
-    feed(ideal_chunks(sc, base, threads, progress),
+    one_way = np.abs(sc.turntable(np.array([sc.duration]))[0]).max() > 4.0 * np.pi   # turns away from its start
+    stream = (parallel_ideal_stream(sc, base.resolved, base.seed, 1, segment_s=sc.duration + 1.0, progress=progress)
+              if one_way else ideal_chunks(sc, base, threads, progress))
+    feed(stream,
          *(Pipeline([peaks[k]], m.sensors, navs[k], m.compensation) for k, m in models.items()))
     inits = {k: n.initialisers[SCHEME] for k, n in navs.items()}
     aligned = {k: None if sc.alignment is None or i.result is None else (i.end_error, i.gyro_bias, i.accel_bias)
@@ -162,7 +168,8 @@ def study(sc, physics=True, threads=None, progress=False, cache=None, report=pri
     maxima of one pass navigated every way (a self-alignment's result then in the budget).
     Returns {"scenario", "hours", "unit_seed",
     "budget": {label: {term: {"pos_m", "vel_mps"}}}, "residuals": {label: ...}, "navigation":
-    {label: maxima} and "physics_wall_s" (with physics), "unobservable": {label: {field: the flat
+    {label: maxima}, "physics_wall_s" and "alignment" (with physics: per label what the self-
+    alignment left against the site's axes, and its estimates, or None), "unobservable": {label: {field: the flat
     indices of its elements the schedule left at the prior}}}."""
     cals = calibrations(sc, cache, progress, report)
     models = error_models(sc, NAV_SEED)
@@ -172,6 +179,10 @@ def study(sc, physics=True, threads=None, progress=False, cache=None, report=pri
     if physics:
         out["navigation"], aligned, out["physics_wall_s"] = navigate(sc, cals, threads=threads, progress=progress)
         report(f"{sc.name}: physics {out['physics_wall_s']:.0f} s")
+        out["alignment"] = {k: None if v is None else {"phi_arcsec": (np.asarray(v[0]) / units.ARCSEC).tolist(),
+                                                       "gyro_bias_dph": (np.asarray(v[1]) / units.DEG_PER_H).tolist(),
+                                                       "accel_bias_ug": (np.asarray(v[2]) / units.MICRO_G).tolist()}
+                            for k, v in aligned.items()}
     for label, c in cals.items():
         out["budget"][label], res = residual_budget(sc, models.sensors, None if c is None else c.compensation,
                                                     aligned[label])
