@@ -75,9 +75,10 @@ def acceptance():
 def test_dual_axis_calibration_cuts_the_matrix_terms_tenfold(acceptance, name):
     """Issue 30's acceptance, navigation after calibration: the budget's misalignment and scale-
     factor terms (gyro scale, gyro misalignment, accel misalignment; the accelerometers' scale
-    factors do nothing on a still level base with the height held) fall at least 10 x, 24 h, the
-    paper's biases plus the drawn unit, driven by what the dual-axis calibration of the unit left
-    (measured 92 x to 1000 x, docs/validation.md "Calibration")."""
+    factors make under a micrometre on a still level base with the height held, calibrated.falls
+    leaves them out) fall at least 10 x, 24 h, the paper's biases plus the drawn unit, driven by
+    what the dual-axis calibration of the unit left (measured 97 x to 913 x, docs/validation.md
+    "Calibration")."""
     falls = calibrated.falls(acceptance[name])["dual-axis"]
     assert set(falls) >= {"gyro scale", "gyro misalignment", "accel misalignment"}
     for term, f in falls.items():

@@ -193,11 +193,15 @@ def study(sc, physics=True, threads=None, progress=False, cache=None, report=pri
     return out
 
 
-def falls(result, terms=MATRIX_TERMS):
-    """Per term of ``terms`` that the uncalibrated budget has (not zero) and per calibration: the
-    uncalibrated budget's position maximum over the calibrated one's."""
+FLOOR_M = 1.0          # a budget term below this (m in a day) is nothing to fall from
+
+
+def falls(result, terms=MATRIX_TERMS, floor_m=FLOOR_M):
+    """Per term of ``terms`` that the uncalibrated budget holds above ``floor_m`` (the
+    accelerometers' scale factors on a still level base with the height held hold nothing) and
+    per calibration: the uncalibrated budget's position maximum over the calibrated one's."""
     b = result["budget"]
-    seen = [t for t in terms if b["uncalibrated"].get(t, {"pos_m": 0.0})["pos_m"] > 0.0]
+    seen = [t for t in terms if b["uncalibrated"].get(t, {"pos_m": 0.0})["pos_m"] > floor_m]
     return {label: {t: b["uncalibrated"][t]["pos_m"] / max(b[label].get(t, {"pos_m": 0.0})["pos_m"], 1e-300)
                     for t in seen} for label in b if label != "uncalibrated"}
 
