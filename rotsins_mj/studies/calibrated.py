@@ -206,6 +206,20 @@ def falls(result, terms=MATRIX_TERMS, floor_m=FLOOR_M):
                     for t in seen} for label in b if label != "uncalibrated"}
 
 
+#: A calibration field's element names (calibration.filter.STATES' names), by flat index.
+_NAMES = {"gyro_matrix": "Kg_{}{}", "accel_matrix": "Ka_{}{}", "lever_arms": "r_{}{}", "gyro_bias": "eps_{}",
+          "accel_bias": "nabla_{}", "accel_quadratic": "ka2_{}", "time_skew": "tau"}
+
+
+def element_names(unobservable):
+    """The names of a study's "unobservable" entry ({field: flat indices}), e.g. Kg_zx, eps_z."""
+    out = []
+    for field, flat in unobservable.items():
+        pattern = _NAMES[field]
+        out += [pattern.format(*(("xyz"[i // 3], "xyz"[i % 3]) if "{}{}" in pattern else ("xyz"[i],))) for i in flat]
+    return out
+
+
 def markdown(results):
     """The tables: per scenario the budget's terms (nmi) uncalibrated and with each calibration,
     and the physics' maxima."""

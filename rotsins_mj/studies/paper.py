@@ -339,8 +339,9 @@ def calibrated_lines(r):
              "| max horizontal velocity (m/s) | under 0.6 | " + " | ".join(f"{m['vel_mps']:.3f}" for m in nav.values()) + " |",
              "", "Error budget (linear model, after the self-alignment: its attitude error as 'initial', the biases less its "
              "estimates):", "", calibrated.markdown([r]).split("\n", 2)[2],
-             "Left at the prior by the single-axis schedule (flat indices, row-major): "
-             + "; ".join(f"{k} {v}" for k, v in r["unobservable"]["single-axis"].items()), ""]
+             "Left at the prior by the single-axis schedule: "
+             + ", ".join(calibrated.element_names(r["unobservable"]["single-axis"])) + "; by the dual-axis one: "
+             + ", ".join(calibrated.element_names(r["unobservable"]["dual-axis"])) + ".", ""]
     return lines
 
 
