@@ -1,5 +1,6 @@
 """``rotsins calibrate``: the model's calibration schedule run through the physics and the
-scenario's sensors and unit, the system-level filter over it (rotsins_mj.calibration), the
+scenario's sensors and unit (the swing table still, or swinging with ``swing``), the
+system-level filter over it (rotsins_mj.calibration), the
 calibration file written (io.calibration_file) and a report beside it: each estimate against the
 value the unit was drawn with (in the filter's frame convention, calibration.filter.canonical),
 the filter's 1-sigma against time, and the terms the schedule left at their prior marked
@@ -20,7 +21,7 @@ from .. import units
 from ..calibration.calibrator import Calibrator, prior
 from ..calibration.filter import OBSERVED, STATES, canonical, fields_of, sigma_fields, state_of
 from ..calibration.schedule import calibration_scenario
-from ..io.atomic import write_atomic, write_text_atomic
+from ..io.atomic import write_text_atomic
 from ..io.calibration_file import Calibration, Made, ModelId, UnitId, write
 from ..pipeline import Pipeline, error_models, feed, ideal_chunks
 from ..refusal import UserError
@@ -105,13 +106,13 @@ class _Timed:
         self.seconds += time.process_time() - t0
 
 
-def run_calibration(scenario, *, seed=0, unit_seed=None, schedule=None, threads=None, progress=False):
+def run_calibration(scenario, *, seed=0, unit_seed=None, schedule=None, swing=False, threads=None, progress=False):
     """Run the calibration of ``scenario`` (module docstring) without writing anything: returns
     (the calibration scenario, its schedule's path, the ErrorModels, the Calibrator, the filter's
     CPU time (s), the wall time (s))."""
     if unit_seed is not None:
         scenario = scenario.updated({"unit": {"seed": int(unit_seed)}}, source=f"--unit-seed {unit_seed}")
-    sc, path = calibration_scenario(scenario, schedule)
+    sc, path = calibration_scenario(scenario, schedule, swing)
     models = error_models(sc, seed)
     cal = Calibrator(sc, models.rig, prior(sc, sc.unit.sheet, models.rig.lever_arms))
     timed = _Timed(cal)
@@ -210,12 +211,14 @@ def _figures(out, s, history, prior_sigma):
     plt.close(fig)
 
 
-def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, overwrite=False, threads=None, progress=True):
+def calibrate(scenario, out, *, seed=0, unit_seed=None, schedule=None, swing=False, overwrite=False, threads=None,
+              progress=True):
     """The command: run, write the calibration file ``out`` and its report (module docstring);
     returns the CalibrationRun. Refusals (one line) come before any physics."""
     _check_out(out, overwrite)
     sc, path, models, cal, filter_s, wall_s = run_calibration(scenario, seed=seed, unit_seed=unit_seed,
-                                                             schedule=schedule, threads=threads, progress=progress)
+                                                             schedule=schedule, swing=swing, threads=threads,
+                                                             progress=progress)
     f = cal.filter
     calibration = calibration_of(sc, path, models, cal)
     drawn = drawn_state(models)
