@@ -150,6 +150,12 @@ class SystemCalibration:
         prior = np.asarray(self.prior.sigma, float)
         return self.sigma() < OBSERVED * np.where(prior > 0, prior, np.inf)
 
+    def claimed(self):
+        """(40,) what a calibration may claim: the estimate where the schedule observed the state,
+        the prior's mean where it did not (an unobserved state wanders with what it is correlated
+        to, and a navigator given that value would be worse off than with the data sheet's)."""
+        return np.where(self.observable(), self.estimate, np.asarray(self.prior.mean, float))
+
     def history(self):
         """The History of the recorded updates."""
         if not self._rows:

@@ -123,13 +123,14 @@ def run_calibration(scenario, *, seed=0, unit_seed=None, schedule=None, swing=Fa
 
 def calibration_of(sc, path, models, cal):
     """The Calibration (io.calibration_file) of a finished Calibrator: the estimates as a
-    Compensation, their 1-sigma and observed elements per field."""
+    Compensation (the prior's mean where the schedule did not observe a state:
+    SystemCalibration.claimed), their 1-sigma and observed elements per field."""
     f = cal.filter
     obs = sigma_fields(f.observable().astype(float))
     sigma = sigma_fields(f.sigma())
     fixed = {"accel_matrix": np.array([[0, 1, 1], [0, 0, 0], [0, 1, 0]], bool)}   # by the convention: exact
     observable = {k: (np.asarray(v) > 0.5) | fixed.get(k, False) for k, v in obs.items()}
-    return Calibration(Compensation(**fields_of(f.estimate)), sigma, observable, ModelId.of(models.rig),
+    return Calibration(Compensation(**fields_of(f.claimed())), sigma, observable, ModelId.of(models.rig),
                        UnitId.of(sc.unit), Made(sc.name, path.stem, sc.duration))
 
 

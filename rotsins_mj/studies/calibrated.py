@@ -38,7 +38,6 @@ from ..evaluation.track import SchemePeaks
 from ..jobs.calibrate import calibration_of, run_calibration
 from ..jobs.montecarlo import maxima
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
-from ..sim.parallel import parallel_ideal_stream
 from .calibration_draws import SHEET
 
 DUAL_AXIS = "static-sixteen-position"       # the dual-axis model's scenario a unit is calibrated on
@@ -117,18 +116,13 @@ def residual_budget(sc, sensors, compensation=None, aligned=None, step=10.0):
 def navigate(sc, calibrations, seed=NAV_SEED, threads=None, progress=False):
     """One physics pass of ``sc`` navigated with each of ``calibrations`` ({label: a Calibration
     or None for the nominal compensation}), the improved scheme: ({label: maxima}, {label: what
-    its self-alignment left, as residual_budget's ``aligned``, or None}, wall s). A turntable
-    that ends more than two turns from its start (continuous rotation) runs as one segment: a later segment settles from
-    the reference pose, which at many turns from its command diverges (sim.physics.settle)."""
+    its self-alignment left, as residual_budget's ``aligned``, or None}, wall s)."""
     t0 = time.perf_counter()
     sc = sc.updated({"nav": {"schemes": [SCHEME]}})
     models = {label: error_models(sc, seed, calibration=c) for label, c in calibrations.items()}
     peaks = {label: SchemePeaks((SCHEME,)) for label in calibrations}
     navs = {label: default_navigation(sc) for label in calibrations}
-    base = next(iter(models.values()))
-    one_way = np.abs(sc.turntable(np.array([sc.duration]))[0]).max() > 4.0 * np.pi   # turns away from its start
-    stream = (parallel_ideal_stream(sc, base.resolved, base.seed, 1, segment_s=sc.duration + 1.0, progress=progress)
-              if one_way else ideal_chunks(sc, base, threads, progress))
+    stream = ideal_chunks(sc, next(iter(models.values())), threads, progress)
     feed(stream,
          *(Pipeline([peaks[k]], m.sensors, navs[k], m.compensation) for k, m in models.items()))
     inits = {k: n.initialisers[SCHEME] for k, n in navs.items()}
