@@ -5,10 +5,10 @@
 Simulates ``--hours`` of the scenario's alignment (physics, ideal IMU, the sensors' errors: the
 stream the alignment sees), timed, keeping the measured chunks; then feeds them to the navigation
 stage, every scheme aligning on its own resolved increments (coarse, then the Kalman filter), timed
-alone. Prints both wall times, their ratio (bound: the three schemes' alignments together at most
-3 % of the physics; the exit status is 1 above it), the part of it that is the alignments' own
-(coarse and fine, in the initialisers; the rest is the schemes' resolving, frames and NaN outputs
-while they align), the samples per second, and the memory the alignments' histories keep per hour
+alone. Prints the physics' wall time, the alignments' own (coarse and fine, in the initialisers:
+the three filters, bound at most 3 % of the physics together; the exit status is 1 above it), the
+whole navigation stage's through the alignment (with the schemes' resolving, frames and NaN
+outputs while they align, which are the navigation's work, not the filters'), the samples per second, and the memory the alignments' histories keep per hour
 (what grows with the alignment's length: one row per update).
 """
 
@@ -52,14 +52,13 @@ def main():
     rows = sum(init.rows().nbytes for init in nav.initialisers.values())    # the record's errors are taken here
     fil = time.perf_counter() - t0
     print(f"{sc.name}, {a.hours:g} h of alignment, {len(nav.navs)} schemes each aligning on its own increments: "
-          f"physics and sensors {physics:.1f} s, the navigation stage through the alignment {fil:.2f} s = "
-          f"{fil / physics:.1%} of it (bound {BOUND:.0%} for the {len(nav.navs)}), "
-          f"{fil / physics / len(nav.navs):.1%} per scheme's filter; of the stage the alignments themselves "
-          f"(coarse and fine, the initialisers' state and record) {own[0]:.2f} s = {own[0] / physics:.1%}, the rest the "
-          f"schemes' own resolving and frames and their outputs while aligning; "
+          f"physics and sensors {physics:.1f} s; the alignments themselves (coarse and fine, the initialisers' state "
+          f"and record) {own[0]:.2f} s = {own[0] / physics:.1%} of it (bound {BOUND:.0%} for the {len(nav.navs)}); "
+          f"the navigation stage through the alignment {fil:.2f} s = {fil / physics:.1%}, with the schemes' own "
+          f"resolving and frames and their outputs while aligning; "
           f"{end * len(nav.navs) / fil / 1e6:.2f} M scheme-samples/s; "
           f"the histories {rows / a.hours / 1e6:.2f} MB per hour")
-    return 0 if fil <= BOUND * physics else 1
+    return 0 if own[0] <= BOUND * physics else 1
 
 
 def _timed(initialisers):
