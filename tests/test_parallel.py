@@ -107,15 +107,17 @@ def test_the_stream_is_the_same_bytes_on_one_thread_and_on_two():
 
 
 def test_a_segment_tens_of_turns_into_a_continuous_rotation_equals_the_sequential_truth(capfd):
-    """static-continuous (6 deg/s) for 16 min cut at 900 s: the second segment's warm-up begins
-    14.8 turns from the reference pose. Settled there from the reference pose, its servos took
-    that error in one step and MuJoCo diverged (from about 15 turns on); posed at the references
-    first, the segment is the sequential run's to rounding (the module's budget)."""
-    sc = scenario.load("static-continuous", hours=16 / 60, alignment_hours=0)
+    """static-continuous at 30 deg/s for 200 s cut at 180 s: the second segment's warm-up begins
+    14.2 turns from the reference pose. Settled there from the reference pose, its servos took
+    that error in one step and MuJoCo diverged (from about 15 turns on, at 6 deg/s a quarter of
+    an hour into the run); posed at the references first, the segment is the sequential run's to
+    rounding (the module's budget)."""
+    sc = scenario.load("static-continuous", hours=200 / 3600, alignment_hours=0).updated(
+        {"turntable": {"steps": [{"angle_deg": 3600.0, "rate_dps": 30.0, "accel_dps2": 10.0}]}})
     models = error_models(sc, 5)
     seq = list(ideal_stream(sc, models.rig, drive=models.drive))
     assert seq[-1].truth.turntable_angle[-1, 0] > 2 * np.pi * 15
-    par = list(parallel_ideal_stream(sc, models.resolved, 5, threads=2, segment_s=900))
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, threads=2, segment_s=180))
     diff, scale = _differences(seq, par)
     for k in diff:
         assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])

@@ -449,14 +449,14 @@ CHARTS_JS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}
     y: [chart.scales.y.min, chart.scales.y.max]}))"""
 
 
-def _charts(page, n, timeout=60.0, points=None):
-    """The page's n charts once all are drawn (CHARTS_JS), by title, those ``points`` names each
-    with at least its number of x values (a chart is drawn before its data has all arrived on a
+def _charts(page, n, timeout=60.0, until=None):
+    """The page's n charts once all are drawn (CHARTS_JS), by title, those ``until`` names each
+    with x values reaching its time, s (a chart is drawn before its data has all arrived on a
     loaded machine)."""
     t_end = time.monotonic() + timeout
     while True:
         charts = {c["title"]: c for c in page.evaluate(CHARTS_JS)}
-        if (len(charts) >= n and all(len(charts[t]["x"]) >= k for t, k in (points or {}).items() if t in charts)) or time.monotonic() > t_end:
+        if (len(charts) >= n and all(charts[t]["x"] and charts[t]["x"][-1] >= t_end_s for t, t_end_s in (until or {}).items() if t in charts)) or time.monotonic() > t_end:
             return charts
         time.sleep(0.5)
 
@@ -502,7 +502,7 @@ def test_aligned_run_charts_in_two_tabs(aligned_run):
             browser = pw.chromium.launch(executable_path=browser_path(), args=BROWSER_ARGS)
             a = browser.new_page(viewport={"width": 1000, "height": 700})
             a.goto(m.group(0), timeout=120_000)
-            charts = _charts(a, 2 + len(ERROR_CHARTS), points={title: max(len(v) for v in series.values()) for title, _ in ERROR_CHARTS})
+            charts = _charts(a, 2 + len(ERROR_CHARTS), until={title: max(v[-1, 0] for v in series.values()) for title, _ in ERROR_CHARTS})
             for title, cols in ERROR_CHARTS:
                 c = charts[title]
                 assert NAV_STARTS in c["labels"]
