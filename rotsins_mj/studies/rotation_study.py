@@ -105,16 +105,6 @@ def run_study(out, labels=tuple(STUDY), hours=24.0, draws=20, seed=0, jobs=None,
     return results
 
 
-def _write_calibrated(out, results, hours, unit_seed, calibration_wall_s):
-    """OUT/rotation-schemes-calibrated.json and .md of run_calibrated's results so far."""
-    doc = {"hours": hours, "unit_seed": unit_seed, "calibration_wall_s": calibration_wall_s,
-           "entries": results, "falls": {k: calibrated.falls(r) for k, r in results.items()}}
-    write_text_atomic(out / f"{CALIBRATED_OUT}.json", json.dumps(doc, indent=1) + "\n")
-    md = [f"# Rotation schemes after calibration: {hours:g} h, unit seed {unit_seed}", "", calibrated.markdown(
-        [dict(r, scenario=label) for label, r in results.items()])]
-    write_text_atomic(out / f"{CALIBRATED_OUT}.md", "\n".join(md))
-
-
 def _stats(members):
     """{scheme: {metric: {"mean", "p95"}}} over the members' maxima."""
     return {s: {m: {"mean": float(np.mean([e[s][m] for e in members])),
