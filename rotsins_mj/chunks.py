@@ -6,7 +6,7 @@ truth that travels with it is at the epochs i0 + 1 .. i0 + n (the end of each in
 travels alone, as the initial truth.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -83,13 +83,36 @@ class IdealChunk:
     truth: Truth
 
 
+@dataclass(frozen=True)
+class AidingSeries:
+    """One aiding sensor's measurements within a chunk (sensors.aiding), m of them.
+
+    epoch : (m,) int, the IMU epoch of each measurement (at t = epoch / imu_rate).
+    value : (m, k) float SI; NaN where not valid.
+    sigma : (k,) float, 1-sigma of the measurement's random error, per column (sensors.aiding
+        says each series' units: for "gnss_pos" metres north, east, up).
+    valid : (m,) bool, False during an outage.
+    """
+
+    epoch: np.ndarray
+    value: np.ndarray
+    sigma: np.ndarray
+    valid: np.ndarray
+
+    def __len__(self):
+        return len(self.epoch)
+
+
 @dataclass
 class MeasuredChunk:
     """An IdealChunk with its measurements: the measured increments, the encoder angles (n, k) rad
-    at the truth's epochs (one column per turntable axis, as Truth.turntable_angle), and the
-    realized error terms (name -> array, per interval or per epoch)."""
+    at the truth's epochs (one column per turntable axis, as Truth.turntable_angle), the
+    realized error terms (name -> array, per interval or per epoch; the aiding sensors' per
+    measurement, "aiding/<series>/<term>"), and the aiding sensors' measurements at the truth's
+    epochs (series name -> AidingSeries; empty without aiding sensors)."""
 
     ideal: IdealChunk
     imu: Increments
     encoder: np.ndarray
     realized: dict
+    aiding: dict = field(default_factory=dict)

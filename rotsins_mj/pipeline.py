@@ -25,6 +25,7 @@ from .alignment.initialiser import Aligned
 from .chunks import CHUNK_EPOCHS, IdealChunk, MeasuredChunk
 from .nav.initial import FromTruth
 from .nav.navigation import Navigation
+from .sensors.aiding import AidingSensors
 from .sensors.compensation import Compensation
 from .sensors.error_models import SensorErrors, switched_off
 from .sim.disturbances import TurntableDrive, turntable_drive
@@ -48,13 +49,15 @@ class ErrorModels(NamedTuple):
 def error_models(scenario, seed, off=(), calibration=None):
     """Build a run's ErrorModels; ``off`` names terms to switch off (sensors.error_models.TERMS),
     or is "all" (the unit's sensor errors too: its accelerometers stay where it has them, the
-    ideal IMU's points, sensors.unit.Unit.geometry); ``calibration`` as default_compensation's.
+    ideal IMU's points, sensors.unit.Unit.geometry; the aiding sensors' errors too, the current
+    stays: sensors.aiding); ``calibration`` as default_compensation's.
     The unit is the scenario's (its [unit] table): the physics of every segment simulates it."""
     resolved = switched_off(scenario.errors, off)
     rig = open_rig(scenario, resolved)
     unit = scenario.unit.geometry() if off == "all" else scenario.unit
     sensors = SensorErrors(resolved, seed, 1.0 / scenario.imu_rate, scenario.turntable.axes, unit,
-                           rig.lever_arms + scenario.unit.lever_deviation)
+                           rig.lever_arms + scenario.unit.lever_deviation,
+                           AidingSensors(scenario.aiding, seed, scenario.imu_rate, exact=off == "all"))
     return ErrorModels(resolved, sensors, turntable_drive(scenario, resolved, seed), rig, seed,
                        default_compensation(scenario, rig, calibration))
 

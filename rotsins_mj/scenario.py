@@ -14,7 +14,7 @@ from pathlib import Path
 
 import tomli_w
 
-from .sensors import error_models as errors
+from .sensors import aiding, error_models as errors
 from .sensors.unit import SCHEMA as UNIT_SCHEMA, Unit
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
@@ -78,6 +78,7 @@ SCHEMA = {
     },
     "errors": errors.SCHEMA,
     "unit": UNIT_SCHEMA,
+    "aiding": aiding.SCHEMA,
     "alignment": OptionalTable({
         "duration_h": Key(float, 4.0, lo=0.0, hi=48.0, lo_open=True, doc="self-alignment before the navigation, h"),
         "coarse_s": Key(float, 300.0, lo=10.0, hi=172800.0, doc="of it, the coarse alignment, s"),
@@ -130,6 +131,7 @@ class Scenario:
     schemes: tuple                  # the navigation schemes to run, registered names in column order
     alignment: dict | None          # the resolved [alignment] table, None without one
     nav_start: float                # s, when the navigation starts (the alignment's end; 0 without one)
+    aiding: dict = field(default_factory=dict)   # the resolved [aiding.<sensor>] tables by sensor (sensors.aiding)
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -218,6 +220,7 @@ def from_dict(table, source="<dict>"):
         fail(source, "alignment.coarse_s", f"= {al['coarse_s']:g}: allowed [10, {nav_start - al['update_s']:g}] (the "
                                            "rest of alignment.duration_h, at least one alignment.update_s, is the "
                                            "fine alignment's)")
+    aiding.check(source, r.get("aiding", {}), nav_start + r["duration_h"] * units.HOUR, rates["imu_hz"])
     sw = r["swing"]
     swing = {
         axis: SwingProfile(tuple(Sinusoid(c["amplitude_deg"] * units.DEG, c["period_s"],
@@ -235,7 +238,8 @@ def from_dict(table, source="<dict>"):
         size_effect=r["nav"]["size_effect"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
-        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
+        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, aiding=r.get("aiding", {}),
+        source=source, resolved=r,
     )
 
 

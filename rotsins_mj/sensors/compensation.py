@@ -120,12 +120,12 @@ class Compensator:
 
     def apply(self, measured: MeasuredChunk) -> MeasuredChunk:
         """The chunk with its increments compensated (n, 3 each); the rest (the ideal chunk, the
-        encoders, the realized errors) as measured."""
+        encoders, the realized errors, the aiding) as measured."""
         if self.identity:
             return measured
         dtheta, dvel = self.increments(measured.imu.dtheta, measured.imu.dvel)
         return MeasuredChunk(measured.ideal, Increments(measured.imu.i0, dtheta, dvel), measured.encoder,
-                             measured.realized)
+                             measured.realized, measured.aiding)
 
     def increments(self, dtheta_m, dvel_m):
         """Compensated (dtheta_c, dvel_c), (n, 3) each, of the next measured increments (n, 3)."""

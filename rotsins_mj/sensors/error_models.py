@@ -44,6 +44,7 @@ from .. import units
 from ..chunks import Increments, MeasuredChunk
 from ..noise import GaussMarkov, RandomWalk, RandomStream, axis_term
 from ..keys import Axes, Key, ListOf
+from .aiding import AidingSensors
 from .unit import Unit, deviation_matrix
 
 _MISALIGN = ListOf(item=Key(float, lo=-3600.0, hi=3600.0), default=[0.0] * 6, min_len=6, max_len=6,
@@ -340,10 +341,11 @@ class SensorErrors:
     ``resolved`` is the scenario's validated ``[errors]`` table (see :func:`switched_off`);
     ``unit`` (sensors.unit.Unit, default a perfect one) adds its drawn deviations and its time
     skew; ``lever_arms`` (3, 3) m, the accelerometers' true positions from the IMU site (the
-    ideal IMU's, default zero: a point IMU), is recorded with the per-run errors.
+    ideal IMU's, default zero: a point IMU), is recorded with the per-run errors; ``aiding`` (a
+    sensors.aiding.AidingSensors, default none) measures the aiding sensors from the truth.
     """
 
-    def __init__(self, resolved, seed, period, axes=("z",), unit=None, lever_arms=None):
+    def __init__(self, resolved, seed, period, axes=("z",), unit=None, lever_arms=None, aiding=None):
         unit = Unit.perfect() if unit is None else unit
         if unit.time_skew >= period:
             raise ValueError(f"time skew {unit.time_skew:g} s: allowed below the IMU period {period:g} s")
@@ -357,6 +359,7 @@ class SensorErrors:
         self.encoder = EncoderSpec.from_table(resolved["encoder"])
         self.encoders = [Encoder(self.encoder, seed, period, axis_term("encoder.noise", axes, j))
                          for j in range(len(axes))]
+        self.aiding = AidingSensors({}, seed, 1.0 / period) if aiding is None else aiding
 
     def per_run(self):
         """The errors fixed for the whole run, for the dataset: "<triad>/<constant>" -> array (SI)."""
@@ -368,11 +371,13 @@ class SensorErrors:
 
     def measure(self, chunk):
         """One IdealChunk -> its MeasuredChunk, the realized terms recorded (the encoders' reading and
-        error (n, k), a column per turntable axis)."""
+        error (n, k), a column per turntable axis; the aiding sensors' per measurement)."""
         dtheta, gyro = self.gyro.apply(chunk.imu.i0, chunk.imu.dtheta)
         dvel, accel = self.accel.apply(chunk.imu.i0, chunk.imu.dvel)
         angle = chunk.truth.turntable_angle
         encoder = np.stack([enc.read(chunk.truth.i0, angle[:, j]) for j, enc in enumerate(self.encoders)], -1)
         realized = {f"{name}/{k}": v for name, terms in zip(TRIADS, (gyro, accel)) for k, v in terms.items()}
         realized[ENCODER_ERROR] = encoder - chunk.truth.turntable_angle
-        return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized)
+        aiding, terms = self.aiding.measure(chunk.truth)
+        realized.update(terms)
+        return MeasuredChunk(chunk, Increments(chunk.imu.i0, dtheta, dvel), encoder, realized, aiding)
