@@ -1,23 +1,26 @@
-"""The dataset format (schema_version 3) as data: every array's rows, shape and units, and the
+"""The dataset format (schema_version 4) as data: every array's rows, shape and units, and the
 root attributes. The writer (:mod:`rotsins_mj.io.dataset_writer`) stamps the units from here and the reader
 (:mod:`rotsins_mj.io.dataset_reader`) checks a file against it; docs/dataset-format.md is its prose.
 
 Rows: "interval" arrays have N rows (row k covers [time[k], time[k+1]]), "epoch" arrays N + 1
 (row i at time[i]), "run" arrays a fixed shape (one value for the whole run). A trailing width
 AXES is the number k of turntable axes (the root attribute ``turntable_axes`` names them): the
-turntable's arrays have one column per axis.
+turntable's arrays have one column per axis. The aiding sensors' arrays (AIDING) have a row per
+measurement, m of them (the length of the series' own ``time``).
 """
 
 from ..nav.scheme import FIELDS, Scheme
 from ..nav.schemes import SCHEMES
+from ..sensors.aiding import SERIES as AIDING_SERIES, TERMS as AIDING_TERMS
 from ..sensors.error_models import CONSTANTS, ENCODER_ERROR, SERIES, TRIADS
 from ..sensors.unit import DRAWS
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 #: Versions the reader reads: 1 is a single-axis file of before, its turntable arrays 1-D and no
 #: turntable_axes attribute, read as one column of the axis z (k = 1); 2 a file of before the IMU
-#: as built (no accelerometer lever arms, time skew, quadratic term or unit: ADDED_IN).
-READS = (1, 2, 3)
+#: as built (no accelerometer lever arms, time skew, quadratic term or unit: ADDED_IN); 3 a file
+#: of before the aiding sensors (no aiding_series attribute, no /aiding: read as without them).
+READS = (1, 2, 3, 4)
 AXES = "k"                   # a trailing width: one column per turntable axis
 
 #: path -> (rows, trailing shape, units)
@@ -43,7 +46,7 @@ LAYOUT = {
 }
 #: The arrays and root attributes a file of an older version lacks: path -> the version that added it.
 ADDED_IN = {**{f"errors/accel/{k}": 3 for k in ("quadratic", "lever_arms", "time_skew")},
-            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3}
+            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3, "aiding_series": 4}
 #: The realized errors' arrays of LAYOUT: per interval, and the encoders' per epoch.
 ERROR_SERIES = [f"errors/{t}/{k}" for t in TRIADS for k in SERIES]
 ENCODER_ERRORS = f"errors/{ENCODER_ERROR}"
@@ -57,7 +60,19 @@ NAV_FIELDS = FIELDS
 ROOT_ATTRS = {"complete": bool, "schema_version": int, "scenario_name": str, "scenario_toml": str,
               "errors_toml": str, "seed": int, "imu_rate_hz": float, "physics_rate_hz": float,
               "latitude_rad": float, "longitude_rad": float, "height_m": float,
-              "rotsins_version": str, "mujoco_version": str, "turntable_axes": str, "unit_seed": int}
+              "rotsins_version": str, "mujoco_version": str, "turntable_axes": str, "unit_seed": int,
+              "aiding_series": str}
+
+def aiding_layout(series):
+    """The arrays of one aiding series of AIDING_SERIES (sensors.aiding.SERIES), each of m rows,
+    one per measurement: /aiding/<series>/<array> -> (trailing shape, units). ``value`` also
+    carries the attributes ``sigma`` (k,) and ``sigma_units``; ``error`` is value less the true
+    quantity; the log's ``current`` is the sea current its water speed is relative to."""
+    k, units = AIDING_SERIES[series][:2]
+    arrays = {"time": ((), "s"), "value": ((k,), units), "error": ((k,), AIDING_TERMS[f"{series}/error"][0])}
+    arrays.update({t.split("/")[1]: ((len(cols),), u) for t, (u, cols) in AIDING_TERMS.items()
+                   if t.startswith(series + "/") and not t.endswith("/error")})
+    return {f"aiding/{series}/{a}": v for a, v in arrays.items()}
 
 
 #: The playback file of a run directory (playback.h5): the truth that poses the model and each

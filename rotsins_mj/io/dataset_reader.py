@@ -7,7 +7,8 @@ finished dataset of this schema is refused with a one-line UserError: still name
 ``complete`` not True (the run was interrupted), not HDF5 or truncated, a schema_version it does
 not read, a missing attribute, group or array, or an array of the wrong shape or type. A file of
 schema_version 1 (single-axis, its turntable arrays 1-D) reads as one of one axis z: its views
-give those arrays as one column (N + 1, 1), as a file of today holds them.
+give those arrays as one column (N + 1, 1), as a file of today holds them; a file of before
+schema_version 4 reads as one without aiding sensors.
 """
 
 from dataclasses import dataclass
@@ -16,9 +17,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .dataset_format import (ENCODER_ERRORS, LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_READS, READS, ROOT_ATTRS,
-                             axes_of, in_version, nav_fields, rows, shape)
-from ..chunks import IdealChunk, Increments, Truth
+from .dataset_format import (AIDING_SERIES, ENCODER_ERRORS, LAYOUT, NAV_FIELDS, PLAYBACK_LAYOUT, PLAYBACK_READS, READS,
+                             ROOT_ATTRS, aiding_layout, axes_of, in_version, nav_fields, rows, shape)
+from ..chunks import AidingSeries, IdealChunk, Increments, Truth
 from ..sensors.error_models import CONSTANTS, SERIES, TRIADS
 from ..sensors.unit import DRAWS
 from ..refusal import UserError, reason
@@ -106,6 +107,26 @@ class NavView:
     q_ns: h5py.Dataset | None
 
 
+@dataclass(frozen=True)
+class AidingView:
+    """One aiding series' m measurements (dataset_format.aiding_layout): time (m,) s, value (m,
+    k) (NaN where not valid), error (m, k) value less the true quantity; current (m, 2) E, N m/s
+    for the log (None otherwise); sigma (k,) the value's attribute, in ``sigma_units``."""
+
+    time: h5py.Dataset
+    value: h5py.Dataset
+    error: h5py.Dataset
+    sigma: np.ndarray
+    sigma_units: str
+    current: h5py.Dataset | None = None
+
+    def series(self, rate):
+        """The whole series read, as the pipeline's AidingSeries (epoch = time x ``rate``, the IMU rate)."""
+        value = self.value[()]
+        return AidingSeries(np.rint(self.time[()] * rate).astype(np.int64), value, self.sigma.copy(),
+                            np.isfinite(value).all(axis=1))
+
+
 class _OpenFile:
     """An open, checked HDF5 file of the package's: its path, h5py file and root attributes
     (Python scalars and strings); a context manager (or call ``close``)."""
@@ -135,6 +156,8 @@ class Dataset(_OpenFile):
     TruthView; errors : ErrorsView; nav : {scheme: NavView} (empty when no navigation was written);
     unit : {draw: dataset} the unit's drawn deviations (sensors.unit.DRAWS; its seed the root
     attribute unit_seed), empty in a file of before schema_version 3.
+    aiding : {series: AidingView} the aiding sensors' measurements (the root attribute
+    aiding_series names them), empty without aiding sensors and in a file of before schema_version 4.
     """
 
     def __init__(self, path, f):
@@ -153,6 +176,7 @@ class Dataset(_OpenFile):
         self.errors = ErrorsView(*(triad(s) for s in TRIADS), at(ENCODER_ERRORS))
         self.nav = {name: NavView(**{k: g.get(k) for k in NAV_FIELDS}) for name, g in f.get("nav", {}).items()}
         self.unit = {k: f[f"unit/{k}"] for k in DRAWS if f"unit/{k}" in f}
+        self.aiding = {name: _aiding_view(f, name) for name in aiding_names(self.attrs)}
 
     def ideal_chunks(self, chunk):
         """Replay the file's ideal stream as the pipeline's IdealChunks of ``chunk`` intervals
@@ -164,6 +188,42 @@ class Dataset(_OpenFile):
                           axes=self.axes)
             yield IdealChunk(Increments(i, self.imu_ideal.dtheta[i:j], self.imu_ideal.dvel[i:j]), truth)
 
+
+
+def aiding_names(attrs):
+    """The aiding series a file's root attributes name (aiding_series; none before schema_version 4)."""
+    return tuple(str(attrs.get("aiding_series", "")).split())
+
+
+def _aiding_view(f, name):
+    g = f[f"aiding/{name}"]
+    return AidingView(g["time"], g["value"], g["error"], np.asarray(g["value"].attrs["sigma"], float),
+                      _scalar(g["value"].attrs["sigma_units"]), g.get("current"))
+
+
+def _check_aiding(p, f):
+    """Each series the root attribute aiding_series names: a known one, its arrays of one length m
+    (float64, the layout's widths), its times on the file's epochs, its value's sigma (k,)."""
+    n, rate = f["time"].shape[0] - 1, float(f.attrs["imu_rate_hz"])
+    for name in aiding_names({k: _scalar(v) for k, v in f.attrs.items()}):
+        if name not in AIDING_SERIES:
+            raise UserError(f"{p}: root attribute 'aiding_series' names {name!r}: allowed {', '.join(AIDING_SERIES)}")
+        t = f.get(f"aiding/{name}/time")
+        if not isinstance(t, h5py.Dataset) or t.ndim != 1:
+            raise UserError(f"{p}: missing dataset /aiding/{name}/time (m,)")
+        m = t.shape[0]
+        for path, (trailing, _) in aiding_layout(name).items():
+            ds = f.get(path)
+            if not isinstance(ds, h5py.Dataset):
+                raise UserError(f"{p}: missing dataset /{path}")
+            if ds.shape != (m,) + trailing or ds.dtype != np.float64:
+                raise UserError(f"{p}: /{path} is {ds.dtype} {ds.shape}, expected float64 {(m,) + trailing} "
+                                f"(m = {m} measurements from /aiding/{name}/time)")
+        sigma = f[f"aiding/{name}/value"].attrs.get("sigma")
+        if sigma is None or np.shape(sigma) != (AIDING_SERIES[name][0],):
+            raise UserError(f"{p}: /aiding/{name}/value has no attribute 'sigma' of shape ({AIDING_SERIES[name][0]},)")
+        if m and not (0.0 <= t[0] and t[m - 1] <= n / rate):
+            raise UserError(f"{p}: /aiding/{name}/time runs outside the file's time [0, {n / rate}] s")
 
 
 def _scalar(v):
@@ -322,3 +382,4 @@ def _check(p, f):
     rate = float(a["imu_rate_hz"])
     if n < 1 or f["time"][n] != n / rate:
         raise UserError(f"{p}: /time does not run from 0 to N / imu_rate_hz = {n / rate} s")
+    _check_aiding(p, f)

@@ -15,8 +15,9 @@ import tomli_w
 
 from .. import __version__
 from ..refusal import UserError
+from ..sensors.aiding import SERIES as AIDING_SERIES, series_of
 from ..sensors.error_models import ENCODER_ERROR, SERIES, TRIADS
-from .dataset_format import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, nav_fields, rows, shape
+from .dataset_format import LAYOUT, NAV_FIELDS, SCHEMA_VERSION, aiding_layout, nav_fields, rows, shape
 from .streamed_h5 import StreamedH5
 
 # Uncompressed (the default) the arrays are contiguous: a streamed write is one plain write into
@@ -35,13 +36,21 @@ _DROP = getattr(os, "posix_fadvise", None)         # Linux; elsewhere the cache 
 _TRUTH = [k[6:] for k in LAYOUT if k.startswith("truth/")]
 
 
-def dataset_bytes(n, schemes, k):
+def dataset_bytes(n, schemes, k, aiding=None):
     """The data of a dataset of n intervals with the /nav groups of ``schemes`` for a turntable of
-    k axes, bytes."""
+    k axes and the aiding series ``aiding`` (name -> (rows m, width), sensors.aiding.series_of), bytes."""
     values = sum((1 if kind == "run" else rows(kind, n)) * int(np.prod(shape(trailing, k)))
                  for kind, trailing, _ in LAYOUT.values())
     values += sum((n + 1) * NAV_FIELDS[f][0][0] for s in schemes for f in nav_fields(s))
+    values += sum(m * int(np.prod(trailing)) for name, (m, _) in (aiding or {}).items()
+                  for trailing, _ in aiding_layout(name).values())
     return 8 * values
+
+
+def scenario_bytes(scenario, schemes):
+    """dataset_bytes of a dataset of ``scenario`` with the /nav groups of ``schemes``."""
+    return dataset_bytes(scenario.n_epochs, schemes, len(scenario.turntable.axes),
+                         series_of(scenario.aiding, scenario.imu_rate, scenario.n_epochs))
 
 
 def width(path, k):
@@ -62,12 +71,14 @@ class DatasetWriter(StreamedH5):
 
     def __init__(self, path, scenario, seed, models, schemes=(), keep_partial=False, attrs=None, compress=False):
         n, k = scenario.n_epochs, len(scenario.turntable.axes)
-        super().__init__(path, dataset_bytes(n, schemes, k), keep_partial, compress)
+        series = models.sensors.aiding.series(n)
+        super().__init__(path, dataset_bytes(n, schemes, k, series), keep_partial, compress)
         try:
             self.sc = scenario
             self._written = 0
             f = self.f
-            f.attrs.update(schema_version=SCHEMA_VERSION, **root_attrs(scenario, seed, models.resolved), **(attrs or {}))
+            f.attrs.update(schema_version=SCHEMA_VERSION, **root_attrs(scenario, seed, models.resolved),
+                           aiding_series=" ".join(series), **(attrs or {}))
             self.time = self.array(f, "time", n + 1, 0)     # written with the truth: memory is not O(run)
             g = f.create_group("imu_ideal")
             self.imu = {k: self.array(g, k, n, 3) for k in ("dtheta", "dvel")}
@@ -84,6 +95,7 @@ class DatasetWriter(StreamedH5):
             u = f.create_group("unit")               # the unit as measured: its seed is unit_seed
             for name, v in models.sensors.unit.draws().items():
                 u.create_dataset(name, data=v)
+            self.aiding = self._aiding_arrays(f, series, models.sensors.aiding.sigmas())
             self.nav = {}
             for name in schemes:
                 g = f.create_group(f"nav/{name}")
@@ -109,9 +121,34 @@ class DatasetWriter(StreamedH5):
         self.put(self.encoder, tr.i0, chunk.encoder)
         for k, ds in self.realized.items():
             self.put(ds, tr.i0 if k == ENCODER_ERROR else i, chunk.realized[k])
+        self._write_aiding(chunk)
         self._written += 1
         if _DROP and self._written % _DROP_EVERY == 0:
             _DROP(self.f.id.get_vfd_handle(), 0, 0, os.POSIX_FADV_DONTNEED)
+
+    def _aiding_arrays(self, f, series, sigmas):
+        """The /aiding/<series>/ arrays (dataset_format.aiding_layout) of each series, name ->
+        {array: dataset}; the rows written so far of each, ``self.aiding_rows``."""
+        out = {}
+        for name, (m, _) in series.items():
+            out[name] = {path.rsplit("/", 1)[1]: self.array(f, path, m, (trailing or (0,))[0])
+                         for path, (trailing, _) in aiding_layout(name).items()}
+            for path, (_, units) in aiding_layout(name).items():
+                f[path].attrs["units"] = units
+            out[name]["value"].attrs.update(sigma=sigmas[name], sigma_units=AIDING_SERIES[name][2])
+        self.aiding_rows = dict.fromkeys(series, 0)
+        return out
+
+    def _write_aiding(self, chunk):
+        """One chunk's aiding measurements, appended to each series' rows."""
+        for name, s in chunk.aiding.items():
+            arrays, row = self.aiding[name], self.aiding_rows[name]
+            self.put(arrays["time"], row, s.epoch / self.sc.imu_rate)
+            self.put(arrays["value"], row, s.value)
+            for term, ds in arrays.items():
+                if term not in ("time", "value"):
+                    self.put(ds, row, chunk.realized[f"aiding/{name}/{term}"])
+            self.aiding_rows[name] = row + len(s)
 
     def write_nav(self, outs):
         """Write one chunk's {scheme: SchemeOutput} of the schemes this file records."""

@@ -40,7 +40,7 @@ from ..evaluation.track import SchemePeaks
 from ..io import open_dataset
 from ..io.atomic import write_atomic, write_text_atomic
 from ..io.calibration_file import recorded_attrs
-from ..io.dataset_writer import DatasetWriter, dataset_bytes
+from ..io.dataset_writer import DatasetWriter, scenario_bytes
 from ..io.streamed_h5 import check_free
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..refusal import UserError
@@ -98,7 +98,7 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
                   None if calibration is None else calibration.sha256)
     index = _load_index(out, batch)
     done_files = sum((out / m["file"]).stat().st_size for m in index["members"] if (out / m["file"]).is_file())
-    member = dataset_bytes(scenario.n_epochs, scenario.schemes if nav else (), len(scenario.turntable.axes))
+    member = scenario_bytes(scenario, scenario.schemes if nav else ())
     check_free(out, (n + (0 if vary_physics else 1)) * member - done_files)          # what is left to write
     made = not out.exists()
     try:

@@ -14,7 +14,7 @@ from ..evaluation.track import MotionWindow, SchemeTracks, TurntableLag
 from ..io import run_dir
 from ..io.atomic import write_text_atomic
 from ..io.dataset_format import playback_every
-from ..io.dataset_writer import DatasetWriter, dataset_bytes
+from ..io.dataset_writer import DatasetWriter, scenario_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..evaluation.linear import predict_track, residual_errors
@@ -58,7 +58,7 @@ class RunOutputs:
         self.off = "all" if ideal else tuple(off)
         self.schemes = schemes = scenario.schemes
         check_free(Path(out),
-                   (dataset_bytes(scenario.n_epochs, schemes, len(scenario.turntable.axes)) if dataset and not compress else 0)
+                   (scenario_bytes(scenario, schemes) if dataset and not compress else 0)
                    + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate),
                                      len(scenario.turntable.axes)) if playback else 0))
         self.out = run_dir.prepare(out)

@@ -72,12 +72,14 @@ SCHEMA = OptionalTable({"log": OptionalTable(LOG, doc="a speed log (absent: none
                         "gnss": OptionalTable(GNSS, doc="a GNSS receiver (absent: none)")},
                        doc="aiding sensors (absent: none)")
 
-#: The series each sensor gives: name -> (width k, value units, sigma units), and their realized
-#: terms: "<series>/<term>" -> (width, units), as the dataset stores them (io.dataset_format).
-SERIES = {"log": (2, "m/s (forward, lateral)", "m/s"), "gnss_pos": (3, "rad, rad, m", "m (north, east, up)"),
-          "gnss_vel": (3, "m/s (E, N, U)", "m/s (E, N, U)")}
-TERMS = {"log/error": (2, "m/s"), "log/current": (2, "m/s (E, N)"), "gnss_pos/error": (3, "rad, rad, m"),
-         "gnss_vel/error": (3, "m/s")}
+#: The series each sensor gives: name -> (width k, value units, sigma units, column names), and
+#: their realized terms: "<series>/<term>" -> (units, column names), as the dataset stores them
+#: (io.dataset_format) and the exports name them.
+SERIES = {"log": (2, "m/s (forward, lateral)", "m/s", ("forward", "lateral")),
+          "gnss_pos": (3, "rad, rad, m", "m (north, east, up)", ("lat", "lon", "h")),
+          "gnss_vel": (3, "m/s (E, N, U)", "m/s (E, N, U)", ("e", "n", "u"))}
+TERMS = {"log/error": ("m/s", ("forward", "lateral")), "log/current": ("m/s (E, N)", ("e", "n")),
+         "gnss_pos/error": ("rad, rad, m", ("lat", "lon", "h")), "gnss_vel/error": ("m/s", ("e", "n", "u"))}
 _SENSOR_SERIES = {"log": ("log",), "gnss": ("gnss_pos", "gnss_vel")}
 
 
@@ -98,9 +100,11 @@ def check(src, tables, duration, imu_rate):
                                            f"{duration - o['start_s']:g}] (the outage ends within the run of {duration:g} s)")
 
 
-def period_epochs(table, imu_rate):
-    """IMU epochs between two measurements of a sensor's resolved table."""
-    return int(round(imu_rate / table["rate_hz"]))
+def series_of(tables, imu_rate, n):
+    """The series the sensors of resolved [aiding] ``tables`` give over a run of n IMU intervals
+    (epochs 0 .. n): name -> (rows m, width k)."""
+    return {name: (n // int(round(imu_rate / t["rate_hz"])) + 1, SERIES[name][0])
+            for sensor, t in tables.items() for name in _SENSOR_SERIES[sensor]}
 
 
 class _Sampler:
@@ -114,10 +118,6 @@ class _Sampler:
         e0, p = truth.i0, self.p
         j = np.arange(-(-e0 // p), (e0 + len(truth) - 1) // p + 1)
         return j, j * p - e0
-
-    def count(self, n):
-        """Samples in a run of n IMU intervals (epochs 0 .. n)."""
-        return n // self.p + 1
 
 
 def _white(stream, sigma, j):
@@ -256,8 +256,7 @@ class AidingSensors:
 
     def series(self, n):
         """The series the sensors give over a run of n IMU intervals: name -> (rows m, width k)."""
-        return {name: (sensor.sampler.count(n), SERIES[name][0])
-                for key, sensor in self.sensors.items() for name in _SENSOR_SERIES[key]}
+        return series_of(self.tables, self.imu_rate, n)
 
     def sigmas(self):
         """Each series' sigma (k,), as its AidingSeries carry it."""
