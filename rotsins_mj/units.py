@@ -15,6 +15,7 @@ DEG_PER_H = DEG / HOUR                #: deg/h -> rad/s
 DEG_PER_SQRT_H = DEG / math.sqrt(HOUR)  #: deg/sqrt(h) -> rad/sqrt(s)
 G0 = 9.80665                          #: standard gravity, for "g" and "micro-g" specs only
 MICRO_G = 1e-6 * G0                   #: micro-g -> m/s^2
+MGAL = 1e-5                           #: milligal (KF-GINS's accelerometer bias unit) -> m/s^2
 PPM = 1e-6                            #: parts per million -> 1
 NMI = 1852.0                          #: nautical mile -> m
 DEG_PER_H_PER_SQRT_H = DEG_PER_H / math.sqrt(HOUR)  #: deg/h/sqrt(h) (rate random walk) -> rad/s/sqrt(s)

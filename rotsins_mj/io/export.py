@@ -4,23 +4,29 @@ Formats, registered in FORMATS (the ``rotsins export --format`` choices and thei
 says every column, unit and frame mapping):
 
 - ``csv``: imu.csv, imu_ideal.csv, errors.csv (per interval), truth.csv (per epoch, with the
-  encoder; the turntable's arrays a column per axis), nav_<scheme>.csv when navigation was written, metadata.json (root attributes and the
-  per-run errors). Headers carry the units, ``name [unit]``; our frames (ENU, x right / y forward /
-  z up) unchanged.
+  encoder; the turntable's arrays a column per axis), nav_<scheme>.csv when navigation was written,
+  aiding_<series>.csv per aiding series (per measurement), metadata.json (root attributes, the
+  per-run errors, the aiding series' sigma). Headers carry the units, ``name [unit]``; our frames
+  (ENU, x right / y forward / z up) unchanged.
 - ``kf-gins``: imu.txt in KF-GINS's IMU text format (time, then angular and velocity increments,
   IMU axes forward-right-down), truth_imu.nav in its navigation-result format (NED, ZYX Euler
-  angles of the IMU), kf-gins-init.yaml with the initial state for its configuration file.
+  angles of the IMU), gnss.txt in its GNSS format when the dataset has GNSS, and kf-gins.yaml,
+  its configuration: the files, the window, the true initial state, the scenario's IMU and GNSS
+  noise (runnable as written when there is GNSS).
 - ``psins``: PSINS's [wm vm t] increment array and [att vn pos t] trajectory (ENU, right-front-up,
-  as PSINS), as text (imu.txt, avp.txt) and as MATLAB arrays ``imu`` and ``avp`` in psins.mat
-  (MAT v5, written column by column in place, read by MATLAB's load and scipy.io.loadmat).
+  as PSINS), and with GNSS its [vn pos t] fixes, as text (imu.txt, avp.txt, gps.txt) and as MATLAB
+  arrays ``imu``, ``avp`` (and ``gps``) in psins.mat (MAT v5, written column by column in place,
+  read by MATLAB's load and scipy.io.loadmat).
 
 The files are written into a temporary sibling directory OUT.part, renamed to OUT when every one
 is complete (an existing OUT must be empty); a failed write removes them all.
 """
 
 import json
+import math
 import os
 import struct
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -29,7 +35,8 @@ import numpy as np
 
 from .atomic import atomic_dir
 from .dataset_reader import open_dataset
-from .dataset_format import AXES, ENCODER_ERRORS, ERROR_SERIES, LAYOUT, NAV_FIELDS
+from .dataset_format import AIDING_SERIES, AIDING_TERMS, AXES, ENCODER_ERRORS, ERROR_SERIES, LAYOUT, NAV_FIELDS
+from .. import units
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
@@ -131,13 +138,39 @@ def _csv(ds, out):
         paths = [f"nav/{scheme}/{k}" for k in NAV_FIELDS if getattr(view, k) is not None]
         units.update({p: NAV_FIELDS[p.rsplit("/", 1)[1]][1] for p in paths})
         written.append(_write_csv(ds, out / f"nav_{scheme}.csv", "epoch", paths, units))
+    written += [_aiding_csv(out / f"aiding_{name}.csv", name, view) for name, view in ds.aiding.items()]
     meta = dict(ds.attrs)
     meta["per_run_errors"] = {k: ds.file[k][()].tolist() for k, (kind, _, _) in LAYOUT.items()
                               if kind == "run" and k in ds.file}
     meta["per_run_errors_units"] = {k: LAYOUT[k][2] for k in meta["per_run_errors"]}
+    meta["aiding_sigma"] = {name: {"sigma": v.sigma.tolist(), "units": v.sigma_units} for name, v in ds.aiding.items()}
     with _Out(out / "metadata.json") as fh:
         json.dump(meta, fh, indent=1)
     return written + [out / "metadata.json"]
+
+
+def _unit_columns(prefix, names, units_text):
+    """'prefix_name [unit]' headers of an aiding array's columns; units_text as the dataset's
+    attribute ('rad, rad, m', or one unit for all, a parenthesis after it naming the columns)."""
+    us = units_text.split(" (")[0].split(", ")
+    us = us if len(us) == len(names) else us * len(names)
+    return [f"{prefix}_{c} [{u}]" for c, u in zip(names, us)]
+
+
+def _aiding_csv(file, name, view):
+    """aiding_<series>.csv: t [s], the value's columns, the error's (error_...), the log's current."""
+    k, value_units, _, cols = AIDING_SERIES[name]
+    header = ["t [s]"] + _unit_columns(name, cols, value_units)
+    terms = [t.split("/")[1] for t in AIDING_TERMS if t.startswith(name + "/")]
+    for t in terms:
+        u, tcols = AIDING_TERMS[f"{name}/{t}"]
+        header += _unit_columns(f"{name}_{t}", tcols, u)
+    arrays = [view.time, view.value] + [getattr(view, t) for t in terms]
+    with _Out(file) as fh:
+        fh.write(",".join(header) + "\n")
+        for i, j in _blocks(len(view.time)):
+            np.savetxt(fh, np.column_stack([a[i:j] for a in arrays]), fmt="%.17g", delimiter=",")
+    return file
 
 
 # -- KF-GINS --------------------------------------------------------------------------------------
@@ -162,27 +195,97 @@ def _kf_gins(ds, out):
             block = np.column_stack([np.zeros(j - i), ds.time[i:j], np.rad2deg(lla[:, :2]), lla[:, 2],
                                      ds.truth.vel_enu[i:j] @ P_FRD.T, _ned_euler_deg(ds.truth.q_ns[i:j])])
             np.savetxt(fh, block, fmt=["%d", "%.9f"] + ["%.12f"] * 2 + ["%.6f"] + ["%.12e"] * 3 + ["%.12f"] * 3)
-    _kf_gins_init(ds, out / "kf-gins-init.yaml")
-    return [out / "imu.txt", out / "truth_imu.nav", out / "kf-gins-init.yaml"]
+    written = [out / "imu.txt", out / "truth_imu.nav"]
+    if "gnss_pos" in ds.aiding:
+        written.append(_kf_gins_gnss(ds.aiding["gnss_pos"], out / "gnss.txt"))
+    _kf_gins_config(ds, out / "kf-gins.yaml")
+    return written + [out / "kf-gins.yaml"]
 
 
-def _kf_gins_init(ds, path):
-    """The keys of KF-GINS's configuration that the export fixes: the IMU file, its window and
-    the true state at the window's start. KF-GINS starts at the first IMU row at or after
-    ``starttime`` and refuses a ``starttime`` before the file's first row; that row, at the end of
-    the first interval (time[1]), only fills its increment history, and the state it is given
-    is the one at that instant: the truth of epoch 1."""
+def _kf_gins_gnss(view, path):
+    """gnss.txt, KF-GINS's 7-column GNSS file: time (s), latitude, longitude (deg), height (m), the
+    position's 1-sigma north, east, down (m); the fixes of an outage left out."""
+    pos = view.value[()]
+    ok = np.isfinite(pos).all(axis=1)
+    sigma = np.broadcast_to(view.sigma, (int(ok.sum()), 3))
+    block = np.column_stack([view.time[()][ok], np.rad2deg(pos[ok, :2]), pos[ok, 2], sigma])
+    with _Out(path) as fh:
+        np.savetxt(fh, block, fmt=["%.9f", "%.12f", "%.12f", "%.6f", "%.6f", "%.6f", "%.6f"])
+    return path
+
+
+def _kf_gins_noise(ds):
+    """KF-GINS's IMU noise and the 1-sigma of its IMU error states, in its units, per
+    forward-right-down axis (our y, x, z), from the dataset's errors as used (errors_toml) and its
+    unit's data sheet (scenario_toml's [unit]): the white noise (arw deg/sqrt(h), vrw m/s/sqrt(h)),
+    the Gauss-Markov bias instability (gbstd deg/h, abstd mGal, its correlation time corrtime h,
+    the gyros'), the scale factors as constants (gsstd = asstd = 0); a bias's initial 1-sigma the
+    root sum square of its constant, turn-on and instability, a scale factor's of the typed value
+    and the unit's 1-sigma (ppm)."""
+    e = tomllib.loads(ds.attrs["errors_toml"])
+    sheet = tomllib.loads(ds.attrs["scenario_toml"]).get("unit", {})
+    g, a = e["gyro"], e["accel"]
+    frd = (1, 0, 2)
+    mgal = units.MICRO_G / units.MGAL
+    rss = lambda *xs: math.sqrt(sum(x * x for x in xs))
+    return {
+        "arw": [g["arw_dpsh"]] * 3,
+        "vrw": [a["vrw_ug_per_sqrthz"] * units.MICRO_G_PER_SQRT_HZ * math.sqrt(units.HOUR)] * 3,
+        "gbstd": [g["instability_dph"]] * 3,
+        "abstd": [a["instability_ug"] * mgal] * 3,
+        "gsstd": [0.0] * 3,
+        "asstd": [0.0] * 3,
+        "corrtime": g["instability_tau_s"] / units.HOUR,
+        "initbgstd": [rss(g["bias_dph"][i], g["turnon_dph"], g["instability_dph"]) for i in frd],
+        "initbastd": [rss(a["bias_ug"][i], a["turnon_ug"], a["instability_ug"]) * mgal for i in frd],
+        "initsgstd": [rss(g["scale_ppm"][i], sheet.get("gyro_scale_ppm", 0.0)) for i in frd],
+        "initsastd": [rss(a["scale_ppm"][i], sheet.get("accel_scale_ppm", 0.0)) for i in frd],
+    }
+
+
+def _kf_gins_config(ds, path):
+    """kf-gins.yaml, KF-GINS's whole configuration: the files (paths relative to the export
+    directory, KF-GINS's working directory), the window and the true state at its start, the
+    IMU's noise (_kf_gins_noise) and the GNSS's (the initial position and velocity 1-sigma that of
+    a fix; the antenna at the IMU site: lever arm 0). KF-GINS starts at the first IMU row at or
+    after ``starttime`` and refuses a ``starttime`` before the file's first row; that row, at the
+    end of the first interval (time[1]), only fills its increment history, and the state it is
+    given is the one at that instant: the truth of epoch 1. The initial attitude's 1-sigma is the
+    scenario's initial errors ([nav]: level, level, heading). Without GNSS the file says that
+    KF-GINS needs a gnsspath (it reads a GNSS file always)."""
     lla0, v0 = ds.truth.lla[1], ds.truth.vel_enu[1] @ P_FRD.T
     att0 = _ned_euler_deg(ds.truth.q_ns[1:2])[0]
     f = lambda xs: "[ " + ", ".join(f"{x:.12g}" for x in xs) + " ]"
+    nav = tomllib.loads(ds.attrs["scenario_toml"]).get("nav", {})
+    level, heading = nav.get("initial_level_arcsec", 0.0) / 3600.0, nav.get("initial_heading_arcmin", 0.0) / 60.0
+    pos = ds.aiding.get("gnss_pos")
+    vel = ds.aiding.get("gnss_vel")
+    pos_std = [0.0] * 3 if pos is None else pos.sigma                   # north, east, up = down
+    vel_std = [0.0] * 3 if vel is None else vel.sigma[[1, 0, 2]]        # E, N, U -> N, E, D
+    n = _kf_gins_noise(ds)
+    gnss = ('gnsspath: "gnss.txt"\n' if pos is not None else
+            "# gnsspath: the dataset has no GNSS ([aiding.gnss]); KF-GINS needs a GNSS file to run\n")
     with _Out(path) as fh:
-        fh.write(f"# From {ds.path.name} (rotsins-mj export --format kf-gins): the true state of the IMU at starttime, "
-                 f"its first row\n"
-                 f"imupath: \"imu.txt\"\nimudatalen: 7\nimudatarate: {ds.rate:g}\n"
+        fh.write(f"# From {ds.path.name} (rotsins-mj export --format kf-gins): run it in this directory, "
+                 f"KF-GINS kf-gins.yaml\n"
+                 f"imupath: \"imu.txt\"\n{gnss}outputpath: \".\"\n"
+                 f"imudatalen: 7\nimudatarate: {ds.rate:g}\n"
                  f"starttime: {ds.time[1]:.9f}\nendtime: {ds.time[ds.n]:.9f}\n"
+                 f"# the true state of the IMU at starttime, its first row\n"
                  f"initpos: {f([*np.rad2deg(lla0[:2]), lla0[2]])}    # lat, lon [deg], h [m]\n"
                  f"initvel: {f(v0)}    # north, east, down [m/s]\n"
-                 f"initatt: {f(att0)}    # roll, pitch, yaw [deg], IMU forward-right-down to NED\n")
+                 f"initatt: {f(att0)}    # roll, pitch, yaw [deg], IMU forward-right-down to NED\n"
+                 f"initgyrbias: [ 0, 0, 0 ]\ninitaccbias: [ 0, 0, 0 ]\ninitgyrscale: [ 0, 0, 0 ]\n"
+                 f"initaccscale: [ 0, 0, 0 ]\n"
+                 f"initposstd: {f(pos_std)}    # north, east, down [m]: a GNSS fix's\n"
+                 f"initvelstd: {f(vel_std)}    # north, east, down [m/s]: a GNSS velocity's\n"
+                 f"initattstd: {f([level, level, heading])}    # roll, pitch, yaw [deg]: the scenario's [nav] initial errors\n"
+                 f"# the scenario's IMU errors (errors_toml), forward-right-down\n"
+                 + "".join(f"{k}: {f(n[k])}\n" for k in ("initbgstd", "initbastd", "initsgstd", "initsastd"))
+                 + "imunoise:\n"
+                 + "".join(f"  {k}: {f(n[k])}\n" for k in ("arw", "vrw", "gbstd", "abstd", "gsstd", "asstd"))
+                 + f"  corrtime: {n['corrtime']:.12g}\n"
+                 f"antlever: [ 0, 0, 0 ]    # the GNSS antenna at the IMU site, as the dataset's fixes\n")
 
 
 # -- PSINS ----------------------------------------------------------------------------------------
@@ -195,21 +298,32 @@ def _psins_rows(ds, i, j, what):
     return np.column_stack([pitch, roll, yaw, ds.truth.vel_enu[i:j], ds.truth.lla[i:j], ds.time[i:j]])
 
 
+def _psins_gps(ds):
+    """PSINS's gps = [vn pos t] (velocity E, N, U m/s, latitude, longitude rad, height m, t s) of
+    the fixes outside the outages, or None without GNSS."""
+    if "gnss_pos" not in ds.aiding:
+        return None
+    pos, vel = ds.aiding["gnss_pos"].value[()], ds.aiding["gnss_vel"].value[()]
+    ok = np.isfinite(pos).all(axis=1)
+    return np.column_stack([vel[ok], pos[ok], ds.aiding["gnss_pos"].time[()][ok]])
+
+
 def _psins(ds, out):
-    sizes = {"imu": (ds.n, 7), "avp": (ds.n + 1, 10)}
+    gps = _psins_gps(ds)
+    sizes = {"imu": (ds.n, 7), "avp": (ds.n + 1, 10), **({} if gps is None else {"gps": gps.shape})}
     with _Out(out / "psins.mat", "wb") as mat:
         mat.write(_mat_header())
         for what, (rows, cols) in sizes.items():
             with _Out(out / f"{what}.txt") as txt:
                 base = _mat_begin(mat, what, rows, cols)
                 for i, j in _blocks(rows):
-                    block = _psins_rows(ds, i, j, what)
+                    block = gps[i:j] if what == "gps" else _psins_rows(ds, i, j, what)
                     np.savetxt(txt, block, fmt="%.17g")
                     for c in range(cols):                     # column-major, in place
                         mat.seek(base + (c * rows + i) * 8)
                         mat.write(np.ascontiguousarray(block[:, c], "<f8").tobytes())
                 mat.seek(base + rows * cols * 8)
-    return [out / "imu.txt", out / "avp.txt", out / "psins.mat"]
+    return [out / f"{what}.txt" for what in sizes] + [out / "psins.mat"]
 
 
 def _mat_header():
@@ -243,6 +357,6 @@ class Format:
 #: The export formats by name, the one list of them.
 FORMATS = {
     "csv": Format(_csv, "unit-bearing CSV tables"),
-    "kf-gins": Format(_kf_gins, "its IMU text file (forward-right-down) and truth"),
-    "psins": Format(_psins, "[wm vm t] and [att vn pos t] arrays, text and .mat"),
+    "kf-gins": Format(_kf_gins, "its IMU text file (forward-right-down), GNSS file, truth and configuration"),
+    "psins": Format(_psins, "[wm vm t], [att vn pos t] (and GNSS [vn pos t]) arrays, text and .mat"),
 }
