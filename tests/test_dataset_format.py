@@ -148,8 +148,8 @@ def test_bad_files_are_refused_in_one_line(written, tmp_path):
     src = written[0]
     p = _copy(src, tmp_path / "v3.h5")
     with h5py.File(p, "r+") as f:
-        f.attrs["schema_version"] = 4
-    _refused(p, "schema_version 4", "reads schema_version 1, 2, 3")
+        f.attrs["schema_version"] = 5
+    _refused(p, "schema_version 5", "reads schema_version 1, 2, 3, 4")
     p = _copy(src, tmp_path / "nogroup.h5")
     with h5py.File(p, "r+") as f:
         del f["truth/mount"]
@@ -199,7 +199,7 @@ def test_a_schema_1_file_reads_as_one_axis(written, tmp_path):
     path = written[0]
     old = _as_schema_1(path, tmp_path / "v1.h5")
     with open_dataset(path) as new, open_dataset(old) as ds:
-        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 3, ("z",))
+        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 4, ("z",))
         views = lambda d: (d.encoder_angle, d.truth.turntable_angle, d.truth.drive, d.errors.encoder_error)
         for got, want in zip(views(ds), views(new)):
             assert got.shape == want.shape == (new.n + 1, 1) and len(got) == len(want)
@@ -431,3 +431,105 @@ def test_a_schema_2_file_reads_without_the_unit(written, tmp_path):
     with h5py.File(old, "r+") as f:
         f.attrs["schema_version"] = 3
     _refused(old, "missing root attribute 'unit_seed'")
+
+
+AIDING = {"log": {"noise_mps": 0.05, "current_mps": [0.3, -0.2], "current_variation_mps": 0.02, "scale_ppm": 3000.0},
+          "gnss": {"horizontal_noise_m": 1.0, "vertical_noise_m": 2.0, "slow_horizontal_m": 0.5,
+                   "horizontal_velocity_noise_mps": 0.05, "vertical_velocity_noise_mps": 0.1,
+                   "outages": [{"start_s": 20.0, "duration_s": 7.5}]}}
+
+
+@pytest.fixture(scope="module")
+def aided(tmp_path_factory):
+    """The `written` run (static-reversal 0.02 h, seed 11) with a speed log and GNSS at 1 Hz, and
+    the aiding series and terms that went into it, concatenated from the chunks."""
+    sc = scenario.load("static-reversal", hours=0.02).updated({"aiding": AIDING})
+    models = error_models(sc, 11)
+    path = tmp_path_factory.mktemp("aided") / "aided.h5"
+    series, terms = {}, {}
+    with DatasetWriter(path, sc, 11, models) as w:
+        for c in (s.chunk for s in stream(sc, models, schemes=())):
+            w.write(c)
+            for k, v in c.aiding.items():
+                series.setdefault(k, []).append(v)
+            for k, v in c.realized.items():
+                if k.startswith("aiding/"):
+                    terms.setdefault(k, []).append(v)
+    series = {k: {f: np.concatenate([getattr(p, f) for p in v]) for f in ("epoch", "value", "valid")} | {"sigma": v[0].sigma}
+              for k, v in series.items()}
+    return path, series, {k: np.concatenate(v) for k, v in terms.items()}
+
+
+def test_aiding_round_trips_to_the_bit(aided, written):
+    """Every aiding array as the chunks gave it (time = epoch / rate), the sigma attribute, the
+    reader's series; the relations of the doc (value = truth + error); and the IMU's arrays are
+    those of the same run without aiding sensors, to the bit."""
+    path, series, terms = aided
+    with open_dataset(path) as ds, h5py.File(path, "r") as f, h5py.File(written[0], "r") as plain:
+        assert ds.version == 4 and ds.attrs["aiding_series"] == "log gnss_pos gnss_vel"
+        assert set(ds.aiding) == {"log", "gnss_pos", "gnss_vel"}
+        for name, want in series.items():
+            v = ds.aiding[name]
+            assert len(v.time) == 0.02 * 3600 + 1
+            np.testing.assert_array_equal(v.time[()], want["epoch"] / 200.0)
+            np.testing.assert_array_equal(_bits(v.value[()]), _bits(want["value"]))
+            np.testing.assert_array_equal(_bits(v.error[()]), _bits(terms[f"aiding/{name}/error"]))
+            np.testing.assert_array_equal(v.sigma, want["sigma"])
+            back = v.series(ds.rate)
+            np.testing.assert_array_equal(back.epoch, want["epoch"])
+            np.testing.assert_array_equal(back.valid, want["valid"])
+        np.testing.assert_array_equal(_bits(ds.aiding["log"].current[()]), _bits(terms["aiding/log/current"]))
+        e = series["gnss_pos"]["epoch"]
+        np.testing.assert_array_equal(_bits(f["aiding/gnss_pos/value"][()]),
+                                      _bits(f["truth/lla"][()][e] + f["aiding/gnss_pos/error"][()]))
+        np.testing.assert_array_equal(_bits(f["aiding/gnss_vel/value"][()]),
+                                      _bits(f["truth/vel_enu"][()][e] + f["aiding/gnss_vel/error"][()]))
+        assert (~series["gnss_pos"]["valid"]).sum() == 8                     # 20 .. 27 s
+        for k in ("imu/dtheta", "imu/dvel", "encoder/angle", "errors/gyro/white", "errors/accel/bias", "truth/q_ns"):
+            np.testing.assert_array_equal(_bits(f[k][()]), _bits(plain[k][()]), err_msg=k)
+
+
+def test_doc_covers_the_aiding_arrays(aided):
+    """Every /aiding array of a real file is in the doc's tables with the units the file states."""
+    doc = DOC.read_text()
+    table = dict(re.findall(r"^\| `/([\w/<>]+)` \| [^|]+ \| ([^|]+) \|", doc, re.M))
+    with h5py.File(aided[0], "r") as f:
+        names = []
+        f["aiding"].visit(names.append)
+        arrays = [f"aiding/{n}" for n in names if isinstance(f["aiding"][n], h5py.Dataset)]
+        assert len(arrays) == 10
+        for name in arrays:
+            assert name in table, f"/{name} is not documented"
+            assert table[name].strip() == f[name].attrs["units"].split(" (")[0], name
+    assert "`aiding_series`" in doc
+
+
+def test_a_schema_3_file_reads_without_aiding(aided, tmp_path):
+    """A dataset of before the aiding sensors (schema_version 3: no aiding_series, no /aiding)
+    opens and exports as one without them; a version 4 file that lost an array of a series its
+    aiding_series names, or names a series this version does not know, is refused in one line."""
+    from rotsins_mj.io.export import export
+    old = _copy(aided[0], tmp_path / "v3.h5")
+    with h5py.File(old, "r+") as f:
+        f.attrs["schema_version"] = 3
+        del f.attrs["aiding_series"]
+        del f["aiding"]
+    with open_dataset(old) as ds:
+        assert ds.version == 3 and ds.aiding == {}
+    export(old, "kf-gins", tmp_path / "v3kf")
+    assert not (tmp_path / "v3kf" / "gnss.txt").exists()
+    assert "no GNSS" in (tmp_path / "v3kf" / "kf-gins.yaml").read_text()
+    lost = _copy(aided[0], tmp_path / "lost.h5")
+    with h5py.File(lost, "r+") as f:
+        del f["aiding/log/current"]
+    _refused(lost, "missing dataset /aiding/log/current")
+    short = _copy(aided[0], tmp_path / "short.h5")
+    with h5py.File(short, "r+") as f:
+        data = f["aiding/gnss_vel/value"][:-1]
+        del f["aiding/gnss_vel/value"]
+        f.create_dataset("aiding/gnss_vel/value", data=data).attrs["sigma"] = [0.05, 0.05, 0.1]
+    _refused(short, "/aiding/gnss_vel/value", "expected float64 (73, 3)")
+    odd = _copy(aided[0], tmp_path / "odd.h5")
+    with h5py.File(odd, "r+") as f:
+        f.attrs["aiding_series"] = "log sonar"
+    _refused(odd, "aiding_series", "'sonar'", "allowed log, gnss_pos, gnss_vel")
