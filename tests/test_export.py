@@ -1,6 +1,8 @@
 """Exports: a 2 min dataset exported as KF-GINS, CSV and PSINS files reads back with numpy (and
 scipy.io.loadmat) to the same numbers within the printed precision, the frames mapped as
-docs/export.md says, the CSV headers with units; bad input is one line.
+docs/export.md says, the CSV headers with units; the aiding sensors' series in each format; bad
+input is one line; and KF-GINS itself (given its binary, KFGINS_BIN) navigates a quarter hour's
+export with GNSS within the GNSS noise of the truth.
 
 All through the real `rotsins` command line on a real dataset.
 """
@@ -8,16 +10,19 @@ All through the real `rotsins` command line on a real dataset.
 import os
 import re
 import subprocess
+from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 import scipy.io
 from conftest import rotsins
+from rotsins_mj import earth
 
 P = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 #: A KF-GINS binary (github.com/i2Nav-WHU/KF-GINS, built with cmake), or None: its test is skipped.
-KF_GINS = os.environ.get("KF_GINS_BIN")
+KF_GINS = os.environ.get("KFGINS_BIN")
+SCENARIOS = Path(__file__).resolve().parents[1] / "rotsins_mj" / "scenarios"
 
 
 
@@ -70,7 +75,7 @@ def test_kf_gins_reads_back_and_maps_the_frames(two_min, tmp_path):
     heading = np.rad2deg(np.arctan2(fwd[:, 0], fwd[:, 1]))
     np.testing.assert_allclose(np.angle(np.exp(1j * np.deg2rad(nav[:, 10] - heading))), 0, atol=1e-9)
     assert np.abs(nav[:, 8:10]).max() < 0.05                                            # level
-    init = _starter(tmp_path / "kf-gins-init.yaml")
+    init = _starter(tmp_path / "kf-gins.yaml")
     assert init["imudatarate"] == 200 and init["imupath"] == '"imu.txt"' and not list(tmp_path.glob("*.part"))
 
 
@@ -158,7 +163,8 @@ def test_a_format_registered_once_is_the_command_lines_choice_and_help(two_min, 
 
 
 def _starter(path):
-    """kf-gins-init.yaml's keys: numbers, lists of numbers, or the text as written."""
+    """kf-gins.yaml's keys: numbers, lists of numbers, or the text as written (a nested key
+    indented as written)."""
     out = {}
     for line in path.read_text().splitlines():
         key, sep, value = line.split("#")[0].partition(":")
@@ -182,7 +188,7 @@ def test_the_kf_gins_starter_is_the_imu_files_window_and_the_truth_there(two_min
     path, d = two_min
     assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path).returncode == 0
     imu, nav = np.loadtxt(tmp_path / "imu.txt"), np.loadtxt(tmp_path / "truth_imu.nav")
-    init = _starter(tmp_path / "kf-gins-init.yaml")
+    init = _starter(tmp_path / "kf-gins.yaml")
     assert init["starttime"] == imu[0, 0] == 1 / 200 and init["endtime"] == imu[-1, 0]
     row = nav[np.flatnonzero(nav[:, 1] == init["starttime"])[0]]
     np.testing.assert_allclose(init["initpos"][:2], row[2:4], rtol=0, atol=1e-9)
@@ -200,56 +206,108 @@ def test_the_psins_arrays_share_one_clock(two_min, tmp_path):
     assert avp[0, -1] == 0.0 and imu[0, -1] == 1 / 200 and imu[-1, -1] == avp[-1, -1] and len(avp) == len(imu) + 1
 
 
-#: KF-GINS's settings that the export leaves to the user: a 1 Hz GNSS position at the IMU (lever
-#: arm 0) of 1 cm, and the static-reversal preset's sensors (gyro 0.004 deg/h, 0.001 deg/sqrt(h);
-#: accelerometer 10 micro-g/sqrt(Hz) = 0.006 m/s/sqrt(h)) with margins.
-_KF_GINS_REST = """gnsspath: "gnss.txt"
-outputpath: "."
-initgyrbias: [ 0, 0, 0 ]
-initaccbias: [ 0, 0, 0 ]
-initgyrscale: [ 0, 0, 0 ]
-initaccscale: [ 0, 0, 0 ]
-initposstd: [ 0.01, 0.01, 0.01 ]
-initvelstd: [ 0.001, 0.001, 0.001 ]
-initattstd: [ 0.001, 0.001, 0.01 ]
-imunoise:
-  arw: [0.001, 0.001, 0.001]
-  vrw: [0.006, 0.006, 0.006]
-  gbstd: [0.01, 0.01, 0.01]
-  abstd: [100.0, 100.0, 100.0]
-  gsstd: [10.0, 10.0, 10.0]
-  asstd: [10.0, 10.0, 10.0]
-  corrtime: 1.0
-antlever: [ 0.0, 0.0, 0.0 ]
+#: The aiding sensors of the exports' tests: a speed log and GNSS at 1 Hz with an outage.
+_AIDING = """
+[aiding.log]
+noise_mps = 0.05
+current_mps = [0.3, -0.2]
+
+[aiding.gnss]
+horizontal_noise_m = 1.0
+vertical_noise_m = 2.0
+horizontal_velocity_noise_mps = 0.05
+vertical_velocity_noise_mps = 0.1
+outages = [{ start_s = OUTAGE_S, duration_s = OUTAGE_LEN }]
 """
 
 
-@pytest.mark.skipif(not KF_GINS, reason="no KF-GINS binary: set KF_GINS_BIN to one built from "
-                                        "github.com/i2Nav-WHU/KF-GINS to run KF-GINS on the export")
-def test_kf_gins_itself_navigates_the_export(two_min, tmp_path):
-    """KF-GINS run on the export with its starter file as written, fed the true position at 1 Hz
-    as GNSS (1 cm): it accepts the window and its solution tracks the truth. Bounds: position
-    within 3 cm (3 sigma of the GNSS fixes), velocity within 1 cm/s, level within 10 arcsec
-    (a 1 cm/s velocity error over the Schuler loop), heading within 0.01 deg x 3600 = 36 arcsec
-    of initattstd; a frame mapped wrong (a swapped or flipped axis) misses them by orders."""
-    path, _ = two_min
-    assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path).returncode == 0
-    truth = np.loadtxt(tmp_path / "truth_imu.nav")
-    fixes = truth[(truth[:, 1] % 1.0 == 0) & (truth[:, 1] > 0)]
-    np.savetxt(tmp_path / "gnss.txt", np.column_stack([fixes[:, 1:5], np.full((len(fixes), 3), 0.01)]),
-               fmt=["%.9f", "%.12f", "%.12f", "%.6f", "%.3f", "%.3f", "%.3f"])
-    config = tmp_path / "kf-gins.yaml"
-    config.write_text((tmp_path / "kf-gins-init.yaml").read_text() + _KF_GINS_REST)
-    r = subprocess.run([KF_GINS, str(config)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0 and "ERROR" not in r.stdout, r.stdout + r.stderr
-    sol = np.loadtxt(tmp_path / "KF_GINS_Navresult.nav")
+def _aided_dataset(tmp_path, hours, outage, seed=1):
+    """static-four-position (the paper's errors, still base) with _AIDING and its ``outage``
+    (start, duration) s, for ``hours``."""
+    toml = tmp_path / "aided.toml"
+    aiding = _AIDING.replace("OUTAGE_S", str(outage[0])).replace("OUTAGE_LEN", str(outage[1]))
+    toml.write_text((SCENARIOS / "static-four-position.toml").read_text() + aiding)
+    path = tmp_path / "aided.h5"
+    r = rotsins("dataset", toml, "--hours", hours, "--seed", seed, "--out", path, "--quiet")
+    assert r.returncode == 0, r.stderr
+    return path
+
+
+@pytest.fixture(scope="module")
+def aided_one_min(tmp_path_factory):
+    return _aided_dataset(tmp_path_factory.mktemp("aided"), 1 / 60, (20.0, 30.0))
+
+
+def test_the_aiding_series_in_every_format(aided_one_min, tmp_path):
+    """CSV: a file per series, its values, errors and the log's current read back to the bit, the
+    sigma in metadata.json; KF-GINS: gnss.txt the fixes outside the outage (time, deg, m, the
+    fix's 1-sigma north, east, down) and kf-gins.yaml pointing at it with the scenario's noise;
+    PSINS: gps = [vn pos t] of the same fixes."""
+    path = aided_one_min
+    with h5py.File(path, "r") as f:
+        a = {k: f[f"aiding/{k}"][()] for k in ("log/time", "log/value", "log/error", "log/current", "gnss_pos/time",
+                                               "gnss_pos/value", "gnss_vel/value")}
+    ok = np.isfinite(a["gnss_pos/value"]).all(axis=1)
+    assert len(ok) == 61 and (~ok).sum() == 30                           # 20 .. 49 s out
+    assert rotsins("export", path, "--format", "csv", "--out", tmp_path / "csv").returncode == 0
+    with open(tmp_path / "csv" / "aiding_log.csv") as fh:
+        header = fh.readline().strip().split(",")
+    assert header == ["t [s]", "log_forward [m/s]", "log_lateral [m/s]", "log_error_forward [m/s]",
+                      "log_error_lateral [m/s]", "log_current_e [m/s]", "log_current_n [m/s]"]
+    log = np.loadtxt(tmp_path / "csv" / "aiding_log.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(log, np.column_stack([a["log/time"], a["log/value"], a["log/error"], a["log/current"]]))
+    pos = np.loadtxt(tmp_path / "csv" / "aiding_gnss_pos.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(pos[:, 1:4], a["gnss_pos/value"])                 # NaN in the outage, as stored
+    assert '"gnss_pos": {\n   "sigma": [\n    1.0,\n    1.0,\n    2.0' in (tmp_path / "csv" / "metadata.json").read_text()
+    assert rotsins("export", path, "--format", "kf-gins", "--out", tmp_path / "kf").returncode == 0
+    gnss = np.loadtxt(tmp_path / "kf" / "gnss.txt")
+    assert gnss.shape == (31, 7)
+    np.testing.assert_array_equal(gnss[:, 0], a["gnss_pos/time"][ok])
+    np.testing.assert_allclose(gnss[:, 1:3], np.rad2deg(a["gnss_pos/value"][ok, :2]), rtol=0, atol=5e-13)
+    np.testing.assert_allclose(gnss[:, 3], a["gnss_pos/value"][ok, 2], rtol=0, atol=5e-7)
+    np.testing.assert_array_equal(gnss[:, 4:], np.tile([1.0, 1.0, 2.0], (31, 1)))
+    cfg = _starter(tmp_path / "kf" / "kf-gins.yaml")
+    assert cfg["gnsspath"] == '"gnss.txt"' and cfg["outputpath"] == '"."' and cfg["antlever"] == [0, 0, 0]
+    assert cfg["initposstd"] == [1.0, 1.0, 2.0] and cfg["initvelstd"] == [0.05, 0.05, 0.1]
+    assert cfg["  arw"] == [0.001] * 3 and cfg["initbgstd"] == [0.004] * 3 and cfg["initsastd"] == [10.0] * 3
+    np.testing.assert_allclose(cfg["  vrw"], [10 * 9.80665e-6 * 60] * 3, rtol=1e-9)     # 10 ug/sqrt(Hz) in m/s/sqrt(h)
+    np.testing.assert_allclose(cfg["initbastd"], [10 * 0.980665] * 3, rtol=1e-9)       # 10 ug in mGal
+    np.testing.assert_allclose(cfg["initattstd"], [15 / 3600, 15 / 3600, 1 / 60], rtol=1e-9)
+    assert rotsins("export", path, "--format", "psins", "--out", tmp_path / "ps").returncode == 0
+    gps = np.loadtxt(tmp_path / "ps" / "gps.txt")
+    np.testing.assert_array_equal(scipy.io.loadmat(tmp_path / "ps" / "psins.mat")["gps"], gps)
+    np.testing.assert_array_equal(gps, np.column_stack([a["gnss_vel/value"][ok], a["gnss_pos/value"][ok],
+                                                        a["gnss_pos/time"][ok]]))
+
+
+@pytest.mark.skipif(not KF_GINS, reason="no KF-GINS binary: set KFGINS_BIN to one built from "
+                                        "github.com/i2Nav-WHU/KF-GINS (docs/export.md) to run it on the export")
+def test_kf_gins_itself_navigates_the_export_within_the_gnss_noise(tmp_path):
+    """KF-GINS run as docs/export.md says on the export of a quarter hour of the paper's errors
+    (static-four-position, still base, the turntable indexing) with GNSS of 1 m horizontal and 2 m
+    vertical at 1 Hz and a 60 s outage, with the configuration the export writes, unedited. Its
+    solution at every IMU epoch against truth_imu.nav: the position's RMS within the GNSS 1-sigma
+    of each axis and its maximum within 3 sigma (measured RMS 0.38, 0.24, 0.49 m; maximum 1.7,
+    1.0, 1.6 m, seed 1); the velocity within 3 sigma of the receiver's velocity noise, which
+    KF-GINS does not read (0.15, 0.15, 0.3 m/s; measured 0.03, 0.02, 0.06 m/s); the attitude within 3
+    times its initial 1-sigma (the scenario's initial errors 15 arcsec level, 1 arcmin heading:
+    45 and 180 arcsec; measured 10 and 73 arcsec). An axis mapped wrong (forward and right
+    swapped, or down flipped) misses these by hundreds of metres and degrees."""
+    path = _aided_dataset(tmp_path, 0.25, (300.0, 60.0))
+    out = tmp_path / "kf"
+    assert rotsins("export", path, "--format", "kf-gins", "--out", out).returncode == 0
+    r = subprocess.run([KF_GINS, "kf-gins.yaml"], cwd=out, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "ERROR" not in r.stdout and "Finish" in r.stdout, r.stdout[-2000:] + r.stderr
+    truth, sol = np.loadtxt(out / "truth_imu.nav"), np.loadtxt(out / "KF_GINS_Navresult.nav")
     at = np.searchsorted(truth[:, 1], sol[:, 1])
-    assert np.abs(truth[at, 1] - sol[:, 1]).max() < 1e-6 and sol[-1, 1] == truth[-1, 1]
+    assert len(sol) == len(truth) - 2 and np.abs(truth[at, 1] - sol[:, 1]).max() < 1e-6 and sol[-1, 1] == 900.0
     ref = truth[at]
     lat = np.deg2rad(ref[:, 2])
-    north = np.deg2rad(sol[:, 2] - ref[:, 2]) * 6.378e6
-    east = np.deg2rad(sol[:, 3] - ref[:, 3]) * 6.378e6 * np.cos(lat)
-    att = (sol[:, 8:11] - ref[:, 8:11] + 180.0) % 360.0 - 180.0
-    assert np.hypot(north, east).max() < 0.03 and np.abs(sol[:, 4] - ref[:, 4]).max() < 0.03
-    assert np.abs(sol[:, 5:8] - ref[:, 5:8]).max() < 0.01
-    assert np.abs(att[:, :2]).max() * 3600 < 10 and np.abs(att[:, 2]).max() * 3600 < 36
+    r_m, r_n = earth.radii(lat)
+    ned = np.column_stack([np.deg2rad(sol[:, 2] - ref[:, 2]) * (r_m + ref[:, 4]),
+                           np.deg2rad(sol[:, 3] - ref[:, 3]) * (r_n + ref[:, 4]) * np.cos(lat), ref[:, 4] - sol[:, 4]])
+    sigma = np.array([1.0, 1.0, 2.0])
+    assert (np.sqrt((ned ** 2).mean(axis=0)) < sigma).all() and (np.abs(ned).max(axis=0) < 3 * sigma).all(), ned
+    assert (np.abs(sol[:, 5:8] - ref[:, 5:8]).max(axis=0) < 3 * np.array([0.05, 0.05, 0.1])).all()
+    att = ((sol[:, 8:11] - ref[:, 8:11] + 180.0) % 360.0 - 180.0) * 3600
+    assert np.abs(att[:, :2]).max() < 45 and np.abs(att[:, 2]).max() < 180, np.abs(att).max(axis=0)
