@@ -67,9 +67,9 @@ def with_value(sc, key, value):
     return scenario_mod.from_dict(table, source=f"--param {key}={value}")
 
 
-#: Keys that do not enter the physics: the measurement errors and the navigation's and the
-#: self-alignment's own settings.
-NAVIGATION_ONLY = ("errors.gyro.", "errors.accel.", "errors.encoder.", "nav.", "alignment.")
+#: Keys that do not enter the physics: the measurement errors, the aiding sensors (they read the
+#: truth) and the navigation's and the self-alignment's own settings.
+NAVIGATION_ONLY = ("errors.gyro.", "errors.accel.", "errors.encoder.", "aiding.", "nav.", "alignment.")
 
 
 def enters_physics(key):
