@@ -159,7 +159,7 @@ def _unit_columns(prefix, names, units_text):
 
 def _aiding_csv(file, name, view):
     """aiding_<series>.csv: t [s], the value's columns, the error's (error_...), the log's current."""
-    k, value_units, _, cols = AIDING_SERIES[name]
+    _, value_units, _, cols = AIDING_SERIES[name]
     header = ["t [s]"] + _unit_columns(name, cols, value_units)
     terms = [t.split("/")[1] for t in AIDING_TERMS if t.startswith(name + "/")]
     for t in terms:
