@@ -37,6 +37,8 @@ class Truth:
     mount : (n, 6) shock-absorber deflection, 3 slides (m) then 3 hinges (rad), in the case frame.
     drive : (n, k) rad, each turntable drive's commanded angle perturbation (rate instability).
     axes : the k turntable axes' names, outer to inner (sim.model.Rig.turntable_axes), e.g. ("z", "x").
+    gravity_disturbance : (n, 3) m/s^2 ENU, true gravity minus normal gravity at the site
+        (sim.gravity_disturbance); None: zero.
     """
 
     i0: int
@@ -48,6 +50,7 @@ class Truth:
     mount: np.ndarray
     drive: np.ndarray
     axes: tuple
+    gravity_disturbance: np.ndarray | None = None
 
     def __len__(self):
         return len(self.q_ns)

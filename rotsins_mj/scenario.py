@@ -15,6 +15,7 @@ from pathlib import Path
 import tomli_w
 
 from .sensors import error_models as errors
+from .sim import gravity_disturbance
 from .sensors.unit import SCHEMA as UNIT_SCHEMA, Unit
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
@@ -77,6 +78,7 @@ SCHEMA = {
         }, default=[], max_len=256, doc="schedule = 'steps': the steps of one cycle, from angle_deg, repeated for the run"),
     },
     "errors": errors.SCHEMA,
+    "gravity": gravity_disturbance.SCHEMA,
     "unit": UNIT_SCHEMA,
     "alignment": OptionalTable({
         "duration_h": Key(float, 4.0, lo=0.0, hi=48.0, lo_open=True, doc="self-alignment before the navigation, h"),
@@ -130,6 +132,7 @@ class Scenario:
     schemes: tuple                  # the navigation schemes to run, registered names in column order
     alignment: dict | None          # the resolved [alignment] table, None without one
     nav_start: float                # s, when the navigation starts (the alignment's end; 0 without one)
+    gravity: gravity_disturbance.GravitySpec = gravity_disturbance.GravitySpec()   # [gravity]: the truth's
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
 
@@ -235,7 +238,8 @@ def from_dict(table, source="<dict>"):
         size_effect=r["nav"]["size_effect"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
-        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
+        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start,
+        gravity=gravity_disturbance.GravitySpec.from_table(r["gravity"]), source=source, resolved=r,
     )
 
 

@@ -22,5 +22,6 @@ MICRO_G_PER_SQRT_HZ = MICRO_G         #: micro-g/sqrt(Hz) (velocity random walk)
 MICRO_G_PER_SQRT_H = MICRO_G / math.sqrt(HOUR)  #: micro-g/sqrt(h) (acceleration random walk) -> m/s^2/sqrt(s)
 MM_PER_S = 1e-3                       #: mm/s (velocity quantum) -> m/s
 MM = 1e-3                             #: mm (lever arm) -> m
+MGAL = 1e-5                           #: milligal (gravity anomaly) -> m/s^2
 MS = 1e-3                             #: ms (time skew) -> s
 MICRO_G_PER_G2 = MICRO_G / G0**2      #: micro-g/g^2 (accelerometer quadratic term) -> s^2/m

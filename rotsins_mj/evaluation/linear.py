@@ -138,7 +138,8 @@ TURN_STEP = np.deg2rad(2.0)                 # rad an axis turns per step at most
 
 
 def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
-            attitude=None, lever_arm=None, phi0=None, step=10.0, accel_scale=(0.0, 0.0, 0.0)):
+            attitude=None, lever_arm=None, phi0=None, step=10.0, accel_scale=(0.0, 0.0, 0.0),
+            gravity_disturbance=None):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
@@ -158,7 +159,11 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     tangential accelerations are part of the specific force the schemes resolve, and a wrong angle
     rectifies them (with several axes: from where they meet). ``phi0`` (rad, n-frame) is the attitude error at the navigation's start
     (scenario.nav_start: after a self-alignment, what it left; default the scenario's initial
-    errors). Returns (result, vehicle attitude phi) from the navigation's start to the end: the result is the error of the frame
+    errors). ``gravity_disturbance`` (m/s^2, ENU: (3,), or a function of time giving (n, 3)) is
+    the truth's disturbance of gravity delta_g^n, true minus normal (sim.gravity_disturbance), which the
+    navigation's normal gravity lacks: an accelerometer error -delta_g^n = (g eta, g xi, anomaly)
+    in n, which the IMU's rotation does not turn (the vertical part acts on the held channel
+    only). Returns (result, vehicle attitude phi) from the navigation's start to the end: the result is the error of the frame
     the scheme integrates (improved: the IMU; conventional: s C_sb(alpha_m), one axis s Rz(-alpha_m));
     the vehicle attitude adds the encoder errors e_m about the turntable's axes. Every axis of the
     scenario's schedule drives C_ns(t); ``lag`` gives (n, k), one column per axis.
@@ -198,6 +203,9 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     f_in = (np.swapaxes(C_ns, -1, -2) @ f_n[..., None])[..., 0]                 # f^s
     nab_s = np.asarray(accel_bias, float) + (f_in @ Ma.T if Ma.ndim == 2 else Ma * f_in)
     nab_n = (C_ns @ nab_s[..., None])[..., 0]
+    dg = gravity_disturbance
+    if dg is not None:                                            # in n: not modulated by the rotation
+        nab_n = nab_n - (dg(tm) if callable(dg) else np.asarray(dg, float))
     a_n = np.einsum("mab,mjb->mja", C_ns, w_s)                    # (m, k, 3) each axis in n
     if SCHEMES[scheme].removed_rotation == "commanded":
         D = e_m if lag is None else e_m + lag(tm)                 # measured minus commanded angles
@@ -252,7 +260,7 @@ def encoder_error(encoder, alpha, alpha_rate, period):
 
 
 def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), phi0=None, step=10.0,
-                 accel_scale=(0.0, 0.0, 0.0), frame=None):
+                 accel_scale=(0.0, 0.0, 0.0), frame=None, gravity_disturbance=None):
     """Which error causes what: {term: (K, 12) rows as predict_track's} with each term alone, the
     others zero: "initial" (the attitude error at the navigation's start: ``phi0``, what a
     self-alignment left, or the scenario's initial errors), "gyro x, y" (the drifts the turntable
@@ -264,7 +272,8 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
     small rotation theta of the frame the navigation integrates from the site's axes, s' = (I -
     [theta x]) s (a calibration's frame convention, calibration.filter): started from the site's
     attitude, s' starts off by C_ns theta, the term "frame" (a self-alignment takes it out with the
-    rest of the initial error). SI inputs in the frame navigated (after an alignment whose
+    rest of the initial error). ``gravity_disturbance`` (3,) m/s^2 ENU, the truth's disturbance of
+    gravity (see predict): the term "gravity", where not zero. SI inputs in the frame navigated (after an alignment whose
     estimates are compensated: what remains of the drifts and biases); no encoder error (it
     offsets the vehicle attitude only)."""
     zero = np.zeros(3)
@@ -282,8 +291,12 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
         terms["accel misalignment"] = (zero, zero, zero, zero, Ma - np.diag(np.diag(Ma)))
     if frame is not None:
         terms["frame"] = (start_attitude(scenario) @ np.asarray(frame, float), zero, zero, zero, zero)
-    return {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step, accel_scale=asc)
+    rows = {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step, accel_scale=asc)
             for name, (p0, gb, ab, gs, asc) in terms.items()}
+    if gravity_disturbance is not None and np.any(gravity_disturbance):
+        rows["gravity"] = errors_track(scenario, scheme, zero, zero, zero, EncoderSpec(), phi0=zero, step=step,
+                                       gravity_disturbance=gravity_disturbance)
+    return rows
 
 
 def start_attitude(scenario):
@@ -294,7 +307,8 @@ def start_attitude(scenario):
     return (C_nb @ dcm_bs(scenario.turntable(t)[0], scenario.turntable.axes))[0]
 
 
-def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0, known=None):
+def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0, known=None,
+                  gravity_disturbance=None):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
     frame's phi (E, N, U, rad). ``sensors`` are the run's SensorErrors (their constant biases,
@@ -304,11 +318,12 @@ def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=No
     SI) what the navigation takes out of the increments (a self-alignment's estimates, each
     scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle);
     ``known`` the Compensation the increments got before (a calibration's: what remains of the
-    errors is :func:`residual_errors`'; the nominal one changes none of them)."""
+    errors is :func:`residual_errors`'; the nominal one changes none of them); ``gravity_disturbance``
+    the truth's disturbance of gravity (see predict)."""
     gyro_bias, accel_bias, gyro_matrix, accel_matrix = residual_errors(sensors, known)
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
     return errors_track(scenario, scheme, gyro_bias - dg, accel_bias - da, gyro_matrix - np.eye(3), sensors.encoder,
-                        lag, phi0, step, accel_matrix - np.eye(3))
+                        lag, phi0, step, accel_matrix - np.eye(3), gravity_disturbance)
 
 
 def residual_errors(sensors, known=None):
@@ -329,11 +344,13 @@ def residual_errors(sensors, known=None):
 
 
 def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0,
-                 accel_scale=(0.0, 0.0, 0.0)):
+                 accel_scale=(0.0, 0.0, 0.0), gravity_disturbance=None):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` an
-    EncoderSpec) as rows of an evaluation.track.Track (see predict_track)."""
+    EncoderSpec; ``gravity_disturbance`` the truth's disturbance of gravity, see predict) as rows
+    of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
-                           step=step, accel_scale=accel_scale)
+                           step=step, accel_scale=accel_scale,
+                           gravity_disturbance=gravity_disturbance)
     every = max(1, round(step / (res.t[1] - res.t[0])))             # rows every ``step`` (a swing's finer)
     keep = np.unique(np.r_[np.arange(0, len(res.t), every), len(res.t) - 1])      # and the last
     res, vehicle = LinearResult(res.t[keep], res.phi[keep], res.dv[keep], res.dpos[keep]), vehicle[keep]

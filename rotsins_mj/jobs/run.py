@@ -18,6 +18,7 @@ from ..io.dataset_writer import DatasetWriter, dataset_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..evaluation.linear import predict_track, residual_errors
+from ..sim.gravity_disturbance import at_site
 from ..io.calibration_file import recorded_attrs
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
@@ -126,6 +127,7 @@ class RunOutputs:
         start = lambda init: {} if init.result is None else {"phi0": init.end_error,
                                                                "compensated": (init.gyro_bias, init.accel_bias)}
         linear = {name: predict_track(sc, name, models.sensors, lag, known=known,
+                                      gravity_disturbance=at_site(sc, self.seed),
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}

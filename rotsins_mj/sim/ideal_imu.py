@@ -15,7 +15,10 @@ with w the Earth-fixed world (ENU at the scenario's origin), w_ie^w the Earth ra
 v_w the site's acceleration and velocity relative to the Earth, and g_w WGS-84 normal gravity at
 the site's position, the same model the navigation uses, taken to first order about the origin
 (earth.LocalTangent.gravity_linear: off by 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within
-MAX_EXCURSION of it).
+MAX_EXCURSION of it), plus the truth's disturbance of gravity dg (sim.gravity_disturbance; the
+navigation keeps normal gravity): on the still base the site's, constant, its n-frame taken as
+w (they differ by |p| / R, under 2e-5 rad within MAX_EXCURSION); per interval the mean of the
+values at its two end epochs, which the truth records (Truth.gravity_disturbance).
 
 The accelerometers are not at the site. Accelerometer i sits at r_i (row i of the true lever arms
 (3, 3), m, fixed in s: the drawing's sim.model.Rig.lever_arms plus the unit's deviation,
@@ -65,6 +68,7 @@ from .kinematics import Chain, motion
 from ..rotations import quat_of_dcm, sincos
 from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
+from .gravity_disturbance import at_site
 
 MARGIN = 64
 MAX_EXCURSION = 100.0                                     # m from the world origin (gravity model)
@@ -77,10 +81,11 @@ class IdealImu:
     starts at the epoch after their first interval).
     """
 
-    def __init__(self, scenario, rig, chunk=2000, lever_arms=None):
+    def __init__(self, scenario, rig, chunk=2000, lever_arms=None, seed=0):
         """``lever_arms`` (3, 3) m: the accelerometers' true positions from the site, in s
         (default the unit's: the drawing's rig.lever_arms plus scenario.unit.lever_deviation, so
-        that every segment of a run simulates the one unit)."""
+        that every segment of a run simulates the one unit). ``seed``: the run's, from which the
+        scenario's gravity disturbance is drawn (sim.gravity_disturbance)."""
         arms = rig.lever_arms + scenario.unit.lever_deviation if lever_arms is None else lever_arms
         self.arms = np.ascontiguousarray(arms, float).reshape(3, 3)
         self.sc = scenario
@@ -93,6 +98,7 @@ class IdealImu:
         W = self.earth.omega_ie_w
         self.Gamma = self.G + np.outer(W, W) - (W @ W) * np.eye(3)   # gravitation's gradient: G + [W x]^2
         self.geo = self.earth.lla_quadratic()
+        self.dg_n = at_site(scenario, seed)                  # the still base's: constant
         m = rig.model
         self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
 
@@ -126,8 +132,10 @@ class IdealImu:
         m = spline.second_derivatives(y, dt)
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
+        dg_n = np.repeat(self.dg_n[None], n + 1, axis=0)            # at the epochs i0 .. i0 + n
+        dg = 0.5 * (dg_n[:-1] + dg_n[1:])            # per interval, in w: n at the site to |p| / R
         excursion = _kernel(y, m, dt, M, sub, *self.chain.table, self.earth.omega_ie_w, self.g0, self.G,
-                            self.geo, self.earth.C_ew, self.arms, self.Gamma, dtheta, dvel, q_ns, q_nb, vel, lla)
+                            self.geo, self.earth.C_ew, self.arms, self.Gamma, dg, dtheta, dvel, q_ns, q_nb, vel, lla)
         if excursion > MAX_EXCURSION:
             raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
                             f"beyond the {MAX_EXCURSION:g} m the ideal IMU's gravity model allows")
@@ -136,7 +144,7 @@ class IdealImu:
         qk = y[knots]
         truth = Truth(i0=i0 + first, q_ns=q_ns[first:], q_nb=q_nb[first:], vel_enu=vel[first:], lla=lla[first:],
                       turntable_angle=qk[:, self.rig.qadr_turntable], mount=self._mount(qk),
-                      drive=drive[knots], axes=self.rig.turntable_axes)
+                      drive=drive[knots], axes=self.rig.turntable_axes, gravity_disturbance=dg_n[first:])
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
 
     def _mount(self, qpos):
@@ -146,11 +154,12 @@ class IdealImu:
 
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
-def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew, arms, Gamma,
+def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew, arms, Gamma, dg,
             dtheta, dvel, q_ns, q_nb, vel, lla):
     """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the
     spline (y, m), dvel[:, i] at the accelerometer arms[i] (3, 3, m, in s; Gamma the gradient
-    of gravitation, 3, 3), and the truth (q_ns,
+    of gravitation, 3, 3; dg (n, 3) the disturbance of gravity over each interval, in w, m/s^2,
+    true minus normal: gravity is g0 + G p + dg), and the truth (q_ns,
     q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see the module docstring. Returns the
     largest distance (m) of the site from the origin."""
     nq = y.shape[1]
@@ -195,11 +204,11 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
             p0, p1, p2, v0, v1, v2, a0, a1, a2, w0, w1, w2 = st[0], st[1], st[2], st[3], st[4], st[5], \
                 st[6], st[7], st[8], st[9], st[10], st[11]
             far = max(far, p0 * p0 + p1 * p1 + p2 * p2)
-            # w_is = w + w_ie and f = a + 2 w_ie x v - (g0 + G p), in w; then into s by R^T
+            # w_is = w + w_ie and f = a + 2 w_ie x v - (g0 + G p + dg), in w; then into s by R^T
             o0, o1, o2 = w0 + W0, w1 + W1, w2 + W2
-            f0 = a0 + 2.0 * (W1 * v2 - W2 * v1) - g0[0] - (G[0, 0] * p0 + G[0, 1] * p1 + G[0, 2] * p2)
-            f1 = a1 + 2.0 * (W2 * v0 - W0 * v2) - g0[1] - (G[1, 0] * p0 + G[1, 1] * p1 + G[1, 2] * p2)
-            f2 = a2 + 2.0 * (W0 * v1 - W1 * v0) - g0[2] - (G[2, 0] * p0 + G[2, 1] * p1 + G[2, 2] * p2)
+            f0 = a0 + 2.0 * (W1 * v2 - W2 * v1) - g0[0] - (G[0, 0] * p0 + G[0, 1] * p1 + G[0, 2] * p2) - dg[i, 0]
+            f1 = a1 + 2.0 * (W2 * v0 - W0 * v2) - g0[1] - (G[1, 0] * p0 + G[1, 1] * p1 + G[1, 2] * p2) - dg[i, 1]
+            f2 = a2 + 2.0 * (W0 * v1 - W1 * v0) - g0[2] - (G[2, 0] * p0 + G[2, 1] * p1 + G[2, 2] * p2) - dg[i, 2]
             th0 += R[0, 0] * o0 + R[1, 0] * o1 + R[2, 0] * o2
             th1 += R[0, 1] * o0 + R[1, 1] * o1 + R[2, 1] * o2
             th2 += R[0, 2] * o0 + R[1, 2] * o1 + R[2, 2] * o2

@@ -88,7 +88,8 @@ class _Stopped(Exception):
 def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
     """The IdealChunks of epochs start .. stop, as a list, and the joint positions on the knots
     within MARGIN of the segment's first and last knot, (head, tail); the physics carries the
-    turntable errors of ``errors`` (a resolved [errors] table) drawn from ``seed``, the drive
+    turntable errors of ``errors`` (a resolved [errors] table) and the gravity disturbance drawn
+    from ``seed``, the drive
     starting from ``drive`` (a TurntableDrive.state, or None: from step 0); raises _Stopped at
     the first block after ``stopped`` (a threading.Event) is set."""
     with _LOADING:
@@ -110,7 +111,7 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
             yield b
 
     blocks = physics.knots(sc, rig, MARGIN, chunk * sub, own, start * sub, stop * sub, warmup_s)
-    chunks = list(IdealImu(sc, rig, chunk).run(recorded(blocks), start, stop))
+    chunks = list(IdealImu(sc, rig, chunk, seed=seed).run(recorded(blocks), start, stop))
     head, tail = (np.concatenate(rows) for rows in edges.values())
     return chunks, head, tail
 
@@ -118,7 +119,8 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
 def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, chunk=CHUNK_EPOCHS,
                           progress=False, warmup_s=physics.WARMUP_S):
     """Yield the scenario's IdealChunks in order, as ideal_stream would with the turntable
-    errors of ``errors`` (a resolved [errors] table) drawn from ``seed``, the physics of
+    errors of ``errors`` (a resolved [errors] table) and the gravity disturbance drawn from
+    ``seed``, the physics of
     ``threads`` segments (default default_threads) running at once (segments of ``segment_s``
     seconds, default segment_length, each warmed up for ``warmup_s``): the same bytes for
     every ``threads``."""
@@ -166,7 +168,7 @@ def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, 
 def _sequential_from(scenario, errors, seed, start, chunk, bar):
     """The fallback: the sequential stream from the run's start, yielding from epoch ``start``."""
     rig = open_rig(scenario, errors)
-    for c in ideal_stream(scenario, rig, chunk, False, turntable_drive(scenario, errors, seed)):
+    for c in ideal_stream(scenario, rig, chunk, False, turntable_drive(scenario, errors, seed), seed=seed):
         if c.imu.i0 >= start:
             bar.update(len(c.imu) / scenario.imu_rate)
             yield c

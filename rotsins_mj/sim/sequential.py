@@ -26,13 +26,14 @@ def progress_bar(scenario, progress):
                               "[{elapsed}<{remaining}]")
 
 
-def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None, start=0, stop=None):
+def ideal_stream(scenario, rig=None, chunk=CHUNK_EPOCHS, progress=False, drive=None, start=0, stop=None, seed=0):
     """Yield the scenario's IdealChunks in order, with a progress bar if asked (simulated hours,
     speed as a multiple of real time, time left); or those of IMU epochs ``start`` .. ``stop``
     only, a segment simulated from a warm-up before it (physics.knots).
-    ``drive`` (a TurntableDrive) puts the turntable's rate instability into the physics."""
+    ``drive`` (a TurntableDrive) puts the turntable's rate instability into the physics;
+    ``seed`` is the run's, the scenario's gravity disturbance's draws (sim.gravity_disturbance)."""
     rig = rig or open_rig(scenario)
-    ideal = IdealImu(scenario, rig, chunk)
+    ideal = IdealImu(scenario, rig, chunk, seed=seed)
     sub = scenario.substeps
     blocks = physics.knots(scenario, rig, MARGIN, chunk * sub, drive, start * sub,
                            None if stop is None else stop * sub)

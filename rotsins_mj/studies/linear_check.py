@@ -68,7 +68,7 @@ def run(sc, every_s=10.0, progress=True, scs=None, off=NOISE_AND_SCALE):
     lag = TurntableLag(sc, every=sc.imu_rate)
     first = next(iter(scs))
     base = models[first]
-    feed(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive),
+    feed(ideal_stream(scs[first], base.rig, progress=progress, drive=base.drive, seed=base.seed),
           *(Pipeline([peaks[v], lag] if v == first else [peaks[v]], models[v].sensors, default_navigation(s),
                      models[v].compensation) for v, s in scs.items()))
     hist = {v: {name: _rows(p.series(), sc.imu_rate) for name, p in ps.items()} for v, ps in peaks.items()}
