@@ -47,7 +47,8 @@ def written(tmp_path_factory):
             parts = {"imu_ideal/dtheta": c.ideal.imu.dtheta, "imu_ideal/dvel": c.ideal.imu.dvel,
                      "imu/dtheta": c.imu.dtheta, "imu/dvel": c.imu.dvel, "encoder/angle": c.encoder}
             parts.update({f"truth/{k}": getattr(c.ideal.truth, k) for k in
-                          ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive")})
+                          ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive",
+                           "gravity_disturbance")})
             parts.update({f"errors/{k}": v for k, v in c.realized.items()})
             for k, v in parts.items():
                 got.setdefault(k, []).append(np.array(v))
@@ -63,7 +64,8 @@ def test_round_trip_to_the_bit(written):
                  "imu/dtheta": ds.imu.dtheta, "imu/dvel": ds.imu.dvel, "encoder/angle": ds.encoder_angle,
                  "errors/encoder/error": ds.errors.encoder_error}
         views.update({f"truth/{k}": getattr(ds.truth, k) for k in
-                      ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive")})
+                      ("q_ns", "q_nb", "vel_enu", "lla", "turntable_angle", "mount", "drive",
+                       "gravity_disturbance")})
         for s in ("gyro", "accel"):
             views.update({f"errors/{s}/{k}": getattr(getattr(ds.errors, s), k)
                           for k in ("bias", "white", "quantization")})
@@ -120,7 +122,7 @@ def test_doc_covers_every_array_and_attribute(written):
     with h5py.File(path, "r") as f:
         f.visititems(lambda name, obj: arrays.append((name, obj)) if isinstance(obj, h5py.Dataset) else None)
         attrs = set(f.attrs)
-        assert len(arrays) == 36
+        assert len(arrays) == 37
         for name, ds in arrays:
             assert name in table, f"/{name} is not documented"
             assert table[name].strip() == ds.attrs["units"].split(" (")[0], name
@@ -146,10 +148,10 @@ def _refused(path, *words):
 
 def test_bad_files_are_refused_in_one_line(written, tmp_path):
     src = written[0]
-    p = _copy(src, tmp_path / "v3.h5")
+    p = _copy(src, tmp_path / "v5.h5")
     with h5py.File(p, "r+") as f:
-        f.attrs["schema_version"] = 4
-    _refused(p, "schema_version 4", "reads schema_version 1, 2, 3")
+        f.attrs["schema_version"] = 5
+    _refused(p, "schema_version 5", "reads schema_version 1, 2, 3, 4")
     p = _copy(src, tmp_path / "nogroup.h5")
     with h5py.File(p, "r+") as f:
         del f["truth/mount"]
@@ -183,6 +185,7 @@ def _as_schema_1(src, dst):
     with h5py.File(dst, "r+") as f:
         f.attrs["schema_version"] = 1
         del f.attrs["turntable_axes"]
+        del f["truth/gravity_disturbance"]
         for path in TURNTABLE_ARRAYS:
             data, units = f[path][:, 0], f[path].attrs["units"]
             del f[path]
@@ -199,7 +202,7 @@ def test_a_schema_1_file_reads_as_one_axis(written, tmp_path):
     path = written[0]
     old = _as_schema_1(path, tmp_path / "v1.h5")
     with open_dataset(path) as new, open_dataset(old) as ds:
-        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 3, ("z",))
+        assert (ds.version, ds.axes, new.version, new.axes) == (1, ("z",), 4, ("z",))
         views = lambda d: (d.encoder_angle, d.truth.turntable_angle, d.truth.drive, d.errors.encoder_error)
         for got, want in zip(views(ds), views(new)):
             assert got.shape == want.shape == (new.n + 1, 1) and len(got) == len(want)
@@ -210,7 +213,14 @@ def test_a_schema_1_file_reads_as_one_axis(written, tmp_path):
             np.testing.assert_array_equal(_bits(a.truth.turntable_angle), _bits(b.truth.turntable_angle))
     export(old, "csv", tmp_path / "v1")
     export(path, "csv", tmp_path / "v2")
-    assert (tmp_path / "v1" / "truth.csv").read_bytes() == (tmp_path / "v2" / "truth.csv").read_bytes()
+    assert (tmp_path / "v1" / "truth.csv").read_text() == _without_gravity((tmp_path / "v2" / "truth.csv").read_text())
+
+
+def _without_gravity(csv):
+    """A CSV text without the columns of /truth/gravity_disturbance (added in schema_version 4)."""
+    rows = [line.split(",") for line in csv.splitlines(keepends=True)]
+    keep = [j for j, h in enumerate(rows[0]) if not h.startswith("gravity_disturbance")]
+    return "".join(",".join(r[j] for j in keep) for r in rows)
 
 
 def test_a_dual_axis_file_has_a_column_per_axis(tmp_path):
@@ -431,3 +441,26 @@ def test_a_schema_2_file_reads_without_the_unit(written, tmp_path):
     with h5py.File(old, "r+") as f:
         f.attrs["schema_version"] = 3
     _refused(old, "missing root attribute 'unit_seed'")
+
+
+def test_the_truth_records_the_gravity_disturbance(tmp_path):
+    """The realized disturbance of a gauss-markov [gravity] is in /truth/gravity_disturbance at
+    every epoch, the site's (still base) drawn from the run's seed; a schema_version 3 file
+    without it reads as normal gravity (None), and its replay's truth says so."""
+    from rotsins_mj.sim.gravity_disturbance import at_site
+    sc = scenario.load("static-reversal", hours=0.001).updated({"gravity": {"model": "gauss-markov"}})
+    models = error_models(sc, 5, "all")
+    path = tmp_path / "g.h5"
+    with DatasetWriter(path, sc, 5, models) as w:
+        for step in stream(sc, models, schemes=()):
+            w.write(step.chunk)
+    want = at_site(sc, 5)
+    assert np.abs(want[:2]).max() > 1e-6                    # a deflection of about 4.5 arcsec
+    with open_dataset(path) as ds:
+        np.testing.assert_array_equal(ds.truth.gravity_disturbance[:], np.broadcast_to(want, (ds.n + 1, 3)))
+    with h5py.File(path, "r+") as f:
+        f.attrs["schema_version"] = 3
+        del f["truth/gravity_disturbance"]
+    with open_dataset(path) as ds:
+        assert ds.truth.gravity_disturbance is None
+        assert next(ds.ideal_chunks(100)).truth.gravity_disturbance is None

@@ -98,10 +98,11 @@ def test_a_constant_deflection_moves_the_position_as_the_linear_model_says():
 
 @pytest.mark.slow
 def test_a_constant_deflection_over_two_schuler_periods():
-    """The acceptance: xi = 5 arcsec, 2 Schuler periods (169 min, about 30 s of physics on two
-    cores): the north position error peaks at 2 R xi (1 - cos) = 309 m and averages R xi = 154 m,
-    the physics within 10 % of the linear model at its peak and over the whole run (measured:
-    0.1 %)."""
+    """The acceptance: xi = 5 arcsec, 2 Schuler periods (169 min, about 40 s of physics on two
+    free cores): the north position error peaks at 2 R xi = 309 m (less the Earth rate's
+    coupling: 307 m) and averages R xi = 154 m, the physics within 10 % of the linear model at
+    its peak and over the whole run (measured: 1 mm of 307 m at the peak, 3 mm anywhere; the
+    mean 153.9 m)."""
     period = earth.schuler_period(np.deg2rad(30.0), 0.0)
     sc = _still(2 * period / 3600.0, model="constant", xi_arcsec=XI)
     t, got = _physics_errors(sc)

@@ -1,4 +1,4 @@
-"""The dataset format (schema_version 3) as data: every array's rows, shape and units, and the
+"""The dataset format (schema_version 4) as data: every array's rows, shape and units, and the
 root attributes. The writer (:mod:`rotsins_mj.io.dataset_writer`) stamps the units from here and the reader
 (:mod:`rotsins_mj.io.dataset_reader`) checks a file against it; docs/dataset-format.md is its prose.
 
@@ -13,11 +13,12 @@ from ..nav.schemes import SCHEMES
 from ..sensors.error_models import CONSTANTS, ENCODER_ERROR, SERIES, TRIADS
 from ..sensors.unit import DRAWS
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 #: Versions the reader reads: 1 is a single-axis file of before, its turntable arrays 1-D and no
 #: turntable_axes attribute, read as one column of the axis z (k = 1); 2 a file of before the IMU
-#: as built (no accelerometer lever arms, time skew, quadratic term or unit: ADDED_IN).
-READS = (1, 2, 3)
+#: as built (no accelerometer lever arms, time skew, quadratic term or unit: ADDED_IN); 3 one of
+#: before the gravity disturbance (its truth had normal gravity: read as zero).
+READS = (1, 2, 3, 4)
 AXES = "k"                   # a trailing width: one column per turntable axis
 
 #: path -> (rows, trailing shape, units)
@@ -35,6 +36,7 @@ LAYOUT = {
     "truth/turntable_angle": ("epoch", (AXES,), "rad"),
     "truth/mount": ("epoch", (6,), "m, m, m, rad, rad, rad"),
     "truth/drive": ("epoch", (AXES,), "rad"),
+    "truth/gravity_disturbance": ("epoch", (3,), "m/s^2 (E, N, U)"),
     **{f"errors/{triad}/{k}": row for i, triad in enumerate(TRIADS) for k, row in
        [*((k, ("interval", (3,), u[i])) for k, u in SERIES.items()),
         *((k, ("run", s, u[i])) for k, (s, u) in CONSTANTS.items() if u[i] is not None)]},
@@ -43,7 +45,8 @@ LAYOUT = {
 }
 #: The arrays and root attributes a file of an older version lacks: path -> the version that added it.
 ADDED_IN = {**{f"errors/accel/{k}": 3 for k in ("quadratic", "lever_arms", "time_skew")},
-            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3}
+            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3,
+            "truth/gravity_disturbance": 4}
 #: The realized errors' arrays of LAYOUT: per interval, and the encoders' per epoch.
 ERROR_SERIES = [f"errors/{t}/{k}" for t in TRIADS for k in SERIES]
 ENCODER_ERRORS = f"errors/{ENCODER_ERROR}"

@@ -58,7 +58,8 @@ class IncrementsView:
 @dataclass(frozen=True)
 class TruthView:
     """Truth at the N + 1 epochs, at the IMU sensor site (see :class:`rotsins_mj.chunks.Truth`):
-    turntable_angle and drive (N + 1, k)."""
+    turntable_angle and drive (N + 1, k); gravity_disturbance (N + 1, 3) m/s^2 ENU, None in a
+    file of before schema_version 4 (normal gravity)."""
 
     q_ns: h5py.Dataset
     q_nb: h5py.Dataset
@@ -67,6 +68,7 @@ class TruthView:
     turntable_angle: h5py.Dataset
     mount: h5py.Dataset
     drive: h5py.Dataset
+    gravity_disturbance: h5py.Dataset | None = None
 
 
 @dataclass(frozen=True)
@@ -147,7 +149,8 @@ class Dataset(_OpenFile):
         self.encoder_angle = at("encoder/angle")
         self.imu = IncrementsView(f["imu/dtheta"], f["imu/dvel"])
         self.imu_ideal = IncrementsView(f["imu_ideal/dtheta"], f["imu_ideal/dvel"])
-        self.truth = TruthView(**{k: at(f"truth/{k}") for k in TruthView.__dataclass_fields__})
+        self.truth = TruthView(**{k: at(f"truth/{k}") for k in TruthView.__dataclass_fields__
+                                  if in_version(f"truth/{k}", self.version)})
         triad = lambda s: TriadErrorsView(**{k: f[f"errors/{s}/{k}"] for k in (*SERIES, *CONSTANTS)
                                              if f"errors/{s}/{k}" in f})
         self.errors = ErrorsView(*(triad(s) for s in TRIADS), at(ENCODER_ERRORS))
@@ -160,8 +163,8 @@ class Dataset(_OpenFile):
         for i in range(0, self.n, chunk):
             j = min(i + chunk, self.n)
             e0 = 0 if i == 0 else i + 1
-            truth = Truth(e0, *(getattr(self.truth, k)[e0:j + 1] for k in TruthView.__dataclass_fields__),
-                          axes=self.axes)
+            rows = {k: None if v is None else v[e0:j + 1] for k, v in vars(self.truth).items()}
+            truth = Truth(e0, **rows, axes=self.axes)
             yield IdealChunk(Increments(i, self.imu_ideal.dtheta[i:j], self.imu_ideal.dvel[i:j]), truth)
 
 

@@ -105,7 +105,8 @@ class DatasetWriter(StreamedH5):
             self.put(self.meas[k], i, getattr(chunk.imu, k))
         self.put(self.time, tr.i0, np.arange(tr.i0, tr.i0 + len(tr), dtype=np.int64) / self.sc.imu_rate)
         for k, ds in self.truth.items():
-            self.put(ds, tr.i0, getattr(tr, k))
+            v = getattr(tr, k)
+            self.put(ds, tr.i0, np.zeros((len(tr), 3)) if v is None else v)     # None: normal gravity
         self.put(self.encoder, tr.i0, chunk.encoder)
         for k, ds in self.realized.items():
             self.put(ds, tr.i0 if k == ENCODER_ERROR else i, chunk.realized[k])

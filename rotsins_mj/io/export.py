@@ -29,7 +29,7 @@ import numpy as np
 
 from .atomic import atomic_dir
 from .dataset_reader import open_dataset
-from .dataset_format import AXES, ENCODER_ERRORS, ERROR_SERIES, LAYOUT, NAV_FIELDS
+from .dataset_format import AXES, ENCODER_ERRORS, ERROR_SERIES, LAYOUT, NAV_FIELDS, in_version
 from ..rotations import dcm_to_euler, quat_to_dcm
 from ..refusal import UserError
 
@@ -39,7 +39,7 @@ BLOCK = 1 << 16                         # rows per block read and written
 P_FRD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
 _COMPONENTS = {4: ("w", "x", "y", "z"), 3: ("x", "y", "z"), 6: ("x", "y", "z", "rx", "ry", "rz"), 1: ("",)}
-_NAMED = {"vel_enu": ("e", "n", "u"), "lla": ("lat", "lon", "h")}      # by the array's name
+_NAMED = {"vel_enu": ("e", "n", "u"), "lla": ("lat", "lon", "h"), "gravity_disturbance": ("e", "n", "u")}  # by name
 _CSV = {
     "imu.csv": ("interval", ["imu/dtheta", "imu/dvel"]),
     "imu_ideal.csv": ("interval", ["imu_ideal/dtheta", "imu_ideal/dvel"]),
@@ -109,6 +109,7 @@ def _columns(path, width, units, axes):
 
 
 def _write_csv(ds, file, kind, paths, units):
+    paths = [p for p in paths if in_version(p, ds.version)]      # an older file's: those it has
     arrays = [ds.file[p] for p in paths]
     widths = [1 if a.ndim == 1 else a.shape[1] for a in arrays]
     header = ["t_end [s]" if kind == "interval" else "t [s]"]
