@@ -7,7 +7,7 @@ import pytest
 
 from conftest import cli
 from rotsins_mj import earth, scenario, units
-from rotsins_mj.evaluation.linear import errors_track
+from rotsins_mj.evaluation.linear import error_budget, errors_track
 from rotsins_mj.pipeline import error_models, stream
 from rotsins_mj.rotations import quat_to_dcm
 from rotsins_mj.sensors.error_models import EncoderSpec
@@ -116,15 +116,23 @@ def test_a_constant_deflection_over_two_schuler_periods():
 
 def test_the_rotation_does_not_average_a_deflection_out():
     """The linear model of the same deflection on the parked and on the rotating turntable
-    (static-four-position): the same position error to 1 % (the disturbance is an n-frame
-    error; the two differ by the Earth-rate coupling of the rotation's own terms, none here)."""
+    (static-four-position, 2 h): the same north position error to 1e-8 of it (an n-frame error
+    is not turned by the IMU's rotation; what differs is the model's RK4 step, 10 s against the
+    0.22 s of a 2 deg turn: measured 8e-10), and
+    the error budget holds it as its term "gravity"."""
     zero = np.zeros(3)
     parked = _still(2.0, model="constant", xi_arcsec=XI)
     turning = scenario.load("static-four-position", hours=2.0).updated({"gravity": {"model": "constant",
                                                                                     "xi_arcsec": XI}})
-    d = [errors_track(s, "improved", zero, zero, zero, EncoderSpec(), phi0=zero, gravity_disturbance=at_site(s, 0))[:, 6]
+    dg = at_site(parked, 0)
+    d = [errors_track(s, "improved", zero, zero, zero, EncoderSpec(), phi0=zero, gravity_disturbance=dg)
          for s in (parked, turning)]
-    assert np.abs(d[1]).max() == pytest.approx(np.abs(d[0]).max(), rel=0.01)
+    assert np.abs(d[0][:, 6]).max() > 250.0
+    t = d[0][:, 0]
+    np.testing.assert_allclose(np.interp(t, d[1][:, 0], d[1][:, 6]), d[0][:, 6], rtol=0, atol=1e-8 * 300)
+    budget = error_budget(parked, "improved", zero, zero, phi0=zero, gravity_disturbance=dg)
+    np.testing.assert_array_equal(budget["gravity"], d[0])
+    assert "gravity" not in error_budget(parked, "improved", zero, zero, phi0=zero)
 
 
 def test_the_gauss_markov_field_has_its_sigma_and_correlation_distance():
