@@ -40,8 +40,8 @@ def test_the_kernel_subtracts_the_disturbance_from_the_specific_force():
     """The same knots through the ideal IMU with and without a constant disturbance: the
     increments differ by -C_sn delta_g^n T, gyros not at all, and the truth records delta_g^n.
     Budget: the kernel applies delta_g in the world frame w, the truth's n is the level at the
-    site, turned from w by |p| / R (the site sits 3 cm from the origin: 5e-9 rad, measured 5.2e-9
-    relative), the settled mount moves by 1e-12 rad and the increments' rounding is 1e-17 m/s
+    site, turned from w by the site's horizontal offset over R (5 cm: 8e-9 rad; measured 5.2e-9
+    of the largest component), the settled mount moves by 1e-12 rad and the increments' rounding is 1e-17 m/s
     against a difference of 2e-6 m/s: 2e-8 relative, a wrong sign or axis is 1."""
     sc = _still(20.0 / 3600.0, model="constant", xi_arcsec=XI, eta_arcsec=ETA, anomaly_mgal=40.0)
     rig = open_rig(sc)
