@@ -68,7 +68,7 @@ from .kinematics import Chain, motion
 from ..rotations import quat_of_dcm, sincos
 from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
-from .gravity_disturbance import at_site
+from .gravity_disturbance import GravityField
 
 MARGIN = 64
 MAX_EXCURSION = 100.0                                     # m from the world origin (gravity model)
@@ -98,7 +98,7 @@ class IdealImu:
         W = self.earth.omega_ie_w
         self.Gamma = self.G + np.outer(W, W) - (W @ W) * np.eye(3)   # gravitation's gradient: G + [W x]^2
         self.geo = self.earth.lla_quadratic()
-        self.dg_n = at_site(scenario, seed)                  # the still base's: constant
+        self.gravity = GravityField(scenario.gravity, seed)
         m = rig.model
         self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
 
@@ -132,7 +132,7 @@ class IdealImu:
         m = spline.second_derivatives(y, dt)
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
-        dg_n = np.repeat(self.dg_n[None], n + 1, axis=0)            # at the epochs i0 .. i0 + n
+        dg_n = self._disturbance(n)
         dg = 0.5 * (dg_n[:-1] + dg_n[1:])            # per interval, in w: n at the site to |p| / R
         excursion = _kernel(y, m, dt, M, sub, *self.chain.table, self.earth.omega_ie_w, self.g0, self.G,
                             self.geo, self.earth.C_ew, self.arms, self.Gamma, dg, dtheta, dvel, q_ns, q_nb, vel, lla)
@@ -146,6 +146,13 @@ class IdealImu:
                       turntable_angle=qk[:, self.rig.qadr_turntable], mount=self._mount(qk),
                       drive=drive[knots], axes=self.rig.turntable_axes, gravity_disturbance=dg_n[first:])
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
+
+    def _disturbance(self, n):
+        """The gravity disturbance delta_g^n (n + 1, 3) m/s^2 ENU at a chunk's n + 1 epochs: on the
+        still base the site's (distance 0), the same at every epoch."""
+        sc = self.sc
+        site = self.gravity.vector(sc.latitude, sc.longitude, 0.0, sc.height)
+        return np.repeat(site, n + 1, axis=0)
 
     def _mount(self, qpos):
         if len(self.rig.qadr_mount) == 0:                    # rigid mount
