@@ -19,7 +19,8 @@ SCHEMA_VERSION = 4
 #: Versions the reader reads: 1 is a single-axis file of before, its turntable arrays 1-D and no
 #: turntable_axes attribute, read as one column of the axis z (k = 1); 2 a file of before the IMU
 #: as built (no accelerometer lever arms, time skew, quadratic term or unit: ADDED_IN); 3 a file
-#: of before the aiding sensors (no aiding_series attribute, no /aiding: read as without them).
+#: of before the aiding sensors and the gravity disturbance (no aiding_series attribute, no
+#: /aiding: read as without them; no /truth/gravity_disturbance: its truth had normal gravity).
 READS = (1, 2, 3, 4)
 AXES = "k"                   # a trailing width: one column per turntable axis
 
@@ -38,6 +39,7 @@ LAYOUT = {
     "truth/turntable_angle": ("epoch", (AXES,), "rad"),
     "truth/mount": ("epoch", (6,), "m, m, m, rad, rad, rad"),
     "truth/drive": ("epoch", (AXES,), "rad"),
+    "truth/gravity_disturbance": ("epoch", (3,), "m/s^2 (E, N, U)"),
     **{f"errors/{triad}/{k}": row for i, triad in enumerate(TRIADS) for k, row in
        [*((k, ("interval", (3,), u[i])) for k, u in SERIES.items()),
         *((k, ("run", s, u[i])) for k, (s, u) in CONSTANTS.items() if u[i] is not None)]},
@@ -46,7 +48,8 @@ LAYOUT = {
 }
 #: The arrays and root attributes a file of an older version lacks: path -> the version that added it.
 ADDED_IN = {**{f"errors/accel/{k}": 3 for k in ("quadratic", "lever_arms", "time_skew")},
-            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3, "aiding_series": 4}
+            **{f"unit/{k}": 3 for k in DRAWS}, "turntable_axes": 2, "unit_seed": 3, "aiding_series": 4,
+            "truth/gravity_disturbance": 4}
 #: The realized errors' arrays of LAYOUT: per interval, and the encoders' per epoch.
 ERROR_SERIES = [f"errors/{t}/{k}" for t in TRIADS for k in SERIES]
 ENCODER_ERRORS = f"errors/{ENCODER_ERROR}"
