@@ -20,6 +20,8 @@ from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
 from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
+from .nav import modes as nav_modes
+from .nav.damping import KEYS as DAMPING_KEYS, DampingGains
 from .nav.schemes import SCHEMES
 from .refusal import UserError
 
@@ -102,6 +104,12 @@ SCHEMA = {
                                                           "(rotsins_mj.nav.schemes); empty: every one"),
         "size_effect": Key(bool, True, doc="the schemes remove the size effect of the accelerometers' lever arms "
                                            "(the drawing's, or a calibration's); false: no compensation"),
+        "modes": ListOf(table={
+            "from_h": Key(float, lo=0.0, hi=240.0, doc="from this time on, h from the navigation's start"),
+            "mode": Key(str, choices=tuple(nav_modes.MODES), doc="the navigation mode (rotsins_mj.nav.modes)"),
+            "reference": Key(str, "truth", choices=nav_modes.REFERENCES, doc="the reference velocity of a damped mode"),
+        }, default=[], max_len=64, doc="the navigation modes, switched mid-run (empty: free inertial throughout)"),
+        "damping": {k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in DAMPING_KEYS.items()},
     },
 }
 
@@ -132,6 +140,8 @@ class Scenario:
     nav_start: float                # s, when the navigation starts (the alignment's end; 0 without one)
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
+    modes: tuple = ()               # the navigation modes' schedule, nav.modes.NavMode (empty: free inertial)
+    damping: DampingGains | None = None   # the damping network's gains ([nav.damping]) at the site
 
     @property
     def substeps(self):
@@ -236,6 +246,8 @@ def from_dict(table, source="<dict>"):
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
         schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
+        modes=nav_modes.from_table(source, r["nav"]["modes"], r["duration_h"], nav_start, tuple(r.get("aiding", {}))),
+        damping=DampingGains.from_table(r["nav"]["damping"], r["site"]["latitude_deg"] * units.DEG, r["site"]["height_m"]),
     )
 
 

@@ -76,6 +76,8 @@ from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
 from ..sensors.error_models import EncoderSpec, held_sample
 from ..rotations import axes_in_s, dcm_bs, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
+from ..nav.damping import AZIMUTH, FREE
+from ..nav.modes import damped
 from ..nav.schemes import SCHEMES
 
 @dataclass
@@ -89,49 +91,94 @@ class LinearResult:
 
 
 @numba.njit(cache=True, inline="always")
-def _rhs(x, lat, h, eps_n, nabla_n, g):
-    """dx/dt of the state x = (phi E N U, dv E N, dL, dlam) for drivers eps_n, nabla_n (3,)."""
+def _rhs(x, lat, h, eps_n, nabla_n, g, net):
+    """dx/dt of the state x = (phi E N U, dv E N, dL, dlam, y E N) for drivers eps_n, nabla_n (3,)
+    and the damping network net = (k_v, k_t, k_a, tau) (nav.damping; zeros: free inertial; tau 0:
+    y = dv, no filter state)."""
     dv_e, dv_n, dL = x[3], x[4], x[5]
     r_m, r_n = radii(lat)
     sl, cl = np.sin(lat), np.cos(lat)
     w_n, w_u = OMEGA_IE * cl, OMEGA_IE * sl                  # w_ie^n = (0, w_n, w_u)
-    dw_in = (-dv_n / (r_m + h), -w_u * dL + dv_e / (r_n + h), w_n * dL + dv_e * np.tan(lat) / (r_n + h))
-    out = np.empty(7)
+    k_v, k_t, k_a, tau = net[0], net[1], net[2], net[3]
+    y_e, y_n = (dv_e, dv_n) if tau == 0.0 else (x[7], x[8])
+    c_e, c_n = k_t * y_e / (r_n + h), -k_t * y_n / (r_m + h)    # the network's rate correction
+    dw_in = (-dv_n / (r_m + h) + c_n, -w_u * dL + dv_e / (r_n + h) + c_e,
+             w_n * dL + dv_e * np.tan(lat) / (r_n + h) + c_e * np.tan(lat) + k_a * y_n / (r_m + h))
+    out = np.zeros(9)
     out[0] = -(w_n * x[2] - w_u * x[1]) + dw_in[0] - eps_n[0]      # -w_ie x phi + dw_in - eps
     out[1] = -(w_u * x[0]) + dw_in[1] - eps_n[1]
     out[2] = -(-w_n * x[0]) + dw_in[2] - eps_n[2]
-    out[3] = -g * x[1] + nabla_n[0] - 2.0 * (-w_u * dv_n)          # f x phi + nabla - 2 w_ie x dv
-    out[4] = g * x[0] + nabla_n[1] - 2.0 * (w_u * dv_e)
+    out[3] = -g * x[1] + nabla_n[0] - 2.0 * (-w_u * dv_n) - k_v * y_e     # f x phi + nabla - 2 w_ie x dv
+    out[4] = g * x[0] + nabla_n[1] - 2.0 * (w_u * dv_e) - k_v * y_n
     out[5] = dv_n / (r_m + h)
     out[6] = dv_e / ((r_n + h) * cl)
+    if tau != 0.0:
+        out[7] = (dv_e - x[7]) / tau
+        out[8] = (dv_n - x[8]) / tau
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _rk4(x, dt, eps_n, nabla_n, lat, h, g):
-    """RK4 over the rows of x (n, 7) from x[0], the drivers at the steps' ends and middles."""
+def _rk4(x, t, eps_n, nabla_n, lat, h, g, net):
+    """RK4 over the rows of x (n, 9) from x[0] at times t (n,), the drivers at the steps' ends and
+    middles; net (n - 1, 5): each step's damping network (k_v, k_t, k_a, tau, mode), whose filter
+    state restarts from zero where the mode changes (a switch: bumpless)."""
     for k in range(x.shape[0] - 1):
+        dt = t[k + 1] - t[k]
         e0, e1, e2 = eps_n[2 * k], eps_n[2 * k + 1], eps_n[2 * k + 2]
         a0, a1, a2 = nabla_n[2 * k], nabla_n[2 * k + 1], nabla_n[2 * k + 2]
-        xk = x[k]
-        k1 = _rhs(xk, lat, h, e0, a0, g)
-        k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g)
-        k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g)
-        k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g)
+        if k == 0 or net[k, 4] != net[k - 1, 4]:
+            x[k, 7:] = 0.0
+        xk, nk = x[k], net[k, :4]
+        k1 = _rhs(xk, lat, h, e0, a0, g, nk)
+        k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g, nk)
+        k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g, nk)
+        k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g, nk)
         x[k + 1] = xk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
-    """Propagate the error model over times t (uniform, s) with drivers eps_n, nabla_n (len(t), 3)
-    sampled at t and at the midpoints: arrays of shape (2 len(t) - 1, 3), even rows at t."""
+def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0), net=None):
+    """Propagate the error model over times t (s, increasing; uniform within each mode) with
+    drivers eps_n, nabla_n (len(t), 3) sampled at t and at the midpoints: arrays of shape
+    (2 len(t) - 1, 3), even rows at t. ``net`` (len(t) - 1, 5): each step's damping network
+    (network_rows; None: free inertial throughout)."""
     n = len(t)
-    x = np.zeros((n, 7))
+    x = np.zeros((n, 9))
     x[0, :3] = phi0
-    _rk4(x, t[1] - t[0], np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
-         float(lat), float(h), float(gravity(lat, h)))
+    net = np.zeros((max(n - 1, 0), 5)) if net is None else np.ascontiguousarray(net, dtype=float)
+    _rk4(x, np.asarray(t, float), np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
+         float(lat), float(h), float(gravity(lat, h)), net)
     r_m, r_n = radii(lat)
     dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
+
+
+def network_rows(scenario, t):
+    """(len(t) - 1, 5): the damping network (k_v, k_t, k_a, tau, mode code) of each step of the
+    times ``t`` by the scenario's [nav] modes at the step's start (nav.modes; zeros where free;
+    k_a only in azimuth damping). The reference is taken as exact (its errors are not modelled)."""
+    rows = np.zeros((max(len(t) - 1, 0), 5))
+    g = scenario.damping
+    for m in scenario.modes:
+        sel = t[:-1] >= m.start - 1e-6
+        code = m.code
+        rows[sel] = (0.0, 0.0, 0.0, 0.0, 0.0) if code == FREE else \
+            (g.k_v, g.k_t, g.k_a if code == AZIMUTH else 0.0, g.tau, code)
+    return rows
+
+
+def grid(t0, t1, step, cuts=()):
+    """Times from t0 to t1 (s) in uniform steps of at most ``step`` between the ``cuts`` (s, the
+    mode switches, each a grid point), and their midpoints: (t (n + 1,), tm (2 n + 1,))."""
+    edges = [t0] + sorted(c for c in cuts if t0 < c < t1) + [t1]
+    parts = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        n = max(1, int(np.ceil((b - a) / step - 1e-9)))
+        parts.append(a + np.arange(n) * ((b - a) / n))
+    t = np.r_[np.concatenate(parts), t1]
+    tm = np.empty(2 * len(t) - 1)
+    tm[::2], tm[1::2] = t, 0.5 * (t[:-1] + t[1:])
+    return t, tm
 
 
 TURN_STEP = np.deg2rad(2.0)                 # rad an axis turns per step at most (midpoint rule: 1e-4 relative)
@@ -169,10 +216,10 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
         step = min(step, min(periods) / 10.0)
     if scenario.turntable_rate > 0:        # and with the turntable: a drift it turns (a misaligned gyro's
         step = min(step, TURN_STEP / scenario.turntable_rate)       # share of the rate, gravity in s) every 2 deg
-    t0, span = scenario.nav_start, scenario.duration - scenario.nav_start
-    n = max(1, int(np.ceil(span / step - 1e-9)))                  # steps of at most ``step`` to the end
-    t = t0 + np.arange(n + 1) * (span / n)
-    tm = t0 + np.arange(2 * n + 1) * (0.5 * span / n)
+    if damped(scenario.modes) and scenario.damping.tau > 0:
+        step = min(step, scenario.damping.tau)                   # RK4 on the network's filter
+    t, tm = grid(scenario.nav_start, scenario.duration, step, [m.start for m in scenario.modes])
+    net = network_rows(scenario, t)
     lat, h = scenario.latitude, scenario.height
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
@@ -205,10 +252,10 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
         eps_n = eps_n - _weighted(D, np.cross(w_ie_n, a_n) + carried)
         delta = _weighted(D, a_n)                                 # delta^n
         nab_n = nab_n - _weighted(D, np.cross(f_n[:, None], a_n))  # f_n: gravity and the lever arm's circle
-        res = propagate(t, eps_n, nab_n, lat, h, phi0 + delta[0])
+        res = propagate(t, eps_n, nab_n, lat, h, phi0 + delta[0], net)
         res.phi = res.phi - delta[::2]
     else:
-        res = propagate(t, eps_n, nab_n, lat, h, phi0)
+        res = propagate(t, eps_n, nab_n, lat, h, phi0, net)
     vehicle = res.phi + _weighted(e_m, a_n)[::2]
     return res, vehicle
 

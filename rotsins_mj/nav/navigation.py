@@ -12,13 +12,20 @@ given a state (the alignment's time) the scheme's outputs are NaN. Every scheme 
 vertical channel: ``vertical="held"`` holds the height at its initial value and the vertical
 velocity at zero (marine practice: the free-inertial vertical channel diverges); ``"truth"`` sets both from the truth every epoch (the role a height aid plays;
 the closure of the ideal chain uses it).
+
+The scenario's ``[nav] modes`` (nav.modes) switch each scheme between free inertial and damping
+mid-run: with a damped mode in the schedule every scheme carries its own damping network
+(nav.damping.Damper), fed per chunk with its intervals' modes and reference velocities; a chunk
+all free runs the plain strapdown.
 """
 
 import numpy as np
 
 from ..chunks import Increments
 from ..rotations import quat_to_dcm
+from .damping import Damper
 from .initial import FromTruth
+from .modes import References, damped
 from .scheme import SchemeOutput
 from .schemes import SCHEMES, check_names
 
@@ -49,6 +56,8 @@ class Navigation:
         self.period = 1.0 / scenario.imu_rate
         self.vertical = vertical
         self.height = {}                          # per scheme, once started: the height it holds
+        self.dampers = {name: Damper(scenario.damping, self.period) for name in names} if damped(scenario.modes) else {}
+        self.references = {name: References(scenario.modes, scenario.imu_rate) for name in self.dampers}
 
     def stopped_at(self):
         """{name: the epoch from which the scheme could not navigate, or None}."""
@@ -92,8 +101,18 @@ class Navigation:
             height, vel_up = tr.lla[j + 1:, 2], tr.vel_enu[j + 1:, 2]
         else:
             height, vel_up = np.full(n, self.height[name]), np.zeros(n)
-        out = nav.step(self._compensated(name, inc, enc[j + 1:]), enc[j + 1:], height, vel_up)
+        out = nav.step(self._compensated(name, inc, enc[j + 1:]), enc[j + 1:], height, vel_up,
+                       self._feedback(name, nav, chunk, tr.i0 + j, n))
         return out if pre is None else pre.join(out)
+
+    def _feedback(self, name, nav, chunk, first, n):
+        """The scheme's damping network with its plan for the n intervals from epoch ``first``
+        (nav.modes.References.plan), or None without a damped mode."""
+        if name not in self.dampers:
+            return None
+        enc = chunk.encoder[first + 1 - chunk.ideal.truth.i0:][:n]
+        q_sx = nav.frame_of_imu(enc, nav.axes) if self.references[name].needs_frame else None
+        return self.dampers[name].plan(*self.references[name].plan(chunk, first, n, q_sx, nav.axes))
 
     def _compensated(self, name, inc, encoder):
         """The increments less the drifts and biases the scheme's initialiser estimated (if it

@@ -23,7 +23,9 @@ A scheme is a class, one module of :mod:`rotsins_mj.nav.schemes` each, decorated
   resolved increments, so in the frame the scheme integrates) and the encoder's angle there;
 - ``step(inc, encoder, height, vel_up)``: its resolved Increments over intervals, the encoder
   angles (n, k) rad at their end epochs, and the vertical channel's height (m) and vertical velocity
-  (m/s) there; returns a SchemeOutput of those epochs (NaN beyond ``inc``'s);
+  (m/s) there, and ``feedback``: the damping network of its navigation mode (nav.damping.Damper,
+  passed on to its Strapdown.step; None: free inertial); returns a SchemeOutput of those epochs
+  (NaN beyond ``inc``'s);
 - ``failed_at``: the epoch from which it could not navigate (its outputs NaN), or None;
 - ``removed_rotation``: which turntable rotation the scheme takes out of the gyro data,
   "encoder", "commanded" or None (the linear model's drivers depend on it).
@@ -119,7 +121,7 @@ class Scheme:
     def start(self, i0, q_nx, vel_enu, lla, encoder):
         raise NotImplementedError
 
-    def step(self, imu, encoder, height, vel_up):
+    def step(self, imu, encoder, height, vel_up, feedback=None):
         raise NotImplementedError
 
 

@@ -91,13 +91,16 @@ class Strapdown:
         self.period = float(period)
         self.i = int(i0)
 
-    def step(self, dtheta, dvel, h_ref, vu_ref):
+    def step(self, dtheta, dvel, h_ref, vu_ref, feedback=None):
         """Process n intervals. dtheta, dvel (n, 3) in the navigated frame; h_ref, vu_ref (n,):
-        the reference height (m) and vertical velocity (m/s) at the end of each interval."""
+        the reference height (m) and vertical velocity (m/s) at the end of each interval.
+        ``feedback``: a damping network with its plan for these intervals (nav.damping.Damper),
+        whose ``integrate`` runs in place of :func:`integrate`; None: free inertial."""
         n = len(dtheta)
         out = NavOutput(self.i + 1, np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3)))
         s = self.state
-        integrate(np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float),
+        run = integrate if feedback is None else feedback.integrate
+        run(np.ascontiguousarray(dtheta, float), np.ascontiguousarray(dvel, float),
              np.ascontiguousarray(h_ref, float), np.ascontiguousarray(vu_ref, float), self.period,
              s.q, s.vel, s.lla, s.dtheta_prev, s.dvel_prev, s.vel_prev, s.lla_prev,
              out.q, out.vel_enu, out.lla)
@@ -210,6 +213,54 @@ def _earth(sl, cl, h, ve, vn):
     return r_m, r_n, w_in, wie_n, wie_u
 
 
+@numba.njit(cache=True, inline="always")
+def interval(qc, v, lat, lon, h, pv, plat, ph, t, u, tp, up, T, vu_new, w_fb):
+    """One interval of the strapdown (the module docstring): the state at its start (q_nx qc
+    (4,) tuple, velocity v (3,) tuple, lat, lon, h) and the previous epoch's (pv, plat, ph), the
+    interval's and the previous interval's increments t, u and tp, up ((3,) tuples), the vertical
+    velocity vu_new at its end; ``w_fb`` (3,) tuple rad/s, ENU, is added to the n frame's
+    rotation rate w_in^n (a damping network's correction, nav.damping; zero for free inertial:
+    x + 0.0 is x, so the free path's bytes do not change).
+
+    Returns q_nx, v (3,) tuples, lat, lon at its end, and R_M, R_N (m), tan L at its midpoint."""
+    # the state extrapolated to the interval's midpoint, where the Earth terms are taken
+    lat_m = 1.5 * lat - 0.5 * plat
+    h_m = 1.5 * h - 0.5 * ph
+    v_m = (1.5 * v[0] - 0.5 * pv[0], 1.5 * v[1] - 0.5 * pv[1], 1.5 * v[2] - 0.5 * pv[2])
+    sl, cl = np.sin(lat_m), np.cos(lat_m)
+    r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, v_m[0], v_m[1])
+    zeta = ((we + w_fb[0]) * T, (wn + w_fb[1]) * T, (wu + w_fb[2]) * T)
+    dv_f = velocity_increment(qc, t, u, tp, up, zeta)
+    ve_new, vn_new = velocity_update(v, dv_f, (we, wn + wie_n, wu + wie_u), v_m, T)
+    v_new = (ve_new, vn_new, vu_new)       # g enters only the vertical, which is set from the reference
+    lat_new, lon_new = position_update(lat, lon, v, v_new, r_m, r_n, h_m, cl, T)
+    return attitude_update(qc, t, tp, zeta), v_new, lat_new, lon_new, r_m, r_n, sl / cl
+
+
+@numba.njit(cache=True, inline="always")
+def load(q, vel, lla, dth_p, dv_p, vel_p, lla_p):
+    """The NavState's arrays as the tuples and scalars a kernel's loop carries: q_nx, v, lat, lon,
+    h, the previous epoch's v, lat, lon, h, and the previous interval's dtheta, dvel."""
+    return ((q[0], q[1], q[2], q[3]), (vel[0], vel[1], vel[2]), lla[0], lla[1], lla[2],
+            (vel_p[0], vel_p[1], vel_p[2]), lla_p[0], lla_p[1], lla_p[2],
+            (dth_p[0], dth_p[1], dth_p[2]), (dv_p[0], dv_p[1], dv_p[2]))
+
+
+@numba.njit(cache=True, inline="always")
+def store(q, vel, lla, dth_p, dv_p, vel_p, lla_p, qc, v, lat, lon, h, pv, plat, plon, ph, tp, up):
+    """:func:`load`'s values written back into the NavState's arrays."""
+    q[0], q[1], q[2], q[3] = qc
+    vel[0], vel[1], vel[2] = v
+    lla[0], lla[1], lla[2] = lat, lon, h
+    vel_p[0], vel_p[1], vel_p[2] = pv
+    lla_p[0], lla_p[1], lla_p[2] = plat, plon, ph
+    dth_p[0], dth_p[1], dth_p[2] = tp
+    dv_p[0], dv_p[1], dv_p[2] = up
+
+
+_NO_FEEDBACK = (0.0, 0.0, 0.0)
+
+
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
 def integrate(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
     """The strapdown over n intervals (the module docstring), compiled; callable from kernels.
@@ -219,28 +270,12 @@ def integrate(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, l
     q (4,), vel (3,), lla (3,), dth_p, dv_p (3,), vel_p, lla_p (3,) : the NavState's arrays at the
     epoch before the first interval, updated in place to the last.
     out_q (n, 4), out_v (n, 3), out_lla (n, 3) : the state at each interval's end."""
-    qc = (q[0], q[1], q[2], q[3])
-    v = (vel[0], vel[1], vel[2])
-    lat, lon, h = lla[0], lla[1], lla[2]
-    pv = (vel_p[0], vel_p[1], vel_p[2])
-    plat, plon, ph = lla_p[0], lla_p[1], lla_p[2]
-    tp = (dth_p[0], dth_p[1], dth_p[2])
-    up = (dv_p[0], dv_p[1], dv_p[2])
+    qc, v, lat, lon, h, pv, plat, plon, ph, tp, up = load(q, vel, lla, dth_p, dv_p, vel_p, lla_p)
     for k in range(dtheta.shape[0]):
         t = (dtheta[k, 0], dtheta[k, 1], dtheta[k, 2])
         u = (dvel[k, 0], dvel[k, 1], dvel[k, 2])
-        # the state extrapolated to the interval's midpoint, where the Earth terms are taken
-        lat_m = 1.5 * lat - 0.5 * plat
-        h_m = 1.5 * h - 0.5 * ph
-        v_m = (1.5 * v[0] - 0.5 * pv[0], 1.5 * v[1] - 0.5 * pv[1], 1.5 * v[2] - 0.5 * pv[2])
-        sl, cl = np.sin(lat_m), np.cos(lat_m)
-        r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, v_m[0], v_m[1])
-        zeta = (we * T, wn * T, wu * T)
-        dv_f = velocity_increment(qc, t, u, tp, up, zeta)
-        ve_new, vn_new = velocity_update(v, dv_f, (we, wn + wie_n, wu + wie_u), v_m, T)
-        v_new = (ve_new, vn_new, vu_ref[k])    # g enters only the vertical, which is set from the reference
-        lat_new, lon_new = position_update(lat, lon, v, v_new, r_m, r_n, h_m, cl, T)
-        qc = attitude_update(qc, t, tp, zeta)
+        qc, v_new, lat_new, lon_new, _, _, _ = interval(qc, v, lat, lon, h, pv, plat, ph, t, u, tp, up, T,
+                                                         vu_ref[k], _NO_FEEDBACK)
         # shift the state
         pv, plat, plon, ph = v, lat, lon, h
         v, lat, lon, h = v_new, lat_new, lon_new, h_ref[k]
@@ -248,10 +283,4 @@ def integrate(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, l
         out_q[k, 0], out_q[k, 1], out_q[k, 2], out_q[k, 3] = qc
         out_v[k, 0], out_v[k, 1], out_v[k, 2] = v
         out_lla[k, 0], out_lla[k, 1], out_lla[k, 2] = lat, lon, h
-    q[0], q[1], q[2], q[3] = qc
-    vel[0], vel[1], vel[2] = v
-    lla[0], lla[1], lla[2] = lat, lon, h
-    vel_p[0], vel_p[1], vel_p[2] = pv
-    lla_p[0], lla_p[1], lla_p[2] = plat, plon, ph
-    dth_p[0], dth_p[1], dth_p[2] = tp
-    dv_p[0], dv_p[1], dv_p[2] = up
+    store(q, vel, lla, dth_p, dv_p, vel_p, lla_p, qc, v, lat, lon, h, pv, plat, plon, ph, tp, up)

@@ -104,10 +104,10 @@ class Conventional(Scheme):
         self.sd = Strapdown(state, 1.0 / self.sc.imu_rate, i0)
         return SchemeOutput(i0, state.q[None].copy(), None, state.vel[None].copy(), state.lla[None].copy())
 
-    def step(self, inc, encoder, height, vel_up):
+    def step(self, inc, encoder, height, vel_up, feedback=None):
         n, ok = len(encoder), len(inc)
         if ok:
-            r = self.sd.step(inc.dtheta, inc.dvel, height[:ok], vel_up[:ok])
+            r = self.sd.step(inc.dtheta, inc.dvel, height[:ok], vel_up[:ok], feedback)
             if ok == n:
                 return SchemeOutput(r.i0, r.q, None, r.vel_enu, r.lla)
         out = SchemeOutput.unavailable(inc.i0 + 1, n, self.outputs)

@@ -70,7 +70,7 @@ class Improved(Scheme):
         return SchemeOutput(i0, _turn_back(q, np.asarray(encoder, float).reshape(1, -1), self._axes), q,
                             state.vel[None].copy(), state.lla[None].copy())
 
-    def step(self, inc, encoder, height, vel_up):
-        out = self.sd.step(inc.dtheta, inc.dvel, height, vel_up)
+    def step(self, inc, encoder, height, vel_up, feedback=None):
+        out = self.sd.step(inc.dtheta, inc.dvel, height, vel_up, feedback)
         return SchemeOutput(out.i0, _turn_back(out.q, np.ascontiguousarray(encoder, float), self._axes), out.q,
                             out.vel_enu, out.lla)
