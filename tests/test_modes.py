@@ -1,0 +1,110 @@
+"""The navigation modes' schedule (nav.modes): the [nav] modes keys and their refusals, the plan of a
+chunk's intervals (modes, reference velocities, a sampled reference held and dropped), and the
+navigation switching mid-run on the physics (a short run: the schemes' outputs equal the free
+run's to the switch and move off it after)."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from rotsins_mj import scenario
+from rotsins_mj.chunks import CHUNK_EPOCHS
+from rotsins_mj.nav.damping import AZIMUTH, FREE, HORIZONTAL
+from rotsins_mj.nav.modes import HOLD_S, References
+from rotsins_mj.refusal import UserError
+
+
+def _with(modes, hours=2.0):
+    return scenario.load("static-four-position", hours=hours).updated({"nav": {"modes": modes}})
+
+
+@pytest.mark.parametrize("modes, words", [
+    ([{"from_h": 0.0, "mode": "coast"}], "nav.modes[0].mode' = 'coast' is not allowed: one of 'free'"),
+    ([{"from_h": 2.0, "mode": "free"}], "nav.modes[0].from_h' = 2 is out of range: allowed [0, 2)"),
+    ([{"from_h": -1.0, "mode": "free"}], "nav.modes[0].from_h' = -1.0 is out of range"),
+    ([{"from_h": 1.0, "mode": "free"}, {"from_h": 0.5, "mode": "horizontal-damping"}],
+     "nav.modes[1].from_h' = 0.5 is not after the entry before (1)"),
+    ([{"from_h": 0.0, "mode": "horizontal-damping", "reference": "sextant"}],
+     "nav.modes[0].reference' = 'sextant' is not allowed: one of 'truth', 'log', 'gnss'"),
+    ([{"from_h": 0.0, "mode": "azimuth-damping", "reference": "gnss"}], "needs the scenario's [aiding.gnss] table"),
+    ([{"from_h": 0.0, "mode": "horizontal-damping", "reference": "log"}], "needs the scenario's [aiding.log] table"),
+    ([{"mode": "free"}], "nav.modes[0].from_h' is required"),
+])
+def test_bad_modes_are_refused_in_one_line(modes, words):
+    with pytest.raises(UserError) as e:
+        _with(modes)
+    assert words in str(e.value) and "\n" not in str(e.value)
+
+
+def test_damping_keys_have_ranges():
+    with pytest.raises(UserError, match=r"nav.damping.ratio' = 5.0 is out of range: allowed \[0.05, 2\]"):
+        scenario.load("static-four-position").updated({"nav": {"damping": {"ratio": 5.0}}})
+
+
+def _chunk(i0, n, lat=0.5):
+    """A chunk-like view of the truth (epochs i0 .. i0 + n) a plan reads: vel_enu (n + 1, 3)."""
+    vel = np.column_stack([np.arange(n + 1) + i0, -(np.arange(n + 1) + i0), np.zeros(n + 1)]) * 1e-3
+    truth = SimpleNamespace(i0=i0, vel_enu=vel)
+    return SimpleNamespace(ideal=SimpleNamespace(truth=truth), encoder=np.zeros((n + 1, 1)))
+
+
+def test_the_plan_follows_the_schedule_with_the_truths_velocity():
+    sc = _with([{"from_h": 0.0, "mode": "free"}, {"from_h": 0.5, "mode": "horizontal-damping"},
+                {"from_h": 1.0, "mode": "azimuth-damping"}])
+    refs = References(sc.modes, sc.imu_rate)
+    switch = round(0.5 * 3600 * sc.imu_rate)
+    mode, v_ref, in_x = refs.plan(_chunk(switch - 10, 20), switch - 10, 20, None, ("z",))
+    np.testing.assert_array_equal(mode, [FREE] * 10 + [HORIZONTAL] * 10)
+    np.testing.assert_array_equal(v_ref[10:, 0], (switch + 1 + np.arange(10)) * 1e-3)   # at the intervals' ends
+    assert not in_x
+    mode, _, _ = refs.plan(_chunk(2 * switch - 1, 2), 2 * switch - 1, 2, None, ("z",))
+    np.testing.assert_array_equal(mode, [HORIZONTAL, AZIMUTH])
+
+
+def test_a_sampled_reference_is_held_then_dropped():
+    """A 1 Hz GNSS velocity held up to HOLD_S: an outage longer than that runs free inertial; an
+    absent aiding record is refused in one line."""
+    modes = (SimpleNamespace(start=0.0, code=HORIZONTAL, reference="gnss", mode="horizontal-damping"),)
+    refs = References(modes, 200)
+    epochs = np.arange(0, 4001, 200)
+    valid = epochs < 1000                                  # the fix lost after 5 s (epoch 800 the last)
+    series = SimpleNamespace(epoch=epochs, value=np.tile([1.0, 2.0, 0.0], (len(epochs), 1)), valid=valid,
+                             sigma=np.full(3, 0.05))
+    chunk = _chunk(0, 4000)
+    chunk.aiding = {"gnss_vel": series}
+    mode, v_ref, _ = refs.plan(chunk, 0, 4000, None, ("z",))
+    held = 800 + HOLD_S * 200
+    assert np.all(mode[: int(held)] == HORIZONTAL) and np.all(mode[int(held):] == FREE)
+    np.testing.assert_array_equal(v_ref[:10], np.tile([1.0, 2.0, 0.0], (10, 1)))
+    del chunk.aiding
+    with pytest.raises(UserError, match="needs the aiding sensors' measurements"):
+        References(modes, 200).plan(chunk, 0, 10, None, ("z",))
+
+
+def test_navigation_switches_mid_run_on_the_physics():
+    """60 s of static-four-position, horizontal damping with the truth switched on at 30 s (the
+    second chunk), every scheme: to the switch the outputs equal the free run's to the bit; after
+    it they differ, finite; the network of each scheme ran (its state is not zero)."""
+    from rotsins_mj.pipeline import Pipeline, default_navigation, error_models, ideal_chunks
+
+    hours = 60.0 / 3600
+    free = scenario.load("static-four-position", hours=hours)
+    switched = free.updated({"nav": {"modes": [{"from_h": 0.0, "mode": "free"},
+                                               {"from_h": 30.0 / 3600, "mode": "horizontal-damping"}]}})
+    models = error_models(free, 0)
+    chunks = list(ideal_chunks(free, models))                  # one physics pass for both navigations
+    outs = {}
+    for label, sc in (("free", free), ("switched", switched)):
+        nav = default_navigation(sc)
+        pipeline = Pipeline(sensors=models.sensors, navigation=nav, compensation=models.compensation)
+        outs[label] = [pipeline.add(c).nav for c in chunks]
+        if label == "switched":
+            assert all(np.any(d.net[:2]) for d in nav.dampers.values())
+    switch = round(30.0 * free.imu_rate)
+    for name in free.schemes:
+        a = np.concatenate([o[name].vel_enu for o in outs["free"]])
+        b = np.concatenate([o[name].vel_enu for o in outs["switched"]])
+        np.testing.assert_array_equal(a[:switch + 1], b[:switch + 1])
+        assert np.all(np.isfinite(b)) and np.any(a[switch + 2:] != b[switch + 2:])
+    assert CHUNK_EPOCHS < switch * 2
