@@ -122,3 +122,24 @@ def test_gains_from_the_damping_ratio():
     assert -roots[0].real / abs(roots[0]) == pytest.approx(0.7, rel=1e-9)
     assert g.k_a * earth.OMEGA_IE * np.cos(LAT) / (1 + g.k_t) == pytest.approx(1 / (4 * 3600.0), rel=1e-12)
     assert (HORIZONTAL, AZIMUTH) == (1, 2)
+
+
+@pytest.mark.slow
+def test_physics_damps_the_schuler_oscillation_as_the_linear_model_says():
+    """The issue's acceptance on the physics: static-four-position (the turntable indexing), no
+    sensor error, a 15 arcsec initial tilt, 4.25 h, the improved scheme, horizontal damping with
+    the truth's velocity from the start against free inertial (one physics pass, about 3.5 min on a
+    shared machine). The velocity error's amplitude in the third Schuler period below 10 % of the
+    free run's there (measured 2.6 %: 0.021 against 0.80 m/s); every maximum of the damped run
+    within 0.2 % of the linear model of the damped loop (test_linear's budget: second-order terms
+    and the mount, 0.13 %, with half again as margin; measured 0.005 % at most), peaks within one
+    sample of 10 s."""
+    from rotsins_mj.studies.damping_check import check
+
+    sc = scenario.load("static-four-position", hours=HOURS).updated(
+        {"nav": {"initial_level_arcsec": 15.0, "initial_heading_arcmin": 0.0}})
+    r = check(sc)
+    assert r["damped"][2] < 0.10 * r["free"][2], (r["damped"], r["free"])
+    for comp, c in r["linear"].items():
+        assert c["ratio"] == pytest.approx(1.0, abs=0.002), (comp, c)
+        assert abs(c["t_peak_nonlinear_h"] - c["t_peak_linear_h"]) <= 10.0 / 3600 + 1e-9, (comp, c)

@@ -29,8 +29,9 @@ same bytes as the navigation's Strapdown on the same increments.
 import numba
 import numpy as np
 
+from ..nav._numba_kalman import compensate, dcm_xs, interval_sums, row, sandwich
 from ..nav.strapdown import integrate
-from ..rotations import cross_of, dcm_of, qmul, quat_of_rotvec
+from ..rotations import cross_of, qmul, quat_of_rotvec
 
 _N = 11                                 # states: phi 0-2, dv 3-4, eps 5-7, nabla 8-10
 _MOVING = 5                             # the states before the drift and bias (constants in F)
@@ -65,7 +66,7 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
     P, gyro_bias, accel_bias, int_C, dv_n, C_end, dth_last, F0, q_c, R, w_ie = filt
     n = dtheta.shape[0]
     if q_sx.shape[0] != 0:
-        C_xs = _dcm_xs(q_sx)
+        C_xs = dcm_xs(q_sx)
     dth, dv = np.empty((n, 3)), np.empty((n, 3))
     h_ref, vu_ref = np.full(n, h), np.zeros(n)
     o_q, o_v, o_lla = np.empty((n, 4)), np.empty((n, 3)), np.empty((n, 3))
@@ -74,11 +75,11 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
     rows, start = 0, 0
     while start < n:
         stop = min(n, start + m - count[1])
-        _compensate(dtheta, dvel, C_xs, gyro_bias, accel_bias, T, start, stop, dth, dv)
+        compensate(dtheta, dvel, C_xs, gyro_bias, accel_bias, T, start, stop, dth, dv)
         q0 = (q[0], q[1], q[2], q[3])
         integrate(dth[start:stop], dv[start:stop], h_ref[start:stop], vu_ref[start:stop], T,
                   q, vel, lla, dth_p, dv_p, vel_p, lla_p, o_q[start:stop], o_v[start:stop], o_lla[start:stop])
-        _interval_sums(q0, o_q, dv, C_xs, T, start, stop, int_C, dv_n, C_end)
+        interval_sums(q0, o_q, dv, C_xs, T, start, stop, int_C, dv_n, C_end)
         for k in range(max(start, stop - 2), stop):      # the last two compensated dtheta
             dth_last[0, :] = dth_last[1, :]
             dth_last[1, :] = dth[k, :]
@@ -109,28 +110,10 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
     return rows
 
 
-@numba.njit(cache=True, inline="always")
-def _row(M, k):
-    """Row k of M (n, ...), or its only row where n is 1 (one value for every epoch)."""
-    return M[0] if M.shape[0] == 1 else M[k]
-
-
-@numba.njit(cache=True)
-def _dcm_xs(q_sx):
-    """C_xs (n, 3, 3) = C(q_sx)^T of q_sx (n, 4), by dcm_of."""
-    C = np.empty((q_sx.shape[0], 3, 3))
-    for k in range(q_sx.shape[0]):
-        rows = dcm_of(q_sx[k, 0], q_sx[k, 1], q_sx[k, 2], q_sx[k, 3])
-        for i in range(3):
-            for j in range(3):
-                C[k, j, i] = rows[i][j]
-    return C
-
-
 @numba.njit(cache=True)
 def _turned(C_xs, r_s, k, out):
     """out (3,) = C_xs,k r^s_k (either of them (1, ...) for every epoch)."""
-    M, r = _row(C_xs, k), _row(r_s, k)
+    M, r = row(C_xs, k), row(r_s, k)
     for i in range(3):
         out[i] = M[i, 0] * r[0] + M[i, 1] * r[1] + M[i, 2] * r[2]
 
@@ -151,89 +134,8 @@ def _arm_in_x(C_xs, r_s, n, k, T, arm, arm_rate):
         arm_rate[0, i] = (b[i] - a[i]) / step
 
 
-@numba.njit(cache=True, inline="always")
-def _times_columns(r, C, k):
-    """The row r (3-tuple) times C[k] (or C[0] for every k where C is (1, 3, 3)): a 3-tuple."""
-    k = 0 if C.shape[0] == 1 else k
-    return (r[0] * C[k, 0, 0] + r[1] * C[k, 1, 0] + r[2] * C[k, 2, 0],
-            r[0] * C[k, 0, 1] + r[1] * C[k, 1, 1] + r[2] * C[k, 2, 1],
-            r[0] * C[k, 0, 2] + r[1] * C[k, 1, 2] + r[2] * C[k, 2, 2])
-
-
-@numba.njit(cache=True, inline="always")
-def _times_vector(C, k, v):
-    """C[k] (or C[0] where C is (1, 3, 3)) times v (3-tuple): a 3-tuple."""
-    k = 0 if C.shape[0] == 1 else k
-    return (C[k, 0, 0] * v[0] + C[k, 0, 1] * v[1] + C[k, 0, 2] * v[2],
-            C[k, 1, 0] * v[0] + C[k, 1, 1] * v[1] + C[k, 1, 2] * v[2],
-            C[k, 2, 0] * v[0] + C[k, 2, 1] * v[1] + C[k, 2, 2] * v[2])
-
-
-@numba.njit(cache=True, inline="always")
-def _add_scaled(acc, T, a):
-    """acc + T a, elementwise (3-tuples)."""
-    return acc[0] + T * a[0], acc[1] + T * a[1], acc[2] + T * a[2]
-
-
-@numba.njit(cache=True)
-def _compensate(dtheta, dvel, C_xs, gyro_bias, accel_bias, T, start, stop, dth, dv):
-    """dth, dv [start:stop] = the increments less C_xs eps_hat T, C_xs nabla_hat T."""
-    g = (gyro_bias[0], gyro_bias[1], gyro_bias[2])
-    a = (accel_bias[0], accel_bias[1], accel_bias[2])
-    for k in range(start, stop):
-        eg, ea = _times_vector(C_xs, k, g), _times_vector(C_xs, k, a)
-        for i in range(3):
-            dth[k, i] = dtheta[k, i] - eg[i] * T
-            dv[k, i] = dvel[k, i] - ea[i] * T
-
-
-@numba.njit(cache=True)
-def _interval_sums(q0, o_q, dv, C_xs, T, start, stop, int_C, dv_n, C_end):
-    """Add the intervals start..stop-1 to the sums: T C_nx(t_k) C_xs,k to int_C (3, 3),
-    C_nx(t_(k-1)) dv_k to dv_n (3,) (the strapdown's attitudes o_q (n, 4) at the intervals' ends,
-    q0 (4,) before the first); the last C_nx(t_k) into C_end (3, 3). Each C_nx by dcm_of once,
-    kept for the next interval's dv; the sums in registers, each in the order of the intervals."""
-    r0, r1, r2 = dcm_of(q0[0], q0[1], q0[2], q0[3])
-    s0, s1, s2 = (int_C[0, 0], int_C[0, 1], int_C[0, 2]), (int_C[1, 0], int_C[1, 1], int_C[1, 2]), \
-        (int_C[2, 0], int_C[2, 1], int_C[2, 2])
-    e0, e1, e2 = dv_n[0], dv_n[1], dv_n[2]
-    for k in range(start, stop):
-        v0, v1, v2 = dv[k, 0], dv[k, 1], dv[k, 2]
-        e0 += r0[0] * v0 + r0[1] * v1 + r0[2] * v2
-        e1 += r1[0] * v0 + r1[1] * v1 + r1[2] * v2
-        e2 += r2[0] * v0 + r2[1] * v1 + r2[2] * v2
-        r0, r1, r2 = dcm_of(o_q[k, 0], o_q[k, 1], o_q[k, 2], o_q[k, 3])
-        s0 = _add_scaled(s0, T, _times_columns(r0, C_xs, k))
-        s1 = _add_scaled(s1, T, _times_columns(r1, C_xs, k))
-        s2 = _add_scaled(s2, T, _times_columns(r2, C_xs, k))
-    for j in range(3):
-        int_C[0, j], int_C[1, j], int_C[2, j] = s0[j], s1[j], s2[j]
-        if stop > start:
-            C_end[0, j], C_end[1, j], C_end[2, j] = r0[j], r1[j], r2[j]
-    dv_n[0], dv_n[1], dv_n[2] = e0, e1, e2
-
-
-@numba.njit(cache=True)
-def _matmul(A, B, transpose_b, out):
-    """out = A B (transpose_b False) or A B^T (True), (r, c) by loops in a fixed order."""
-    for i in range(out.shape[0]):
-        for j in range(out.shape[1]):
-            s = 0.0
-            for k in range(A.shape[1]):
-                s += A[i, k] * (B[j, k] if transpose_b else B[k, j])
-            out[i, j] = s
-
-
-@numba.njit(cache=True)
-def _sandwich(M, P, out):
-    """out = M P M^T, (r, r) for M (r, c), P (c, c)."""
-    tmp = np.empty((M.shape[0], P.shape[1]))
-    _matmul(M, P, False, tmp)
-    _matmul(tmp, M, True, out)
-
-
 # The filter's two large products, out = M P M^T with M the transition Phi or I - K H, are mostly
-# the identity's rows: each element is the sum _matmul takes (in order over l, from +0.0) of
+# the identity's rows: each element is the sum matmul takes (in order over l, from +0.0) of
 # (M P)[i, l] M[j, l], with the terms of M's zeros left out. For a finite P that changes no bits:
 # such a term is +-0, and adding it to a sum started at +0.0 (never -0.0) leaves the sum as it
 # is; a sum whose one term is 1.0 x is 0.0 + x.
@@ -267,7 +169,7 @@ def _transition_sandwich(Phi, P, out, tmp):
 def _gain_row_dot(i, c3, c4, v3, v4, v_i):
     """Row i of I - K H (c3, c4 its elements in the columns 3, 4 of dv, 1 on the diagonal
     elsewhere, zeros else) dotted with a vector (v3, v4 its elements 3, 4, v_i its element i), in
-    _matmul's order."""
+    matmul's order."""
     if i < 3:
         return ((0.0 + v_i) + c3 * v3) + c4 * v4
     if i < 5:
@@ -326,14 +228,14 @@ def lever_velocity(C_nx, dth_last, w_ie, lever, lever_rate, k, T):
     ``lever_rate`` (n, 3), (1, 3) or (0, 3) for an arm fixed in x, w_nx^x from the last two
     increments dth_last (2, 3) extrapolated to the epoch (the module docstring); C_nx (3, 3),
     w_ie (3,) the Earth rate in n (rad/s). The calibration measures all three components."""
-    r = _row(lever, k)
+    r = row(lever, k)
     w = np.empty(3)                                      # w_nx^x
     for j in range(3):
         w_ix = (3.0 * dth_last[1, j] - dth_last[0, j]) / (2.0 * T)
         w[j] = w_ix - (w_ie[0] * C_nx[0, j] + w_ie[1] * C_nx[1, j] + w_ie[2] * C_nx[2, j])
     u = cross_of(w[0], w[1], w[2], r[0], r[1], r[2])
     if lever_rate.shape[0] != 0:
-        d = _row(lever_rate, k)
+        d = row(lever_rate, k)
         u = (u[0] + d[0], u[1] + d[1], u[2] + d[2])
     return (C_nx[0, 0] * u[0] + C_nx[0, 1] * u[1] + C_nx[0, 2] * u[2],
             C_nx[1, 0] * u[0] + C_nx[1, 1] * u[1] + C_nx[1, 2] * u[2],
@@ -370,7 +272,7 @@ def _update(P, R, z, work):
         IKH[i, 3] -= K[i, 0]
         IKH[i, 4] -= K[i, 1]
     _gain_sandwich(IKH, P, PP, tmp)
-    _sandwich(K, R, KR)
+    sandwich(K, R, KR)
     for i in range(_N):
         for j in range(_N):
             P[i, j] = PP[i, j] + KR[i, j]

@@ -53,6 +53,7 @@ import numba
 import numpy as np
 
 from ..alignment._numba_fine import lever_velocity
+from ..nav._numba_kalman import scalar_update
 from ..nav.strapdown import attitude_update, velocity_increment
 from ..rotations import cross_of, dcm_of, qmul, quat_of_rotvec, rotvec_of
 
@@ -225,20 +226,7 @@ def _propagate(P, x, A, F0, q_c, dt):
 @numba.njit(cache=True)
 def _update_one(P, x, j, z, r):
     """The update with one component z = x_j + noise of variance r: x and P in place (Joseph)."""
-    _scalar_update(P, x, P[:, j].copy(), P[j, j] + r, z - x[j])
-
-
-@numba.njit(cache=True, inline="always")
-def _scalar_update(P, x, ph, s, nu):
-    """One scalar measurement's update in Joseph's form, x and P in place: ph = P H^T (N,), s its
-    innovation variance H P H^T + r, nu the innovation: k = ph / s, x += k nu,
-    P += -k ph^T - ph k^T + k k^T s."""
-    kv = ph / s
-    for a in range(N):
-        x[a] += kv[a] * nu
-    for a in range(N):
-        for b in range(N):
-            P[a, b] += -kv[a] * ph[b] - ph[a] * kv[b] + kv[a] * kv[b] * s
+    scalar_update(P, x, P[:, j].copy(), P[j, j] + r, z - x[j])
 
 
 @numba.njit(cache=True)
@@ -269,7 +257,7 @@ def _closure(P, x, q, q_clone, C, d_s, r):
         ph = np.empty(N)
         for a in range(N):
             ph[a] = P[a, CLONE + j] - P[a, j]
-        _scalar_update(P, x, ph, s, z - (x[CLONE + j] - x[j]))
+        scalar_update(P, x, ph, s, z - (x[CLONE + j] - x[j]))
 
 
 @numba.njit(cache=True)
