@@ -21,6 +21,7 @@ from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
 from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
 from .nav import modes as nav_modes
+from .nav.aided import KEYS as AIDED_KEYS, SEED_MAX as AIDED_SEED_MAX
 from .nav.damping import KEYS as DAMPING_KEYS, DampingGains
 from .nav.schemes import SCHEMES
 from .refusal import UserError
@@ -110,6 +111,8 @@ SCHEMA = {
             "reference": Key(str, "truth", choices=nav_modes.REFERENCES, doc="the reference velocity of a damped mode"),
         }, default=[], max_len=64, doc="the navigation modes, switched mid-run (empty: free inertial throughout)"),
         "damping": {k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in DAMPING_KEYS.items()},
+        "aided": {**{k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in AIDED_KEYS.items()},
+                  "seed": Key(int, 0, lo=0, hi=AIDED_SEED_MAX, doc="reference truth: the seed of the measurements' noise")},
     },
 }
 
@@ -142,6 +145,7 @@ class Scenario:
     resolved: dict = field(default_factory=dict, repr=False)
     modes: tuple = ()               # the navigation modes' schedule, nav.modes.NavMode (empty: free inertial)
     damping: DampingGains | None = None   # the damping network's gains ([nav.damping]) at the site
+    aided: dict = field(default_factory=dict)   # the resolved [nav.aided] table (nav.aided)
 
     @property
     def substeps(self):
@@ -248,6 +252,7 @@ def from_dict(table, source="<dict>"):
         schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
         modes=nav_modes.from_table(source, r["nav"]["modes"], r["duration_h"], nav_start, tuple(r.get("aiding", {}))),
         damping=DampingGains.from_table(r["nav"]["damping"], r["site"]["latitude_deg"] * units.DEG, r["site"]["height_m"]),
+        aided=r["nav"]["aided"],
     )
 
 

@@ -30,6 +30,7 @@ def _with(modes, hours=2.0):
     ([{"from_h": 0.0, "mode": "azimuth-damping", "reference": "gnss"}], "needs the scenario's [aiding.gnss] table"),
     ([{"from_h": 0.0, "mode": "horizontal-damping", "reference": "log"}], "needs the scenario's [aiding.log] table"),
     ([{"mode": "free"}], "nav.modes[0].from_h' is required"),
+    ([{"from_h": 0.0, "mode": "aided", "reference": "log"}], "'log' is not allowed with mode 'aided'"),
 ])
 def test_bad_modes_are_refused_in_one_line(modes, words):
     with pytest.raises(UserError) as e:
@@ -52,34 +53,34 @@ def _chunk(i0, n, lat=0.5):
 def test_the_plan_follows_the_schedule_with_the_truths_velocity():
     sc = _with([{"from_h": 0.0, "mode": "free"}, {"from_h": 0.5, "mode": "horizontal-damping"},
                 {"from_h": 1.0, "mode": "azimuth-damping"}])
-    refs = References(sc.modes, sc.imu_rate)
+    refs = References(sc)
     switch = round(0.5 * 3600 * sc.imu_rate)
-    mode, v_ref, in_x = refs.plan(_chunk(switch - 10, 20), switch - 10, 20, None, ("z",))
-    np.testing.assert_array_equal(mode, [FREE] * 10 + [HORIZONTAL] * 10)
-    np.testing.assert_array_equal(v_ref[10:, 0], (switch + 1 + np.arange(10)) * 1e-3)   # at the intervals' ends
-    assert not in_x
-    mode, _, _ = refs.plan(_chunk(2 * switch - 1, 2), 2 * switch - 1, 2, None, ("z",))
-    np.testing.assert_array_equal(mode, [HORIZONTAL, AZIMUTH])
+    p = refs.plan(_chunk(switch - 10, 20), switch - 10, 20, None, ("z",))
+    np.testing.assert_array_equal(p.mode, [FREE] * 10 + [HORIZONTAL] * 10)
+    np.testing.assert_array_equal(p.v_ref[10:, 0], (switch + 1 + np.arange(10)) * 1e-3)   # at the intervals' ends
+    assert not p.in_x
+    p = refs.plan(_chunk(2 * switch - 1, 2), 2 * switch - 1, 2, None, ("z",))
+    np.testing.assert_array_equal(p.mode, [HORIZONTAL, AZIMUTH])
 
 
 def test_a_sampled_reference_is_held_then_dropped():
     """A 1 Hz GNSS velocity held up to HOLD_S: an outage longer than that runs free inertial; an
     absent aiding record is refused in one line."""
-    modes = (SimpleNamespace(start=0.0, code=HORIZONTAL, reference="gnss", mode="horizontal-damping"),)
-    refs = References(modes, 200)
+    sc = SimpleNamespace(modes=(SimpleNamespace(start=0.0, code=HORIZONTAL, reference="gnss"),), imu_rate=200, aided={})
+    refs = References(sc)
     epochs = np.arange(0, 4001, 200)
     valid = epochs < 1000                                  # the fix lost after 5 s (epoch 800 the last)
     series = SimpleNamespace(epoch=epochs, value=np.tile([1.0, 2.0, 0.0], (len(epochs), 1)), valid=valid,
                              sigma=np.full(3, 0.05))
     chunk = _chunk(0, 4000)
     chunk.aiding = {"gnss_vel": series}
-    mode, v_ref, _ = refs.plan(chunk, 0, 4000, None, ("z",))
+    p = refs.plan(chunk, 0, 4000, None, ("z",))
     held = 800 + HOLD_S * 200
-    assert np.all(mode[: int(held)] == HORIZONTAL) and np.all(mode[int(held):] == FREE)
-    np.testing.assert_array_equal(v_ref[:10], np.tile([1.0, 2.0, 0.0], (10, 1)))
+    assert np.all(p.mode[: int(held)] == HORIZONTAL) and np.all(p.mode[int(held):] == FREE)
+    np.testing.assert_array_equal(p.v_ref[:10], np.tile([1.0, 2.0, 0.0], (10, 1)))
     del chunk.aiding
     with pytest.raises(UserError, match="needs the aiding sensors' measurements"):
-        References(modes, 200).plan(chunk, 0, 10, None, ("z",))
+        References(sc).plan(chunk, 0, 10, None, ("z",))
 
 
 def test_navigation_switches_mid_run_on_the_physics():
@@ -100,7 +101,7 @@ def test_navigation_switches_mid_run_on_the_physics():
         pipeline = Pipeline(sensors=models.sensors, navigation=nav, compensation=models.compensation)
         outs[label] = [pipeline.add(c).nav for c in chunks]
         if label == "switched":
-            assert all(np.any(d.net[:2]) for d in nav.dampers.values())
+            assert all(np.any(f.damper.net[:2]) for f in nav.feedback.values())
     switch = round(30.0 * free.imu_rate)
     for name in free.schemes:
         a = np.concatenate([o[name].vel_enu for o in outs["free"]])

@@ -13,19 +13,19 @@ vertical channel: ``vertical="held"`` holds the height at its initial value and 
 velocity at zero (marine practice: the free-inertial vertical channel diverges); ``"truth"`` sets both from the truth every epoch (the role a height aid plays;
 the closure of the ideal chain uses it).
 
-The scenario's ``[nav] modes`` (nav.modes) switch each scheme between free inertial and damping
-mid-run: with a damped mode in the schedule every scheme carries its own damping network
-(nav.damping.Damper), fed per chunk with its intervals' modes and reference velocities; a chunk
-all free runs the plain strapdown.
+The scenario's ``[nav] modes`` (nav.modes) switch each scheme between free inertial, damping and
+the aided filter mid-run: with such a mode in the schedule every scheme carries its own
+nav.modes.Feedback (a damping network, nav.damping; the aided filter, nav.aided), fed per chunk
+with its intervals' modes, reference velocities and measurements; a chunk all free runs the
+plain strapdown.
 """
 
 import numpy as np
 
 from ..chunks import Increments
 from ..rotations import quat_to_dcm
-from .damping import Damper
 from .initial import FromTruth
-from .modes import References, damped
+from .modes import Feedback, References, active
 from .scheme import SchemeOutput
 from .schemes import SCHEMES, check_names
 
@@ -56,8 +56,8 @@ class Navigation:
         self.period = 1.0 / scenario.imu_rate
         self.vertical = vertical
         self.height = {}                          # per scheme, once started: the height it holds
-        self.dampers = {name: Damper(scenario.damping, self.period) for name in names} if damped(scenario.modes) else {}
-        self.references = {name: References(scenario.modes, scenario.imu_rate) for name in self.dampers}
+        self.feedback = {name: Feedback(scenario, self.period) for name in names} if active(scenario.modes) else {}
+        self.references = {name: References(scenario) for name in self.feedback}
 
     def stopped_at(self):
         """{name: the epoch from which the scheme could not navigate, or None}."""
@@ -106,13 +106,13 @@ class Navigation:
         return out if pre is None else pre.join(out)
 
     def _feedback(self, name, nav, chunk, first, n):
-        """The scheme's damping network with its plan for the n intervals from epoch ``first``
-        (nav.modes.References.plan), or None without a damped mode."""
-        if name not in self.dampers:
+        """The scheme's navigation modes (nav.modes.Feedback) with their plan for the n intervals
+        from epoch ``first`` (nav.modes.References.plan), or None for free inertial throughout."""
+        if name not in self.feedback:
             return None
         enc = chunk.encoder[first + 1 - chunk.ideal.truth.i0:][:n]
-        q_sx = nav.frame_of_imu(enc, nav.axes) if self.references[name].needs_frame else None
-        return self.dampers[name].plan(*self.references[name].plan(chunk, first, n, q_sx, nav.axes))
+        q_sx = nav.frame_of_imu(enc, nav.axes)
+        return self.feedback[name].plan(self.references[name].plan(chunk, first, n, q_sx, nav.axes))
 
     def _compensated(self, name, inc, encoder):
         """The increments less the drifts and biases the scheme's initialiser estimated (if it
