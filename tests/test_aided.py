@@ -1,0 +1,99 @@
+"""The aided filter (nav.aided) on an exact analytic stream, and on the physics (slow).
+
+Analytic: a level IMU indexing through static-four-position's schedule (0/180/270/90 deg at
+9 deg/s, 300 s dwell) on a still base at 30 deg with constant drifts and biases of the paper's
+size (studies.synthetic.indexing_increments, at 50 Hz to keep it cheap), started 15 arcsec /
+1 arcmin off, aided from the start by the truth's velocity and position with the default noise
+(0.05 m/s, 3 m, seed 0), 2 h. The filter assumes the scenario's noise (0.001 deg/sqrt(h),
+10 micro-g/sqrt(Hz)) which the stream does not have, so it is conservative: its errors stay
+inside its own 3-sigma but for the measurement noise's own tail (a Gaussian's 0.3 %; measured:
+the position's 0.3 % of the updates, nothing else beyond 3-sigma, normalized RMS 0.2-1.04); the
+bound: at most 1 % of the updates beyond 3-sigma per state and a normalized RMS below 1.5. The
+drift estimates converge: the horizontal gyros' and accelerometers' within 3-sigma of the truth,
+their 1-sigma below 40 % of the drift (measured 9.3e-4 deg/h at 2 h: 23 % of x's 0.004, 31 % of
+y's 0.003; the horizontal drifts are observed through the turntable's indexing) and 10 % of the
+bias (measured 0.61 micro-g: 6 % of x's 10, 8 % of y's 8), and falling (at 2 h below half their
+value at 30 min; measured 0.45 and 0.47).
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from rotsins_mj import earth, scenario, units
+from rotsins_mj.nav.modes import Feedback, References
+from rotsins_mj.nav.strapdown import NavState, Strapdown
+from rotsins_mj.rotations import attitude_error, quat_about_z, quat_mul, rotvec_to_quat
+from rotsins_mj.studies.synthetic import indexing_increments
+
+LAT, RATE, HOURS, STEP = np.deg2rad(30.0), 50, 2.0, 1000
+EPS = np.array([0.004, -0.003, 0.002]) * units.DEG_PER_H
+NAB = np.array([10.0, -8.0, 5.0]) * units.MICRO_G
+PHI0 = np.array([15.0, 15.0, 60.0]) * units.ARCSEC
+LLA0 = np.array([LAT, 1.9, 0.0])
+
+
+def _aided_run():
+    """Rows (epoch, phi (3), v_E, v_N, p_E, p_N) every STEP intervals and the filter's track."""
+    sc = scenario.load("static-four-position", hours=HOURS).updated(
+        {"rates": {"imu_hz": RATE}, "nav": {"modes": [{"from_h": 0.0, "mode": "aided"}]}})
+    T = 1.0 / RATE
+    nav = Strapdown(NavState.start(quat_mul(rotvec_to_quat(-PHI0), [1.0, 0, 0, 0]), np.zeros(3), LLA0), T)
+    feedback, refs = Feedback(sc, T), References(sc)
+    r_m, r_n = earth.radii(LAT)
+    rows = []
+    for i in range(0, int(round(HOURS * 3600 * RATE)), STEP):
+        dth, dv = indexing_increments(i, STEP, T, LAT, 0.0, sc.turntable, EPS, NAB)
+        truth = SimpleNamespace(i0=i, vel_enu=np.zeros((STEP + 1, 3)), lla=np.tile(LLA0, (STEP + 1, 1)))
+        chunk = SimpleNamespace(ideal=SimpleNamespace(truth=truth), encoder=np.zeros((STEP + 1, 1)))
+        o = nav.step(dth, dv, np.zeros(STEP), np.zeros(STEP), feedback.plan(refs.plan(chunk, i, STEP, None, ("z",))))
+        alpha = sc.turntable(np.array([(i + STEP) * T]))[0][:, 0]
+        rows.append([i + STEP, *attitude_error(o.q[-1], quat_about_z(alpha)[0]), *o.vel_enu[-1, :2],
+                     (o.lla[-1, 1] - LLA0[1]) * r_n * np.cos(LAT), (o.lla[-1, 0] - LAT) * r_m])
+    return np.array(rows), feedback.aided.track()
+
+
+@pytest.fixture(scope="module")
+def run():
+    return _aided_run()
+
+
+def test_errors_stay_within_the_filters_three_sigma(run):
+    rows, track = run
+    k = np.searchsorted(track[:, 0], rows[:, 0])
+    assert np.array_equal(track[k, 0], rows[:, 0])            # an update at every row's epoch
+    z = rows[:, 1:8] / track[k, 7:14]
+    assert np.all((np.abs(z) > 3).mean(0) <= 0.01), (np.abs(z) > 3).mean(0)
+    assert np.all(np.sqrt((z * z).mean(0)) < 1.5), np.sqrt((z * z).mean(0))
+
+
+def test_drift_and_bias_estimates_converge(run):
+    _, track = run
+    end, early = track[-1], track[np.searchsorted(track[:, 0], 0.5 * 3600 * RATE)]
+    gyro, accel, s_gyro, s_accel = end[1:4], end[4:7], end[14:17], end[17:20]
+    for i in range(2):                                   # the horizontal axes
+        assert abs(gyro[i] - EPS[i]) < 3 * s_gyro[i], (i, gyro / units.DEG_PER_H, s_gyro / units.DEG_PER_H)
+        assert s_gyro[i] < 0.40 * abs(EPS[i]) and s_gyro[i] < 0.5 * early[14 + i]
+        assert abs(accel[i] - NAB[i]) < 3 * s_accel[i], (i, accel / units.MICRO_G, s_accel / units.MICRO_G)
+        assert s_accel[i] < 0.10 * abs(NAB[i]) and s_accel[i] < 0.5 * early[17 + i]
+
+
+@pytest.mark.slow
+def test_physics_aided_filter_is_consistent_and_finds_the_drifts():
+    """static-four-position with the paper's drifts, biases and noise (scale factors off: the
+    filter does not model them), 15 arcsec / 1 arcmin off at the start, 2 h aided by the truth's
+    velocity and position with the default noise, the improved scheme (one physics pass, about
+    100 s on a shared machine). Measured: at most 0.15 % of the updates beyond 3-sigma per state,
+    normalized RMS 0.65-1.04; at 2 h the drifts 0.0034, 0.0034, 0.0086 deg/h (true 0.004 each,
+    1-sigma 0.00093, 0.00093, 0.005) and the horizontal biases 10.6, 9.7 micro-g (true 10,
+    1-sigma 0.61). Bounds as the analytic stream's: 1 % beyond 3-sigma, RMS below 1.5, every
+    observed estimate within 3-sigma, the horizontal drifts' 1-sigma below 30 % of the drift."""
+    from rotsins_mj.studies.aided_check import check
+
+    r = check(scenario.load("static-four-position", hours=2.0))
+    assert np.all(r["over_3"] <= 0.01) and np.all(r["rms"] < 1.5), (r["over_3"], r["rms"])
+    for name, axes in (("gyro", 3), ("accel", 2)):             # the z accelerometer: the vertical is held
+        est, true, sigma = r[name]
+        assert np.all(np.abs(est - true)[:axes] < 3 * sigma[:axes]), (name, est, true, sigma)
+    assert np.all(r["gyro"][2][:2] < 0.30 * np.abs(r["gyro"][1][:2]))
