@@ -109,3 +109,33 @@ def test_navigation_switches_mid_run_on_the_physics():
         np.testing.assert_array_equal(a[:switch + 1], b[:switch + 1])
         assert np.all(np.isfinite(b)) and np.any(a[switch + 2:] != b[switch + 2:])
     assert CHUNK_EPOCHS < switch * 2
+
+
+def test_a_log_reference_is_turned_into_the_schemes_frame():
+    """The log's (forward, lateral) water speed is v^b = (lateral, forward, 0) (b: x right, y
+    forward); the improved scheme integrates s, so the plan carries C_sb v^b by the measured angle:
+    5 m/s forward with the turntable at 90 deg is (5, 0, 0) in s (C_sb = Rz(-90 deg)), in_x set."""
+    sc = SimpleNamespace(modes=(SimpleNamespace(start=0.0, code=HORIZONTAL, reference="log"),), imu_rate=200, aided={})
+    chunk = _chunk(0, 10)
+    chunk.encoder = np.full((11, 1), np.pi / 2)
+    chunk.aiding = {"log": SimpleNamespace(epoch=np.arange(11), value=np.tile([5.0, 0.0], (11, 1)),
+                                           valid=np.ones(11, bool), sigma=np.full(2, 0.1))}
+    p = References(sc).plan(chunk, 0, 10, None, ("z",))
+    assert p.in_x
+    np.testing.assert_allclose(p.v_ref, np.tile([5.0, 0.0, 0.0], (10, 1)), atol=1e-12)
+
+
+def test_gnss_measurements_land_on_their_epochs_for_the_aided_filter():
+    """Aided on GNSS: each valid fix at the end epoch it was taken, NaN elsewhere; the variances
+    from the series' sigma (position's rad turned into m)."""
+    sc = SimpleNamespace(modes=(SimpleNamespace(start=0.0, code=3, reference="gnss"),), imu_rate=200, aided={})
+    chunk = _chunk(0, 600)
+    chunk.ideal.truth.lla = np.tile([0.5, 1.9, 0.0], (601, 1))
+    fix = lambda value, sigma: SimpleNamespace(epoch=np.array([200, 400, 600]), value=np.tile(value, (3, 1)),
+                                               valid=np.array([True, False, True]), sigma=np.asarray(sigma))
+    chunk.aiding = {"gnss_vel": fix([1.0, 2.0, 0.0], [0.1, 0.1, 0.2]), "gnss_pos": fix([0.5, 1.9, 3.0], [1e-6, 1e-6, 5.0])}
+    p = References(sc).plan(chunk, 0, 600, None, ("z",))
+    measured = np.flatnonzero(~np.isnan(p.z_vel[:, 0]))
+    np.testing.assert_array_equal(measured + 1, [200, 600])           # rows are the intervals; ends are row + 1
+    np.testing.assert_array_equal(np.flatnonzero(~np.isnan(p.z_pos[:, 0])), measured)
+    assert p.r_diag[:2] == pytest.approx([0.01, 0.01]) and 5.0 < np.sqrt(p.r_diag[3]) < 7.0

@@ -64,7 +64,18 @@ scheme's errors from an encoder offset came out 10 % short; docs/validation.md).
 the physics on the dual-axis model by tests/test_linear.py (slow) and scripts/compare_linear.py
 --dual-axis.
 
-Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
+Damping (nav.damping; the scenario's [nav] modes): the network's filter state y (E, N) joins the
+state, y' = (dv - y) / tau (y = dv for tau = 0), with an exact reference velocity, and
+
+      ddv_EN/dt += -k_v y,   dphi/dt += w_en(k_t y) + (0, 0, k_a y_N / (R_M + h)),
+      w_en(u) = (-u_N / (R_M + h), u_E / (R_N + h), u_E tan L / (R_N + h)),
+
+each mode's gains on its stretch (k_a in azimuth damping only), y restarting from zero at a switch
+(the time grid has a point at every switch). Checked against the damped strapdown by
+tests/test_damping.py (and the physics, slow).
+
+Integrated by RK4 on a fixed step within each mode's stretch (the drivers sampled at the step's
+ends and middle).
 """
 
 from dataclasses import dataclass
@@ -76,7 +87,7 @@ from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
 from ..sensors.error_models import EncoderSpec, held_sample
 from ..rotations import axes_in_s, dcm_bs, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
-from ..nav.damping import AZIMUTH, FREE
+from ..nav.damping import AZIMUTH, HORIZONTAL
 from ..nav.modes import damped
 from ..nav.schemes import SCHEMES
 
@@ -156,13 +167,15 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0), net=None):
 def network_rows(scenario, t):
     """(len(t) - 1, 5): the damping network (k_v, k_t, k_a, tau, mode code) of each step of the
     times ``t`` by the scenario's [nav] modes at the step's start (nav.modes; zeros where free;
-    k_a only in azimuth damping). The reference is taken as exact (its errors are not modelled)."""
+    k_a only in azimuth damping). The reference is taken as exact (its errors are not modelled).
+    The aided filter (nav.aided) is not in this model: its stretches are modelled free inertial
+    (the network's gains zero)."""
     rows = np.zeros((max(len(t) - 1, 0), 5))
     g = scenario.damping
     for m in scenario.modes:
         sel = t[:-1] >= m.start - 1e-6
         code = m.code
-        rows[sel] = (0.0, 0.0, 0.0, 0.0, 0.0) if code == FREE else \
+        rows[sel] = (0.0, 0.0, 0.0, 0.0, code) if code not in (HORIZONTAL, AZIMUTH) else \
             (g.k_v, g.k_t, g.k_a if code == AZIMUTH else 0.0, g.tau, code)
     return rows
 
