@@ -219,8 +219,8 @@ def interval(qc, v, lat, lon, h, pv, plat, ph, t, u, tp, up, T, vu_new, w_fb):
     (4,) tuple, velocity v (3,) tuple, lat, lon, h) and the previous epoch's (pv, plat, ph), the
     interval's and the previous interval's increments t, u and tp, up ((3,) tuples), the vertical
     velocity vu_new at its end; ``w_fb`` (3,) tuple rad/s, ENU, is added to the n frame's
-    rotation rate w_in^n (a damping network's correction, nav.damping; zero for free inertial:
-    x + 0.0 is x, so the free path's bytes do not change).
+    rotation rate w_in^n (a damping network's correction, nav.damping), or None for free
+    inertial (the branch pruned where it is compiled: the free path as it was).
 
     Returns q_nx, v (3,) tuples, lat, lon at its end, and R_M, R_N (m), tan L at its midpoint."""
     # the state extrapolated to the interval's midpoint, where the Earth terms are taken
@@ -229,7 +229,10 @@ def interval(qc, v, lat, lon, h, pv, plat, ph, t, u, tp, up, T, vu_new, w_fb):
     v_m = (1.5 * v[0] - 0.5 * pv[0], 1.5 * v[1] - 0.5 * pv[1], 1.5 * v[2] - 0.5 * pv[2])
     sl, cl = np.sin(lat_m), np.cos(lat_m)
     r_m, r_n, (we, wn, wu), wie_n, wie_u = _earth(sl, cl, h_m, v_m[0], v_m[1])
-    zeta = ((we + w_fb[0]) * T, (wn + w_fb[1]) * T, (wu + w_fb[2]) * T)
+    if w_fb is None:                      # free inertial: pruned at compile time
+        zeta = (we * T, wn * T, wu * T)
+    else:
+        zeta = ((we + w_fb[0]) * T, (wn + w_fb[1]) * T, (wu + w_fb[2]) * T)
     dv_f = velocity_increment(qc, t, u, tp, up, zeta)
     ve_new, vn_new = velocity_update(v, dv_f, (we, wn + wie_n, wu + wie_u), v_m, T)
     v_new = (ve_new, vn_new, vu_new)       # g enters only the vertical, which is set from the reference
@@ -258,9 +261,6 @@ def store(q, vel, lla, dth_p, dv_p, vel_p, lla_p, qc, v, lat, lon, h, pv, plat, 
     dv_p[0], dv_p[1], dv_p[2] = up
 
 
-_NO_FEEDBACK = (0.0, 0.0, 0.0)
-
-
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})      # fused multiply-adds: rounded once, 15 % faster
 def integrate(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, lla_p, out_q, out_v, out_lla):
     """The strapdown over n intervals (the module docstring), compiled; callable from kernels.
@@ -275,7 +275,7 @@ def integrate(dtheta, dvel, h_ref, vu_ref, T, q, vel, lla, dth_p, dv_p, vel_p, l
         t = (dtheta[k, 0], dtheta[k, 1], dtheta[k, 2])
         u = (dvel[k, 0], dvel[k, 1], dvel[k, 2])
         qc, v_new, lat_new, lon_new, _, _, _ = interval(qc, v, lat, lon, h, pv, plat, ph, t, u, tp, up, T,
-                                                         vu_ref[k], _NO_FEEDBACK)
+                                                         vu_ref[k], None)
         # shift the state
         pv, plat, plon, ph = v, lat, lon, h
         v, lat, lon, h = v_new, lat_new, lon_new, h_ref[k]
