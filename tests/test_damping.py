@@ -128,7 +128,7 @@ def test_gains_from_the_damping_ratio():
 def test_physics_damps_the_schuler_oscillation_as_the_linear_model_says():
     """The issue's acceptance on the physics: static-four-position (the turntable indexing), no
     sensor error, a 15 arcsec initial tilt, 4.25 h, the improved scheme, horizontal damping with
-    the truth's velocity from the start against free inertial (one physics pass, about 3.5 min on a
+    the truth's velocity from the start against free inertial (one physics pass, 3.5-7 min on a
     shared machine). The velocity error's amplitude in the third Schuler period below 10 % of the
     free run's there (measured 2.6 %: 0.021 against 0.80 m/s); every maximum of the damped run
     within 0.2 % of the linear model of the damped loop (test_linear's budget: second-order terms
