@@ -143,6 +143,7 @@ class Feedback:
             if aided[a]:
                 if not self.was_aided:
                     self.aided.restart(p.first + a)
+                self.damper.net[:] = 0.0               # damping after the filter starts from zero
                 self.aided.integrate(dtheta[s], dvel[s], h_ref[s], vu_ref[s], T, q_sx, p.z_vel[s], p.z_pos[s],
                                      p.r_diag, *state, *outs)
             else:
