@@ -139,3 +139,16 @@ def test_gnss_measurements_land_on_their_epochs_for_the_aided_filter():
     np.testing.assert_array_equal(measured + 1, [200, 600])           # rows are the intervals; ends are row + 1
     np.testing.assert_array_equal(np.flatnonzero(~np.isnan(p.z_pos[:, 0])), measured)
     assert p.r_diag[:2] == pytest.approx([0.01, 0.01]) and 5.0 < np.sqrt(p.r_diag[3]) < 7.0
+
+
+def test_rotsins_run_refuses_a_bad_schedule_in_one_line(tmp_path):
+    """The command line: a scenario whose modes go backwards is one line, exit 2, nothing written."""
+    from conftest import cli
+
+    bad = tmp_path / "bad.toml"
+    text = (scenario.BUILTIN_DIR / "static-four-position.toml").read_text()
+    bad.write_text(text + 'modes = [{ from_h = 2.0, mode = "free" }, { from_h = 1.0, mode = "horizontal-damping" }]\n')
+    r = cli("run", bad, "--hours", 3, "--out", tmp_path / "out", "--quiet")
+    assert r.returncode == 2 and not (tmp_path / "out").exists()
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "nav.modes[1].from_h' = 1 is not after the entry before (2)" in lines[0], r.stderr
