@@ -108,7 +108,7 @@ def test_navigation_switches_mid_run_on_the_physics():
         b = np.concatenate([o[name].vel_enu for o in outs["switched"]])
         np.testing.assert_array_equal(a[:switch + 1], b[:switch + 1])
         assert np.all(np.isfinite(b)) and np.any(a[switch + 2:] != b[switch + 2:])
-    assert CHUNK_EPOCHS < switch * 2
+    assert CHUNK_EPOCHS < switch < 2 * CHUNK_EPOCHS            # inside the second chunk
 
 
 def test_a_log_reference_is_turned_into_the_schemes_frame():
