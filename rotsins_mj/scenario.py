@@ -21,6 +21,9 @@ from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
 from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
+from .nav import modes as nav_modes
+from .nav.aided import KEYS as AIDED_KEYS, SEED_MAX as AIDED_SEED_MAX
+from .nav.damping import KEYS as DAMPING_KEYS, DampingGains
 from .nav.schemes import SCHEMES
 from .refusal import UserError
 
@@ -105,6 +108,14 @@ SCHEMA = {
                                                           "(rotsins_mj.nav.schemes); empty: every one"),
         "size_effect": Key(bool, True, doc="the schemes remove the size effect of the accelerometers' lever arms "
                                            "(the drawing's, or a calibration's); false: no compensation"),
+        "modes": ListOf(table={
+            "from_h": Key(float, lo=0.0, hi=240.0, doc="from this time on, h from the navigation's start"),
+            "mode": Key(str, choices=tuple(nav_modes.MODES), doc="the navigation mode (rotsins_mj.nav.modes)"),
+            "reference": Key(str, "truth", choices=nav_modes.REFERENCES, doc="the reference velocity of a damped mode"),
+        }, default=[], max_len=64, doc="the navigation modes, switched mid-run (empty: free inertial throughout)"),
+        "damping": {k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in DAMPING_KEYS.items()},
+        "aided": {**{k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in AIDED_KEYS.items()},
+                  "seed": Key(int, 0, lo=0, hi=AIDED_SEED_MAX, doc="reference truth: the seed of the measurements' noise")},
     },
 }
 
@@ -137,6 +148,9 @@ class Scenario:
     gravity: gravity_disturbance.GravitySpec = gravity_disturbance.GravitySpec()   # [gravity]: the truth's
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
+    modes: tuple = ()               # the navigation modes' schedule, nav.modes.NavMode (empty: free inertial)
+    damping: DampingGains | None = None   # the damping network's gains ([nav.damping]) at the site
+    aided: dict = field(default_factory=dict)   # the resolved [nav.aided] table (nav.aided)
 
     @property
     def substeps(self):
@@ -243,6 +257,9 @@ def from_dict(table, source="<dict>"):
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
         schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, aiding=r.get("aiding", {}),
         gravity=gravity_disturbance.GravitySpec.from_table(r["gravity"]), source=source, resolved=r,
+        modes=nav_modes.from_table(source, r["nav"]["modes"], r["duration_h"], nav_start, tuple(r.get("aiding", {}))),
+        damping=DampingGains.from_table(r["nav"]["damping"], r["site"]["latitude_deg"] * units.DEG, r["site"]["height_m"]),
+        aided=r["nav"]["aided"],
     )
 
 
