@@ -81,8 +81,9 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
                   q, vel, lla, dth_p, dv_p, vel_p, lla_p, o_q[start:stop], o_v[start:stop], o_lla[start:stop])
         interval_sums(q0, o_q, dv, C_xs, T, start, stop, int_C, dv_n, C_end)
         for k in range(max(start, stop - 2), stop):      # the last two compensated dtheta
-            dth_last[0, :] = dth_last[1, :]
-            dth_last[1, :] = dth[k, :]
+            for j in range(3):
+                dth_last[0, j] = dth_last[1, j]
+                dth_last[1, j] = dth[k, j]
         count[0] += stop - start
         count[1] += stop - start
         start = stop
@@ -97,9 +98,11 @@ def run(dtheta, dvel, C_xs, q_sx, lever, lever_rate, lever_s, T, m, h, nav, filt
             _feed_back(x, q, vel, vel_p, gyro_bias, accel_bias)
             count[2] = count[0]
             out_i[rows] = count[0]
-            out_q[rows, :] = q
-            out_gyro[rows, :] = gyro_bias
-            out_accel[rows, :] = accel_bias
+            for j in range(4):
+                out_q[rows, j] = q[j]
+            for j in range(3):
+                out_gyro[rows, j] = gyro_bias[j]
+                out_accel[rows, j] = accel_bias[j]
             for i in range(_N):
                 out_sigma[rows, i] = np.sqrt(P[i, i])
             out_z[rows, 0], out_z[rows, 1] = z
@@ -165,7 +168,7 @@ def _transition_sandwich(Phi, P, out, tmp):
                 out[i, j] = 0.0 + tmp[i, j]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _gain_row_dot(i, c3, c4, v3, v4, v_i):
     """Row i of I - K H (c3, c4 its elements in the columns 3, 4 of dv, 1 on the diagonal
     elsewhere, zeros else) dotted with a vector (v3, v4 its elements 3, 4, v_i its element i), in
@@ -221,7 +224,7 @@ def _propagate(P, F0, q_c, int_C, dv_n, dt, work):
             P[i, j] = PP[i, j] + 0.5 * dt * (PQ[i, j] + q_c[i, j])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def lever_velocity(C_nx, dth_last, w_ie, lever, lever_rate, k, T):
     """C_nx (w_nx^x x r^x + dr^x/dt) (3,) tuple (m/s, n): the IMU site's velocity relative to a
     still point at the arm r^x (``lever`` (n, 3) or (1, 3)) at the interval k's end, its rate

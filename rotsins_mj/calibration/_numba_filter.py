@@ -142,7 +142,7 @@ def run(dtheta, dvel, lever, lever_rate, T, m, every, nav, filt, count, ev_epoch
     return rows
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _sums(A, C, t, u, tp, tpp, up, T):
     """Add one interval's columns to A (6, 40) (the module docstring's table)."""
     fn = (C[0, 0] * u[0] + C[0, 1] * u[1] + C[0, 2] * u[2], C[1, 0] * u[0] + C[1, 1] * u[1] + C[1, 2] * u[2],
@@ -220,7 +220,8 @@ def _propagate(P, x, A, F0, q_c, dt):
         for k in range(N):
             s += Phi[i, k] * x[k]
         xn[i] = s
-    x[:NAV] = xn
+    for i in range(NAV):
+        x[i] = xn[i]
 
 
 @numba.njit(cache=True)

@@ -101,7 +101,7 @@ class LinearResult:
     dpos: np.ndarray
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _rhs(x, lat, h, eps_n, nabla_n, g, net):
     """dx/dt of the state x = (phi E N U, dv E N, dL, dlam, y E N) for drivers eps_n, nabla_n (3,)
     and the damping network net = (k_v, k_t, k_a, tau) (nav.damping; zeros: free inertial; tau 0:
@@ -142,10 +142,20 @@ def _rk4(x, t, eps_n, nabla_n, lat, h, g, net):
             x[k, 7:] = 0.0
         xk, nk = x[k], net[k, :4]
         k1 = _rhs(xk, lat, h, e0, a0, g, nk)
-        k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g, nk)
-        k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g, nk)
-        k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g, nk)
-        x[k + 1] = xk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        k2 = _rhs(_stage(xk, 0.5 * dt, k1), lat, h, e1, a1, g, nk)
+        k3 = _rhs(_stage(xk, 0.5 * dt, k2), lat, h, e1, a1, g, nk)
+        k4 = _rhs(_stage(xk, dt, k3), lat, h, e2, a2, g, nk)
+        for i in range(x.shape[1]):             # loops, not array expressions: the same operations, compiled faster
+            x[k + 1, i] = xk[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@numba.njit(cache=True)
+def _stage(x, c, k):
+    """x + c k (9,), elementwise: an RK4 stage's argument."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * k[i]
+    return out
 
 
 def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0), net=None):

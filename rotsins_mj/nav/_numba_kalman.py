@@ -12,7 +12,7 @@ import numpy as np
 from ..rotations import dcm_of
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def row(M, k):
     """Row k of M (n, ...), or its only row where n is 1 (one value for every epoch)."""
     return M[0] if M.shape[0] == 1 else M[k]
@@ -30,7 +30,7 @@ def dcm_xs(q_sx):
     return C
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def times_columns(r, C, k):
     """The row r (3-tuple) times C[k] (or C[0] for every k where C is (1, 3, 3)): a 3-tuple."""
     k = 0 if C.shape[0] == 1 else k
@@ -39,7 +39,7 @@ def times_columns(r, C, k):
             r[0] * C[k, 0, 2] + r[1] * C[k, 1, 2] + r[2] * C[k, 2, 2])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def times_vector(C, k, v):
     """C[k] (or C[0] where C is (1, 3, 3)) times v (3-tuple): a 3-tuple."""
     k = 0 if C.shape[0] == 1 else k
@@ -48,7 +48,7 @@ def times_vector(C, k, v):
             C[k, 2, 0] * v[0] + C[k, 2, 1] * v[1] + C[k, 2, 2] * v[2])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def add_scaled(acc, T, a):
     """acc + T a, elementwise (3-tuples)."""
     return acc[0] + T * a[0], acc[1] + T * a[1], acc[2] + T * a[2]

@@ -78,7 +78,7 @@ def to_vehicle(dtheta, dvel, dtheta_prev, dvel_prev, a, removed, axes):
     return th, dv, ok
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _expand(xx, xy, px, py, da, dda):
     """The x, y components of the third-order expansion about z (module docstring) before the turn."""
     return (xx + (da * -(xy - py) - dda * -xy) * (1.0 / 12.0) + da * da * -xx * (1.0 / 24.0),
@@ -109,13 +109,13 @@ def _to_vehicle_z(dtheta, dvel, dtheta_prev, dvel_prev, a, removed, th, dv):
     return dtheta.shape[0]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _cross(a, b, out):
     """out = a x b, each (3,)."""
     out[0], out[1], out[2] = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _middle(a, n, axes, mid, s, c, C, W, da, dda):
     """The chain at the middle of interval n of the angles a (rows n, n + 1, n + 2: the epochs
     before, at the start and at the end): C (3, 3) = C_bs(a_mid), W (k, 3) each axis in s there,
@@ -136,7 +136,7 @@ def _middle(a, n, axes, mid, s, c, C, W, da, dda):
             C[p, col], C[q, col] = c[j] * cp - s[j] * cq, s[j] * cp + c[j] * cq
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _ordered_square(W, da, upto, v, u, acc, tmp, out):
     """out += Q_{<upto}(da) v = sum_{i<upto} da_i W_i (da_i W_i v / 2 + sum_{i<l<upto} da_l W_l v),
     W_i v = w_i x v; u (k, 3), acc, tmp (3,) scratch."""
@@ -154,7 +154,7 @@ def _ordered_square(W, da, upto, v, u, acc, tmp, out):
             out[m] += da[j] * tmp[m]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _resolved(x, prev, C, W, da, dda, u, acc, tmp, y, out):
     """out = C [x + sum_j W_j (da_j (x - prev) - dda_j x) / 12 + Q(da) x / 12] (module
     docstring); u, acc, tmp, y scratch."""
@@ -173,7 +173,7 @@ def _resolved(x, prev, C, W, da, dda, u, acc, tmp, y, out):
         out[m] = C[m, 0] * y[0] + C[m, 1] * y[1] + C[m, 2] * y[2]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _rotation(C, W, da, dda, u, acc, tmp, y, out):
     """out = C sum_j [da_j w_j + sum_{i<j} (da_i dda_j - da_j dda_i) / 12 w_i x w_j
     + da_j / 12 Q_{<j}(da) w_j]: the turntable's rotation over the interval, in b (module
