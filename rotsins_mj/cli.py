@@ -1,6 +1,7 @@
 """The ``rotsins`` command line: thin over the pipeline; user mistakes are one line and exit 2."""
 
 import argparse
+import contextlib
 import gc
 import os
 import sys
@@ -53,7 +54,7 @@ def _cmd_dataset(args):
     from .pipeline import Pipeline, feed, error_models, ideal_chunks
 
     if args.monte_carlo is None:
-        for flag in ("nav", "vary_physics", "scheduler", "workers"):
+        for flag in ("nav", "vary_physics", "workers"):
             if getattr(args, flag):
                 raise UserError(f"--{flag.replace('_', '-')} applies to a batch only: add --monte-carlo N")
     for flag in ("schemes", "calibration"):
@@ -65,8 +66,8 @@ def _cmd_dataset(args):
     check_writable(args.out)
     models = error_models(sc, args.seed, "all" if args.ideal else args.off)
     t0 = time.perf_counter()
-    with DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
-        feed(ideal_chunks(sc, models, progress=not args.quiet), Pipeline([w], models.sensors))
+    with _cluster(args) as cluster, DatasetWriter(args.out, sc, args.seed, models, compress=args.compress) as w:
+        feed(ideal_chunks(sc, models, progress=not args.quiet, cluster=cluster), Pipeline([w], models.sensors))
     wall = time.perf_counter() - t0
     print(f"wrote {args.out}: {sc.name}, {sc.duration / 3600:g} h, {sc.n_epochs + 1} epochs at "
           f"{sc.imu_rate} Hz, {wall:.1f} s wall ({sc.duration / wall:.0f}x real time)")
@@ -78,16 +79,28 @@ def _cmd_run(args):
 
     if args.compress and not args.dataset:
         raise UserError("--compress applies to the full-rate dataset: add --dataset")
+    if args.scheduler and (args.threads or args.physics_workers):
+        raise UserError("--threads and --scheduler: give one (the physics on threads here, or on a Dask cluster)")
     threads = _physics_threads(args)
     sc = _load(args)
     cal = _calibration(args, sc)
     out = args.out = args.out or default_dir(sc.name)
-    summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, threads=threads,
-               dataset=args.dataset, compress=args.compress, off=args.off, calibration=cal)
+    with _cluster(args) as cluster:
+        summ = run(sc, out, seed=args.seed, ideal=args.ideal, progress=not args.quiet, threads=threads,
+                   dataset=args.dataset, compress=args.compress, off=args.off, calibration=cal, cluster=cluster)
     print(report.table([summ]))
     print(f"wrote {out}: summary.json, report.md, figures, playback.h5{', run.h5' if args.dataset else ''} "
           f"({summ['wall_s']:.0f} s wall, {summ['speed_x_real_time']:.0f}x real time)")
     return 0
+
+
+def _cluster(args):
+    """The Dask cluster of --scheduler (jobs.cluster.Cluster, connected on entering: an
+    unreachable scheduler refused before anything is written), or nothing to enter without one."""
+    if not args.scheduler:
+        return contextlib.nullcontext()
+    from .jobs.cluster import Cluster
+    return Cluster(args.scheduler)
 
 
 def _cmd_compare(args):
@@ -300,6 +313,9 @@ _SCHEMES_HELP = ("the navigation schemes to run, registered names comma-separate
                  "scenario key nav.schemes)")
 _CALIBRATION_HELP = ("a calibration file (rotsins calibrate; docs/calibration-format.md): its compensation replaces "
                      "the nominal one before every scheme and the self-alignment; a file of another model is refused")
+_SCHEDULER_HELP = ("the physics' segments as tasks on a Dask cluster instead of threads here: tcp://HOST:PORT "
+                   "(a running scheduler) or local:N (N worker processes started and stopped by the command); "
+                   "the same bytes as on threads")
 _UNIT_SEED_HELP = "the IMU unit's manufacturing seed, overriding the scenario key unit.seed"
 
 
@@ -333,7 +349,7 @@ def build_parser():
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)
     s.add_argument("--vary-physics", action="store_true",
                    help="batch: run the physics per member (turntable rate instability drawn per member)")
-    s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="batch: run the members on this Dask scheduler")
+    s.add_argument("--scheduler", metavar="ADDRESS", help=_SCHEDULER_HELP + "; with --monte-carlo its members")
     s.add_argument("--workers", type=_bounded("workers", 1, 1024, int), metavar="N",
                    help="batch: run the members on a local Dask cluster of N worker processes")
     _unit_options(s, "batch with --nav: ")
@@ -354,6 +370,7 @@ def build_parser():
                    help="physics threads, the run simulated parallel in time (default the cores available; "
                         "the outputs are the same bytes for every N, wall time aside)")
     s.add_argument("--workers", type=_threads("workers"), dest="physics_workers", help=argparse.SUPPRESS)
+    s.add_argument("--scheduler", metavar="ADDRESS", help=_SCHEDULER_HELP)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--compress", action="store_true", help="with --dataset: " + _COMPRESS)
     s.add_argument("--schemes", metavar="NAME,...", help=_SCHEMES_HELP)

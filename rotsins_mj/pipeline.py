@@ -59,11 +59,13 @@ def error_models(scenario, seed, off=(), calibration=None):
                        default_compensation(scenario, rig, calibration))
 
 
-def ideal_chunks(scenario, models, threads=None, progress=False, chunk=CHUNK_EPOCHS):
+def ideal_chunks(scenario, models, threads=None, progress=False, chunk=CHUNK_EPOCHS, cluster=None):
     """The physics as a producer: the scenario's IdealChunks in order, with the errors of
     ``models`` that enter the physics, simulated parallel in time on ``threads`` threads (default
-    the cores available; rotsins_mj.sim.parallel): the same bytes for every ``threads``."""
-    return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk, progress=progress)
+    the cores available; rotsins_mj.sim.parallel) or on a Dask ``cluster`` (jobs.cluster.Cluster):
+    the same bytes for every ``threads`` and every cluster."""
+    return parallel_ideal_stream(scenario, models.resolved, models.seed, threads, chunk=chunk, progress=progress,
+                                 cluster=cluster)
 
 
 def default_compensation(scenario, rig, calibration=None):

@@ -21,11 +21,7 @@ into the same DIR resumes: a member whose file's sha256 matches the index is not
 import contextlib
 import hashlib
 import json
-import logging
-import logging.config
-import os
 import shutil
-import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -46,6 +42,7 @@ from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pip
 from ..refusal import UserError
 from ..sensors.error_models import TERMS
 from ..sim.parallel import default_threads
+from .cluster import LOCAL, Cluster, message
 from .interrupt import Pool
 
 INDEX = "index.json"
@@ -105,8 +102,11 @@ def run_batch(scenario, out, n, base_seed=0, off=(), nav=False, vary_physics=Fal
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"{out}: cannot create the batch directory ({exc.strerror})") from None
-    pool = (_DaskPool(out, scheduler, _capped(dask_workers, n, report), made) if scheduler or dask_workers
-            else _LocalPool(out, workers or default_threads()))
+    if scheduler or dask_workers:
+        pool = (_DaskPool(out, scheduler, "--scheduler", made) if scheduler else
+                _DaskPool(out, f"{LOCAL}{_capped(dask_workers, n, report)}", "--workers", made))
+    else:
+        pool = _LocalPool(out, workers or default_threads())
     with pool:
         truth = None
         if not vary_physics:
@@ -273,67 +273,38 @@ class _LocalPool:
                     tries[job.index] = tries.get(job.index, 0) + 1
                     pending[self.ex.submit(fn, scenario, batch, job)] = job
                 else:
-                    yield job, None, _message(exc)
+                    yield job, None, message(exc)
 
 
 class _DaskPool:
-    """Members as Dask tasks on a scheduler at ``address``, or on a LocalCluster of ``workers``
-    processes that this pool starts and stops. Dask retries a failing task RETRIES times.
-    distributed's logging, here and in the LocalCluster's processes, goes to DASK_LOG in ``out``
-    (its warnings and tracebacks at a cluster's closing are not the user's business). On an
-    exception (an interrupt) the tasks are cancelled and the LocalCluster closed: its workers'
-    running tasks are killed, and their half-written files removed."""
+    """Members as Dask tasks on the cluster of ``address`` (jobs.cluster: a scheduler, or
+    ``local:N`` processes that this pool starts and stops), its logging in DASK_LOG in ``out``.
+    Dask retries a failing task RETRIES times. On an exception (an interrupt) the tasks are
+    cancelled and a local cluster's workers killed, and their half-written files removed."""
 
-    def __init__(self, out, address, workers, made=False):
+    def __init__(self, out, address, flag, made=False):
         """``made``: ``out`` was made for this batch (removed again if the cluster cannot be had)."""
-        try:
-            from dask import distributed
-        except ImportError:
-            raise UserError("--scheduler/--workers need Dask: pip install 'rotsins-mj[dask]'") from None
-        self.dd, self.out, self.address, self.workers, self.made = distributed, out, address, workers, made
-        self.futures, self.cluster = [], None
+        self.cluster = Cluster(address, out / DASK_LOG, flag)
+        self.out, self.made, self.futures = out, made, []
 
     def __enter__(self):
-        dd = self.dd
-        self.stack = stack = contextlib.ExitStack()
-        stack.enter_context(_logged_to(self.out / DASK_LOG))
         try:
-            if self.address:
-                try:
-                    client = dd.Client(self.address, timeout="5s")
-                except (OSError, TimeoutError, ValueError) as exc:
-                    raise UserError(f"--scheduler {self.address}: cannot reach the Dask scheduler "
-                                    f"({_message(exc)})") from None
-            else:
-                self.cluster = stack.enter_context(dd.LocalCluster(
-                    n_workers=int(self.workers), threads_per_worker=1, processes=True, dashboard_address=None,
-                    preload=["rotsins_mj.jobs.interrupt"]))
-                client = dd.Client(self.cluster)
-            self.client = stack.enter_context(client)
+            self.cluster.__enter__()
         except BaseException:
-            stack.close()
             if self.made:
                 shutil.rmtree(self.out, ignore_errors=True)     # its log only: no member begun
             raise
+        self.client = self.cluster.client
         return self
 
     def __exit__(self, *exc):
         if exc[0] is not None:
-            self._stop()
-        self.stack.__exit__(*exc)               # the client, then the cluster, then the logging
-        self.client = self.cluster = None       # their processes' queues released
-        if exc[0] is not None and self.address is None:
+            self.cluster.cancel(self.futures)
+        local = self.cluster.local
+        self.cluster.__exit__(*exc)
+        if exc[0] is not None and local:
             _drop_partial(self.out)
         return False
-
-    def _stop(self):
-        """Cancel the tasks, and kill a LocalCluster's workers now: their running tasks cannot be
-        interrupted, and closing would wait 4 s for each before killing it."""
-        self.client.cancel(self.futures)
-        for nanny in self.cluster.workers.values() if self.cluster is not None else ():
-            nanny.close_gracefully(reason="interrupted")        # not restarted
-            with contextlib.suppress(ProcessLookupError, TypeError):   # gone, or never started
-                os.kill(nanny.pid, signal.SIGKILL)
 
     def run_one(self, fn, *args):
         f = self.client.submit(fn, *args, retries=RETRIES, pure=False)
@@ -343,63 +314,22 @@ class _DaskPool:
         except UserError:
             raise
         except Exception as exc:                     # noqa: BLE001  a task's failure, whatever it was
-            raise UserError(f"{fn.__name__} failed on the Dask cluster: {_message(exc)}") from None
+            raise UserError(f"{fn.__name__} failed on the Dask cluster: {message(exc)}") from None
 
     def map(self, fn, scenario, batch, jobs):
         futures = {}
         for j in jobs:
             futures[self.client.submit(fn, scenario, batch, j, retries=RETRIES, pure=False)] = j
         self.futures += futures
-        for f in self.dd.as_completed(list(futures)):
+        for f in self.cluster.dd.as_completed(list(futures)):
             job = futures[f]
             if f.status == "finished":
                 yield job, f.result(), None
             else:
-                yield job, None, "cancelled" if f.cancelled() else _message(f.exception())
+                yield job, None, "cancelled" if f.cancelled() else message(f.exception())
 
 
 DASK_LOG = "dask.log"
-#: The loggers distributed sets up to print on stderr (distributed.config.initialize_logging).
-_DASK_LOGGERS = {"distributed": "INFO", "distributed.client": "WARNING", "distributed.gc": "WARNING",
-                 "bokeh": "ERROR", "tornado": "WARNING", "tornado.application": "ERROR",
-                 "py.warnings": "WARNING"}     # warnings too (the scheduler's "port already in use")
-_DASK_LOGGING_ENV = "DASK_DISTRIBUTED__LOGGING"     # read by distributed at import: the worker processes
-
-
-@contextlib.contextmanager
-def _logged_to(path):
-    """distributed's logging, and this process's warnings, into the file ``path`` instead of
-    stderr, here and in the Dask processes started meanwhile (their configuration through the
-    environment)."""
-    config = {"version": 1, "disable_existing_loggers": False,
-              "formatters": {"plain": {"format": "%(asctime)s %(process)d %(name)s %(levelname)s: %(message)s"}},
-              "handlers": {"file": {"class": "logging.FileHandler", "filename": str(path), "formatter": "plain"}},
-              "loggers": {name: {"level": level, "handlers": ["file"], "propagate": False}
-                          for name, level in _DASK_LOGGERS.items()}}
-    loggers = [logging.getLogger(name) for name in _DASK_LOGGERS]
-    saved = [(lg.handlers[:], lg.level, lg.propagate) for lg in loggers]
-    env = os.environ.get(_DASK_LOGGING_ENV)
-    os.environ[_DASK_LOGGING_ENV] = repr(config)
-    logging.config.dictConfig(config)
-    logging.captureWarnings(True)
-    try:
-        yield
-    finally:
-        logging.captureWarnings(False)
-        for lg, (handlers, level, propagate) in zip(loggers, saved):
-            for h in set(lg.handlers) - set(handlers):
-                h.close()
-            lg.handlers[:], lg.propagate = handlers, propagate
-            lg.setLevel(level)
-        if env is None:
-            os.environ.pop(_DASK_LOGGING_ENV)
-        else:
-            os.environ[_DASK_LOGGING_ENV] = env
-
-
-def _message(exc):
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
 # -- summary ----------------------------------------------------------------------------------------

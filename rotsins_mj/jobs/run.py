@@ -143,14 +143,15 @@ class RunOutputs:
 
 
 def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, threads=None, compress=False, off=(),
-        playback=True, calibration=None):
+        playback=True, calibration=None, cluster=None):
     """Run ``scenario`` into the directory ``out`` (created; must be new or empty); return the summary.
 
     ``ideal`` switches every error term off and the initial errors too (the closure of the whole
     chain); ``off`` names error terms to switch off (sensors.error_models.TERMS); ``dataset``
     adds the full-rate dataset run.h5 (``compress``: with gzip); ``playback`` False skips
     playback.h5; ``threads`` the physics' threads, parallel in time (default the cores available;
-    the same bytes for any number: sim.parallel); ``calibration`` a Calibration whose compensation
+    the same bytes for any number: sim.parallel), or ``cluster`` (jobs.cluster.Cluster, connected)
+    the Dask cluster its physics runs on; ``calibration`` a Calibration whose compensation
     replaces the nominal one (RunOutputs). On any exception, KeyboardInterrupt included, the
     directory keeps INCOMPLETE and what was written.
     """
@@ -158,7 +159,7 @@ def run(scenario, out, seed=0, ideal=False, dataset=False, progress=True, thread
         scenario = scenario.aligned()
     t0 = time.perf_counter()
     with RunOutputs(scenario, out, seed, ideal, off, dataset, compress, playback, calibration) as r:
-        feed(ideal_chunks(scenario, r.models, threads, progress), r.pipeline())
+        feed(ideal_chunks(scenario, r.models, threads, progress, cluster=cluster), r.pipeline())
     return r.finish(time.perf_counter() - t0)
 
 

@@ -25,6 +25,17 @@ by a few segments whatever the run's length; if the consumer stops (an error, a 
 running segments stop at their next block, and the stream does not wait for them: a segment
 may be in a numba compilation, tens of seconds on a loaded machine, before its next block.
 
+On a Dask cluster (``cluster``, a jobs.cluster.Cluster) each segment is a task on a worker
+process instead: the same function on the same arguments (the drive's state from the lead
+walked here), so the same bytes. A task returns its segment's IdealChunks, not its knots: the
+knots are 5 physics steps of 10 joint positions an epoch (the swing table's model), against 28
+numbers an epoch in the chunks, and the chunks spare this process the IdealImu's work. A
+result stays on its worker until the stream reaches it; the stream fetches one segment at a time (at most 81 MB, a 1800 s segment at
+200 Hz) and lets each chunk go as it is consumed, with at most ``slots + 1`` segments in flight,
+so this process's memory does not grow with the run's length. A worker lost mid-run (killed,
+its machine gone) loses nothing: Dask runs its segments again on another worker, from the same
+arguments, and they give the same bytes.
+
 The cut into segments depends on the scenario alone (segment_length), never on the thread
 count, and each segment is simulated from its own start the same way on whichever thread runs
 it: the stream's bytes are the same for every ``threads`` (tests/test_parallel.py), one thread
@@ -85,12 +96,12 @@ class _Stopped(Exception):
     """A segment abandoned because its consumer stopped."""
 
 
-def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
+def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped=None):
     """The IdealChunks of epochs start .. stop, as a list, and the joint positions on the knots
     within MARGIN of the segment's first and last knot, (head, tail); the physics carries the
     turntable errors of ``errors`` (a resolved [errors] table) drawn from ``seed``, the drive
     starting from ``drive`` (a TurntableDrive.state, or None: from step 0); raises _Stopped at
-    the first block after ``stopped`` (a threading.Event) is set."""
+    the first block after ``stopped`` (a threading.Event, or None: never) is set."""
     with _LOADING:
         rig = open_rig(sc, errors)
     own = turntable_drive(sc, errors, seed)
@@ -101,7 +112,7 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
 
     def recorded(blocks):
         for b in blocks:
-            if stopped.is_set():
+            if stopped is not None and stopped.is_set():
                 raise _Stopped
             for k, rows in edges.items():
                 lo, hi = max(k - MARGIN - b.k0, 0), min(k + MARGIN + 1 - b.k0, len(b.qpos))
@@ -115,18 +126,34 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
     return chunks, head, tail
 
 
+class _Threads:
+    """Segments on ``threads`` threads of this process; ``cancel`` makes the running ones stop
+    at their next block and does not wait for them."""
+
+    def __init__(self, threads):
+        self.slots = threads
+        self.stopped = threading.Event()
+        self.pool = ThreadPoolExecutor(threads, thread_name_prefix="segment")
+
+    def submit(self, fn, *args):
+        return self.pool.submit(fn, *args, stopped=self.stopped)
+
+    def cancel(self, futures):
+        self.stopped.set()
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
 def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, chunk=CHUNK_EPOCHS,
-                          progress=False, warmup_s=physics.WARMUP_S):
+                          progress=False, warmup_s=physics.WARMUP_S, cluster=None):
     """Yield the scenario's IdealChunks in order, as ideal_stream would with the turntable
     errors of ``errors`` (a resolved [errors] table) drawn from ``seed``, the physics of
     ``threads`` segments (default default_threads) running at once (segments of ``segment_s``
-    seconds, default segment_length, each warmed up for ``warmup_s``): the same bytes for
-    every ``threads``."""
-    threads = threads or default_threads()
+    seconds, default segment_length, each warmed up for ``warmup_s``), or of ``cluster``'s
+    slots on a Dask cluster (jobs.cluster.Cluster; ``threads`` unused): the same bytes for
+    every ``threads`` and every cluster."""
+    pool = _Threads(threads or default_threads()) if cluster is None else cluster
     todo = deque(segments(scenario, segment_s or segment_length(scenario), chunk))
-    stopped = threading.Event()
     lead = turntable_drive(scenario, errors, seed)     # walked from step 0
-    pool = ThreadPoolExecutor(threads, thread_name_prefix="segment")
     with progress_bar(scenario, progress) as bar:
         inflight = deque()
 
@@ -137,17 +164,18 @@ def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, 
                 if a > 0:
                     physics.fast_forward(scenario, lead, physics.warmup_start(scenario, a * scenario.substeps, warmup_s))
                     drive = lead.state()
-                inflight.append((a, pool.submit(_segment, scenario, errors, seed, a, b, chunk, warmup_s, drive, stopped)))
+                inflight.append((a, pool.submit(_segment, scenario, errors, seed, a, b, chunk, warmup_s, drive)))
 
-        for _ in range(threads + 1):
+        for _ in range(pool.slots + 1):
             submit()
         tail = None
         try:
             while inflight:
                 start, future = inflight.popleft()
                 chunks, head, next_tail = future.result()
+                del future                  # the segment released where it was made
                 if tail is not None and np.abs(head - tail).max() > CONVERGED:
-                    stopped.set()
+                    pool.cancel([f for _, f in inflight])
                     print(f"rotsins: the segment at {start / scenario.imu_rate:.0f} s did not converge in its "
                           f"{warmup_s:g} s warm-up (shared knots differ by {np.abs(head - tail).max():.1e}); "
                           "simulating the rest sequentially", file=sys.stderr)
@@ -155,12 +183,13 @@ def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, 
                     return
                 tail = next_tail
                 submit()
-                for c in chunks:
+                chunks.reverse()
+                while chunks:               # each chunk let go as it is consumed
+                    c = chunks.pop()
                     bar.update(len(c.imu) / scenario.imu_rate)
                     yield c
         finally:
-            stopped.set()           # the running segments stop at their next block, not waited for
-            pool.shutdown(wait=False, cancel_futures=True)
+            pool.cancel([f for _, f in inflight])     # the running segments stop, not waited for
 
 
 def _sequential_from(scenario, errors, seed, start, chunk, bar):
