@@ -1,0 +1,102 @@
+"""A run's physics on a Dask cluster (rotsins_mj.jobs.cluster with sim.parallel): the threads'
+bytes from a real LocalCluster of two worker processes, a worker SIGKILLed mid-run losing
+nothing, and the addresses that cannot be had refused in one line with nothing written.
+
+The streams compared are 20 min of swing-four-position with the turntable's rate noise, cut in
+ten 2 min segments (the turntable leaving its first dwell at 300 s, inside the third): every
+IdealChunk array bit for bit, no tolerance, since each segment is the same function of the same
+arguments wherever it runs.
+"""
+
+import dataclasses
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from conftest import cli
+from rotsins_mj import scenario
+from rotsins_mj.pipeline import error_models
+from rotsins_mj.sim.parallel import parallel_ideal_stream, segments
+
+pytestmark = pytest.mark.dask
+SEGMENT_S = 120
+SEED = 5
+
+
+@pytest.fixture(scope="module")
+def run():
+    """The scenario, its error models and its stream on two threads of this process."""
+    sc = scenario.load("swing-four-position", hours=20 / 60, alignment_hours=0)
+    models = error_models(sc, SEED)
+    assert len(segments(sc, SEGMENT_S)) == 10
+    threads = list(parallel_ideal_stream(sc, models.resolved, SEED, threads=2, segment_s=SEGMENT_S))
+    assert np.abs(threads[-1].truth.drive).max() > 0          # the rate noise is in the compared stream
+    return sc, models, threads
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    pytest.importorskip("dask.distributed")
+    from rotsins_mj.jobs.cluster import Cluster
+    with Cluster("local:2") as c:
+        yield c
+
+
+def _assert_same_bytes(one, two):
+    assert [c.imu.i0 for c in one] == [c.imu.i0 for c in two]
+    for a, b in zip(one, two):
+        for src in ("imu", "truth"):
+            for f in dataclasses.fields(getattr(a, src)):
+                x, y = getattr(getattr(a, src), f.name), getattr(getattr(b, src), f.name)
+                assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, (src, f.name, a.imu.i0)
+
+
+def test_segments_on_a_local_cluster_are_the_threads_bytes(run, cluster):
+    """Two worker processes, each with the package's numba cache of this process (one cache per
+    source hash, shared); the stream is the threads' bit for bit."""
+    sc, models, threads = run
+    assert cluster.slots == 2 and len(set(cluster.worker_pids().values()) | {os.getpid()}) == 3
+    caches = cluster.client.run(lambda: os.environ.get("NUMBA_CACHE_DIR"))
+    assert set(caches.values()) == {os.environ["NUMBA_CACHE_DIR"]}
+    _assert_same_bytes(threads, list(parallel_ideal_stream(sc, models.resolved, SEED, segment_s=SEGMENT_S,
+                                                           cluster=cluster)))
+
+
+@pytest.mark.slow          # a worker restarted beside the ten segments: about 20 s
+def test_a_worker_killed_mid_run_loses_nothing(run, cluster):
+    """Once the first segment's chunks arrive, a worker that has a segment assigned (running or
+    queued on it) is SIGKILLed: Dask runs its segments again on a worker alive (its nanny
+    restarts it), and the completed stream is the threads' bit for bit."""
+    sc, models, threads = run
+    stream = parallel_ideal_stream(sc, models.resolved, SEED, segment_s=SEGMENT_S, cluster=cluster)
+    got = [next(stream)]
+    busy = [w for w, keys in cluster.client.processing().items() if keys]
+    assert busy, "no segment running when the first one came back"
+    pid = cluster.worker_pids()[busy[0]]
+    os.kill(pid, signal.SIGKILL)
+    got += list(stream)
+    assert pid not in cluster.worker_pids().values()
+    _assert_same_bytes(threads, got)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--scheduler", "tcp://127.0.0.1:9"], "--scheduler tcp://127.0.0.1:9: cannot reach the Dask scheduler"),
+    (["--scheduler", "local:0"], "--scheduler local:0: local:N takes N from 1 to 1024"),
+    (["--scheduler", "127.0.0.1:8786"], "--scheduler 127.0.0.1:8786: give tcp://HOST:PORT"),
+    (["--scheduler", "local:2", "--threads", "2"], "--threads and --scheduler: give one"),
+])
+def test_a_scheduler_that_cannot_be_had_is_one_line_and_nothing_written(tmp_path, args, words):
+    """run and a single dataset: exit 2, one line, neither the run directory nor the dataset
+    (nor its .part) made."""
+    pytest.importorskip("dask.distributed")
+    out = tmp_path / "out"
+    commands = [["run", "swing-four-position", "--hours", 0.01, "--out", out, "--quiet", *args]]
+    if "--threads" not in args:
+        commands.append(["dataset", "swing-four-position", "--hours", 0.01, "--out", out, "--quiet", *args])
+    for command in commands:
+        r = cli(*command)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and words in lines[0], r.stderr
+        assert list(tmp_path.iterdir()) == []
