@@ -208,3 +208,34 @@ def test_dask_batch_interrupted_then_resumed_without_dask_on_the_terminal(tmp_pa
     assert f"--workers 8: {min(os.cpu_count(), 3)} Dask workers" in again.stdout
     assert f"resuming: {done} member(s) complete" in again.stdout
     assert len(json.loads((out / "index.json").read_text())["members"]) == 3
+
+
+@pytest.mark.slow          # two local Dask clusters started, and the 5 s and 30 s waits
+@pytest.mark.dask
+def test_run_and_dataset_on_a_local_cluster_stop_with_every_worker(tmp_path):
+    """run --scheduler local:2 stopped by SIGTERM to its parent alone, a single dataset on
+    local:2 by SIGINT to its group (Ctrl-C), once their workers are in the physics (the outputs
+    open and the worker processes up for 5 s): exit 128 + N, one line, no process of either
+    group left (the workers ignore the signals: the command kills them), nothing written after;
+    the run's INCOMPLETE says "interrupted", the dataset's .part is removed."""
+    run_dir, dataset = tmp_path / "run", tmp_path / "d.h5"
+    commands = {"run": Command(tmp_path, "run", "run", "static-reversal", "--hours", 0.5, "--quiet",
+                               "--scheduler", "local:2", "--out", run_dir),
+                "dataset": Command(tmp_path, "dataset", "dataset", "static-reversal", "--hours", 0.5, "--quiet",
+                                   "--scheduler", "local:2", "--out", dataset)}
+    run, ds = commands.values()
+    ready = {"run": _held(lambda: (run_dir / "INCOMPLETE").exists() and len(run.group()) >= 3, 5.0),
+             "dataset": _held(lambda: (tmp_path / "d.h5.part").exists() and len(ds.group()) >= 3, 5.0)}
+    todo = {"run": signal.SIGTERM, "dataset": (signal.SIGINT, True)}
+    try:
+        _wait(lambda: not todo or _send_ready(todo, ready, commands), "the outputs open and the workers up")
+        codes = _gone_then_quiet([run, ds], [run_dir, tmp_path])
+    finally:
+        _cleanup((run, ds))
+    assert codes == [143, 130]
+    assert run.stderr().strip().splitlines() == [f"rotsins: run stopped by SIGTERM; the partial outputs in {run_dir} "
+                                                 "are marked incomplete (INCOMPLETE, *.h5.part), no summary written"]
+    assert "interrupted at" in (run_dir / "INCOMPLETE").read_text() and not (run_dir / "summary.json").exists()
+    assert ds.stderr().strip().splitlines() == [f"rotsins: dataset stopped by SIGINT; {dataset} not written "
+                                                f"(its partial {dataset}.part removed)"]
+    assert not dataset.exists() and not (tmp_path / "d.h5.part").exists()
