@@ -100,3 +100,26 @@ def test_a_scheduler_that_cannot_be_had_is_one_line_and_nothing_written(tmp_path
         lines = r.stderr.strip().splitlines()
         assert r.returncode == 2 and len(lines) == 1 and words in lines[0], r.stderr
         assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow          # the physics kernels compiled from nothing: about a minute under load
+def test_workers_sharing_an_empty_cache_compile_the_kernels_once(tmp_path, monkeypatch):
+    """A LocalCluster of two workers started on an empty numba cache directory (inherited from
+    this process's environment), four 1 min segments: both workers make chunks, and the IdealImu
+    kernel is compiled by one of them only (numba's cache misses), the other loading it."""
+    pytest.importorskip("dask.distributed")
+    from rotsins_mj.jobs.cluster import Cluster
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    sc = scenario.load("swing-four-position", hours=4 / 60, alignment_hours=0)
+    models = error_models(sc, SEED)
+
+    def stats():
+        from rotsins_mj.sim import ideal_imu
+        st = ideal_imu._kernel.stats
+        return len(ideal_imu._kernel.signatures), sum(st.cache_misses.values()), os.environ["NUMBA_CACHE_DIR"]
+
+    with Cluster("local:2") as cluster:
+        assert len(list(parallel_ideal_stream(sc, models.resolved, SEED, segment_s=60, cluster=cluster))) > 4
+        per_worker = list(cluster.client.run(stats).values())
+    assert all(n == 1 and cache == str(tmp_path / "numba") for n, _, cache in per_worker), per_worker
+    assert sorted(misses for _, misses, _ in per_worker) == [0, 1], per_worker

@@ -34,7 +34,9 @@ result stays on its worker until the stream reaches it; the stream fetches one s
 200 Hz) and lets each chunk go as it is consumed, with at most ``slots + 1`` segments in flight,
 so this process's memory does not grow with the run's length. A worker lost mid-run (killed,
 its machine gone) loses nothing: Dask runs its segments again on another worker, from the same
-arguments, and they give the same bytes.
+arguments, and they give the same bytes. Workers on one machine share the numba cache (the
+package's, keyed by the sources' hash): the first to make a chunk compiles the kernels, holding a
+lock in the cache directory, and the others load them (_compiling_once).
 
 The cut into segments depends on the scenario alone (segment_length), never on the thread
 count, and each segment is simulated from its own start the same way on whichever thread runs
@@ -44,11 +46,13 @@ step 0: the sequential stream to the bit. A longer one differs from the sequenti
 rounding (the 1e-13 of tests/test_parallel.py).
 """
 
+import contextlib
 import os
 import sys
 import threading
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
@@ -92,6 +96,35 @@ def segments(scenario, segment_s, chunk=CHUNK_EPOCHS):
 _LOADING = threading.Lock()     # MJCF parsing, one thread at a time (MuJoCo does not promise more)
 
 
+_COMPILED = threading.Event()   # this process has made a chunk: its physics kernels are compiled or loaded
+COMPILE_LOCK = "compile.lock"   # in the numba cache directory
+
+
+@contextlib.contextmanager
+def _compiling_once():
+    """Around a process's first chunk (where the physics kernels compile, or load from the cache):
+    an exclusive lock on COMPILE_LOCK in the numba cache directory, so that the processes sharing
+    the cache (a Dask cluster's workers on one machine) compile the kernels once, the first to
+    come, and the others load them after it instead of compiling them each at once (a minute
+    each under load). Nothing once this process has made a chunk, nor where the directory cannot
+    be written or the system has no flock."""
+    if _COMPILED.is_set():
+        yield
+        return
+    try:
+        import fcntl
+        cache = Path(os.environ["NUMBA_CACHE_DIR"])
+        cache.mkdir(parents=True, exist_ok=True)
+        lock = open(cache / COMPILE_LOCK, "a")
+    except (ImportError, KeyError, OSError):
+        yield
+        return
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)        # released as the file closes
+        yield
+    _COMPILED.set()
+
+
 class _Stopped(Exception):
     """A segment abandoned because its consumer stopped."""
 
@@ -121,7 +154,10 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped=None
             yield b
 
     blocks = physics.knots(sc, rig, MARGIN, chunk * sub, own, start * sub, stop * sub, warmup_s)
-    chunks = list(IdealImu(sc, rig, chunk).run(recorded(blocks), start, stop))
+    made = IdealImu(sc, rig, chunk).run(recorded(blocks), start, stop)
+    with _compiling_once():
+        chunks = [next(made)]
+    chunks += made
     head, tail = (np.concatenate(rows) for rows in edges.values())
     return chunks, head, tail
 
