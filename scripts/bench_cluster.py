@@ -6,10 +6,13 @@ the run's length, in one go (the same machine, minutes apart).
 
 Speed: the IdealChunk stream (sim.parallel: physics and ideal IMU, no navigation) of ``--hours``
 on one thread of this process (the baseline), then on a LocalCluster of N worker processes for
-each N of ``--workers`` (``--scheduler local:N``); each wall time and its ratio to the baseline.
-A cluster's start-up (its processes, their imports) is timed apart, and each cluster first streams
-one short segment so that its workers have loaded the compiled kernels (from the package's
-cache) before the timed stream.
+each N of ``--workers`` (``--scheduler local:N``); each wall time and its ratio to the baseline,
+and the CPU time of the stream (this process's, and the workers' together), whose ratio to the
+baseline's is the cluster's overhead whatever else the machine runs (the wall's ratio is not);
+beside it Dask's own CPU while idle (heartbeats, the scheduler and the nannies in this process,
+the workers' monitors), as a share of one core: the part of the overhead that grows with the wall.
+A cluster's start-up is timed apart: its processes, and in each a 20 s stream on one thread (the
+imports, the model, the compiled kernels loaded from the package's cache).
 
 Memory: the same stream on a LocalCluster of the largest N, consumed and dropped, for each run
 length of ``--memory-hours``, each in a fresh process: the client's peak RSS (its own, not its
@@ -28,6 +31,7 @@ from rotsins_mj.pipeline import error_models
 from rotsins_mj.sim.parallel import parallel_ideal_stream, segment_length
 
 SEED = 1
+IDLE_S = 10.0                   # the idle cluster's CPU measured over this
 MEMORY = """
 import resource, sys
 from rotsins_mj import scenario
@@ -44,31 +48,47 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
 """
 
 
-def stream_s(sc, models, **kw):
-    """Wall time of the whole IdealChunk stream, consumed and dropped."""
-    t0 = time.perf_counter()
-    for _ in parallel_ideal_stream(sc, models.resolved, SEED, **kw):
+def stream_s(sc, models, cluster=None, **kw):
+    """Wall time and CPU time (this process's and ``cluster``'s workers') of the whole IdealChunk
+    stream, consumed and dropped."""
+    cpu0, t0 = _cpu_s(cluster), time.perf_counter()
+    for _ in parallel_ideal_stream(sc, models.resolved, SEED, cluster=cluster, **kw):
         pass
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _cpu_s(cluster) - cpu0
+
+
+def _cpu_s(cluster):
+    """CPU seconds of this process and of the cluster's workers so far."""
+    workers = 0.0 if cluster is None else sum(cluster.client.run(time.process_time).values())
+    return time.process_time() + workers
+
+
+def warm(name):
+    """In a worker (or here): a 20 s stream on one thread, its kernels compiled or loaded."""
+    sc = scenario.load(name, hours=20 / 3600, alignment_hours=0)
+    stream_s(sc, error_models(sc, SEED), threads=1)
 
 
 def speed(name, hours, workers):
     sc = scenario.load(name, hours=hours, alignment_hours=0)
-    warm = scenario.load(name, hours=60 / 3600, alignment_hours=0)
-    models, warm_models = error_models(sc, SEED), error_models(warm, SEED)
-    stream_s(warm, warm_models, threads=1)                                  # the kernels compiled or loaded
-    base = stream_s(sc, models, threads=1)
+    models = error_models(sc, SEED)
+    warm(name)
+    base, base_cpu = stream_s(sc, models, threads=1)
     print(f"{name}, {hours:g} h ({sc.n_epochs} epochs, segments of {segment_length(sc):g} s), physics and ideal IMU")
-    print("| how | start-up, s | stream wall, s | ratio to one thread |\n| --- | --- | --- | --- |")
-    print(f"| one thread of this process (baseline) | - | {base:.1f} | 1.00 |")
+    print("| how | start-up, s | stream wall, s | wall ratio to one thread | CPU, s | CPU ratio | Dask idle, "
+          "of a core |\n| --- | --- | --- | --- | --- | --- | --- |")
+    print(f"| one thread of this process (baseline) | - | {base:.1f} | 1.00 | {base_cpu:.1f} | 1.00 | - |")
     for n in workers:
         t0 = time.perf_counter()
         with Cluster(f"local:{n}") as cluster:
+            cluster.client.run(warm, name)
             start = time.perf_counter() - t0
-            stream_s(warm, warm_models, cluster=cluster)
-            wall = stream_s(sc, models, cluster=cluster)
+            wall, cpu = stream_s(sc, models, cluster=cluster)
+            cpu0 = _cpu_s(cluster)
+            time.sleep(IDLE_S)
+            idle = (_cpu_s(cluster) - cpu0) / IDLE_S
         print(f"| LocalCluster, {n} worker process{'es' if n > 1 else ''} | {start:.1f} | {wall:.1f} | "
-              f"{wall / base:.2f} |")
+              f"{wall / base:.2f} | {cpu:.1f} | {cpu / base_cpu:.2f} | {100 * idle:.1f} % |")
 
 
 def memory(name, hours, workers, segment_s):

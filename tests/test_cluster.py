@@ -11,11 +11,15 @@ arguments wherever it runs.
 import dataclasses
 import os
 import signal
+import socket
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 
-from conftest import cli
+from conftest import ROTSINS, cli
 from rotsins_mj import scenario
 from rotsins_mj.pipeline import error_models
 from rotsins_mj.sim.parallel import parallel_ideal_stream, segments
@@ -64,21 +68,47 @@ def test_segments_on_a_local_cluster_are_the_threads_bytes(run, cluster):
                                                            cluster=cluster)))
 
 
-@pytest.mark.slow          # a worker restarted beside the ten segments: about 20 s
-def test_a_worker_killed_mid_run_loses_nothing(run, cluster):
-    """Once the first segment's chunks arrive, a worker that has a segment assigned (running or
-    queued on it) is SIGKILLed: Dask runs its segments again on a worker alive (its nanny
-    restarts it), and the completed stream is the threads' bit for bit."""
+@pytest.mark.slow          # a cluster of its own, a worker restarted beside the ten segments: about 30 s
+def test_a_worker_killed_mid_run_loses_nothing(run):
+    """A LocalCluster this test starts, addressed as --scheduler tcp://HOST:PORT would be: once
+    the first segment's chunks arrive, a worker that has a segment assigned (running or queued
+    on it) is SIGKILLed; Dask runs its segments again on a worker alive (its nanny restarts it),
+    and the completed stream is the threads' bit for bit."""
+    dd = pytest.importorskip("dask.distributed")
+    from rotsins_mj.jobs.cluster import Cluster
     sc, models, threads = run
-    stream = parallel_ideal_stream(sc, models.resolved, SEED, segment_s=SEGMENT_S, cluster=cluster)
-    got = [next(stream)]
-    busy = [w for w, keys in cluster.client.processing().items() if keys]
-    assert busy, "no segment running when the first one came back"
-    pid = cluster.worker_pids()[busy[0]]
-    os.kill(pid, signal.SIGKILL)
-    got += list(stream)
-    assert pid not in cluster.worker_pids().values()
+    with dd.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as local, \
+            Cluster(local.scheduler_address) as cluster:
+        assert local.scheduler_address.startswith("tcp://") and cluster.slots == 2
+        stream = parallel_ideal_stream(sc, models.resolved, SEED, segment_s=SEGMENT_S, cluster=cluster)
+        got = [next(stream)]
+        busy = [w for w, keys in cluster.client.processing().items() if keys]
+        assert busy, "no segment running when the first one came back"
+        pid = cluster.worker_pids()[busy[0]]
+        os.kill(pid, signal.SIGKILL)
+        got += list(stream)
+        assert pid not in cluster.worker_pids().values()
     _assert_same_bytes(threads, got)
+
+
+def test_a_dataset_on_local_workers_is_the_threads_dataset(tmp_path):
+    """rotsins dataset --scheduler local:2 against the same command on this process's threads:
+    every array of the two files equal (72 s of swing-four-position: one segment)."""
+    pytest.importorskip("dask.distributed")
+    h5py = pytest.importorskip("h5py")
+    files = [tmp_path / "threads.h5", tmp_path / "cluster.h5"]
+    for f, extra in zip(files, ([], ["--scheduler", "local:2"])):
+        r = cli("dataset", "swing-four-position", "--hours", 0.02, "--out", f, "--quiet", *extra)
+        assert r.returncode == 0, r.stderr
+    arrays = []
+    for f in files:
+        with h5py.File(f, "r") as h:
+            found = {}
+            h.visititems(lambda name, obj: found.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+            arrays.append(found)
+    assert arrays[0].keys() == arrays[1].keys() and "imu/dtheta" in arrays[0]
+    for name, x in arrays[0].items():
+        assert np.array_equal(x, arrays[1][name]), name
 
 
 @pytest.mark.parametrize("args, words", [
@@ -123,3 +153,41 @@ def test_workers_sharing_an_empty_cache_compile_the_kernels_once(tmp_path, monke
         per_worker = list(cluster.client.run(stats).values())
     assert all(n == 1 and cache == str(tmp_path / "numba") for n, _, cache in per_worker), per_worker
     assert sorted(misses for _, misses, _ in per_worker) == [0, 1], per_worker
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow          # a scheduler and a worker of their own, and a run under way: about 40 s
+def test_a_scheduler_lost_mid_run_is_one_line(tmp_path):
+    """rotsins run on a scheduler and a worker started as `dask scheduler` and `dask worker`
+    would be; the scheduler SIGKILLed once the run's outputs are open: the run ends with one
+    line (exit 2) saying the cluster lost a task, its INCOMPLETE saying it failed."""
+    pytest.importorskip("dask.distributed")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", address.rsplit(":", 1)[1], "--no-dashboard"], **quiet)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                               "--no-dashboard"], **quiet)
+    out = tmp_path / "run"
+    try:
+        run = subprocess.Popen(ROTSINS + ["run", "static-reversal", "--hours", "0.5", "--quiet", "--scheduler", address,
+                                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 300
+        while not (out / "INCOMPLETE").exists():
+            assert run.poll() is None and time.monotonic() < deadline, run.communicate()
+            time.sleep(0.2)
+        time.sleep(2.0)
+        scheduler.kill()
+        _, err = run.communicate(timeout=120)
+    finally:
+        for p in (worker, scheduler):
+            p.kill()
+            p.wait()
+    lines = err.strip().splitlines()
+    assert run.returncode == 2 and len(lines) == 1 and f"--scheduler {address}: the Dask cluster lost a task" in lines[0], err
+    assert "failed at" in (out / "INCOMPLETE").read_text() and not (out / "summary.json").exists()

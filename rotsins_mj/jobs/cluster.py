@@ -24,6 +24,7 @@ import logging
 import logging.config
 import os
 import signal
+from concurrent.futures import CancelledError
 
 from ..refusal import UserError
 
@@ -105,14 +106,14 @@ class Cluster:
         """The tasks the cluster runs at once: its workers' threads now."""
         return max(1, sum(self.client.nthreads().values()))
 
-    def submit(self, fn, *args, **kwargs):
-        """A Dask future of ``fn(*args)``, never shared with another task's (pure=False)."""
-        return self.client.submit(fn, *args, pure=False, **kwargs)
+    def submit(self, fn, *args):
+        """A :class:`Task` of ``fn(*args)``, never shared with another task's (pure=False)."""
+        return Task(self, self.client.submit(fn, *args, pure=False))
 
-    def cancel(self, futures):
-        """Cancel ``futures`` (their results, if any, released on the workers)."""
-        if futures:
-            self.client.cancel(list(futures))
+    def cancel(self, tasks):
+        """Cancel ``tasks`` (their results, if any, released on the workers)."""
+        if tasks:
+            self.client.cancel([t.future for t in tasks])
 
     def worker_pids(self):
         """{worker address: pid} of the cluster's workers."""
@@ -124,6 +125,24 @@ class Cluster:
             nanny.close_gracefully(reason="interrupted")        # not restarted
             with contextlib.suppress(ProcessLookupError, TypeError):   # gone, or never started
                 os.kill(nanny.pid, signal.SIGKILL)
+
+
+class Task:
+    """A task on the cluster: ``result()`` is its function's value, or raises what the function
+    raised, or, if the cluster lost the task (its workers killed time after time: KilledWorker;
+    the scheduler gone: the task cancelled or the connection closed), a one-line UserError."""
+
+    __slots__ = ("cluster", "future")
+
+    def __init__(self, cluster, future):
+        self.cluster, self.future = cluster, future
+
+    def result(self):
+        try:
+            return self.future.result()
+        except (self.cluster.dd.KilledWorker, CancelledError, OSError) as exc:
+            raise UserError(f"{self.cluster.flag} {self.cluster.address}: the Dask cluster lost a task "
+                            f"({message(exc)})") from None
 
 
 @contextlib.contextmanager

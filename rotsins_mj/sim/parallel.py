@@ -27,7 +27,8 @@ may be in a numba compilation, tens of seconds on a loaded machine, before its n
 
 On a Dask cluster (``cluster``, a jobs.cluster.Cluster) each segment is a task on a worker
 process instead: the same function on the same arguments (the drive's state from the lead
-walked here), so the same bytes. A task returns its segment's IdealChunks, not its knots: the
+walked here), so the same bytes (on workers whose CPU and software are this machine's: numba
+compiles for each host's CPU). A task returns its segment's IdealChunks, not its knots: the
 knots are 5 physics steps of 10 joint positions an epoch (the swing table's model), against 28
 numbers an epoch in the chunks, and the chunks spare this process the IdealImu's work. A
 result stays on its worker until the stream reaches it; the stream fetches one segment at a time (at most 81 MB, a 1800 s segment at
