@@ -189,5 +189,6 @@ def test_a_scheduler_lost_mid_run_is_one_line(tmp_path):
             p.kill()
             p.wait()
     lines = err.strip().splitlines()
-    assert run.returncode == 2 and len(lines) == 1 and f"--scheduler {address}: the Dask cluster lost a task" in lines[0], err
+    says = f"--scheduler {address}: the Dask cluster lost a task"
+    assert run.returncode == 2 and len(lines) == 1 and says in lines[0], err
     assert "failed at" in (out / "INCOMPLETE").read_text() and not (out / "summary.json").exists()

@@ -31,13 +31,14 @@ walked here), so the same bytes (on workers whose CPU and software are this mach
 compiles for each host's CPU). A task returns its segment's IdealChunks, not its knots: the
 knots are 5 physics steps of 10 joint positions an epoch (the swing table's model), against 28
 numbers an epoch in the chunks, and the chunks spare this process the IdealImu's work. A
-result stays on its worker until the stream reaches it; the stream fetches one segment at a time (at most 81 MB, a 1800 s segment at
-200 Hz) and lets each chunk go as it is consumed, with at most ``slots + 1`` segments in flight,
-so this process's memory does not grow with the run's length. A worker lost mid-run (killed,
-its machine gone) loses nothing: Dask runs its segments again on another worker, from the same
-arguments, and they give the same bytes. Workers on one machine share the numba cache (the
-package's, keyed by the sources' hash): the first to make a chunk compiles the kernels, holding a
-lock in the cache directory, and the others load them (_compiling_once).
+result stays on its worker until the stream reaches it; the stream fetches one segment at a
+time (81 MB pickled for a 1800 s segment at 200 Hz) and lets each chunk go as it is consumed,
+with at most ``slots + 1`` segments in flight, so this process's memory does not grow with the
+run's length. A worker lost mid-run (killed, its machine gone) loses nothing: Dask runs its
+segments again on another worker, from the same arguments, and they give the same bytes.
+Workers on one machine share the numba cache (the package's, keyed by the sources' hash): the
+first to make a chunk compiles the kernels, holding a lock in the cache directory, and the
+others load them after it (_compiling_once).
 
 The cut into segments depends on the scenario alone (segment_length), never on the thread
 count, and each segment is simulated from its own start the same way on whichever thread runs
