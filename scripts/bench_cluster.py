@@ -2,11 +2,13 @@
 the run's length, in one go (the same machine, minutes apart).
 
     python scripts/bench_cluster.py [--scenario swing-four-position] [--hours 1] [--workers 1 2]
-        [--memory-hours 1 2] [--segment-s 300]
+        [--memory-hours [1 2 ...]] [--segment-s 300]
 
 Speed: the IdealChunk stream (sim.parallel: physics and ideal IMU, no navigation) of ``--hours``
 on one thread of this process (the baseline), then on a LocalCluster of N worker processes for
-each N of ``--workers`` (``--scheduler local:N``); each wall time and its ratio to the baseline,
+each N of ``--workers`` (``--scheduler local:N``), measured between two runs on N threads of this
+process (``--threads N``, the default's way); each wall time and its ratios to the baseline and to
+the N threads around it (the machine's speed drifts: the two runs bracket it),
 and the CPU time of the stream (this process's, and the workers' together), whose ratio to the
 baseline's is the cluster's overhead whatever else the machine runs (the wall's ratio is not);
 beside it Dask's own CPU while idle (heartbeats, the scheduler and the nannies in this process,
@@ -75,10 +77,11 @@ def speed(name, hours, workers):
     warm(name)
     base, base_cpu = stream_s(sc, models, threads=1)
     print(f"{name}, {hours:g} h ({sc.n_epochs} epochs, segments of {segment_length(sc):g} s), physics and ideal IMU")
-    print("| how | start-up, s | stream wall, s | wall ratio to one thread | CPU, s | CPU ratio | Dask idle, "
-          "of a core |\n| --- | --- | --- | --- | --- | --- | --- |")
-    print(f"| one thread of this process (baseline) | - | {base:.1f} | 1.00 | {base_cpu:.1f} | 1.00 | - |")
+    print("| how | start-up, s | stream wall, s | wall ratio to one thread | against N threads here, around it | "
+          "CPU, s | CPU ratio | Dask idle, of a core |\n| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print(f"| one thread of this process (baseline) | - | {base:.1f} | 1.00 | - | {base_cpu:.1f} | 1.00 | - |")
     for n in workers:
+        before = stream_s(sc, models, threads=n)
         t0 = time.perf_counter()
         with Cluster(f"local:{n}") as cluster:
             cluster.client.run(warm, name)
@@ -87,8 +90,12 @@ def speed(name, hours, workers):
             cpu0 = _cpu_s(cluster)
             time.sleep(IDLE_S)
             idle = (_cpu_s(cluster) - cpu0) / IDLE_S
+        after = stream_s(sc, models, threads=n)
+        around = (before[0] + after[0]) / 2
+        print(f"| {n} thread{'s' if n > 1 else ''} of this process (before, after) | - | {before[0]:.1f}, {after[0]:.1f} | "
+              f"{around / base:.2f} | - | {before[1]:.1f}, {after[1]:.1f} | {(before[1] + after[1]) / 2 / base_cpu:.2f} | - |")
         print(f"| LocalCluster, {n} worker process{'es' if n > 1 else ''} | {start:.1f} | {wall:.1f} | "
-              f"{wall / base:.2f} | {cpu:.1f} | {cpu / base_cpu:.2f} | {100 * idle:.1f} % |")
+              f"{wall / base:.2f} | {wall / around:.2f} | {cpu:.1f} | {cpu / base_cpu:.2f} | {100 * idle:.1f} % |")
 
 
 def memory(name, hours, workers, segment_s):
@@ -109,11 +116,12 @@ def main():
     ap.add_argument("--scenario", default="swing-four-position")
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--memory-hours", type=float, nargs="+", default=[1.0, 2.0])
+    ap.add_argument("--memory-hours", type=float, nargs="*", default=[1.0, 2.0], help="none: no memory runs")
     ap.add_argument("--segment-s", type=float, default=300.0)
     a = ap.parse_args()
     speed(a.scenario, a.hours, a.workers)
-    memory(a.scenario, a.memory_hours, max(a.workers), a.segment_s)
+    if a.memory_hours:
+        memory(a.scenario, a.memory_hours, max(a.workers), a.segment_s)
 
 
 if __name__ == "__main__":

@@ -98,7 +98,7 @@ def test_a_dataset_on_local_workers_is_the_threads_dataset(tmp_path):
     h5py = pytest.importorskip("h5py")
     files = [tmp_path / "threads.h5", tmp_path / "cluster.h5"]
     for f, extra in zip(files, ([], ["--scheduler", "local:2"])):
-        r = cli("dataset", "swing-four-position", "--hours", 0.02, "--out", f, "--quiet", *extra)
+        r = cli("dataset", "swing-four-position", "--hours", 0.02, "--alignment-hours", 0, "--out", f, "--quiet", *extra)
         assert r.returncode == 0, r.stderr
     arrays = []
     for f in files:
