@@ -25,6 +25,21 @@ by a few segments whatever the run's length; if the consumer stops (an error, a 
 running segments stop at their next block, and the stream does not wait for them: a segment
 may be in a numba compilation, tens of seconds on a loaded machine, before its next block.
 
+On a Dask cluster (``cluster``, a jobs.cluster.Cluster) each segment is a task on a worker
+process instead: the same function on the same arguments (the drive's state from the lead
+walked here), so the same bytes (on workers whose CPU and software are this machine's: numba
+compiles for each host's CPU). A task returns its segment's IdealChunks, not its knots: the
+knots are 5 physics steps of 10 joint positions an epoch (the swing table's model), against 28
+numbers an epoch in the chunks, and the chunks spare this process the IdealImu's work. A
+result stays on its worker until the stream reaches it; the stream fetches one segment at a
+time (81 MB pickled for a 1800 s segment at 200 Hz) and lets each chunk go as it is consumed,
+with at most ``slots + 1`` segments in flight, so this process's memory does not grow with the
+run's length. A worker lost mid-run (killed, its machine gone) loses nothing: Dask runs its
+segments again on another worker, from the same arguments, and they give the same bytes.
+Workers on one machine share the numba cache (the package's, keyed by the sources' hash): the
+first to make a chunk compiles the kernels, holding a lock in the cache directory, and the
+others load them after it (_compiling_once).
+
 The cut into segments depends on the scenario alone (segment_length), never on the thread
 count, and each segment is simulated from its own start the same way on whichever thread runs
 it: the stream's bytes are the same for every ``threads`` (tests/test_parallel.py), one thread
@@ -33,11 +48,13 @@ step 0: the sequential stream to the bit. A longer one differs from the sequenti
 rounding (the 1e-13 of tests/test_parallel.py).
 """
 
+import contextlib
 import os
 import sys
 import threading
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
@@ -81,17 +98,46 @@ def segments(scenario, segment_s, chunk=CHUNK_EPOCHS):
 _LOADING = threading.Lock()     # MJCF parsing, one thread at a time (MuJoCo does not promise more)
 
 
+_COMPILED = threading.Event()   # this process has made a chunk: its physics kernels are compiled or loaded
+COMPILE_LOCK = "compile.lock"   # in the numba cache directory
+
+
+@contextlib.contextmanager
+def _compiling_once():
+    """Around a process's first chunk (where the physics kernels compile, or load from the cache):
+    an exclusive lock on COMPILE_LOCK in the numba cache directory, so that the processes sharing
+    the cache (a Dask cluster's workers on one machine) compile the kernels once, the first to
+    come, and the others load them after it instead of compiling them each at once (a minute
+    each under load). Nothing once this process has made a chunk, nor where the directory cannot
+    be written or the system has no flock."""
+    if _COMPILED.is_set():
+        yield
+        return
+    try:
+        import fcntl
+        cache = Path(os.environ["NUMBA_CACHE_DIR"])
+        cache.mkdir(parents=True, exist_ok=True)
+        lock = open(cache / COMPILE_LOCK, "a")
+    except (ImportError, KeyError, OSError):
+        yield
+        return
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)        # released as the file closes
+        yield
+    _COMPILED.set()
+
+
 class _Stopped(Exception):
     """A segment abandoned because its consumer stopped."""
 
 
-def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
+def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped=None):
     """The IdealChunks of epochs start .. stop, as a list, and the joint positions on the knots
     within MARGIN of the segment's first and last knot, (head, tail); the physics carries the
     turntable errors of ``errors`` (a resolved [errors] table) and the gravity disturbance drawn
     from ``seed``, the drive
     starting from ``drive`` (a TurntableDrive.state, or None: from step 0); raises _Stopped at
-    the first block after ``stopped`` (a threading.Event) is set."""
+    the first block after ``stopped`` (a threading.Event, or None: never) is set."""
     with _LOADING:
         rig = open_rig(sc, errors)
     own = turntable_drive(sc, errors, seed)
@@ -102,7 +148,7 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
 
     def recorded(blocks):
         for b in blocks:
-            if stopped.is_set():
+            if stopped is not None and stopped.is_set():
                 raise _Stopped
             for k, rows in edges.items():
                 lo, hi = max(k - MARGIN - b.k0, 0), min(k + MARGIN + 1 - b.k0, len(b.qpos))
@@ -111,24 +157,43 @@ def _segment(sc, errors, seed, start, stop, chunk, warmup_s, drive, stopped):
             yield b
 
     blocks = physics.knots(sc, rig, MARGIN, chunk * sub, own, start * sub, stop * sub, warmup_s)
-    chunks = list(IdealImu(sc, rig, chunk, seed=seed).run(recorded(blocks), start, stop))
+    made = IdealImu(sc, rig, chunk, seed=seed).run(recorded(blocks), start, stop)
+    with _compiling_once():
+        chunks = [next(made)]
+    chunks += made
     head, tail = (np.concatenate(rows) for rows in edges.values())
     return chunks, head, tail
 
 
+class _Threads:
+    """Segments on ``threads`` threads of this process; ``cancel`` makes the running ones stop
+    at their next block and does not wait for them."""
+
+    def __init__(self, threads):
+        self.slots = threads
+        self.stopped = threading.Event()
+        self.pool = ThreadPoolExecutor(threads, thread_name_prefix="segment")
+
+    def submit(self, fn, *args):
+        return self.pool.submit(fn, *args, stopped=self.stopped)
+
+    def cancel(self, futures):
+        self.stopped.set()
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
 def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, chunk=CHUNK_EPOCHS,
-                          progress=False, warmup_s=physics.WARMUP_S):
+                          progress=False, warmup_s=physics.WARMUP_S, cluster=None):
     """Yield the scenario's IdealChunks in order, as ideal_stream would with the turntable
     errors of ``errors`` (a resolved [errors] table) and the gravity disturbance drawn from
     ``seed``, the physics of
     ``threads`` segments (default default_threads) running at once (segments of ``segment_s``
-    seconds, default segment_length, each warmed up for ``warmup_s``): the same bytes for
-    every ``threads``."""
-    threads = threads or default_threads()
+    seconds, default segment_length, each warmed up for ``warmup_s``), or of ``cluster``'s
+    slots on a Dask cluster (jobs.cluster.Cluster; ``threads`` unused): the same bytes for
+    every ``threads`` and every cluster."""
+    pool = _Threads(threads or default_threads()) if cluster is None else cluster
     todo = deque(segments(scenario, segment_s or segment_length(scenario), chunk))
-    stopped = threading.Event()
     lead = turntable_drive(scenario, errors, seed)     # walked from step 0
-    pool = ThreadPoolExecutor(threads, thread_name_prefix="segment")
     with progress_bar(scenario, progress) as bar:
         inflight = deque()
 
@@ -139,17 +204,18 @@ def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, 
                 if a > 0:
                     physics.fast_forward(scenario, lead, physics.warmup_start(scenario, a * scenario.substeps, warmup_s))
                     drive = lead.state()
-                inflight.append((a, pool.submit(_segment, scenario, errors, seed, a, b, chunk, warmup_s, drive, stopped)))
+                inflight.append((a, pool.submit(_segment, scenario, errors, seed, a, b, chunk, warmup_s, drive)))
 
-        for _ in range(threads + 1):
+        for _ in range(pool.slots + 1):
             submit()
         tail = None
         try:
             while inflight:
                 start, future = inflight.popleft()
                 chunks, head, next_tail = future.result()
+                del future                  # the segment released where it was made
                 if tail is not None and np.abs(head - tail).max() > CONVERGED:
-                    stopped.set()
+                    pool.cancel([f for _, f in inflight])
                     print(f"rotsins: the segment at {start / scenario.imu_rate:.0f} s did not converge in its "
                           f"{warmup_s:g} s warm-up (shared knots differ by {np.abs(head - tail).max():.1e}); "
                           "simulating the rest sequentially", file=sys.stderr)
@@ -157,12 +223,13 @@ def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, 
                     return
                 tail = next_tail
                 submit()
-                for c in chunks:
+                chunks.reverse()
+                while chunks:               # each chunk let go as it is consumed
+                    c = chunks.pop()
                     bar.update(len(c.imu) / scenario.imu_rate)
                     yield c
         finally:
-            stopped.set()           # the running segments stop at their next block, not waited for
-            pool.shutdown(wait=False, cancel_futures=True)
+            pool.cancel([f for _, f in inflight])     # the running segments stop, not waited for
 
 
 def _sequential_from(scenario, errors, seed, start, chunk, bar):
