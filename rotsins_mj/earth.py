@@ -90,7 +90,12 @@ def ecef_to_lla(r):
     Bowring's initial value refined by two Newton-like iterations of the latitude equation: exact
     to well below 1e-15 rad near the ellipsoid surface.
     """
-    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    return geodetic_of(r[..., 0], r[..., 1], r[..., 2])
+
+
+@register_jitable
+def geodetic_of(x, y, z):
+    """ecef_to_lla of the ECEF components x, y, z (m; scalars, or arrays of one shape)."""
     lon = np.arctan2(y, x)
     p = np.hypot(x, y)
     ep2 = E2 / (1.0 - E2)

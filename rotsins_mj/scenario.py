@@ -19,6 +19,7 @@ from .sensors.unit import SCHEMA as UNIT_SCHEMA, Unit
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
+from .sim import route as routes
 from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
 from .nav.schemes import SCHEMES
 from .refusal import UserError
@@ -33,12 +34,13 @@ _SINUSOID = {
 SCHEMA = {
     "name": Key(str, doc="scenario name"),
     "description": Key(str, "", doc="one line for `rotsins scenarios`"),
-    "duration_h": Key(float, lo=0.0, hi=240.0, lo_open=True, doc="navigation time, h"),
+    "duration_h": Key(float, lo=0.0, hi=720.0, lo_open=True, doc="navigation time, h"),
     "site": {
         "latitude_deg": Key(float, lo=-80.0, hi=80.0, doc="geodetic latitude, deg"),
         "longitude_deg": Key(float, lo=-180.0, hi=180.0, doc="longitude, deg"),
         "height_m": Key(float, 0.0, lo=-500.0, hi=10000.0, doc="ellipsoidal height of the world origin, m"),
     },
+    "route": routes.SCHEMA,
     "rates": {
         "imu_hz": Key(int, 200, lo=1, hi=2000, doc="IMU increment rate, Hz"),
         "physics_hz": Key(int, 1000, lo=100, hi=20000, doc="MuJoCo step rate, Hz (a multiple of imu_hz)"),
@@ -132,6 +134,7 @@ class Scenario:
     nav_start: float                # s, when the navigation starts (the alignment's end; 0 without one)
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
+    route: routes.Route | None = None   # the ship's route from the site (None: the still base there)
 
     @property
     def substeps(self):
@@ -226,8 +229,11 @@ def from_dict(table, source="<dict>"):
     }
     model = _model_path(source, r["physics"]["model"])
     schedule = _schedule(source, r["turntable"], load_rig(model).turntable_axes)
+    site = (r["site"]["latitude_deg"] * units.DEG, r["site"]["longitude_deg"] * units.DEG, r["site"]["height_m"])
+    duration = nav_start + r["duration_h"] * units.HOUR
+    route = None if "route" not in r else routes.Route.from_table(source, r["route"], site, nav_start, duration)
     return Scenario(
-        name=r["name"], description=r["description"], duration=nav_start + r["duration_h"] * units.HOUR,
+        name=r["name"], description=r["description"], duration=duration,
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=model, settle=r["physics"]["settle_s"],
@@ -236,6 +242,7 @@ def from_dict(table, source="<dict>"):
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
         schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
+        route=route,
     )
 
 

@@ -17,6 +17,7 @@ G0 = 9.80665                          #: standard gravity, for "g" and "micro-g"
 MICRO_G = 1e-6 * G0                   #: micro-g -> m/s^2
 PPM = 1e-6                            #: parts per million -> 1
 NMI = 1852.0                          #: nautical mile -> m
+KNOT = NMI / HOUR                     #: knot (nautical mile per hour) -> m/s
 DEG_PER_H_PER_SQRT_H = DEG_PER_H / math.sqrt(HOUR)  #: deg/h/sqrt(h) (rate random walk) -> rad/s/sqrt(s)
 MICRO_G_PER_SQRT_HZ = MICRO_G         #: micro-g/sqrt(Hz) (velocity random walk) -> m/s/sqrt(s)
 MICRO_G_PER_SQRT_H = MICRO_G / math.sqrt(HOUR)  #: micro-g/sqrt(h) (acceleration random walk) -> m/s^2/sqrt(s)

@@ -54,15 +54,18 @@ side; the influence of a cubic spline's end conditions decays by (2 - sqrt 3) ~ 
 a margin of 64 makes windowed and global splines agree to rounding.
 """
 
+import functools
 import math
 
 import numba
 import numpy as np
 
 from . import spline
-from ..earth import LocalTangent, enu_axes_of
+from .. import earth
+from ..earth import LocalTangent, enu_axes_of, omega_ie_n
 from .kinematics import Chain, motion
-from ..rotations import quat_of_dcm, sincos
+from .route import Track, deck_motion
+from ..rotations import quat_of_dcm
 from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
 
@@ -88,11 +91,7 @@ class IdealImu:
         self.chunk = int(chunk)
         self.dt = 1.0 / scenario.physics_rate
         self.sub = scenario.substeps
-        self.earth = LocalTangent(scenario.latitude, scenario.longitude, scenario.height)
-        self.g0, self.G = self.earth.gravity_linear()
-        W = self.earth.omega_ie_w
-        self.Gamma = self.G + np.outer(W, W) - (W @ W) * np.eye(3)   # gravitation's gradient: G + [W x]^2
-        self.geo = self.earth.lla_quadratic()
+        self.track = track_of(scenario)
         m = rig.model
         self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
 
@@ -119,15 +118,23 @@ class IdealImu:
         if i < n_total:
             raise RuntimeError(f"knot stream ended at epoch {i} of {n_total}")
 
-    def _chunk(self, i0, n, y, drive):
+    def _chunk(self, i0, n, y, drive, dg=None):
         """IdealChunk of intervals i0 .. i0 + n - 1 from the knots y (joint positions) and the
-        drive's perturbation (knots, k) on them, MARGIN knots either side."""
+        drive's perturbation (knots, k) on them, MARGIN knots either side; ``dg`` (n, 3) m/s^2 a
+        disturbance of gravity per interval, in n at the path point (ENU), subtracted from the
+        specific force (default none)."""
         sub, dt, M = self.sub, self.dt, MARGIN
         m = spline.second_derivatives(y, dt)
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
-        excursion = _kernel(y, m, dt, M, sub, *self.chain.table, self.earth.omega_ie_w, self.g0, self.G,
-                            self.geo, self.earth.C_ew, self.arms, self.Gamma, dtheta, dvel, q_ns, q_nb, vel, lla)
+        k = i0 * sub
+        mid = _mid_table(deck_motion(self.track, (k + np.arange(n * sub) + 0.5) * dt))
+        at_knots = deck_motion(self.track, (k + np.arange(n + 1) * sub) * dt)
+        knot = _knot_table(at_knots, self.track.height)
+        Gamma = gravitation_gradient(float(at_knots.lat[n // 2]), self.track.height)
+        dg = np.zeros((n, 3)) if dg is None else np.ascontiguousarray(dg, float)
+        excursion = _kernel(y, m, dt, M, sub, *self.chain.table, mid, knot, Gamma, self.arms, dg,
+                            dtheta, dvel, q_ns, q_nb, vel, lla)
         if excursion > MAX_EXCURSION:
             raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
                             f"beyond the {MAX_EXCURSION:g} m the ideal IMU's gravity model allows")
@@ -145,20 +152,63 @@ class IdealImu:
         return qpos[:, self.rig.qadr_mount].copy()
 
 
+def track_of(scenario):
+    """The scenario's path: its route's track, or the still base at its site."""
+    if scenario.route is not None:
+        return scenario.route.track
+    return Track.still(scenario.latitude, scenario.longitude, scenario.height)
+
+
+@functools.lru_cache(maxsize=64)
+def gravitation_gradient(lat, h):
+    """Gamma^n (3, 3), 1/s^2: the gradient of gravitation in ENU at (lat, h), normal gravity's
+    (earth.LocalTangent.gravity_linear) plus [w_ie x]^2, its centrifugal part taken out."""
+    _, G = LocalTangent(lat, 0.0, h).gravity_linear()
+    W = omega_ie_n(lat)
+    return G + np.outer(W, W) - (W @ W) * np.eye(3)
+
+
+def _mid_table(dm):
+    """(n, 11): w_id, al_id, f0 (d) and cos, sin of psi at each time point."""
+    return np.ascontiguousarray(np.column_stack([dm.w_id, dm.al_id, dm.f0, dm.cos_psi, dm.sin_psi]))
+
+
+def _knot_table(dm, h):
+    """(n, 24): w_id, al_id (d), the path point's ECEF position r_e0 and velocity v_e0, the deck's
+    rate relative to the Earth w_ed (d) and C_ed (row-major) at each knot."""
+    C_en = earth.C_en(dm.lat, dm.lon)
+    c, s, z, o = dm.cos_psi, dm.sin_psi, np.zeros_like(dm.lat), np.ones_like(dm.lat)
+    C_nd = np.stack([np.stack([c, s, z], -1), np.stack([-s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    C_ed = C_en @ C_nd
+    r_e0 = earth.lla_to_ecef(dm.lat, dm.lon, h)
+    v_e0 = (C_en @ dm.vel_n[:, :, None])[:, :, 0]
+    return np.ascontiguousarray(np.column_stack([dm.w_id, dm.al_id, r_e0, v_e0, dm.w_ed, C_ed.reshape(-1, 9)]))
+
+
+@numba.njit(cache=True, inline="always")
+def _gravitation(Gn, c, s, q0, q1, q2):
+    """Gamma^d q for q (d): q turned into n (by psi: c, s), Gn (n) applied, turned back."""
+    e, n, u = c * q0 + s * q1, c * q1 - s * q0, q2
+    g0 = Gn[0, 0] * e + Gn[0, 1] * n + Gn[0, 2] * u
+    g1 = Gn[1, 0] * e + Gn[1, 1] * n + Gn[1, 2] * u
+    g2 = Gn[2, 0] * e + Gn[2, 1] * n + Gn[2, 2] * u
+    return c * g0 - s * g1, s * g0 + c * g1, g2
+
+
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
-def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo, C_ew, arms, Gamma,
+def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, mid, knot, Gn, arms, dg,
             dtheta, dvel, q_ns, q_nb, vel, lla):
     """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the
-    spline (y, m), dvel[:, i] at the accelerometer arms[i] (3, 3, m, in s; Gamma the gradient
-    of gravitation, 3, 3), and the truth (q_ns,
-    q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see the module docstring. Returns the
-    largest distance (m) of the site from the origin."""
+    spline (y, m), dvel[:, i] at the accelerometer arms[i] (3, 3, m, in s), and the truth (q_ns,
+    q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see the module docstring. The deck's
+    motion at the steps' midpoints ``mid`` (n sub, 11; _mid_table) and at the knots ``knot``
+    (n + 1, 24; _knot_table), Gn (3, 3) the gradient of gravitation in n, dg (n, 3) the gravity
+    disturbance per interval in n. Returns the largest distance (m) of the site from the deck
+    origin."""
     nq = y.shape[1]
     q, qd, qdd = np.empty(nq), np.empty(nq), np.empty(nq)
-    R, R_b, C_nw, C = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    R, R_b, C, C2 = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     st = np.empty(15)                            # p, v, a, w, al
-    W0, W1, W2 = w_ie[0], w_ie[1], w_ie[2]
-    trig0 = np.array([math.sin(geo[0, 12]), math.cos(geo[0, 12]), math.sin(geo[1, 12]), math.cos(geo[1, 12])])
     n = dtheta.shape[0]
     far = 0.0
     c0 = c1 = c2 = 0.0                           # h^2/24 d/dt w_is^s at the interval's start
@@ -172,11 +222,12 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
         spline.evaluate(y, m, dt, k, 0.0, q, qd, qdd)
         motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st, R_b)
         far = max(far, st[0] * st[0] + st[1] * st[1] + st[2] * st[2])
-        _truth(R, R_b, st, geo, trig0, C_ew, q_ns[i], q_nb[i], vel[i], lla[i], C_nw, C)
-        # the end correction: d/dt (C_sw (w + w_ie)) = C_sw (al - w x w_ie)
-        b0 = st[12] - (st[10] * W2 - st[11] * W1)
-        b1 = st[13] - (st[11] * W0 - st[9] * W2)
-        b2 = st[14] - (st[9] * W1 - st[10] * W0)
+        kn = knot[i]
+        _truth(R, R_b, st, kn, q_ns[i], q_nb[i], vel[i], lla[i], C, C2)
+        # the end correction: d/dt (C_sd (w_ds + w_id)) = C_sd (al_ds + al_id - w_ds x w_id)
+        b0 = st[12] + kn[3] - (st[10] * kn[2] - st[11] * kn[1])
+        b1 = st[13] + kn[4] - (st[11] * kn[0] - st[9] * kn[2])
+        b2 = st[14] + kn[5] - (st[9] * kn[1] - st[10] * kn[0])
         e0 = (R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2) * dt * dt / 24.0
         e1 = (R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2) * dt * dt / 24.0
         e2 = (R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2) * dt * dt / 24.0
@@ -195,11 +246,20 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
             p0, p1, p2, v0, v1, v2, a0, a1, a2, w0, w1, w2 = st[0], st[1], st[2], st[3], st[4], st[5], \
                 st[6], st[7], st[8], st[9], st[10], st[11]
             far = max(far, p0 * p0 + p1 * p1 + p2 * p2)
-            # w_is = w + w_ie and f = a + 2 w_ie x v - (g0 + G p), in w; then into s by R^T
+            md = mid[i * sub + s]
+            W0, W1, W2, L0, L1, L2, cp, sp = md[0], md[1], md[2], md[3], md[4], md[5], md[9], md[10]
+            # w_is = w_ds + w_id, and f = f0 + a + 2 w_id x v + al_id x p + w_id x (w_id x p)
+            # - Gamma p - dg, in d; then into s by R^T
             o0, o1, o2 = w0 + W0, w1 + W1, w2 + W2
-            f0 = a0 + 2.0 * (W1 * v2 - W2 * v1) - g0[0] - (G[0, 0] * p0 + G[0, 1] * p1 + G[0, 2] * p2)
-            f1 = a1 + 2.0 * (W2 * v0 - W0 * v2) - g0[1] - (G[1, 0] * p0 + G[1, 1] * p1 + G[1, 2] * p2)
-            f2 = a2 + 2.0 * (W0 * v1 - W1 * v0) - g0[2] - (G[2, 0] * p0 + G[2, 1] * p1 + G[2, 2] * p2)
+            wp = W0 * p0 + W1 * p1 + W2 * p2
+            WW = W0 * W0 + W1 * W1 + W2 * W2
+            g0, g1, g2 = _gravitation(Gn, cp, sp, p0, p1, p2)
+            x0, x1, x2 = dg[i, 0], dg[i, 1], dg[i, 2]
+            f0 = (md[6] + a0 + 2.0 * (W1 * v2 - W2 * v1) + (L1 * p2 - L2 * p1) + W0 * wp - p0 * WW - g0
+                  - (cp * x0 - sp * x1))
+            f1 = (md[7] + a1 + 2.0 * (W2 * v0 - W0 * v2) + (L2 * p0 - L0 * p2) + W1 * wp - p1 * WW - g1
+                  - (sp * x0 + cp * x1))
+            f2 = md[8] + a2 + 2.0 * (W0 * v1 - W1 * v0) + (L0 * p1 - L1 * p0) + W2 * wp - p2 * WW - g2 - x2
             th0 += R[0, 0] * o0 + R[1, 0] * o1 + R[2, 0] * o2
             th1 += R[0, 1] * o0 + R[1, 1] * o1 + R[2, 1] * o2
             th2 += R[0, 2] * o0 + R[1, 2] * o1 + R[2, 2] * o2
@@ -207,22 +267,23 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, w_ie, g0, G, geo,
             dv1 += R[0, 1] * f0 + R[1, 1] * f1 + R[2, 1] * f2
             dv2 += R[0, 2] * f0 + R[1, 2] * f1 + R[2, 2] * f2
             if sized:
-                _size_effect(R, o0, o1, o2, st, W0, W1, W2, Gamma, arms, ex)
+                _size_effect(R, o0, o1, o2, st, md, Gn, arms, ex)
         dtheta[i, 0], dtheta[i, 1], dtheta[i, 2] = th0 * dt, th1 * dt, th2 * dt
         dvel[i, 0], dvel[i, 1], dvel[i, 2] = (dv0 + ex[0]) * dt, (dv1 + ex[1]) * dt, (dv2 + ex[2]) * dt
     return np.sqrt(far)
 
 
 @numba.njit(cache=True, inline="always")
-def _size_effect(R, o0, o1, o2, st, W0, W1, W2, G, arms, ex):
+def _size_effect(R, o0, o1, o2, st, md, Gn, arms, ex):
     """Add to ex (3,) what each accelerometer's own axis feels beyond the site at one time point:
-    ex[i] += (dw/dt x r_i + w x (w x r_i) - C_sw G C_ws r_i)_i (module docstring; G here the
-    gradient of gravitation, Gamma there), from the walk's
-    R = C_ws, w_is^w = (o0, o1, o2), the site's state st (w_ws^w, al_w at 9..14) and the Earth
-    rate (W0, W1, W2), all in w."""
-    l0 = st[12] - (st[10] * W2 - st[11] * W1)      # dw/dt in w: al - w_ws x w_ie
-    l1 = st[13] - (st[11] * W0 - st[9] * W2)
-    l2 = st[14] - (st[9] * W1 - st[10] * W0)
+    ex[i] += (dw/dt x r_i + w x (w x r_i) - C_sd Gamma C_ds r_i)_i (module docstring), from the
+    walk's R = C_ds, w_is^d = (o0, o1, o2), the site's state st (w_ds^d, al_ds^d at 9..14), the
+    deck's motion md (a row of _mid_table: w_id, al_id at 0..5, cos and sin of psi at 9, 10) and
+    Gn the gradient of gravitation in n."""
+    W0, W1, W2, cp, sp = md[0], md[1], md[2], md[9], md[10]
+    l0 = st[12] + md[3] - (st[10] * W2 - st[11] * W1)      # dw/dt in d: al_ds + al_id - w_ds x w_id
+    l1 = st[13] + md[4] - (st[11] * W0 - st[9] * W2)
+    l2 = st[14] + md[5] - (st[9] * W1 - st[10] * W0)
     w0 = R[0, 0] * o0 + R[1, 0] * o1 + R[2, 0] * o2  # w_is and dw/dt into s
     w1 = R[0, 1] * o0 + R[1, 1] * o1 + R[2, 1] * o2
     w2 = R[0, 2] * o0 + R[1, 2] * o1 + R[2, 2] * o2
@@ -233,12 +294,10 @@ def _size_effect(R, o0, o1, o2, st, W0, W1, W2, G, arms, ex):
     for i in range(3):
         r0, r1, r2 = arms[i, 0], arms[i, 1], arms[i, 2]
         wr = w0 * r0 + w1 * r1 + w2 * r2
-        q0 = R[0, 0] * r0 + R[0, 1] * r1 + R[0, 2] * r2   # r in w, and the gravity gradient on it
+        q0 = R[0, 0] * r0 + R[0, 1] * r1 + R[0, 2] * r2   # r in d, and the gravitation gradient on it
         q1 = R[1, 0] * r0 + R[1, 1] * r1 + R[1, 2] * r2
         q2 = R[2, 0] * r0 + R[2, 1] * r1 + R[2, 2] * r2
-        g0 = G[0, 0] * q0 + G[0, 1] * q1 + G[0, 2] * q2
-        g1 = G[1, 0] * q0 + G[1, 1] * q1 + G[1, 2] * q2
-        g2 = G[2, 0] * q0 + G[2, 1] * q1 + G[2, 2] * q2
+        g0, g1, g2 = _gravitation(Gn, cp, sp, q0, q1, q2)
         grad = R[0, i] * g0 + R[1, i] * g1 + R[2, i] * g2
         if i == 0:
             tangential, wi, ri = a1 * r2 - a2 * r1, w0, r0
@@ -250,32 +309,33 @@ def _size_effect(R, o0, o1, o2, st, W0, W1, W2, G, arms, ex):
 
 
 @numba.njit(cache=True, inline="always")
-def _truth(R, R_b, st, geo, trig0, C_ew, q_ns, q_nb, vel, lla, C_nw, C):
-    """The truth at one knot from the walk's site rotation R = R_ws, the vehicle's R_b = R_wb and
-    the site's state st (p, v, ...): attitudes q_ns, q_nb (w-first), ENU velocity and geodetic
-    position of the site, with n the local level at the site. The position is the quadratic model
-    ``geo`` (earth.LocalTangent.lla_quadratic) and the level's sines come from the origin's
-    (trig0: sin, cos of lat0 and lon0) by the angle sums; C_nw, C are (3, 3) scratch."""
-    p0, p1, p2 = st[0], st[1], st[2]
+def _truth(R, R_b, st, kn, q_ns, q_nb, vel, lla, C, C2):
+    """The truth at one knot from the walk's site rotation R = C_ds, the vehicle's R_b = C_db,
+    the site's state st (p, v, ...) and the deck's motion kn (a row of _knot_table): attitudes
+    q_ns, q_nb (w-first), ENU velocity and geodetic position of the site, with n the local level
+    at the site, exact: r_e = r_e0 + C_ed p, v_e = v_e0 + C_ed (v + w_ed x p). C, C2 are (3, 3)
+    scratch."""
+    p0, p1, p2, v0, v1, v2 = st[0], st[1], st[2], st[3], st[4], st[5]
     for i in range(3):
-        d = geo[i, 0] * p0 + geo[i, 1] * p1 + geo[i, 2] * p2
-        H = geo[i, 3:12]
-        d += 0.5 * (p0 * (H[0] * p0 + H[1] * p1 + H[2] * p2) + p1 * (H[3] * p0 + H[4] * p1 + H[5] * p2)
-                    + p2 * (H[6] * p0 + H[7] * p1 + H[8] * p2))
-        lla[i] = geo[i, 12] + d
-        if i < 2:                                # sin, cos of lat and lon from the change d
-            sd, cd = sincos(d)
-            C[i, 0], C[i, 1] = trig0[2 * i] * cd + trig0[2 * i + 1] * sd, trig0[2 * i + 1] * cd - trig0[2 * i] * sd
-    if lla[1] > math.pi:
-        lla[1] -= 2.0 * math.pi
-    east, north, up = enu_axes_of(C[0, 0], C[0, 1], C[1, 0], C[1, 1])
-    for i, axis_e in enumerate((east, north, up)):       # C_nw = C_ne C_ew
         for j in range(3):
-            C_nw[i, j] = axis_e[0] * C_ew[0, j] + axis_e[1] * C_ew[1, j] + axis_e[2] * C_ew[2, j]
+            C[i, j] = kn[15 + 3 * i + j]                     # C_ed
+    u0 = v0 + kn[13] * p2 - kn[14] * p1                       # v + w_ed x p
+    u1 = v1 + kn[14] * p0 - kn[12] * p2
+    u2 = v2 + kn[12] * p1 - kn[13] * p0
+    r = np.empty(3)
+    v = np.empty(3)
     for i in range(3):
-        vel[i] = C_nw[i, 0] * st[3] + C_nw[i, 1] * st[4] + C_nw[i, 2] * st[5]
+        r[i] = kn[6 + i] + C[i, 0] * p0 + C[i, 1] * p1 + C[i, 2] * p2
+        v[i] = kn[9 + i] + C[i, 0] * u0 + C[i, 1] * u1 + C[i, 2] * u2
+    lat, lon, h = earth.geodetic_of(r[0], r[1], r[2])
+    lla[0], lla[1], lla[2] = lat, lon, h
+    east, north, up = enu_axes_of(math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon))
+    for i, axis_e in enumerate((east, north, up)):       # C_nd = C_ne C_ed, the site's n
+        vel[i] = axis_e[0] * v[0] + axis_e[1] * v[1] + axis_e[2] * v[2]
+        for j in range(3):
+            C2[i, j] = axis_e[0] * C[0, j] + axis_e[1] * C[1, j] + axis_e[2] * C[2, j]
     for out, Rx in ((q_ns, R), (q_nb, R_b)):
         for i in range(3):
             for j in range(3):
-                C[i, j] = C_nw[i, 0] * Rx[0, j] + C_nw[i, 1] * Rx[1, j] + C_nw[i, 2] * Rx[2, j]
+                C[i, j] = C2[i, 0] * Rx[0, j] + C2[i, 1] * Rx[1, j] + C2[i, 2] * Rx[2, j]
         out[0], out[1], out[2], out[3] = quat_of_dcm(C)

@@ -21,7 +21,11 @@ import numpy as np
 from mujoco import rollout
 
 from ..chunks import KnotBlock
+from .route import deck_motion
 from ..refusal import UserError
+
+# rollout's control vector with the applied forces: ctrl, then xfrc_applied (the bits' order)
+_XFRC_SPEC = int(mujoco.mjtState.mjSTATE_CTRL) | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
 
 # A mount that moves by more than this, or a non-finite state, means the integration diverged.
 DIVERGED_SLIDE = 0.01     # m
@@ -94,8 +98,36 @@ def controls(scenario, rig, k0, n, drive=None):
     return ctrl, d_angle
 
 
-def settle(rig, ctrl, seconds=3.0, posed=False):
-    """Hold the model at constant ``ctrl`` for ``seconds``; returns MjData. From its reference
+def excitation(scenario, rig, k0, n):
+    """The ship's motion on the physics over the steps k0 .. k0 + n - 1: xfrc_applied (n, nbody * 6),
+    or None on the still base.
+
+    MuJoCo's world is the deck frame d (sim.route), which moves with the path point: the
+    fictitious force of its acceleration, -m_b (f0^d - (0, 0, g_model)) on every body b at its
+    centre of mass (f0^d the path point's specific force, route.deck_motion, at the step's
+    midpoint; g_model the model's own gravity, earth.gravity at the site), is a uniform field,
+    the apparent gravity's change: the ship's acceleration, the centripetal of its turns (0.17
+    m/s^2 at 10 m/s and 1 deg/s), the Coriolis of its speed (2 w_ie v, 1e-3 m/s^2 at 10 m/s)
+    and normal gravity's change along the route (5e-4 m/s^2 per degree of latitude at 30 deg).
+    The deck's rotation (heading rate psi', Earth and transport rate) is left out of the physics,
+    as the Earth rate is on the still base: its centrifugal |w|^2 r (3e-4 m/s^2 at 1 deg/s and
+    1 m from the deck's origin), its Euler term psi'' x r (1.7e-3 m/s^2 at 0.1 deg/s^2 and 1 m)
+    and the Coriolis 2 psi' x v_rel of the swing's own motion (2e-3 m/s^2 at 0.07 m/s) depend
+    on the state and would need a force computed inside the step. The truth is exact regardless
+    (it is the composition); these set only how the mount deflects."""
+    if scenario.route is None:
+        return None
+    m = rig.model
+    f0 = deck_motion(scenario.route.track, (k0 + np.arange(n) + 0.5) / scenario.physics_rate).f0
+    f0[:, 2] += m.opt.gravity[2]                          # less the model's own: (0, 0, -g_model)
+    xfrc = np.zeros((n, m.nbody, 6))
+    xfrc[:, :, :3] = -m.body_mass[None, :, None] * f0[:, None, :]
+    return xfrc.reshape(n, m.nbody * 6)
+
+
+def settle(rig, ctrl, seconds=3.0, posed=False, xfrc=None):
+    """Hold the model at constant ``ctrl`` (and ``xfrc``, nbody * 6, the applied forces) for
+    ``seconds``; returns MjData. From its reference
     pose, or (``posed``) with each servoed joint (the gimbals, then the turntable axes, the order
     of ``rig.act_pos``) first set to its position reference: a segment late in a run of continuous
     rotation starts tens of turns from the reference pose, an error its servos cannot take in one
@@ -103,6 +135,8 @@ def settle(rig, ctrl, seconds=3.0, posed=False):
     m = rig.model
     data = mujoco.MjData(m)
     data.ctrl[:] = ctrl
+    if xfrc is not None:
+        data.xfrc_applied[:] = xfrc.reshape(m.nbody, 6)
     if posed:
         data.qpos[np.concatenate([rig.qadr_gimbal, rig.qadr_turntable])] = ctrl[rig.act_pos]
     with stage_timers_off():
@@ -177,7 +211,9 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
             raise ValueError(f"segment start {start} is within the warm-up of the run's start")
         if drive is not None:
             fast_forward(scenario, drive, k)
-        data = settle(rig, controls(scenario, rig, k, 1)[0][0], scenario.settle, posed=True)
+        xfrc = excitation(scenario, rig, k, 1)
+        data = settle(rig, controls(scenario, rig, k, 1)[0][0], scenario.settle, posed=True,
+                      xfrc=None if xfrc is None else xfrc[0])
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(m, spec))
@@ -186,8 +222,12 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
     while k < total:
         n = min(block, total - k)
         ctrl, d_angle = controls(scenario, rig, k, n, drive)
+        xfrc = excitation(scenario, rig, k, n)
         with stage_timers_off():
-            out, _ = rollout.rollout(m, data, state[None], ctrl[None])
+            if xfrc is None:
+                out, _ = rollout.rollout(m, data, state[None], ctrl[None])
+            else:
+                out, _ = rollout.rollout(m, data, state[None], np.hstack([ctrl, xfrc])[None], control_spec=_XFRC_SPEC)
         qpos = _check(rig, out[0, :, q0:q0 + m.nq], k + 1, dt)
         # the command of step k sets the reference at knot k + 1
         yield KnotBlock(k + 1, qpos, d_angle)
