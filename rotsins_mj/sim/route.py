@@ -67,6 +67,7 @@ SPLINE_MARGIN = 64           # knots either side of a window: the end conditions
 MAX_LAT = 80.0 * units.DEG   # the route's validity
 TURN_ITERATIONS = 30         # a waypoint leg's turn: iterations of the azimuth after the turn
 TURN_TOLERANCE = 1e-12       # rad: that azimuth's agreement with the geodesic's to the waypoint
+VERTEX_SAMPLES = 64          # points along a waypoint leg's geodesic checked for the validity
 
 SCHEMA = OptionalTable({
     "heading_deg": Key(float, 0.0, lo=-360.0, hi=360.0, doc="heading while moored (clockwise from north), deg"),
@@ -173,7 +174,7 @@ class LegEnd:
 
 class Track:
     """The realized path: knots (L, 3) of lat, lon, psi (rad, unwrapped) at t = (j - PAD_S) KNOT_S,
-    the height ``height`` m, and the legs' ends on the plan (``legs``, LegEnd). ``Track.still``:
+    the height ``height`` m, and the ends on the plan of the legs the run completes (``legs``, LegEnd). ``Track.still``:
     the path that stays at one point with heading 0 (the still base)."""
 
     def __init__(self, knots, height, legs=()):
@@ -383,7 +384,7 @@ class _Planner:
         """Integrate a phase of ``duration`` s from the current state (kept unless ``trial``);
         returns the state after it (3,)."""
         y = self.y.copy()
-        end = min(self.t + duration, self.stop)
+        end = self.t + duration if trial else min(self.t + duration, self.stop)
         knots = np.empty((0, 3)) if trial else self.knots
         top = _integrate(y, self.t, end, kind, np.array(p, float), knots, -PAD_S, MAX_LAT)
         if top > MAX_LAT:
@@ -393,9 +394,9 @@ class _Planner:
             self.y, self.t = y, end
         return y
 
-    def _refuse(self, msg):
+    def _refuse(self, msg, sub=None):
         key = "route" if self.leg is None else f"route.legs[{self.leg}]"
-        fail(self.r.source, key, msg)
+        fail(self.r.source, key if sub is None else f"{key}.{sub}", msg)
 
     def _speed_change(self, speed):
         if speed != self.V:
@@ -422,19 +423,32 @@ class _Planner:
             self._turn(self._aim_course(leg.course))
             sail = leg.duration - (self.t - t_start)
             if sail < 0.0:
-                self._refuse(f"course: duration_h = {leg.duration / units.HOUR:g} is shorter than the leg's speed change "
-                             f"and turn ({(self.t - t_start) / units.HOUR:.3g} h)")
+                self._refuse(f"= {leg.duration / units.HOUR:g} is shorter than the leg's speed change and turn "
+                             f"({(self.t - t_start) / units.HOUR:.3g} h)", "course.duration_h")
             self._sail(sail, None)
             return
         target = self._aim(leg.waypoint)
         self._turn(target)
         inv = self._inverse(leg.waypoint)
+        self._within(leg.waypoint)
         self._sail(inv["s12"] / leg.speed, leg.waypoint)
 
     def _sail(self, duration, waypoint):
         t_sail, azimuth = self.t, self.y[2]
         self._phase(HOLD, (self.V, 0.0, 1.0, 0.0, 1.0, 0.0), duration)
-        self.ends.append(LegEnd(self.leg, t_sail, t_sail + duration, float(azimuth), self.V * duration, waypoint))
+        if t_sail + duration <= self.r.end:                  # the legs the run completes
+            self.ends.append(LegEnd(self.leg, t_sail, t_sail + duration, float(azimuth), self.V * duration, waypoint))
+
+    def _within(self, waypoint):
+        """Refuse a geodesic to ``waypoint`` that leaves the validity, wherever the run ends: its
+        largest |lat| from VERTEX_SAMPLES points along it (between them the latitude is within
+        (s / 2 VERTEX_SAMPLES)^2 / 2 R of its peak, 0.002 deg over 6000 km)."""
+        line = Geodesic.WGS84.InverseLine(self.y[0] / units.DEG, self.y[1] / units.DEG,
+                                          waypoint[0] / units.DEG, waypoint[1] / units.DEG)
+        top = max(abs(line.Position(line.s13 * i / VERTEX_SAMPLES)["lat2"]) for i in range(VERTEX_SAMPLES + 1))
+        if top > MAX_LAT / units.DEG:
+            self._refuse(f"its geodesic reaches latitude {top:.1f} deg: the route must stay within "
+                         f"+-{MAX_LAT / units.DEG:g} deg (the model's validity; a pole cannot be crossed)", "waypoint")
 
     def _inverse(self, waypoint):
         return Geodesic.WGS84.Inverse(self.y[0] / units.DEG, self.y[1] / units.DEG,
@@ -450,7 +464,7 @@ class _Planner:
             if abs(miss) < TURN_TOLERANCE:
                 return angle
             angle += miss
-        self._refuse("course: the turn onto it does not converge")
+        self._refuse("cannot be turned to: the turn onto it does not converge", "course")
 
     def _aim(self, waypoint):
         """The turn (rad) after which the ship heads along the geodesic to ``waypoint``: the
@@ -464,8 +478,8 @@ class _Planner:
             self.y = saved
             miss = _wrap(inv["azi1"] * units.DEG - after[2])
             if inv["s12"] < 2.0 * self.V / self.r.turn_rate:          # two turn radii
-                self._refuse(f"waypoint: {inv['s12']:.0f} m from where the turn onto it ends, too close to turn to")
+                self._refuse(f"is {inv['s12']:.0f} m from where the turn onto it ends: too close to turn to", "waypoint")
             if abs(miss) < TURN_TOLERANCE:
                 return angle
             angle += miss
-        self._refuse("waypoint: the turn onto its geodesic does not converge (too close to turn to)")
+        self._refuse("cannot be turned to: the turn onto its geodesic does not converge (too close)", "waypoint")
