@@ -122,3 +122,21 @@ def test_a_segment_tens_of_turns_into_a_continuous_rotation_equals_the_sequentia
     for k in diff:
         assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
     assert "did not converge" not in capfd.readouterr().err
+
+
+def test_segments_of_a_voyage_equal_the_sequential_truth(capfd):
+    """On a route (studies.VOYAGE: turns and speed changes from t = 0) the ship's acceleration on
+    the mount and the deck's motion in the truth are functions of absolute time, so 6 min cut in
+    three 2 min segments (the second's warm-up in the first turn, the third's in the second
+    speed change) stitch to the sequential stream within the same 1e-13."""
+    from rotsins_mj.studies import VOYAGE
+    sc = scenario.load("swing-four-position", hours=0.1, alignment_hours=0, changes=[VOYAGE])
+    models = error_models(sc, 5)
+    seq = list(ideal_stream(sc, models.rig, drive=models.drive))
+    assert len(segments(sc, segment_s=120)) == 3
+    par = list(parallel_ideal_stream(sc, models.resolved, 5, threads=2, segment_s=120))
+    diff, scale = _differences(seq, par)
+    assert scale["vel_enu"] > 8.0                             # under way
+    for k in diff:
+        assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
+    assert "did not converge" not in capfd.readouterr().err

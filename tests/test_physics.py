@@ -95,3 +95,41 @@ def test_a_model_that_can_touch_or_constrain_keeps_those_stages():
     assert skip_empty_stages(_model(limited)) == D.mjDSBL_CONTACT
     rubbing = '<body><joint type="hinge" frictionloss="0.1"/><geom size="0.1" contype="0" conaffinity="0"/></body>'
     assert skip_empty_stages(_model(rubbing)) == D.mjDSBL_CONTACT
+
+
+def test_the_ship_s_motion_acts_on_the_physics_as_the_apparent_gravity_s_change():
+    """On a route the applied forces are -m_b (f0 - (0, 0, g_model)) on every body at its centre of
+    mass (physics.excitation): stepping with them equals stepping with the model's gravity set to
+    -f0, the apparent gravity on the deck (to rounding: measured 3e-19), here in a turn at 16 kn
+    (the centripetal 0.14 m/s^2 sideways), where their effect on the joints is tens of micrometres.
+    Moored, and on the still base, there is none."""
+    from rotsins_mj.sim.route import deck_motion
+    from rotsins_mj.studies import VOYAGE
+    sc = scenario.load("swing-four-position", hours=0.05, alignment_hours=0, changes=[VOYAGE])
+    rig = open_rig(sc)
+    m = rig.model
+    m.opt.timestep = 1.0 / sc.physics_rate
+    k, n = 100 * sc.physics_rate, 2000                          # 100 s: in the first turn
+    f0 = deck_motion(sc.route.track, np.array([(k + 0.5) / sc.physics_rate])).f0[0]
+    assert abs(f0[0]) > 0.1
+    xfrc = physics.excitation(sc, rig, k, n)
+    assert np.allclose(xfrc[0].reshape(m.nbody, 6)[:, :3], -m.body_mass[:, None] * (f0 + m.opt.gravity), atol=1e-12)
+    xfrc[:] = xfrc[0]                                           # held, to compare with a constant gravity
+    ctrl, _ = physics.controls(sc, rig, k, n)
+    data = physics.settle(rig, ctrl[0], 2.0)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, data, state, spec)
+    q0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+    forced, _ = rollout.rollout(m, data, state[None], np.hstack([ctrl, xfrc])[None], control_spec=physics._XFRC_SPEC)
+    g = m.opt.gravity.copy()
+    m.opt.gravity[:] = -f0
+    tilted, _ = rollout.rollout(m, data, state[None], ctrl[None])
+    m.opt.gravity[:] = g
+    still, _ = rollout.rollout(m, data, state[None], ctrl[None])
+    forced, tilted, still = (x[0, :, q0:q0 + m.nq] for x in (forced, tilted, still))
+    assert np.abs(forced - tilted).max() < 1e-15
+    assert np.abs(forced - still)[:, rig.qadr_mount].max() > 1e-6
+    moored = scenario.load("swing-four-position", hours=0.05, alignment_hours=0.1, changes=[VOYAGE])
+    assert not physics.excitation(moored, rig, 0, 1000).any()          # moored through the alignment
+    assert physics.excitation(scenario.load("swing-four-position", hours=0.01, alignment_hours=0), rig, 0, 10) is None
