@@ -1,37 +1,52 @@
-"""Truth and ideal IMU increments from the MuJoCo knots, on the rotating Earth.
+"""Truth and ideal IMU increments from the MuJoCo knots, on the rotating Earth, on a still or a
+moving base.
 
 The true motion is defined as the C2 cubic spline through MuJoCo's joint positions at every
 physics knot (MuJoCo's own motion between knots is piecewise-constant-velocity, which no IMU
 could see; the spline differs from it by the integrator's O(dt^2) error only). The sensor site's
-pose, velocity and acceleration along it come from :mod:`kinematics`; the truth attitude and
-position at the knots are exactly MuJoCo's poses (their geodetic position to second order about
-the origin, earth.LocalTangent.lla_quadratic: the rounding of the exact conversion within 10 m).
+pose, velocity and acceleration along it come from :mod:`kinematics`, in MuJoCo's world, which
+is the deck frame d of the ship (sim.route: its origin at the path point, z up along the
+ellipsoid's normal, y along the heading psi, x starboard). The deck moves along the route's path,
+whose motion (route.deck_motion, exact for the path's spline) the truth composes with MuJoCo's:
+the deck's inertial rate w_id^d = C_dn (w_ie^n + w_en^n) + (0, 0, -psi'), its derivative al_id^d
+and the path point's specific force f0^d = C_dn (dv_n/dt + (2 w_ie^n + w_en^n) x v_n - g_n(lat, h))
+(the navigation equation, exact; g_n WGS-84 normal gravity, the same model the navigation uses).
+The still base is the route that stays at the [site] with psi = 0: d is ENU there, w_id the Earth
+rate, al_id = 0, f0 = (0, 0, g), and what follows is the still base's formula (its bytes changed
+from that formula's at rounding only: 6e-17 m/s in dvel, 2e-16 rad and 4e-9 m in the position).
 
 Ideal increments over each IMU interval, in the s-frame (the site frame), as an integrating RLG
 IMU outputs them:
-    dtheta = int w_is^s dt,   w_is^s = C_sw (w_ie^w) + w_ws^s
-    dvel   = int f^s dt,      f^s    = C_sw (a_w + 2 w_ie^w x v_w - g_w(p_w))
-with w the Earth-fixed world (ENU at the scenario's origin), w_ie^w the Earth rate in it, a_w and
-v_w the site's acceleration and velocity relative to the Earth, and g_w WGS-84 normal gravity at
-the site's position, the same model the navigation uses, taken to first order about the origin
-(earth.LocalTangent.gravity_linear: off by 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within
-MAX_EXCURSION of it).
+    dtheta = int w_is^s dt,   w_is^s = C_sd w_id^d + w_ds^s
+    dvel   = int f^s dt,      f^s    = C_sd (f0 + a + 2 w_id x v + al_id x p + w_id x (w_id x p)
+                                             - Gamma p - dg)
+with p, v, a the site's position, velocity and acceleration in d (MuJoCo's), Gamma the gradient
+of gravitation at the path point (normal gravity's, earth.LocalTangent.gravity_linear, plus
+[w_ie x]^2: gravitation_gradient, in n once per chunk, the path's change of latitude over a chunk
+changing it by 2e-5 of itself, 3e-10 m/s^2 at 6 m; turned into d by psi per step), linear in p
+(the second order 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within MAX_EXCURSION of the deck's origin),
+and dg an optional gravity disturbance per interval (ENU at the path point; none by default).
+With w_id constant, al_id = 0 and f0 = -g0 this is the Earth-fixed world's f = a + 2 w_ie x v -
+g0 - G p. The truth at the knots: the site's ECEF position r_e = r_e0 + C_ed p exactly (the
+local level at the site differs from the path point's by |p| / R, 0.2 arcsec at 6 m), its
+geodetic position by earth.geodetic_of, its ENU velocity from v_e = v_e0 + C_ed (v + w_ed x p),
+and q_ns, q_nb with n the local level at the site.
 
 The accelerometers are not at the site. Accelerometer i sits at r_i (row i of the true lever arms
 (3, 3), m, fixed in s: the drawing's sim.model.Rig.lever_arms plus the unit's deviation,
 sensors.unit), and its output dvel[:, i] is the i-th s-component of the specific force there. The
-block is rigid: its point r_i is at p + C_ws r_i, so relative to inertial space (w turning at
-w_ie, the site's own rate w_is^s) its acceleration is the site's plus C_ws (dw/dt x r_i +
+block is rigid: its point r_i is at p + C_ds r_i, so relative to inertial space (d turning at
+w_id, the site's own rate w_is^s) its acceleration is the site's plus C_ds (dw/dt x r_i +
 w x (w x r_i)), w = w_is^s and dw/dt its derivative taken in s (which is also the inertial
 derivative resolved in s: d/dt (C_is w) = C_is (w x w + dw/dt)); gravitation there is the site's
-plus Gamma C_ws r_i, Gamma = G + [w_ie x]^2 the gradient of gravitation (normal gravity's G
+plus Gamma C_ds r_i, Gamma = G + [w_ie x]^2 the gradient of gravitation (normal gravity's G
 less the centrifugal part of it, g = gravitation - w_ie x (w_ie x p)). So
 
-    f_i^s = f^s + dw/dt x r_i + w x (w x r_i) - C_sw Gamma C_ws r_i
-    dw/dt = C_sw (al_w - w_ws^w x w_ie^w)     (as the end correction below; al_w = d/dt w_ws^w)
+    f_i^s = f^s + dw/dt x r_i + w x (w x r_i) - C_sd Gamma C_ds r_i
+    dw/dt = C_sd (al_ds + al_id - w_ds^d x w_id^d)     (as the end correction below; al_ds = d/dt w_ds^d)
 
-the Earth rate inside w (relative to the Earth its terms are the Coriolis 2 w_ie x (w_ws x r_i)
-and the tangential (w_ie x w_ws) x r_i of the turning rate, 2e-7 m/s^2 at 6 deg/s and 3 cm; its own
+the deck's rate inside (relative to the deck its terms are the Coriolis 2 w_id x (w_ds x r_i)
+and the tangential (w_id x w_ds) x r_i of the turning rate, 2e-7 m/s^2 at 6 deg/s and 3 cm; its own
 w_ie^2 r, 2e-10 m/s^2, cancels against Gamma's: kept, the model is the rigid block's). The component i is taken per accelerometer:
 (a x r)_i by the cross product, (w x (w x r))_i = w_i (w . r) - r_i |w|^2. A model without the
 accelerometer sites has r_i = 0: the site's own force, to the bit.
@@ -40,8 +55,9 @@ Quadrature: the midpoint rule on every physics step h, with the Euler-Maclaurin 
 over each IMU interval [a, b]:
     int_a^b f dt = h sum_k f(t_k + h/2) + h^2/24 (f'(b) - f'(a)) + O(h^4)
 The rate w_is^s is C1 along the spline (it holds the joint rates), so its h^2 terms telescope to
-the interval's ends, where its derivative C_sw (al_w - w_ws^w x w_ie^w) comes from the truth's own
-walk at the epoch knots: dtheta is exact to O(h^4). The specific force holds the joint
+the interval's ends, where its derivative C_sd (al_ds + al_id - w_ds x w_id) comes from the
+truth's own walk at the epoch knots (al_id from the path's second derivatives, continuous):
+dtheta is exact to O(h^4). The specific force holds the joint
 accelerations, whose derivative (the spline's third) jumps at every knot, so dvel keeps the
 midpoint's h^2 error; it does not accumulate (on the spline's linear parts the midpoint is exact;
 what is left are products of the slow rotation with the jerk, whose sum telescopes). docs/validation.md
@@ -70,7 +86,7 @@ from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
 
 MARGIN = 64
-MAX_EXCURSION = 100.0                                     # m from the world origin (gravity model)
+MAX_EXCURSION = 100.0                                     # m from the deck's origin (gravity model)
 
 
 class IdealImu:
