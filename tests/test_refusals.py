@@ -283,3 +283,14 @@ def test_a_calibration_applies_to_navigation_only(tmp_path):
     r = cli(*_command("dataset", tmp_path / "d.h5"), "--hours", 0.001, "--calibration", cal)
     assert r.returncode == 2 and "--calibration applies to a batch with --nav" in r.stderr, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.json"]
+
+
+def test_a_route_over_the_pole_is_refused_before_anything(tmp_path):
+    """A route leaving the model's validity is refused in one line naming the leg, exit 2, nothing
+    written (the route is planned when the scenario is read)."""
+    toml = tmp_path / "s.toml"
+    toml.write_text('name = "x"\nduration_h = 1.0\n[site]\nlatitude_deg = 30\nlongitude_deg = 110\n'
+                    '[route]\nlegs = [{ speed_kn = 15.0, waypoint = { latitude_deg = 60.0, longitude_deg = -70.0 } }]\n')
+    r = cli("run", toml, "--out", tmp_path / "r")
+    assert r.returncode == 2 and "'route.legs[0].waypoint'" in r.stderr and "a pole cannot be crossed" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

@@ -184,3 +184,21 @@ def test_the_route_is_planned_again_not_pickled():
     back = pickle.loads(pickle.dumps(sc))
     assert "track" not in back.route.__dict__ and back.route == sc.route
     assert np.array_equal(back.route.track.knots, knots)
+
+
+@pytest.mark.parametrize("name", ["voyage-four-position", "voyage-sixteen-position", "voyage-30-day"])
+def test_the_built_in_voyages_sail_after_a_moored_alignment(name):
+    """The built-in voyages: moored (speed 0, heading held) through the 4 h alignment, then at
+    15-20 kn with at least four course changes (the legs completed: three in 72 h, more in 30 days)."""
+    sc = scenario.load(name)
+    track = sc.route.track
+    assert sc.nav_start == 4 * units.HOUR and sc.route.depart == sc.nav_start
+    t = np.arange(0.0, sc.duration, 60.0)
+    dm = deck_motion(track, t)
+    speed = np.hypot(dm.vel_n[:, 0], dm.vel_n[:, 1])
+    moored = t < sc.nav_start
+    assert np.abs(speed[moored]).max() < 1e-12 and np.ptp(dm.psi[moored]) < 1e-12
+    assert 15 * units.KNOT * 0.999 < speed[t > sc.nav_start + 600].min()
+    assert speed.max() < 20 * units.KNOT * 1.001
+    courses = np.degrees(dm.psi[t > sc.nav_start + 600]) % 360.0
+    assert len(track.legs) >= 3 and np.ptp(courses) > 90.0
