@@ -27,7 +27,8 @@ _M = OMEGA_IE**2 * A**2 * B / GM
 @register_jitable(inline="always")
 def radii(lat):
     """Meridian radius R_M and prime-vertical radius R_N (m) at geodetic latitude ``lat``."""
-    s2 = np.sin(lat) ** 2
+    s = np.sin(lat)
+    s2 = s * s                                   # not ** 2: a contracted kernel links no int_power
     w = np.sqrt(1.0 - E2 * s2)
     r_n = A / w
     r_m = r_n * (1.0 - E2) / (w * w)
@@ -93,14 +94,17 @@ def ecef_to_lla(r):
     return geodetic_of(r[..., 0], r[..., 1], r[..., 2])
 
 
-@register_jitable
+@register_jitable(inline="always")
 def geodetic_of(x, y, z):
-    """ecef_to_lla of the ECEF components x, y, z (m; scalars, or arrays of one shape)."""
+    """ecef_to_lla of the ECEF components x, y, z (m; scalars, or arrays of one shape). Products
+    and a square root, not hypot and powers: inlined into a contracted kernel (the ideal IMU's
+    truth) it links no separately compiled arithmetic (tests/test_same_bytes.py)."""
     lon = np.arctan2(y, x)
-    p = np.hypot(x, y)
+    p = np.sqrt(x * x + y * y)
     ep2 = E2 / (1.0 - E2)
     beta = np.arctan2(A * z, B * p)
-    lat = np.arctan2(z + ep2 * B * np.sin(beta) ** 3, p - E2 * A * np.cos(beta) ** 3)
+    sb, cb = np.sin(beta), np.cos(beta)
+    lat = np.arctan2(z + ep2 * B * (sb * sb * sb), p - E2 * A * (cb * cb * cb))
     for _ in range(2):
         _, r_n = radii(lat)
         h = p * np.cos(lat) + z * np.sin(lat) - A * A / r_n

@@ -181,14 +181,16 @@ def _composite_gauss_legendre(ideal, y, pieces=4):
     b = (y[k + 1] - y[k]) / dt - dt * (2.0 * m[k] + m[k + 1]) / 6.0
     q, qd, qdd = y[k] + u * (b + u * (m[k] / 2 + u * dm / 6)), b + u * (m[k] + u * dm / 2), m[k] + u * dm
     R, p, v, a, w, al, _ = ideal.chain.motion(q, qd, qdd)
-    W = ideal.earth.omega_ie_w
-    f = a + 2.0 * np.cross(W, v) - ideal.g0 - p @ ideal.G.T
+    tangent = earth.LocalTangent(ideal.sc.latitude, ideal.sc.longitude, ideal.sc.height)   # the still base's world
+    W = tangent.omega_ie_w
+    g0, G = tangent.gravity_linear()
+    f = a + 2.0 * np.cross(W, v) - g0 - p @ G.T
     per_step = lambda x: np.einsum("nji,nj->ni", R, x).reshape(-1, len(g) * sub, 3).sum(1) * dt / len(g)
     o, dw = w + W, al - np.cross(w, W)                  # w_is and its derivative, in w
     dvel = np.empty((len(k) // len(g) // sub, 3))
     for i, r_s in enumerate(ideal.arms):                # each accelerometer at its own point
         r = R @ r_s
-        dvel[:, i] = per_step(f + np.cross(dw, r) + np.cross(o, np.cross(o, r)) - r @ ideal.G.T)[:, i]
+        dvel[:, i] = per_step(f + np.cross(dw, r) + np.cross(o, np.cross(o, r)) - r @ G.T)[:, i]
     return per_step(o), dvel
 
 
