@@ -217,3 +217,69 @@ def test_quadrature_against_composite_gauss_legendre():
     assert np.abs(got.dtheta - dtheta).max() < 1e-15
     assert np.abs(got.dvel - dvel).max() < 1e-7
     assert np.abs(np.cumsum(got.dvel - dvel, 0)).max() < 1e-6
+
+
+def _deck_gauss_legendre(ideal, y, i0, pieces=4):
+    """The composite Gauss-Legendre reference on the moving base: the site's motion in the deck
+    frame composed with the deck's (route.deck_motion at every node), written in numpy from the
+    module docstring's formulas: w_is = w_ds + w_id, f = f0 + a + 2 w_id x v + al_id x p +
+    w_id x (w_id x p) - Gamma p, each accelerometer at its own point; y's knots from epoch i0's
+    less MARGIN."""
+    from rotsins_mj.sim.ideal_imu import gravitation_gradient
+    from rotsins_mj.sim.route import deck_motion
+    dt, sub, M = ideal.dt, ideal.sub, MARGIN
+    m = spline.second_derivatives(y, dt)
+    k = np.arange(M, len(y) - M - 1)
+    g = (np.arange(pieces)[:, None] + 0.5 * (1.0 + np.array([-1.0, 1.0]) / np.sqrt(3.0))).ravel() / pieces * dt
+    u = np.tile(g, len(k))[:, None]
+    k = np.repeat(k, len(g))
+    dm = (m[k + 1] - m[k]) / dt
+    b = (y[k + 1] - y[k]) / dt - dt * (2.0 * m[k] + m[k + 1]) / 6.0
+    q, qd, qdd = y[k] + u * (b + u * (m[k] / 2 + u * dm / 6)), b + u * (m[k] + u * dm / 2), m[k] + u * dm
+    R, p, v, a, w, al, _ = ideal.chain.motion(q, qd, qdd)
+    deck = deck_motion(ideal.track, (i0 * sub + k - M) * dt + u[:, 0])
+    W, L = deck.w_id, deck.al_id
+    n_epochs = (len(y) - 2 * M - 1) // sub
+    lat_mid = deck_motion(ideal.track, np.array([(i0 + n_epochs // 2) * sub * dt])).lat[0]
+    Gn = gravitation_gradient(float(lat_mid), ideal.track.height)
+    c, s = deck.cos_psi[:, None, None], deck.sin_psi[:, None, None]
+    C_dn = np.zeros((len(c), 3, 3))
+    C_dn[:, :2, :2] = np.concatenate([np.concatenate([c, -s], 2), np.concatenate([s, c], 2)], 1)
+    C_dn[:, 2, 2] = 1.0
+    Gamma = C_dn @ Gn @ np.transpose(C_dn, (0, 2, 1))
+    grav = lambda x: np.einsum("nij,nj->ni", Gamma, x)
+    f = deck.f0 + a + 2.0 * np.cross(W, v) + np.cross(L, p) + np.cross(W, np.cross(W, p)) - grav(p)
+    per_step = lambda x: np.einsum("nji,nj->ni", R, x).reshape(-1, len(g) * sub, 3).sum(1) * dt / len(g)
+    o, dw = w + W, al + L - np.cross(w, W)
+    dvel = np.empty((len(k) // len(g) // sub, 3))
+    for i, r_s in enumerate(ideal.arms):
+        r = np.einsum("nij,j->ni", R, r_s)
+        dvel[:, i] = per_step(f + np.cross(dw, r) + np.cross(o, np.cross(o, r)) - grav(r))[:, i]
+    return per_step(o), dvel
+
+
+def test_quadrature_on_the_moving_base_against_composite_gauss_legendre():
+    """The kernel on a route (studies.VOYAGE, 40 s in its first turn and speed change: the deck's
+    rate, its derivative and the ship's acceleration changing within the intervals) against the
+    composite Gauss-Legendre reference of the composed motion: the bounds of the still base's
+    check (dtheta exact to O(h^4): 1e-15 rad; dvel the midpoint's h^2 error, 1e-7 m/s per
+    interval, 1e-6 in sum; measured 3e-19 rad, 1e-10 m/s, 6e-8 m/s). A term of the composition
+    the kernel drops or signs wrong (the deck's al_id x p, 1e-4 m/s^2 at 1 deg/s^2 and 6 m; its
+    rate in the end correction) fails it."""
+    from rotsins_mj.studies import VOYAGE
+    sc = scenario.load("swing-four-position", hours=120 / 3600, alignment_hours=0, changes=[VOYAGE])
+    rig = open_rig(sc)
+    ideal = IdealImu(sc, rig)
+    start = 80 * sc.imu_rate                                  # 80 s: the turn begins
+    sub = sc.substeps
+    blocks = list(physics.knots(sc, rig, MARGIN, 4000, start=start * sub))
+    y = np.concatenate([blk.qpos for blk in blocks])
+    k0 = blocks[0].k0
+    n = sc.n_epochs - start
+    lo = start * sub - MARGIN - k0
+    y = y[lo: lo + n * sub + 2 * MARGIN + 1]
+    got = ideal._chunk(start, n, y, np.zeros((len(y), 1))).imu
+    dtheta, dvel = _deck_gauss_legendre(ideal, y, start)
+    assert np.abs(got.dtheta - dtheta).max() < 1e-15
+    assert np.abs(got.dvel - dvel).max() < 1e-7
+    assert np.abs(np.cumsum(got.dvel - dvel, 0)).max() < 1e-6
