@@ -35,15 +35,17 @@ def radii(lat):
     return r_m, r_n
 
 
+@register_jitable(inline="always")
 def gravity(lat, h):
     """WGS-84 normal gravity magnitude (m/s^2): Somigliana at the ellipsoid, second-order in height.
 
     The vector is (0, 0, -gravity(lat, h)) in the local ENU frame (deflection of the normal off the
     ellipsoid is neglected, identically in truth and navigation).
     """
-    s2 = np.sin(lat) ** 2
+    s = np.sin(lat)
+    s2 = s * s
     g0 = GAMMA_E * (1.0 + _K_SOMIGLIANA * s2) / np.sqrt(1.0 - E2 * s2)
-    return g0 * (1.0 - 2.0 / A * (1.0 + F + _M - 2.0 * F * s2) * h + 3.0 / A**2 * h * h)
+    return g0 * (1.0 - 2.0 / A * (1.0 + F + _M - 2.0 * F * s2) * h + 3.0 / (A * A) * h * h)
 
 
 def schuler_period(lat, h):

@@ -144,12 +144,11 @@ class IdealImu:
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
         k = i0 * sub
-        mid = _mid_table(deck_motion(self.track, (k + np.arange(n * sub) + 0.5) * dt))
+        mid = deck_motion(self.track, (k + np.arange(n * sub) + 0.5) * dt).table
         at_knots = deck_motion(self.track, (k + np.arange(n + 1) * sub) * dt)
-        knot = _knot_table(at_knots, self.track.height)
         Gamma = gravitation_gradient(float(at_knots.lat[n // 2]), self.track.height)
         dg = np.zeros((n, 3)) if dg is None else np.ascontiguousarray(dg, float)
-        excursion = _kernel(y, m, dt, M, sub, *self.chain.table, mid, knot, Gamma, self.arms, dg,
+        excursion = _kernel(y, m, dt, M, sub, *self.chain.table, mid, at_knots.table, self.track.height, Gamma, self.arms, dg,
                             dtheta, dvel, q_ns, q_nb, vel, lla)
         if excursion > MAX_EXCURSION:
             raise UserError(f"{self.rig.path}: the IMU site is {excursion:.0f} m from the world origin, "
@@ -184,23 +183,6 @@ def gravitation_gradient(lat, h):
     return G + np.outer(W, W) - (W @ W) * np.eye(3)
 
 
-def _mid_table(dm):
-    """(n, 11): w_id, al_id, f0 (d) and cos, sin of psi at each time point."""
-    return np.ascontiguousarray(np.column_stack([dm.w_id, dm.al_id, dm.f0, dm.cos_psi, dm.sin_psi]))
-
-
-def _knot_table(dm, h):
-    """(n, 24): w_id, al_id (d), the path point's ECEF position r_e0 and velocity v_e0, the deck's
-    rate relative to the Earth w_ed (d) and C_ed (row-major) at each knot."""
-    C_en = earth.C_en(dm.lat, dm.lon)
-    c, s, z, o = dm.cos_psi, dm.sin_psi, np.zeros_like(dm.lat), np.ones_like(dm.lat)
-    C_nd = np.stack([np.stack([c, s, z], -1), np.stack([-s, c, z], -1), np.stack([z, z, o], -1)], -2)
-    C_ed = C_en @ C_nd
-    r_e0 = earth.lla_to_ecef(dm.lat, dm.lon, h)
-    v_e0 = (C_en @ dm.vel_n[:, :, None])[:, :, 0]
-    return np.ascontiguousarray(np.column_stack([dm.w_id, dm.al_id, r_e0, v_e0, dm.w_ed, C_ed.reshape(-1, 9)]))
-
-
 @numba.njit(cache=True, inline="always")
 def _gravitation(Gn, c, s, q0, q1, q2):
     """Gamma^d q for q (d): q turned into n (by psi: c, s), Gn (n) applied, turned back."""
@@ -212,13 +194,14 @@ def _gravitation(Gn, c, s, q0, q1, q2):
 
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})         # fused multiply-adds: faster and rounded once
-def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, mid, knot, Gn, arms, dg,
+def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, mid, knot, h, Gn, arms, dg,
             dtheta, dvel, q_ns, q_nb, vel, lla):
     """Increments dtheta, dvel (n, 3) over the IMU intervals of ``sub`` steps from knot k0 of the
     spline (y, m), dvel[:, i] at the accelerometer arms[i] (3, 3, m, in s), and the truth (q_ns,
     q_nb, vel, lla: n + 1 rows) at their n + 1 end knots; see the module docstring. The deck's
-    motion at the steps' midpoints ``mid`` (n sub, 11; _mid_table) and at the knots ``knot``
-    (n + 1, 24; _knot_table), Gn (3, 3) the gradient of gravitation in n, dg (n, 3) the gravity
+    motion at the steps' midpoints ``mid`` (n sub, 19; route.DeckMotion.table) and at the knots
+    ``knot`` (n + 1, 19), h the path's height (m), Gn (3, 3) the gradient of gravitation in n, dg
+    (n, 3) the gravity
     disturbance per interval in n. Returns the largest distance (m) of the site from the deck
     origin."""
     nq = y.shape[1]
@@ -239,7 +222,7 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, mid, knot, Gn, ar
         motion(kind, vec, rot, adr, ref, axis, q, qd, qdd, R, st, R_b)
         far = max(far, st[0] * st[0] + st[1] * st[1] + st[2] * st[2])
         kn = knot[i]
-        _truth(R, R_b, st, kn, q_ns[i], q_nb[i], vel[i], lla[i], C, C2)
+        _truth(R, R_b, st, kn, h, q_ns[i], q_nb[i], vel[i], lla[i], C, C2)
         # the end correction: d/dt (C_sd (w_ds + w_id)) = C_sd (al_ds + al_id - w_ds x w_id)
         b0 = st[12] + kn[3] - (st[10] * kn[2] - st[11] * kn[1])
         b1 = st[13] + kn[4] - (st[11] * kn[0] - st[9] * kn[2])
@@ -294,7 +277,7 @@ def _size_effect(R, o0, o1, o2, st, md, Gn, arms, ex):
     """Add to ex (3,) what each accelerometer's own axis feels beyond the site at one time point:
     ex[i] += (dw/dt x r_i + w x (w x r_i) - C_sd Gamma C_ds r_i)_i (module docstring), from the
     walk's R = C_ds, w_is^d = (o0, o1, o2), the site's state st (w_ds^d, al_ds^d at 9..14), the
-    deck's motion md (a row of _mid_table: w_id, al_id at 0..5, cos and sin of psi at 9, 10) and
+    deck's motion md (a row of route.DeckMotion.table: w_id, al_id at 0..5, cos and sin of psi at 9, 10) and
     Gn the gradient of gravitation in n."""
     W0, W1, W2, cp, sp = md[0], md[1], md[2], md[9], md[10]
     l0 = st[12] + md[3] - (st[10] * W2 - st[11] * W1)      # dw/dt in d: al_ds + al_id - w_ds x w_id
@@ -325,29 +308,34 @@ def _size_effect(R, o0, o1, o2, st, md, Gn, arms, ex):
 
 
 @numba.njit(cache=True, inline="always")
-def _truth(R, R_b, st, kn, q_ns, q_nb, vel, lla, C, C2):
+def _truth(R, R_b, st, kn, h, q_ns, q_nb, vel, lla, C, C2):
     """The truth at one knot from the walk's site rotation R = C_ds, the vehicle's R_b = C_db,
-    the site's state st (p, v, ...) and the deck's motion kn (a row of _knot_table): attitudes
-    q_ns, q_nb (w-first), ENU velocity and geodetic position of the site, with n the local level
-    at the site, exact: r_e = r_e0 + C_ed p, v_e = v_e0 + C_ed (v + w_ed x p). C, C2 are (3, 3)
-    scratch."""
+    the site's state st (p, v, ...) and the deck's motion kn (a row of route.DeckMotion.table; h
+    the path's height): attitudes q_ns, q_nb (w-first), ENU velocity and geodetic position of
+    the site, with n the local level at the site, exact: r_e = r_e0 + C_ed p,
+    v_e = v_e0 + C_ed (v + w_ed x p), C_ed = C_en C_nd (columns c E - s N, s E + c N, U), r_e0
+    and v_e0 the path point's ECEF position and velocity. C, C2 are (3, 3) scratch."""
     p0, p1, p2, v0, v1, v2 = st[0], st[1], st[2], st[3], st[4], st[5]
+    lat0, lon0, c, s = kn[14], kn[15], kn[9], kn[10]
+    sl, cl = math.sin(lat0), math.cos(lat0)
+    E, N, U = enu_axes_of(sl, cl, math.sin(lon0), math.cos(lon0))
+    _, r_n = earth.radii(lat0)
     for i in range(3):
-        for j in range(3):
-            C[i, j] = kn[15 + 3 * i + j]                     # C_ed
-    u0 = v0 + kn[13] * p2 - kn[14] * p1                       # v + w_ed x p
-    u1 = v1 + kn[14] * p0 - kn[12] * p2
-    u2 = v2 + kn[12] * p1 - kn[13] * p0
-    r = np.empty(3)
-    v = np.empty(3)
-    for i in range(3):
-        r[i] = kn[6 + i] + C[i, 0] * p0 + C[i, 1] * p1 + C[i, 2] * p2
-        v[i] = kn[9 + i] + C[i, 0] * u0 + C[i, 1] * u1 + C[i, 2] * u2
-    lat, lon, h = earth.geodetic_of(r[0], r[1], r[2])
-    lla[0], lla[1], lla[2] = lat, lon, h
+        C[i, 0], C[i, 1], C[i, 2] = c * E[i] - s * N[i], s * E[i] + c * N[i], U[i]        # C_ed
+    u0 = v0 + kn[12] * p2 - kn[13] * p1                       # v + w_ed x p
+    u1 = v1 + kn[13] * p0 - kn[11] * p2
+    u2 = v2 + kn[11] * p1 - kn[12] * p0
+    r0 = (r_n + h) * U[0] + C[0, 0] * p0 + C[0, 1] * p1 + C[0, 2] * p2   # r_e0: earth.lla_to_ecef
+    r1 = (r_n + h) * U[1] + C[1, 0] * p0 + C[1, 1] * p1 + C[1, 2] * p2
+    r2 = (r_n * (1.0 - earth.E2) + h) * sl + C[2, 0] * p0 + C[2, 1] * p1 + C[2, 2] * p2
+    w0 = kn[17] * E[0] + kn[18] * N[0] + C[0, 0] * u0 + C[0, 1] * u1 + C[0, 2] * u2
+    w1 = kn[17] * E[1] + kn[18] * N[1] + C[1, 0] * u0 + C[1, 1] * u1 + C[1, 2] * u2
+    w2 = kn[17] * E[2] + kn[18] * N[2] + C[2, 0] * u0 + C[2, 1] * u1 + C[2, 2] * u2
+    lat, lon, ht = earth.geodetic_of(r0, r1, r2)
+    lla[0], lla[1], lla[2] = lat, lon, ht
     east, north, up = enu_axes_of(math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon))
     for i, axis_e in enumerate((east, north, up)):       # C_nd = C_ne C_ed, the site's n
-        vel[i] = axis_e[0] * v[0] + axis_e[1] * v[1] + axis_e[2] * v[2]
+        vel[i] = axis_e[0] * w0 + axis_e[1] * w1 + axis_e[2] * w2
         for j in range(3):
             C2[i, j] = axis_e[0] * C[0, j] + axis_e[1] * C[1, j] + axis_e[2] * C[2, j]
     for out, Rx in ((q_ns, R), (q_nb, R_b)):

@@ -217,52 +217,77 @@ class Track:
 
 @dataclass
 class DeckMotion:
-    """The deck frame's motion at n time points, arrays (n, 3) in d unless said:
-    ``w_id`` its inertial rate, ``al_id`` the rate's derivative (in d), ``f0`` the path point's
-    specific force, ``w_ed`` its rate relative to the Earth; ``cos_psi``, ``sin_psi`` (n,);
-    ``lat``, ``lon``, ``psi`` (n,) rad; ``vel_n`` (n, 3) the path point's ENU velocity, m/s."""
+    """The deck frame's motion at n time points: ``table`` (n, 19), whose columns are, in d unless
+    said: 0-2 ``w_id`` its inertial rate, 3-5 ``al_id`` the rate's derivative (in d), 6-8 ``f0``
+    the path point's specific force, 9, 10 ``cos_psi``, ``sin_psi``, 11-13 ``w_ed`` its rate
+    relative to the Earth, 14-16 ``lat``, ``lon``, ``psi`` rad, 17, 18 the path point's east and
+    north velocity, m/s (``vel_n`` (n, 3) with up 0). The names are views of the columns."""
 
-    w_id: np.ndarray
-    al_id: np.ndarray
-    f0: np.ndarray
-    w_ed: np.ndarray
-    cos_psi: np.ndarray
-    sin_psi: np.ndarray
-    lat: np.ndarray
-    lon: np.ndarray
-    psi: np.ndarray
-    vel_n: np.ndarray
+    table: np.ndarray
+
+    w_id = property(lambda self: self.table[:, 0:3])
+    al_id = property(lambda self: self.table[:, 3:6])
+    f0 = property(lambda self: self.table[:, 6:9])
+    cos_psi = property(lambda self: self.table[:, 9])
+    sin_psi = property(lambda self: self.table[:, 10])
+    w_ed = property(lambda self: self.table[:, 11:14])
+    lat = property(lambda self: self.table[:, 14])
+    lon = property(lambda self: self.table[:, 15])
+    psi = property(lambda self: self.table[:, 16])
+
+    @property
+    def vel_n(self):
+        return np.column_stack([self.table[:, 17], self.table[:, 18], np.zeros(len(self.table))])
 
 
 def deck_motion(track, t):
-    """The DeckMotion at times t (n,) s, from the track's spline, exact for it:
+    """The DeckMotion at times t (n,) s, from the track's spline, exact for it (_deck_rows)."""
+    t = np.ascontiguousarray(t, float)
+    j0, y, m = track.window(t.min(), t.max())
+    out = np.empty((len(t), 19))
+    _deck_rows(y, m, float(j0), t, track.height, out)
+    return DeckMotion(out)
+
+
+@numba.njit(cache=True, nogil=True)
+def _deck_rows(y, m, j0, t, h, out):
+    """Rows of DeckMotion.table at times t (s) from the path's spline (y, m) of knots from j0:
 
         v_E = lon' (N + h) cos(lat),  v_N = lat' (M + h),  v_U = 0, and their derivatives
         (dN/dlat = N e^2 sin cos / w^2, dM/dlat = 3 M e^2 sin cos / w^2, w^2 = 1 - e^2 sin^2)
         f0^n = dv_n/dt + (2 w_ie^n + w_en^n) x v_n - g_n(lat, h)      (the navigation equation)
         u = w_ie^n + w_en^n = (-lat', (W + lon') cos(lat), (W + lon') sin(lat))
         w_id^d = C_dn u + (0, 0, -psi'),   al_id^d = C_dn u' - w_nd^d x C_dn u + (0, 0, -psi'')
+        w_ed^d = C_dn w_en^n + (0, 0, -psi')
     with C_dn the turn about up by -psi: (x, y) = (c E - s N, s E + c N), w_nd^d = (0, 0, -psi')."""
-    (lat, lon, psi), (lat1, lon1, psi1), (lat2, lon2, psi2) = (a.T for a in track.at(t))
-    h = track.height
-    sl, cl, c, s = np.sin(lat), np.cos(lat), np.cos(psi), np.sin(psi)
-    r_m, r_n = earth.radii(lat)
-    w2 = 1.0 - earth.E2 * sl * sl
-    dn, dm = r_n * earth.E2 * sl * cl / w2, 3.0 * r_m * earth.E2 * sl * cl / w2
-    v_e, v_n = lon1 * (r_n + h) * cl, lat1 * (r_m + h)
-    a_e = lon2 * (r_n + h) * cl + lon1 * lat1 * (dn * cl - (r_n + h) * sl)
-    a_n = lat2 * (r_m + h) + lat1 * lat1 * dm
+    q, qd, qdd = np.empty(3), np.empty(3), np.empty(3)
     W = earth.OMEGA_IE
-    oy, oz = (2.0 * W + lon1) * cl, (2.0 * W + lon1) * sl        # 2 w_ie + w_en (its E is -lat')
-    f_e, f_n, f_u = a_e - oz * v_n, a_n + oz * v_e, -lat1 * v_n - oy * v_e + earth.gravity(lat, h)
-    u_e, u_n, u_u = -lat1, (W + lon1) * cl, (W + lon1) * sl
-    du_e, du_n, du_u = -lat2, lon2 * cl - (W + lon1) * sl * lat1, lon2 * sl + (W + lon1) * cl * lat1
-    wx, wy = c * u_e - s * u_n, s * u_e + c * u_n
-    w_id = np.stack([wx, wy, u_u - psi1], axis=-1)
-    al_id = np.stack([c * du_e - s * du_n - psi1 * wy, s * du_e + c * du_n + psi1 * wx, du_u - psi2], axis=-1)
-    f0 = np.stack([c * f_e - s * f_n, s * f_e + c * f_n, f_u], axis=-1)
-    w_ed = np.stack([-c * lat1 - s * lon1 * cl, -s * lat1 + c * lon1 * cl, lon1 * sl - psi1], axis=-1)
-    return DeckMotion(w_id, al_id, f0, w_ed, c, s, lat, lon, psi, np.stack([v_e, v_n, np.zeros_like(v_e)], axis=-1))
+    for r in range(t.shape[0]):
+        x = t[r] / KNOT_S - j0
+        k = min(int(math.floor(x)), y.shape[0] - 2)
+        spline.evaluate(y, m, KNOT_S, k, (x - k) * KNOT_S, q, qd, qdd)
+        lat, lon, psi = q[0], q[1], q[2]
+        lat1, lon1, psi1 = qd[0], qd[1], qd[2]
+        lat2, lon2, psi2 = qdd[0], qdd[1], qdd[2]
+        sl, cl, c, s = math.sin(lat), math.cos(lat), math.cos(psi), math.sin(psi)
+        r_m, r_n = earth.radii(lat)
+        w2 = 1.0 - earth.E2 * sl * sl
+        dn, dm = r_n * earth.E2 * sl * cl / w2, 3.0 * r_m * earth.E2 * sl * cl / w2
+        v_e, v_n = lon1 * (r_n + h) * cl, lat1 * (r_m + h)
+        a_e = lon2 * (r_n + h) * cl + lon1 * lat1 * (dn * cl - (r_n + h) * sl)
+        a_n = lat2 * (r_m + h) + lat1 * lat1 * dm
+        oy, oz = (2.0 * W + lon1) * cl, (2.0 * W + lon1) * sl        # 2 w_ie + w_en (its E is -lat')
+        f_e, f_n, f_u = a_e - oz * v_n, a_n + oz * v_e, -lat1 * v_n - oy * v_e + earth.gravity(lat, h)
+        u_e, u_n, u_u = -lat1, (W + lon1) * cl, (W + lon1) * sl
+        du_e, du_n, du_u = -lat2, lon2 * cl - (W + lon1) * sl * lat1, lon2 * sl + (W + lon1) * cl * lat1
+        wx, wy = c * u_e - s * u_n, s * u_e + c * u_n
+        o = out[r]
+        o[0], o[1], o[2] = wx, wy, u_u - psi1
+        o[3], o[4], o[5] = c * du_e - s * du_n - psi1 * wy, s * du_e + c * du_n + psi1 * wx, du_u - psi2
+        o[6], o[7], o[8] = c * f_e - s * f_n, s * f_e + c * f_n, f_u
+        o[9], o[10] = c, s
+        o[11], o[12], o[13] = -c * lat1 - s * lon1 * cl, -s * lat1 + c * lon1 * cl, lon1 * sl - psi1
+        o[14], o[15], o[16], o[17], o[18] = lat, lon, psi, v_e, v_n
 
 
 # -- planning ---------------------------------------------------------------------------------
