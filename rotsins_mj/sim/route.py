@@ -375,7 +375,7 @@ def _integrate(y, t_a, t_b, kind, p, knots, j_first, lat_max):
 
 
 def _wrap(a):
-    """An angle into (-pi, pi]."""
+    """An angle into [-pi, pi)."""
     return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
 
 
@@ -430,16 +430,13 @@ class _Planner:
             self.V = speed
 
     def _turn(self, angle, trial=False):
-        """Turn by ``angle`` rad (signed, clockwise positive); returns the state after it and the
-        turn's time."""
+        """Turn by ``angle`` rad (signed, clockwise positive); returns the state after it."""
         ramp = 2.0 * self.r.turn_rate / self.r.turn_accel        # S' peaks at 2: the heading acceleration's peak
         peak = self.r.turn_rate if abs(angle) >= self.r.turn_rate * ramp else abs(angle) / ramp
         if angle == 0.0:
-            return self.y.copy(), 0.0
-        hold = abs(angle) / peak - ramp
-        p = (self.V, 0.0, 1.0, math.copysign(peak, angle), ramp, max(hold, 0.0))
-        duration = 2.0 * ramp + max(hold, 0.0)
-        return self._phase(TURN, p, duration, trial), duration
+            return self.y.copy()
+        hold = max(abs(angle) / peak - ramp, 0.0)
+        return self._phase(TURN, (self.V, 0.0, 1.0, math.copysign(peak, angle), ramp, hold), 2.0 * ramp + hold, trial)
 
     def _sail_leg(self, leg):
         t_start = self.t
@@ -484,7 +481,7 @@ class _Planner:
         own turning during the turn (sin(lat) dlon/dt) taken out by iteration."""
         angle = _wrap(course - self.y[2])
         for _ in range(TURN_ITERATIONS):
-            after, _ = self._turn(angle, trial=True)
+            after = self._turn(angle, trial=True)
             miss = _wrap(course - after[2])
             if abs(miss) < TURN_TOLERANCE:
                 return angle
@@ -497,7 +494,7 @@ class _Planner:
         start = self.y.copy()
         angle = _wrap(self._inverse(waypoint)["azi1"] * units.DEG - start[2])
         for _ in range(TURN_ITERATIONS):
-            after, _ = self._turn(angle, trial=True)
+            after = self._turn(angle, trial=True)
             saved, self.y = self.y, after
             inv = self._inverse(waypoint)
             self.y = saved
