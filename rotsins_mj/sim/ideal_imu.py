@@ -215,7 +215,7 @@ def _kernel(y, m, dt, k0, sub, kind, vec, rot, adr, ref, axis, mid, knot, h, Gn,
     for i in range(3):
         for j in range(3):
             sized = sized or arms[i, j] != 0.0
-    ex = np.zeros(3)                             # the size effect's sum over the interval, per axis
+    ex = np.empty(3)                             # the size effect's sum over the interval, per axis (zeroed per interval)
     for i in range(n + 1):
         k = k0 + i * sub
         spline.evaluate(y, m, dt, k, 0.0, q, qd, qdd)
