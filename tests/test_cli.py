@@ -228,7 +228,8 @@ def test_scenarios_lists_builtins():
     names = [line.split()[0] for line in r.stdout.splitlines()]
     assert names == ["static-continuous", "static-eight-position", "static-four-position", "static-reversal",
                      "static-sixteen-position", "swing-continuous", "swing-eight-position", "swing-four-position",
-                     "swing-no-rotation", "swing-sixteen-position"]
+                     "swing-no-rotation", "swing-sixteen-position", "voyage-30-day", "voyage-four-position",
+                     "voyage-sixteen-position"]
     starts = {len(line) - len(line.split(None, 1)[1]) for line in r.stdout.splitlines()}
     assert starts == {len("static-sixteen-position") + 2}, "every description starts in one column"
 
