@@ -14,13 +14,17 @@ from pathlib import Path
 
 import tomli_w
 
-from .sensors import error_models as errors
+from .sensors import aiding, error_models as errors
+from .sim import gravity_disturbance
 from .sensors.unit import SCHEMA as UNIT_SCHEMA, Unit
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
 from .sim import route as routes
 from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
+from .nav import modes as nav_modes
+from .nav.aided import KEYS as AIDED_KEYS, SEED_MAX as AIDED_SEED_MAX
+from .nav.damping import KEYS as DAMPING_KEYS, DampingGains
 from .nav.schemes import SCHEMES
 from .refusal import UserError
 
@@ -79,7 +83,9 @@ SCHEMA = {
         }, default=[], max_len=256, doc="schedule = 'steps': the steps of one cycle, from angle_deg, repeated for the run"),
     },
     "errors": errors.SCHEMA,
+    "gravity": gravity_disturbance.SCHEMA,
     "unit": UNIT_SCHEMA,
+    "aiding": aiding.SCHEMA,
     "alignment": OptionalTable({
         "duration_h": Key(float, 4.0, lo=0.0, hi=48.0, lo_open=True, doc="self-alignment before the navigation, h"),
         "coarse_s": Key(float, 300.0, lo=10.0, hi=172800.0, doc="of it, the coarse alignment, s"),
@@ -104,6 +110,14 @@ SCHEMA = {
                                                           "(rotsins_mj.nav.schemes); empty: every one"),
         "size_effect": Key(bool, True, doc="the schemes remove the size effect of the accelerometers' lever arms "
                                            "(the drawing's, or a calibration's); false: no compensation"),
+        "modes": ListOf(table={
+            "from_h": Key(float, lo=0.0, hi=720.0, doc="from this time on, h from the navigation's start"),
+            "mode": Key(str, choices=tuple(nav_modes.MODES), doc="the navigation mode (rotsins_mj.nav.modes)"),
+            "reference": Key(str, "truth", choices=nav_modes.REFERENCES, doc="the reference velocity of a damped mode"),
+        }, default=[], max_len=64, doc="the navigation modes, switched mid-run (empty: free inertial throughout)"),
+        "damping": {k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in DAMPING_KEYS.items()},
+        "aided": {**{k: Key(float, d, lo=lo, hi=hi, doc=doc) for k, (d, lo, hi, doc) in AIDED_KEYS.items()},
+                  "seed": Key(int, 0, lo=0, hi=AIDED_SEED_MAX, doc="reference truth: the seed of the measurements' noise")},
     },
 }
 
@@ -132,8 +146,13 @@ class Scenario:
     schemes: tuple                  # the navigation schemes to run, registered names in column order
     alignment: dict | None          # the resolved [alignment] table, None without one
     nav_start: float                # s, when the navigation starts (the alignment's end; 0 without one)
+    aiding: dict = field(default_factory=dict)   # the resolved [aiding.<sensor>] tables by sensor (sensors.aiding)
+    gravity: gravity_disturbance.GravitySpec = gravity_disturbance.GravitySpec()   # [gravity]: the truth's
     source: str = "<built-in>"
     resolved: dict = field(default_factory=dict, repr=False)
+    modes: tuple = ()               # the navigation modes' schedule, nav.modes.NavMode (empty: free inertial)
+    damping: DampingGains | None = None   # the damping network's gains ([nav.damping]) at the site
+    aided: dict = field(default_factory=dict)   # the resolved [nav.aided] table (nav.aided)
     route: routes.Route | None = None   # the ship's route from the site (None: the still base there)
 
     @property
@@ -221,6 +240,7 @@ def from_dict(table, source="<dict>"):
         fail(source, "alignment.coarse_s", f"= {al['coarse_s']:g}: allowed [10, {nav_start - al['update_s']:g}] (the "
                                            "rest of alignment.duration_h, at least one alignment.update_s, is the "
                                            "fine alignment's)")
+    aiding.check(source, r.get("aiding", {}), nav_start + r["duration_h"] * units.HOUR, rates["imu_hz"])
     sw = r["swing"]
     swing = {
         axis: SwingProfile(tuple(Sinusoid(c["amplitude_deg"] * units.DEG, c["period_s"],
@@ -241,8 +261,11 @@ def from_dict(table, source="<dict>"):
         size_effect=r["nav"]["size_effect"],
         initial_error=(r["nav"]["initial_level_arcsec"] * units.ARCSEC, r["nav"]["initial_level_arcsec"] * units.ARCSEC,
                        r["nav"]["initial_heading_arcmin"] * units.ARCMIN),
-        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, source=source, resolved=r,
-        route=route,
+        schemes=_schemes(source, r["nav"]["schemes"]), alignment=al, nav_start=nav_start, aiding=r.get("aiding", {}),
+        gravity=gravity_disturbance.GravitySpec.from_table(r["gravity"]), source=source, resolved=r,
+        modes=nav_modes.from_table(source, r["nav"]["modes"], r["duration_h"], nav_start, tuple(r.get("aiding", {}))),
+        damping=DampingGains.from_table(r["nav"]["damping"], r["site"]["latitude_deg"] * units.DEG, r["site"]["height_m"]),
+        aided=r["nav"]["aided"], route=route,
     )
 
 

@@ -64,7 +64,18 @@ scheme's errors from an encoder offset came out 10 % short; docs/validation.md).
 the physics on the dual-axis model by tests/test_linear.py (slow) and scripts/compare_linear.py
 --dual-axis.
 
-Integrated by RK4 on a fixed step (the drivers sampled at the step's ends and middle).
+Damping (nav.damping; the scenario's [nav] modes): the network's filter state y (E, N) joins the
+state, y' = (dv - y) / tau (y = dv for tau = 0), with an exact reference velocity, and
+
+      ddv_EN/dt += -k_v y,   dphi/dt += w_en(k_t y) + (0, 0, k_a y_N / (R_M + h)),
+      w_en(u) = (-u_N / (R_M + h), u_E / (R_N + h), u_E tan L / (R_N + h)),
+
+each mode's gains on its stretch (k_a in azimuth damping only), y restarting from zero at a switch
+(the time grid has a point at every switch). Checked against the damped strapdown by
+tests/test_damping.py (and the physics, slow).
+
+Integrated by RK4 on a fixed step within each mode's stretch (the drivers sampled at the step's
+ends and middle).
 """
 
 from dataclasses import dataclass
@@ -76,6 +87,8 @@ from ..earth import OMEGA_IE, gravity, radii
 from ..sim.model import lever_arm as model_lever_arm, load_rig
 from ..sensors.error_models import EncoderSpec, held_sample
 from ..rotations import axes_in_s, dcm_bs, dcm_to_quat, euler_errors, euler_to_dcm, quat_mul, rotvec_to_quat
+from ..nav.damping import AZIMUTH, HORIZONTAL
+from ..nav.modes import damped
 from ..nav.schemes import SCHEMES
 
 @dataclass
@@ -89,56 +102,104 @@ class LinearResult:
 
 
 @numba.njit(cache=True, inline="always")
-def _rhs(x, lat, h, eps_n, nabla_n, g):
-    """dx/dt of the state x = (phi E N U, dv E N, dL, dlam) for drivers eps_n, nabla_n (3,)."""
+def _rhs(x, lat, h, eps_n, nabla_n, g, net):
+    """dx/dt of the state x = (phi E N U, dv E N, dL, dlam, y E N) for drivers eps_n, nabla_n (3,)
+    and the damping network net = (k_v, k_t, k_a, tau) (nav.damping; zeros: free inertial; tau 0:
+    y = dv, no filter state)."""
     dv_e, dv_n, dL = x[3], x[4], x[5]
     r_m, r_n = radii(lat)
     sl, cl = np.sin(lat), np.cos(lat)
     w_n, w_u = OMEGA_IE * cl, OMEGA_IE * sl                  # w_ie^n = (0, w_n, w_u)
-    dw_in = (-dv_n / (r_m + h), -w_u * dL + dv_e / (r_n + h), w_n * dL + dv_e * np.tan(lat) / (r_n + h))
-    out = np.empty(7)
+    k_v, k_t, k_a, tau = net[0], net[1], net[2], net[3]
+    y_e, y_n = (dv_e, dv_n) if tau == 0.0 else (x[7], x[8])
+    c_e, c_n = k_t * y_e / (r_n + h), -k_t * y_n / (r_m + h)    # the network's rate correction
+    dw_in = (-dv_n / (r_m + h) + c_n, -w_u * dL + dv_e / (r_n + h) + c_e,
+             w_n * dL + dv_e * np.tan(lat) / (r_n + h) + c_e * np.tan(lat) + k_a * y_n / (r_m + h))
+    out = np.zeros(9)
     out[0] = -(w_n * x[2] - w_u * x[1]) + dw_in[0] - eps_n[0]      # -w_ie x phi + dw_in - eps
     out[1] = -(w_u * x[0]) + dw_in[1] - eps_n[1]
     out[2] = -(-w_n * x[0]) + dw_in[2] - eps_n[2]
-    out[3] = -g * x[1] + nabla_n[0] - 2.0 * (-w_u * dv_n)          # f x phi + nabla - 2 w_ie x dv
-    out[4] = g * x[0] + nabla_n[1] - 2.0 * (w_u * dv_e)
+    out[3] = -g * x[1] + nabla_n[0] - 2.0 * (-w_u * dv_n) - k_v * y_e     # f x phi + nabla - 2 w_ie x dv
+    out[4] = g * x[0] + nabla_n[1] - 2.0 * (w_u * dv_e) - k_v * y_n
     out[5] = dv_n / (r_m + h)
     out[6] = dv_e / ((r_n + h) * cl)
+    if tau != 0.0:
+        out[7] = (dv_e - x[7]) / tau
+        out[8] = (dv_n - x[8]) / tau
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _rk4(x, dt, eps_n, nabla_n, lat, h, g):
-    """RK4 over the rows of x (n, 7) from x[0], the drivers at the steps' ends and middles."""
+def _rk4(x, t, eps_n, nabla_n, lat, h, g, net):
+    """RK4 over the rows of x (n, 9) from x[0] at times t (n,), the drivers at the steps' ends and
+    middles; net (n - 1, 5): each step's damping network (k_v, k_t, k_a, tau, mode), whose filter
+    state restarts from zero where the mode changes (a switch: bumpless)."""
     for k in range(x.shape[0] - 1):
+        dt = t[k + 1] - t[k]
         e0, e1, e2 = eps_n[2 * k], eps_n[2 * k + 1], eps_n[2 * k + 2]
         a0, a1, a2 = nabla_n[2 * k], nabla_n[2 * k + 1], nabla_n[2 * k + 2]
-        xk = x[k]
-        k1 = _rhs(xk, lat, h, e0, a0, g)
-        k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g)
-        k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g)
-        k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g)
+        if k == 0 or net[k, 4] != net[k - 1, 4]:
+            x[k, 7:] = 0.0
+        xk, nk = x[k], net[k, :4]
+        k1 = _rhs(xk, lat, h, e0, a0, g, nk)
+        k2 = _rhs(xk + 0.5 * dt * k1, lat, h, e1, a1, g, nk)
+        k3 = _rhs(xk + 0.5 * dt * k2, lat, h, e1, a1, g, nk)
+        k4 = _rhs(xk + dt * k3, lat, h, e2, a2, g, nk)
         x[k + 1] = xk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0)):
-    """Propagate the error model over times t (uniform, s) with drivers eps_n, nabla_n (len(t), 3)
-    sampled at t and at the midpoints: arrays of shape (2 len(t) - 1, 3), even rows at t."""
+def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0), net=None):
+    """Propagate the error model over times t (s, increasing; uniform within each mode) with
+    drivers eps_n, nabla_n (len(t), 3) sampled at t and at the midpoints: arrays of shape
+    (2 len(t) - 1, 3), even rows at t. ``net`` (len(t) - 1, 5): each step's damping network
+    (network_rows; None: free inertial throughout)."""
     n = len(t)
-    x = np.zeros((n, 7))
+    x = np.zeros((n, 9))
     x[0, :3] = phi0
-    _rk4(x, t[1] - t[0], np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
-         float(lat), float(h), float(gravity(lat, h)))
+    net = np.zeros((max(n - 1, 0), 5)) if net is None else np.ascontiguousarray(net, dtype=float)
+    _rk4(x, np.asarray(t, float), np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
+         float(lat), float(h), float(gravity(lat, h)), net)
     r_m, r_n = radii(lat)
     dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
+
+
+def network_rows(scenario, t):
+    """(len(t) - 1, 5): the damping network (k_v, k_t, k_a, tau, mode code) of each step of the
+    times ``t`` by the scenario's [nav] modes at the step's start (nav.modes; zeros where free;
+    k_a only in azimuth damping). The reference is taken as exact (its errors are not modelled).
+    The aided filter (nav.aided) is not in this model: its stretches are modelled free inertial
+    (the network's gains zero)."""
+    rows = np.zeros((max(len(t) - 1, 0), 5))
+    g = scenario.damping
+    for m in scenario.modes:
+        sel = t[:-1] >= m.start - 1e-6
+        code = m.code
+        rows[sel] = (0.0, 0.0, 0.0, 0.0, code) if code not in (HORIZONTAL, AZIMUTH) else \
+            (g.k_v, g.k_t, g.k_a if code == AZIMUTH else 0.0, g.tau, code)
+    return rows
+
+
+def grid(t0, t1, step, cuts=()):
+    """Times from t0 to t1 (s) in uniform steps of at most ``step`` between the ``cuts`` (s, the
+    mode switches, each a grid point), and their midpoints: (t (n + 1,), tm (2 n + 1,))."""
+    edges = [t0] + sorted(c for c in cuts if t0 < c < t1) + [t1]
+    parts = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        n = max(1, int(np.ceil((b - a) / step - 1e-9)))
+        parts.append(a + np.arange(n) * ((b - a) / n))
+    t = np.r_[np.concatenate(parts), t1]
+    tm = np.empty(2 * len(t) - 1)
+    tm[::2], tm[1::2] = t, 0.5 * (t[:-1] + t[1:])
+    return t, tm
 
 
 TURN_STEP = np.deg2rad(2.0)                 # rad an axis turns per step at most (midpoint rule: 1e-4 relative)
 
 
 def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), encoder=None, lag=None,
-            attitude=None, lever_arm=None, phi0=None, step=10.0, accel_scale=(0.0, 0.0, 0.0)):
+            attitude=None, lever_arm=None, phi0=None, step=10.0, accel_scale=(0.0, 0.0, 0.0),
+            gravity_disturbance=None):
     """The linear model's error history of a scenario, without physics.
 
     Nominal motion from the scenario's profiles (swing angles as attitude, turntable schedule;
@@ -158,7 +219,11 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     tangential accelerations are part of the specific force the schemes resolve, and a wrong angle
     rectifies them (with several axes: from where they meet). ``phi0`` (rad, n-frame) is the attitude error at the navigation's start
     (scenario.nav_start: after a self-alignment, what it left; default the scenario's initial
-    errors). Returns (result, vehicle attitude phi) from the navigation's start to the end: the result is the error of the frame
+    errors). ``gravity_disturbance`` (m/s^2, ENU: (3,), or a function of time giving (n, 3)) is
+    the truth's disturbance of gravity delta_g^n, true minus normal (sim.gravity_disturbance), which the
+    navigation's normal gravity lacks: an accelerometer error -delta_g^n = (g eta, g xi, anomaly)
+    in n, which the IMU's rotation does not turn (the vertical part acts on the held channel
+    only). Returns (result, vehicle attitude phi) from the navigation's start to the end: the result is the error of the frame
     the scheme integrates (improved: the IMU; conventional: s C_sb(alpha_m), one axis s Rz(-alpha_m));
     the vehicle attitude adds the encoder errors e_m about the turntable's axes. Every axis of the
     scenario's schedule drives C_ns(t); ``lag`` gives (n, k), one column per axis.
@@ -169,10 +234,10 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
         step = min(step, min(periods) / 10.0)
     if scenario.turntable_rate > 0:        # and with the turntable: a drift it turns (a misaligned gyro's
         step = min(step, TURN_STEP / scenario.turntable_rate)       # share of the rate, gravity in s) every 2 deg
-    t0, span = scenario.nav_start, scenario.duration - scenario.nav_start
-    n = max(1, int(np.ceil(span / step - 1e-9)))                  # steps of at most ``step`` to the end
-    t = t0 + np.arange(n + 1) * (span / n)
-    tm = t0 + np.arange(2 * n + 1) * (0.5 * span / n)
+    if damped(scenario.modes) and scenario.damping.tau > 0:
+        step = min(step, scenario.damping.tau)                   # RK4 on the network's filter
+    t, tm = grid(scenario.nav_start, scenario.duration, step, [m.start for m in scenario.modes])
+    net = network_rows(scenario, t)
     lat, h = scenario.latitude, scenario.height
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
@@ -198,6 +263,9 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     f_in = (np.swapaxes(C_ns, -1, -2) @ f_n[..., None])[..., 0]                 # f^s
     nab_s = np.asarray(accel_bias, float) + (f_in @ Ma.T if Ma.ndim == 2 else Ma * f_in)
     nab_n = (C_ns @ nab_s[..., None])[..., 0]
+    dg = gravity_disturbance
+    if dg is not None:                                            # in n: not modulated by the rotation
+        nab_n = nab_n - (dg(tm) if callable(dg) else np.asarray(dg, float))
     a_n = np.einsum("mab,mjb->mja", C_ns, w_s)                    # (m, k, 3) each axis in n
     if SCHEMES[scheme].removed_rotation == "commanded":
         D = e_m if lag is None else e_m + lag(tm)                 # measured minus commanded angles
@@ -205,10 +273,10 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
         eps_n = eps_n - _weighted(D, np.cross(w_ie_n, a_n) + carried)
         delta = _weighted(D, a_n)                                 # delta^n
         nab_n = nab_n - _weighted(D, np.cross(f_n[:, None], a_n))  # f_n: gravity and the lever arm's circle
-        res = propagate(t, eps_n, nab_n, lat, h, phi0 + delta[0])
+        res = propagate(t, eps_n, nab_n, lat, h, phi0 + delta[0], net)
         res.phi = res.phi - delta[::2]
     else:
-        res = propagate(t, eps_n, nab_n, lat, h, phi0)
+        res = propagate(t, eps_n, nab_n, lat, h, phi0, net)
     vehicle = res.phi + _weighted(e_m, a_n)[::2]
     return res, vehicle
 
@@ -252,7 +320,7 @@ def encoder_error(encoder, alpha, alpha_rate, period):
 
 
 def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0), phi0=None, step=10.0,
-                 accel_scale=(0.0, 0.0, 0.0), frame=None):
+                 accel_scale=(0.0, 0.0, 0.0), frame=None, gravity_disturbance=None):
     """Which error causes what: {term: (K, 12) rows as predict_track's} with each term alone, the
     others zero: "initial" (the attitude error at the navigation's start: ``phi0``, what a
     self-alignment left, or the scenario's initial errors), "gyro x, y" (the drifts the turntable
@@ -264,7 +332,8 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
     small rotation theta of the frame the navigation integrates from the site's axes, s' = (I -
     [theta x]) s (a calibration's frame convention, calibration.filter): started from the site's
     attitude, s' starts off by C_ns theta, the term "frame" (a self-alignment takes it out with the
-    rest of the initial error). SI inputs in the frame navigated (after an alignment whose
+    rest of the initial error). ``gravity_disturbance`` (3,) m/s^2 ENU, the truth's disturbance of
+    gravity (see predict): the term "gravity", where not zero. SI inputs in the frame navigated (after an alignment whose
     estimates are compensated: what remains of the drifts and biases); no encoder error (it
     offsets the vehicle attitude only)."""
     zero = np.zeros(3)
@@ -282,8 +351,12 @@ def error_budget(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 
         terms["accel misalignment"] = (zero, zero, zero, zero, Ma - np.diag(np.diag(Ma)))
     if frame is not None:
         terms["frame"] = (start_attitude(scenario) @ np.asarray(frame, float), zero, zero, zero, zero)
-    return {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step, accel_scale=asc)
+    rows = {name: errors_track(scenario, scheme, gb, ab, gs, EncoderSpec(), phi0=p0, step=step, accel_scale=asc)
             for name, (p0, gb, ab, gs, asc) in terms.items()}
+    if gravity_disturbance is not None and np.any(gravity_disturbance):
+        rows["gravity"] = errors_track(scenario, scheme, zero, zero, zero, EncoderSpec(), phi0=zero, step=step,
+                                       gravity_disturbance=gravity_disturbance)
+    return rows
 
 
 def start_attitude(scenario):
@@ -294,7 +367,8 @@ def start_attitude(scenario):
     return (C_nb @ dcm_bs(scenario.turntable(t)[0], scenario.turntable.axes))[0]
 
 
-def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0, known=None):
+def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=None, step=10.0, known=None,
+                  gravity_disturbance=None):
     """The linear model's errors as rows of an evaluation.track.Track: (K, 12), t_s then the
     vehicle's roll, pitch, heading (rad), v_E, v_N (m/s), d_N, d_E, d_H (m), and the integrated
     frame's phi (E, N, U, rad). ``sensors`` are the run's SensorErrors (their constant biases,
@@ -304,11 +378,12 @@ def predict_track(scenario, scheme, sensors, lag=None, phi0=None, compensated=No
     SI) what the navigation takes out of the increments (a self-alignment's estimates, each
     scheme's own: in the IMU's axes, turned into the scheme's frame by the measured angle);
     ``known`` the Compensation the increments got before (a calibration's: what remains of the
-    errors is :func:`residual_errors`'; the nominal one changes none of them)."""
+    errors is :func:`residual_errors`'; the nominal one changes none of them); ``gravity_disturbance``
+    the truth's disturbance of gravity (see predict)."""
     gyro_bias, accel_bias, gyro_matrix, accel_matrix = residual_errors(sensors, known)
     dg, da = (np.zeros(3), np.zeros(3)) if compensated is None else compensated
     return errors_track(scenario, scheme, gyro_bias - dg, accel_bias - da, gyro_matrix - np.eye(3), sensors.encoder,
-                        lag, phi0, step, accel_matrix - np.eye(3))
+                        lag, phi0, step, accel_matrix - np.eye(3), gravity_disturbance)
 
 
 def residual_errors(sensors, known=None):
@@ -329,11 +404,13 @@ def residual_errors(sensors, known=None):
 
 
 def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag=None, phi0=None, step=10.0,
-                 accel_scale=(0.0, 0.0, 0.0)):
+                 accel_scale=(0.0, 0.0, 0.0), gravity_disturbance=None):
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` an
-    EncoderSpec) as rows of an evaluation.track.Track (see predict_track)."""
+    EncoderSpec; ``gravity_disturbance`` the truth's disturbance of gravity, see predict) as rows
+    of an evaluation.track.Track (see predict_track)."""
     res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
-                           step=step, accel_scale=accel_scale)
+                           step=step, accel_scale=accel_scale,
+                           gravity_disturbance=gravity_disturbance)
     every = max(1, round(step / (res.t[1] - res.t[0])))             # rows every ``step`` (a swing's finer)
     keep = np.unique(np.r_[np.arange(0, len(res.t), every), len(res.t) - 1])      # and the last
     res, vehicle = LinearResult(res.t[keep], res.phi[keep], res.dv[keep], res.dpos[keep]), vehicle[keep]

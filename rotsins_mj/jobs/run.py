@@ -14,10 +14,11 @@ from ..evaluation.track import MotionWindow, SchemeTracks, TurntableLag
 from ..io import run_dir
 from ..io.atomic import write_text_atomic
 from ..io.dataset_format import playback_every
-from ..io.dataset_writer import DatasetWriter, dataset_bytes
+from ..io.dataset_writer import DatasetWriter, scenario_bytes
 from ..io.playback import PlaybackWriter, playback_bytes
 from ..io.streamed_h5 import check_free
 from ..evaluation.linear import predict_track, residual_errors
+from ..sim.gravity_disturbance import at_site
 from ..io.calibration_file import recorded_attrs
 from ..pipeline import default_navigation, error_models, feed, ideal_chunks, Pipeline
 from ..scenario import from_dict
@@ -58,7 +59,7 @@ class RunOutputs:
         self.off = "all" if ideal else tuple(off)
         self.schemes = schemes = scenario.schemes
         check_free(Path(out),
-                   (dataset_bytes(scenario.n_epochs, schemes, len(scenario.turntable.axes)) if dataset and not compress else 0)
+                   (scenario_bytes(scenario, schemes) if dataset and not compress else 0)
                    + (playback_bytes(scenario.n_epochs, schemes, playback_every(scenario.imu_rate),
                                      len(scenario.turntable.axes)) if playback else 0))
         self.out = run_dir.prepare(out)
@@ -126,6 +127,7 @@ class RunOutputs:
         start = lambda init: {} if init.result is None else {"phi0": init.end_error,
                                                                "compensated": (init.gyro_bias, init.accel_bias)}
         linear = {name: predict_track(sc, name, models.sensors, lag, known=known,
+                                      gravity_disturbance=at_site(sc, self.seed),
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
         series = {name: t.series() for name, t in self.tracks.items()}

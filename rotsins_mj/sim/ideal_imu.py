@@ -25,7 +25,11 @@ of gravitation at the path point (normal gravity's, earth.LocalTangent.gravity_l
 [w_ie x]^2: gravitation_gradient, in n once per chunk, the path's change of latitude over a chunk
 changing it by 2e-5 of itself, 3e-10 m/s^2 at 6 m; turned into d by psi per step), linear in p
 (the second order 7e-13 |p|^2 m/s^2, under 1e-8 m/s^2 within MAX_EXCURSION of the deck's origin),
-and dg an optional gravity disturbance per interval (ENU at the path point; none by default).
+and dg the truth's disturbance of gravity (sim.gravity_disturbance; the navigation keeps normal
+gravity), evaluated at the path point's position and distance sailed at the epochs (the still
+base: the site's, at distance 0, constant), per interval the mean of the values at its two end
+epochs, which the truth records (Truth.gravity_disturbance); ENU at the path point, turned into
+d by psi per step (n at the site differs by |p| / R, under 2e-5 rad within MAX_EXCURSION).
 With w_id constant, al_id = 0 and f0 = -g0 this is the Earth-fixed world's f = a + 2 w_ie x v -
 g0 - G p. The truth at the knots: the site's ECEF position r_e = r_e0 + C_ed p exactly (the
 local level at the site differs from the path point's by |p| / R, 0.2 arcsec at 6 m), its
@@ -84,6 +88,7 @@ from .route import Track, deck_motion
 from ..rotations import quat_of_dcm
 from ..chunks import IdealChunk, Increments, Truth
 from ..refusal import UserError
+from .gravity_disturbance import GravityField
 
 MARGIN = 64
 MAX_EXCURSION = 100.0                                     # m from the deck's origin (gravity model)
@@ -96,10 +101,11 @@ class IdealImu:
     starts at the epoch after their first interval).
     """
 
-    def __init__(self, scenario, rig, chunk=2000, lever_arms=None):
+    def __init__(self, scenario, rig, chunk=2000, lever_arms=None, seed=0):
         """``lever_arms`` (3, 3) m: the accelerometers' true positions from the site, in s
         (default the unit's: the drawing's rig.lever_arms plus scenario.unit.lever_deviation, so
-        that every segment of a run simulates the one unit)."""
+        that every segment of a run simulates the one unit). ``seed``: the run's, from which the
+        scenario's gravity disturbance is drawn (sim.gravity_disturbance)."""
         arms = rig.lever_arms + scenario.unit.lever_deviation if lever_arms is None else lever_arms
         self.arms = np.ascontiguousarray(arms, float).reshape(3, 3)
         self.sc = scenario
@@ -108,6 +114,7 @@ class IdealImu:
         self.dt = 1.0 / scenario.physics_rate
         self.sub = scenario.substeps
         self.track = track_of(scenario)
+        self.gravity = GravityField(scenario.gravity, seed)
         m = rig.model
         self.chain = Chain(m, m.site_bodyid[rig.site_imu], rig.site_imu, mark=rig.body_vehicle)
 
@@ -134,20 +141,20 @@ class IdealImu:
         if i < n_total:
             raise RuntimeError(f"knot stream ended at epoch {i} of {n_total}")
 
-    def _chunk(self, i0, n, y, drive, dg=None):
+    def _chunk(self, i0, n, y, drive):
         """IdealChunk of intervals i0 .. i0 + n - 1 from the knots y (joint positions) and the
-        drive's perturbation (knots, k) on them, MARGIN knots either side; ``dg`` (n, 3) m/s^2 a
-        disturbance of gravity per interval, in n at the path point (ENU), subtracted from the
-        specific force (default none)."""
+        drive's perturbation (knots, k) on them, MARGIN knots either side."""
         sub, dt, M = self.sub, self.dt, MARGIN
         m = spline.second_derivatives(y, dt)
         dtheta, dvel = np.empty((n, 3)), np.empty((n, 3))
         q_ns, q_nb, vel, lla = np.empty((n + 1, 4)), np.empty((n + 1, 4)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
         k = i0 * sub
         mid = deck_motion(self.track, (k + np.arange(n * sub) + 0.5) * dt).table
-        at_knots = deck_motion(self.track, (k + np.arange(n + 1) * sub) * dt)
+        t_knots = (k + np.arange(n + 1) * sub) * dt
+        at_knots = deck_motion(self.track, t_knots)
         Gamma = gravitation_gradient(float(at_knots.lat[n // 2]), self.track.height)
-        dg = np.zeros((n, 3)) if dg is None else np.ascontiguousarray(dg, float)
+        dg_n = self._disturbance(t_knots, at_knots)
+        dg = 0.5 * (dg_n[:-1] + dg_n[1:])            # per interval, ENU at the path point
         excursion = _kernel(y, m, dt, M, sub, *self.chain.table, mid, at_knots.table, self.track.height, Gamma, self.arms, dg,
                             dtheta, dvel, q_ns, q_nb, vel, lla)
         if excursion > MAX_EXCURSION:
@@ -158,8 +165,14 @@ class IdealImu:
         qk = y[knots]
         truth = Truth(i0=i0 + first, q_ns=q_ns[first:], q_nb=q_nb[first:], vel_enu=vel[first:], lla=lla[first:],
                       turntable_angle=qk[:, self.rig.qadr_turntable], mount=self._mount(qk),
-                      drive=drive[knots], axes=self.rig.turntable_axes)
+                      drive=drive[knots], axes=self.rig.turntable_axes, gravity_disturbance=dg_n[first:])
         return IdealChunk(Increments(i0, dtheta, dvel), truth)
+
+    def _disturbance(self, t, deck):
+        """The gravity disturbance delta_g^n (n + 1, 3) m/s^2 ENU at a chunk's epochs t (s), at the
+        path point (deck, route.DeckMotion there) and the distance sailed: on the still base the
+        site's, at distance 0, the same at every epoch."""
+        return self.gravity.vector(deck.lat, deck.lon, self.track.distance(t), self.track.height)
 
     def _mount(self, qpos):
         if len(self.rig.qadr_mount) == 0:                    # rigid mount

@@ -200,6 +200,23 @@ class Track:
             y = self.knots[a:b + 1]
         return j0, y, spline.second_derivatives(y, KNOT_S)
 
+    def distance(self, t):
+        """The distance sailed (m) from t = 0 at times t (n,) s: the chords between the knots
+        (under 16 m each at 30 kn, off the arcs by (16 m)^3 / 24 R^2, 4e-12 m), summed, and linear
+        between them (the gravity disturbance's argument, sim.gravity_disturbance)."""
+        t = np.asarray(t, float)
+        if len(self.knots) == 1:
+            return np.zeros(t.shape)
+        return np.interp(t / KNOT_S + PAD_S, np.arange(len(self.knots)), self._sailed) - self._sailed[PAD_S]
+
+    @cached_property
+    def _sailed(self):
+        lat, lon = self.knots[:, 0], self.knots[:, 1]
+        mid = 0.5 * (lat[1:] + lat[:-1])
+        r_m, r_n = earth.radii(mid)
+        step = np.hypot(np.diff(lat) * (r_m + self.height), np.diff(lon) * (r_n + self.height) * np.cos(mid))
+        return np.concatenate([[0.0], np.cumsum(step)])
+
     def at(self, t):
         """The path's (lat, lon, psi), their first and second derivatives at times t (n,) s:
         three (n, 3) arrays."""
