@@ -202,3 +202,20 @@ def test_the_built_in_voyages_sail_after_a_moored_alignment(name):
     assert speed.max() < 20 * units.KNOT * 1.001
     courses = np.degrees(dm.psi[t > sc.nav_start + 600]) % 360.0
     assert len(track.legs) >= 3 and np.ptp(courses) > 90.0
+
+
+def test_the_distance_sailed_is_the_speed_integrated():
+    """Track.distance (the gravity disturbance's argument) against the realized speed integrated
+    over the route's hour (trapezoids of 0.1 s: their error under 1e-6 m): within 1e-5 of the
+    distance; measured 6.4 cm in 27.6 km, the chords of the turns between knots (8 m on a
+    radius of 470 m at 16 kn and 1 deg/s: 1e-4 m each), nothing to a field correlated over
+    kilometres. Zero moored and on the still base."""
+    from rotsins_mj.sim.ideal_imu import track_of
+    track = _voyage().route.track
+    t = np.arange(0.0, 3600.0, 0.1)
+    vel = deck_motion(track, t).vel_n
+    sailed = np.concatenate([[0.0], np.cumsum(0.5 * (np.hypot(*vel[1:, :2].T) + np.hypot(*vel[:-1, :2].T)) * 0.1)])
+    got = track.distance(t)
+    assert sailed[-1] > 25e3
+    assert np.abs(got - sailed).max() < 1e-5 * sailed[-1], np.abs(got - sailed).max()
+    assert not track_of(scenario.load("swing-four-position", hours=0.01, alignment_hours=0)).distance(t).any()

@@ -202,8 +202,9 @@ class Track:
 
     def distance(self, t):
         """The distance sailed (m) from t = 0 at times t (n,) s: the chords between the knots
-        (under 16 m each at 30 kn, off the arcs by (16 m)^3 / 24 R^2, 4e-12 m), summed, and linear
-        between them (the gravity disturbance's argument, sim.gravity_disturbance)."""
+        summed (short of the arcs in turns by s^3 / 24 r^2, 1e-4 m a knot at 16 kn and 1 deg/s;
+        2e-6 of the distance over tests/test_route.py's hour of turns), and linear between them:
+        the gravity disturbance's argument (sim.gravity_disturbance)."""
         t = np.asarray(t, float)
         if len(self.knots) == 1:
             return np.zeros(t.shape)
