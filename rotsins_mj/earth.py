@@ -27,22 +27,25 @@ _M = OMEGA_IE**2 * A**2 * B / GM
 @register_jitable(inline="always")
 def radii(lat):
     """Meridian radius R_M and prime-vertical radius R_N (m) at geodetic latitude ``lat``."""
-    s2 = np.sin(lat) ** 2
+    s = np.sin(lat)
+    s2 = s * s                                   # not ** 2: a contracted kernel links no int_power
     w = np.sqrt(1.0 - E2 * s2)
     r_n = A / w
     r_m = r_n * (1.0 - E2) / (w * w)
     return r_m, r_n
 
 
+@register_jitable(inline="always")
 def gravity(lat, h):
     """WGS-84 normal gravity magnitude (m/s^2): Somigliana at the ellipsoid, second-order in height.
 
     The vector is (0, 0, -gravity(lat, h)) in the local ENU frame (deflection of the normal off the
     ellipsoid is neglected, identically in truth and navigation).
     """
-    s2 = np.sin(lat) ** 2
+    s = np.sin(lat)
+    s2 = s * s
     g0 = GAMMA_E * (1.0 + _K_SOMIGLIANA * s2) / np.sqrt(1.0 - E2 * s2)
-    return g0 * (1.0 - 2.0 / A * (1.0 + F + _M - 2.0 * F * s2) * h + 3.0 / A**2 * h * h)
+    return g0 * (1.0 - 2.0 / A * (1.0 + F + _M - 2.0 * F * s2) * h + 3.0 / (A * A) * h * h)
 
 
 def schuler_period(lat, h):
@@ -90,12 +93,20 @@ def ecef_to_lla(r):
     Bowring's initial value refined by two Newton-like iterations of the latitude equation: exact
     to well below 1e-15 rad near the ellipsoid surface.
     """
-    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    return geodetic_of(r[..., 0], r[..., 1], r[..., 2])
+
+
+@register_jitable(inline="always")
+def geodetic_of(x, y, z):
+    """ecef_to_lla of the ECEF components x, y, z (m; scalars, or arrays of one shape). Products
+    and a square root, not hypot and powers: inlined into a contracted kernel (the ideal IMU's
+    truth) it links no separately compiled arithmetic (tests/test_same_bytes.py)."""
     lon = np.arctan2(y, x)
-    p = np.hypot(x, y)
+    p = np.sqrt(x * x + y * y)
     ep2 = E2 / (1.0 - E2)
     beta = np.arctan2(A * z, B * p)
-    lat = np.arctan2(z + ep2 * B * np.sin(beta) ** 3, p - E2 * A * np.cos(beta) ** 3)
+    sb, cb = np.sin(beta), np.cos(beta)
+    lat = np.arctan2(z + ep2 * B * (sb * sb * sb), p - E2 * A * (cb * cb * cb))
     for _ in range(2):
         _, r_n = radii(lat)
         h = p * np.cos(lat) + z * np.sin(lat) - A * A / r_n

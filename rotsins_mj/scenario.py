@@ -20,6 +20,7 @@ from .sensors.unit import SCHEMA as UNIT_SCHEMA, Unit
 from . import units
 from .sim.model import DEFAULT_MODEL, MODELS_DIR, load_rig
 from .sim.profiles import Sinusoid, Step, SwingProfile, TurntableSchedule
+from .sim import route as routes
 from .keys import Key, ListOf, OptionalTable, Renamed, fail, validate
 from .nav import modes as nav_modes
 from .nav.aided import KEYS as AIDED_KEYS, SEED_MAX as AIDED_SEED_MAX
@@ -37,12 +38,13 @@ _SINUSOID = {
 SCHEMA = {
     "name": Key(str, doc="scenario name"),
     "description": Key(str, "", doc="one line for `rotsins scenarios`"),
-    "duration_h": Key(float, lo=0.0, hi=240.0, lo_open=True, doc="navigation time, h"),
+    "duration_h": Key(float, lo=0.0, hi=720.0, lo_open=True, doc="navigation time, h"),
     "site": {
         "latitude_deg": Key(float, lo=-80.0, hi=80.0, doc="geodetic latitude, deg"),
         "longitude_deg": Key(float, lo=-180.0, hi=180.0, doc="longitude, deg"),
         "height_m": Key(float, 0.0, lo=-500.0, hi=10000.0, doc="ellipsoidal height of the world origin, m"),
     },
+    "route": routes.SCHEMA,
     "rates": {
         "imu_hz": Key(int, 200, lo=1, hi=2000, doc="IMU increment rate, Hz"),
         "physics_hz": Key(int, 1000, lo=100, hi=20000, doc="MuJoCo step rate, Hz (a multiple of imu_hz)"),
@@ -109,7 +111,7 @@ SCHEMA = {
         "size_effect": Key(bool, True, doc="the schemes remove the size effect of the accelerometers' lever arms "
                                            "(the drawing's, or a calibration's); false: no compensation"),
         "modes": ListOf(table={
-            "from_h": Key(float, lo=0.0, hi=240.0, doc="from this time on, h from the navigation's start"),
+            "from_h": Key(float, lo=0.0, hi=720.0, doc="from this time on, h from the navigation's start"),
             "mode": Key(str, choices=tuple(nav_modes.MODES), doc="the navigation mode (rotsins_mj.nav.modes)"),
             "reference": Key(str, "truth", choices=nav_modes.REFERENCES, doc="the reference velocity of a damped mode"),
         }, default=[], max_len=64, doc="the navigation modes, switched mid-run (empty: free inertial throughout)"),
@@ -151,6 +153,7 @@ class Scenario:
     modes: tuple = ()               # the navigation modes' schedule, nav.modes.NavMode (empty: free inertial)
     damping: DampingGains | None = None   # the damping network's gains ([nav.damping]) at the site
     aided: dict = field(default_factory=dict)   # the resolved [nav.aided] table (nav.aided)
+    route: routes.Route | None = None   # the ship's route from the site (None: the still base there)
 
     @property
     def substeps(self):
@@ -246,8 +249,11 @@ def from_dict(table, source="<dict>"):
     }
     model = _model_path(source, r["physics"]["model"])
     schedule = _schedule(source, r["turntable"], load_rig(model).turntable_axes)
+    site = (r["site"]["latitude_deg"] * units.DEG, r["site"]["longitude_deg"] * units.DEG, r["site"]["height_m"])
+    duration = nav_start + r["duration_h"] * units.HOUR
+    route = None if "route" not in r else routes.Route.from_table(source, r["route"], site, nav_start, duration)
     return Scenario(
-        name=r["name"], description=r["description"], duration=nav_start + r["duration_h"] * units.HOUR,
+        name=r["name"], description=r["description"], duration=duration,
         latitude=r["site"]["latitude_deg"] * units.DEG, longitude=r["site"]["longitude_deg"] * units.DEG,
         height=r["site"]["height_m"], imu_rate=rates["imu_hz"], physics_rate=rates["physics_hz"],
         model_path=model, settle=r["physics"]["settle_s"],
@@ -259,7 +265,7 @@ def from_dict(table, source="<dict>"):
         gravity=gravity_disturbance.GravitySpec.from_table(r["gravity"]), source=source, resolved=r,
         modes=nav_modes.from_table(source, r["nav"]["modes"], r["duration_h"], nav_start, tuple(r.get("aiding", {}))),
         damping=DampingGains.from_table(r["nav"]["damping"], r["site"]["latitude_deg"] * units.DEG, r["site"]["height_m"]),
-        aided=r["nav"]["aided"],
+        aided=r["nav"]["aided"], route=route,
     )
 
 
