@@ -4,7 +4,8 @@ budget of what remains; the entry point is scripts/voyage.py:
 
     python scripts/voyage.py [--hours 72] [--out runs/voyage] [--seed 0]
 
-Each voyage (VOYAGES: built-in scenarios with the paper's errors, a speed log and GNSS) is one
+Each voyage (VOYAGES: built-in scenarios with the paper's errors, a speed log and GNSS, the GNSS
+out for OUTAGE_S from OUTAGE_AFTER_H into the navigation where the run is that long) is one
 physics pass feeding a pipeline per navigation mode (MODES: the scenario's ``[nav] modes`` from
 the navigation's start), the improved scheme, each mode after its own self-alignment at the
 mooring: the same increments, the same noise. Out of each its maxima (jobs.montecarlo.maxima)
@@ -34,6 +35,7 @@ MODES = {"free inertial": [],
          "aided (GNSS)": [{"from_h": 0.0, "mode": "aided", "reference": "gnss"}]}
 LINEAR = ("free inertial", "damped (GNSS velocity)")     # the modes the linear budget is given for
 SCHEME = "improved"
+OUTAGE_AFTER_H, OUTAGE_S = 24.0, 1800.0     # a GNSS outage of half an hour, a day into the navigation
 
 
 def navigate(sc, modes=MODES, seed=0, threads=None, progress=False):
@@ -60,6 +62,9 @@ def study(hours=72.0, seed=0, threads=None, progress=False, report=print):
     out = {}
     for label, name in VOYAGES.items():
         sc = scenarios.load(name, hours=hours)
+        if hours * 3600.0 >= OUTAGE_AFTER_H * 3600.0 + OUTAGE_S:
+            sc = sc.updated({"aiding": {"gnss": {"outages": [{"start_s": sc.nav_start + OUTAGE_AFTER_H * 3600.0,
+                                                              "duration_s": OUTAGE_S}]}}})
         nav, aligned, variants, wall = navigate(sc, seed=seed, threads=threads, progress=progress)
         report(f"{name}: {hours:g} h, physics and navigation {wall:.0f} s")
         models = error_models(sc, seed)
