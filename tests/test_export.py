@@ -294,7 +294,32 @@ def test_kf_gins_itself_navigates_the_export_within_the_gnss_noise(tmp_path):
     45 and 180 arcsec; measured 10 and 73 arcsec). An axis mapped wrong (forward and right
     swapped, or down flipped) misses these by hundreds of metres and degrees."""
     path = _aided_dataset(tmp_path, 0.25, (300.0, 60.0))
-    out = tmp_path / "kf"
+    _kf_gins_within(path, tmp_path / "kf", sigma=np.array([1.0, 1.0, 2.0]), vel_sigma=np.array([0.05, 0.05, 0.1]))
+
+
+@pytest.mark.skipif(not KF_GINS, reason="no KF-GINS binary: set KFGINS_BIN to one built from "
+                                        "github.com/i2Nav-WHU/KF-GINS (docs/export.md)")
+def test_kf_gins_itself_navigates_the_voyage_export_within_the_gnss_noise(tmp_path):
+    """The same on the moving base: the built-in voyage-four-position's first quarter hour
+    sailing from the mooring (no alignment: from rest to 16 kn, 2 km), its swing and four-position
+    indexing, the paper's errors and its own GNSS (2 m horizontal white plus 1 m slow, 1-sigma
+    2.24 m; 4 m vertical; velocity 0.05, 0.05, 0.1 m/s), the export's configuration unedited.
+    Bounds as on the still base from these sigmas; measured (seed 1) position RMS 0.95, 1.05,
+    0.77 m, maximum 2.7, 2.3, 2.9 m, velocity within 0.064, 0.030, 0.091 m/s, attitude within
+    8.7, 15.9 arcsec level and 49 arcsec heading."""
+    path = tmp_path / "voyage.h5"
+    assert rotsins("dataset", "voyage-four-position", "--hours", "0.25", "--alignment-hours", "0", "--seed", "1",
+                   "--out", path, "--quiet").returncode == 0
+    _kf_gins_within(path, tmp_path / "kf", sigma=np.array([np.sqrt(5.0), np.sqrt(5.0), 4.0]),
+                    vel_sigma=np.array([0.05, 0.05, 0.1]))
+
+
+def _kf_gins_within(path, out, sigma, vel_sigma):
+    """Export ``path`` for KF-GINS into ``out``, run it there, and check its solution against
+    truth_imu.nav: the position's RMS per axis (N, E, D) within ``sigma`` (m, the GNSS 1-sigma)
+    and its maximum within 3 sigma, the velocity within 3 ``vel_sigma`` (m/s, N, E, D), the
+    attitude within 45 arcsec level and 180 arcsec heading (3 times the scenarios' initial 15
+    arcsec, 1 arcmin)."""
     assert rotsins("export", path, "--format", "kf-gins", "--out", out).returncode == 0
     r = subprocess.run([KF_GINS, "kf-gins.yaml"], cwd=out, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0 and "ERROR" not in r.stdout and "Finish" in r.stdout, r.stdout[-2000:] + r.stderr
@@ -306,8 +331,7 @@ def test_kf_gins_itself_navigates_the_export_within_the_gnss_noise(tmp_path):
     r_m, r_n = earth.radii(lat)
     ned = np.column_stack([np.deg2rad(sol[:, 2] - ref[:, 2]) * (r_m + ref[:, 4]),
                            np.deg2rad(sol[:, 3] - ref[:, 3]) * (r_n + ref[:, 4]) * np.cos(lat), ref[:, 4] - sol[:, 4]])
-    sigma = np.array([1.0, 1.0, 2.0])
     assert (np.sqrt((ned ** 2).mean(axis=0)) < sigma).all() and (np.abs(ned).max(axis=0) < 3 * sigma).all(), ned
-    assert (np.abs(sol[:, 5:8] - ref[:, 5:8]).max(axis=0) < 3 * np.array([0.05, 0.05, 0.1])).all()
+    assert (np.abs(sol[:, 5:8] - ref[:, 5:8]).max(axis=0) < 3 * vel_sigma).all()
     att = ((sol[:, 8:11] - ref[:, 8:11] + 180.0) % 360.0 - 180.0) * 3600
     assert np.abs(att[:, :2]).max() < 45 and np.abs(att[:, 2]).max() < 180, np.abs(att).max(axis=0)
