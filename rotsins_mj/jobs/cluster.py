@@ -24,6 +24,7 @@ import logging
 import logging.config
 import os
 import signal
+import socket
 from concurrent.futures import CancelledError
 
 from ..refusal import UserError
@@ -74,6 +75,7 @@ class Cluster:
         try:
             if self.workers is None:
                 try:
+                    _probe(self.address)
                     client = dd.Client(self.address, timeout=f"{CONNECT_S}s")
                 except (OSError, TimeoutError, ValueError) as exc:
                     raise UserError(f"{self.flag} {self.address}: cannot reach the Dask scheduler "
@@ -176,6 +178,18 @@ def _logged_to(path):
             os.environ.pop(_DASK_LOGGING_ENV)
         else:
             os.environ[_DASK_LOGGING_ENV] = env
+
+
+def _probe(address):
+    """Open and close a TCP connection to a scheduler's ``address`` (tcp:// or tls://, HOST:PORT),
+    raising the OSError of one that cannot be made: a refused connection fails here at once, where
+    distributed's own connect retries it until CONNECT_S. Other addresses are left to distributed."""
+    from distributed.comm.addressing import get_address_host_port
+    try:
+        host, port = get_address_host_port(address)
+    except ValueError:
+        return
+    socket.create_connection((host, port), timeout=CONNECT_S).close()
 
 
 def message(exc):

@@ -21,6 +21,7 @@ import time
 
 from .. import scenario as scenarios
 from ..evaluation.track import SchemePeaks
+from ..io.atomic import write_text_atomic
 from ..jobs.montecarlo import maxima
 from ..pipeline import Pipeline, default_navigation, error_models, feed, ideal_chunks
 from ..units import NMI
@@ -93,5 +94,5 @@ def markdown(results):
 def write(out, results):
     """results.json and report.md into the directory ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    (out / "report.md").write_text("# The voyage\n\n" + markdown(results))
+    write_text_atomic(out / "results.json", json.dumps(results, indent=1))
+    write_text_atomic(out / "report.md", "# The voyage\n\n" + markdown(results))
