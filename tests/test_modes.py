@@ -127,18 +127,25 @@ def test_a_log_reference_is_turned_into_the_schemes_frame():
 
 def test_gnss_measurements_land_on_their_epochs_for_the_aided_filter():
     """Aided on GNSS: each valid fix at the end epoch it was taken, NaN elsewhere; the variances
-    from the series' sigma (position's rad turned into m)."""
+    from the series' sigma, the receiver spec's own (m north, east, up; m/s east, north, up). A
+    position sigma taken for radians and scaled by the Earth's radius (as before) makes the
+    position variance 4e13 times too large: the filter then ignores the fixes, and on the 72 h
+    voyage its position wandered to 945 m."""
+    from rotsins_mj.sensors.aiding import GnssSpec
     sc = SimpleNamespace(modes=(SimpleNamespace(start=0.0, code=3, reference="gnss"),), imu_rate=200, aided={})
     chunk = _chunk(0, 600)
     chunk.ideal.truth.lla = np.tile([0.5, 1.9, 0.0], (601, 1))
     fix = lambda value, sigma: SimpleNamespace(epoch=np.array([200, 400, 600]), value=np.tile(value, (3, 1)),
                                                valid=np.array([True, False, True]), sigma=np.asarray(sigma))
-    chunk.aiding = {"gnss_vel": fix([1.0, 2.0, 0.0], [0.1, 0.1, 0.2]), "gnss_pos": fix([0.5, 1.9, 3.0], [1e-6, 1e-6, 5.0])}
+    pos_sigma, vel_sigma = GnssSpec.from_table(scenario.load("voyage-four-position").aiding["gnss"]).sigma()
+    chunk.aiding = {"gnss_vel": fix([1.0, 2.0, 0.0], vel_sigma), "gnss_pos": fix([0.5, 1.9, 3.0], pos_sigma)}
     p = References(sc).plan(chunk, 0, 600, None, ("z",))
     measured = np.flatnonzero(~np.isnan(p.z_vel[:, 0]))
     np.testing.assert_array_equal(measured + 1, [200, 600])           # rows are the intervals; ends are row + 1
     np.testing.assert_array_equal(np.flatnonzero(~np.isnan(p.z_pos[:, 0])), measured)
-    assert p.r_diag[:2] == pytest.approx([0.01, 0.01]) and 5.0 < np.sqrt(p.r_diag[3]) < 7.0
+    np.testing.assert_allclose(p.r_diag, [vel_sigma[0] ** 2, vel_sigma[1] ** 2, pos_sigma[1] ** 2, pos_sigma[0] ** 2],
+                               rtol=1e-15)
+    np.testing.assert_allclose(np.sqrt(p.r_diag[2:]), np.hypot(2.0, 1.0), rtol=1e-15)   # the voyage's 2 m white, 1 m slow
 
 
 def test_rotsins_run_refuses_a_bad_schedule_in_one_line(tmp_path):

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import units
-from ..earth import radii
 from ..refusal import UserError
 from ..rotations import quat_conj, quat_mul, quat_sb, quat_to_dcm
 from .aided import Aided, truth_measurements
@@ -216,9 +215,7 @@ class References:
             at = np.searchsorted(ends, s.epoch)
             hit = (at < len(ends)) & (ends[np.minimum(at, len(ends) - 1)] == s.epoch) & s.valid
             z[rows[at[hit]]] = np.asarray(s.value, float)[hit]
-        r_m, r_n = radii(chunk.ideal.truth.lla[0, 0])
-        lat, h = chunk.ideal.truth.lla[0, 0], chunk.ideal.truth.lla[0, 2]
-        sig_n, sig_e = pos.sigma[0] * (r_m + h), pos.sigma[1] * (r_n + h) * np.cos(lat)
+        sig_n, sig_e = pos.sigma[0], pos.sigma[1]         # m north, east (sensors.aiding.GnssSpec.sigma)
         p.r_diag = np.array([vel.sigma[0] ** 2, vel.sigma[1] ** 2, sig_e ** 2, sig_n ** 2])
 
     def _held(self, chunk, reference, ends):
