@@ -48,14 +48,6 @@ def cli(*args):
     return Result(code, out.getvalue(), err.getvalue())
 
 
-def pytest_collection_modifyitems(config, items):
-    """The files holding browser tests first, the rest in their order: the viewer's file is the
-    suite's longest (the browser's page loads and waits), and a long file scheduled last leaves
-    one of xdist's two workers (--dist loadfile) running it alone at the end."""
-    browser = {item.path for item in items if item.get_closest_marker("browser")}
-    items.sort(key=lambda item: item.path not in browser)
-
-
 @pytest.fixture(scope="session")
 def rig():
     """The shipped swing-table model with gravity at 30 deg latitude."""

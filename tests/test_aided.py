@@ -97,3 +97,17 @@ def test_physics_aided_filter_is_consistent_and_finds_the_drifts():
         est, true, sigma = r[name]
         assert np.all(np.abs(est - true)[:axes] < 3 * sigma[:axes]), (name, est, true, sigma)
     assert np.all(r["gyro"][2][:2] < 0.30 * np.abs(r["gyro"][1][:2]))
+
+
+def test_gnss_aided_on_the_voyage_keeps_the_position_within_the_fixes_noise():
+    """voyage-four-position sailing from the mooring (no alignment: the [nav] initial errors),
+    0.1 h aided by its own GNSS (1 Hz; 2 m white and 1 m slow horizontal, 2.24 m 1-sigma), the
+    improved scheme, the physics. The filter follows the fixes: its horizontal position error
+    within 3-sigma of theirs (6.7 m; measured 2.6 m). With the fixes' variance taken for radians
+    and scaled by the Earth's radius (a bug: 4e13 times too large) the filter ignored them: 55 m
+    here, 440 m after 27 min."""
+    from rotsins_mj.studies.voyage import navigate
+
+    sc = scenario.load("voyage-four-position", hours=0.1, alignment_hours=0)
+    nav, *_ = navigate(sc, modes={"aided": [{"from_h": 0.0, "mode": "aided", "reference": "gnss"}]})
+    assert nav["aided"]["pos_m"] < 3 * np.hypot(2.0, 1.0), nav["aided"]

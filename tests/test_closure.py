@@ -23,6 +23,18 @@ from rotsins_mj.studies.closure import run_closure
 from rotsins_mj.studies import DUAL_AXIS, VOYAGE
 
 
+def test_closure_six_minutes():
+    """The still base over 0.1 h (the turntable's first turn and the swing): the 1 h bounds scaled
+    by the error budget's growth as the dual-axis and voyage closures' (attitude and velocity
+    linear, position quadratic): 0.001 arcsec, 2e-5 m/s, 2 mm. Measured: 1.3e-5 arcsec,
+    1.1e-6 m/s, 0.03 mm. The hour is a slow test."""
+    acc = run_closure(scenario.load("swing-four-position", hours=0.1, alignment_hours=0))
+    assert np.all(acc.att < 1e-3 * units.ARCSEC), acc.att / units.ARCSEC
+    assert np.all(acc.vel[:2] < 2e-5), acc.vel
+    assert acc.pos_h < 2e-3, acc.pos_h
+
+
+@pytest.mark.slow          # 1 h of physics: 13-17 s of the default suite's 300 s
 def test_closure_one_hour():
     acc = run_closure(scenario.load("swing-four-position", hours=1.0, alignment_hours=0))
     assert np.all(acc.att < 0.01 * units.ARCSEC), acc.att / units.ARCSEC

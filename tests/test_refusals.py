@@ -56,9 +56,9 @@ def test_a_sweep_under_a_file_size_limit(tmp_path, param):
     past a 16 kB limit. Before, HDF5 failed to flush at its close and the interpreter's teardown
     crashed (exit 139) with h5py tracebacks and evaluation.h5.part left; with a key that enters
     the physics (worker processes, a slow test) an 80-line traceback. The same sweep unlimited,
-    and shorter, first compiles the kernels it needs: their cache files are past the limit too
+    shorter and of its first value alone, first compiles the kernels it needs: their cache files are past the limit too
     (numba then fails the command with an OSError that names no file)."""
-    warm = subprocess.run(ROTSINS + ["sweep", "static-reversal", "--param", param, "--hours", "0.002",
+    warm = subprocess.run(ROTSINS + ["sweep", "static-reversal", "--param", param.split(",")[0], "--hours", "0.002",
                                      "--alignment-hours", "0", "--out", str(tmp_path / "warm")], capture_output=True)
     assert warm.returncode == 0, warm.stderr[-2000:]
     r = _limited_rotsins(16_000, "sweep", "static-reversal", "--param", param, "--hours", 0.02,
