@@ -96,13 +96,15 @@ def test_a_monte_carlo_batch_under_a_file_size_limit(run_dir, tmp_path):
     assert not list(tmp_path.rglob("*.part")) and not list(tmp_path.rglob("*.h5")), _files(tmp_path)
 
 
-@pytest.mark.parametrize("suffix", [pytest.param(".mp4", marks=pytest.mark.slow), ".gif"])   # ffmpeg: slow
-def test_a_render_under_a_file_size_limit(short_dataset, tmp_path, suffix):
-    """4 s at 10 fps is 18 kB of MP4 and 130 kB of GIF; the limit is 8 kB. Before: the MP4 exit 0
-    with a truncated, unplayable file (imageio does not check ffmpeg's exit), the GIF a line
-    without the file's name and the writer's tracebacks at its deallocation."""
+@pytest.mark.parametrize("suffix, frames", [pytest.param(".mp4", ["--seconds", 4], marks=pytest.mark.slow),  # ffmpeg: slow
+                                             (".gif", ["--seconds", 1, "--width", 320, "--height", 180])])
+def test_a_render_under_a_file_size_limit(short_dataset, tmp_path, suffix, frames):
+    """4 s at 10 fps (1280 x 720) is 18 kB of MP4, and 1 s at 10 fps of 320 x 180 30 kB of GIF;
+    the limit is 8 kB. Before: the MP4 exit 0 with a truncated, unplayable file (imageio does not
+    check ffmpeg's exit), the GIF a line without the file's name and the writer's tracebacks at
+    its deallocation."""
     out = tmp_path / f"v{suffix}"
-    r = _limited_rotsins(8_000, "render", short_dataset, "--out", out, "--seconds", 4, "--fps", 10, "--quiet")
+    r = _limited_rotsins(8_000, "render", short_dataset, "--out", out, *frames, "--fps", 10, "--quiet")
     line = _one_line(r)
     assert str(out) in line and ("File too large" in line or "ffmpeg could finish" in line), line
     assert list(tmp_path.iterdir()) == []
