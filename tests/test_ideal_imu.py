@@ -167,11 +167,12 @@ def test_stream_is_independent_of_chunking(chunk):
     np.testing.assert_allclose(got["dvel"], ref["dvel"], rtol=0, atol=1e-13)
 
 
-def _composite_gauss_legendre(ideal, y, pieces=4):
-    """Increments by 2-node Gauss-Legendre on each of ``pieces`` parts of every physics step (its
-    error is pieces^4 times smaller than one 2-node rule's, exact for the spline's cubics): the
-    reference, written in numpy on the same spline and kinematics."""
-    dt, sub, M = ideal.dt, ideal.sub, MARGIN
+def _gauss_legendre_nodes(ideal, y, pieces):
+    """The composite rule's nodes on the spline of knots ``y``: 2-node Gauss-Legendre on each of
+    ``pieces`` parts of every physics step. Returns (k, u, g, R, p, v, a, w, al): each node's step
+    k and offset u (s) in it, the nodes' offsets g in a step, and the site's motion there
+    (kinematics' chain.motion)."""
+    dt, M = ideal.dt, MARGIN
     m = spline.second_derivatives(y, dt)
     k = np.arange(M, len(y) - M - 1)
     g = (np.arange(pieces)[:, None] + 0.5 * (1.0 + np.array([-1.0, 1.0]) / np.sqrt(3.0))).ravel() / pieces * dt
@@ -180,7 +181,15 @@ def _composite_gauss_legendre(ideal, y, pieces=4):
     dm = (m[k + 1] - m[k]) / dt
     b = (y[k + 1] - y[k]) / dt - dt * (2.0 * m[k] + m[k + 1]) / 6.0
     q, qd, qdd = y[k] + u * (b + u * (m[k] / 2 + u * dm / 6)), b + u * (m[k] + u * dm / 2), m[k] + u * dm
-    R, p, v, a, w, al, _ = ideal.chain.motion(q, qd, qdd)
+    return (k, u, g, *ideal.chain.motion(q, qd, qdd)[:6])
+
+
+def _composite_gauss_legendre(ideal, y, pieces=4):
+    """Increments by 2-node Gauss-Legendre on each of ``pieces`` parts of every physics step (its
+    error is pieces^4 times smaller than one 2-node rule's, exact for the spline's cubics): the
+    reference, written in numpy on the same spline and kinematics."""
+    dt, sub, M = ideal.dt, ideal.sub, MARGIN
+    k, u, g, R, p, v, a, w, al = _gauss_legendre_nodes(ideal, y, pieces)
     tangent = earth.LocalTangent(ideal.sc.latitude, ideal.sc.longitude, ideal.sc.height)   # the still base's world
     W = tangent.omega_ie_w
     g0, G = tangent.gravity_linear()
@@ -228,15 +237,7 @@ def _deck_gauss_legendre(ideal, y, i0, pieces=4):
     from rotsins_mj.sim.ideal_imu import gravitation_gradient
     from rotsins_mj.sim.route import deck_motion
     dt, sub, M = ideal.dt, ideal.sub, MARGIN
-    m = spline.second_derivatives(y, dt)
-    k = np.arange(M, len(y) - M - 1)
-    g = (np.arange(pieces)[:, None] + 0.5 * (1.0 + np.array([-1.0, 1.0]) / np.sqrt(3.0))).ravel() / pieces * dt
-    u = np.tile(g, len(k))[:, None]
-    k = np.repeat(k, len(g))
-    dm = (m[k + 1] - m[k]) / dt
-    b = (y[k + 1] - y[k]) / dt - dt * (2.0 * m[k] + m[k + 1]) / 6.0
-    q, qd, qdd = y[k] + u * (b + u * (m[k] / 2 + u * dm / 6)), b + u * (m[k] + u * dm / 2), m[k] + u * dm
-    R, p, v, a, w, al, _ = ideal.chain.motion(q, qd, qdd)
+    k, u, g, R, p, v, a, w, al = _gauss_legendre_nodes(ideal, y, pieces)
     deck = deck_motion(ideal.track, (i0 * sub + k - M) * dt + u[:, 0])
     W, L = deck.w_id, deck.al_id
     n_epochs = (len(y) - 2 * M - 1) // sub
