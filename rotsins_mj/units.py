@@ -18,6 +18,7 @@ MICRO_G = 1e-6 * G0                   #: micro-g -> m/s^2
 MGAL = 1e-5                           #: milligal (a gravity anomaly; KF-GINS's accelerometer bias unit) -> m/s^2
 PPM = 1e-6                            #: parts per million -> 1
 NMI = 1852.0                          #: nautical mile -> m
+KM = 1e3                              #: km (a correlation distance) -> m
 KNOT = NMI / HOUR                     #: knot (nautical mile per hour) -> m/s
 DEG_PER_H_PER_SQRT_H = DEG_PER_H / math.sqrt(HOUR)  #: deg/h/sqrt(h) (rate random walk) -> rad/s/sqrt(s)
 MICRO_G_PER_SQRT_HZ = MICRO_G         #: micro-g/sqrt(Hz) (velocity random walk) -> m/s/sqrt(s)

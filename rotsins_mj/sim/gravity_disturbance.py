@@ -106,7 +106,7 @@ class GravitySpec:
         """The spec of a resolved [gravity] table (engineering units)."""
         return cls(t["model"], t["xi_arcsec"] * units.ARCSEC, t["eta_arcsec"] * units.ARCSEC,
                    t["anomaly_mgal"] * units.MGAL, t["sigma_dov_arcsec"] * units.ARCSEC,
-                   t["sigma_anomaly_mgal"] * units.MGAL, t["correlation_km"] * 1e3)
+                   t["sigma_anomaly_mgal"] * units.MGAL, t["correlation_km"] * units.KM)
 
 
 class GravityField:
