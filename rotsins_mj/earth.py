@@ -12,6 +12,8 @@ the same source for both.
 import numpy as np
 from numba.extending import register_jitable
 
+from .rotations import wrap_angle
+
 A = 6378137.0                    #: semi-major axis, m
 F = 1.0 / 298.257223563          #: flattening
 E2 = F * (2.0 - F)               #: first eccentricity squared
@@ -165,7 +167,7 @@ class LocalTangent:
 
         def f(p):                                   # the change from the origin, longitude unwrapped
             d = np.array(self.lla(p)) - base
-            d[1] = (d[1] + np.pi) % (2.0 * np.pi) - np.pi
+            d[1] = wrap_angle(d[1])
             return d
         e = np.eye(3) * step
         out = np.zeros((3, 13))

@@ -309,13 +309,16 @@ def euler_errors(q_est, q_true):
 def euler_error_of(ew, ex, ey, ez, tw, tx, ty, tz):
     """euler_errors of one estimated and one true quaternion by components (or arrays of them)."""
     (r_e, p_e, y_e), (r_t, p_t, y_t) = euler_of(ew, ex, ey, ez), euler_of(tw, tx, ty, tz)
-    return _wrap(r_e - r_t), p_e - p_t, _wrap(y_t - y_e)
+    return wrap_angle(r_e - r_t), p_e - p_t, wrap_angle(y_t - y_e)
 
 
 @register_jitable(inline="always")
-def _wrap(a):
-    """An angle difference (rad) wrapped to (-pi, pi]."""
-    return np.pi - np.remainder(np.pi - a, 2.0 * np.pi)
+def wrap_angle(a):
+    """An angle or an angle difference (rad; a scalar or an array, compiled into kernels too)
+    less its nearest whole turns, into [-pi, pi]: a heading's, a course's, a longitude's across
+    the date line. Near a whole turn the subtraction is exact (Sterbenz), so a small difference
+    across the date line keeps its own rounding, not that of a sum near 3 pi."""
+    return a - 2.0 * np.pi * np.rint(a / (2.0 * np.pi))
 
 
 def attitude_error(q_est, q_true):

@@ -21,7 +21,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rotsins_mj import earth, scenario, units
+from rotsins_mj import scenario, units
+from rotsins_mj.evaluation.nav_error import position_error
 from rotsins_mj.nav.modes import Feedback, References
 from rotsins_mj.nav.strapdown import NavState, Strapdown
 from rotsins_mj.rotations import attitude_error, quat_about_z, quat_mul, rotvec_to_quat
@@ -34,23 +35,24 @@ PHI0 = np.array([15.0, 15.0, 60.0]) * units.ARCSEC
 LLA0 = np.array([LAT, 1.9, 0.0])
 
 
-def _aided_run():
-    """Rows (epoch, phi (3), v_E, v_N, p_E, p_N) every STEP intervals and the filter's track."""
-    sc = scenario.load("static-four-position", hours=HOURS).updated(
+def _aided_run(hours=HOURS, turns=0):
+    """Rows (epoch, phi (3), v_E, v_N, p_E, p_N) every STEP intervals and the filter's track; the
+    navigation starts ``turns`` whole turns of longitude from the truth (the same point)."""
+    sc = scenario.load("static-four-position", hours=hours).updated(
         {"rates": {"imu_hz": RATE}, "nav": {"modes": [{"from_h": 0.0, "mode": "aided"}]}})
     T = 1.0 / RATE
-    nav = Strapdown(NavState.start(quat_mul(rotvec_to_quat(-PHI0), [1.0, 0, 0, 0]), np.zeros(3), LLA0), T)
+    lla0 = LLA0 + [0.0, 2.0 * np.pi * turns, 0.0]
+    nav = Strapdown(NavState.start(quat_mul(rotvec_to_quat(-PHI0), [1.0, 0, 0, 0]), np.zeros(3), lla0), T)
     feedback, refs = Feedback(sc, T), References(sc)
-    r_m, r_n = earth.radii(LAT)
     rows = []
-    for i in range(0, int(round(HOURS * 3600 * RATE)), STEP):
+    for i in range(0, int(round(hours * 3600 * RATE)), STEP):
         dth, dv = indexing_increments(i, STEP, T, LAT, 0.0, sc.turntable, EPS, NAB)
         truth = SimpleNamespace(i0=i, vel_enu=np.zeros((STEP + 1, 3)), lla=np.tile(LLA0, (STEP + 1, 1)))
         chunk = SimpleNamespace(ideal=SimpleNamespace(truth=truth), encoder=np.zeros((STEP + 1, 1)))
         o = nav.step(dth, dv, np.zeros(STEP), np.zeros(STEP), feedback.plan(refs.plan(chunk, i, STEP, None, ("z",))))
         alpha = sc.turntable(np.array([(i + STEP) * T]))[0][:, 0]
-        rows.append([i + STEP, *attitude_error(o.q[-1], quat_about_z(alpha)[0]), *o.vel_enu[-1, :2],
-                     (o.lla[-1, 1] - LLA0[1]) * r_n * np.cos(LAT), (o.lla[-1, 0] - LAT) * r_m])
+        north, east = position_error(o.lla[-1, 0] - LAT, o.lla[-1, 1] - LLA0[1], LAT, 0.0)
+        rows.append([i + STEP, *attitude_error(o.q[-1], quat_about_z(alpha)[0]), *o.vel_enu[-1, :2], east, north])
     return np.array(rows), feedback.aided.track()
 
 
@@ -66,6 +68,18 @@ def test_errors_stay_within_the_filters_three_sigma(run):
     z = rows[:, 1:8] / track[k, 7:14]
     assert np.all((np.abs(z) > 3).mean(0) <= 0.01), (np.abs(z) > 3).mean(0)
     assert np.all(np.sqrt((z * z).mean(0)) < 1.5), np.sqrt((z * z).mean(0))
+
+
+def test_a_fix_across_the_date_line_is_a_small_difference():
+    """The navigation's longitude integrates on past 180 deg where the truth's and the fixes' wrap
+    (earth.geodetic_of): started a whole turn of longitude from the truth, the filter runs over
+    15 min as it does from the same number, to the rounding of a longitude near 8 rad against one
+    near 2 (ulp 1.8e-15 rad against 4.4e-16: 1e-8 m a step; measured 4e-11 rad, 1.4e-9 m/s,
+    2.5e-7 m; the bounds 10 x that). Unwrapped, the east innovation is 2 pi (R_N + h) cos L = 3.5e7 m."""
+    same, (turned, _) = _aided_run(0.25)[0], _aided_run(0.25, turns=1)
+    np.testing.assert_allclose(turned[:, 1:4], same[:, 1:4], rtol=0, atol=5e-10)
+    np.testing.assert_allclose(turned[:, 4:6], same[:, 4:6], rtol=0, atol=2e-8)
+    np.testing.assert_allclose(turned[:, 6:8], same[:, 6:8], rtol=0, atol=3e-6)
 
 
 def test_drift_and_bias_estimates_converge(run):

@@ -58,7 +58,7 @@ def test_the_plan_follows_the_schedule_with_the_truths_velocity():
     p = refs.plan(_chunk(switch - 10, 20), switch - 10, 20, None, ("z",))
     np.testing.assert_array_equal(p.mode, [FREE] * 10 + [HORIZONTAL] * 10)
     np.testing.assert_array_equal(p.v_ref[10:, 0], (switch + 1 + np.arange(10)) * 1e-3)   # at the intervals' ends
-    assert not p.in_x
+    assert not p.in_x.any()
     p = refs.plan(_chunk(2 * switch - 1, 2), 2 * switch - 1, 2, None, ("z",))
     np.testing.assert_array_equal(p.mode, [HORIZONTAL, AZIMUTH])
 
@@ -121,7 +121,7 @@ def test_a_log_reference_is_turned_into_the_schemes_frame():
     chunk.aiding = {"log": SimpleNamespace(epoch=np.arange(11), value=np.tile([5.0, 0.0], (11, 1)),
                                            valid=np.ones(11, bool), sigma=np.full(2, 0.1))}
     p = References(sc).plan(chunk, 0, 10, None, ("z",))
-    assert p.in_x
+    assert p.in_x.all()
     np.testing.assert_allclose(p.v_ref, np.tile([5.0, 0.0, 0.0], (10, 1)), atol=1e-12)
 
 
@@ -143,9 +143,9 @@ def test_gnss_measurements_land_on_their_epochs_for_the_aided_filter():
     measured = np.flatnonzero(~np.isnan(p.z_vel[:, 0]))
     np.testing.assert_array_equal(measured + 1, [200, 600])           # rows are the intervals; ends are row + 1
     np.testing.assert_array_equal(np.flatnonzero(~np.isnan(p.z_pos[:, 0])), measured)
-    np.testing.assert_allclose(p.r_diag, [vel_sigma[0] ** 2, vel_sigma[1] ** 2, pos_sigma[1] ** 2, pos_sigma[0] ** 2],
-                               rtol=1e-15)
-    np.testing.assert_allclose(np.sqrt(p.r_diag[2:]), np.hypot(2.0, 1.0), rtol=1e-15)   # the voyage's 2 m white, 1 m slow
+    np.testing.assert_allclose(p.r_diag, np.tile([vel_sigma[0] ** 2, vel_sigma[1] ** 2, pos_sigma[1] ** 2,
+                                                  pos_sigma[0] ** 2], (600, 1)), rtol=1e-15)
+    np.testing.assert_allclose(np.sqrt(p.r_diag[:, 2:]), np.hypot(2.0, 1.0), rtol=1e-15)   # the voyage's 2 m white, 1 m slow
 
 
 def test_rotsins_run_refuses_a_bad_schedule_in_one_line(tmp_path):
@@ -159,3 +159,37 @@ def test_rotsins_run_refuses_a_bad_schedule_in_one_line(tmp_path):
     assert r.returncode == 2 and not (tmp_path / "out").exists()
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "nav.modes[1].from_h' = 1 is not after the entry before (2)" in lines[0], r.stderr
+
+
+def test_entries_meeting_in_one_chunk_keep_their_own_frames_and_variances():
+    """Two switches inside one chunk: the log's damping (its v^b turned into the scheme's frame,
+    in_x) then the GNSS velocity's (ENU, not turned), and the truth-aided filter then the GNSS-aided
+    one (each with its own variances). A flag or a variance set once for the chunk (as before) turned
+    the GNSS's ENU velocity by the INS's attitude, up to 2 |v| off, and gave the truth's rows the
+    GNSS's variances."""
+    ok = lambda k: np.ones(k, bool)
+    sc = SimpleNamespace(modes=(SimpleNamespace(start=0.0, code=HORIZONTAL, reference="log"),
+                                SimpleNamespace(start=0.025, code=HORIZONTAL, reference="gnss")),
+                         imu_rate=200, aided={})
+    chunk = _chunk(0, 10)
+    chunk.encoder = np.full((11, 1), np.pi / 2)
+    chunk.aiding = {"log": SimpleNamespace(epoch=np.arange(11), value=np.tile([5.0, 0.0], (11, 1)), valid=ok(11),
+                                           sigma=np.full(2, 0.1)),
+                    "gnss_vel": SimpleNamespace(epoch=np.arange(11), value=np.tile([1.0, 2.0, 0.0], (11, 1)),
+                                                valid=ok(11), sigma=np.full(3, 0.05))}
+    p = References(sc).plan(chunk, 0, 10, None, ("z",))
+    np.testing.assert_array_equal(p.in_x, [True] * 5 + [False] * 5)
+    np.testing.assert_allclose(p.v_ref[:5], np.tile([5.0, 0.0, 0.0], (5, 1)), atol=1e-12)
+    np.testing.assert_array_equal(p.v_ref[5:], np.tile([1.0, 2.0, 0.0], (5, 1)))
+    assert not p.since(5).in_x.any()
+
+    aided = {"update_s": 0.005, "velocity_sigma_mps": 0.5, "position_sigma_m": 7.0, "seed": 0}
+    sc = SimpleNamespace(modes=(SimpleNamespace(start=0.0, code=3, reference="truth"),
+                                SimpleNamespace(start=0.025, code=3, reference="gnss")), imu_rate=200, aided=aided)
+    chunk.ideal.truth.lla = np.tile([0.5, 1.9, 0.0], (11, 1))
+    fix = lambda sigma: SimpleNamespace(epoch=np.arange(11), value=np.tile([0.5, 1.9, 0.0], (11, 1)),
+                                        valid=ok(11), sigma=np.asarray(sigma))
+    chunk.aiding = {"gnss_vel": fix([0.05, 0.05, 0.1]), "gnss_pos": fix([2.0, 3.0, 4.0])}
+    p = References(sc).plan(chunk, 0, 10, None, ("z",))
+    np.testing.assert_allclose(p.r_diag[:5], np.tile([0.25, 0.25, 49.0, 49.0], (5, 1)), rtol=1e-15)
+    np.testing.assert_allclose(p.r_diag[5:], np.tile([0.0025, 0.0025, 9.0, 4.0], (5, 1)), rtol=1e-15)

@@ -11,7 +11,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from ..earth import radii
-from ..rotations import attitude_error
+from ..rotations import attitude_error, wrap_angle
 
 
 @dataclass
@@ -45,7 +45,8 @@ def motion_errors(i0, vel_enu, lla, truth):
 @register_jitable(inline="always")
 def position_error(d_lat, d_lon, lat, h):
     """North and east error (m) of a geodetic error (d_lat, d_lon) at the true latitude and height;
-    scalars or arrays (compiled into kernels too)."""
+    scalars or arrays (compiled into kernels too). d_lon is wrapped to (-pi, pi]: the truth's
+    longitude is (earth.geodetic_of), the navigation's integrates on across the date line."""
     r_m, r_n = radii(lat)
-    return d_lat * (r_m + h), d_lon * (r_n + h) * np.cos(lat)
+    return d_lat * (r_m + h), wrap_angle(d_lon) * (r_n + h) * np.cos(lat)
 

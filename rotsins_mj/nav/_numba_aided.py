@@ -17,21 +17,23 @@ Per update interval of c samples, dt = c T, at the state (L, h, v) of its end:
                    A[dp, dv] = I2 dt;   Phi = I + A + A^2 / 2
     propagation    P <- Phi P Phi^T + (Phi Q Phi^T + Q) dt / 2
     measurements   where the epoch has them: v_EN - v_ref,EN (H picks dv), and
-                   ((lon - lon_ref) (R_N + h) cos L, (lat - lat_ref) (R_M + h)) (H picks dp),
+                   (wrap(lon - lon_ref) (R_N + h) cos L, (lat - lat_ref) (R_M + h)) (H picks dp;
+                   wrap to (-pi, pi]: the reference's longitude is wrapped, the navigation's not),
                    scalar Joseph updates in turn (nav._numba_kalman.scalar_update)
     feedback       q_nx <- q(x[phi]) q_nx,  v_EN -= x[dv],  lat -= x[dp_N] / (R_M + h),
                    lon -= x[dp_E] / ((R_N + h) cos L) (in the previous epoch's too: the midpoint
                    extrapolation), eps_hat += x[eps],  nabla_hat += x[nabla]; x <- 0
 
-The position error's terms of the order v / R^2 and the Coriolis error of the velocity
-(2 dw_ie x v) are left out: 1e-7 of the kept ones at a ship's 10 m/s.
+The velocity error's terms in the position error through the rates, (2 dw_ie + dw_en) x v, are
+left out: on the Schuler loop (dp ~ R phi) they are 2 Omega v / g = 1.5e-4 (dw_ie) and v^2 / (R g)
+= 2e-6 (dw_en) of the f x phi term beside them at a ship's 10 m/s, far below what a fix corrects.
 """
 
 import numba
 import numpy as np
 
 from ..earth import OMEGA_IE, radii
-from ..rotations import qmul, quat_of_rotvec
+from ..rotations import qmul, quat_of_rotvec, wrap_angle
 from ._numba_kalman import compensate, dcm_xs, interval_sums, matmul, scalar_update
 from .strapdown import integrate
 
@@ -48,7 +50,7 @@ def run(dtheta, dvel, h_ref, vu_ref, T, m, C_xs, q_sx, z_vel, z_pos, r_diag, nav
     C_xs (n, 3, 3) or (1, 3, 3), q_sx (n, 4) or (0, 4): x against s, as alignment._numba_fine.run.
     z_vel (n, 3) : the reference velocity (ENU, m/s) at the intervals' ends, NaN where none;
     z_pos (n, 3) : the reference position (lat, lon rad, h m) there, NaN where none;
-    r_diag (4,) : the measurements' variances (v_E, v_N in m^2/s^2; p_E, p_N in m^2).
+    r_diag (n, 4) : the measurements' variances (v_E, v_N in m^2/s^2; p_E, p_N in m^2) at the intervals' ends.
     nav : the NavState's arrays (q, vel, lla, dth_p, dv_p, vel_p, lla_p).
     filt : (P (13, 13), gyro_bias (3,), accel_bias (3,), int_C (3, 3), dv_n (3,), C_end (3, 3),
         q_c (13, 13)), updated in place.
@@ -87,7 +89,7 @@ def run(dtheta, dvel, h_ref, vu_ref, T, m, C_xs, q_sx, z_vel, z_pos, r_diag, nav
         _propagate(P, q_c, int_C, dv_n, lla, vel, count[0] * T, work)
         if measured:
             x[:] = 0.0
-            _measure(P, x, vel, lla, z_vel[k], z_pos[k], r_diag)
+            _measure(P, x, vel, lla, z_vel[k], z_pos[k], r_diag[k])
             _feed_back(x, q, vel, vel_p, lla, lla_p, gyro_bias, accel_bias)
             out_q[k, :] = q
             out_v[k, :] = vel
@@ -159,7 +161,7 @@ def _measure(P, x, vel, lla, z_vel, z_pos, r_diag):
         for j in range(2):
             scalar_update(P, x, P[:, 3 + j].copy(), P[3 + j, 3 + j] + r_diag[j], vel[j] - z_vel[j] - x[3 + j])
     if not np.isnan(z_pos[0]):
-        y = ((lla[1] - z_pos[1]) * (r_n + h) * np.cos(lat), (lla[0] - z_pos[0]) * (r_m + h))
+        y = (wrap_angle(lla[1] - z_pos[1]) * (r_n + h) * np.cos(lat), (lla[0] - z_pos[0]) * (r_m + h))
         for j in range(2):
             scalar_update(P, x, P[:, 5 + j].copy(), P[5 + j, 5 + j] + r_diag[2 + j], y[j] - x[5 + j])
 

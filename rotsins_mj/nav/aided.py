@@ -60,7 +60,7 @@ def prior(table):
 class Aided:
     """One scheme's aided filter across chunks; ``integrate`` runs a stretch of aided intervals
     in place of nav.strapdown.integrate, with the measurements at their ends (z_vel, z_pos
-    (n, 3), NaN where none, r_diag (4,) their variances) and the scheme's frame against s (q_sx
+    (n, 3), NaN where none, r_diag (n, 4) their variances) and the scheme's frame against s (q_sx
     (n, 4), or None for s). ``track()`` is its record: (K, 1 + 6 + 13) epoch, the drift and bias
     estimates (s, SI), the states' 1-sigma."""
 
@@ -88,7 +88,7 @@ class Aided:
         C_xs, qs = (np.eye(3)[None], np.zeros((0, 4))) if q_sx is None else (np.zeros((1, 3, 3)), q_sx)
         rows = kernel.run(dtheta, dvel, h_ref, vu_ref, T, self.m, C_xs, np.ascontiguousarray(qs, float),
                           np.ascontiguousarray(z_vel, float), np.ascontiguousarray(z_pos, float),
-                          np.asarray(r_diag, float), (q, vel, lla, dth_p, dv_p, vel_p, lla_p),
+                          np.ascontiguousarray(r_diag, float), (q, vel, lla, dth_p, dv_p, vel_p, lla_p),
                           (self.P, self.gyro_bias, self.accel_bias, *self.sums, self.q_c), self.count,
                           out_q, out_v, out_lla, out_i, out_bias, out_sigma)
         if rows:

@@ -93,9 +93,9 @@ class Damper:
     """One scheme's damping network across chunks, the feedback its Strapdown runs.
 
     ``plan(mode, v_ref, in_x)`` gives the next intervals' modes (n,) int (FREE, HORIZONTAL,
-    AZIMUTH) and the reference velocity at their ends, v_ref (n, 3) m/s, ENU (in_x False) or in the
-    frame x the scheme integrates (in_x True: turned into n by the scheme's own attitude, a speed
-    log's); ``integrate`` is then called by Strapdown.step in place of nav.strapdown.integrate.
+    AZIMUTH) and the reference velocity at their ends, v_ref (n, 3) m/s, each ENU (in_x (n,) bool
+    False there) or in the frame x the scheme integrates (True: turned into n by the scheme's own
+    attitude, a speed log's); ``integrate`` is then called by Strapdown.step in place of nav.strapdown.integrate.
     """
 
     def __init__(self, gains, period):
@@ -103,25 +103,25 @@ class Damper:
         self.net = np.zeros(3)                     # y_E, y_N (m/s), and the mode of the last interval
         self.mode = np.zeros(0, np.int8)
         self.v_ref = np.zeros((0, 3))
-        self.in_x = False
+        self.in_x = np.zeros(0, np.bool_)
 
-    def plan(self, mode, v_ref, in_x=False):
+    def plan(self, mode, v_ref, in_x=None):
         self.mode = np.ascontiguousarray(mode, np.int8)
         self.v_ref = np.ascontiguousarray(v_ref, float)
-        self.in_x = bool(in_x)
+        self.in_x = np.zeros(len(self.mode), np.bool_) if in_x is None else np.ascontiguousarray(in_x, np.bool_)
         return self
 
     def integrate(self, dtheta, dvel, h_ref, vu_ref, T, *arrays):
         """nav.strapdown.integrate's arguments; the first len(dtheta) intervals of the plan are used
         and dropped from it."""
         n = len(dtheta)
-        mode, v_ref = self.mode[:n], self.v_ref[:n]
-        self.mode, self.v_ref = self.mode[n:], self.v_ref[n:]
+        mode, v_ref, in_x = self.mode[:n], self.v_ref[:n], self.in_x[:n]
+        self.mode, self.v_ref, self.in_x = self.mode[n:], self.v_ref[n:], self.in_x[n:]
         if not mode.any():
             self.net[:] = 0.0
             integrate(dtheta, dvel, h_ref, vu_ref, T, *arrays)
         else:
-            _damped(dtheta, dvel, h_ref, vu_ref, T, mode, v_ref, self.in_x, self.gains, self.net, *arrays)
+            _damped(dtheta, dvel, h_ref, vu_ref, T, mode, v_ref, in_x, self.gains, self.net, *arrays)
 
 
 @numba.njit(cache=True, nogil=True, fastmath={"contract"})
@@ -130,7 +130,7 @@ def _damped(dtheta, dvel, h_ref, vu_ref, T, mode, v_ref, in_x, gains, net, q, ve
     """nav.strapdown.integrate with the damping network (module docstring) around each interval.
 
     mode (n,) int8 : each interval's mode (FREE 0, HORIZONTAL 1, AZIMUTH 2); v_ref (n, 3) : the
-    reference velocity at its end (m/s; ENU, or in x if in_x); gains (4,) : k_v, k_t, k_a and the
+    reference velocity at its end (m/s; ENU, or in x where in_x (n,) bool); gains (4,) : k_v, k_t, k_a and the
     filter's step a = 1 - exp(-T / tau); net (3,) : y_E, y_N and the last interval's mode, updated
     in place (a change of mode restarts y from zero). The rest: integrate's.
 
@@ -157,7 +157,7 @@ def _damped(dtheta, dvel, h_ref, vu_ref, T, mode, v_ref, in_x, gains, net, q, ve
                                                                 vu_ref[k], w_fb)
         if m != FREE:
             re, rn = v_ref[k, 0], v_ref[k, 1]
-            if in_x:
+            if in_x[k]:
                 re, rn, _ = rotate_of(qc[0], qc[1], qc[2], qc[3], v_ref[k, 0], v_ref[k, 1], v_ref[k, 2])
             y_e += a * (v_new[0] - re - y_e)
             y_n += a * (v_new[1] - rn - y_n)

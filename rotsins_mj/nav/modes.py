@@ -89,14 +89,15 @@ def active(modes):
 class Plan:
     """What a chunk's n intervals from epoch ``first`` run: mode (n,) int8 (FREE, HORIZONTAL,
     AZIMUTH, AIDED); for damping the reference velocity at their ends v_ref (n, 3) m/s (ENU, or
-    in the scheme's frame x where in_x: a log's); for the aided filter the measurements z_vel,
-    z_pos (n, 3) (NaN where none) and their variances r_diag (4,); the scheme's frame against
-    s, q_sx (n, 4), or None for s."""
+    in the scheme's frame x where in_x (n,) bool: a log's); for the aided filter the measurements
+    z_vel, z_pos (n, 3) (NaN where none) and their variances r_diag (n, 4); the scheme's frame
+    against s, q_sx (n, 4), or None for s. Every array is per interval, so that the entries of a
+    schedule that meet inside one chunk keep their own reference frames and variances."""
 
     first: int
     mode: np.ndarray
     v_ref: np.ndarray
-    in_x: bool
+    in_x: np.ndarray
     z_vel: np.ndarray
     z_pos: np.ndarray
     r_diag: np.ndarray
@@ -105,8 +106,8 @@ class Plan:
     def since(self, k):
         """The plan from its interval k on."""
         cut = lambda a: None if a is None else a[k:]
-        return Plan(self.first + k, self.mode[k:], self.v_ref[k:], self.in_x, self.z_vel[k:], self.z_pos[k:],
-                    self.r_diag, cut(self.q_sx))
+        return Plan(self.first + k, self.mode[k:], self.v_ref[k:], self.in_x[k:], self.z_vel[k:], self.z_pos[k:],
+                    self.r_diag[k:], cut(self.q_sx))
 
 
 class Feedback:
@@ -144,10 +145,10 @@ class Feedback:
                     self.aided.restart(p.first + a)
                 self.damper.net[:] = 0.0               # damping after the filter starts from zero
                 self.aided.integrate(dtheta[s], dvel[s], h_ref[s], vu_ref[s], T, q_sx, p.z_vel[s], p.z_pos[s],
-                                     p.r_diag, *state, *outs)
+                                     p.r_diag[s], *state, *outs)
             else:
                 th, dv = self._compensated(dtheta[s], dvel[s], q_sx, T)
-                self.damper.plan(p.mode[s], p.v_ref[s], p.in_x).integrate(th, dv, h_ref[s], vu_ref[s], T, *state, *outs)
+                self.damper.plan(p.mode[s], p.v_ref[s], p.in_x[s]).integrate(th, dv, h_ref[s], vu_ref[s], T, *state, *outs)
             self.was_aided = bool(aided[a])
 
     def _compensated(self, dtheta, dvel, q_sx, T):
@@ -179,7 +180,7 @@ class References:
         ends = first + 1 + np.arange(n)
         which = np.searchsorted(self.starts, first + np.arange(n), side="right") - 1
         nan = np.full((n, 3), np.nan)
-        p = Plan(first, np.zeros(n, np.int8), np.zeros((n, 3)), False, nan, nan.copy(), np.ones(4), q_sx)
+        p = Plan(first, np.zeros(n, np.int8), np.zeros((n, 3)), np.zeros(n, bool), nan, nan.copy(), np.ones((n, 4)), q_sx)
         for k in np.unique(which[which >= 0]):
             entry, sel = self.modes[k], which == k
             if entry.code == FREE:
@@ -193,7 +194,7 @@ class References:
             else:
                 vals, ok = self._held(chunk, entry.reference, ends[sel])
                 if entry.reference == "log":
-                    p.in_x = True
+                    p.in_x[sel] = True
                     vals = _log_in_x(vals, chunk.encoder[ends[sel] - chunk.ideal.truth.i0], None if q_sx is None
                                      else q_sx[sel], axes)
                 p.v_ref[sel] = vals
@@ -207,7 +208,7 @@ class References:
             every = max(1, round(a["update_s"] * self.rate))
             sv, sp = a["velocity_sigma_mps"], a["position_sigma_m"]
             p.z_vel[sel], p.z_pos[sel] = truth_measurements(chunk.ideal.truth, ends, every, sv, sp, a["seed"])
-            p.r_diag = np.array([sv * sv, sv * sv, sp * sp, sp * sp])
+            p.r_diag[sel] = [sv * sv, sv * sv, sp * sp, sp * sp]
             return
         vel, pos = _series(chunk, "gnss_vel"), _series(chunk, "gnss_pos")
         rows = np.flatnonzero(sel)
@@ -216,7 +217,7 @@ class References:
             hit = (at < len(ends)) & (ends[np.minimum(at, len(ends) - 1)] == s.epoch) & s.valid
             z[rows[at[hit]]] = np.asarray(s.value, float)[hit]
         sig_n, sig_e = pos.sigma[0], pos.sigma[1]         # m north, east (sensors.aiding.GnssSpec.sigma)
-        p.r_diag = np.array([vel.sigma[0] ** 2, vel.sigma[1] ** 2, sig_e ** 2, sig_n ** 2])
+        p.r_diag[sel] = [vel.sigma[0] ** 2, vel.sigma[1] ** 2, sig_e ** 2, sig_n ** 2]
 
     def _held(self, chunk, reference, ends):
         """The reference's latest valid measurement at each epoch of ``ends`` (m, 3), and whether

@@ -59,6 +59,7 @@ from geographiclib.geodesic import Geodesic
 
 from .. import earth, units
 from ..keys import Key, ListOf, OptionalTable, fail
+from ..rotations import wrap_angle
 from . import spline
 
 KNOT_S = 1.0                 # s between the realized path's knots
@@ -392,11 +393,6 @@ def _integrate(y, t_a, t_b, kind, p, knots, j_first, lat_max):
     return top
 
 
-def _wrap(a):
-    """An angle into [-pi, pi)."""
-    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
-
-
 class _Planner:
     """Plans a Route's path (the module docstring) into a Track."""
 
@@ -497,10 +493,10 @@ class _Planner:
     def _aim_course(self, course):
         """The turn (rad) after which the ship heads at the azimuth ``course``: the geodesic's
         own turning during the turn (sin(lat) dlon/dt) taken out by iteration."""
-        angle = _wrap(course - self.y[2])
+        angle = wrap_angle(course - self.y[2])
         for _ in range(TURN_ITERATIONS):
             after = self._turn(angle, trial=True)
-            miss = _wrap(course - after[2])
+            miss = wrap_angle(course - after[2])
             if abs(miss) < TURN_TOLERANCE:
                 return angle
             angle += miss
@@ -510,13 +506,13 @@ class _Planner:
         """The turn (rad) after which the ship heads along the geodesic to ``waypoint``: the
         azimuth from where the turn ends, iterated (the turn moves the ship)."""
         start = self.y.copy()
-        angle = _wrap(self._inverse(waypoint)["azi1"] * units.DEG - start[2])
+        angle = wrap_angle(self._inverse(waypoint)["azi1"] * units.DEG - start[2])
         for _ in range(TURN_ITERATIONS):
             after = self._turn(angle, trial=True)
             saved, self.y = self.y, after
             inv = self._inverse(waypoint)
             self.y = saved
-            miss = _wrap(inv["azi1"] * units.DEG - after[2])
+            miss = wrap_angle(inv["azi1"] * units.DEG - after[2])
             if inv["s12"] < 2.0 * self.V / self.r.turn_rate:          # two turn radii
                 self._refuse(f"is {inv['s12']:.0f} m from where the turn onto it ends: too close to turn to", "waypoint")
             if abs(miss) < TURN_TOLERANCE:
