@@ -99,6 +99,29 @@ def test_error_budget_terms_add_up_to_the_prediction():
     assert np.abs(parts["gyro z"][:, 6:8]).max() > np.abs(parts["gyro x, y"][:, 6:8]).max()   # rotation modulates x, y
 
 
+@pytest.mark.parametrize("name, scheme", [("swing-sixteen-position", "conventional"), ("static-four-position", "improved")])
+def test_the_prediction_in_windows_is_the_whole_grids(monkeypatch, name, scheme):
+    """predict steps window by window (memory bounded by the window, not the run): with windows of
+    1000 steps the rows are the one window's to the bit, across the swing's and the turntable's
+    drivers with their time derivatives (the conventional scheme's dC_ns/dt), a turntable lag, and
+    the damping network's filter carried across windows and restarted at each switch (free, then
+    horizontal, then azimuth damping)."""
+    from rotsins_mj import scenario
+    from rotsins_mj.evaluation import linear
+
+    sc = scenario.load(name, hours=3.0).updated({"nav": {"modes": [
+        {"from_h": 0.0, "mode": "free"}, {"from_h": 1.0, "mode": "horizontal-damping"},
+        {"from_h": 2.0, "mode": "azimuth-damping"}]}})
+    lag = lambda t: 1e-5 * np.sin(t / 7.0)[:, None] * np.ones(len(sc.turntable.axes))
+    whole = linear.predict(sc, scheme, EPS, NAB, lag=lag)
+    monkeypatch.setattr(linear, "WINDOW_STEPS", 1000)
+    windows = linear.predict(sc, scheme, EPS, NAB, lag=lag)
+    assert len(whole[0].t) > 10_000                            # more than ten windows
+    for a, b in zip((whole[0].t, whole[0].phi, whole[0].dv, whole[0].dpos, whole[1]),
+                    (windows[0].t, windows[0].phi, windows[0].dv, windows[0].dpos, windows[1])):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_accelerometer_matrix_terms_of_the_budget():
     """The accelerometers' error matrix in the budget: a z accelerometer's scale factor does
     nothing with the height held; an x accelerometer misaligned toward z (it reads g sin 10 arcsec

@@ -130,15 +130,16 @@ def _rhs(x, lat, h, eps_n, nabla_n, g, net):
 
 
 @numba.njit(cache=True, nogil=True)
-def _rk4(x, t, eps_n, nabla_n, lat, h, g, net):
+def _rk4(x, t, eps_n, nabla_n, lat, h, g, net, mode):
     """RK4 over the rows of x (n, 9) from x[0] at times t (n,), the drivers at the steps' ends and
     middles; net (n - 1, 5): each step's damping network (k_v, k_t, k_a, tau, mode), whose filter
-    state restarts from zero where the mode changes (a switch: bumpless)."""
+    state restarts from zero where the mode changes (a switch: bumpless); ``mode`` the mode of the
+    step before x[0] (NaN at the start: a restart)."""
     for k in range(x.shape[0] - 1):
         dt = t[k + 1] - t[k]
         e0, e1, e2 = eps_n[2 * k], eps_n[2 * k + 1], eps_n[2 * k + 2]
         a0, a1, a2 = nabla_n[2 * k], nabla_n[2 * k + 1], nabla_n[2 * k + 2]
-        if k == 0 or net[k, 4] != net[k - 1, 4]:
+        if net[k, 4] != (mode if k == 0 else net[k - 1, 4]):
             x[k, 7:] = 0.0
         xk, nk = x[k], net[k, :4]
         k1 = _rhs(xk, lat, h, e0, a0, g, nk)
@@ -163,15 +164,24 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0), net=None):
     drivers eps_n, nabla_n (len(t), 3) sampled at t and at the midpoints: arrays of shape
     (2 len(t) - 1, 3), even rows at t. ``net`` (len(t) - 1, 5): each step's damping network
     (network_rows; None: free inertial throughout)."""
-    n = len(t)
-    x = np.zeros((n, 9))
-    x[0, :3] = phi0
-    net = np.zeros((max(n - 1, 0), 5)) if net is None else np.ascontiguousarray(net, dtype=float)
-    _rk4(x, np.asarray(t, float), np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
-         float(lat), float(h), float(gravity(lat, h)), net)
+    net = np.zeros((max(len(t) - 1, 0), 5)) if net is None else net
+    x = _propagated(t, eps_n, nabla_n, lat, h, net, phi0)
     r_m, r_n = radii(lat)
     dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
     return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
+
+
+def _propagated(t, eps_n, nabla_n, lat, h, net, phi0=None, x0=None, mode=np.nan):
+    """The state rows (len(t), 9) from phi0 (the start) or carried on from x0 (9,), the state at
+    t[0], whose step before ran in ``mode``: propagate's (the network's net as it takes it)."""
+    x = np.zeros((len(t), 9))
+    if x0 is None:
+        x[0, :3] = phi0
+    else:
+        x[0] = x0
+    _rk4(x, np.asarray(t, float), np.ascontiguousarray(eps_n, dtype=float), np.ascontiguousarray(nabla_n, dtype=float),
+         float(lat), float(h), float(gravity(lat, h)), np.ascontiguousarray(net, dtype=float), float(mode))
+    return x
 
 
 def network_rows(scenario, t):
@@ -193,17 +203,28 @@ def network_rows(scenario, t):
 def grid(t0, t1, step, cuts=()):
     """Times from t0 to t1 (s) in uniform steps of at most ``step`` between the ``cuts`` (s, the
     mode switches, each a grid point), and their midpoints: (t (n + 1,), tm (2 n + 1,))."""
+    t = _grid_points(t0, t1, step, cuts)
+    return t, _with_midpoints(t)
+
+
+def _grid_points(t0, t1, step, cuts=()):
+    """grid's times t (n + 1,)."""
     edges = [t0] + sorted(c for c in cuts if t0 < c < t1) + [t1]
     parts = []
     for a, b in zip(edges[:-1], edges[1:]):
         n = max(1, int(np.ceil((b - a) / step - 1e-9)))
         parts.append(a + np.arange(n) * ((b - a) / n))
-    t = np.r_[np.concatenate(parts), t1]
+    return np.r_[np.concatenate(parts), t1]
+
+
+def _with_midpoints(t):
+    """Times t (n + 1,) and their midpoints, interleaved: (2 n + 1,)."""
     tm = np.empty(2 * len(t) - 1)
     tm[::2], tm[1::2] = t, 0.5 * (t[:-1] + t[1:])
-    return t, tm
+    return tm
 
 
+WINDOW_STEPS = 1 << 15                      # grid steps a window of drivers holds (predict: ~60 MB at most)
 TURN_STEP = np.deg2rad(2.0)                 # rad an axis turns per step at most (midpoint rule: 1e-4 relative)
 
 
@@ -239,6 +260,22 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     scenario's schedule drives C_ns(t); ``lag`` gives (n, k), one column per axis.
     """
 
+    parts = list(_windows(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag, attitude, lever_arm,
+                          phi0, step, accel_scale, gravity_disturbance))
+    t, phi, dv, dpos, vehicle = (np.concatenate(a) for a in zip(*parts))
+    return LinearResult(t, phi, dv, dpos), vehicle
+
+
+def _windows(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag, attitude, lever_arm, phi0, step,
+             accel_scale, gravity_disturbance, rows_every_s=None):
+    """predict's history window by window of WINDOW_STEPS steps: (t, phi, dv, dpos, vehicle) of
+    each, at every point of the grid, or with ``rows_every_s`` at the points whose index is a
+    multiple of that time in the grid's (first) steps, and the last. The drivers of
+    a window are computed on its points and midpoints with a point more on each side (the halo),
+    so that their time derivatives (np.gradient: central differences) are the whole grid's; the
+    state is carried from window to window, the damping network's filter too, so the result is
+    the whole grid's at any length, in memory bounded by the window (not by the run: 30 days on
+    the swing's 0.22 s grid would be 24 million midpoints, 20 GB of drivers at once)."""
     periods = [c.period for prof in scenario.swing.values() for c in prof.components]
     if periods:                            # the drivers turn with the swing: sample it 20 times a period
         step = min(step, min(periods) / 10.0)
@@ -246,8 +283,40 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
         step = min(step, TURN_STEP / scenario.turntable_rate)       # share of the rate, gravity in s) every 2 deg
     if damped(scenario.modes) and scenario.damping.tau > 0:
         step = min(step, scenario.damping.tau)                   # RK4 on the network's filter
-    t, tm = grid(scenario.nav_start, scenario.duration, step, [m.start for m in scenario.modes])
-    net = network_rows(scenario, t)
+    t = _grid_points(scenario.nav_start, scenario.duration, step, [m.start for m in scenario.modes])
+    if lever_arm is None:
+        lever_arm = model_lever_arm(load_rig(scenario.model_path))
+    e = EncoderSpec.from_table(scenario.errors["encoder"]) if encoder is None else encoder
+    phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
+    x, mode, n = None, np.nan, len(t) - 1
+    every = 1 if rows_every_s is None or n == 0 else max(1, round(rows_every_s / (t[1] - t[0])))
+    for s0 in range(0, max(n, 1), WINDOW_STEPS):
+        s1 = min(n, s0 + WINDOW_STEPS)
+        a, b = max(0, s0 - 1), min(n, s1 + 1)                      # the window's points and the halo's
+        cut = slice(2 * (s0 - a), 2 * (s1 - a) + 1)
+        eps_n, nab_n, delta, offset = _drivers(scenario, scheme, _with_midpoints(t[a:b + 1]), cut, gyro_bias, accel_bias, gyro_scale,
+                                               e, lag, attitude, lever_arm, accel_scale, gravity_disturbance)
+        tw = t[s0:s1 + 1]
+        net = network_rows(scenario, tw)
+        start = phi0 + delta[0] if x is None else None
+        x = _propagated(tw, eps_n, nab_n, scenario.latitude, scenario.height, net, start, x, mode)
+        mode = net[-1, 4] if len(net) else mode
+        phi = x[:, :3] - delta[::2]
+        keep = np.flatnonzero((np.arange(s0, s1 + 1) % every == 0) | (np.arange(s0, s1 + 1) == n))
+        keep = keep[keep > 0] if s0 > 0 else keep                 # a window's first point is the last one's end
+        r_m, r_n = radii(scenario.latitude)
+        h = scenario.height
+        dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(scenario.latitude)], -1)
+        yield tw[keep], phi[keep], x[keep, 3:5], dpos[keep], (phi + offset[::2])[keep]
+        x = x[-1]
+
+
+def _drivers(scenario, scheme, tm, cut, gyro_bias, accel_bias, gyro_scale, e, lag, attitude, lever_arm,
+             accel_scale, gravity_disturbance):
+    """The drivers of one window of predict's grid: from its midpoint times ``tm`` (with the halo),
+    on the rows ``cut`` of them: eps_n, nabla_n (m, 3) as propagate takes them, the rotation
+    delta^n (m, 3) between the frame integrated and the one the drivers are resolved in (the
+    commanded removal's; zeros otherwise), and the vehicle attitude's encoder offset (m, 3)."""
     lat, h = scenario.latitude, scenario.height
     sw = scenario.swing
     C_nb = euler_to_dcm(sw["roll"](tm)[0], sw["pitch"](tm)[0], sw["azimuth"](tm)[0])
@@ -256,8 +325,6 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     C_nominal = C_nb @ dcm_bs(alpha, axes)
     C_ns = C_nominal if attitude is None else attitude(tm)
     w_ie_n = np.array([0.0, OMEGA_IE * np.cos(lat), OMEGA_IE * np.sin(lat)])
-    if lever_arm is None:
-        lever_arm = model_lever_arm(load_rig(scenario.model_path))
     w_s = axes_in_s(alpha, axes)                                  # (m, k, 3) each axis in s
     omega = _weighted(alpha_rate, w_s)                            # w_bs^s
     f_s = _circling(omega, np.gradient(omega, tm, axis=0), np.asarray(lever_arm, float))
@@ -265,9 +332,7 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     w_is_s = np.swapaxes(C_ns, -1, -2) @ w_ie_n + omega
     M = np.asarray(gyro_scale, float)
     eps_s = np.asarray(gyro_bias) + (w_is_s @ M.T if M.ndim == 2 else M * w_is_s)
-    e = EncoderSpec.from_table(scenario.errors["encoder"]) if encoder is None else encoder
     e_m = encoder_error(e, alpha, alpha_rate, 1.0 / scenario.imu_rate)     # (m, k)
-    phi0 = np.asarray(scenario.initial_error if phi0 is None else phi0, float)
     eps_n = (C_ns @ eps_s[..., None])[..., 0]
     Ma = np.asarray(accel_scale, float)
     f_in = (np.swapaxes(C_ns, -1, -2) @ f_n[..., None])[..., 0]                 # f^s
@@ -277,18 +342,14 @@ def predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale=(0.0, 0.0, 0.0),
     if dg is not None:                                            # in n: not modulated by the rotation
         nab_n = nab_n - (dg(tm) if callable(dg) else np.asarray(dg, float))
     a_n = np.einsum("mab,mjb->mja", C_ns, w_s)                    # (m, k, 3) each axis in n
+    delta = np.zeros_like(eps_n)
     if SCHEMES[scheme].removed_rotation == "commanded":
         D = e_m if lag is None else e_m + lag(tm)                 # measured minus commanded angles
         carried = np.einsum("mab,mjb->mja", np.gradient(C_ns, tm, axis=0), w_s)   # (dC_ns/dt) w_j
         eps_n = eps_n - _weighted(D, np.cross(w_ie_n, a_n) + carried)
         delta = _weighted(D, a_n)                                 # delta^n
         nab_n = nab_n - _weighted(D, np.cross(f_n[:, None], a_n))  # f_n: gravity and the lever arm's circle
-        res = propagate(t, eps_n, nab_n, lat, h, phi0 + delta[0], net)
-        res.phi = res.phi - delta[::2]
-    else:
-        res = propagate(t, eps_n, nab_n, lat, h, phi0, net)
-    vehicle = res.phi + _weighted(e_m, a_n)[::2]
-    return res, vehicle
+    return eps_n[cut], nab_n[cut], delta[cut], _weighted(e_m, a_n)[cut]
 
 
 def _weighted(x, v):
@@ -418,12 +479,10 @@ def errors_track(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, l
     """The linear model's vehicle errors for the given errors (SI, s-frame; ``encoder`` an
     EncoderSpec; ``gravity_disturbance`` the truth's disturbance of gravity, see predict) as rows
     of an evaluation.track.Track (see predict_track)."""
-    res, vehicle = predict(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder=encoder, lag=lag, phi0=phi0,
-                           step=step, accel_scale=accel_scale,
-                           gravity_disturbance=gravity_disturbance)
-    every = max(1, round(step / (res.t[1] - res.t[0])))             # rows every ``step`` (a swing's finer)
-    keep = np.unique(np.r_[np.arange(0, len(res.t), every), len(res.t) - 1])      # and the last
-    res, vehicle = LinearResult(res.t[keep], res.phi[keep], res.dv[keep], res.dpos[keep]), vehicle[keep]
+    parts = list(_windows(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag, None, None, phi0, step,
+                          accel_scale, gravity_disturbance, rows_every_s=step))   # rows every ``step`` (a swing's finer)
+    t, phi, dv, dpos, vehicle = (np.concatenate(a) for a in zip(*parts))
+    res = LinearResult(t, phi, dv, dpos)
     sw = scenario.swing
     q_true = dcm_to_quat(euler_to_dcm(sw["roll"](res.t)[0], sw["pitch"](res.t)[0], sw["azimuth"](res.t)[0]))
     q_est = quat_mul(rotvec_to_quat(-vehicle), q_true)        # C_est = (I - [phi x]) C_true
