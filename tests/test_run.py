@@ -70,6 +70,22 @@ def test_run_writes_every_output(short_runs):
         assert np.abs(d_north).max() == pytest.approx(summ["schemes"]["improved"]["max_abs"]["pos_north_m"], rel=1e-9)
 
 
+def test_the_evaluation_is_streamed_every_second_to_the_runs_end(short_runs):
+    """evaluation.h5's series go to the file as the run goes (the command's memory flat whatever
+    the run's length): each scheme's rows every 1 s from the navigation's start to its end, in
+    order, none lost or twice, the last the summary's final values (the vehicle's columns)."""
+    from rotsins_mj.jobs.report import FIELDS
+    d = short_runs["swing-four-position"]
+    summ = json.loads((d / "summary.json").read_text())
+    with h5py.File(d / "evaluation.h5") as f:
+        assert f.attrs["complete"]
+        for scheme, s in summ["schemes"].items():
+            rows = f[f"{scheme}/series"][()]
+            np.testing.assert_array_equal(rows[:, 0], np.arange(0.0, 0.05 * 3600 + 1))
+            final = [s["final"][k] * scale for k, _, _, scale in FIELDS[:8]]
+            np.testing.assert_allclose(rows[-1, 1:9], final, rtol=1e-12)
+
+
 def test_figures_label_their_axes(short_runs, tmp_path):
     """Every panel of every run figure has a y label with units and a legend (report.save
     refuses otherwise), and the figures are PNG images of a readable size."""

@@ -28,12 +28,14 @@ VEHICLE_COLUMNS = 8                  # the first columns: the vehicle's errors
 
 class Track:
     """A scheme's vehicle errors over a stream: maximum absolute values and final values at the
-    full rate, and the rows of every ``every``-th epoch (t_s, then TRACK_COLUMNS); and the
-    maximum attitude error phi (E, N, U) of the frame the scheme integrates, which leaves out what
-    lies between that frame and the vehicle (the mount's deflection)."""
+    full rate, and the rows of every ``every``-th epoch (t_s, then TRACK_COLUMNS), kept (``series``)
+    or handed to ``sink`` as they come (a function of the rows, (m, 1 + len(TRACK_COLUMNS)): a
+    file, so that memory stays flat over a long run); and the maximum attitude error phi (E, N, U)
+    of the frame the scheme integrates, which leaves out what lies between that frame and the
+    vehicle (the mount's deflection)."""
 
-    def __init__(self, rate, every):
-        self.rate, self.every = rate, every
+    def __init__(self, rate, every, sink=None):
+        self.rate, self.every, self.sink = rate, every, sink
         self.max_abs = np.zeros(len(TRACK_COLUMNS))
         self.final = np.full(len(TRACK_COLUMNS), np.nan)
         self._rows = []
@@ -56,7 +58,8 @@ class Track:
         if first < len(rows):
             keep = slice(first, None, self.every)
             idx = np.arange(i0 + first, i0 + len(rows), self.every)
-            self._rows.append(np.column_stack([idx / self.rate, rows[keep]]))
+            block = np.column_stack([idx / self.rate, rows[keep]])
+            self._rows.append(block) if self.sink is None else self.sink(block)
 
     def series(self):
         """(M, 1 + len(TRACK_COLUMNS)) decimated rows: t_s, then TRACK_COLUMNS."""
@@ -114,10 +117,11 @@ class RunningMax:
 
 
 class SchemeTracks(dict):
-    """{scheme: Track} of the schemes a stream navigates, every ``every``-th epoch kept; a consumer."""
+    """{scheme: Track} of the schemes a stream navigates, every ``every``-th epoch kept (or handed
+    to ``sinks[scheme]``, see Track); a consumer."""
 
-    def __init__(self, schemes, rate, every):
-        super().__init__({name: Track(rate, every) for name in schemes})
+    def __init__(self, schemes, rate, every, sinks=None):
+        super().__init__({name: Track(rate, every, None if sinks is None else sinks[name]) for name in schemes})
 
     def add(self, navigated):
         tr = navigated.truth

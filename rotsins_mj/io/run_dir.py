@@ -23,7 +23,9 @@ import numpy as np
 
 from ..evaluation.track import TRACK_COLUMNS, VEHICLE_COLUMNS
 from ..refusal import UserError, reason
-from .atomic import write_bytes_atomic
+from .streamed_h5 import StreamedH5
+
+_SERIES_CHUNK = 4096                  # rows of an evaluation series per HDF5 chunk (400 kB)
 
 SUMMARY, REPORT, DATASET, EVALUATION, PLAYBACK, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
                                                              "playback.h5", "INCOMPLETE")
@@ -79,19 +81,49 @@ class RunDir:
         return read_evaluation(p, max_rows) if p.is_file() else ({}, None)
 
 
-def write_evaluation(path, series, linear, motion, axes):
-    """evaluation.h5: per scheme its series and linear prediction (M, 12), and the motion (K, 4 + k)
-    of a turntable of ``axes``; built in memory (a few MB) and written as one file image, so that
-    a write the machine refuses is an ordinary OSError (write_atomic's refusal), never HDF5
-    failing to flush at its close."""
-    with h5py.File(Path(path).name, "w", driver="core", backing_store=False) as f:
-        for name in series:
-            for k, v in (("series", series[name]), ("linear", linear[name])):
-                f.create_dataset(f"{name}/{k}", data=v).attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
-        f.create_dataset("motion", data=motion).attrs["columns"] = motion_columns(axes)
-        f.flush()
-        image = f.id.get_file_image()
-    write_bytes_atomic(path, image)
+class EvaluationWriter(StreamedH5):
+    """evaluation.h5 streamed (a StreamedH5): each scheme's series appended as the run goes, so
+    that the command's memory stays flat whatever the run's length (30 days at 1 Hz are 2.6
+    million rows, 250 MB a scheme), then at the end (``finish``) the linear predictions and the
+    motion. ``rows``: the series' rows a scheme expects, for the free-space check."""
+
+    def __init__(self, path, schemes, rows, keep_partial=False):
+        width = 1 + len(TRACK_COLUMNS)
+        super().__init__(path, 2 * 8 * width * rows * len(schemes), keep_partial)
+        self.series = {}
+        for name in schemes:
+            ds = self.f.create_dataset(f"{name}/series", shape=(0, width), maxshape=(None, width), dtype="f8",
+                                       chunks=(max(1, min(rows, _SERIES_CHUNK)), width))
+            ds.attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
+            self.series[name] = ds
+
+    def appender(self, name):
+        """The function that appends rows (m, 1 + len(TRACK_COLUMNS)) to scheme ``name``'s series (it
+        holds the writer, not the array: a failed file's arrays must close with it, StreamedH5._drop)."""
+
+        def append(rows):
+            ds = self.series[name]
+            n = ds.shape[0]
+            ds.resize(n + len(rows), axis=0)
+            self.put(ds, n, rows)
+        return append
+
+    def read(self, name, max_rows=None):
+        """Scheme ``name``'s series so far, strided to at most ``max_rows`` rows."""
+        ds = self.series[name]
+        return ds[::max(1, -(-len(ds) // max_rows))] if max_rows and len(ds) else ds[()]
+
+    def finish(self, linear, motion, axes):
+        """The linear predictions ({scheme: (K, 12)}) and the motion (K, 4 + k) of a turntable of
+        ``axes``; then the file is complete (renamed from its .part)."""
+        arrays = [(f"{name}/linear", rows, " ".join(("t_s",) + TRACK_COLUMNS)) for name, rows in linear.items()]
+        self.closing = {}                                 # held by the writer, as the series are
+        for key, rows, columns in arrays + [("motion", motion, motion_columns(axes))]:
+            self.closing[key] = self.array(self.f, key, len(rows), rows.shape[1])
+            self.closing[key].attrs["columns"] = columns
+            if len(rows):
+                self.put(self.closing[key], 0, rows)   # a write the machine refuses: put's one line
+        self.__exit__(None, None, None)
 
 
 def read_evaluation(path, max_rows=None):

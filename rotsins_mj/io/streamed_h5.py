@@ -94,7 +94,7 @@ class StreamedH5:
             try:
                 self.f.attrs["complete"] = True
                 self.f.close()
-            except OSError as e:
+            except (OSError, RuntimeError) as e:         # HDF5's flush at the close (h5py: RuntimeError)
                 self.failed = True
                 self._drop()
                 raise UserError(f"{self.path}: the write failed ({reason(e)}); the partial file is removed") from None

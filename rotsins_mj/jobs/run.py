@@ -27,6 +27,9 @@ from .interrupt import signal_name
 
 MOTION_WINDOW_S = 1800.0       # the motion figure's window
 MOTION_RATE_HZ = 10
+#: Rows of a scheme's series the figures are drawn from at most (strided from evaluation.h5): every
+#: 1 Hz row up to 277 h; 30 days every 3 s, which the figures' envelope (1000 bins of 43 min) draws alike.
+FIGURE_ROWS = 1_000_000
 
 
 def default_dir(scenario_name):
@@ -70,7 +73,10 @@ class RunOutputs:
         self.marker.write_text(f"run of {scenario.name} in progress; started {datetime.now():%Y-%m-%d %H:%M:%S}\n")
         try:                                         # from here an exception (an interrupt) is marked
             self.models = error_models(scenario, seed, self.off, calibration)
-            self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate)
+            self.evaluation = run_dir.EvaluationWriter(self.out / run_dir.EVALUATION, schemes,
+                                                       scenario.n_epochs // scenario.imu_rate + 1, keep_partial=True)
+            self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate,
+                                       sinks={name: self.evaluation.appender(name) for name in schemes})
             self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
             self.lag = TurntableLag(scenario, every=scenario.imu_rate)
             self.navigation = default_navigation(scenario, schemes)
@@ -89,6 +95,8 @@ class RunOutputs:
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and hasattr(self, "evaluation"):
+            self.evaluation.__exit__(exc_type, exc, tb)        # finish closes it otherwise
         try:
             self.files.__exit__(exc_type, exc, tb)
         except BaseException as closing:             # a writer that could not finish its file
@@ -97,6 +105,12 @@ class RunOutputs:
         if exc_type is not None:
             self._mark(exc)
         return False
+
+    def abandon(self, exc):
+        """Give the run up unfinished (``exc``: why; another run of its pass failed): its
+        evaluation file closed and removed (or kept partial after an interrupt), INCOMPLETE says so."""
+        self.evaluation.__exit__(type(exc), exc, None)
+        self._mark(exc)
 
     def _mark(self, exc):
         """INCOMPLETE says how and where the run stopped (``exc``: why)."""
@@ -116,6 +130,7 @@ class RunOutputs:
         try:
             return self._finish(wall)
         except BaseException as exc:
+            self.evaluation.__exit__(type(exc), exc, exc.__traceback__)     # a no-op once it is complete
             self._mark(exc)
             raise
 
@@ -130,8 +145,8 @@ class RunOutputs:
                                       gravity_disturbance=at_site(sc, self.seed),
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
-        series = {name: t.series() for name, t in self.tracks.items()}
-        run_dir.write_evaluation(out / run_dir.EVALUATION, series, linear, self.motion.array(), sc.turntable.axes)
+        series = {name: self.evaluation.read(name, FIGURE_ROWS) for name in self.schemes}
+        self.evaluation.finish(linear, self.motion.array(), sc.turntable.axes)
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
                                  off=[] if self.ideal else list(self.off), stopped=stopped, linear=linear,

@@ -172,7 +172,7 @@ def _one_pass(table, source, point_tables, dirs, seed, threads=None, progress=Fa
             summaries.append(r.finish(wall))
         except BaseException as exc:              # the points not finished say so too, not "in progress"
             for rest in runs[k + 1:]:
-                rest._mark(type(exc))
+                rest.abandon(exc)
             raise
     return summaries, os.getpid()
 
