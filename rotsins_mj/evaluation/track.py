@@ -26,19 +26,33 @@ TRACK_COLUMNS = ("roll_rad", "pitch_rad", "heading_rad", "vel_east_mps", "vel_no
 VEHICLE_COLUMNS = 8                  # the first columns: the vehicle's errors
 
 
+class KeptRows:
+    """Where a consumer's decimated rows go: kept in memory (``append(rows)`` (m, width), ``read()``
+    (M, width)). A run's go to its evaluation file instead (io.run_dir.EvaluationWriter.rows, the
+    same two calls), so that its memory stays flat whatever its length."""
+
+    def __init__(self, width):
+        self.width, self._blocks = width, []
+
+    def append(self, rows):
+        self._blocks.append(rows)
+
+    def read(self):
+        return np.concatenate(self._blocks) if self._blocks else np.empty((0, self.width))
+
+
 class Track:
     """A scheme's vehicle errors over a stream: maximum absolute values and final values at the
-    full rate, and the rows of every ``every``-th epoch (t_s, then TRACK_COLUMNS), kept (``series``)
-    or handed to ``sink`` as they come (a function of the rows, (m, 1 + len(TRACK_COLUMNS)): a
-    file, so that memory stays flat over a long run); and the maximum attitude error phi (E, N, U)
-    of the frame the scheme integrates, which leaves out what lies between that frame and the
-    vehicle (the mount's deflection)."""
+    full rate, and the rows of every ``every``-th epoch (t_s, then TRACK_COLUMNS) into ``store``
+    (a KeptRows by default); and the maximum attitude error phi (E, N, U) of the frame the scheme
+    integrates, which leaves out what lies between that frame and the vehicle (the mount's
+    deflection)."""
 
-    def __init__(self, rate, every, sink=None):
-        self.rate, self.every, self.sink = rate, every, sink
+    def __init__(self, rate, every, store=None):
+        self.rate, self.every = rate, every
+        self.store = KeptRows(1 + len(TRACK_COLUMNS)) if store is None else store
         self.max_abs = np.zeros(len(TRACK_COLUMNS))
         self.final = np.full(len(TRACK_COLUMNS), np.nan)
-        self._rows = []
 
     @property
     def frame_max(self):
@@ -58,12 +72,11 @@ class Track:
         if first < len(rows):
             keep = slice(first, None, self.every)
             idx = np.arange(i0 + first, i0 + len(rows), self.every)
-            block = np.column_stack([idx / self.rate, rows[keep]])
-            self._rows.append(block) if self.sink is None else self.sink(block)
+            self.store.append(np.column_stack([idx / self.rate, rows[keep]]))
 
     def series(self):
         """(M, 1 + len(TRACK_COLUMNS)) decimated rows: t_s, then TRACK_COLUMNS."""
-        return np.concatenate(self._rows) if self._rows else np.empty((0, 1 + len(TRACK_COLUMNS)))
+        return self.store.read()
 
 
 @numba.njit(cache=True, nogil=True)
@@ -117,11 +130,11 @@ class RunningMax:
 
 
 class SchemeTracks(dict):
-    """{scheme: Track} of the schemes a stream navigates, every ``every``-th epoch kept (or handed
-    to ``sinks[scheme]``, see Track); a consumer."""
+    """{scheme: Track} of the schemes a stream navigates, every ``every``-th epoch kept (in
+    ``stores[scheme]``, see Track); a consumer."""
 
-    def __init__(self, schemes, rate, every, sinks=None):
-        super().__init__({name: Track(rate, every, None if sinks is None else sinks[name]) for name in schemes})
+    def __init__(self, schemes, rate, every, stores=None):
+        super().__init__({name: Track(rate, every, None if stores is None else stores[name]) for name in schemes})
 
     def add(self, navigated):
         tr = navigated.truth
@@ -180,11 +193,12 @@ class TurntableLag:
     """The turntable's true angles minus the commanded ones (rad, each axis) every ``every``
     epochs: the servo's tracking lag and the rate instability's angle, which the paper's
     conventional scheme takes for rotation of the vehicle and which only the truth holds; a
-    consumer. ``function()`` interpolates it for evaluation.linear.predict's ``lag``."""
+    consumer, its rows (t_s, then each axis's lag) into ``store`` (a KeptRows by default).
+    ``function()`` interpolates it for evaluation.linear.predict's ``lag``."""
 
-    def __init__(self, scenario, every):
+    def __init__(self, scenario, every, store=None):
         self.sc, self.every = scenario, every
-        self.t, self.lag = [], []
+        self.store = KeptRows(1 + len(scenario.turntable.axes)) if store is None else store
 
     def add(self, navigated):
         truth = navigated.truth
@@ -192,13 +206,13 @@ class TurntableLag:
         idx = np.arange(truth.i0 + first, truth.i0 + len(truth), self.every)
         if len(idx):
             t = idx / self.sc.imu_rate
-            self.t.append(t)
-            self.lag.append(truth.turntable_angle[idx - truth.i0] - self.sc.turntable(t)[0])
+            self.store.append(np.column_stack([t, truth.turntable_angle[idx - truth.i0] - self.sc.turntable(t)[0]]))
 
     def function(self):
         """lag(t) (t.shape + (k,)) by linear interpolation between the samples of each axis, or
         None before any."""
-        if not self.t:
+        rows = self.store.read()
+        if not len(rows):
             return None
-        t, lag = np.concatenate(self.t), np.concatenate(self.lag)
+        t, lag = rows[:, 0], rows[:, 1:]
         return lambda tq: np.stack([np.interp(tq, t, lag[:, j]) for j in range(lag.shape[1])], -1)

@@ -9,7 +9,9 @@ playback file) and read by ``compare`` and the viewer.
     run.h5           only with --dataset: the full-rate dataset (rotsins_mj.io) with /nav/<scheme>/
     evaluation.h5    /<scheme>/series and /<scheme>/linear (M, 12): t_s, then
                      evaluation.track.TRACK_COLUMNS; /motion (K, 4 + k): t_s, vehicle roll, pitch,
-                     heading, the k turntable axes' angles (rad), the motion window at its rate
+                     heading, the k turntable axes' angles (rad), the motion window at its rate;
+                     /turntable_lag (M, 1 + k): t_s, each axis's true minus commanded angle (rad)
+                     at 1 Hz (evaluation.track.TurntableLag). Written as the run goes.
     INCOMPLETE       "in progress" while the run is going, left if it stops: "interrupted at
                      T h of D h (SIGNAL)", the files being written then still NAME.part, or
                      "failed at ... (Error)". Finished runs do not have it.
@@ -25,7 +27,7 @@ from ..evaluation.track import TRACK_COLUMNS, VEHICLE_COLUMNS
 from ..refusal import UserError, reason
 from .streamed_h5 import StreamedH5
 
-_SERIES_CHUNK = 4096                  # rows of an evaluation series per HDF5 chunk (400 kB)
+_ROWS_CHUNK = 4096                    # rows of an evaluation array per HDF5 chunk (400 kB for a series)
 
 SUMMARY, REPORT, DATASET, EVALUATION, PLAYBACK, INCOMPLETE = ("summary.json", "report.md", "run.h5", "evaluation.h5",
                                                              "playback.h5", "INCOMPLETE")
@@ -82,48 +84,54 @@ class RunDir:
 
 
 class EvaluationWriter(StreamedH5):
-    """evaluation.h5 streamed (a StreamedH5): each scheme's series appended as the run goes, so
-    that the command's memory stays flat whatever the run's length (30 days at 1 Hz are 2.6
-    million rows, 250 MB a scheme), then at the end (``finish``) the linear predictions and the
-    motion. ``rows``: the series' rows a scheme expects, for the free-space check."""
+    """evaluation.h5 streamed (a StreamedH5): the consumers' rows appended as the run goes (each
+    scheme's series, ``rows``; the turntable's lag), so that the command's memory stays flat
+    whatever the run's length (30 days at 1 Hz are 2.6 million rows, 250 MB a scheme), then at the
+    end (``finish``) the linear predictions and the motion. ``rows``: the rows a series expects at
+    most, for the free-space check (twice: the linear prediction beside it)."""
 
     def __init__(self, path, schemes, rows, keep_partial=False):
-        width = 1 + len(TRACK_COLUMNS)
-        super().__init__(path, 2 * 8 * width * rows * len(schemes), keep_partial)
-        self.series = {}
-        for name in schemes:
-            ds = self.f.create_dataset(f"{name}/series", shape=(0, width), maxshape=(None, width), dtype="f8",
-                                       chunks=(max(1, min(rows, _SERIES_CHUNK)), width))
-            ds.attrs["columns"] = " ".join(("t_s",) + TRACK_COLUMNS)
-            self.series[name] = ds
+        super().__init__(path, 2 * 8 * (1 + len(TRACK_COLUMNS)) * rows * len(schemes), keep_partial)
+        self.expected, self.arrays = rows, {}             # the writer holds the arrays (StreamedH5._drop)
 
-    def appender(self, name):
-        """The function that appends rows (m, 1 + len(TRACK_COLUMNS)) to scheme ``name``'s series (it
-        holds the writer, not the array: a failed file's arrays must close with it, StreamedH5._drop)."""
-
-        def append(rows):
-            ds = self.series[name]
-            n = ds.shape[0]
-            ds.resize(n + len(rows), axis=0)
-            self.put(ds, n, rows)
-        return append
-
-    def read(self, name, max_rows=None):
-        """Scheme ``name``'s series so far, strided to at most ``max_rows`` rows."""
-        ds = self.series[name]
-        return ds[::max(1, -(-len(ds) // max_rows))] if max_rows and len(ds) else ds[()]
+    def rows(self, key, columns):
+        """A store of rows (evaluation.track.KeptRows's calls) in the resizable array ``key`` with
+        ``columns`` (names)."""
+        ds = self.f.create_dataset(key, shape=(0, len(columns)), maxshape=(None, len(columns)), dtype="f8",
+                                   chunks=(max(1, min(self.expected, _ROWS_CHUNK)), len(columns)))
+        ds.attrs["columns"] = " ".join(columns)
+        self.arrays[key] = ds
+        return _StoredRows(self, key)
 
     def finish(self, linear, motion, axes):
         """The linear predictions ({scheme: (K, 12)}) and the motion (K, 4 + k) of a turntable of
         ``axes``; then the file is complete (renamed from its .part)."""
         arrays = [(f"{name}/linear", rows, " ".join(("t_s",) + TRACK_COLUMNS)) for name, rows in linear.items()]
-        self.closing = {}                                 # held by the writer, as the series are
         for key, rows, columns in arrays + [("motion", motion, motion_columns(axes))]:
-            self.closing[key] = self.array(self.f, key, len(rows), rows.shape[1])
-            self.closing[key].attrs["columns"] = columns
+            self.arrays[key] = self.array(self.f, key, len(rows), rows.shape[1])
+            self.arrays[key].attrs["columns"] = columns
             if len(rows):
-                self.put(self.closing[key], 0, rows)   # a write the machine refuses: put's one line
+                self.put(self.arrays[key], 0, rows)    # a write the machine refuses: put's one line
         self.__exit__(None, None, None)
+
+
+class _StoredRows:
+    """EvaluationWriter's array ``key`` as a store: ``append(rows)``, ``read(max_rows=None)`` (what
+    it holds so far, strided to at most max_rows). It names the array, not holds it: a failed
+    file's arrays must close with it (StreamedH5._drop)."""
+
+    def __init__(self, writer, key):
+        self.writer, self.key = writer, key
+
+    def append(self, rows):
+        ds = self.writer.arrays[self.key]
+        n = ds.shape[0]
+        ds.resize(n + len(rows), axis=0)
+        self.writer.put(ds, n, rows)
+
+    def read(self, max_rows=None):
+        ds = self.writer.arrays[self.key]
+        return ds[::max(1, -(-len(ds) // max_rows))] if max_rows and len(ds) else ds[()]
 
 
 def read_evaluation(path, max_rows=None):

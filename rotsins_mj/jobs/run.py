@@ -10,7 +10,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from ..evaluation.track import MotionWindow, SchemeTracks, TurntableLag
+from ..evaluation.track import TRACK_COLUMNS, MotionWindow, SchemeTracks, TurntableLag
 from ..io import run_dir
 from ..io.atomic import write_text_atomic
 from ..io.dataset_format import playback_every
@@ -75,10 +75,12 @@ class RunOutputs:
             self.models = error_models(scenario, seed, self.off, calibration)
             self.evaluation = run_dir.EvaluationWriter(self.out / run_dir.EVALUATION, schemes,
                                                        scenario.n_epochs // scenario.imu_rate + 1, keep_partial=True)
+            columns = ("t_s",) + TRACK_COLUMNS
             self.tracks = SchemeTracks(schemes, scenario.imu_rate, every=scenario.imu_rate,
-                                       sinks={name: self.evaluation.appender(name) for name in schemes})
+                                       stores={name: self.evaluation.rows(f"{name}/series", columns) for name in schemes})
             self.motion = MotionWindow(scenario, MOTION_WINDOW_S, MOTION_RATE_HZ)
-            self.lag = TurntableLag(scenario, every=scenario.imu_rate)
+            self.lag = TurntableLag(scenario, every=scenario.imu_rate, store=self.evaluation.rows(
+                "turntable_lag", ["t_s"] + [f"lag_{a}_rad" for a in scenario.turntable.axes]))
             self.navigation = default_navigation(scenario, schemes)
             if playback:
                 self.writers.append(self.files.enter_context(PlaybackWriter(
@@ -145,7 +147,7 @@ class RunOutputs:
                                       gravity_disturbance=at_site(sc, self.seed),
                                       **({} if sc.alignment is None else start(inits[name])))
                   for name in self.schemes}
-        series = {name: self.evaluation.read(name, FIGURE_ROWS) for name in self.schemes}
+        series = {name: t.store.read(FIGURE_ROWS) for name, t in self.tracks.items()}
         self.evaluation.finish(linear, self.motion.array(), sc.turntable.axes)
         stopped = {k: None if i is None else i / sc.imu_rate for k, i in self.navigation.stopped_at().items()}
         summary = report.summary(sc, self.seed, self.ideal, self.tracks, wall,
