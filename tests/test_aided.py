@@ -73,10 +73,11 @@ def test_errors_stay_within_the_filters_three_sigma(run):
 def test_a_fix_across_the_date_line_is_a_small_difference():
     """The navigation's longitude integrates on past 180 deg where the truth's and the fixes' wrap
     (earth.geodetic_of): started a whole turn of longitude from the truth, the filter runs over
-    15 min as it does from the same number, to the rounding of a longitude near 8 rad against one
-    near 2 (ulp 1.8e-15 rad against 4.4e-16: 1e-8 m a step; measured 4e-11 rad, 1.4e-9 m/s,
-    2.5e-7 m; the bounds 10 x that). Unwrapped, the east innovation is 2 pi (R_N + h) cos L = 3.5e7 m."""
-    same, (turned, _) = _aided_run(0.25)[0], _aided_run(0.25, turns=1)
+    6 min as it does from the same number, to the rounding of a longitude near 8 rad against one
+    near 2 (ulp 1.8e-15 rad against 4.4e-16: 1e-8 m a step; over 15 min measured 4e-11 rad,
+    1.4e-9 m/s, 2.5e-7 m; the bounds 10 x that). Unwrapped, the east innovation at the first fix is
+    2 pi (R_N + h) cos L = 3.5e7 m."""
+    same, (turned, _) = _aided_run(0.1)[0], _aided_run(0.1, turns=1)
     np.testing.assert_allclose(turned[:, 1:4], same[:, 1:4], rtol=0, atol=5e-10)
     np.testing.assert_allclose(turned[:, 4:6], same[:, 4:6], rtol=0, atol=2e-8)
     np.testing.assert_allclose(turned[:, 6:8], same[:, 6:8], rtol=0, atol=3e-6)

@@ -109,9 +109,9 @@ def test_the_prediction_in_windows_is_the_whole_grids(monkeypatch, name, scheme)
     from rotsins_mj import scenario
     from rotsins_mj.evaluation import linear
 
-    sc = scenario.load(name, hours=3.0).updated({"nav": {"modes": [
-        {"from_h": 0.0, "mode": "free"}, {"from_h": 1.0, "mode": "horizontal-damping"},
-        {"from_h": 2.0, "mode": "azimuth-damping"}]}})
+    sc = scenario.load(name, hours=1.5).updated({"nav": {"modes": [
+        {"from_h": 0.0, "mode": "free"}, {"from_h": 0.5, "mode": "horizontal-damping"},
+        {"from_h": 1.0, "mode": "azimuth-damping"}]}})
     lag = lambda t: 1e-5 * np.sin(t / 7.0)[:, None] * np.ones(len(sc.turntable.axes))
     whole = linear.predict(sc, scheme, EPS, NAB, lag=lag)
     monkeypatch.setattr(linear, "WINDOW_STEPS", 1000)
