@@ -78,6 +78,7 @@ class Aligned:
         self.gyro_bias, self.accel_bias = np.zeros(3), np.zeros(3)
         self.result = None
         self.end_error = None                 # phi (E, N, U; rad) against the frame's truth at the end epoch
+        self.sigma = None                     # the filter's 1-sigma of STATES at the end (nav.initial)
         self._rows, self._pending = [], []         # the record: rows, and updates not yet in rows
 
     def state(self, chunk, inc, q_sx):
@@ -100,6 +101,9 @@ class Aligned:
         if k + n < self.end:
             return None
         r = self.result = self.fine.result()
+        st = self.settings                    # uncompensated, the drift and bias stay their priors' size
+        self.sigma = r.sigma if self.compensate else np.r_[r.sigma[:5], np.broadcast_to(st["gyro_sigma"], 3),
+                                                           np.broadcast_to(st["accel_sigma"], 3)]
         self.end_error = attitude_error(r.q_nx, _frame(truth.q_ns, q_sx, self.end - truth.i0))
         if self.compensate:
             self.gyro_bias, self.accel_bias = r.gyro_bias, r.accel_bias

@@ -18,7 +18,12 @@ chunking); with ``gnss``, MeasuredChunk.aiding's "gnss_vel" and "gnss_pos" at th
 with their sigma. Between measurements the covariance is propagated every update_s.
 
 The filter starts at the first aided interval from the [nav.aided] priors (1-sigma: level,
-heading, velocity, position, drift, bias) with zero estimates; its process noise is the
+heading, velocity, position, drift, bias) with zero estimates, or where that interval is the
+first after a self-alignment, from the alignment's own 1-sigma of what it shares (attitude,
+velocity, drift and bias: the estimates it compensates leave that much; alignment.fine), the
+position's from the priors; without that, a heading prior of the configured 10 arcmin against
+an alignment's tens of arcsec let the heading wander within it, which position and velocity
+fixes observe only through the ship's turns and accelerations. Its process noise is the
 scenario's gyro angle random walk and accelerometer velocity random walk, the drift and bias
 random constants. It keeps its estimates across a switch out of the mode: the estimated drift and
 bias stay compensated (nav.modes.Feedback), as a ship's INS keeps its last calibration; switching
@@ -74,9 +79,14 @@ class Aided:
         self.count = np.zeros(2, np.int64)
         self._track = []
 
-    def restart(self, epoch):
-        """A new aided stretch from ``epoch``: the covariance from the priors, the sums empty."""
-        self.P = np.diag(self.sigma0 ** 2)
+    def restart(self, epoch, aligned=None):
+        """A new aided stretch from ``epoch``: the covariance from the priors, or where it starts
+        from a self-alignment's end, ``aligned`` (its 1-sigma of alignment.fine.STATES), from that
+        for the attitude, velocity, drift and bias (the position's from the priors); the sums empty."""
+        sigma = self.sigma0.copy()
+        if aligned is not None:
+            sigma[[0, 1, 2, 3, 4, 7, 8, 9, 10, 11, 12]] = aligned
+        self.P = np.diag(sigma ** 2)
         self.sums[0][:], self.sums[1][:] = 0.0, 0.0
         self.count[:] = (0, epoch)
 

@@ -7,8 +7,10 @@ frame itself), until ``state(chunk, inc, q_sx)`` returns the frame's estimated s
 attitude q_nx, velocity, position) at an epoch of that chunk, from which the scheme navigates on
 (Scheme.start); before, it returns None. Its ``gyro_bias`` and ``accel_bias`` (frame x, rad/s and
 m/s^2) are the drifts and biases it estimated, which the navigation compensates in that scheme's
-increments (zero when it estimates none). The self-alignment is one
-(rotsins_mj.alignment.initialiser.Aligned).
+increments (zero when it estimates none); its ``sigma``, once it has a state, the 1-sigma of
+that state's errors and of those estimates (alignment.fine.STATES), or None where it has no
+covariance: an aided filter that starts where it ends starts from it (nav.modes.Feedback). The
+self-alignment is one (rotsins_mj.alignment.initialiser.Aligned).
 """
 
 import numpy as np
@@ -21,6 +23,7 @@ class FromTruth:
     C_est = (I - [phi x]) C_true C_sx; velocity and position exact. The paper's simulation starts so."""
 
     gyro_bias = accel_bias = np.zeros(3)
+    sigma = None
 
     def __init__(self, phi):
         self.phi = np.asarray(phi, float)

@@ -125,6 +125,12 @@ class Feedback:
                       if any(m.code == AIDED for m in scenario.modes) else None)
         self.was_aided = False
         self.p = None
+        self.handed = None                         # (epoch, 1-sigma (N,)) the initialiser left
+
+    def hand_over(self, epoch, sigma):
+        """The initialiser's 1-sigma at the navigation's start epoch (alignment.fine.STATES): an
+        aided stretch that starts there starts from it (nav.aided.Aided.restart)."""
+        self.handed = (epoch, sigma)
 
     def plan(self, p):
         self.p = p
@@ -142,7 +148,8 @@ class Feedback:
             q_sx = None if p.q_sx is None else p.q_sx[s]
             if aided[a]:
                 if not self.was_aided:
-                    self.aided.restart(p.first + a)
+                    e = p.first + a
+                    self.aided.restart(e, self.handed[1] if self.handed and self.handed[0] == e else None)
                 self.damper.net[:] = 0.0               # damping after the filter starts from zero
                 self.aided.integrate(dtheta[s], dvel[s], h_ref[s], vu_ref[s], T, q_sx, p.z_vel[s], p.z_pos[s],
                                      p.r_diag[s], *state, *outs)

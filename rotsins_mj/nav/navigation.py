@@ -88,6 +88,8 @@ class Navigation:
             if state is None:
                 return SchemeOutput.unavailable(tr.i0, len(tr), nav.outputs)
             i0, q_nx, vel, lla = state
+            if name in self.feedback and init.sigma is not None:
+                self.feedback[name].hand_over(i0, init.sigma)
             j = i0 - tr.i0                             # the start epoch's row of the truth
             self.height[name] = lla[2]
             pre = SchemeOutput.unavailable(tr.i0, j, nav.outputs).join(nav.start(i0, q_nx, vel, lla, enc[j]))
