@@ -166,9 +166,13 @@ def propagate(t, eps_n, nabla_n, lat, h, phi0=(0.0, 0.0, 0.0), net=None):
     (network_rows; None: free inertial throughout)."""
     net = np.zeros((max(len(t) - 1, 0), 5)) if net is None else net
     x = _propagated(t, eps_n, nabla_n, lat, h, net, phi0)
+    return LinearResult(t, x[:, :3], x[:, 3:5], _position_m(x, lat, h))
+
+
+def _position_m(x, lat, h):
+    """The position error (n, 2) m north, east of the state rows x (n, 9)."""
     r_m, r_n = radii(lat)
-    dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
-    return LinearResult(t, x[:, :3], x[:, 3:5], dpos)
+    return np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(lat)], -1)
 
 
 def _propagated(t, eps_n, nabla_n, lat, h, net, phi0=None, x0=None, mode=np.nan):
@@ -275,7 +279,7 @@ def _windows(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag, 
     so that their time derivatives (np.gradient: central differences) are the whole grid's; the
     state is carried from window to window, the damping network's filter too, so the result is
     the whole grid's at any length, in memory bounded by the window (not by the run: 30 days on
-    the swing's 0.22 s grid would be 24 million midpoints, 20 GB of drivers at once)."""
+    the turntable's 0.22 s grid are 23 million midpoints, about 15 GB of drivers at once)."""
     periods = [c.period for prof in scenario.swing.values() for c in prof.components]
     if periods:                            # the drivers turn with the swing: sample it 20 times a period
         step = min(step, min(periods) / 10.0)
@@ -294,8 +298,9 @@ def _windows(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag, 
         s1 = min(n, s0 + WINDOW_STEPS)
         a, b = max(0, s0 - 1), min(n, s1 + 1)                      # the window's points and the halo's
         cut = slice(2 * (s0 - a), 2 * (s1 - a) + 1)
-        eps_n, nab_n, delta, offset = _drivers(scenario, scheme, _with_midpoints(t[a:b + 1]), cut, gyro_bias, accel_bias, gyro_scale,
-                                               e, lag, attitude, lever_arm, accel_scale, gravity_disturbance)
+        eps_n, nab_n, delta, offset = _drivers(scenario, scheme, _with_midpoints(t[a:b + 1]), cut, gyro_bias,
+                                               accel_bias, gyro_scale, e, lag, attitude, lever_arm, accel_scale,
+                                               gravity_disturbance)
         tw = t[s0:s1 + 1]
         net = network_rows(scenario, tw)
         start = phi0 + delta[0] if x is None else None
@@ -304,10 +309,8 @@ def _windows(scenario, scheme, gyro_bias, accel_bias, gyro_scale, encoder, lag, 
         phi = x[:, :3] - delta[::2]
         keep = np.flatnonzero((np.arange(s0, s1 + 1) % every == 0) | (np.arange(s0, s1 + 1) == n))
         keep = keep[keep > 0] if s0 > 0 else keep                 # a window's first point is the last one's end
-        r_m, r_n = radii(scenario.latitude)
-        h = scenario.height
-        dpos = np.stack([x[:, 5] * (r_m + h), x[:, 6] * (r_n + h) * np.cos(scenario.latitude)], -1)
-        yield tw[keep], phi[keep], x[keep, 3:5], dpos[keep], (phi + offset[::2])[keep]
+        dpos = _position_m(x[keep], scenario.latitude, scenario.height)
+        yield tw[keep], phi[keep], x[keep, 3:5], dpos, (phi + offset[::2])[keep]
         x = x[-1]
 
 
