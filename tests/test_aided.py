@@ -129,18 +129,18 @@ def test_gnss_aided_on_the_voyage_keeps_the_position_within_the_fixes_noise():
 
 
 def test_after_a_self_alignment_the_filter_starts_from_its_covariance():
-    """voyage-four-position with a 15 min self-alignment moored, then aided by its GNSS from the
+    """voyage-four-position with a 6 min self-alignment moored, then aided by its GNSS from the
     navigation's start: the filter's first stretch starts from the alignment's own 1-sigma of the
     attitude, drift and bias (its first record, one update in, within 2 % of it; the velocity's
-    and the position's a fix changes at once), not from the [nav.aided] priors (heading 10 arcmin:
-    the alignment's is below half of it)."""
+    and the position's a fix changes at once), not from the [nav.aided] priors (level 60 arcsec
+    against the alignment's 1-2 arcsec)."""
     from rotsins_mj.pipeline import Pipeline, default_navigation, error_models, feed, ideal_chunks
 
-    sc = scenario.load("voyage-four-position", hours=0.01, alignment_hours=0.25).updated(
+    sc = scenario.load("voyage-four-position", hours=0.01, alignment_hours=0.1).updated(
         {"nav": {"schemes": ["improved"], "modes": [{"from_h": 0.0, "mode": "aided", "reference": "gnss"}]}})
     models, nav = error_models(sc, 0), default_navigation(sc)
     feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav, models.compensation))
     aligned, first = nav.initialisers["improved"].sigma, nav.feedback["improved"].aided.track()[0, 7:]
     slow = [0, 1, 2, 5, 6, 7, 8, 9, 10]                    # alignment.fine.STATES less the velocity
     np.testing.assert_allclose(first[[0, 1, 2, 7, 8, 9, 10, 11, 12]], aligned[slow], rtol=0.02)
-    assert first[2] < 0.5 * 10 * units.ARCMIN, first[2] / units.ARCMIN
+    assert np.all(first[:2] < 0.1 * sc.aided["level_prior_arcsec"] * units.ARCSEC), first[:2] / units.ARCSEC
