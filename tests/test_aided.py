@@ -141,6 +141,9 @@ def test_after_a_self_alignment_the_filter_starts_from_its_covariance():
     models, nav = error_models(sc, 0), default_navigation(sc)
     feed(ideal_chunks(sc, models), Pipeline([], models.sensors, nav, models.compensation))
     aligned, first = nav.initialisers["improved"].sigma, nav.feedback["improved"].aided.track()[0, 7:]
-    slow = [0, 1, 2, 5, 6, 7, 8, 9, 10]                    # alignment.fine.STATES less the velocity
-    np.testing.assert_allclose(first[[0, 1, 2, 7, 8, 9, 10, 11, 12]], aligned[slow], rtol=0.02)
+    from rotsins_mj.alignment.fine import STATES as FINE_STATES
+    from rotsins_mj.nav.aided import ALIGNED, STATES
+    assert [STATES[i] for i in ALIGNED] == list(FINE_STATES)          # the hand-over's mapping, by name
+    slow = [k for k, name in enumerate(FINE_STATES) if not name.startswith("dv_")]   # a fix moves dv at once
+    np.testing.assert_allclose(first[[ALIGNED[k] for k in slow]], aligned[slow], rtol=0.02)
     assert np.all(first[:2] < 0.1 * sc.aided["level_prior_arcsec"] * units.ARCSEC), first[:2] / units.ARCSEC

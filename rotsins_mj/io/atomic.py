@@ -54,11 +54,6 @@ def write_text_atomic(path, text):
     write_atomic(path, lambda tmp: Path(tmp).write_text(text))
 
 
-def write_bytes_atomic(path, data):
-    """A binary file written whole or not at all."""
-    write_atomic(path, lambda tmp: Path(tmp).write_bytes(data))
-
-
 @contextmanager
 def atomic_dir(path):
     """Yield a temporary sibling directory NAME.part to fill; on success rename it to ``path``

@@ -39,6 +39,8 @@ from . import _numba_aided as kernel
 N = kernel.N
 STATES = ("phi_E", "phi_N", "phi_U", "dv_E", "dv_N", "dp_E", "dp_N", "eps_x", "eps_y", "eps_z",
           "nabla_x", "nabla_y", "nabla_z")
+#: The states the self-alignment's filter has too (alignment.fine.STATES, in its order): all but the position.
+ALIGNED = tuple(i for i, name in enumerate(STATES) if not name.startswith("dp_"))
 
 #: the [nav.aided] keys: name -> (default, lo, hi, doc)
 KEYS = {
@@ -85,7 +87,7 @@ class Aided:
         for the attitude, velocity, drift and bias (the position's from the priors); the sums empty."""
         sigma = self.sigma0.copy()
         if aligned is not None:
-            sigma[[0, 1, 2, 3, 4, 7, 8, 9, 10, 11, 12]] = aligned
+            sigma[list(ALIGNED)] = aligned
         self.P = np.diag(sigma ** 2)
         self.sums[0][:], self.sums[1][:] = 0.0, 0.0
         self.count[:] = (0, epoch)
