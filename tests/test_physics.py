@@ -133,3 +133,27 @@ def test_the_ship_s_motion_acts_on_the_physics_as_the_apparent_gravity_s_change(
     moored = scenario.load("swing-four-position", hours=0.05, alignment_hours=0.1, changes=[VOYAGE])
     assert not physics.excitation(moored, rig, 0, 1000).any()          # moored through the alignment
     assert physics.excitation(scenario.load("swing-four-position", hours=0.01, alignment_hours=0), rig, 0, 10) is None
+
+
+def test_the_rollout_without_its_checks_is_the_rollout():
+    """physics._rolled (MuJoCo's rollout given its shapes, its checks and copies skipped) gives
+    the states of mujoco.rollout.rollout to the bit, with the ship's forces and without."""
+    from rotsins_mj.studies import VOYAGE
+    sc = scenario.load("swing-four-position", hours=0.05, alignment_hours=0, changes=[VOYAGE])
+    rig = open_rig(sc)
+    m = rig.model
+    m.opt.timestep = 1.0 / sc.physics_rate
+    k, n = 100 * sc.physics_rate, 500
+    ctrl, _ = physics.controls(sc, rig, k, n)
+    xfrc = physics.excitation(sc, rig, k, n)
+    data = physics.settle(rig, ctrl[0], 0.5)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty((1, mujoco.mj_stateSize(m, spec)))
+    mujoco.mj_getState(m, data, state[0], spec)
+    with rollout.Rollout(nthread=0) as roller:
+        forced = physics._rolled(roller, m, data, state, ctrl, xfrc)
+        free = physics._rolled(roller, m, data, state, ctrl, None)
+    assert np.array_equal(forced, rollout.rollout(m, data, state, np.hstack([ctrl, xfrc])[None],
+                                                  control_spec=physics._XFRC_SPEC)[0])
+    assert np.array_equal(free, rollout.rollout(m, data, state, ctrl[None])[0])
+    assert not np.array_equal(forced, free)

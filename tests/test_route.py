@@ -186,6 +186,17 @@ def test_the_route_is_planned_again_not_pickled():
     assert np.array_equal(back.route.track.knots, knots)
 
 
+def test_a_process_plans_an_equal_route_once():
+    """Each segment of a run unpickles its own Route: the process's plan of an equal route is
+    taken (the same Track), another route's is its own."""
+    import pickle
+    sc = _voyage(hours=0.1)
+    back = pickle.loads(pickle.dumps(sc))
+    assert back.route is not sc.route and back.route.track is sc.route.track
+    other = _voyage(hours=0.1, heading_deg=100.0).route
+    assert other != sc.route and other.track is not sc.route.track
+
+
 @pytest.mark.parametrize("name", ["voyage-four-position", "voyage-sixteen-position", "voyage-30-day"])
 def test_the_built_in_voyages_sail_after_a_moored_alignment(name):
     """The built-in voyages: moored (speed 0, heading held) through the 4 h alignment, then at
@@ -217,5 +228,15 @@ def test_the_distance_sailed_is_the_speed_integrated():
     sailed = np.concatenate([[0.0], np.cumsum(0.5 * (np.hypot(*vel[1:, :2].T) + np.hypot(*vel[:-1, :2].T)) * 0.1)])
     got = track.distance(t)
     assert sailed[-1] > 25e3
+    assert np.array_equal(got, _distance_on_every_knot(track, t))
+    for piece in (t[:7], t[-3:], t[1000:1001], np.array([-300.0, -256.0, 3600.0 + 256.0, 4000.0])):
+        assert np.array_equal(track.distance(piece), _distance_on_every_knot(track, piece)), piece
     assert np.abs(got - sailed).max() < 1e-5 * sailed[-1], np.abs(got - sailed).max()
     assert not track_of(scenario.load("swing-four-position", hours=0.01, alignment_hours=0)).distance(t).any()
+
+
+def _distance_on_every_knot(track, t):
+    """Track.distance interpolated on the whole track at once (the reference of its window):
+    ``t`` beyond the track's ends takes the end's distance."""
+    from rotsins_mj.sim.route import KNOT_S, PAD_S
+    return np.interp(t / KNOT_S + PAD_S, np.arange(len(track.knots)), track._sailed) - track._sailed[PAD_S]

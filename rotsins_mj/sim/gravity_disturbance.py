@@ -125,6 +125,12 @@ class GravityField:
         self._gm = GaussMarkov(RandomStream(seed, "gravity"), sigma, spec.correlation, self.step)
         self._nodes = np.empty((0, 3))
 
+    @property
+    def along_track(self):
+        """Whether the field reads the distance travelled (gauss-markov; the others are the
+        same everywhere)."""
+        return self.spec.model == "gauss-markov"
+
     def components(self, lat, lon, distance):
         """(xi, eta, anomaly) (n, 3) at n positions lat, lon (rad) and distances (m) travelled."""
         s = np.atleast_1d(np.asarray(distance, float))

@@ -170,9 +170,11 @@ class IdealImu:
 
     def _disturbance(self, t, deck):
         """The gravity disturbance delta_g^n (n + 1, 3) m/s^2 ENU at a chunk's epochs t (s), at the
-        path point (deck, route.DeckMotion there) and the distance sailed: on the still base the
-        site's, at distance 0, the same at every epoch."""
-        return self.gravity.vector(deck.lat, deck.lon, self.track.distance(t), self.track.height)
+        path point (deck, route.DeckMotion there) and the distance sailed (read only by a field
+        that varies along the track): on the still base the site's, at distance 0, the same at
+        every epoch."""
+        s = self.track.distance(t) if self.gravity.along_track else np.zeros(len(t))
+        return self.gravity.vector(deck.lat, deck.lon, s, self.track.height)
 
     def _mount(self, qpos):
         if len(self.rig.qadr_mount) == 0:                    # rigid mount

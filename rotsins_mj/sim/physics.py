@@ -216,23 +216,37 @@ def knots(scenario, rig, margin, block, drive=None, start=0, stop=None, warmup_s
                       xfrc=None if xfrc is None else xfrc[0])
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, data, state, spec)
+    state = np.empty((1, mujoco.mj_stateSize(m, spec)))
+    mujoco.mj_getState(m, data, state[0], spec)
     q0 = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
-    while k < total:
-        n = min(block, total - k)
-        ctrl, d_angle = controls(scenario, rig, k, n, drive)
-        xfrc = excitation(scenario, rig, k, n)
-        with stage_timers_off():
-            if xfrc is None:
-                out, _ = rollout.rollout(m, data, state[None], ctrl[None])
-            else:
-                out, _ = rollout.rollout(m, data, state[None], np.hstack([ctrl, xfrc])[None], control_spec=_XFRC_SPEC)
-        qpos = _check(rig, out[0, :, q0:q0 + m.nq], k + 1, dt)
-        # the command of step k sets the reference at knot k + 1
-        yield KnotBlock(k + 1, qpos, d_angle)
-        state = out[0, -1]
-        k += n
+    with rollout.Rollout(nthread=0) as roller:
+        while k < total:
+            n = min(block, total - k)
+            ctrl, d_angle = controls(scenario, rig, k, n, drive)
+            out = _rolled(roller, m, data, state, ctrl, excitation(scenario, rig, k, n))
+            qpos = _check(rig, out[0, :, q0:q0 + m.nq], k + 1, dt)
+            # the command of step k sets the reference at knot k + 1
+            yield KnotBlock(k + 1, qpos, d_angle)
+            state = out[0, -1:]
+            k += n
+
+
+def _rolled(roller, m, data, state, ctrl, xfrc):
+    """MuJoCo's rollout of len(ctrl) steps from ``state`` (1, nstate) under ``ctrl`` (n, nu) and
+    the applied forces ``xfrc`` (n, nbody * 6, or None): the states (1, n, nstate). Its shapes
+    are made here, so its checks and copies are skipped (skip_checks: a twentieth of the
+    stepping's time in 20 s blocks)."""
+    n = len(ctrl)
+    if xfrc is None:
+        control, control_spec = ctrl[None], int(mujoco.mjtState.mjSTATE_CTRL)
+    else:
+        control, control_spec = np.concatenate([ctrl, xfrc], axis=1)[None], _XFRC_SPEC
+    out = np.empty((1, n, state.shape[1]))
+    sensordata = np.empty((1, n, m.nsensordata))
+    with stage_timers_off():
+        roller.rollout([m], [data], np.ascontiguousarray(state), np.ascontiguousarray(control),
+                       control_spec=control_spec, skip_checks=True, nstep=n, state=out, sensordata=sensordata)
+    return out
 
 
 def warmup_start(scenario, start, warmup_s=WARMUP_S):

@@ -51,7 +51,7 @@ Validity: the route stays within |lat| <= 80 deg (beyond it the ENU mechanizatio
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numba
 import numpy as np
@@ -151,12 +151,20 @@ class Route:
 
     @cached_property
     def track(self):
-        return _Planner(self).run()
+        return _planned(self)
 
     def __getstate__(self):
         state = dict(self.__dict__)
         state.pop("track", None)
         return state
+
+
+@lru_cache(maxsize=2)
+def _planned(route):
+    """The Track of ``route``, kept for the process's next equal Route: every segment of a run
+    unpickles its own (the track is not pickled: 83 MB for 30 days), and planning it again was a
+    twentieth of a segment's work on a cluster's worker."""
+    return _Planner(route).run()
 
 
 @dataclass(frozen=True)
@@ -207,9 +215,14 @@ class Track:
         2e-6 of the distance over tests/test_route.py's hour of turns), and linear between them:
         the gravity disturbance's argument (sim.gravity_disturbance)."""
         t = np.asarray(t, float)
-        if len(self.knots) == 1:
+        if len(self.knots) == 1 or t.size == 0:
             return np.zeros(t.shape)
-        return np.interp(t / KNOT_S + PAD_S, np.arange(len(self.knots)), self._sailed) - self._sailed[PAD_S]
+        x = t / KNOT_S + PAD_S
+        # the knots around x only (the same intervals and arithmetic as the whole track's: a
+        # chunk's 20 s, not 2.6 million knots converted for 30 days)
+        a = min(max(math.floor(x.min()), 0), len(self.knots) - 1)
+        b = min(max(math.floor(x.max()) + 2, a + 2), len(self.knots))
+        return np.interp(x, np.arange(a, b, dtype=float), self._sailed[a:b]) - self._sailed[PAD_S]
 
     @cached_property
     def _sailed(self):
