@@ -68,6 +68,26 @@ def test_segments_on_a_local_cluster_are_the_threads_bytes(run, cluster):
                                                            cluster=cluster)))
 
 
+def test_the_command_keeps_nothing_of_its_finished_tasks(cluster):
+    """Tasks submitted one after another, as a run's segments are, leave nothing behind in the
+    command's process (the client and a local cluster's scheduler): 200 tasks of a 100 kB
+    argument each grow its traced memory by under 2 MB (measured 0.7 MB). distributed's
+    developer logs, left on, keep every task's pickled arguments, in the client's stream and in
+    the scheduler's, until 1000 batches are full: 42 MB here."""
+    import tracemalloc
+    arg = {"payload": "x" * 100_000}
+    cluster.submit(len, arg).result()
+    tracemalloc.start()
+    try:
+        for _ in range(200):
+            assert cluster.submit(len, arg).result() == 1
+        time.sleep(0.5)
+        grown = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    assert grown < 2e6, grown
+
+
 @pytest.mark.slow          # a cluster of its own, a worker restarted beside the ten segments: about 30 s
 def test_a_worker_killed_mid_run_loses_nothing(run):
     """A LocalCluster this test starts, addressed as --scheduler tcp://HOST:PORT would be: once

@@ -34,6 +34,13 @@ MAX_LOCAL = 1024                    # workers of a local cluster
 CONNECT_S = 5                       # the time a scheduler has to answer
 ADDRESS_HELP = "tcp://HOST:PORT (a running Dask scheduler) or local:N (a local cluster of N worker processes)"
 
+#: distributed's developer logs off in the client, and in a local cluster's scheduler and workers
+#: (read as they are made): the client's stream to the scheduler keeps its last 1000 batches sent,
+#: every task's pickled arguments with them (a segment's scenario: 13 kB), the scheduler and the
+#: workers their last 1000 transitions and messages; a command's memory grew with its tasks
+#: until those logs were full (tests/test_cluster.py).
+_QUIET_LOGS = {"distributed.admin.low-level-log-length": 0}
+
 #: The loggers distributed sets up to print on stderr (distributed.config.initialize_logging).
 _DASK_LOGGERS = {"distributed": "INFO", "distributed.client": "WARNING", "distributed.gc": "WARNING",
                  "bokeh": "ERROR", "tornado": "WARNING", "tornado.application": "ERROR",
@@ -62,16 +69,18 @@ class Cluster:
     def __init__(self, address, log=None, flag="--scheduler"):
         self.workers = local_workers(address, flag)
         try:
+            import dask
             from dask import distributed
         except ImportError:
             raise UserError(f"{flag} needs Dask: pip install 'rotsins-mj[dask]'") from None
-        self.dd, self.address, self.log, self.flag = distributed, address, log, flag
+        self.dask, self.dd, self.address, self.log, self.flag = dask, distributed, address, log, flag
         self.client = self.cluster = None
 
     def __enter__(self):
         dd = self.dd
         self.stack = stack = contextlib.ExitStack()
         stack.enter_context(_logged_to(self.log))
+        stack.enter_context(self.dask.config.set(_QUIET_LOGS))
         try:
             if self.workers is None:
                 try:
