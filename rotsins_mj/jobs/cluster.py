@@ -34,12 +34,22 @@ MAX_LOCAL = 1024                    # workers of a local cluster
 CONNECT_S = 5                       # the time a scheduler has to answer
 ADDRESS_HELP = "tcp://HOST:PORT (a running Dask scheduler) or local:N (a local cluster of N worker processes)"
 
-#: distributed's developer logs off in the client, and in a local cluster's scheduler and workers
-#: (read as they are made): the client's stream to the scheduler keeps its last 1000 batches sent,
-#: every task's pickled arguments with them (a segment's scenario: 13 kB), the scheduler and the
-#: workers their last 1000 transitions and messages; a command's memory grew with its tasks
-#: until those logs were full (tests/test_cluster.py).
-_QUIET_LOGS = {"distributed.admin.low-level-log-length": 0}
+#: distributed's settings for the command's client, and a local cluster's scheduler and workers
+#: (read as they are made; a local cluster's workers are handed them):
+_SETTINGS = {
+    # developer logs off: the client's stream to the scheduler keeps its last 1000 batches sent,
+    # every task's pickled arguments with them (a segment's scenario: 13 kB), the scheduler and
+    # the workers their last 1000 transitions and messages, so a command's memory grew with its
+    # tasks until those logs were full (tests/test_cluster.py)
+    "distributed.admin.low-level-log-length": 0,
+    # no statistical profile of the tasks (samples of their stacks every 10 ms, for a dashboard
+    # a local cluster does not serve), the event loops' watchdog every second instead of 20 ms and
+    # the system monitor every 2 s instead of 0.5 s: these took 5 % of each worker's core and as
+    # much of the command's beside its segments (docs/performance.md)
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 #: The loggers distributed sets up to print on stderr (distributed.config.initialize_logging).
 _DASK_LOGGERS = {"distributed": "INFO", "distributed.client": "WARNING", "distributed.gc": "WARNING",
@@ -80,7 +90,7 @@ class Cluster:
         dd = self.dd
         self.stack = stack = contextlib.ExitStack()
         stack.enter_context(_logged_to(self.log))
-        stack.enter_context(self.dask.config.set(_QUIET_LOGS))
+        stack.enter_context(self.dask.config.set(_SETTINGS))
         try:
             if self.workers is None:
                 try:
