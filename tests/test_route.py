@@ -186,15 +186,18 @@ def test_the_route_is_planned_again_not_pickled():
     assert np.array_equal(back.route.track.knots, knots)
 
 
-def test_a_process_plans_an_equal_route_once():
-    """Each segment of a run unpickles its own Route: the process's plan of an equal route is
-    taken (the same Track), another route's is its own."""
+def test_a_process_plans_an_equal_route_it_receives_once():
+    """Each segment of a run on a cluster unpickles its own Route: a process takes the plan of
+    the last equal route it received (the same Track), and plans another route's; a route made
+    here plans its own, so the command holds no plan beside its scenario's."""
     import pickle
     sc = _voyage(hours=0.1)
-    back = pickle.loads(pickle.dumps(sc))
-    assert back.route is not sc.route and back.route.track is sc.route.track
-    other = _voyage(hours=0.1, heading_deg=100.0).route
-    assert other != sc.route and other.track is not sc.route.track
+    one, two = (pickle.loads(pickle.dumps(sc)).route for _ in range(2))
+    assert one is not two and one.track is two.track
+    assert one.track is not sc.route.track and np.array_equal(one.track.knots, sc.route.track.knots)
+    other = pickle.loads(pickle.dumps(_voyage(hours=0.1, heading_deg=100.0))).route
+    assert other != one and other.track is not one.track
+    assert _voyage(hours=0.1).route.track is not sc.route.track
 
 
 @pytest.mark.parametrize("name", ["voyage-four-position", "voyage-sixteen-position", "voyage-30-day"])

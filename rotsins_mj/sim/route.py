@@ -151,19 +151,26 @@ class Route:
 
     @cached_property
     def track(self):
-        return _planned(self)
+        return _received(self) if self.__dict__.get(_RECEIVED) else _Planner(self).run()
 
     def __getstate__(self):
         state = dict(self.__dict__)
         state.pop("track", None)
         return state
 
+    def __setstate__(self, state):
+        self.__dict__.update(state, **{_RECEIVED: True})
 
-@lru_cache(maxsize=2)
-def _planned(route):
-    """The Track of ``route``, kept for the process's next equal Route: every segment of a run
-    unpickles its own (the track is not pickled: 83 MB for 30 days), and planning it again was a
-    twentieth of a segment's work on a cluster's worker."""
+
+_RECEIVED = "_received"          # in an unpickled Route's __dict__ (not a field: equality and hash ignore it)
+
+
+@lru_cache(maxsize=1)
+def _received(route):
+    """The Track of an unpickled ``route``, kept for the next equal one this process receives:
+    a cluster's worker unpickles its own copy of the run's route with every segment (the track
+    is not pickled: 63 MB for 30 days), and planning it again was a twentieth of a segment's
+    work. A route made in this process plans its own, kept with it alone."""
     return _Planner(route).run()
 
 
