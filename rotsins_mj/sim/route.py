@@ -151,7 +151,7 @@ class Route:
 
     @cached_property
     def track(self):
-        return _received(self) if self.__dict__.get(_RECEIVED) else _Planner(self).run()
+        return _plan_received(self) if self.__dict__.get(_RECEIVED) else _Planner(self).run()
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -162,11 +162,11 @@ class Route:
         self.__dict__.update(state, **{_RECEIVED: True})
 
 
-_RECEIVED = "_received"          # in an unpickled Route's __dict__ (not a field: equality and hash ignore it)
+_RECEIVED = "received"           # in an unpickled Route's __dict__ (not a field: equality and hash ignore it)
 
 
 @lru_cache(maxsize=1)
-def _received(route):
+def _plan_received(route):
     """The Track of an unpickled ``route``, kept for the next equal one this process receives:
     a cluster's worker unpickles its own copy of the run's route with every segment (the track
     is not pickled: 63 MB for 30 days), and planning it again was a twentieth of a segment's
