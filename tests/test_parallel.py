@@ -12,6 +12,7 @@ in rad and m/s), relative on larger ones. Even summed coherently over the run's 
 import dataclasses
 
 import numpy as np
+import pytest
 
 from rotsins_mj.sim import physics
 from rotsins_mj import scenario
@@ -140,3 +141,21 @@ def test_segments_of_a_voyage_equal_the_sequential_truth(capfd):
     for k in diff:
         assert diff[k] <= 1e-13 * max(scale[k], 1.0), (k, diff[k], scale[k])
     assert "did not converge" not in capfd.readouterr().err
+
+
+def test_the_heap_s_free_pages_are_given_back():
+    """parallel._give_back_freed, called as each segment is consumed: 300 MB of blocks below the
+    mmap threshold freed but for every tenth stay resident (glibc keeps the pages between the
+    survivors), and are given back by it (measured 490 -> 221 MB resident)."""
+    import psutil
+    from rotsins_mj.sim import parallel
+    if parallel._MALLOC_TRIM is None:
+        pytest.skip("the C library has no malloc_trim")
+    proc = psutil.Process()
+    blocks = [bytearray(100_000) for _ in range(3000)]
+    kept = blocks[::10]
+    del blocks
+    held = proc.memory_info().rss
+    parallel._give_back_freed()
+    assert held - proc.memory_info().rss > 200e6, (held, proc.memory_info().rss)
+    assert len(kept) == 300

@@ -34,7 +34,8 @@ numbers an epoch in the chunks, and the chunks spare this process the IdealImu's
 result stays on its worker until the stream reaches it; the stream fetches one segment at a
 time (81 MB pickled for a 1800 s segment at 200 Hz) and lets each chunk go as it is consumed,
 with at most ``slots + 1`` segments in flight, so this process's memory does not grow with the
-run's length. A worker lost mid-run (killed, its machine gone) loses nothing: Dask runs its
+run's length; once a segment is consumed, the C library is told to give the heap's free pages
+back (_give_back_freed), so that its resident size follows what it holds. A worker lost mid-run (killed, its machine gone) loses nothing: Dask runs its
 segments again on another worker, from the same arguments, and they give the same bytes.
 Workers on one machine share the numba cache (the package's, keyed by the sources' hash): the
 first to make a chunk compiles the kernels, holding a lock in the cache directory, and the
@@ -49,6 +50,7 @@ rounding (the 1e-13 of tests/test_parallel.py).
 """
 
 import contextlib
+import ctypes
 import os
 import sys
 import threading
@@ -125,6 +127,18 @@ def _compiling_once():
         fcntl.flock(lock, fcntl.LOCK_EX)        # released as the file closes
         yield
     _COMPILED.set()
+
+
+_MALLOC_TRIM = getattr(ctypes.CDLL(None), "malloc_trim", None)     # glibc's; None elsewhere
+
+
+def _give_back_freed():
+    """The heap's free pages given back to the system (glibc's malloc_trim(0); nothing where
+    the C library has none): a segment's chunks (86 MB at 30 min) are freed as they are
+    consumed, and glibc keeps what is freed, so that the command's resident size rose to its
+    largest transient (two segments held at once) and stayed there."""
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)
 
 
 class _Stopped(Exception):
@@ -228,6 +242,7 @@ def parallel_ideal_stream(scenario, errors, seed, threads=None, segment_s=None, 
                     c = chunks.pop()
                     bar.update(len(c.imu) / scenario.imu_rate)
                     yield c
+                _give_back_freed()
         finally:
             pool.cancel([f for _, f in inflight])     # the running segments stop, not waited for
 
