@@ -140,10 +140,17 @@ class Pipeline:
 
 
 def feed(producer, *pipelines):
-    """Feed every IdealChunk of ``producer`` to each pipeline in turn."""
-    for chunk in producer:
-        for pipeline in pipelines:
-            pipeline.add(chunk)
+    """Feed every IdealChunk of ``producer`` to each pipeline in turn. A generator is closed as
+    feeding stops, by an exception too: its cleanup (a physics stream cancelling its running
+    segments) runs then, while what it runs on (a Dask cluster) is still there, not when the
+    exception's traceback lets it go."""
+    try:
+        for chunk in producer:
+            for pipeline in pipelines:
+                pipeline.add(chunk)
+    finally:
+        if hasattr(producer, "close"):
+            producer.close()
 
 
 def stream(scenario, models, schemes=None, threads=None, progress=False, chunk=CHUNK_EPOCHS):

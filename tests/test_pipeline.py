@@ -201,3 +201,26 @@ def test_a_calibration_of_the_true_errors_navigates_as_an_ideal_unit(tmp_path):
         (h0, v0), (h9, v9) = err("f0", scheme), err("f09", scheme)
         assert (h0, v0) == (heading, vel)
         assert h9 / h0 == pytest.approx(0.1, rel=0.01) and v9 / v0 == pytest.approx(0.1, rel=0.01)
+
+
+def test_feeding_that_stops_closes_its_producer():
+    """A pipeline that raises stops the feed, and the producer is closed then, while the
+    exception is still held (a physics stream's cleanup cancels its segments on the cluster it
+    runs on, which a command closes as the exception passes: closed any later, the stream found
+    no client and printed a traceback on a run stopped by SIGTERM)."""
+    closed = []
+
+    def producer():
+        try:
+            yield from range(10)
+        finally:
+            closed.append(True)
+
+    class Failing:
+        def add(self, chunk):
+            if chunk == 3:
+                raise RuntimeError("stop")
+
+    with pytest.raises(RuntimeError, match="stop") as info:
+        feed(producer(), Failing())
+    assert closed == [True] and info.value is not None

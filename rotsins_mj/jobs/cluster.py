@@ -132,8 +132,9 @@ class Cluster:
         return Task(self, self.client.submit(fn, *args, pure=False))
 
     def cancel(self, tasks):
-        """Cancel ``tasks`` (their results, if any, released on the workers)."""
-        if tasks:
+        """Cancel ``tasks`` (their results, if any, released on the workers); nothing once the
+        client is closed (its tasks went with it)."""
+        if tasks and self.client is not None:
             self.client.cancel([t.future for t in tasks])
 
     def worker_pids(self):
