@@ -113,7 +113,9 @@ def test_pools_stop_with_their_command_and_write_nothing_after(tmp_path):
     mc = tmp_path / "mc"
     commands = {name: Command(tmp_path, name, "sweep", "static-reversal", "--param", "turntable.rate_dps=5,7",
                               "--hours", 0.05, "--jobs", 2, "--out", out) for name, out in sweeps.items()}
-    commands["mc"] = Command(tmp_path, "mc", "dataset", "static-reversal", "--hours", 0.05, "--monte-carlo", 4,
+    # members of 0.5 h, a second each: the .part of 0.05 h ones lasted 0.1 s, too short to be seen
+    # on a quiet machine
+    commands["mc"] = Command(tmp_path, "mc", "dataset", "static-reversal", "--hours", 0.5, "--monte-carlo", 4,
                              "--out", mc)
     try:
         signals = {"sweep-term": signal.SIGTERM, "sweep-int": signal.SIGINT, "sweep-kill": signal.SIGKILL}

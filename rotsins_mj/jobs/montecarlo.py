@@ -298,8 +298,8 @@ class _DaskPool:
         return self
 
     def __exit__(self, *exc):
-        if exc[0] is not None:
-            self.cluster.cancel(self.futures)
+        if exc[0] is not None and self.futures:
+            self.client.cancel(list(self.futures))          # its own futures, submitted on the client
         local = self.cluster.local
         self.cluster.__exit__(*exc)
         if exc[0] is not None and local:
