@@ -241,3 +241,24 @@ def test_run_and_dataset_on_a_local_cluster_stop_with_every_worker(tmp_path):
     assert ds.stderr().strip().splitlines() == [f"rotsins: dataset stopped by SIGINT; {dataset} not written "
                                                 f"(its partial {dataset}.part removed)"]
     assert not dataset.exists() and not (tmp_path / "d.h5.part").exists()
+
+
+def test_a_signal_inside_a_weak_reference_s_callback_waits_for_its_end():
+    """A worker's signal raises its interrupt, except where Python would print it as
+    "Exception ignored" and go on (a __del__, a weak reference's callback: a pool worker stopped
+    inside a WeakValueDictionary's removal printed that traceback): interrupt._in_finalizer
+    tells those frames, and the signal is sent again just after."""
+    import gc
+    import sys as _sys
+    import weakref
+    from rotsins_mj.jobs import interrupt
+
+    class Thing:
+        pass
+
+    seen, thing = [], Thing()
+    weakref.finalize(thing, lambda: seen.append(interrupt._in_finalizer(_sys._getframe())))
+    del thing
+    gc.collect()
+    assert seen == [True]
+    assert not interrupt._in_finalizer(_sys._getframe())

@@ -25,6 +25,8 @@ import signal
 import sys
 import threading
 import time
+import weakref
+import _weakrefset
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
@@ -60,10 +62,15 @@ def _raise(signum, frame):
     raise Interrupted(signum)
 
 
+_WEAKREF_FILES = {weakref.__file__, _weakrefset.__file__}
+
+
 def _in_finalizer(frame):
-    """Whether ``frame`` runs inside a __del__ (llvmlite's, numba compiling at the signal)."""
+    """Whether ``frame`` runs inside a __del__ (llvmlite's, numba compiling at the signal) or a
+    weak reference's callback (a WeakValueDictionary's entry removed as its value goes): there
+    Python prints an exception as "Exception ignored" and goes on."""
     while frame is not None:
-        if frame.f_code.co_name == "__del__":
+        if frame.f_code.co_name == "__del__" or frame.f_code.co_filename in _WEAKREF_FILES:
             return True
         frame = frame.f_back
     return False
