@@ -41,16 +41,21 @@ def measure(argv, poll_s=0.5):
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     root, last = psutil.Process(proc.pid), {}
-    while proc.poll() is None:
-        try:
-            for p in [root] + root.children(recursive=True):
-                role = "command" if p.pid == proc.pid else ("worker" if "spawn_main" in " ".join(p.cmdline()) else None)
-                if role:
-                    for tid, ticks in _ticks(p.pid).items():
-                        last[(role, p.pid, tid)] = ticks
-        except (psutil.Error, OSError):
-            pass
-        time.sleep(poll_s)
+    try:
+        while proc.poll() is None:
+            try:
+                for p in [root] + root.children(recursive=True):
+                    role = "command" if p.pid == proc.pid else ("worker" if "spawn_main" in " ".join(p.cmdline()) else None)
+                    if role:
+                        for tid, ticks in _ticks(p.pid).items():
+                            last[(role, p.pid, tid)] = ticks
+            except (psutil.Error, OSError):
+                pass
+            time.sleep(poll_s)
+    finally:
+        if proc.poll() is None:          # this script stopped: the run stops its workers on SIGTERM
+            proc.terminate()
+            proc.wait()
     if proc.returncode:
         sys.exit(f"the run failed: {proc.stderr.read().strip().splitlines()[-1:]}")
     hz = os.sysconf("SC_CLK_TCK")

@@ -44,8 +44,8 @@ _SETTINGS = {
     "distributed.admin.low-level-log-length": 0,
     # no statistical profile of the tasks (samples of their stacks every 10 ms, for a dashboard
     # a local cluster does not serve), the event loops' watchdog every second instead of 20 ms and
-    # the system monitor every 2 s instead of 0.5 s: these took 5 % of each worker's core and as
-    # much of the command's beside its segments (docs/performance.md)
+    # the system monitor every 2 s instead of 0.5 s: the workers' event loops took 16-18 % beside
+    # their tasks' CPU with them, 11 % without (docs/performance.md)
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
@@ -132,9 +132,8 @@ class Cluster:
         return Task(self, self.client.submit(fn, *args, pure=False))
 
     def cancel(self, tasks):
-        """Cancel ``tasks`` (their results, if any, released on the workers); nothing once the
-        client is closed (its tasks went with it)."""
-        if tasks and self.client is not None:
+        """Cancel ``tasks`` (their results, if any, released on the workers)."""
+        if tasks:
             self.client.cancel([t.future for t in tasks])
 
     def worker_pids(self):

@@ -35,8 +35,9 @@ result stays on its worker until the stream reaches it; the stream fetches one s
 time (81 MB pickled for a 1800 s segment at 200 Hz) and lets each chunk go as it is consumed,
 with at most ``slots + 1`` segments in flight, so this process's memory does not grow with the
 run's length; once a segment is consumed, the C library is told to give the heap's free pages
-back (_give_back_freed), so that its resident size follows what it holds. A worker lost mid-run (killed, its machine gone) loses nothing: Dask runs its
-segments again on another worker, from the same arguments, and they give the same bytes.
+back (_give_back_freed), so that its resident size follows what it holds. A worker lost mid-run
+(killed, its machine gone) loses nothing: Dask runs its segments again on another worker, from
+the same arguments, and they give the same bytes.
 Workers on one machine share the numba cache (the package's, keyed by the sources' hash): the
 first to make a chunk compiles the kernels, holding a lock in the cache directory, and the
 others load them after it (_compiling_once).
